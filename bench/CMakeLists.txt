@@ -1,0 +1,1 @@
+# Google Benchmark suite: build/bin/mpog-bench

@@ -1,0 +1,8 @@
+# The algorithm core: Eigen and NLopt only; no DDS, no sockets, no clocks of its own.
+mpog_library(mpog_check SOURCES check.cc)
+mpog_library(mpog_geometry SOURCES lane.cc DEPS mpog_check)
+mpog_library(mpog_dynamics SOURCES bicycle.cc DEPS mpog_geometry Eigen3::Eigen)
+# Game types, the potential-game view, iLQR, the MaxEnt LQ feedback game and QMDP (templates).
+mpog_library(mpog_game SOURCES solve_status.cc lq_status.cc DEPS mpog_check Eigen3::Eigen)
+mpog_library(mpog_thread_pool SOURCES thread_pool.cc DEPS mpog_check Threads::Threads)
+mpog_library(mpog_merge SOURCES merge.cc DEPS mpog_game mpog_dynamics mpog_thread_pool)

@@ -1,0 +1,267 @@
+// N cars, each a hybrid Cartesian-curvilinear bicycle on its own lane, with the paper's costs
+// (Section V): stay near the centreline, track a target speed, soft road-boundary constraint,
+// control effort, soft limits on speed, steering and controls, and the symmetric soft collision
+// cost on Cartesian positions. The collision cost is concave in the relative position where it is
+// active, which is what gives the merge its two local Nash equilibria (who passes first).
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "common/bicycle.h"
+#include "common/check.h"
+#include "common/potential_game.h"
+
+namespace mpog {
+
+// One car's own cost. Every term is per planner step (not multiplied by dt).
+struct CarCostParams {
+  double target_speed_mps = 2.0;
+  double w_speed = 1.0;       // (v - v_target)^2
+  double w_centreline = 2.0;  // n^2
+  double w_heading = 1.0;     // xi^2 (heading relative to the lane)
+  double car_half_width_m = 0.155;
+  double w_boundary = 100.0;   // hinge^2 beyond lane_width/2 - car_half_width
+  double w_steer_rate = 0.1;   // dzeta^2
+  double w_accel = 0.2;        // a^2
+  double min_speed_mps = 0.0;  // soft speed limits
+  double max_speed_mps = 3.0;
+  double w_speed_limit = 100.0;
+  double max_steer_rad = 0.42;  // soft steering limit
+  double w_steer_limit = 100.0;
+  double soft_steer_rate_radps = 3.0;  // soft control limits (inside the hard bounds below)
+  double soft_accel_min_mps2 = -2.7;
+  double soft_accel_max_mps2 = 2.7;
+  double w_control_limit = 100.0;
+  double terminal_weight = 1.0;  // Phi = terminal_weight * (state terms at x_T)
+  // Hard control bounds (iLQR's box and the NLopt backend's bounds).
+  double steer_rate_bound_radps = 3.2;
+  double accel_min_bound_mps2 = -3.0;
+  double accel_max_bound_mps2 = 3.0;
+};
+
+// The symmetric soft collision cost between two cars: with z = d_safe^2 - |p_i - p_j|^2,
+// c = w * h(z), h a smoothed hinge: 0 for z <= 0, z^2/(2 band) on (0, band), z - band/2 beyond.
+// Where z >= band the cost is w (d_safe^2 - d^2): quadratic and concave in the positions.
+struct CollisionParams {
+  double safe_distance_m = 1.0;
+  double weight = 4.0;
+  double band_m2 = 0.1;
+};
+
+struct CarGameParams {
+  int horizon = 60;
+  BicycleParams bicycle;
+  CollisionParams collision;
+};
+
+template <int kCars>
+using CarDims = GameDims<kCars, car::kStateDim, car::kControlDim>;
+
+template <int kCars>
+class CarGame final : public PotentialGame<CarDims<kCars>> {
+ public:
+  using D = CarDims<kCars>;
+  using State = typename D::State;
+  using Control = typename D::Control;
+
+  // One lane and one cost per car. Throws std::invalid_argument naming the bad value.
+  CarGame(const CarGameParams& params, const std::array<const Lane*, kCars>& lanes,
+          const std::array<CarCostParams, kCars>& costs)
+      : params_(params), costs_(costs) {
+    MPOG_THROW_UNLESS(params.horizon > 0, "horizon must be > 0, got " << params.horizon);
+    const CollisionParams& c = params.collision;
+    MPOG_THROW_UNLESS(std::isfinite(c.safe_distance_m) && c.safe_distance_m > 0,
+                      "collision safe_distance_m must be > 0, got " << c.safe_distance_m);
+    MPOG_THROW_UNLESS(std::isfinite(c.weight) && c.weight >= 0,
+                      "collision weight must be >= 0, got " << c.weight);
+    MPOG_THROW_UNLESS(std::isfinite(c.band_m2) && c.band_m2 > 0,
+                      "collision band_m2 must be > 0, got " << c.band_m2);
+    bikes_.reserve(kCars);
+    for (int i = 0; i < kCars; ++i) {
+      validate(costs[i], i);
+      bikes_.emplace_back(params.bicycle, lanes[i]);
+      const int o = D::control_offset(i);
+      lower_[o + car::kDzeta] = -costs[i].steer_rate_bound_radps;
+      upper_[o + car::kDzeta] = costs[i].steer_rate_bound_radps;
+      lower_[o + car::kAccel] = costs[i].accel_min_bound_mps2;
+      upper_[o + car::kAccel] = costs[i].accel_max_bound_mps2;
+    }
+  }
+
+  int horizon() const override { return params_.horizon; }
+  const CarGameParams& params() const { return params_; }
+  const CarCostParams& cost_params(int car) const { return costs_[car]; }
+  const Bicycle& bicycle(int car) const { return bikes_[car]; }
+
+  void step(int /*t*/, const State& x, const Control& u, State* x_next,
+            Linearization<D>* lin) const override {
+    if (lin != nullptr) {
+      lin->A.setZero();
+      lin->B.setZero();
+    }
+    for (int i = 0; i < kCars; ++i) {
+      const int ox = D::state_offset(i), ou = D::control_offset(i);
+      const CarState xi = x.template segment<car::kStateDim>(ox);
+      const CarControl ui = u.template segment<car::kControlDim>(ou);
+      CarState xn;
+      if (lin != nullptr) {
+        CarStateJacobian A;
+        CarInputJacobian B;
+        bikes_[i].step(xi, ui, &xn, &A, &B);
+        lin->A.template block<car::kStateDim, car::kStateDim>(ox, ox) = A;
+        lin->B.template block<car::kStateDim, car::kControlDim>(ox, ou) = B;
+      } else {
+        bikes_[i].step(xi, ui, &xn, nullptr, nullptr);
+      }
+      x_next->template segment<car::kStateDim>(ox) = xn;
+    }
+  }
+
+  double self_running(int player, int /*t*/, const State& x, const Control& u,
+                      CostExpansion<D>* e) const override {
+    const CarCostParams& p = costs_[player];
+    double value = state_terms(player, x, 1.0, e);
+    const int o = D::control_offset(player);
+    const double dz = u[o + car::kDzeta], a = u[o + car::kAccel];
+    value += quad_u(e, o + car::kDzeta, p.w_steer_rate, dz);
+    value += quad_u(e, o + car::kAccel, p.w_accel, a);
+    value += hinge_u(e, o + car::kDzeta, p.w_control_limit, 1.0, dz - p.soft_steer_rate_radps);
+    value += hinge_u(e, o + car::kDzeta, p.w_control_limit, -1.0, -dz - p.soft_steer_rate_radps);
+    value += hinge_u(e, o + car::kAccel, p.w_control_limit, 1.0, a - p.soft_accel_max_mps2);
+    value += hinge_u(e, o + car::kAccel, p.w_control_limit, -1.0, p.soft_accel_min_mps2 - a);
+    return value;
+  }
+
+  double self_terminal(int player, const State& x, CostExpansion<D>* e) const override {
+    return state_terms(player, x, costs_[player].terminal_weight, e);
+  }
+
+  double coupling(int i, int j, const State& x, bool /*terminal*/,
+                  CostExpansion<D>* e) const override {
+    const CollisionParams& c = params_.collision;
+    const int oi = D::state_offset(i), oj = D::state_offset(j);
+    const double dx = x[oi + car::kPx] - x[oj + car::kPx];
+    const double dy = x[oi + car::kPy] - x[oj + car::kPy];
+    const double z = c.safe_distance_m * c.safe_distance_m - (dx * dx + dy * dy);
+    if (z <= 0.0) return 0.0;
+    double h, dh, ddh;
+    if (z < c.band_m2) {
+      h = z * z / (2.0 * c.band_m2);
+      dh = z / c.band_m2;
+      ddh = 1.0 / c.band_m2;
+    } else {
+      h = z - 0.5 * c.band_m2;
+      dh = 1.0;
+      ddh = 0.0;
+    }
+    const double w = c.weight;
+    if (e != nullptr) {
+      // grad z = [-2 d; +2 d] over (p_i, p_j); Hessian of z = -2 [[I, -I], [-I, I]].
+      const double g[2] = {-2.0 * dx, -2.0 * dy};
+      const int idx_i[2] = {oi + car::kPx, oi + car::kPy};
+      const int idx_j[2] = {oj + car::kPx, oj + car::kPy};
+      for (int a = 0; a < 2; ++a) {
+        e->q[idx_i[a]] += w * dh * g[a];
+        e->q[idx_j[a]] -= w * dh * g[a];
+        for (int b = 0; b < 2; ++b) {
+          const double gauss = w * ddh * g[a] * g[b];
+          const double curv = (a == b) ? -2.0 * w * dh : 0.0;
+          e->Q(idx_i[a], idx_i[b]) += gauss + curv;
+          e->Q(idx_j[a], idx_j[b]) += gauss + curv;
+          e->Q(idx_i[a], idx_j[b]) += -gauss - curv;
+          e->Q(idx_j[a], idx_i[b]) += -gauss - curv;
+        }
+      }
+    }
+    return w * h;
+  }
+
+  const Control& control_lower() const override { return lower_; }
+  const Control& control_upper() const override { return upper_; }
+
+ private:
+  static void validate(const CarCostParams& p, int car) {
+    const double values[] = {
+        p.target_speed_mps,      p.w_speed,         p.w_centreline,    p.w_heading,
+        p.car_half_width_m,      p.w_boundary,      p.w_steer_rate,    p.w_accel,
+        p.max_speed_mps,         p.w_speed_limit,   p.max_steer_rad,   p.w_steer_limit,
+        p.soft_steer_rate_radps, p.w_control_limit, p.terminal_weight, p.steer_rate_bound_radps};
+    for (double v : values) {
+      MPOG_THROW_UNLESS(
+          std::isfinite(v) && v >= 0,
+          "car " << car << ": cost weights and limits must be finite and >= 0, got " << v);
+    }
+    MPOG_THROW_UNLESS(p.w_steer_rate > 0 && p.w_accel > 0,
+                      "car " << car << ": control effort weights must be > 0 (got w_steer_rate="
+                             << p.w_steer_rate << ", w_accel=" << p.w_accel << ")");
+    MPOG_THROW_UNLESS(p.accel_min_bound_mps2 < 0 && p.accel_max_bound_mps2 > 0,
+                      "car " << car << ": acceleration bounds must bracket 0, got ["
+                             << p.accel_min_bound_mps2 << ", " << p.accel_max_bound_mps2 << "]");
+    MPOG_THROW_UNLESS(p.min_speed_mps < p.max_speed_mps,
+                      "car " << car << ": min_speed_mps " << p.min_speed_mps
+                             << " must be < max_speed_mps " << p.max_speed_mps);
+  }
+
+  double state_terms(int player, const State& x, double scale, CostExpansion<D>* e) const {
+    const CarCostParams& p = costs_[player];
+    const int o = D::state_offset(player);
+    const Lane& lane = bikes_[player].lane();
+    const double v = x[o + car::kV], n = x[o + car::kN], xi = x[o + car::kXi];
+    const double zeta = x[o + car::kZeta];
+    const double n_max = 0.5 * lane.width_m() - p.car_half_width_m;
+    double value = 0.0;
+    value += quad_x(e, o + car::kN, scale * p.w_centreline, n);
+    value += quad_x(e, o + car::kXi, scale * p.w_heading, xi);
+    value += quad_x(e, o + car::kV, scale * p.w_speed, v - p.target_speed_mps);
+    value += hinge_x(e, o + car::kN, scale * p.w_boundary, 1.0, n - n_max);
+    value += hinge_x(e, o + car::kN, scale * p.w_boundary, -1.0, -n - n_max);
+    value += hinge_x(e, o + car::kV, scale * p.w_speed_limit, 1.0, v - p.max_speed_mps);
+    value += hinge_x(e, o + car::kV, scale * p.w_speed_limit, -1.0, p.min_speed_mps - v);
+    value += hinge_x(e, o + car::kZeta, scale * p.w_steer_limit, 1.0, zeta - p.max_steer_rad);
+    value += hinge_x(e, o + car::kZeta, scale * p.w_steer_limit, -1.0, -zeta - p.max_steer_rad);
+    return value;
+  }
+
+  // w r^2 with r = x[idx] - const (dr/dx = 1).
+  static double quad_x(CostExpansion<D>* e, int idx, double w, double r) {
+    if (e != nullptr) {
+      e->q[idx] += 2.0 * w * r;
+      e->Q(idx, idx) += 2.0 * w;
+    }
+    return w * r * r;
+  }
+  static double quad_u(CostExpansion<D>* e, int idx, double w, double r) {
+    if (e != nullptr) {
+      e->r[idx] += 2.0 * w * r;
+      e->R(idx, idx) += 2.0 * w;
+    }
+    return w * r * r;
+  }
+  // w max(0, r)^2 with r = sign * x[idx] + const (sign = +-1): a one-sided soft limit.
+  static double hinge_x(CostExpansion<D>* e, int idx, double w, double sign, double r) {
+    if (r <= 0.0) return 0.0;
+    if (e != nullptr) {
+      e->q[idx] += 2.0 * w * r * sign;
+      e->Q(idx, idx) += 2.0 * w;
+    }
+    return w * r * r;
+  }
+  static double hinge_u(CostExpansion<D>* e, int idx, double w, double sign, double r) {
+    if (r <= 0.0) return 0.0;
+    if (e != nullptr) {
+      e->r[idx] += 2.0 * w * r * sign;
+      e->R(idx, idx) += 2.0 * w;
+    }
+    return w * r * r;
+  }
+
+  CarGameParams params_;
+  std::array<CarCostParams, kCars> costs_;
+  std::vector<Bicycle> bikes_;
+  Control lower_ = Control::Zero();
+  Control upper_ = Control::Zero();
+};
+
+}  // namespace mpog

@@ -1,0 +1,378 @@
+// iLQR / box-DDP for one optimal control problem (the potential of a potential game): control
+// bounds by a box QP per step, Levenberg-Marquardt regularisation, Armijo line search on the true
+// cost, warm start from the previous solution, and an iteration and time budget. Every workspace
+// is sized in the constructor: a solve allocates nothing.
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+#include "common/block_ops.h"
+#include "common/box_qp.h"
+#include "common/check.h"
+#include "common/clock.h"
+#include "common/game.h"
+
+namespace mpog {
+
+enum class SolveStatus {
+  kConverged,      // cost and step tolerances met
+  kMaxIterations,  // iteration budget used up; the solution improved on the start
+  kTimeBudget,     // time budget used up; the solution improved on the start
+  kStalled,        // no descent step found even at maximum regularisation
+  kDiverged,       // non-finite cost or dynamics: the previous good solution is kept
+  kInvalidInput,   // non-finite initial state or initial controls: nothing was solved
+};
+
+const char* to_string(SolveStatus status);
+
+// True when the solution is usable (it is the converged or improved trajectory).
+inline bool usable(SolveStatus s) {
+  return s == SolveStatus::kConverged || s == SolveStatus::kMaxIterations ||
+         s == SolveStatus::kTimeBudget || s == SolveStatus::kStalled;
+}
+
+struct IlqrOptions {
+  int max_iterations = 100;
+  double cost_tolerance = 1e-9;       // stop when the relative decrease falls below this
+  double step_tolerance = 1e-7;       // ... or the largest feedforward step falls below this
+  double regularization_init = 1e-6;  // added to Q_uu
+  double regularization_min = 1e-9;
+  double regularization_max = 1e8;
+  double regularization_factor = 10.0;    // increase on a failed pass or line search
+  double regularization_decrease = 10.0;  // decrease after an accepted step
+  int max_line_search_steps = 12;
+  double line_search_shrink = 0.5;
+  double armijo = 1e-4;
+  int64_t time_budget_ns = 0;  // 0: no time budget (needs a clock when set)
+};
+
+struct SolveReport {
+  SolveStatus status = SolveStatus::kInvalidInput;
+  int iterations = 0;
+  double initial_cost = std::numeric_limits<double>::quiet_NaN();
+  double cost = std::numeric_limits<double>::quiet_NaN();
+  double max_step = std::numeric_limits<double>::quiet_NaN();  // largest |k| of the last pass
+  double regularization = 0.0;
+  int bad_index = -1;  // kInvalidInput: the first non-finite state coordinate (or -1)
+  int backward_passes = 0;
+  int forward_passes = 0;  // line-search trials
+};
+
+template <class D>
+class IlqrSolver {
+ public:
+  using State = typename D::State;
+  using Control = typename D::Control;
+
+  // Throws std::invalid_argument for a null problem or inconsistent options.
+  IlqrSolver(const Ocp<D>* ocp, const IlqrOptions& options) : ocp_(ocp), options_(options) {
+    MPOG_THROW_UNLESS(ocp != nullptr, "iLQR needs a problem");
+    const int T = ocp->horizon();
+    MPOG_THROW_UNLESS(T > 0, "horizon must be > 0, got " << T);
+    MPOG_THROW_UNLESS(options.max_iterations > 0,
+                      "max_iterations must be > 0, got " << options.max_iterations);
+    MPOG_THROW_UNLESS(options.regularization_min > 0 &&
+                          options.regularization_init >= options.regularization_min &&
+                          options.regularization_max > options.regularization_init,
+                      "regularization must satisfy 0 < min <= init < max, got min="
+                          << options.regularization_min << " init=" << options.regularization_init
+                          << " max=" << options.regularization_max);
+    MPOG_THROW_UNLESS(options.regularization_factor > 1,
+                      "regularization_factor must be > 1, got " << options.regularization_factor);
+    MPOG_THROW_UNLESS(options.line_search_shrink > 0 && options.line_search_shrink < 1,
+                      "line_search_shrink must be in (0, 1), got " << options.line_search_shrink);
+    MPOG_THROW_UNLESS(options.time_budget_ns >= 0,
+                      "time_budget_ns must be >= 0, got " << options.time_budget_ns);
+    const Control& lo = ocp->control_lower();
+    const Control& hi = ocp->control_upper();
+    for (int i = 0; i < D::NU; ++i) {
+      MPOG_THROW_UNLESS(lo[i] <= hi[i],
+                        "control bound " << i << ": lower " << lo[i] << " exceeds upper " << hi[i]);
+    }
+    working_ = Trajectory<D>(T);
+    candidate_ = Trajectory<D>(T);
+    solution_ = Trajectory<D>(T);
+    lin_.resize(T);
+    cost_.resize(T + 1);
+    K_.resize(T, D::GainMatrix::Zero());
+    k_.resize(T, Control::Zero());
+  }
+
+  int horizon() const { return working_.horizon(); }
+  const Ocp<D>& problem() const { return *ocp_; }
+
+  // Sets the controls the next solve starts from (a cold start). Throws if the size is wrong.
+  void set_initial_controls(const AlignedVector<Control>& u) {
+    MPOG_THROW_UNLESS(static_cast<int>(u.size()) == horizon(),
+                      "initial controls: expected " << horizon() << " steps, got " << u.size());
+    for (int t = 0; t < horizon(); ++t) working_.u[t] = u[t];
+    has_start_ = true;
+  }
+  // Warm start: the last good solution shifted `steps` forward (receding horizon).
+  void warm_start_from_solution(int steps) {
+    if (!has_solution_) return;
+    for (int t = 0; t < horizon(); ++t) working_.u[t] = solution_.u[t];
+    shift_trajectory(steps, &working_);
+    has_start_ = true;
+  }
+  bool has_start() const { return has_start_; }
+
+  // Solves from x0, starting at the current start controls (zeros if none were set).
+  // Never throws; allocation-free.
+  SolveReport solve(const State& x0, const Clock* clock = nullptr) {
+    SolveReport report;
+    for (int i = 0; i < D::NX; ++i) {
+      if (!std::isfinite(x0[i])) {
+        report.status = SolveStatus::kInvalidInput;
+        report.bad_index = i;
+        return finish(report, false);
+      }
+    }
+    for (int t = 0; t < horizon(); ++t) {
+      if (!working_.u[t].allFinite()) {
+        report.status = SolveStatus::kInvalidInput;
+        return finish(report, false);
+      }
+    }
+    const int64_t start_ns = clock != nullptr ? clock->now_ns() : 0;
+    const Control& lo = ocp_->control_lower();
+    const Control& hi = ocp_->control_upper();
+    for (int t = 0; t < horizon(); ++t) working_.u[t] = working_.u[t].cwiseMax(lo).cwiseMin(hi);
+    working_.x[0] = x0;
+    double J = rollout_cost(&working_);
+    report.initial_cost = J;
+    if (!std::isfinite(J)) {
+      report.status = SolveStatus::kDiverged;
+      return finish(report, false);
+    }
+    double mu =
+        std::max(options_.regularization_min, regularization_ / options_.regularization_factor);
+    mu = std::max(mu, options_.regularization_init);
+    report.status = SolveStatus::kMaxIterations;
+    bool need_linearize = true;
+    for (int it = 0; it < options_.max_iterations; ++it) {
+      if (clock != nullptr && options_.time_budget_ns > 0 &&
+          clock->now_ns() - start_ns >= options_.time_budget_ns) {
+        report.status = SolveStatus::kTimeBudget;
+        break;
+      }
+      report.iterations = it + 1;
+      if (need_linearize) linearize(working_);
+      need_linearize = false;
+      double dV1 = 0.0, dV2 = 0.0;
+      ++report.backward_passes;
+      while (!backward_pass(mu, &dV1, &dV2)) {
+        ++report.backward_passes;
+        mu *= options_.regularization_factor;
+        if (mu > options_.regularization_max) break;
+      }
+      if (mu > options_.regularization_max) {
+        report.status = SolveStatus::kStalled;
+        break;
+      }
+      report.max_step = max_step();
+      if (report.max_step < options_.step_tolerance) {
+        report.status = SolveStatus::kConverged;
+        break;
+      }
+      // Line search on the true cost.
+      bool accepted = false;
+      double alpha = 1.0;
+      double J_new = J;
+      for (int ls = 0; ls < options_.max_line_search_steps; ++ls) {
+        J_new = forward_pass(alpha);
+        ++report.forward_passes;
+        const double expected = -(alpha * dV1 + alpha * alpha * dV2);
+        if (std::isfinite(J_new) && J_new < J && (J - J_new) >= options_.armijo * expected) {
+          accepted = true;
+          break;
+        }
+        alpha *= options_.line_search_shrink;
+      }
+      if (!accepted) {
+        mu *= options_.regularization_factor;
+        if (mu > options_.regularization_max) {
+          report.status = SolveStatus::kStalled;
+          break;
+        }
+        continue;
+      }
+      std::swap(working_, candidate_);
+      need_linearize = true;
+      const double decrease = J - J_new;
+      J = J_new;
+      mu = std::max(options_.regularization_min, mu / options_.regularization_decrease);
+      if (decrease <= options_.cost_tolerance * (1.0 + std::abs(J))) {
+        report.status = SolveStatus::kConverged;
+        break;
+      }
+    }
+    report.cost = J;
+    report.regularization = mu;
+    regularization_ = mu;
+    return finish(report, true);
+  }
+
+  // The last good solution (valid once has_solution()).
+  const Trajectory<D>& solution() const { return solution_; }
+  bool has_solution() const { return has_solution_; }
+  // Feedback gains of the last backward pass (u = u_bar + k + K dx).
+  const AlignedVector<typename D::GainMatrix>& feedback_gains() const { return K_; }
+
+ private:
+  SolveReport finish(const SolveReport& report, bool good) {
+    if (good) {
+      for (int t = 0; t <= horizon(); ++t) solution_.x[t] = working_.x[t];
+      for (int t = 0; t < horizon(); ++t) solution_.u[t] = working_.u[t];
+      has_solution_ = true;
+    } else if (has_solution_) {
+      // Keep the last good solution; restart the next solve from it.
+      for (int t = 0; t < horizon(); ++t) working_.u[t] = solution_.u[t];
+    }
+    return report;
+  }
+
+  double rollout_cost(Trajectory<D>* traj) const {
+    double J = 0.0;
+    for (int t = 0; t < horizon(); ++t) {
+      J += ocp_->running_cost(t, traj->x[t], traj->u[t], nullptr);
+      ocp_->step(t, traj->x[t], traj->u[t], &traj->x[t + 1], nullptr);
+    }
+    return J + ocp_->terminal_cost(traj->x[horizon()], nullptr);
+  }
+
+  void linearize(const Trajectory<D>& traj) {
+    State scratch;
+    for (int t = 0; t < horizon(); ++t) {
+      ocp_->step(t, traj.x[t], traj.u[t], &scratch, &lin_[t]);
+      ocp_->running_cost(t, traj.x[t], traj.u[t], &cost_[t]);
+    }
+    ocp_->terminal_cost(traj.x[horizon()], &cost_[horizon()]);
+  }
+
+  bool backward_pass(double mu, double* dV1, double* dV2) {
+    using SM = typename D::StateMatrix;
+    using IM = typename D::InputMatrix;
+    using GM = typename D::GainMatrix;
+    using CM = typename D::ControlMatrix;
+    const Control& lo = ocp_->control_lower();
+    const Control& hi = ocp_->control_upper();
+    State Vx = cost_[horizon()].q;
+    SM Vxx = cost_[horizon()].Q;
+    *dV1 = 0.0;
+    *dV2 = 0.0;
+    SM VxxA, Qxx;
+    IM VxxB;
+    GM Qux, QuuK, KtQuu_tmp;
+    CM Quu, Quu_reg;
+    State Qx;
+    Control Qu;
+    for (int t = horizon() - 1; t >= 0; --t) {
+      const SM& A = lin_[t].A;
+      const IM& B = lin_[t].B;
+      const CostExpansion<D>& l = cost_[t];
+      // The dynamics are decoupled per player: multiply by the Jacobians' diagonal blocks.
+      blockdiag::mul_A<D>(Vxx, A, VxxA);
+      blockdiag::mul_B<D>(Vxx, B, VxxB);
+      blockdiag::mul_At<D>(A, Vx, Qx);
+      Qx += l.q;
+      blockdiag::mul_Bt<D>(B, Vx, Qu);
+      Qu += l.r;
+      blockdiag::mul_At<D>(A, VxxA, Qxx);
+      Qxx += l.Q;
+      blockdiag::mul_Bt<D>(B, VxxB, Quu);
+      Quu += l.R;
+      blockdiag::mul_Bt<D>(B, VxxA, Qux);
+      Quu_reg = Quu;
+      Quu_reg.diagonal().array() += mu;
+
+      const Control du_lo = lo - working_.u[t];
+      const Control du_hi = hi - working_.u[t];
+      const BoxQpResult<D::NU> qp = solve_box_qp<D::NU>(Quu_reg, Qu, du_lo, du_hi, k_[t]);
+      if (!qp.ok) return false;
+      k_[t] = qp.x;
+      // Feedback on the free coordinates only: K_f = -Quu_ff^-1 Qux_f, zero on clamped rows.
+      GM& K = K_[t];
+      {
+        CM inv_ff = CM::Zero();
+        int idx[D::NU];
+        int nf = 0;
+        for (int i = 0; i < D::NU; ++i) {
+          if (qp.free[i]) idx[nf++] = i;
+        }
+        if (nf == D::NU) {
+          Eigen::LLT<CM> llt(Quu_reg);
+          if (llt.info() != Eigen::Success) return false;
+          inv_ff = llt.solve(CM::Identity());
+        } else if (nf > 0) {
+          using DynMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, D::NU, D::NU>;
+          DynMat Hff(nf, nf);
+          for (int a = 0; a < nf; ++a) {
+            for (int b = 0; b < nf; ++b) Hff(a, b) = Quu_reg(idx[a], idx[b]);
+          }
+          Eigen::LLT<DynMat> llt(Hff);
+          if (llt.info() != Eigen::Success) return false;
+          const DynMat inv = llt.solve(DynMat::Identity(nf, nf));
+          for (int a = 0; a < nf; ++a) {
+            for (int b = 0; b < nf; ++b) inv_ff(idx[a], idx[b]) = inv(a, b);
+          }
+        }
+        K.noalias() = -inv_ff.lazyProduct(Qux);
+      }
+      const Control& k = k_[t];
+      const Control Quu_k = Quu * k;
+      *dV1 += k.dot(Qu);
+      *dV2 += 0.5 * k.dot(Quu_k);
+      // Value update with the unregularised Q (Tassa et al. 2012, eq. 11).
+      Vx = Qx;
+      Vx.noalias() += K.transpose() * (Quu_k + Qu);
+      Vx.noalias() += Qux.transpose() * k;
+      QuuK.noalias() = Quu.lazyProduct(K);
+      KtQuu_tmp = QuuK + Qux;  // K'Quu K + K'Qux = K'(Quu K + Qux)
+      Vxx = Qxx;
+      Vxx.noalias() += K.transpose().lazyProduct(KtQuu_tmp);
+      Vxx.noalias() += Qux.transpose().lazyProduct(K);
+      Vxx = 0.5 * (Vxx + Vxx.transpose()).eval();
+    }
+    return true;
+  }
+
+  double max_step() const {
+    double m = 0.0;
+    for (int t = 0; t < horizon(); ++t) m = std::max(m, k_[t].template lpNorm<Eigen::Infinity>());
+    return m;
+  }
+
+  double forward_pass(double alpha) {
+    const Control& lo = ocp_->control_lower();
+    const Control& hi = ocp_->control_upper();
+    candidate_.x[0] = working_.x[0];
+    double J = 0.0;
+    for (int t = 0; t < horizon(); ++t) {
+      Control u = working_.u[t] + alpha * k_[t];
+      u.noalias() += K_[t] * (candidate_.x[t] - working_.x[t]);
+      candidate_.u[t] = u.cwiseMax(lo).cwiseMin(hi);
+      J += ocp_->running_cost(t, candidate_.x[t], candidate_.u[t], nullptr);
+      ocp_->step(t, candidate_.x[t], candidate_.u[t], &candidate_.x[t + 1], nullptr);
+      if (!candidate_.x[t + 1].allFinite()) return std::numeric_limits<double>::infinity();
+    }
+    return J + ocp_->terminal_cost(candidate_.x[horizon()], nullptr);
+  }
+
+  const Ocp<D>* ocp_;
+  IlqrOptions options_;
+  Trajectory<D> working_, candidate_, solution_;
+  AlignedVector<Linearization<D>> lin_;
+  AlignedVector<CostExpansion<D>> cost_;
+  AlignedVector<typename D::GainMatrix> K_;
+  AlignedVector<Control> k_;
+  double regularization_ = 0.0;
+  bool has_solution_ = false;
+  bool has_start_ = false;
+};
+
+}  // namespace mpog

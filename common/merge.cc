@@ -1,0 +1,86 @@
+#include "common/merge.h"
+
+#include <algorithm>
+
+namespace mpog {
+
+CarState car_state_on_lane(const Lane& lane, double s_m, double n_m, double v_mps) {
+  const LanePoint p = lane.at(s_m);
+  CarState x = CarState::Zero();
+  x[car::kPx] = p.x_m - n_m * std::sin(p.heading_rad);
+  x[car::kPy] = p.y_m + n_m * std::cos(p.heading_rad);
+  x[car::kV] = v_mps;
+  x[car::kTheta] = p.heading_rad;
+  x[car::kZeta] = 0.0;
+  x[car::kS] = s_m;
+  x[car::kN] = n_m;
+  x[car::kXi] = 0.0;
+  return x;
+}
+
+void MergeInitializer::initialize(int z, const MergeState& x0,
+                                  AlignedVector<MergeControl>* u) const {
+  // Lane keeping: steer toward atan(L kappa) corrected by the lateral and heading errors.
+  constexpr double kLateralGain = 1.0;  // rad per m
+  constexpr double kHeadingGain = 1.0;  // rad per rad
+  constexpr double kSteerTimeConstant_s = 0.1;
+  const int T = static_cast<int>(u->size());
+  const int active = static_cast<int>(params_.init_fraction * T);
+  const int first = (z == kEgoFirst) ? kEgo : kOther;
+  MergeState x = x0;
+  MergeState x_next;
+  for (int t = 0; t < T; ++t) {
+    MergeControl& ut = (*u)[t];
+    for (int i = 0; i < 2; ++i) {
+      const int ox = MergeDims::state_offset(i), ou = MergeDims::control_offset(i);
+      const Bicycle& bike = game_->bicycle(i);
+      const CarCostParams& cost = game_->cost_params(i);
+      const double kappa = bike.lane().curvature(x[ox + car::kS], nullptr);
+      double zeta_ref = std::atan(bike.params().wheelbase_m * kappa) -
+                        kLateralGain * x[ox + car::kN] - kHeadingGain * x[ox + car::kXi];
+      zeta_ref = std::clamp(zeta_ref, -cost.max_steer_rad, cost.max_steer_rad);
+      const double dzeta = (zeta_ref - x[ox + car::kZeta]) / kSteerTimeConstant_s;
+      ut[ou + car::kDzeta] =
+          std::clamp(dzeta, -cost.soft_steer_rate_radps, cost.soft_steer_rate_radps);
+      const double sign = (i == first) ? 1.0 : -1.0;
+      ut[ou + car::kAccel] = t < active ? sign * params_.init_accel_mps2 : 0.0;
+    }
+    game_->step(t, x, ut, &x_next, nullptr);
+    x = x_next;
+  }
+}
+
+double merge_lead_m(const MergeScenario& scenario, const MergeState& x) {
+  const double ego = x[MergeDims::state_offset(kEgo) + car::kS] - scenario.merge_s_m;
+  const double other = x[MergeDims::state_offset(kOther) + car::kS] - scenario.merge_s_m;
+  return ego - other;
+}
+
+int MergeInitializer::classify(const Trajectory<MergeDims>& trajectory) const {
+  const double lead = merge_lead_m(*scenario_, trajectory.x.back());
+  if (lead > 0) return kEgoFirst;
+  if (lead < 0) return kOtherFirst;
+  return -1;
+}
+
+MergeProblem::MergeProblem(const MergeParams& params)
+    : params_(params),
+      scenario_(MergeScenario::make(params.geometry)),
+      game_(params.game, {&scenario_.lanes[0], &scenario_.lanes[1]}, params.costs),
+      initializer_(&scenario_, &game_, params) {
+  MPOG_THROW_UNLESS(params.init_fraction > 0 && params.init_fraction <= 1,
+                    "init_fraction must be in (0, 1], got " << params.init_fraction);
+  MPOG_THROW_UNLESS(std::isfinite(params.init_accel_mps2) && params.init_accel_mps2 >= 0,
+                    "init_accel_mps2 must be >= 0, got " << params.init_accel_mps2);
+}
+
+MergeState MergeProblem::symmetric_start(double distance_to_merge_m, double v_mps) const {
+  MergeState x;
+  for (int i = 0; i < 2; ++i) {
+    x.segment<car::kStateDim>(MergeDims::state_offset(i)) = car_state_on_lane(
+        scenario_.lanes[i], scenario_.merge_s_m - distance_to_merge_m, 0.0, v_mps);
+  }
+  return x;
+}
+
+}  // namespace mpog

@@ -1,0 +1,142 @@
+// The Z local Nash equilibria ("modes") of a potential game, solved concurrently on a persistent
+// thread pool. Mode z starts cold from its own initialisation (merge: ego first / other first) and
+// afterwards warm from its previous solution shifted forward. Around each converged nominal, the
+// MaxEnt LQ feedback game gives that mode's Gaussian policies and value functions.
+//
+// Each mode owns its solver and workspaces and no task reads another's, so the results are the
+// same whatever the thread count. A warm solve allocates nothing.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "common/check.h"
+#include "common/ilqr.h"
+#include "common/lq_game.h"
+#include "common/potential_game.h"
+#include "common/thread_pool.h"
+
+namespace mpog {
+
+// Problem-specific knowledge of the modes: how to start each one and how to tell them apart.
+template <class D>
+class ModeInitializer {
+ public:
+  virtual ~ModeInitializer() = default;
+  // Cold-start controls for mode z from x0 (already sized to the horizon).
+  virtual void initialize(int z, const typename D::State& x0,
+                          AlignedVector<typename D::Control>* u) const = 0;
+  // Which mode a solved trajectory belongs to, or -1 when it cannot tell.
+  virtual int classify(const Trajectory<D>& trajectory) const = 0;
+};
+
+struct ModeOptions {
+  int num_modes = 2;
+  double beta = 1.0;
+  IlqrOptions ilqr;
+  // A warm-started mode that lands in another mode's basin is re-solved once from its cold start.
+  bool recover_collapsed_modes = true;
+};
+
+template <class D>
+struct ModeResult {
+  SolveReport report;  // the iLQR solve of the potential
+  LqStatus lq_status = LqStatus::kInvalidInput;
+  bool warm = false;       // started from the previous solution
+  bool recovered = false;  // a collapsed warm start was re-solved cold
+  int label = -1;          // classify() of the nominal
+  bool valid = false;      // usable NE and a valid LQ game solution
+  LqGameSolution<D> lq;    // nominal, policies, value functions
+};
+
+template <class D>
+class MultiModeSolver {
+ public:
+  using State = typename D::State;
+
+  // Throws std::invalid_argument for null arguments, num_modes < 1, beta <= 0, bad iLQR options.
+  MultiModeSolver(const PotentialGame<D>* game, const ModeInitializer<D>* init,
+                  const ModeOptions& options, ThreadPool* pool)
+      : game_(game), init_(init), options_(options), pool_(pool), lq_(game, options.beta) {
+    MPOG_THROW_UNLESS(game != nullptr && init != nullptr && pool != nullptr,
+                      "the mode solver needs a game, an initializer and a thread pool");
+    MPOG_THROW_UNLESS(options.num_modes >= 1, "num_modes must be >= 1, got " << options.num_modes);
+    const int T = game->horizon();
+    for (int z = 0; z < options.num_modes; ++z) {
+      modes_.push_back(std::make_unique<Mode>(game, options.ilqr, T));
+    }
+  }
+
+  int num_modes() const { return static_cast<int>(modes_.size()); }
+  const ModeResult<D>& mode(int z) const { return modes_[z]->result; }
+  const PotentialGame<D>& game() const { return *game_; }
+  double beta() const { return options_.beta; }
+
+  // Forget the warm starts: the next solve starts every mode cold.
+  void reset() {
+    for (auto& m : modes_) m->has_previous = false;
+  }
+
+  // Solves every mode from x0. `shift_steps` is how many planner steps have passed since the last
+  // solve (the warm start shifts by that much). Never throws; allocation-free once warm.
+  void solve(const State& x0, int shift_steps, const Clock* clock = nullptr) {
+    pool_->parallel_for(num_modes(), [&](int z) { solve_mode(z, x0, shift_steps, clock); });
+  }
+
+  // Solves one mode on the calling thread (what each pool task runs).
+  void solve_mode(int z, const State& x0, int shift_steps, const Clock* clock) {
+    Mode& m = *modes_[z];
+    ModeResult<D>& r = m.result;
+    r.warm = m.has_previous && m.ilqr.has_solution();
+    r.recovered = false;
+    if (r.warm) {
+      m.ilqr.warm_start_from_solution(shift_steps);
+    } else {
+      cold_start(z, x0, &m);
+    }
+    r.report = m.ilqr.solve(x0, clock);
+    r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
+    if (options_.recover_collapsed_modes && r.warm &&
+        (!usable(r.report.status) || (r.label >= 0 && r.label != z))) {
+      cold_start(z, x0, &m);
+      r.report = m.ilqr.solve(x0, clock);
+      r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
+      r.recovered = true;
+    }
+    if (!usable(r.report.status)) {
+      r.valid = false;
+      r.lq_status = LqStatus::kInvalidInput;
+      m.has_previous = m.ilqr.has_solution();
+      return;
+    }
+    r.lq_status = lq_.solve(m.ilqr.solution(), &r.lq);
+    r.valid = r.lq_status == LqStatus::kOk;
+    m.has_previous = true;
+  }
+
+ private:
+  struct Mode {
+    Mode(const PotentialGame<D>* game, const IlqrOptions& o, int T)
+        : ilqr(&game->potential(), o), start(static_cast<size_t>(T)) {
+      result.lq = LqGameSolution<D>(T);
+    }
+    IlqrSolver<D> ilqr;
+    AlignedVector<typename D::Control> start;
+    ModeResult<D> result;
+    bool has_previous = false;
+  };
+
+  void cold_start(int z, const State& x0, Mode* m) {
+    init_->initialize(z, x0, &m->start);
+    m->ilqr.set_initial_controls(m->start);
+  }
+
+  const PotentialGame<D>* game_;
+  const ModeInitializer<D>* init_;
+  ModeOptions options_;
+  ThreadPool* pool_;
+  MaxEntLqGame<D> lq_;
+  std::vector<std::unique_ptr<Mode>> modes_;
+};
+
+}  // namespace mpog

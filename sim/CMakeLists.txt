@@ -1,0 +1,1 @@
+# The in-process tools: mpog-toy (and later mpog-sim, mpog-plant).
