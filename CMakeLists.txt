@@ -17,9 +17,14 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 option(MPOG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MPOG_BUILD_TESTS "Build the unit and integration tests" ON)
 option(MPOG_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
-# The solvers' small fixed-size matrix products vectorise far better with the host's full
-# instruction set (about 1.7x here). Turn off to build binaries for another CPU.
-option(MPOG_NATIVE_ARCH "Compile for the build machine's CPU (-march=native)" ON)
+# The solvers' small fixed-size matrix products vectorise far better with AVX2/FMA than with the
+# x86-64 baseline (about 1.7x here). x86-64-v3 (Haswell and later) rather than native: GCC 12's
+# AVX-512 intrinsics raise false -Wmaybe-uninitialized errors inside Eigen. Set empty for another CPU.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  set(MPOG_MARCH "x86-64-v3" CACHE STRING "Value of -march= for the whole build (empty: compiler default)")
+else()
+  set(MPOG_MARCH "" CACHE STRING "Value of -march= for the whole build (empty: compiler default)")
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(NLopt 2.7 REQUIRED)
@@ -30,8 +35,8 @@ find_package(Threads REQUIRED)
 add_library(mpog_warnings INTERFACE)
 target_compile_options(mpog_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Werror)
 
-if(MPOG_NATIVE_ARCH)
-  add_compile_options(-march=native)
+if(MPOG_MARCH)
+  add_compile_options(-march=${MPOG_MARCH})
 endif()
 
 if(MPOG_SANITIZE)

@@ -10,3 +10,4 @@ function(mpog_test name)
 endfunction()
 
 mpog_test(lane_test SOURCES unit/lane_test.cc DEPS mpog_geometry)
+mpog_test(nlopt_ocp_test SOURCES unit/nlopt_ocp_test.cc DEPS mpog_nlopt_ocp mpog_merge)

@@ -1,0 +1,38 @@
+// Small command-line helpers shared by the in-process tools: strict number parsing and usage
+// errors (exit code 2) that name the offending value.
+#pragma once
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+namespace mpog::cli {
+
+inline constexpr int kUsageError = 2;
+
+[[noreturn]] inline void usage_error(const char* program, const std::string& message) {
+  std::fprintf(stderr, "%s: %s\n(try --help)\n", program, message.c_str());
+  std::exit(kUsageError);
+}
+
+// Parses a finite double or exits with a usage error naming the flag and the text.
+inline double parse_double(const char* program, const std::string& flag, const char* text) {
+  if (text == nullptr) usage_error(program, flag + " needs a value");
+  char* end = nullptr;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || !std::isfinite(v)) {
+    usage_error(program, flag + ": not a finite number: '" + text + "'");
+  }
+  return v;
+}
+
+inline long parse_int(const char* program, const std::string& flag, const char* text) {
+  if (text == nullptr) usage_error(program, flag + " needs a value");
+  char* end = nullptr;
+  const long v = std::strtol(text, &end, 10);
+  if (end == text || *end != '\0') usage_error(program, flag + ": not an integer: '" + text + "'");
+  return v;
+}
+
+}  // namespace mpog::cli
