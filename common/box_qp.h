@@ -8,6 +8,13 @@
 #include <Eigen/Core>
 #include <cmath>
 
+// GCC 12 reports -Warray-bounds inside Eigen's vectorised kernels for the n = 1 instantiation
+// (dynamic-size scratch of maximum size 1 vs 4-wide packets on code paths that never run).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+
 namespace mpog {
 
 template <int n>
@@ -108,3 +115,7 @@ BoxQpResult<n> solve_box_qp(const Eigen::Matrix<double, n, n>& H,
 }
 
 }  // namespace mpog
+
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif

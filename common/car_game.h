@@ -193,6 +193,13 @@ class CarGame final : public PotentialGame<CarDims<kCars>> {
           std::isfinite(v) && v >= 0,
           "car " << car << ": cost weights and limits must be finite and >= 0, got " << v);
     }
+    const double signed_limits[] = {p.min_speed_mps, p.soft_accel_min_mps2, p.soft_accel_max_mps2,
+                                    p.accel_min_bound_mps2, p.accel_max_bound_mps2};
+    for (double v : signed_limits) {
+      MPOG_THROW_UNLESS(
+          std::isfinite(v),
+          "car " << car << ": speed and acceleration limits must be finite, got " << v);
+    }
     MPOG_THROW_UNLESS(p.w_steer_rate > 0 && p.w_accel > 0,
                       "car " << car << ": control effort weights must be > 0 (got w_steer_rate="
                              << p.w_steer_rate << ", w_accel=" << p.w_accel << ")");

@@ -81,8 +81,21 @@ class IlqrSolver {
                       "regularization must satisfy 0 < min <= init < max, got min="
                           << options.regularization_min << " init=" << options.regularization_init
                           << " max=" << options.regularization_max);
+    MPOG_THROW_UNLESS(std::isfinite(options.regularization_max),
+                      "regularization_max must be finite, got " << options.regularization_max);
     MPOG_THROW_UNLESS(options.regularization_factor > 1,
                       "regularization_factor must be > 1, got " << options.regularization_factor);
+    MPOG_THROW_UNLESS(
+        std::isfinite(options.regularization_decrease) && options.regularization_decrease > 1,
+        "regularization_decrease must be > 1, got " << options.regularization_decrease);
+    MPOG_THROW_UNLESS(std::isfinite(options.cost_tolerance) && options.cost_tolerance >= 0,
+                      "cost_tolerance must be >= 0, got " << options.cost_tolerance);
+    MPOG_THROW_UNLESS(std::isfinite(options.step_tolerance) && options.step_tolerance >= 0,
+                      "step_tolerance must be >= 0, got " << options.step_tolerance);
+    MPOG_THROW_UNLESS(options.max_line_search_steps >= 1,
+                      "max_line_search_steps must be >= 1, got " << options.max_line_search_steps);
+    MPOG_THROW_UNLESS(options.armijo >= 0 && options.armijo < 1,
+                      "armijo must be in [0, 1), got " << options.armijo);
     MPOG_THROW_UNLESS(options.line_search_shrink > 0 && options.line_search_shrink < 1,
                       "line_search_shrink must be in (0, 1), got " << options.line_search_shrink);
     MPOG_THROW_UNLESS(options.time_budget_ns >= 0,

@@ -38,8 +38,8 @@ const char* nlopt_result_name(int result) {
 std::string to_string(const NloptReport& report) {
   std::ostringstream out;
   out << nlopt_result_name(report.result) << " (" << report.result << ")"
-      << (report.ok ? " ok" : " not ok") << ", " << report.evaluations
-      << " evaluations, cost " << report.initial_cost << " -> " << report.cost;
+      << (report.ok ? " ok" : " not ok") << ", " << report.evaluations << " evaluations, cost "
+      << report.initial_cost << " -> " << report.cost;
   if (!report.message.empty()) out << ": " << report.message;
   return out.str();
 }

@@ -8,12 +8,11 @@
 // evaluation (cost_and_gradient) allocates nothing.
 #pragma once
 
-#include <nlopt.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <nlopt.hpp>
 #include <string>
 #include <vector>
 
@@ -23,12 +22,17 @@
 namespace mpog {
 
 struct NloptOptions {
-  // Gradient-based, supports bound constraints. LD_LBFGS reached iLQR's equilibria of the merge
-  // best and fastest of LD_LBFGS, LD_SLSQP, LD_MMA and LD_TNEWTON_PRECOND_RESTART (see the
-  // nlopt_ocp_test cross-check).
-  nlopt::algorithm algorithm = nlopt::LD_LBFGS;
+  // Gradient-based, supports bound constraints. Of LD_LBFGS, LD_SLSQP, LD_MMA and
+  // LD_TNEWTON_PRECOND_RESTART, the preconditioned truncated Newton reached iLQR's equilibria of
+  // the merge most accurately (to ~1e-8 in the controls of a fully converged iLQR) and fastest;
+  // L-BFGS stopped with the controls ~5e-6 off, and on one start early (FTOL_REACHED at a 7%
+  // higher cost); SLSQP is dense (O(n^3): ~100x slower at n = 240); MMA did not converge within
+  // 20000 evaluations.
+  nlopt::algorithm algorithm = nlopt::LD_TNEWTON_PRECOND_RESTART;
   double ftol_rel = 1e-12;
   double xtol_rel = 1e-10;
+  // NLopt's evaluation budget. Luksan's codes (L-BFGS, truncated Newton) check it once per
+  // iteration, so the last iteration may run a few evaluations past it.
   int max_evaluations = 20000;
   double max_time_s = 0.0;  // 0: none
 };
@@ -121,7 +125,8 @@ class NloptOcpSolver {
 
   // The objective at U (u_flat: T*NU values, time-major) from x0, and when grad_flat is non-null
   // its exact gradient by the adjoint pass:
-  //   lambda_T = dPhi/dx(x_T);  grad_u_t = l_u + B_t' lambda_{t+1};  lambda_t = l_x + A_t' lambda_{t+1}.
+  //   lambda_T = dPhi/dx(x_T),
+  //   grad_u_t = l_u + B_t' lambda_{t+1},  lambda_t = l_x + A_t' lambda_{t+1}.
   // Evaluates at U exactly as given (no clamping). Allocation-free.
   double cost_and_gradient(const State& x0, const double* u_flat, double* grad_flat) {
     const int T = horizon();
@@ -142,15 +147,16 @@ class NloptOcpSolver {
       ocp_->step(t, traj_.x[t], traj_.u[t], &traj_.x[t + 1], &lin_[t]);
     }
     J += ocp_->terminal_cost(traj_.x[T], &cost_[T]);
-    // General (not block-diagonal) products: the backend makes no structural assumption.
+    // General (not block-diagonal) products: the backend makes no structural assumption. Written as
+    // lambda' B and lambda' A: dot products with the (column-major) columns.
     State lambda = cost_[T].q;
     for (int t = T - 1; t >= 0; --t) {
       Eigen::Map<Control> g(grad_flat + flat_index(t, 0));
       g = cost_[t].r;
-      g.noalias() += lin_[t].B.transpose() * lambda;
+      g.noalias() += (lambda.transpose().lazyProduct(lin_[t].B)).transpose();
       const State next = lambda;
       lambda = cost_[t].q;
-      lambda.noalias() += lin_[t].A.transpose() * next;
+      lambda.noalias() += (next.transpose().lazyProduct(lin_[t].A)).transpose();
     }
     return J;
   }

@@ -8,6 +8,10 @@ packages=(
   libeigen3-dev libnlopt-dev libnlopt-cxx-dev libspdlog-dev libfmt-dev
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+  can-utils iproute2
+  clang libclang-rt-14-dev
+  qemu-system-x86 busybox-static kmod
 )
 
 missing=()
@@ -28,3 +32,7 @@ echo "install-deps: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# fastddsgen runs on Java; --no-install-recommends can leave it without a runtime.
+if ! command -v java >/dev/null 2>&1; then
+  $SUDO apt-get install -y -qq --no-install-recommends default-jre-headless
+fi
