@@ -18,6 +18,15 @@ CarState car_state_on_lane(const Lane& lane, double s_m, double n_m, double v_mp
   return x;
 }
 
+MergeInitializer::MergeInitializer(const MergeScenario* scenario, const MergeGame* game,
+                                   const MergeParams& params,
+                                   std::initializer_list<MergeModeKind> kinds)
+    : scenario_(scenario), game_(game), params_(params) {
+  MPOG_THROW_UNLESS(kinds.size() >= 1 && kinds.size() <= 2,
+                    "a merge initializer has 1 or 2 modes, got " << kinds.size());
+  for (MergeModeKind k : kinds) kinds_[num_kinds_++] = k;
+}
+
 void MergeInitializer::initialize(int z, const MergeState& x0,
                                   AlignedVector<MergeControl>* u) const {
   // Lane keeping: steer toward atan(L kappa) corrected by the lateral and heading errors.
@@ -26,7 +35,10 @@ void MergeInitializer::initialize(int z, const MergeState& x0,
   constexpr double kSteerTimeConstant_s = 0.1;
   const int T = static_cast<int>(u->size());
   const int active = static_cast<int>(params_.init_fraction * T);
-  const int first = (z == kEgoFirst) ? kEgo : kOther;
+  const MergeModeKind kind = kinds_[std::clamp(z, 0, num_kinds_ - 1)];
+  const int first = kind == MergeModeKind::kCar0First   ? kEgo
+                    : kind == MergeModeKind::kCar1First ? kOther
+                                                        : -1;
   MergeState x = x0;
   MergeState x_next;
   for (int t = 0; t < T; ++t) {
@@ -42,7 +54,7 @@ void MergeInitializer::initialize(int z, const MergeState& x0,
       const double dzeta = (zeta_ref - x[ox + car::kZeta]) / kSteerTimeConstant_s;
       ut[ou + car::kDzeta] =
           std::clamp(dzeta, -cost.soft_steer_rate_radps, cost.soft_steer_rate_radps);
-      const double sign = (i == first) ? 1.0 : -1.0;
+      const double sign = first < 0 ? 0.0 : (i == first) ? 1.0 : -1.0;
       ut[ou + car::kAccel] = t < active ? sign * params_.init_accel_mps2 : 0.0;
     }
     game_->step(t, x, ut, &x_next, nullptr);
@@ -56,11 +68,21 @@ double merge_lead_m(const MergeScenario& scenario, const MergeState& x) {
   return ego - other;
 }
 
+MergeModeKind merge_order(const MergeScenario& scenario, const MergeState& x_end) {
+  return merge_lead_m(scenario, x_end) >= 0 ? MergeModeKind::kCar0First : MergeModeKind::kCar1First;
+}
+
 int MergeInitializer::classify(const Trajectory<MergeDims>& trajectory) const {
-  const double lead = merge_lead_m(*scenario_, trajectory.x.back());
-  if (lead > 0) return kEgoFirst;
-  if (lead < 0) return kOtherFirst;
+  const MergeModeKind order = merge_order(*scenario_, trajectory.x.back());
+  for (int z = 0; z < num_kinds_; ++z) {
+    if (kinds_[z] == order) return z;
+  }
   return -1;
+}
+
+bool MergeInitializer::matches(int z, const Trajectory<MergeDims>& trajectory) const {
+  const MergeModeKind kind = kinds_[std::clamp(z, 0, num_kinds_ - 1)];
+  return kind == MergeModeKind::kNeutral || merge_order(*scenario_, trajectory.x.back()) == kind;
 }
 
 MergeProblem::MergeProblem(const MergeParams& params)

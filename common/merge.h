@@ -36,19 +36,39 @@ struct MergeParams {
 // Initial state of one car on its lane at (s, n) with speed v, aligned with the lane.
 CarState car_state_on_lane(const Lane& lane, double s_m, double n_m, double v_mps);
 
+// How a mode is initialised: car 0 (the ego of the problem) first, car 1 first, or neutral (both
+// hold their speed: the single-NE methods' start, which lands in whichever basin is nearer).
+enum class MergeModeKind { kCar0First, kCar1First, kNeutral };
+
 class MergeInitializer final : public ModeInitializer<MergeDims> {
  public:
+  // Mode 0 = car 0 first (kEgoFirst), mode 1 = car 1 first (kOtherFirst).
   MergeInitializer(const MergeScenario* scenario, const MergeGame* game, const MergeParams& params)
-      : scenario_(scenario), game_(game), params_(params) {}
+      : MergeInitializer(scenario, game, params,
+                         {MergeModeKind::kCar0First, MergeModeKind::kCar1First}) {}
+  // Mode z initialised as kinds[z] (1 or 2 modes).
+  MergeInitializer(const MergeScenario* scenario, const MergeGame* game, const MergeParams& params,
+                   std::initializer_list<MergeModeKind> kinds);
+
   void initialize(int z, const MergeState& x0, AlignedVector<MergeControl>* u) const override;
-  // kEgoFirst when the ego is further past its merge point than the other at the horizon's end.
+  // The index of the mode whose kind matches the trajectory's merge order (who is further past
+  // the merge point at the horizon's end), or -1 if none does (neutral modes never collapse).
   int classify(const Trajectory<MergeDims>& trajectory) const override;
+  // A neutral mode matches any order; a biased one only its own.
+  bool matches(int z, const Trajectory<MergeDims>& trajectory) const override;
+  MergeModeKind kind(int z) const { return kinds_[z]; }
+  int num_kinds() const { return num_kinds_; }
 
  private:
   const MergeScenario* scenario_;
   const MergeGame* game_;
   MergeParams params_;
+  std::array<MergeModeKind, 2> kinds_{};
+  int num_kinds_ = 0;
 };
+
+// The merge order of a trajectory's end state: kCar0First or kCar1First, as a mode kind.
+MergeModeKind merge_order(const MergeScenario& scenario, const MergeState& x_end);
 
 // Merge order of a trajectory: +1 ego ahead, -1 other ahead (by progress past the merge point).
 double merge_lead_m(const MergeScenario& scenario, const MergeState& x);

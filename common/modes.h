@@ -26,8 +26,14 @@ class ModeInitializer {
   // Cold-start controls for mode z from x0 (already sized to the horizon).
   virtual void initialize(int z, const typename D::State& x0,
                           AlignedVector<typename D::Control>* u) const = 0;
-  // Which mode a solved trajectory belongs to, or -1 when it cannot tell.
+  // Which mode a solved trajectory belongs to, or -1 when it belongs to none / cannot tell.
   virtual int classify(const Trajectory<D>& trajectory) const = 0;
+  // Whether a solution started as mode z is still in mode z's basin (else it collapsed into
+  // another equilibrium and is re-solved cold once).
+  virtual bool matches(int z, const Trajectory<D>& trajectory) const {
+    const int label = classify(trajectory);
+    return label < 0 || label == z;
+  }
 };
 
 struct ModeOptions {
@@ -36,6 +42,10 @@ struct ModeOptions {
   IlqrOptions ilqr;
   // A warm-started mode that lands in another mode's basin is re-solved once from its cold start.
   bool recover_collapsed_modes = true;
+  // When that cold start lands there too, the mode does not exist from this state (e.g. one car
+  // is already clearly ahead): it is reported invalid, and the next `recovery_cooldown` solves
+  // skip the cold retry (their warm solve is still checked).
+  int recovery_cooldown = 5;
 };
 
 template <class D>
@@ -44,6 +54,7 @@ struct ModeResult {
   LqStatus lq_status = LqStatus::kInvalidInput;
   bool warm = false;       // started from the previous solution
   bool recovered = false;  // a collapsed warm start was re-solved cold
+  bool distinct = true;    // in its own basin (not a duplicate of another mode)
   int label = -1;          // classify() of the nominal
   bool valid = false;      // usable NE and a valid LQ game solution
   LqGameSolution<D> lq;    // nominal, policies, value functions
@@ -61,6 +72,8 @@ class MultiModeSolver {
     MPOG_THROW_UNLESS(game != nullptr && init != nullptr && pool != nullptr,
                       "the mode solver needs a game, an initializer and a thread pool");
     MPOG_THROW_UNLESS(options.num_modes >= 1, "num_modes must be >= 1, got " << options.num_modes);
+    MPOG_THROW_UNLESS(options.recovery_cooldown >= 0,
+                      "recovery_cooldown must be >= 0, got " << options.recovery_cooldown);
     const int T = game->horizon();
     for (int z = 0; z < options.num_modes; ++z) {
       modes_.push_back(std::make_unique<Mode>(game, options.ilqr, T));
@@ -96,13 +109,18 @@ class MultiModeSolver {
     }
     r.report = m.ilqr.solve(x0, clock);
     r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
-    if (options_.recover_collapsed_modes && r.warm &&
-        (!usable(r.report.status) || (r.label >= 0 && r.label != z))) {
+    const bool collapsed =
+        r.warm && (!usable(r.report.status) || !init_->matches(z, m.ilqr.solution()));
+    if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0) {
       cold_start(z, x0, &m);
       r.report = m.ilqr.solve(x0, clock);
       r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
       r.recovered = true;
+    } else if (m.cooldown > 0) {
+      --m.cooldown;
     }
+    r.distinct = usable(r.report.status) && init_->matches(z, m.ilqr.solution());
+    if (r.recovered && !r.distinct) m.cooldown = options_.recovery_cooldown;
     if (!usable(r.report.status)) {
       r.valid = false;
       r.lq_status = LqStatus::kInvalidInput;
@@ -110,7 +128,7 @@ class MultiModeSolver {
       return;
     }
     r.lq_status = lq_.solve(m.ilqr.solution(), &r.lq);
-    r.valid = r.lq_status == LqStatus::kOk;
+    r.valid = r.lq_status == LqStatus::kOk && r.distinct;
     m.has_previous = true;
   }
 
@@ -124,6 +142,7 @@ class MultiModeSolver {
     AlignedVector<typename D::Control> start;
     ModeResult<D> result;
     bool has_previous = false;
+    int cooldown = 0;
   };
 
   void cold_start(int z, const State& x0, Mode* m) {

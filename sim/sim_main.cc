@@ -8,11 +8,13 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <string>
 
 #include "common/merge.h"
 #include "common/qmdp.h"
 #include "sim/cli.h"
+#include "sim/merge_sim.h"
 
 namespace mpog {
 namespace {
@@ -22,6 +24,23 @@ constexpr const char* kProgram = "mpog-sim";
 void print_help() {
   std::printf(
       "usage: mpog-sim modes [--distance M] [--speed V] [--beta B] [--threads N] [--json]\n"
+      "       mpog-sim merge --ego S --other S [--perturb none|sine|noise] [--latency-ms L]\n"
+      "                      [--seed N] [--inference maxent|naive] [--symmetric] [--json]\n"
+      "                      [--csv FILE] [--plot DIR]\n"
+      "       mpog-sim matrix --trials N --seed S [--json]\n"
+      "  S is one of: mpogames, ml, noinf, yield, noyield\n"
+      "\n"
+      "merge    one closed-loop merge: each car runs its own strategy, NE solves (10 Hz) and\n"
+      "         belief; the policy runs at 50 Hz, the true dynamics at 200 Hz.\n"
+      "  --perturb      perturb the other car's acceleration: a 1 Hz, 1 m/s^2 sine, or Gaussian\n"
+      "                 noise of 1 m/s^2 std per policy tick\n"
+      "  --latency-ms L observation and actuation latency, each L ms\n"
+      "  --seed N       randomises the start around the symmetric one (default 1)\n"
+      "  --symmetric    start exactly symmetric (no randomisation)\n"
+      "  --csv FILE     the per-tick trace; --plot DIR writes trajectories, beliefs and\n"
+      "                 accelerations as PNG (gnuplot) with the CSV\n"
+      "matrix   every ego x other pair of yield, noyield, ml, mpogames for N randomised trials:\n"
+      "         the success rates laid out like the paper's Table I\n"
       "\n"
       "modes    solve the merge's two local Nash equilibria (mode 0: ego first, mode 1: other\n"
       "         first) from the symmetric start, with the MaxEnt LQ game around each.\n"
@@ -121,6 +140,243 @@ int run_modes(const ModesOptions& o) {
   return all_valid ? 0 : 1;
 }
 
+Strategy parse_strategy_or_exit(const std::string& flag, const char* text) {
+  if (text == nullptr) cli::usage_error(kProgram, flag + " needs a strategy");
+  const std::optional<Strategy> s = parse_strategy(text);
+  if (!s) {
+    cli::usage_error(kProgram,
+                     flag + ": unknown strategy '" + text + "' (one of " + strategy_names() + ")");
+  }
+  return *s;
+}
+
+void print_merge_json(const SimResult& r) {
+  const char* order = r.merge_order > 0   ? "\"ego_first\""
+                      : r.merge_order < 0 ? "\"other_first\""
+                                          : "null";
+  std::printf(
+      "{\"success\":%s,\"collision\":%s,\"freeze\":%s,\"min_dist_m\":%.4f,"
+      "\"merge_order\":%s,\"time_to_merge_s\":%s,\"ego_accel_tv\":%.4f,"
+      "\"other_accel_tv\":%.4f,\"ego_peak_jerk_mps3\":%.3f,\"other_peak_jerk_mps3\":%.3f,"
+      "\"belief_final\":[%.6f,%.6f],\"ne_solves\":%lld,\"ne_solve_ms_mean\":%.3f,"
+              "\"ne_iterations\":%lld,\"ne_recoveries\":%lld}\n",
+      r.success ? "true" : "false", r.collision ? "true" : "false", r.freeze ? "true" : "false",
+      r.min_dist_m, order,
+      r.time_to_merge_s < 0 ? "null" : std::to_string(r.time_to_merge_s).c_str(), r.accel_tv[0],
+      r.accel_tv[1], r.peak_jerk_mps3[0], r.peak_jerk_mps3[1],
+      std::isfinite(r.belief_final[0]) ? r.belief_final[0] : -1.0,
+      std::isfinite(r.belief_final[1]) ? r.belief_final[1] : -1.0,
+      static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean,
+              static_cast<long long>(r.ne_iterations), static_cast<long long>(r.ne_recoveries));
+}
+
+bool write_plots(const SimResult& r, const std::string& dir, const std::string& csv) {
+  const std::string script = dir + "/plot.gp";
+  std::FILE* f = std::fopen(script.c_str(), "w");
+  if (f == nullptr) return false;
+  std::fprintf(f,
+               "set datafile separator ','\nset terminal pngcairo size 1000,700\nset key outside\n"
+               "set output '%s/trajectories.png'\nset size ratio -1\nset title 'Trajectories "
+               "(gold: ego, car 0; red: other, car 1)'\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
+               "plot '%s' every ::1 using 2:3 with lines lw 2 lc rgb '#a29120' title 'ego', \\\n"
+               "     '' every 25::1 using 2:3:(0.25) with circles lc rgb '#a29120' notitle, \\\n"
+               "     '' every ::1 using 8:9 with lines lw 2 lc rgb '#f5494e' title 'other', \\\n"
+               "     '' every 25::1 using 8:9:(0.25) with circles lc rgb '#f5494e' notitle\n"
+               "set size noratio\nset output '%s/belief.png'\nset title 'Inferred probability "
+               "that the ego goes first'\nset xlabel 't [s]'\nset ylabel 'P(ego first)'\n"
+               "set yrange [-0.05:1.05]\nplot '%s' every ::1 using 1:18 with lines lw 2 title "
+               "'ego''s belief', '' every ::1 using 1:19 with lines lw 2 title 'other''s belief'\n"
+               "set autoscale y\nset output '%s/accelerations.png'\nset title 'Applied "
+               "accelerations'\nset ylabel 'a [m/s^2]'\nplot '%s' every ::1 using 1:14 with lines "
+               "lw 2 lc rgb '#a29120' title 'ego', '' every ::1 using 1:15 with lines lw 2 lc rgb "
+               "'#f5494e' title 'other'\n",
+               dir.c_str(), csv.c_str(), dir.c_str(), csv.c_str(), dir.c_str(), csv.c_str());
+  std::fclose(f);
+  (void)r;
+  const std::string cmd = "gnuplot '" + script + "'";
+  return std::system(cmd.c_str()) == 0;
+}
+
+int main_merge(int argc, char** argv) {
+  SimOptions o;
+  bool have_ego = false, have_other = false, json = false;
+  std::string csv, plot_dir;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
+    if (a == "--ego") {
+      o.strategy[0] = parse_strategy_or_exit(a, next);
+      have_ego = true;
+      ++i;
+    } else if (a == "--other") {
+      o.strategy[1] = parse_strategy_or_exit(a, next);
+      have_other = true;
+      ++i;
+    } else if (a == "--perturb") {
+      const std::string v = next != nullptr ? next : "";
+      ++i;
+      if (v == "none")
+        o.perturb = Perturbation::kNone;
+      else if (v == "sine")
+        o.perturb = Perturbation::kSine;
+      else if (v == "noise")
+        o.perturb = Perturbation::kNoise;
+      else
+        cli::usage_error(kProgram, "--perturb: unknown value '" + v + "' (none, sine, noise)");
+    } else if (a == "--latency-ms") {
+      const double l = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (l < 0) cli::usage_error(kProgram, "--latency-ms must be >= 0, got " + std::string(next));
+      o.observation_latency_s = o.actuation_latency_s = l * 1e-3;
+    } else if (a == "--seed") {
+      const long s = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (s < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+      o.seed = static_cast<uint64_t>(s);
+    } else if (a == "--inference") {
+      const std::string v = next != nullptr ? next : "";
+      ++i;
+      if (v == "maxent")
+        o.inference = Inference::kMaxEnt;
+      else if (v == "naive")
+        o.inference = Inference::kNaive;
+      else
+        cli::usage_error(kProgram, "--inference: unknown value '" + v + "' (maxent, naive)");
+    } else if (a == "--symmetric") {
+      o.randomize = false;
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--csv") {
+      if (next == nullptr) cli::usage_error(kProgram, "--csv needs a file");
+      csv = next;
+      ++i;
+    } else if (a == "--plot") {
+      if (next == nullptr) cli::usage_error(kProgram, "--plot needs a directory");
+      plot_dir = next;
+      ++i;
+    } else if (a == "--help" || a == "-h") {
+      print_help();
+      return 0;
+    } else {
+      cli::usage_error(kProgram, "unknown option for 'merge': '" + a + "'");
+    }
+  }
+  if (!have_ego || !have_other) cli::usage_error(kProgram, "merge needs --ego S and --other S");
+  const SimResult r = run_merge(o);
+  if (!plot_dir.empty() && csv.empty()) csv = plot_dir + "/merge.csv";
+  if (!csv.empty()) {
+    std::string error;
+    if (!write_trace_csv(r, csv, &error)) {
+      std::fprintf(stderr, "mpog-sim: %s\n", error.c_str());
+      return 1;
+    }
+  }
+  if (!plot_dir.empty() && !write_plots(r, plot_dir, csv)) {
+    std::fprintf(stderr, "mpog-sim: gnuplot failed writing plots to %s\n", plot_dir.c_str());
+    return 1;
+  }
+  if (json) {
+    print_merge_json(r);
+  } else {
+    std::printf(
+        "ego %s vs other %s: %s  (collision %s, freeze %s, min distance %.3f m, order %s,"
+        " merged at %.2f s)\n  acceleration total variation: ego %.3f, other %.3f m/s^2;"
+        " peak jerk ego %.1f, other %.1f m/s^3\n  ego's final belief (ego first, other "
+        "first): %.3f %.3f; %lld NE solves, %.3f ms mean\n",
+        to_string(o.strategy[0]), to_string(o.strategy[1]), r.success ? "SUCCESS" : "FAILURE",
+        r.collision ? "yes" : "no", r.freeze ? "yes" : "no", r.min_dist_m,
+        r.merge_order > 0   ? "ego first"
+        : r.merge_order < 0 ? "other first"
+                            : "none",
+        r.time_to_merge_s, r.accel_tv[0], r.accel_tv[1], r.peak_jerk_mps3[0], r.peak_jerk_mps3[1],
+        r.belief_final[0], r.belief_final[1], static_cast<long long>(r.ne_solves),
+        r.ne_solve_ms_mean);
+  }
+  return 0;
+}
+
+int main_matrix(int argc, char** argv) {
+  long trials = -1;
+  long seed = 1;
+  bool json = false;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
+    if (a == "--trials") {
+      trials = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (trials < 1) cli::usage_error(kProgram, "--trials must be >= 1, got " + std::string(next));
+    } else if (a == "--seed") {
+      seed = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--help" || a == "-h") {
+      print_help();
+      return 0;
+    } else {
+      cli::usage_error(kProgram, "unknown option for 'matrix': '" + a + "'");
+    }
+  }
+  if (trials < 1) cli::usage_error(kProgram, "matrix needs --trials N (N >= 1)");
+  const Strategy strategies[4] = {Strategy::kYield, Strategy::kNoYield, Strategy::kMl,
+                                  Strategy::kMpogames};
+  double success[4][4] = {}, collision[4][4] = {}, freeze[4][4] = {};
+  for (int e = 0; e < 4; ++e) {
+    for (int k = 0; k < 4; ++k) {
+      for (long n = 0; n < trials; ++n) {
+        SimOptions o;
+        o.strategy[0] = strategies[e];
+        o.strategy[1] = strategies[k];
+        o.seed = static_cast<uint64_t>(seed) * 1000003ULL + static_cast<uint64_t>(n);
+        o.record = false;
+        const SimResult r = run_merge(o);
+        success[e][k] += r.success ? 1.0 / trials : 0.0;
+        collision[e][k] += r.collision ? 1.0 / trials : 0.0;
+        freeze[e][k] += r.freeze ? 1.0 / trials : 0.0;
+      }
+    }
+  }
+  if (json) {
+    auto grid = [](const double m[4][4]) {
+      std::string s = "[";
+      for (int e = 0; e < 4; ++e) {
+        s += e ? ",[" : "[";
+        for (int k = 0; k < 4; ++k) {
+          char buf[32];
+          std::snprintf(buf, sizeof buf, "%s%.4g", k ? "," : "", m[e][k]);
+          s += buf;
+        }
+        s += "]";
+      }
+      return s + "]";
+    };
+    std::printf(
+        "{\"strategies\":[\"yield\",\"noyield\",\"ml\",\"mpogames\"],\"trials\":%ld,"
+        "\"success\":%s,\"collision\":%s,\"freeze\":%s}\n",
+        trials, grid(success).c_str(), grid(collision).c_str(), grid(freeze).c_str());
+  } else {
+    std::printf("merge success rate over %ld randomised trials (rows: ego, columns: other)\n\n",
+                trials);
+    std::printf("%-10s", "ego\\other");
+    for (const Strategy s : strategies) std::printf(" %9s", to_string(s));
+    std::printf("\n");
+    for (int e = 0; e < 4; ++e) {
+      std::printf("%-10s", to_string(strategies[e]));
+      for (int k = 0; k < 4; ++k) std::printf(" %9.2f", success[e][k]);
+      std::printf("\n");
+    }
+    std::printf("\ncollision / freeze rates:\n");
+    for (int e = 0; e < 4; ++e) {
+      std::printf("%-10s", to_string(strategies[e]));
+      for (int k = 0; k < 4; ++k) std::printf("  %.2f/%.2f", collision[e][k], freeze[e][k]);
+      std::printf("\n");
+    }
+  }
+  return 0;
+}
+
 int main_modes(int argc, char** argv) {
   ModesOptions o;
   for (int i = 2; i < argc; ++i) {
@@ -169,6 +425,8 @@ int main(int argc, char** argv) {
   const std::string command = argv[1];
   try {
     if (command == "modes") return mpog::main_modes(argc, argv);
+    if (command == "merge") return mpog::main_merge(argc, argv);
+    if (command == "matrix") return mpog::main_matrix(argc, argv);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mpog-sim: %s\n", e.what());
     return 1;

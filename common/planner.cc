@@ -1,0 +1,206 @@
+#include "common/planner.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/check.h"
+
+namespace mpog {
+
+const char* to_string(Strategy s) {
+  switch (s) {
+    case Strategy::kMpogames:
+      return "mpogames";
+    case Strategy::kMl:
+      return "ml";
+    case Strategy::kNoInf:
+      return "noinf";
+    case Strategy::kYield:
+      return "yield";
+    case Strategy::kNoYield:
+      return "noyield";
+  }
+  return "unknown";
+}
+
+std::optional<Strategy> parse_strategy(const std::string& name) {
+  for (Strategy s : {Strategy::kMpogames, Strategy::kMl, Strategy::kNoInf, Strategy::kYield,
+                     Strategy::kNoYield}) {
+    if (name == to_string(s)) return s;
+  }
+  return std::nullopt;
+}
+
+const char* strategy_names() {
+  return "mpogames, ml, noinf, yield, noyield";
+}
+
+int strategy_num_modes(Strategy s) {
+  return (s == Strategy::kMpogames || s == Strategy::kMl) ? 2 : 1;
+}
+
+MergeModeKind strategy_mode_kind(Strategy s, int car, int z) {
+  const MergeModeKind mine = car == kEgo ? MergeModeKind::kCar0First : MergeModeKind::kCar1First;
+  const MergeModeKind theirs = car == kEgo ? MergeModeKind::kCar1First : MergeModeKind::kCar0First;
+  switch (s) {
+    case Strategy::kMpogames:
+    case Strategy::kMl:
+      return z == 0 ? MergeModeKind::kCar0First : MergeModeKind::kCar1First;
+    case Strategy::kNoInf:
+      return MergeModeKind::kNeutral;
+    case Strategy::kYield:
+      return theirs;
+    case Strategy::kNoYield:
+      return mine;
+  }
+  return MergeModeKind::kNeutral;
+}
+
+MergePlanner::MergePlanner(const MergeProblem* problem, const PlannerParams& params)
+    : problem_(problem), params_(params) {
+  MPOG_THROW_UNLESS(problem != nullptr, "the planner needs a merge problem");
+  MPOG_THROW_UNLESS(params.car == kEgo || params.car == kOther,
+                    "planner car must be 0 or 1, got " << params.car);
+  MPOG_THROW_UNLESS(std::isfinite(params.naive_sigma_m) && params.naive_sigma_m > 0,
+                    "naive_sigma_m must be > 0, got " << params.naive_sigma_m);
+  MPOG_THROW_UNLESS(std::isfinite(params.stale_after_s) && params.stale_after_s > 0,
+                    "stale_after_s must be > 0, got " << params.stale_after_s);
+  belief_.reset_uniform(strategy_num_modes(params.strategy));
+}
+
+CarControl MergePlanner::estimate_controls(const MergeState& x_prev, const MergeState& x, int car,
+                                           double dt_s) {
+  const int o = MergeDims::state_offset(car);
+  CarControl u;
+  u[car::kDzeta] = (x[o + car::kZeta] - x_prev[o + car::kZeta]) / dt_s;
+  u[car::kAccel] = (x[o + car::kV] - x_prev[o + car::kV]) / dt_s;
+  return u;
+}
+
+int MergePlanner::time_index(int64_t t_ns) const {
+  const double dt_ns = problem_->game().params().bicycle.dt_s * 1e9;
+  const double elapsed = static_cast<double>(t_ns - modes_.base_ns);
+  return static_cast<int>(std::floor(elapsed / dt_ns + 1e-9));
+}
+
+void MergePlanner::set_modes(const ModeSet& modes) {
+  modes_ = modes;
+  if (prior_set_ || modes.num_modes < 2) return;
+  double sums[ModeSet::kMaxModes] = {0.0, 0.0};
+  for (int z = 0; z < modes.num_modes; ++z) {
+    if (!modes.valid[z]) return;  // wait for a complete set for the prior
+    sums[z] = value_sum(*modes.modes[z], 0, modes.modes[z]->nominal.x[0]);
+  }
+  double prior[ModeSet::kMaxModes];
+  prior_from_values(sums, modes.num_modes, modes.modes[0]->beta, prior);
+  belief_.reset(prior, modes.num_modes);
+  prior_set_ = true;
+}
+
+void MergePlanner::observe(int64_t t_ns, const MergeState& x_in) {
+  if (!x_in.allFinite()) {
+    ++counters_.invalid_observations;
+    return;
+  }
+  MergeState x = x_in;
+  for (int i = 0; i < 2; ++i) {
+    const int o = MergeDims::state_offset(i);
+    CarState xi = x.segment<car::kStateDim>(o);
+    problem_->game().bicycle(i).project_onto_lane(&xi, has_obs_ ? obs_[o + car::kS] : NAN);
+    x.segment<car::kStateDim>(o) = xi;
+  }
+  if (has_obs_ && t_ns > obs_ns_) update_belief(obs_, obs_ns_, x, t_ns);
+  obs_ = x;
+  obs_ns_ = t_ns;
+  has_obs_ = true;
+}
+
+void MergePlanner::update_belief(const MergeState& x_prev, int64_t t_prev_ns, const MergeState& x,
+                                 int64_t t_ns) {
+  const int other = 1 - params_.car;
+  const double dt_s = static_cast<double>(t_ns - t_prev_ns) * 1e-9;
+  u_other_hat_ = estimate_controls(x_prev, x, other, dt_s);
+  if (modes_.num_modes < 2) return;  // nothing to infer
+  const int tau = time_index(t_prev_ns);
+  const int T = problem_->game().horizon();
+  if (tau < 0 || tau >= T) return;  // no policy for that time: stale or future modes
+  double ll[ModeSet::kMaxModes];
+  const int oo = MergeDims::state_offset(other);
+  for (int z = 0; z < modes_.num_modes; ++z) {
+    if (!modes_.valid[z]) {
+      ll[z] = NAN;
+      continue;
+    }
+    const LqGameSolution<MergeDims>& m = *modes_.modes[z];
+    if (params_.inference == Inference::kMaxEnt) {
+      ll[z] = policy_log_likelihood(m, other, tau, x_prev, u_other_hat_);
+    } else {
+      // Predicted position of the other car at t from the mode's nominal, linearly interpolated.
+      const double dt_ns = problem_->game().params().bicycle.dt_s * 1e9;
+      const double f = static_cast<double>(t_ns - modes_.base_ns) / dt_ns;
+      const int k = std::clamp(static_cast<int>(std::floor(f)), 0, T - 1);
+      const double w = std::clamp(f - k, 0.0, 1.0);
+      const MergeState pred = (1.0 - w) * m.nominal.x[k] + w * m.nominal.x[k + 1];
+      const double ex = x[oo + car::kPx] - pred[oo + car::kPx];
+      const double ey = x[oo + car::kPy] - pred[oo + car::kPy];
+      const double s2 = params_.naive_sigma_m * params_.naive_sigma_m;
+      ll[z] = -0.5 * (ex * ex + ey * ey) / s2 - std::log(2.0 * M_PI * s2);
+    }
+  }
+  ++counters_.belief_updates;
+  if (!belief_.update(ll)) ++counters_.degenerate_updates;
+}
+
+PlannerStep MergePlanner::act(int64_t t_ns) {
+  PlannerStep out;
+  ++counters_.steps;
+  for (int z = 0; z < belief_.num_modes(); ++z) out.belief[z] = belief_.probability(z);
+  if (!has_obs_ || modes_.num_modes == 0) {
+    ++counters_.failed_policies;
+    return out;
+  }
+  const int T = problem_->game().horizon();
+  int tau = time_index(t_ns);
+  out.stale = static_cast<double>(t_ns - modes_.base_ns) * 1e-9 > params_.stale_after_s;
+  tau = std::clamp(tau, 0, T - 1);
+  out.tau = tau;
+
+  // Weights over the modes by strategy; invalid modes get none.
+  double w[ModeSet::kMaxModes] = {0.0, 0.0};
+  int taus[ModeSet::kMaxModes] = {tau, tau};
+  const int Z = modes_.num_modes;
+  int best = -1;
+  for (int z = 0; z < Z; ++z) {
+    if (!modes_.valid[z]) continue;
+    const double p = Z == 1 ? 1.0 : belief_.probability(z);
+    if (best < 0 || p > w[best]) best = z;
+    w[z] = p;
+  }
+  if (best < 0) {
+    ++counters_.failed_policies;
+    return out;
+  }
+  if (params_.strategy != Strategy::kMpogames) {
+    for (int z = 0; z < Z; ++z) w[z] = (z == best) ? 1.0 : 0.0;
+  }
+  double total = 0.0;
+  for (int z = 0; z < Z; ++z) total += w[z];
+  for (int z = 0; z < Z; ++z) w[z] /= total;
+  const EgoPolicy<MergeDims> policy = qmdp_policy<MergeDims>(modes_.modes.data(), w, taus, Z, obs_,
+                                                             params_.car, modes_.modes[best]->beta);
+  if (!policy.ok) {
+    ++counters_.failed_policies;
+    return out;
+  }
+  const int oc = MergeDims::control_offset(params_.car);
+  const MergeControl& lo = problem_->game().control_lower();
+  const MergeControl& hi = problem_->game().control_upper();
+  for (int k = 0; k < car::kControlDim; ++k) {
+    out.control[k] = std::clamp(policy.mean[k], lo[oc + k], hi[oc + k]);
+  }
+  out.mode_used = best;
+  out.ok = true;
+  return out;
+}
+
+}  // namespace mpog

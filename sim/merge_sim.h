@@ -1,0 +1,82 @@
+// The closed-loop merge of the paper's Section V, in one process: each car runs its own strategy,
+// its own NE solves and its own belief (each is the ego of its own game). The true dynamics
+// integrate at a finer step than the planner; NE replans at ne_rate_hz (default 10 Hz), the policy
+// runs at policy_rate_hz (default 50 Hz). The NE solve at a policy tick starts from the previous
+// observation (one policy period old) so the belief update has the policies it needs.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/merge.h"
+#include "common/planner.h"
+
+namespace mpog {
+
+enum class Perturbation { kNone, kSine, kNoise };
+const char* to_string(Perturbation p);
+
+struct SimOptions {
+  Strategy strategy[2] = {Strategy::kMpogames, Strategy::kMpogames};  // car 0 (ego), car 1
+  Inference inference = Inference::kMaxEnt;
+  Perturbation perturb = Perturbation::kNone;  // applied to car 1's (the non-ego's) acceleration
+  double perturb_amplitude_mps2 = 1.0;         // sine amplitude, or the noise's std
+  double perturb_frequency_hz = 1.0;
+  double observation_latency_s = 0.0;
+  double actuation_latency_s = 0.0;
+  uint64_t seed = 1;
+  bool randomize = true;          // initial conditions around the symmetric start from the seed
+  double start_distance_m = 3.0;  // before the merge point
+  double start_speed_mps = 2.0;
+  double start_distance_jitter_m = 0.15;
+  double start_speed_jitter_mps = 0.1;
+  double duration_s = 10.0;
+  double ne_rate_hz = 10.0;
+  double policy_rate_hz = 50.0;
+  double plant_rate_hz = 200.0;
+  double beta = 1.0;
+  double car_radius_m = 0.3;       // collision: centre distance below the sum of the radii
+  double freeze_speed_mps = 0.1;  // freeze: a car slower than this before its merge point
+  double merged_margin_m = 0.5;   // success: both cars this far past the merge point
+  bool record = true;             // keep the per-tick trace (CSV, plots, belief)
+};
+
+// Throws std::invalid_argument naming the offending option.
+void validate(const SimOptions& options);
+
+struct SimTick {
+  double t_s = 0.0;
+  MergeState x = MergeState::Zero();  // true state
+  double accel_mps2[2] = {0, 0};      // applied
+  double steer_rate_radps[2] = {0, 0};
+  double belief_car0_first[2] = {0, 0};  // each car's belief that car 0 goes first (mpogames/ml)
+  double estimated_other_accel_mps2[2] = {0, 0};
+};
+
+struct SimResult {
+  bool success = false;
+  bool collision = false;
+  bool freeze = false;
+  double min_dist_m = 0.0;
+  int merge_order = 0;            // +1 car 0 (ego) first, -1 car 1 first, 0 undecided
+  double time_to_merge_s = -1.0;  // when the second car passed the merge point (-1: never)
+  double accel_tv[2] = {0, 0};    // total variation of each car's applied acceleration
+  double peak_jerk_mps3[2] = {0, 0};
+  double belief_final[2] = {0, 0};  // the ego's final belief over (car 0 first, car 1 first)
+  double ne_solve_ms_mean = 0.0;
+  int64_t ne_solves = 0;
+  int64_t ne_iterations = 0;      // iLQR iterations over every mode solve
+  int64_t ne_recoveries = 0;      // warm starts that collapsed into another mode (re-solved cold)
+  int64_t invalid_modes = 0;
+  int64_t degenerate_updates = 0;
+  std::vector<SimTick> trace;  // one per policy tick (when record)
+};
+
+// Runs one merge. Deterministic for given options (the seed drives every random choice).
+SimResult run_merge(const SimOptions& options, const MergeParams& params = MergeParams());
+
+// The per-tick trace as CSV (header + one row per tick).
+bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error);
+
+}  // namespace mpog
