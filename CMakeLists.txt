@@ -60,6 +60,9 @@ function(mpog_executable name)
 endfunction()
 
 add_subdirectory(common)
+add_subdirectory(hw)
+add_subdirectory(idl)
+add_subdirectory(common/dds)
 add_subdirectory(sim)
 
 if(MPOG_BUILD_TESTS)

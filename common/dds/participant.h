@@ -1,0 +1,61 @@
+// The DDS layer's root: a Participant joins one DDS domain with a participant profile from the
+// QoS profiles XML (deploy/dds/mpog_qos.xml), and typed Publisher<T> and Subscriber<T>
+// (publisher.h, subscriber.h) are created on it. No Fast DDS type appears here: the Fast DDS
+// entities live behind a pointer to an implementation in participant.cc.
+//
+//   mpog::dds::Participant participant;                 // domain from MPOG_DDS_DOMAIN, else 0
+//   mpog::dds::Publisher<mpog::msg::VehicleState> pub(participant, mpog::dds::kVehicleStateTopic,
+//                                                     mpog::dds::kStateProfile);
+#pragma once
+
+#include <memory>
+#include <string>
+
+namespace mpog::dds {
+
+namespace internal {
+struct ParticipantImpl;
+class WriterCore;
+class ReaderCore;
+}  // namespace internal
+
+// Largest domain id the default RTPS port mapping allows (7400 + 250 * id + offsets < 65536).
+inline constexpr int kMaxDomainId = 232;
+
+struct ParticipantConfig {
+  // DDS domain in [0, kMaxDomainId]; -1: the environment variable MPOG_DDS_DOMAIN, else 0.
+  int domain_id = -1;
+  // QoS profiles XML; empty: the environment variable MPOG_DDS_PROFILES_FILE, else the source
+  // tree's deploy/dds/mpog_qos.xml (compiled in).
+  std::string profiles_file;
+  // Participant profile in that file; empty: MPOG_DDS_PARTICIPANT_PROFILE, else "loopback".
+  std::string participant_profile;
+  // Participant name announced in discovery (for the monitor); empty keeps the profile's.
+  std::string name;
+};
+
+class Participant {
+ public:
+  // Loads the profiles file (once per process per path) and creates the participant.
+  // Throws std::invalid_argument naming the offending value for: a domain id out of range or a
+  // malformed MPOG_DDS_DOMAIN, a profiles file that cannot be read or does not load, an unknown
+  // participant profile; std::runtime_error when Fast DDS refuses to create the participant.
+  explicit Participant(const ParticipantConfig& config = ParticipantConfig());
+  // Deletes every entity it contains, then the participant itself (which also removes any shared
+  // memory files of the SHM transport). Every Publisher and Subscriber created on it must already
+  // be destroyed: an always-on check aborts otherwise.
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  int domain_id() const;
+  const std::string& profiles_file() const;
+  const std::string& participant_profile() const;
+
+ private:
+  friend class internal::WriterCore;
+  friend class internal::ReaderCore;
+  std::unique_ptr<internal::ParticipantImpl> impl_;
+};
+
+}  // namespace mpog::dds

@@ -1,0 +1,86 @@
+# The topic types. fastddsgen turns each .idl into C++ at build time (and again only when the .idl
+# changes); everything generated lands in ${CMAKE_BINARY_DIR}/idl_gen and is compiled into one
+# library, mpog_idl. The generated code is not ours: it is built without mpog_warnings, and its
+# directory is a SYSTEM include for consumers so its headers cannot fail their -Werror builds.
+#
+# Adding a topic type is one line at the end of this file:
+#   mpog_idl(<Type> <file>.idl [DEPENDS <other>.idl ...])
+# <Type> is the struct (mpog::msg::<Type> unless qualified). Besides fastddsgen's files
+# (<file>.h/.cxx, <file>PubSubTypes.h/.cxx, <file>TypeObject.h/.cxx) it writes the binding
+# <Type>Topic.h/.cxx (from topic_binding.*.in), which is what a publisher or subscriber includes;
+# call it once per topic type, also for several types from one file. DEPENDS lists the .idl files
+# this one #includes, so that editing them regenerates it too.
+
+# -typeobject adds <file>TypeObject.{h,cxx}, for tools that discover types at run time. Its cost: the
+# default constructor of every generated type then registers the type object (a global lock and
+# heap allocations), so create message objects outside real-time loops (copies are free).
+option(MPOG_IDL_TYPEOBJECT "fastddsgen -typeobject: run-time type information for the topic types"
+       ON)
+
+# GLOBAL: the imported targets are needed wherever mpog_idl and mpog_dds are linked.
+find_package(fastcdr REQUIRED GLOBAL)
+find_package(fastrtps REQUIRED GLOBAL)
+find_program(MPOG_FASTDDSGEN fastddsgen REQUIRED)
+
+set(MPOG_IDL_GEN_DIR ${CMAKE_BINARY_DIR}/idl_gen)
+file(MAKE_DIRECTORY ${MPOG_IDL_GEN_DIR})
+
+add_library(mpog_idl STATIC)
+target_include_directories(mpog_idl SYSTEM PUBLIC ${MPOG_IDL_GEN_DIR})
+# The bindings include common/dds/topic_type.h (declarations only; no link dependency).
+target_include_directories(mpog_idl PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(mpog_idl PUBLIC fastcdr fastrtps)
+set_target_properties(mpog_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+function(mpog_idl type idl)
+  cmake_parse_arguments(ARG "" "" "DEPENDS" ${ARGN})
+  if(type MATCHES "::")
+    set(qualified ${type})
+    string(REGEX REPLACE "^.*::" "" name ${type})
+  else()
+    set(qualified mpog::msg::${type})
+    set(name ${type})
+  endif()
+  get_filename_component(base ${idl} NAME_WE)
+  set(src ${CMAKE_CURRENT_SOURCE_DIR}/${idl})
+  set(out ${MPOG_IDL_GEN_DIR})
+
+  # fastddsgen once per file, however many topic types it holds.
+  get_property(generated GLOBAL PROPERTY MPOG_IDL_GENERATED)
+  if(NOT base IN_LIST generated)
+    set(depends)
+    foreach(dep IN LISTS ARG_DEPENDS)
+      list(APPEND depends ${CMAKE_CURRENT_SOURCE_DIR}/${dep})
+    endforeach()
+    set(flags -replace -cs)
+    set(suffixes "" PubSubTypes)
+    if(MPOG_IDL_TYPEOBJECT)
+      list(APPEND flags -typeobject)
+      list(APPEND suffixes TypeObject)
+    endif()
+    set(files)
+    foreach(suffix IN LISTS suffixes)
+      list(APPEND files ${out}/${base}${suffix}.h ${out}/${base}${suffix}.cxx)
+    endforeach()
+    add_custom_command(
+      OUTPUT ${files}
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${out}
+      COMMAND ${MPOG_FASTDDSGEN} ${flags} -I ${CMAKE_CURRENT_SOURCE_DIR} -d ${out} ${src}
+      DEPENDS ${src} ${depends}
+      COMMENT "fastddsgen ${idl}"
+      VERBATIM)
+    target_sources(mpog_idl PRIVATE ${files})
+    set_property(GLOBAL APPEND PROPERTY MPOG_IDL_GENERATED ${base})
+  endif()
+
+  set(MPOG_IDL_FILE ${idl})
+  set(MPOG_IDL_BASE ${base})
+  set(MPOG_IDL_NAME ${name})
+  set(MPOG_IDL_TYPE ${qualified})
+  configure_file(${CMAKE_CURRENT_FUNCTION_LIST_DIR}/topic_binding.h.in ${out}/${name}Topic.h @ONLY)
+  configure_file(${CMAKE_CURRENT_FUNCTION_LIST_DIR}/topic_binding.cxx.in ${out}/${name}Topic.cxx
+                 @ONLY)
+  target_sources(mpog_idl PRIVATE ${out}/${name}Topic.cxx)
+endfunction()
+
+mpog_idl(VehicleState VehicleState.idl)
