@@ -1,2 +1,2 @@
 # Google Benchmark suite: build/bin/mpog-bench (see README "Benchmarks").
-mpog_executable(mpog-bench SOURCES solver_bench.cc DEPS mpog_merge mpog_nlopt_ocp benchmark::benchmark)
+mpog_executable(mpog-bench SOURCES solver_bench.cc DEPS mpog_planner mpog_nlopt_ocp benchmark::benchmark)

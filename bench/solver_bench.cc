@@ -5,6 +5,7 @@
 
 #include "common/merge.h"
 #include "common/nlopt_ocp.h"
+#include "common/planner.h"
 
 namespace mpog {
 namespace {
@@ -107,6 +108,43 @@ void BM_NloptSolve(benchmark::State& state) {
   state.counters["ok"] = r.ok ? 1 : 0;
 }
 BENCHMARK(BM_NloptSolve)->Arg(kEgoFirst)->Unit(benchmark::kMillisecond);
+
+// One policy tick of the planner: re-project the observation, estimate the other car's controls,
+// update the belief over both modes, and the QMDP control (issue 3's 20 us target).
+void BM_PolicyStep(benchmark::State& state) {
+  MergeProblem problem{MergeParams()};
+  const MergeState x0 = problem.symmetric_start(kStartDistance_m, kStartSpeed_mps);
+  ThreadPool pool(1);
+  MultiModeSolver<MergeDims> modes(&problem.game(), &problem.initializer(), ModeOptions(), &pool);
+  modes.solve(x0, 0);
+  ModeSet set;
+  set.num_modes = 2;
+  for (int z = 0; z < 2; ++z) {
+    set.modes[z] = &modes.mode(z).lq;
+    set.valid[z] = modes.mode(z).valid;
+  }
+  MergePlanner planner(&problem, PlannerParams{});
+  planner.set_modes(set);
+  const Trajectory<MergeDims>& truth = modes.mode(kOtherFirst).lq.nominal;
+  constexpr int64_t kTick_ns = 20'000'000;
+  int64_t t = 0;
+  int k = 0;
+  for (auto _ : state) {
+    planner.observe(t, truth.x[k / 3]);  // 50 Hz ticks along the 20 Hz nominal
+    const PlannerStep step = planner.act(t);
+    benchmark::DoNotOptimize(step.control);
+    t += kTick_ns;
+    if (++k == 150) {  // stay inside the horizon
+      k = 0;
+      t = 0;
+      state.PauseTiming();
+      planner = MergePlanner(&problem, PlannerParams{});
+      planner.set_modes(set);
+      state.ResumeTiming();
+    }
+  }
+}
+BENCHMARK(BM_PolicyStep)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace mpog
