@@ -75,6 +75,10 @@ if(MPOG_VCAN_TESTS)
 endif()
 mpog_test(hw_can_tool_test SOURCES unit/hw_can_tool_test.cc DEPS mpog_can_bus)
 target_compile_definitions(hw_can_tool_test PRIVATE MPOG_CAN_TOOL="$<TARGET_FILE:mpog-can>")
+# GCC 12 with -fsanitize=address reports a false -Wmaybe-uninitialized inside libstdc++'s <regex>.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(hw_can_tool_test PRIVATE -Wno-maybe-uninitialized)
+endif()
 add_dependencies(hw_can_tool_test mpog-can)
 add_test(NAME hw_can_cli_bad_frame COMMAND $<TARGET_FILE:mpog-can> send mem:cli "12#ZZ")
 set_tests_properties(hw_can_cli_bad_frame PROPERTIES
