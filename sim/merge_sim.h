@@ -36,7 +36,7 @@ struct SimOptions {
   double policy_rate_hz = 50.0;
   double plant_rate_hz = 200.0;
   double beta = 1.0;
-  double car_radius_m = 0.3;       // collision: centre distance below the sum of the radii
+  double car_radius_m = 0.3;      // collision: centre distance below the sum of the radii
   double freeze_speed_mps = 0.1;  // freeze: a car slower than this before its merge point
   double merged_margin_m = 0.5;   // success: both cars this far past the merge point
   bool record = true;             // keep the per-tick trace (CSV, plots, belief)
@@ -66,8 +66,8 @@ struct SimResult {
   double belief_final[2] = {0, 0};  // the ego's final belief over (car 0 first, car 1 first)
   double ne_solve_ms_mean = 0.0;
   int64_t ne_solves = 0;
-  int64_t ne_iterations = 0;      // iLQR iterations over every mode solve
-  int64_t ne_recoveries = 0;      // warm starts that collapsed into another mode (re-solved cold)
+  int64_t ne_iterations = 0;  // iLQR iterations over every mode solve
+  int64_t ne_recoveries = 0;  // warm starts that collapsed into another mode (re-solved cold)
   int64_t invalid_modes = 0;
   int64_t degenerate_updates = 0;
   std::vector<SimTick> trace;  // one per policy tick (when record)
