@@ -1,6 +1,11 @@
 // Small POSIX helpers shared by the CAN bus backends (internal to hw/).
 #pragma once
 
+#include <poll.h>
+#include <sys/types.h>
+
+#include <atomic>
+#include <cerrno>
 #include <cstdint>
 #include <string>
 
@@ -39,6 +44,44 @@ int wait_fd(int fd, short events, const CanDeadline& deadline);
 bool sleep_until_at_most(const CanDeadline& deadline, int64_t max_ns);
 
 int64_t realtime_now_ns();
+
+// Back-off between retries while a transmit queue is full (ENOBUFS).
+inline constexpr int64_t kEnobufsRetryNs = 200000;
+
+// Sends one frame or datagram of `size` bytes through `write_once` (one non-blocking write/send
+// returning its ssize_t result, errno set on -1), as both network backends do: EINTR retries;
+// ENOBUFS (the queue is full; poll may still say POLLOUT) backs off and retries until the
+// deadline; EAGAIN waits for POLLOUT. kOk when exactly `size` bytes went out, kTimeout at the
+// deadline (counted in tx_drops), kError otherwise (counted in io_errors, a short write included).
+template <class WriteOnce>
+CanStatus write_with_retry(int fd, ssize_t size, const CanDeadline& deadline,
+                           std::atomic<uint64_t>* tx_drops, std::atomic<uint64_t>* io_errors,
+                           WriteOnce&& write_once) {
+  for (;;) {
+    const ssize_t n = write_once();
+    if (n == size) return CanStatus::kOk;
+    if (n >= 0) {
+      io_errors->fetch_add(1, std::memory_order_relaxed);
+      return CanStatus::kError;
+    }
+    if (errno == EINTR) continue;
+    if (errno == ENOBUFS) {
+      if (sleep_until_at_most(deadline, kEnobufsRetryNs)) continue;
+      tx_drops->fetch_add(1, std::memory_order_relaxed);
+      return CanStatus::kTimeout;
+    }
+    if (errno == EAGAIN || errno == EWOULDBLOCK) {
+      const int rc = wait_fd(fd, POLLOUT, deadline);
+      if (rc > 0) continue;
+      if (rc == 0) {
+        tx_drops->fetch_add(1, std::memory_order_relaxed);
+        return CanStatus::kTimeout;
+      }
+    }
+    io_errors->fetch_add(1, std::memory_order_relaxed);
+    return CanStatus::kError;
+  }
+}
 
 // "EAFNOSUPPORT (Address family not supported by protocol)"-style text for an errno value.
 std::string errno_text(int err);

@@ -20,8 +20,6 @@ namespace mpog::hw::internal {
 
 namespace {
 
-constexpr int64_t kEnobufsRetryNs = 200000;  // 0.2 ms between retries while the TX queue is full
-
 class SocketCanBus final : public CanBus {
  public:
   SocketCanBus(const std::string& uri, const std::string& iface, UniqueFd fd)
@@ -48,31 +46,9 @@ class SocketCanBus final : public CanBus {
   CanStatus write_frame(const CanFrame& frame, const CanDeadline& deadline) override {
     struct can_frame cf {};
     to_linux(frame, &cf);
-    for (;;) {
-      const ssize_t n = ::write(fd_.get(), &cf, sizeof(cf));
-      if (n == static_cast<ssize_t>(sizeof(cf))) return CanStatus::kOk;
-      if (n >= 0) {  // a short write of a CAN frame does not happen; treat it as an I/O error
-        count().io_errors.fetch_add(1, std::memory_order_relaxed);
-        return CanStatus::kError;
-      }
-      if (errno == EINTR) continue;
-      if (errno == ENOBUFS) {
-        // The device queue is full; poll() may report POLLOUT regardless, so back off and retry.
-        if (sleep_until_at_most(deadline, kEnobufsRetryNs)) continue;
-        count().tx_drops.fetch_add(1, std::memory_order_relaxed);
-        return CanStatus::kTimeout;
-      }
-      if (errno == EAGAIN || errno == EWOULDBLOCK) {
-        const int rc = wait_fd(fd_.get(), POLLOUT, deadline);
-        if (rc > 0) continue;
-        if (rc == 0) {
-          count().tx_drops.fetch_add(1, std::memory_order_relaxed);
-          return CanStatus::kTimeout;
-        }
-      }
-      count().io_errors.fetch_add(1, std::memory_order_relaxed);
-      return CanStatus::kError;
-    }
+    return write_with_retry(fd_.get(), static_cast<ssize_t>(sizeof(cf)), deadline,
+                            &count().tx_drops, &count().io_errors,
+                            [&] { return ::write(fd_.get(), &cf, sizeof(cf)); });
   }
 
   CanStatus apply_filters(const std::vector<CanFilter>& filters) override {

@@ -28,7 +28,6 @@ namespace mpog::hw::internal {
 
 namespace {
 
-constexpr int64_t kEnobufsRetryNs = 200000;
 constexpr std::size_t kDatagramBuffer = 65536;
 constexpr std::size_t kMaxEncodedFrame =
     cannelloni::kHeaderSize + cannelloni::kFrameHeaderSize + kCanMaxDlc;
@@ -80,33 +79,11 @@ class UdpBus final : public CanBus {
       count().tx_invalid.fetch_add(1, std::memory_order_relaxed);
       return CanStatus::kError;
     }
-    for (;;) {
-      const ssize_t n = ::send(tx_fd_.get(), packet, size, MSG_DONTWAIT);
-      if (n == static_cast<ssize_t>(size)) {
-        ++seq_no_;
-        return CanStatus::kOk;
-      }
-      if (n >= 0) {
-        count().io_errors.fetch_add(1, std::memory_order_relaxed);
-        return CanStatus::kError;
-      }
-      if (errno == EINTR) continue;
-      if (errno == ENOBUFS) {
-        if (sleep_until_at_most(deadline, kEnobufsRetryNs)) continue;
-        count().tx_drops.fetch_add(1, std::memory_order_relaxed);
-        return CanStatus::kTimeout;
-      }
-      if (errno == EAGAIN || errno == EWOULDBLOCK) {
-        const int rc = wait_fd(tx_fd_.get(), POLLOUT, deadline);
-        if (rc > 0) continue;
-        if (rc == 0) {
-          count().tx_drops.fetch_add(1, std::memory_order_relaxed);
-          return CanStatus::kTimeout;
-        }
-      }
-      count().io_errors.fetch_add(1, std::memory_order_relaxed);
-      return CanStatus::kError;
-    }
+    const CanStatus status = write_with_retry(
+        tx_fd_.get(), static_cast<ssize_t>(size), deadline, &count().tx_drops, &count().io_errors,
+        [&] { return ::send(tx_fd_.get(), packet, size, MSG_DONTWAIT); });
+    if (status == CanStatus::kOk) ++seq_no_;
+    return status;
   }
 
  private:
