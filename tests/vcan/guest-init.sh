@@ -60,9 +60,22 @@ mkdir -p "/newroot/lib/modules/$MPOG_KVER"
 mount --bind "$KMODS" "/newroot/lib/modules/$MPOG_KVER" || fail "bind of the guest modules"
 chroot /newroot /sbin/modprobe -a $MPOG_CAN_MODULES || fail "modprobe $MPOG_CAN_MODULES"
 
-# Writable scratch the tests need (Fast DDS uses /dev/shm and /run; tests use /tmp).
+# Writable scratch the tests need (Fast DDS uses /dev/shm and /run; tests use /tmp). Entries of the
+# host's /tmp that the command needs (its working directory, the build tree, arguments under /tmp)
+# stay visible: bound back over the fresh /tmp from the overlay's view of the host /tmp.
+if [ "$MPOG_TMP_BIND_COUNT" -gt 0 ]; then
+  mkdir -p /hosttmp
+  mount --bind /newroot/tmp /hosttmp || fail "bind of the host /tmp"
+fi
 for spec in /tmp:1777 /dev/shm:1777 /run:0755; do
   mount -t tmpfs -o "mode=${spec#*:}" tmpfs "/newroot${spec%%:*}" || fail "tmpfs on ${spec%%:*}"
+done
+i=0
+while [ "$i" -lt "$MPOG_TMP_BIND_COUNT" ]; do
+  eval "name=\$MPOG_TMP_BIND_$i"
+  if [ -d "/hosttmp/$name" ]; then mkdir -p "/newroot/tmp/$name"; else : >"/newroot/tmp/$name"; fi
+  mount --bind "/hosttmp/$name" "/newroot/tmp/$name" || fail "bind of the host's /tmp/$name"
+  i=$((i + 1))
 done
 i=0
 while [ "$i" -lt "$MPOG_RW_COUNT" ]; do

@@ -173,6 +173,23 @@ for i in "${!rw_dirs[@]}"; do
   [ "${rw_dirs[$i]}" != / ] || harness_fail "--rw /: the host root is shared read-only on purpose"
 done
 
+# The guest's /tmp is a fresh tmpfs; the top-level entries of the host's /tmp that the command
+# needs (working directory, build tree, absolute arguments under /tmp) are bound back into it.
+tmp_binds=()
+add_tmp_bind() {
+  local p="$1" name
+  case "$p" in /tmp/?*) ;; *) return 0 ;; esac
+  name="${p#/tmp/}"; name="${name%%/*}"
+  [ -n "$name" ] && [ -e "/tmp/$name" ] || return 0
+  local have
+  for have in "${tmp_binds[@]}"; do [ "$have" != "$name" ] || return 0; done
+  tmp_binds+=("$name")
+}
+add_tmp_bind "$(pwd -P)"
+add_tmp_bind "$PWD"
+add_tmp_bind "$build_dir"
+for a in "$@"; do add_tmp_bind "$a"; done
+
 # The run directory: the results share (share/) plus the console and qemu logs.
 run_dir="$(mktemp -d "${TMPDIR:-/tmp}/mpog-guest.XXXXXX")" \
   || harness_fail "cannot create a run directory under ${TMPDIR:-/tmp}"
@@ -199,6 +216,10 @@ host_timeout_s=$((timeout_s + boot_timeout_s))
   echo "MPOG_TIMEOUT_S=$timeout_s"
   echo "MPOG_WATCHDOG_S=$watchdog_s"
   echo "MPOG_ROOT_CACHE=${MPOG_VCAN_ROOT_CACHE:-loose}"
+  echo "MPOG_TMP_BIND_COUNT=${#tmp_binds[@]}"
+  for i in "${!tmp_binds[@]}"; do
+    echo "MPOG_TMP_BIND_$i=$(sq "${tmp_binds[$i]}")"
+  done
   echo "MPOG_RW_COUNT=${#rw_dirs[@]}"
   for i in "${!rw_dirs[@]}"; do
     echo "MPOG_RW_$i=$(sq "${rw_dirs[$i]}")"
