@@ -1,0 +1,547 @@
+// mpog-plant: the mock plant. Simulates every car of the merge in real time — an emulated VESC on
+// each CAN-driven car's bus, the kinematic bicycle at --rate-hz, scripted cars — and publishes
+// every car's VehicleState over DDS like a motion-capture system. See --help and docs/plant.md.
+#include <spdlog/spdlog.h>
+#include <sys/resource.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "VehicleStateTopic.h"
+#include "common/dds/participant.h"
+#include "common/dds/publisher.h"
+#include "common/dds/topics.h"
+#include "sim/plant.h"
+#include "sim/plant_runner.h"
+
+namespace mpog::sim {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+
+constexpr const char* kHelp =
+    "usage: mpog-plant [options]\n"
+    "\n"
+    "Simulates every car of a scenario in real time: per CAN-driven car an emulated VESC on that\n"
+    "car's bus (its controller id), the kinematic bicycle integrated at --rate-hz, STATUS frames "
+    "at\n"
+    "--status-rate-hz; every car's VehicleState published over DDS (topic mpog/vehicle_state) at\n"
+    "--state-rate-hz. Events (timeouts, merge-point passes, collisions) are logged. A car with no\n"
+    "bus follows its --script/--profile (or holds its start speed, wheels straight).\n"
+    "\n"
+    "Run it on the user-space bus (cannelloni UDP on loopback multicast, any machine):\n"
+    "  build/bin/mpog-plant --car 0:udp://239.0.0.1:20000 --car 1:udp://239.0.0.1:20000 --stats\n"
+    "  build/bin/mpog-can dump udp://239.0.0.1:20000 --decode-vesc     # watch it\n"
+    "  build/bin/mpog-vesc-drive udp://239.0.0.1:20000 --id 0 --speed 1 --duration-s 3\n"
+    "On kernel SocketCAN (a vcan where the kernel has it; tests/vcan/ boots one in qemu here):\n"
+    "  ip link add dev vcan0 type vcan && ip link set vcan0 up\n"
+    "  build/bin/mpog-plant --cars 1 --car 0:socketcan:vcan0 --vesc-id 0:23 --stats\n"
+    "  candump -ta vcan0      # STATUS of VESC 23: 00000917 [8] ...\n"
+    "\n"
+    "Scenario and cars:\n"
+    "  --scenario merge        the two-lane merge (the only scenario; default)\n"
+    "  --cars N                cars 0..N-1 (car i on lane i mod 2; default 2)\n"
+    "  --car CAR:URI           car CAR's VESC is on bus URI: socketcan:IFACE | udp://GROUP:PORT |\n"
+    "                          mem:NAME (repeatable; cars may share a bus with distinct ids)\n"
+    "  --vesc-id CAR:ID        that VESC's controller id, 0..254 (default: CAR)\n"
+    "  --script CAR:FILE       car CAR (no bus) follows FILE: lines 'T_S,SPEED_MPS,STEER_RAD'\n"
+    "  --profile CAR:PROFILE   the same inline: 'T,V,S;T,V,S;...' (piecewise linear, held after)\n"
+    "  --start-distance-m D    every car starts D m before the merge point (default 3)\n"
+    "  --start-speed-mps V     ... at speed V (default 0)\n"
+    "Timing:\n"
+    "  --rate-hz R             dynamics integration rate, >= 200 (default 200)\n"
+    "  --state-rate-hz R       VehicleState publish rate (default 100)\n"
+    "  --status-rate-hz R      VESC STATUS/STATUS_4/STATUS_5 rate, 0 = off (default 50)\n"
+    "  --duration-s S          stop after S seconds (default 0: until SIGINT/SIGTERM)\n"
+    "VESC model (docs/plant.md):\n"
+    "  --timeout-ms T          no motor command for T ms -> timeout (default 500)\n"
+    "  --timeout-mode M        coast | brake (default coast); steering holds either way\n"
+    "  --brake-current-a A     brake current of the brake mode (default 10)\n"
+    "  --speed-tau-ms T        motor speed first-order lag (default 150)\n"
+    "  --servo-tau-ms T        servo first-order lag (default 50)\n"
+    "Output:\n"
+    "  --stats                 print loop statistics at exit (rates, CPU % of one core, frames)\n"
+    "  --trace FILE            CSV of every car at the state rate\n"
+    "  --no-dds                do not publish VehicleState (no DDS participant)\n"
+    "  --status-on-command     also answer each motor command at once with one STATUS frame\n"
+    "                          (a measurement aid: mpog-vesc-drive --rtt; a real VESC does not)\n"
+    "  --log-level L           trace | debug | info | warn | error (default info)\n"
+    "DDS: domain from MPOG_DDS_DOMAIN (default 0), participant profile from\n"
+    "MPOG_DDS_PARTICIPANT_PROFILE (default loopback). Exit codes: 0 done, 1 runtime failure (a "
+    "bus\n"
+    "or DDS could not be opened), 2 usage error.\n";
+
+struct UsageError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+std::atomic<bool> g_stop{false};
+void on_signal(int) {
+  g_stop.store(true);
+}
+
+double parse_double(const std::string& flag, const char* text) {
+  if (text == nullptr) throw UsageError(flag + " needs a value");
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || errno != 0 || !std::isfinite(v)) {
+    throw UsageError(flag + ": not a finite number: '" + text + "'");
+  }
+  return v;
+}
+
+double parse_non_negative(const std::string& flag, const char* text) {
+  const double v = parse_double(flag, text);
+  if (v < 0.0) throw UsageError(flag + " must be >= 0, got '" + std::string(text) + "'");
+  return v;
+}
+
+long parse_long(const std::string& flag, const std::string& text, long lo, long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text.c_str(), &end, 10);
+  if (text.empty() || *end != '\0' || errno != 0 || v < lo || v > hi) {
+    throw UsageError(flag + ": expected an integer in [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "], got '" + text + "'");
+  }
+  return v;
+}
+
+// "CAR:REST" (split at the first ':').
+std::pair<int, std::string> parse_car_arg(const std::string& flag, const char* text) {
+  if (text == nullptr) throw UsageError(flag + " needs CAR:VALUE");
+  const std::string s = text;
+  const auto colon = s.find(':');
+  if (colon == std::string::npos || colon + 1 >= s.size()) {
+    throw UsageError(flag + ": expected CAR:VALUE, got '" + s + "'");
+  }
+  const int car =
+      static_cast<int>(parse_long(flag + " car", s.substr(0, colon), 0, PlantConfig::kMaxCars - 1));
+  return {car, s.substr(colon + 1)};
+}
+
+struct Options {
+  std::string scenario = "merge";
+  int cars = 2;
+  std::map<int, std::string> bus_uri;
+  std::map<int, int> vesc_id;
+  std::map<int, SpeedProfile> script;
+  double start_distance_m = 3.0;
+  double start_speed_mps = 0.0;
+  double rate_hz = 200.0;
+  double state_rate_hz = 100.0;
+  double status_rate_hz = 50.0;
+  double duration_s = 0.0;
+  double timeout_ms = 500.0;
+  TimeoutMode timeout_mode = TimeoutMode::kCoast;
+  double brake_current_a = 10.0;
+  double speed_tau_ms = 150.0;
+  double servo_tau_ms = 50.0;
+  bool stats = false;
+  std::string trace;
+  bool dds = true;
+  bool status_on_command = false;
+  std::string log_level = "info";
+};
+
+Options parse_options(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
+    auto value = [&]() {
+      if (next == nullptr) throw UsageError(a + " needs a value");
+      ++i;
+      return next;
+    };
+    if (a == "--scenario") {
+      o.scenario = value();
+      if (o.scenario != "merge") {
+        throw UsageError("--scenario: unknown scenario '" + o.scenario + "' (known: merge)");
+      }
+    } else if (a == "--cars") {
+      o.cars = static_cast<int>(parse_long(a, value(), 1, 2));
+    } else if (a == "--car") {
+      const auto [car, uri] = parse_car_arg(a, value());
+      if (o.bus_uri.count(car) != 0) {
+        throw UsageError("--car: car " + std::to_string(car) + " is given twice");
+      }
+      o.bus_uri[car] = uri;
+    } else if (a == "--vesc-id") {
+      const auto [car, id] = parse_car_arg(a, value());
+      o.vesc_id[car] = static_cast<int>(parse_long(a + " id", id, 0, 254));
+    } else if (a == "--script" || a == "--profile") {
+      const auto [car, text] = parse_car_arg(a, value());
+      try {
+        o.script[car] = a == "--script" ? SpeedProfile::load(text) : SpeedProfile::parse(text);
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(a + " " + std::to_string(car) + ": " + e.what());
+      }
+    } else if (a == "--start-distance-m") {
+      o.start_distance_m = parse_double(a, value());
+    } else if (a == "--start-speed-mps") {
+      o.start_speed_mps = parse_double(a, value());
+    } else if (a == "--rate-hz") {
+      o.rate_hz = parse_double(a, value());
+    } else if (a == "--state-rate-hz") {
+      o.state_rate_hz = parse_double(a, value());
+    } else if (a == "--status-rate-hz") {
+      o.status_rate_hz = parse_non_negative(a, value());
+    } else if (a == "--duration-s") {
+      o.duration_s = parse_non_negative(a, value());
+    } else if (a == "--timeout-ms") {
+      o.timeout_ms = parse_double(a, value());
+      if (o.timeout_ms <= 0.0)
+        throw UsageError("--timeout-ms must be > 0, got '" + std::string(next) + "'");
+    } else if (a == "--timeout-mode") {
+      const std::string m = value();
+      if (m == "coast") {
+        o.timeout_mode = TimeoutMode::kCoast;
+      } else if (m == "brake") {
+        o.timeout_mode = TimeoutMode::kBrake;
+      } else {
+        throw UsageError("--timeout-mode: expected coast or brake, got '" + m + "'");
+      }
+    } else if (a == "--brake-current-a") {
+      o.brake_current_a = parse_non_negative(a, value());
+    } else if (a == "--speed-tau-ms") {
+      o.speed_tau_ms = parse_double(a, value());
+    } else if (a == "--servo-tau-ms") {
+      o.servo_tau_ms = parse_double(a, value());
+    } else if (a == "--stats") {
+      o.stats = true;
+    } else if (a == "--trace") {
+      o.trace = value();
+    } else if (a == "--no-dds") {
+      o.dds = false;
+    } else if (a == "--status-on-command") {
+      o.status_on_command = true;
+    } else if (a == "--log-level") {
+      o.log_level = value();
+      if (spdlog::level::from_str(o.log_level) == spdlog::level::off && o.log_level != "off") {
+        throw UsageError("--log-level: unknown level '" + o.log_level + "'");
+      }
+    } else {
+      throw UsageError("unknown option '" + a + "'");
+    }
+  }
+  for (const auto& [car, uri] : o.bus_uri) {
+    if (car >= o.cars) {
+      throw UsageError("--car " + std::to_string(car) + ": there are only " +
+                       std::to_string(o.cars) + " cars (--cars)");
+    }
+    if (o.script.count(car) != 0) {
+      throw UsageError("car " + std::to_string(car) + " has both a bus (--car) and a script");
+    }
+  }
+  for (const auto& [car, id] : o.vesc_id) {
+    if (o.bus_uri.count(car) == 0) {
+      throw UsageError("--vesc-id " + std::to_string(car) + ":" + std::to_string(id) + ": car " +
+                       std::to_string(car) + " has no bus (--car)");
+    }
+  }
+  for (const auto& [car, profile] : o.script) {
+    if (car >= o.cars) {
+      throw UsageError("script for car " + std::to_string(car) + ": there are only " +
+                       std::to_string(o.cars) + " cars (--cars)");
+    }
+  }
+  return o;
+}
+
+PlantConfig make_config(const Options& o) {
+  PlantConfig c;
+  c.rate_hz = o.rate_hz;
+  const double merge_s = MergeScenario::make(c.geometry).merge_s_m;
+  for (int i = 0; i < o.cars; ++i) {
+    PlantCarConfig car;
+    car.car_id = static_cast<uint8_t>(i);
+    car.lane = i % 2;
+    car.start_s_m = merge_s - o.start_distance_m;
+    car.start_speed_mps = o.start_speed_mps;
+    car.has_vesc = o.bus_uri.count(i) != 0;
+    const auto id = o.vesc_id.find(i);
+    car.vesc.controller_id = static_cast<uint8_t>(id != o.vesc_id.end() ? id->second : i);
+    car.vesc.status_rate_hz = o.status_rate_hz;
+    car.vesc.timeout = std::chrono::nanoseconds(std::llround(o.timeout_ms * 1e6));
+    car.vesc.timeout_mode = o.timeout_mode;
+    car.vesc.timeout_brake_current_a = o.brake_current_a;
+    car.vesc.speed_time_constant_s = o.speed_tau_ms * 1e-3;
+    car.vesc.servo_time_constant_s = o.servo_tau_ms * 1e-3;
+    const auto s = o.script.find(i);
+    if (s != o.script.end()) car.script = s->second;
+    c.cars.push_back(car);
+  }
+  return c;
+}
+
+// Logs the growth of a counter at most once per `period`.
+struct RateLimitedCounter {
+  uint64_t reported = 0;
+  int64_t last_ns = 0;
+  bool due(uint64_t value, int64_t now_ns, int64_t period_ns) {
+    if (value == reported || now_ns - last_ns < period_ns) return false;
+    last_ns = now_ns;
+    return true;
+  }
+};
+
+int run(const Options& o) {
+  spdlog::set_level(spdlog::level::from_str(o.log_level));
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+
+  const PlantConfig config = make_config(o);
+  validate(config);  // std::invalid_argument -> usage error
+
+  // Buses, one per distinct URI (cars may share one).
+  std::vector<PlantBus> buses;
+  std::map<std::string, std::size_t> by_uri;
+  for (const auto& [car, uri] : o.bus_uri) {
+    auto it = by_uri.find(uri);
+    if (it == by_uri.end()) {
+      PlantBus pb;
+      pb.bus = hw::open_can_bus(uri);  // invalid_argument (scheme) or runtime_error (interface)
+      it = by_uri.emplace(uri, buses.size()).first;
+      buses.push_back(std::move(pb));
+    }
+    buses[it->second].cars.push_back(car);
+  }
+
+  std::unique_ptr<dds::Participant> participant;
+  std::unique_ptr<dds::Publisher<msg::VehicleState>> state_pub;
+  if (o.dds) {
+    dds::ParticipantConfig pc;
+    pc.name = "mpog-plant";
+    participant = std::make_unique<dds::Participant>(pc);
+    state_pub = std::make_unique<dds::Publisher<msg::VehicleState>>(
+        *participant, dds::kVehicleStateTopic, dds::kStateProfile);
+  }
+  std::FILE* trace = nullptr;
+  if (!o.trace.empty()) {
+    trace = std::fopen(o.trace.c_str(), "w");
+    if (trace == nullptr) {
+      throw std::runtime_error("cannot write the trace file '" + o.trace +
+                               "': " + std::strerror(errno));
+    }
+    std::fprintf(trace,
+                 "t_s,car_id,px_m,py_m,heading_rad,speed_mps,steer_rad,s_m,erpm,servo,"
+                 "timed_out,mode\n");
+  }
+
+  Plant plant(config, steady_now_ns());
+  PlantRunnerOptions ro;
+  ro.state_rate_hz = o.state_rate_hz;
+  ro.duration_s = o.duration_s;
+  ro.status_on_command = o.status_on_command;
+  PlantRunner runner(&plant, std::move(buses), ro);
+
+  for (int i = 0; i < plant.num_cars(); ++i) {
+    const int b = runner.bus_of(i);
+    if (b >= 0) {
+      spdlog::info("car {}: lane {}, VESC id {} on {}", i, config.cars[i].lane,
+                   config.cars[i].vesc.controller_id, runner.buses()[b].bus->uri());
+    } else {
+      spdlog::info("car {}: lane {}, {}", i, config.cars[i].lane,
+                   config.cars[i].script.empty() ? "no bus, holds its start speed" : "scripted");
+    }
+  }
+  spdlog::info("running: dynamics {} Hz, state {} Hz{}, STATUS {} Hz, timeout {} ms ({})",
+               o.rate_hz, o.state_rate_hz, o.dds ? " over DDS" : " (no DDS)", o.status_rate_hz,
+               o.timeout_ms, to_string(o.timeout_mode));
+
+  msg::VehicleState sample;  // created once: the generated constructor allocates
+  std::vector<uint32_t> seq(static_cast<std::size_t>(plant.num_cars()), 0);
+  uint64_t published = 0, publish_failures = 0;
+  std::vector<RateLimitedCounter> malformed(static_cast<std::size_t>(plant.num_cars()));
+  std::vector<RateLimitedCounter> rx_drops(runner.buses().size());
+  constexpr int64_t kWarnPeriodNs = 1000000000;
+
+  auto on_state = [&](int64_t now_ns) {
+    const double t_s = static_cast<double>(now_ns - plant.start_ns()) * 1e-9;
+    for (int i = 0; i < plant.num_cars(); ++i) {
+      const CarOutput out = plant.output(i);
+      if (state_pub) {
+        sample.car_id(out.car_id);
+        sample.stamp_ns(now_ns);
+        sample.seq(seq[static_cast<std::size_t>(i)]++);
+        sample.px_m(out.px_m);
+        sample.py_m(out.py_m);
+        sample.heading_rad(out.heading_rad);
+        sample.speed_mps(out.speed_mps);
+        sample.steer_rad(out.steer_rad);
+        sample.yaw_rate_radps(out.yaw_rate_radps);
+        sample.accel_mps2(out.accel_mps2);
+        sample.lane_id(out.lane_id);
+        sample.s_m(out.s_m);
+        sample.n_m(out.n_m);
+        sample.xi_rad(out.xi_rad);
+        if (state_pub->publish(sample)) {
+          ++published;
+        } else {
+          ++publish_failures;
+        }
+      }
+      const VescEmulator* v = plant.vesc(i);
+      if (trace != nullptr) {
+        std::fprintf(trace, "%.4f,%u,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.0f,%.4f,%d,%s\n", t_s,
+                     static_cast<unsigned>(out.car_id), out.px_m, out.py_m, out.heading_rad,
+                     out.speed_mps, out.steer_rad, out.s_m, v ? v->erpm() : 0.0,
+                     v ? v->servo() : 0.0, v && v->timed_out() ? 1 : 0,
+                     v ? to_string(v->mode()) : "script");
+      }
+      if (v != nullptr) {
+        const auto& c = v->counters();
+        const uint64_t bad = c.malformed_frames + c.unsupported_commands;
+        RateLimitedCounter& rl = malformed[static_cast<std::size_t>(i)];
+        if (rl.due(bad, now_ns, kWarnPeriodNs)) {
+          spdlog::warn(
+              "car {} VESC {}: {} malformed/unsupported frames dropped ({} wrong length, "
+              "{} unknown packet, {} unsupported; {} new)",
+              i, v->config().controller_id, bad, c.wrong_length, c.unknown_packet,
+              c.unsupported_commands, bad - rl.reported);
+          rl.reported = bad;
+        }
+      }
+    }
+    for (std::size_t b = 0; b < runner.buses().size(); ++b) {
+      const hw::CanBusStats s = runner.buses()[b].bus->stats();
+      if (rx_drops[b].due(s.rx_drops + s.malformed, now_ns, kWarnPeriodNs)) {
+        spdlog::warn("bus {}: {} frames lost before the plant read them, {} malformed datagrams",
+                     runner.buses()[b].bus->name(), s.rx_drops, s.malformed);
+        rx_drops[b].reported = s.rx_drops + s.malformed;
+      }
+    }
+  };
+  auto on_event = [&](const PlantEvent& e) {
+    const double t_s = static_cast<double>(e.t_ns - plant.start_ns()) * 1e-9;
+    switch (e.kind) {
+      case PlantEventKind::kCollision:
+        spdlog::warn("t={:.3f} s event {}: cars {} and {} (centre distance {:.3f} m)", t_s,
+                     to_string(e.kind), e.car, e.other, e.value);
+        break;
+      case PlantEventKind::kCollisionCleared:
+        spdlog::info("t={:.3f} s event {}: cars {} and {} (centre distance {:.3f} m)", t_s,
+                     to_string(e.kind), e.car, e.other, e.value);
+        break;
+      default:
+        spdlog::info("t={:.3f} s event {}: car {} (speed {:.3f} m/s)", t_s, to_string(e.kind),
+                     e.car, e.value);
+        break;
+    }
+  };
+
+  const PlantRunnerStats st = runner.run(g_stop, on_state, on_event);
+  if (trace != nullptr) std::fclose(trace);
+  spdlog::info("stopped after {:.2f} s ({} collisions)", st.wall_s, plant.collisions());
+
+  if (o.stats) {
+    rusage ru{};
+    ::getrusage(RUSAGE_SELF, &ru);
+    const double ru_cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                            static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
+    const double wall = st.wall_s > 0 ? st.wall_s : 1e-9;
+    std::printf(
+        "plant: wall %.3f s, steps %llu (%.1f Hz), state samples %llu (%.1f Hz), "
+        "wakeups %llu\n",
+        st.wall_s, static_cast<unsigned long long>(st.steps), static_cast<double>(st.steps) / wall,
+        static_cast<unsigned long long>(st.state_samples),
+        static_cast<double>(st.state_samples) / wall, static_cast<unsigned long long>(st.wakeups));
+    std::printf(
+        "cpu: %.3f s = %.2f%% of one core (loop thread %.2f%%; whole process life by "
+        "getrusage %.3f s)\n",
+        st.process_cpu_s, 100.0 * st.process_cpu_s / wall, 100.0 * st.loop_cpu_s / wall, ru_cpu_s);
+    std::printf("timing: late steps %llu, max step lateness %.3f ms\n",
+                static_cast<unsigned long long>(st.late_steps), st.max_step_lateness_ns * 1e-6);
+    std::printf(
+        "can: rx %llu, status sent %llu, send failures %llu, command replies %llu, "
+        "receive errors %llu\n",
+        static_cast<unsigned long long>(st.rx_frames),
+        static_cast<unsigned long long>(st.status_sent),
+        static_cast<unsigned long long>(st.status_send_failures),
+        static_cast<unsigned long long>(st.command_replies),
+        static_cast<unsigned long long>(st.receive_errors));
+    for (int i = 0; i < plant.num_cars(); ++i) {
+      const CarOutput out = plant.output(i);
+      const VescEmulator* v = plant.vesc(i);
+      if (v == nullptr) {
+        std::printf("car %d: scripted, speed %.3f m/s, s %.3f m\n", i, out.speed_mps, out.s_m);
+        continue;
+      }
+      const auto& c = v->counters();
+      std::printf(
+          "car %d: VESC %u, status frames %llu (%.1f Hz per packet), motor commands %llu, "
+          "servo commands %llu, malformed %llu (wrong length %llu, unknown packet %llu), "
+          "unsupported %llu, ignored %llu, timeouts %llu, speed %.3f m/s, s %.3f m\n",
+          i, static_cast<unsigned>(v->config().controller_id),
+          static_cast<unsigned long long>(c.status_frames),
+          static_cast<double>(c.status_frames) / 3.0 / wall,
+          static_cast<unsigned long long>(c.motor_commands),
+          static_cast<unsigned long long>(c.servo_commands),
+          static_cast<unsigned long long>(c.malformed_frames),
+          static_cast<unsigned long long>(c.wrong_length),
+          static_cast<unsigned long long>(c.unknown_packet),
+          static_cast<unsigned long long>(c.unsupported_commands),
+          static_cast<unsigned long long>(c.ignored_frames),
+          static_cast<unsigned long long>(c.timeouts), out.speed_mps, out.s_m);
+    }
+    for (const PlantBus& pb : runner.buses()) {
+      const hw::CanBusStats s = pb.bus->stats();
+      std::printf(
+          "bus %s: rx %llu, tx %llu, rx drops %llu, tx drops %llu, malformed %llu, "
+          "io errors %llu\n",
+          pb.bus->uri().c_str(), static_cast<unsigned long long>(s.rx_frames),
+          static_cast<unsigned long long>(s.tx_frames), static_cast<unsigned long long>(s.rx_drops),
+          static_cast<unsigned long long>(s.tx_drops), static_cast<unsigned long long>(s.malformed),
+          static_cast<unsigned long long>(s.io_errors));
+    }
+    std::printf(
+        "dds: %s, published %llu, failed %llu; events %llu (dropped %llu), "
+        "collisions %llu\n",
+        o.dds ? "on" : "off", static_cast<unsigned long long>(published),
+        static_cast<unsigned long long>(publish_failures),
+        static_cast<unsigned long long>(st.events),
+        static_cast<unsigned long long>(plant.events_dropped()),
+        static_cast<unsigned long long>(plant.collisions()));
+    std::fflush(stdout);
+  }
+  state_pub.reset();
+  participant.reset();
+  return kExitOk;
+}
+
+}  // namespace
+}  // namespace mpog::sim
+
+int main(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+      std::printf("%s", mpog::sim::kHelp);
+      return mpog::sim::kExitOk;
+    }
+  }
+  try {
+    const mpog::sim::Options o = mpog::sim::parse_options(argc, argv);
+    return mpog::sim::run(o);
+  } catch (const std::invalid_argument& e) {  // usage, configuration and bus URI errors
+    std::fprintf(stderr, "mpog-plant: %s\n(try --help)\n", e.what());
+    return mpog::sim::kExitUsage;
+  } catch (const std::exception& e) {  // a bus or DDS that cannot be opened
+    std::fprintf(stderr, "mpog-plant: %s\n", e.what());
+    return mpog::sim::kExitFailure;
+  }
+}

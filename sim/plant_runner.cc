@@ -1,0 +1,180 @@
+#include "sim/plant_runner.h"
+
+#include <poll.h>
+#include <time.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "common/check.h"
+
+namespace mpog::sim {
+
+namespace {
+
+int64_t clock_ns(clockid_t id) {
+  timespec ts{};
+  ::clock_gettime(id, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+
+timespec to_timespec(int64_t ns) {
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(ns / 1000000000);
+  ts.tv_nsec = static_cast<long>(ns % 1000000000);
+  return ts;
+}
+
+}  // namespace
+
+int64_t steady_now_ns() {
+  return clock_ns(CLOCK_MONOTONIC);
+}
+
+void validate(const PlantRunnerOptions& o) {
+  MPOG_THROW_UNLESS(
+      std::isfinite(o.state_rate_hz) && o.state_rate_hz > 0.0 && o.state_rate_hz <= 10000.0,
+      "state_rate_hz must be in (0, 10000], got " << o.state_rate_hz);
+  MPOG_THROW_UNLESS(std::isfinite(o.duration_s) && o.duration_s >= 0.0,
+                    "duration_s must be >= 0, got " << o.duration_s);
+  MPOG_THROW_UNLESS(o.max_frames_per_wake > 0,
+                    "max_frames_per_wake must be > 0, got " << o.max_frames_per_wake);
+}
+
+PlantRunner::PlantRunner(Plant* plant, std::vector<PlantBus> buses,
+                         const PlantRunnerOptions& options)
+    : plant_(plant), buses_(std::move(buses)), options_(options) {
+  MPOG_THROW_UNLESS(plant != nullptr, "PlantRunner needs a plant, got null");
+  validate(options);
+  bus_of_.assign(static_cast<std::size_t>(plant->num_cars()), -1);
+  for (std::size_t b = 0; b < buses_.size(); ++b) {
+    MPOG_THROW_UNLESS(buses_[b].bus != nullptr, "bus " << b << " is null");
+    for (const int car : buses_[b].cars) {
+      MPOG_THROW_UNLESS(car >= 0 && car < plant->num_cars(),
+                        "car index " << car << " out of range (" << plant->num_cars() << " cars)");
+      MPOG_THROW_UNLESS(plant->vesc(car) != nullptr,
+                        "car " << car << " has no VESC but is on bus " << buses_[b].bus->uri());
+      MPOG_THROW_UNLESS(bus_of_[static_cast<std::size_t>(car)] < 0,
+                        "car " << car << " is on two buses");
+      bus_of_[static_cast<std::size_t>(car)] = static_cast<int>(b);
+    }
+  }
+}
+
+void PlantRunner::drain(std::size_t b, int64_t now_ns, PlantRunnerStats* stats) {
+  PlantBus& pb = buses_[b];
+  for (int k = 0; k < options_.max_frames_per_wake; ++k) {
+    hw::CanFrame frame;
+    const hw::CanStatus s = pb.bus->receive(&frame, hw::CanBus::kNoWait);
+    if (s == hw::CanStatus::kTimeout) return;
+    if (s == hw::CanStatus::kError) {
+      ++stats->receive_errors;
+      return;
+    }
+    ++stats->rx_frames;
+    for (const int car : pb.cars) {
+      const auto r = plant_->handle_frame(car, frame, now_ns);
+      if (!options_.status_on_command || r.outcome != FrameOutcome::kApplied) continue;
+      // Only motor commands are answered (the servo command asks for no reply).
+      const uint32_t packet = (frame.id & hw::kCanEffMask) >> 8;
+      if (packet == static_cast<uint32_t>(hw::vesc::PacketId::kProcessShortBuffer)) continue;
+      hw::CanFrame reply;
+      if (plant_->vesc(car)->status_now(&reply)) {
+        if (pb.bus->send(reply, hw::CanBus::kNoWait) == hw::CanStatus::kOk) {
+          ++stats->command_replies;
+        } else {
+          ++stats->status_send_failures;
+        }
+      }
+    }
+  }
+}
+
+void PlantRunner::send_status(int64_t now_ns, PlantRunnerStats* stats) {
+  hw::CanFrame frames[VescEmulator::kMaxStatusFrames];
+  for (int car = 0; car < plant_->num_cars(); ++car) {
+    const int b = bus_of_[static_cast<std::size_t>(car)];
+    VescEmulator* vesc = plant_->vesc(car);
+    if (vesc == nullptr) continue;
+    const int n = vesc->due_status(now_ns, frames);
+    if (b < 0) continue;  // a VESC without a bus (tests): its frames go nowhere
+    for (int k = 0; k < n; ++k) {
+      if (buses_[static_cast<std::size_t>(b)].bus->send(frames[k], hw::CanBus::kNoWait) ==
+          hw::CanStatus::kOk) {
+        ++stats->status_sent;
+      } else {
+        ++stats->status_send_failures;
+      }
+    }
+  }
+}
+
+PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink& on_state,
+                                  const EventSink& on_event) {
+  PlantRunnerStats stats;
+  std::vector<pollfd> fds(buses_.size());
+  for (std::size_t b = 0; b < buses_.size(); ++b) {
+    fds[b].fd = buses_[b].bus->poll_fd();
+    fds[b].events = POLLIN;
+  }
+  const int64_t step_ns = plant_->step_ns();
+  const auto state_period_ns = static_cast<int64_t>(std::llround(1e9 / options_.state_rate_hz));
+  const int64_t wall0 = steady_now_ns();
+  const int64_t cpu0 = clock_ns(CLOCK_PROCESS_CPUTIME_ID);
+  const int64_t thread_cpu0 = clock_ns(CLOCK_THREAD_CPUTIME_ID);
+  const int64_t end_ns = options_.duration_s > 0.0
+                             ? wall0 + static_cast<int64_t>(std::llround(options_.duration_s * 1e9))
+                             : std::numeric_limits<int64_t>::max();
+  int64_t next_step = plant_->time_ns() + step_ns;
+  int64_t next_state = wall0;
+  PlantEvent events[16];
+  int64_t now = wall0;
+
+  while (!stop.load(std::memory_order_relaxed) && now < end_ns) {
+    const int64_t deadline = std::min(std::min(next_step, next_state), end_ns);
+    if (deadline > now) {
+      if (fds.empty()) {
+        const timespec ts = to_timespec(deadline);
+        ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);  // EINTR: loop again
+      } else {
+        const timespec ts = to_timespec(deadline - now);
+        ::ppoll(fds.data(), fds.size(), &ts, nullptr);
+      }
+    }
+    ++stats.wakeups;
+    now = steady_now_ns();
+    for (std::size_t b = 0; b < buses_.size(); ++b) drain(b, now, &stats);
+
+    if (now >= next_step) {
+      const int64_t lateness = now - next_step;
+      stats.max_step_lateness_ns = std::max(stats.max_step_lateness_ns, lateness);
+      if (lateness > step_ns) ++stats.late_steps;
+      stats.steps += static_cast<uint64_t>(plant_->advance_to(now));
+      send_status(plant_->time_ns(), &stats);
+      next_step = plant_->time_ns() + step_ns;
+    }
+    int n = 0;
+    while ((n = plant_->take_events(events, 16)) > 0) {
+      for (int k = 0; k < n; ++k) {
+        ++stats.events;
+        if (on_event) on_event(events[k]);
+      }
+    }
+    if (now >= next_state) {
+      ++stats.state_samples;
+      if (on_state) on_state(now);
+      next_state += state_period_ns;
+      if (now >= next_state) next_state = now + state_period_ns;  // after a stall: no burst
+    }
+  }
+  const int64_t wall1 = steady_now_ns();
+  stats.wall_s = static_cast<double>(wall1 - wall0) * 1e-9;
+  stats.process_cpu_s = static_cast<double>(clock_ns(CLOCK_PROCESS_CPUTIME_ID) - cpu0) * 1e-9;
+  stats.loop_cpu_s = static_cast<double>(clock_ns(CLOCK_THREAD_CPUTIME_ID) - thread_cpu0) * 1e-9;
+  return stats;
+}
+
+}  // namespace mpog::sim

@@ -1,0 +1,91 @@
+// Runs a Plant (sim/plant.h) in real time against CAN buses: the loop of mpog-plant, without DDS.
+//
+// One thread. Absolute deadlines on CLOCK_MONOTONIC (the steady clock): the next integration step
+// (1 / rate_hz) and the next state sample (1 / state_rate_hz). Between deadlines it sleeps in
+// ppoll() on the buses' poll fds (clock_nanosleep(TIMER_ABSTIME) when no car has a bus), so a
+// command is applied the moment it arrives, not at the next step. At each step it integrates, then
+// sends every VESC's due STATUS / STATUS_4 / STATUS_5 frames on that car's bus; at each state
+// deadline it calls the state sink (which reads Plant::output). Events go to the event sink as they
+// happen. Frames are dispatched to every car on the bus they arrived on (each VESC keeps its own).
+//
+// Allocation-free once running (the sinks are the caller's business).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "hw/can_bus.h"
+#include "sim/plant.h"
+
+namespace mpog::sim {
+
+struct PlantBus {
+  std::unique_ptr<hw::CanBus> bus;
+  std::vector<int> cars;  // indices into the plant's cars whose VESC sits on this bus
+};
+
+struct PlantRunnerOptions {
+  double state_rate_hz = 100.0;
+  double duration_s = 0.0;  // 0: until stop
+  // Measurement aid: answer every motor command at once with one STATUS frame (besides the
+  // periodic ones). A real VESC does not; off by default.
+  bool status_on_command = false;
+  int max_frames_per_wake = 256;  // per bus
+};
+
+// Throws std::invalid_argument naming the bad value.
+void validate(const PlantRunnerOptions& options);
+
+struct PlantRunnerStats {
+  double wall_s = 0.0;
+  double process_cpu_s = 0.0;  // CLOCK_PROCESS_CPUTIME_ID over the run (every thread: DDS too)
+  double loop_cpu_s = 0.0;     // CLOCK_THREAD_CPUTIME_ID of the loop thread
+  uint64_t steps = 0;
+  uint64_t state_samples = 0;
+  uint64_t wakeups = 0;
+  uint64_t rx_frames = 0;
+  uint64_t receive_errors = 0;
+  uint64_t status_sent = 0;  // frames handed to the buses
+  uint64_t status_send_failures = 0;
+  uint64_t command_replies = 0;  // status_on_command
+  uint64_t late_steps = 0;       // steps that ran more than one step period after their deadline
+  int64_t max_step_lateness_ns = 0;
+  uint64_t events = 0;
+};
+
+class PlantRunner {
+ public:
+  // Called at the state rate with the steady-clock time of the sample.
+  using StateSink = std::function<void(int64_t now_ns)>;
+  using EventSink = std::function<void(const PlantEvent& event)>;
+
+  // `plant` must outlive the runner; its time base must be the steady clock (construct it with
+  // steady_now_ns()). Throws std::invalid_argument (options, a car index out of range, a car on
+  // two buses, a bus car without a VESC).
+  PlantRunner(Plant* plant, std::vector<PlantBus> buses, const PlantRunnerOptions& options);
+
+  // Runs until `stop` is set or the duration has passed.
+  PlantRunnerStats run(const std::atomic<bool>& stop, const StateSink& on_state,
+                       const EventSink& on_event);
+
+  const std::vector<PlantBus>& buses() const { return buses_; }
+  // The bus index a car's VESC is on, or -1.
+  int bus_of(int car) const { return bus_of_[static_cast<std::size_t>(car)]; }
+
+ private:
+  void drain(std::size_t b, int64_t now_ns, PlantRunnerStats* stats);
+  void send_status(int64_t now_ns, PlantRunnerStats* stats);
+
+  Plant* plant_;
+  std::vector<PlantBus> buses_;
+  std::vector<int> bus_of_;
+  PlantRunnerOptions options_;
+};
+
+// CLOCK_MONOTONIC (= std::chrono::steady_clock on Linux) in ns.
+int64_t steady_now_ns();
+
+}  // namespace mpog::sim
