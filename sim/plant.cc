@@ -187,10 +187,20 @@ Plant::Plant(const PlantConfig& config, int64_t start_ns)
     } else if (!car.config.script.empty()) {
       const ScriptPoint p = car.config.script.at(0.0);
       car.x[car::kV] = p.speed_mps;
-      car.x[car::kZeta] = p.steer_rad;
+      car.x[car::kZeta] = p.steer_rad + (car.config.follow_lane ? lane_keeping_steer(car) : 0.0);
+    } else if (car.config.follow_lane) {
+      car.x[car::kZeta] = lane_keeping_steer(car);
     }
   }
   contact_.assign(cars_.size() * cars_.size(), 0);
+}
+
+double Plant::lane_keeping_steer(const Car& car) const {
+  const double kappa = car.bicycle->lane().curvature(car.x[car::kS], nullptr);
+  const double zeta = std::atan(config_.wheelbase_m * kappa) -
+                      PlantCarConfig::kLaneGainN * car.x[car::kN] -
+                      PlantCarConfig::kLaneGainXi * wrap_angle(car.x[car::kXi]);
+  return std::fmin(std::fmax(zeta, -SpeedProfile::kMaxSteerRad), SpeedProfile::kMaxSteerRad);
 }
 
 int Plant::advance_to(int64_t now_ns) {
@@ -218,6 +228,9 @@ void Plant::step() {
       const ScriptPoint p = car.config.script.at(static_cast<double>(t_next - start_ns_) * 1e-9);
       v_target = p.speed_mps;
       zeta_target = p.steer_rad;
+      if (car.config.follow_lane) zeta_target += lane_keeping_steer(car);
+    } else if (car.config.follow_lane) {
+      zeta_target = lane_keeping_steer(car);
     }
     // v and zeta have constant derivatives within the step, so RK4 lands on the targets exactly.
     CarControl u;

@@ -59,10 +59,15 @@ struct PlantCarConfig {
   double start_n_m = 0.0;
   double start_speed_mps = 0.0;
   // A car with a VESC is driven over CAN; one without follows `script` (or, without a script,
-  // holds its start speed and a straight steering angle).
+  // holds its start speed).
   bool has_vesc = true;
   VescEmulatorConfig vesc;
   SpeedProfile script;
+  // Scripted cars only: steer = the lane-keeping law atan(L kappa(s)) - kLaneGainN n - kLaneGainXi
+  // xi plus the script's steering as an offset (false: the script's steering alone).
+  bool follow_lane = true;
+  static constexpr double kLaneGainN = 1.0;   // rad per m of lateral offset
+  static constexpr double kLaneGainXi = 1.2;  // rad per rad of heading error
 };
 
 struct PlantConfig {
@@ -154,6 +159,7 @@ class Plant {
     bool passed_merge = false;
   };
   void push(const PlantEvent& e);
+  double lane_keeping_steer(const Car& car) const;
   void check_collisions();
 
   PlantConfig config_;

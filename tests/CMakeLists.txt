@@ -90,3 +90,6 @@ set_tests_properties(hw_can_cli_unknown_scheme PROPERTIES
 add_subdirectory(fuzz)
 mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
+# The mock plant (sim/): VESC emulator and plant dynamics with time passed in.
+mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant)
+mpog_test(plant_loop_test SOURCES unit/plant_loop_test.cc DEPS mpog_plant_runner mpog_vesc_client)
