@@ -1,12 +1,14 @@
 include(GoogleTest)
 
-# mpog_test(name SOURCES ... DEPS ...): a GoogleTest executable registered with ctest.
+# mpog_test(name SOURCES ... DEPS ... [PREFIX p]): a GoogleTest executable registered with ctest
+# (each case as p + Suite.Case, so `ctest -R p` selects them).
 function(mpog_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "PREFIX" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main mpog_warnings)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(${name} TEST_PREFIX "${ARG_PREFIX}" DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 300)
 endfunction()
 
 mpog_test(lane_test SOURCES unit/lane_test.cc DEPS mpog_geometry)
@@ -91,5 +93,35 @@ add_subdirectory(fuzz)
 mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
 # The mock plant (sim/): VESC emulator and plant dynamics with time passed in.
-mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant)
-mpog_test(plant_loop_test SOURCES unit/plant_loop_test.cc DEPS mpog_plant_runner mpog_vesc_client)
+mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant PREFIX plant_test.)
+mpog_test(plant_loop_test SOURCES unit/plant_loop_test.cc DEPS mpog_plant_runner mpog_vesc_client
+  PREFIX plant_loop_test.)
+# mpog-plant and mpog-vesc-drive as processes on the udp bus (tests/integration/plant_udp.sh).
+add_test(NAME plant_udp_two_process
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/plant_udp.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(plant_udp_two_process PROPERTIES TIMEOUT 120)
+add_dependencies(plant_loop_test mpog-plant mpog-vesc-drive mpog-can)  # built with the tests
+# mpog-plant's bad input: a clear error naming the value, a non-zero exit.
+add_test(NAME plant_cli_help COMMAND $<TARGET_FILE:mpog-plant> --help)
+set_tests_properties(plant_cli_help PROPERTIES
+  PASS_REGULAR_EXPRESSION "udp://239\\.0\\.0\\.1:20000.*socketcan:vcan0")
+foreach(case IN ITEMS
+    "unknown_scheme|--car;0:can0|unknown CAN bus URI scheme in 'can0'"
+    "missing_interface|--no-dds;--car;0:socketcan:mpogmissing0|'mpogmissing0'"
+    "bad_option|--rate-hz;fast|--rate-hz: not a finite number: 'fast'"
+    "slow_rate|--rate-hz;100|rate_hz must be in \\[200, 20000\\], got 100"
+    "bad_timeout_mode|--timeout-mode;stop|--timeout-mode: expected coast or brake, got 'stop'"
+    "bad_profile|--profile;1:0,1|profile point '0,1': expected T,SPEED,STEER"
+    "bad_car|--car;5:udp://239.0.0.1:20000|there are only 2 cars"
+    "bad_vesc_id|--car;0:mem:x;--vesc-id;0:300|expected an integer in \\[0, 254\\], got '300'")
+  string(REPLACE "|" ";" parts "${case}")
+  list(GET parts 0 name)
+  list(GET parts -1 message)
+  list(SUBLIST parts 1 -1 args)
+  list(REMOVE_AT args -1)
+  add_test(NAME plant_cli_${name} COMMAND $<TARGET_FILE:mpog-plant> ${args})
+  set_tests_properties(plant_cli_${name} PROPERTIES PASS_REGULAR_EXPRESSION "${message}")
+  # The exit code: a second test on the same command line.
+  add_test(NAME plant_cli_${name}_exit COMMAND $<TARGET_FILE:mpog-plant> ${args})
+  set_tests_properties(plant_cli_${name}_exit PROPERTIES WILL_FAIL TRUE)
+endforeach()
