@@ -101,6 +101,11 @@ add_test(NAME plant_udp_two_process
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/plant_udp.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(plant_udp_two_process PROPERTIES TIMEOUT 120)
 add_dependencies(plant_loop_test mpog-plant mpog-vesc-drive mpog-can)  # built with the tests
+# mpog-plant and the client over socketcan:vcan0 in the guest, candump checking the exact frames.
+if(MPOG_VCAN_TESTS)
+  mpog_vcan_test(plant_vcan VCAN 1 TIMEOUT 180
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/plant_vcan.sh ${CMAKE_BINARY_DIR}/bin)
+endif()
 # mpog-plant's bad input: a clear error naming the value, a non-zero exit.
 add_test(NAME plant_cli_help COMMAND $<TARGET_FILE:mpog-plant> --help)
 set_tests_properties(plant_cli_help PROPERTIES
