@@ -96,6 +96,10 @@ mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
 mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant PREFIX plant_test.)
 mpog_test(plant_loop_test SOURCES unit/plant_loop_test.cc DEPS mpog_plant_runner mpog_vesc_client
   PREFIX plant_loop_test.)
+# mpog-plant publishing every car's VehicleState to a subscriber in the test (DDS on loopback).
+mpog_test(plant_dds_test SOURCES unit/plant_dds_test.cc DEPS mpog_dds mpog_idl PREFIX plant_dds_test.)
+target_compile_definitions(plant_dds_test PRIVATE MPOG_PLANT="$<TARGET_FILE:mpog-plant>")
+add_dependencies(plant_dds_test mpog-plant)
 # mpog-plant and mpog-vesc-drive as processes on the udp bus (tests/integration/plant_udp.sh).
 add_test(NAME plant_udp_two_process
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/plant_udp.sh ${CMAKE_BINARY_DIR}/bin)
