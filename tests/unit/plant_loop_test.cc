@@ -2,13 +2,16 @@
 //  - over a mem: bus with a manual clock (deterministic): the commanded speed and steering are
 //    what the car does, the client's STATUS feedback says so, and the timeout stops the car;
 //  - over the udp:// bus with the real-time runner (sim/plant_runner.h) in a thread, as
-//    mpog-plant runs it: the speed follows, STATUS arrives at 50 Hz, the timeout engages.
+//    mpog-plant runs it: the speed follows, STATUS arrives at 50 Hz, the timeout engages;
+//  - the runner's loop allocates nothing once running.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <new>
 #include <string>
 #include <thread>
 #include <vector>
@@ -18,6 +21,29 @@
 #include "hw/vesc_client.h"
 #include "sim/plant.h"
 #include "sim/plant_runner.h"
+
+// Counts global allocations (the pattern of tests/unit/lane_test.cc).
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
 namespace mpog::sim {
 namespace {
@@ -167,6 +193,40 @@ TEST(PlantLoop, RealTimeRunnerOverUdpBus) {
   EXPECT_EQ(events[0].kind, PlantEventKind::kTimeoutCleared);
   EXPECT_EQ(events[1].kind, PlantEventKind::kTimeoutEngaged);
   EXPECT_EQ(plant.vesc(0)->counters().malformed_frames, 0u);
+}
+
+TEST(PlantLoop, RunnerLoopAllocatesNothingOnceRunning) {
+  const std::string uri = "mem:plant-alloc-" + std::to_string(::getpid());
+  auto client_side = hw::open_can_bus(uri);
+  Plant plant(one_car(TimeoutMode::kCoast), steady_now_ns());
+  std::vector<PlantBus> buses(1);
+  buses[0].bus = hw::open_can_bus(uri);
+  buses[0].cars = {0};
+  PlantRunnerOptions options;
+  options.duration_s = 0.6;
+  PlantRunner runner(&plant, std::move(buses), options);
+  hw::CanFrame rpm;
+  ASSERT_TRUE(hw::vesc::encode_set_rpm(kId, 4614.0, &rpm));
+  std::atomic<bool> stop{false};
+  int samples = 0;
+  long first = -1, last = -1;
+  // The sink commands the VESC now and then (frames the loop then drains and applies) and reads
+  // the allocation count; everything between its first and last call is the loop's own work.
+  const PlantRunnerStats stats = runner.run(
+      stop,
+      [&](int64_t) {
+        if (samples % 2 == 0) client_side->send(rpm, hw::CanBus::kNoWait);
+        const long now = g_allocations.load();
+        if (samples == 5) first = now;  // warm: a few periods in
+        last = now;
+        ++samples;
+      },
+      nullptr);
+  ASSERT_GT(samples, 20);
+  EXPECT_EQ(last, first);
+  EXPECT_GT(stats.rx_frames, 10u);
+  EXPECT_GT(stats.status_sent, 10u);
+  EXPECT_GT(plant.vesc(0)->counters().motor_commands, 10u);
 }
 
 }  // namespace
