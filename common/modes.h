@@ -7,6 +7,7 @@
 // same whatever the thread count. A warm solve allocates nothing.
 #pragma once
 
+#include <algorithm>
 #include <memory>
 #include <vector>
 
@@ -46,6 +47,10 @@ struct ModeOptions {
   // is already clearly ahead): it is reported invalid, and the next `recovery_cooldown` solves
   // skip the cold retry (their warm solve is still checked).
   int recovery_cooldown = 5;
+  // Each further consecutive failed cold retry doubles the cooldown, up to this many solves (a
+  // mode that has ceased to exist, e.g. after the merge, is rarely retried); a successful
+  // retry or a distinct warm solve resets it.
+  int recovery_cooldown_max = 40;
 };
 
 template <class D>
@@ -74,9 +79,13 @@ class MultiModeSolver {
     MPOG_THROW_UNLESS(options.num_modes >= 1, "num_modes must be >= 1, got " << options.num_modes);
     MPOG_THROW_UNLESS(options.recovery_cooldown >= 0,
                       "recovery_cooldown must be >= 0, got " << options.recovery_cooldown);
+    MPOG_THROW_UNLESS(options.recovery_cooldown_max >= options.recovery_cooldown,
+                      "recovery_cooldown_max must be >= recovery_cooldown, got "
+                          << options.recovery_cooldown_max);
     const int T = game->horizon();
     for (int z = 0; z < options.num_modes; ++z) {
       modes_.push_back(std::make_unique<Mode>(game, options.ilqr, T));
+      modes_.back()->next_cooldown = options.recovery_cooldown;
     }
   }
 
@@ -120,7 +129,15 @@ class MultiModeSolver {
       --m.cooldown;
     }
     r.distinct = usable(r.report.status) && init_->matches(z, m.ilqr.solution());
-    if (r.recovered && !r.distinct) m.cooldown = options_.recovery_cooldown;
+    // A cold re-solve that used up its iteration budget found no equilibrium in that basin from
+    // this state (still descending, e.g. towards the other mode): no mode, and the cooldown.
+    if (r.recovered && r.report.status != SolveStatus::kConverged) r.distinct = false;
+    if (r.recovered && !r.distinct) {
+      m.cooldown = m.next_cooldown;
+      m.next_cooldown = std::min(2 * m.next_cooldown, options_.recovery_cooldown_max);
+    } else if (r.distinct) {
+      m.next_cooldown = options_.recovery_cooldown;
+    }
     if (!usable(r.report.status)) {
       r.valid = false;
       r.lq_status = LqStatus::kInvalidInput;
@@ -143,6 +160,7 @@ class MultiModeSolver {
     ModeResult<D> result;
     bool has_previous = false;
     int cooldown = 0;
+    int next_cooldown = 0;  // the cooldown after the next failed retry
   };
 
   void cold_start(int z, const State& x0, Mode* m) {

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "common/check.h"
+#include "common/thread_pool.h"
 
 namespace mpog {
 
@@ -314,6 +315,45 @@ bool write_trace_csv(const SimResult& result, const std::string& path, std::stri
   }
   std::fclose(f);
   return true;
+}
+
+MatrixResult run_matrix(const MatrixOptions& options) {
+  MPOG_THROW_UNLESS(options.trials >= 1, "trials must be >= 1, got " << options.trials);
+  MPOG_THROW_UNLESS(options.jobs >= 1, "jobs must be >= 1, got " << options.jobs);
+  MPOG_THROW_UNLESS(!options.strategies.empty(), "the matrix needs at least one strategy");
+  validate(options.base);
+  MatrixResult m;
+  m.strategies = options.strategies;
+  m.trials = options.trials;
+  const size_t S = options.strategies.size();
+  const int trials = options.trials;
+  m.cells.resize(S * S);
+  for (MatrixCell& c : m.cells) c.runs.resize(static_cast<size_t>(trials));
+  // One task per run; each writes only its own slot, so the order of completion does not matter.
+  const int n = static_cast<int>(S * S) * trials;
+  auto task = [&](int i) {
+    const size_t cell = static_cast<size_t>(i / trials);
+    const int trial = i % trials;
+    SimOptions o = options.base;
+    o.strategy[0] = options.strategies[cell / S];
+    o.strategy[1] = options.strategies[cell % S];
+    o.seed = options.seed * 1000003ULL + static_cast<uint64_t>(trial);
+    o.record = false;
+    m.cells[cell].runs[static_cast<size_t>(trial)] = run_merge(o);
+  };
+  ThreadPool pool(options.jobs);
+  pool.parallel_for(n, task);
+  for (MatrixCell& c : m.cells) {
+    for (const SimResult& r : c.runs) {
+      c.success += r.success ? 1.0 : 0.0;
+      c.collision += r.collision ? 1.0 : 0.0;
+      c.freeze += r.freeze ? 1.0 : 0.0;
+    }
+    c.success /= trials;
+    c.collision /= trials;
+    c.freeze /= trials;
+  }
+  return m;
 }
 
 }  // namespace mpog

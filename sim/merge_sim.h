@@ -79,4 +79,35 @@ SimResult run_merge(const SimOptions& options, const MergeParams& params = Merge
 // The per-tick trace as CSV (header + one row per tick).
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error);
 
+// The paper's Table I: every ego x other pair of `strategies` over `trials` randomised starts.
+// Trial n of every pair uses seed * 1000003 + n. The trials are independent runs, spread over
+// `jobs` threads (the calling thread counts); the result does not depend on `jobs`.
+struct MatrixOptions {
+  std::vector<Strategy> strategies = {Strategy::kYield, Strategy::kNoYield, Strategy::kMl,
+                                      Strategy::kMpogames};
+  int trials = 10;
+  uint64_t seed = 1;
+  int jobs = 1;
+  SimOptions base;  // every other option of the runs (strategies, seed and record are set)
+};
+
+struct MatrixCell {
+  double success = 0.0;  // rates over the trials
+  double collision = 0.0;
+  double freeze = 0.0;
+  std::vector<SimResult> runs;  // one per trial, in trial order (without traces)
+};
+
+struct MatrixResult {
+  std::vector<Strategy> strategies;
+  int trials = 0;
+  std::vector<MatrixCell> cells;  // row-major: ego index * strategies.size() + other index
+  const MatrixCell& cell(size_t ego, size_t other) const {
+    return cells[ego * strategies.size() + other];
+  }
+};
+
+// Throws std::invalid_argument naming the bad value (trials < 1, jobs < 1, no strategies).
+MatrixResult run_matrix(const MatrixOptions& options);
+
 }  // namespace mpog

@@ -27,7 +27,7 @@ void print_help() {
       "       mpog-sim merge --ego S --other S [--perturb none|sine|noise] [--latency-ms L]\n"
       "                      [--seed N] [--inference maxent|naive] [--symmetric] [--json]\n"
       "                      [--csv FILE] [--plot DIR]\n"
-      "       mpog-sim matrix --trials N --seed S [--json]\n"
+      "       mpog-sim matrix --trials N [--seed S] [--jobs J] [--json]\n"
       "  S is one of: mpogames, ml, noinf, yield, noyield\n"
       "\n"
       "merge    one closed-loop merge: each car runs its own strategy, NE solves (10 Hz) and\n"
@@ -41,6 +41,8 @@ void print_help() {
       "                 accelerations as PNG (gnuplot) with the CSV\n"
       "matrix   every ego x other pair of yield, noyield, ml, mpogames for N randomised trials:\n"
       "         the success rates laid out like the paper's Table I\n"
+      "  --jobs J       run the independent trials on J threads (default 1); the table does\n"
+      "                 not depend on J\n"
       "\n"
       "modes    solve the merge's two local Nash equilibria (mode 0: ego first, mode 1: other\n"
       "         first) from the symmetric start, with the MaxEnt LQ game around each.\n"
@@ -298,6 +300,7 @@ int main_merge(int argc, char** argv) {
 int main_matrix(int argc, char** argv) {
   long trials = -1;
   long seed = 1;
+  long jobs = 1;
   bool json = false;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
@@ -310,6 +313,11 @@ int main_matrix(int argc, char** argv) {
       seed = cli::parse_int(kProgram, a, next);
       ++i;
       if (seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+    } else if (a == "--jobs") {
+      jobs = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (jobs < 1 || jobs > 64)
+        cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
     } else if (a == "--json") {
       json = true;
     } else if (a == "--help" || a == "-h") {
@@ -320,57 +328,52 @@ int main_matrix(int argc, char** argv) {
     }
   }
   if (trials < 1) cli::usage_error(kProgram, "matrix needs --trials N (N >= 1)");
-  const Strategy strategies[4] = {Strategy::kYield, Strategy::kNoYield, Strategy::kMl,
-                                  Strategy::kMpogames};
-  double success[4][4] = {}, collision[4][4] = {}, freeze[4][4] = {};
-  for (int e = 0; e < 4; ++e) {
-    for (int k = 0; k < 4; ++k) {
-      for (long n = 0; n < trials; ++n) {
-        SimOptions o;
-        o.strategy[0] = strategies[e];
-        o.strategy[1] = strategies[k];
-        o.seed = static_cast<uint64_t>(seed) * 1000003ULL + static_cast<uint64_t>(n);
-        o.record = false;
-        const SimResult r = run_merge(o);
-        success[e][k] += r.success ? 1.0 / trials : 0.0;
-        collision[e][k] += r.collision ? 1.0 / trials : 0.0;
-        freeze[e][k] += r.freeze ? 1.0 / trials : 0.0;
-      }
-    }
-  }
+  MatrixOptions mo;
+  mo.trials = static_cast<int>(trials);
+  mo.seed = static_cast<uint64_t>(seed);
+  mo.jobs = static_cast<int>(jobs);
+  const MatrixResult m = run_matrix(mo);
+  const int S = static_cast<int>(m.strategies.size());
   if (json) {
-    auto grid = [](const double m[4][4]) {
+    auto grid = [&](double MatrixCell::*field) {
       std::string s = "[";
-      for (int e = 0; e < 4; ++e) {
+      for (int e = 0; e < S; ++e) {
         s += e ? ",[" : "[";
-        for (int k = 0; k < 4; ++k) {
+        for (int k = 0; k < S; ++k) {
           char buf[32];
-          std::snprintf(buf, sizeof buf, "%s%.4g", k ? "," : "", m[e][k]);
+          std::snprintf(buf, sizeof buf, "%s%.4g", k ? "," : "", m.cell(e, k).*field);
           s += buf;
         }
         s += "]";
       }
       return s + "]";
     };
+    std::string names;
+    for (int e = 0; e < S; ++e) {
+      names += std::string(e ? "," : "") + "\"" + to_string(m.strategies[e]) + "\"";
+    }
     std::printf(
-        "{\"strategies\":[\"yield\",\"noyield\",\"ml\",\"mpogames\"],\"trials\":%ld,"
-        "\"success\":%s,\"collision\":%s,\"freeze\":%s}\n",
-        trials, grid(success).c_str(), grid(collision).c_str(), grid(freeze).c_str());
+        "{\"strategies\":[%s],\"trials\":%ld,\"seed\":%ld,\"success\":%s,\"collision\":%s,"
+        "\"freeze\":%s}\n",
+        names.c_str(), trials, seed, grid(&MatrixCell::success).c_str(),
+        grid(&MatrixCell::collision).c_str(), grid(&MatrixCell::freeze).c_str());
   } else {
     std::printf("merge success rate over %ld randomised trials (rows: ego, columns: other)\n\n",
                 trials);
     std::printf("%-10s", "ego\\other");
-    for (const Strategy s : strategies) std::printf(" %9s", to_string(s));
+    for (const Strategy s : m.strategies) std::printf(" %9s", to_string(s));
     std::printf("\n");
-    for (int e = 0; e < 4; ++e) {
-      std::printf("%-10s", to_string(strategies[e]));
-      for (int k = 0; k < 4; ++k) std::printf(" %9.2f", success[e][k]);
+    for (int e = 0; e < S; ++e) {
+      std::printf("%-10s", to_string(m.strategies[e]));
+      for (int k = 0; k < S; ++k) std::printf(" %9.2f", m.cell(e, k).success);
       std::printf("\n");
     }
     std::printf("\ncollision / freeze rates:\n");
-    for (int e = 0; e < 4; ++e) {
-      std::printf("%-10s", to_string(strategies[e]));
-      for (int k = 0; k < 4; ++k) std::printf("  %.2f/%.2f", collision[e][k], freeze[e][k]);
+    for (int e = 0; e < S; ++e) {
+      std::printf("%-10s", to_string(m.strategies[e]));
+      for (int k = 0; k < S; ++k) {
+        std::printf("  %.2f/%.2f", m.cell(e, k).collision, m.cell(e, k).freeze);
+      }
       std::printf("\n");
     }
   }

@@ -90,3 +90,15 @@ set_tests_properties(hw_can_cli_unknown_scheme PROPERTIES
 add_subdirectory(fuzz)
 mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
+# mpog-sim bad input: usage errors (exit code 2) that name the value.
+function(mpog_sim_usage_test name pattern)
+  add_test(NAME ${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2 "${pattern}"
+                                $<TARGET_FILE:mpog-sim> ${ARGN})
+endfunction()
+mpog_sim_usage_test(sim_cli_unknown_strategy "unknown strategy 'bogus'" merge --ego bogus --other ml)
+mpog_sim_usage_test(sim_cli_negative_latency "--latency-ms must be >= 0, got -5"
+                    merge --ego ml --other ml --latency-ms -5)
+mpog_sim_usage_test(sim_cli_zero_trials "--trials must be >= 1, got 0" matrix --trials 0)
+mpog_sim_usage_test(sim_cli_zero_jobs "--jobs must be in 1..64, got 0" matrix --trials 1 --jobs 0)
+mpog_sim_usage_test(sim_cli_unknown_inference "--inference: unknown value 'bayes'"
+                    merge --ego ml --other ml --inference bayes)

@@ -57,5 +57,56 @@ TEST(MergeSim, BadOptionsNameTheValue) {
   }
 }
 
+TEST(MergeSim, MatrixIsTheSameWhateverTheThreadCount) {
+  MatrixOptions mo;
+  mo.strategies = {Strategy::kYield, Strategy::kMpogames};
+  mo.trials = 2;
+  mo.seed = 5;
+  mo.base.duration_s = 4.0;
+  mo.jobs = 1;
+  const MatrixResult serial = run_matrix(mo);
+  mo.jobs = 3;
+  const MatrixResult parallel = run_matrix(mo);
+  ASSERT_EQ(serial.cells.size(), 4u);
+  ASSERT_EQ(parallel.cells.size(), serial.cells.size());
+  for (size_t c = 0; c < serial.cells.size(); ++c) {
+    EXPECT_EQ(serial.cells[c].success, parallel.cells[c].success) << "cell " << c;
+    ASSERT_EQ(serial.cells[c].runs.size(), 2u);
+    for (size_t n = 0; n < serial.cells[c].runs.size(); ++n) {
+      const SimResult& a = serial.cells[c].runs[n];
+      const SimResult& b = parallel.cells[c].runs[n];
+      EXPECT_EQ(a.success, b.success);
+      EXPECT_EQ(a.min_dist_m, b.min_dist_m) << "cell " << c << " trial " << n;
+      EXPECT_EQ(a.accel_tv[0], b.accel_tv[0]);
+      EXPECT_EQ(a.accel_tv[1], b.accel_tv[1]);
+      EXPECT_EQ(a.ne_iterations, b.ne_iterations);
+      EXPECT_EQ(a.time_to_merge_s, b.time_to_merge_s);
+    }
+  }
+  // Trial n of a pair is run_merge with seed * 1000003 + n.
+  SimOptions o = mo.base;
+  o.strategy[0] = Strategy::kMpogames;
+  o.strategy[1] = Strategy::kYield;
+  o.seed = 5 * 1000003ULL + 1;
+  o.record = false;
+  EXPECT_EQ(run_merge(o).min_dist_m, serial.cell(1, 0).runs[1].min_dist_m);
+  // Yield against yield is the mismatched pair: it never succeeds.
+  EXPECT_EQ(serial.cell(0, 0).success, 0.0);
+}
+
+TEST(MergeSim, BadMatrixOptionsNameTheValue) {
+  MatrixOptions mo;
+  mo.trials = 0;
+  try {
+    run_matrix(mo);
+    FAIL() << "trials 0 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("trials must be >= 1, got 0"), std::string::npos);
+  }
+  mo.trials = 1;
+  mo.jobs = 0;
+  EXPECT_THROW(run_matrix(mo), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace mpog
