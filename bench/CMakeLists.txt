@@ -1,2 +1,4 @@
 # Google Benchmark suite: build/bin/mpog-bench (see README "Benchmarks").
 mpog_executable(mpog-bench SOURCES solver_bench.cc DEPS mpog_planner mpog_nlopt_ocp benchmark::benchmark)
+# The merge study's speed targets: build/bin/mpog-sim-bench (see bench/sim_bench.cc).
+mpog_executable(mpog-sim-bench SOURCES sim_bench.cc DEPS mpog_sim benchmark::benchmark)
