@@ -8,4 +8,4 @@ mpog_library(mpog_thread_pool SOURCES thread_pool.cc DEPS mpog_check Threads::Th
 mpog_library(mpog_merge SOURCES merge.cc DEPS mpog_game mpog_dynamics mpog_thread_pool)
 mpog_library(mpog_nlopt_ocp SOURCES nlopt_ocp.cc DEPS mpog_game NLopt::nlopt)
 mpog_library(mpog_toy SOURCES toy_game.cc DEPS mpog_game)
-mpog_library(mpog_planner SOURCES planner.cc DEPS mpog_merge)
+mpog_library(mpog_planner SOURCES planner.cc DEPS mpog_merge NLopt::nlopt)

@@ -68,12 +68,23 @@ struct PlannerStep {
   int tau = 0;         // time index into the modes
 };
 
+// One control estimate of a car from two consecutive observed states (see estimate_controls).
+struct ControlEstimate {
+  CarControl u = CarControl::Zero();
+  bool ok = false;        // a finite estimate inside the control bounds
+  bool exact = false;     // the exact inversion (else the bounded least squares)
+  double residual = 0.0;  // || f(x_prev, u, dt) - x ||^2 of the discrete dynamics at u
+  int evaluations = 0;    // residual evaluations of the least squares (0 when exact)
+  int nlopt_result = 0;   // nlopt::result of the least squares (0 when exact)
+};
+
 struct PlannerCounters {
   int64_t steps = 0;
   int64_t belief_updates = 0;
   int64_t degenerate_updates = 0;    // all likelihoods underflowed: belief kept
   int64_t invalid_observations = 0;  // non-finite observed state: dropped
   int64_t failed_policies = 0;       // no valid mode / indefinite blend
+  int64_t bounded_estimates = 0;     // control estimates by bounded least squares (NLopt)
 };
 
 class MergePlanner {
@@ -106,6 +117,26 @@ class MergePlanner {
   static CarControl estimate_controls(const MergeState& x_prev, const MergeState& x, int car,
                                       double dt_s);
 
+  // Least squares on the discrete dynamics (issue 3, section 1): the exact inversion above when it
+  // is finite and inside the box [lo, hi] (up to kExactBoundTolerance) and force_least_squares is
+  // false; otherwise min || f(x_prev, u, dt_s) - x ||^2 over the box, f the bicycle's RK4 over
+  // dt_s in sub-steps of at most substep_s, by NLopt's bounded LN_BOBYQA from the clipped
+  // inversion. The exact path allocates nothing; the least squares allocates (NLopt's optimizer
+  // object), so it is kept off the common path.
+  static ControlEstimate estimate_controls_bounded(const Bicycle& bicycle, const CarState& x_prev,
+                                                   const CarState& x, double dt_s,
+                                                   const CarControl& lo, const CarControl& hi,
+                                                   double substep_s = kEstimateSubstep_s,
+                                                   bool force_least_squares = false);
+  // || f(x_prev, u, dt_s) - x ||^2 with f integrated in sub-steps of at most substep_s.
+  static double dynamics_residual(const Bicycle& bicycle, const CarState& x_prev,
+                                  const CarControl& u, const CarState& x, double dt_s,
+                                  double substep_s = kEstimateSubstep_s);
+  static constexpr double kEstimateSubstep_s = 0.005;
+  static constexpr double kExactBoundTolerance = 1e-9;
+  // The last estimate of the other car's controls, with how it was obtained.
+  const ControlEstimate& last_control_estimate() const { return estimate_; }
+
  private:
   int time_index(int64_t t_ns) const;
   void update_belief(const MergeState& x_prev, int64_t t_prev_ns, const MergeState& x,
@@ -120,6 +151,7 @@ class MergePlanner {
   MergeState obs_ = MergeState::Zero();
   int64_t obs_ns_ = 0;
   CarControl u_other_hat_ = CarControl::Zero();
+  ControlEstimate estimate_;
   PlannerCounters counters_;
 };
 

@@ -103,6 +103,82 @@ TEST(Planner, ControlEstimateRecoversKnownControls) {
   }
 }
 
+// The bounded least squares (NLopt) on the discrete dynamics: forced on in-bounds controls it
+// recovers them; where the exact inversion leaves the box it returns the box's least-squares
+// point (no in-bounds control on a grid fits the observed states better).
+TEST(Planner, BoundedLeastSquaresRecoversKnownControls) {
+  Modes m;
+  const Bicycle& bike = m.problem.game().bicycle(kOther);
+  const CarControl lo = m.problem.game().control_lower().segment<2>(2);
+  const CarControl hi = m.problem.game().control_upper().segment<2>(2);
+  const CarState c = m.x0.segment<8>(8);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int trial = 0; trial < 10; ++trial) {
+    const CarControl u(2.0 * U(rng), 2.0 * U(rng));
+    CarState cn = c;
+    for (int k = 0; k < 4; ++k) bike.integrate(cn, u, 0.005, &cn);
+    const ControlEstimate exact =
+        MergePlanner::estimate_controls_bounded(bike, c, cn, 0.02, lo, hi);
+    EXPECT_TRUE(exact.ok && exact.exact);
+    EXPECT_EQ(exact.evaluations, 0);
+    EXPECT_NEAR(exact.u[1], u[1], 1e-9);
+    const ControlEstimate ls =
+        MergePlanner::estimate_controls_bounded(bike, c, cn, 0.02, lo, hi, 0.005, true);
+    ASSERT_TRUE(ls.ok);
+    EXPECT_FALSE(ls.exact);
+    EXPECT_GT(ls.evaluations, 0);
+    EXPECT_NEAR(ls.u[0], u[0], 1e-5) << "trial " << trial;
+    EXPECT_NEAR(ls.u[1], u[1], 1e-5) << "trial " << trial;
+    EXPECT_LT(ls.residual, 1e-16);
+  }
+}
+
+TEST(Planner, BoundedLeastSquaresWhereTheInversionLeavesTheBox) {
+  Modes m;
+  const Bicycle& bike = m.problem.game().bicycle(kOther);
+  const CarControl lo = m.problem.game().control_lower().segment<2>(2);
+  const CarControl hi = m.problem.game().control_upper().segment<2>(2);
+  const CarState c = m.x0.segment<8>(8);
+  // A perturbed car brakes harder than the model's bound (-3 m/s^2) while steering.
+  const CarControl u(0.8, lo[1] - 2.0);
+  CarState cn = c;
+  for (int k = 0; k < 4; ++k) bike.integrate(cn, u, 0.005, &cn);
+  const CarControl inv = MergePlanner::estimate_controls(
+      m.x0,
+      [&] {
+        MergeState x = m.x0;
+        x.segment<8>(8) = cn;
+        return x;
+      }(),
+      kOther, 0.02);
+  EXPECT_LT(inv[1], lo[1]);  // the exact inversion is outside the box
+  const ControlEstimate e = MergePlanner::estimate_controls_bounded(bike, c, cn, 0.02, lo, hi);
+  ASSERT_TRUE(e.ok);
+  EXPECT_FALSE(e.exact);
+  EXPECT_NEAR(e.u[1], lo[1], 1e-6);  // the bound is active
+  EXPECT_NEAR(e.u[0], u[0], 1e-2);   // the steering rate is still identified
+  for (double a = lo[1]; a <= hi[1]; a += 0.25) {
+    for (double d = lo[0]; d <= hi[0]; d += 0.2) {
+      EXPECT_GE(MergePlanner::dynamics_residual(bike, c, CarControl(d, a), cn, 0.02),
+                e.residual - 1e-15)
+          << d << " " << a;
+    }
+  }
+  // In the planner: the belief update uses the bounded estimate and counts it.
+  MergePlanner planner(&m.problem, PlannerParams{});
+  planner.set_modes(m.set());
+  MergeState x1 = m.x0;
+  x1.segment<8>(8) = cn;
+  planner.observe(0, m.x0);
+  planner.observe(20'000'000, x1);
+  EXPECT_EQ(planner.counters().bounded_estimates, 1);
+  EXPECT_NEAR(planner.estimated_other_control()[1], lo[1], 1e-6);
+  EXPECT_EQ(planner.counters().degenerate_updates, 0);
+  // Non-finite input or no time step: no estimate.
+  EXPECT_FALSE(MergePlanner::estimate_controls_bounded(bike, c, cn, 0.0, lo, hi).ok);
+}
+
 TEST(Planner, QmdpOneHotIsThatModesPolicyAndBlendIsContinuous) {
   Modes m;
   const ModeSet set = m.set();
