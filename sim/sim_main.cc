@@ -10,6 +10,7 @@
 #include <cstring>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common/merge.h"
 #include "common/qmdp.h"
@@ -26,14 +27,21 @@ void print_help() {
       "usage: mpog-sim modes [--distance M] [--speed V] [--beta B] [--threads N] [--json]\n"
       "       mpog-sim merge --ego S --other S [--perturb none|sine|noise] [--latency-ms L]\n"
       "                      [--seed N] [--inference maxent|naive] [--symmetric] [--json]\n"
-      "                      [--csv FILE] [--plot DIR]\n"
+      "                      [--csv FILE] [--plot DIR] [--perturb-amplitude A]\n"
+      "                      [--perturb-frequency F]\n"
       "       mpog-sim matrix --trials N [--seed S] [--jobs J] [--json]\n"
+      "       mpog-sim study inference [--seeds N] [--seed S] [--beta B] [--jobs J] [--json]\n"
+      "       mpog-sim study perturb [--other S] [--perturb sine|noise] [--amplitudes A,..]\n"
+      "                      [--frequencies F,..] [--seeds N] [--seed S] [--beta B] [--jobs J]\n"
+      "                      [--json]\n"
       "  S is one of: mpogames, ml, noinf, yield, noyield\n"
       "\n"
       "merge    one closed-loop merge: each car runs its own strategy, NE solves (10 Hz) and\n"
       "         belief; the policy runs at 50 Hz, the true dynamics at 200 Hz.\n"
       "  --perturb      perturb the other car's acceleration: a 1 Hz, 1 m/s^2 sine, or Gaussian\n"
       "                 noise of 1 m/s^2 std per policy tick\n"
+      "  --perturb-amplitude A  the sine's amplitude / the noise's std in m/s^2 (default 1)\n"
+      "  --perturb-frequency F  the sine's frequency in Hz (default 1)\n"
       "  --latency-ms L observation and actuation latency, each L ms\n"
       "  --seed N       randomises the start around the symmetric one (default 1)\n"
       "  --symmetric    start exactly symmetric (no randomisation)\n"
@@ -43,6 +51,12 @@ void print_help() {
       "         the success rates laid out like the paper's Table I\n"
       "  --jobs J       run the independent trials on J threads (default 1); the table does\n"
       "                 not depend on J\n"
+      "study    the paper's findings over N seeds (medians; see docs/study.md)\n"
+      "  inference      ego mpogames vs yield / noyield with MaxEnt and naive inference: the\n"
+      "                 ego's belief in the true mode before, at and near the merge point\n"
+      "  perturb        ego ml and mpogames vs a perturbed other car (default mpogames, sine,\n"
+      "                 amplitudes 0,0.5,1,2 m/s^2 at 1 Hz): acceleration total variation,\n"
+      "                 belief crossings of 0.5, time ambiguous, peak jerk\n"
       "\n"
       "modes    solve the merge's two local Nash equilibria (mode 0: ego first, mode 1: other\n"
       "         first) from the symmetric start, with the MaxEnt LQ game around each.\n"
@@ -225,6 +239,18 @@ int main_merge(int argc, char** argv) {
         o.perturb = Perturbation::kNoise;
       else
         cli::usage_error(kProgram, "--perturb: unknown value '" + v + "' (none, sine, noise)");
+    } else if (a == "--perturb-amplitude") {
+      o.perturb_amplitude_mps2 = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (o.perturb_amplitude_mps2 < 0) {
+        cli::usage_error(kProgram, "--perturb-amplitude must be >= 0, got " + std::string(next));
+      }
+    } else if (a == "--perturb-frequency") {
+      o.perturb_frequency_hz = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (o.perturb_frequency_hz < 0) {
+        cli::usage_error(kProgram, "--perturb-frequency must be >= 0, got " + std::string(next));
+      }
     } else if (a == "--latency-ms") {
       const double l = cli::parse_double(kProgram, a, next);
       ++i;
@@ -380,6 +406,305 @@ int main_matrix(int argc, char** argv) {
   return 0;
 }
 
+// ---- mpog-sim study: the paper's findings over many seeds -----------------------------------
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+std::vector<double> parse_list(const std::string& flag, const char* text, double min_value) {
+  if (text == nullptr) cli::usage_error(kProgram, flag + " needs a comma-separated list");
+  std::vector<double> out;
+  std::string item;
+  const std::string all = text;
+  size_t start = 0;
+  while (start <= all.size()) {
+    const size_t comma = all.find(',', start);
+    item = all.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    const double v = cli::parse_double(kProgram, flag, item.c_str());
+    if (v < min_value) {
+      cli::usage_error(kProgram,
+                       flag + ": values must be >= " + std::to_string(min_value) + ", got " + item);
+    }
+    out.push_back(v);
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+// The first time a car passes the merge point in a trace (or the trace's end).
+double first_pass_s(const SimResult& r, double merge_s_m) {
+  for (const SimTick& k : r.trace) {
+    for (int i = 0; i < 2; ++i) {
+      if (k.x[MergeDims::state_offset(i) + car::kS] >= merge_s_m) return k.t_s;
+    }
+  }
+  return r.trace.empty() ? 0.0 : r.trace.back().t_s;
+}
+
+// The ego's belief in mode `truth` (kEgoFirst / kOtherFirst) at tick k.
+double p_true(const SimTick& k, int truth) {
+  const double p0 = k.belief_car0_first[0];
+  return truth == kEgoFirst ? p0 : 1.0 - p0;
+}
+
+struct StudyCommon {
+  double beta = 1.0;
+  int seeds = 10;
+  long seed = 1;
+  int jobs = 1;
+  bool json = false;
+};
+
+// Runs `runs` (indices into options) on a pool; results in order.
+std::vector<SimResult> run_all(const std::vector<SimOptions>& options, int jobs) {
+  std::vector<SimResult> results(options.size());
+  ThreadPool pool(jobs);
+  pool.parallel_for(static_cast<int>(options.size()),
+                    [&](int i) { results[static_cast<size_t>(i)] = run_merge(options[i]); });
+  return results;
+}
+
+// Naive vs MaxEnt inference near the merge point: ego mpogames against a single-mode other car
+// whose mode is known (yield: the ego goes first; noyield: the other goes first).
+int run_study_inference(const StudyCommon& c) {
+  const MergeProblem problem{MergeParams()};
+  const double merge_s = problem.scenario().merge_s_m;
+  const Strategy others[2] = {Strategy::kYield, Strategy::kNoYield};
+  const Inference infs[2] = {Inference::kMaxEnt, Inference::kNaive};
+  std::vector<SimOptions> runs;
+  for (const Inference inf : infs) {
+    for (const Strategy other : others) {
+      for (int n = 0; n < c.seeds; ++n) {
+        SimOptions o;
+        o.strategy[0] = Strategy::kMpogames;
+        o.strategy[1] = other;
+        o.inference = inf;
+        o.beta = c.beta;
+        o.seed = static_cast<uint64_t>(c.seed) * 1000003ULL + static_cast<uint64_t>(n);
+        runs.push_back(o);
+      }
+    }
+  }
+  const std::vector<SimResult> res = run_all(runs, c.jobs);
+  if (!c.json) {
+    std::printf(
+        "ego mpogames vs a single-mode other car, %d seeds: the ego's belief in the true mode\n"
+        "(medians over seeds; t_pass = when the first car passes the merge point)\n\n"
+        "%-7s %-8s %7s %9s %9s %11s %9s %8s\n",
+        c.seeds, "infer", "other", "success", "p_peak", "p_t_pass", "p_min_pass", "p_end",
+        "t_pass");
+  } else {
+    std::printf("{\"seeds\":%d,\"seed\":%ld,\"rows\":[", c.seeds, c.seed);
+  }
+  size_t i = 0;
+  bool first_row = true;
+  for (const Inference inf : infs) {
+    for (const Strategy other : others) {
+      const int truth = other == Strategy::kYield ? kEgoFirst : kOtherFirst;
+      std::vector<double> peak, at_pass, min_pass, end, tpass;
+      double success = 0;
+      for (int n = 0; n < c.seeds; ++n, ++i) {
+        const SimResult& r = res[i];
+        success += r.success ? 1.0 / c.seeds : 0.0;
+        const double tp = first_pass_s(r, merge_s);
+        double pk = 0, ap = NAN, mn = 1;
+        for (const SimTick& k : r.trace) {
+          const double p = p_true(k, truth);
+          if (!std::isfinite(p)) continue;
+          if (k.t_s <= tp) pk = std::max(pk, p);
+          if (std::isnan(ap) && k.t_s >= tp) ap = p;
+          if (std::abs(k.t_s - tp) <= 0.5) mn = std::min(mn, p);
+        }
+        peak.push_back(pk);
+        at_pass.push_back(ap);
+        min_pass.push_back(mn);
+        end.push_back(p_true(r.trace.back(), truth));
+        tpass.push_back(tp);
+      }
+      const char* inf_name = inf == Inference::kMaxEnt ? "maxent" : "naive";
+      if (c.json) {
+        std::printf(
+            "%s{\"inference\":\"%s\",\"other\":\"%s\",\"success\":%.3g,\"p_peak\":%.6g,"
+            "\"p_at_pass\":%.6g,\"p_min_near_pass\":%.6g,\"p_end\":%.6g,\"t_pass_s\":%.4g}",
+            first_row ? "" : ",", inf_name, to_string(other), success, median(peak),
+            median(at_pass), median(min_pass), median(end), median(tpass));
+      } else {
+        std::printf("%-7s %-8s %7.2f %9.4f %9.4f %11.4f %9.4f %8.2f\n", inf_name, to_string(other),
+                    success, median(peak), median(at_pass), median(min_pass), median(end),
+                    median(tpass));
+      }
+      first_row = false;
+    }
+  }
+  if (c.json) std::printf("]}\n");
+  if (!c.json) {
+    std::printf(
+        "\np_peak: the highest belief in the true mode before t_pass; p_t_pass: at t_pass;\n"
+        "p_min_pass: the lowest within 0.5 s of t_pass; p_end: at the end of the run.\n");
+  }
+  return 0;
+}
+
+// ML vs MPOGames against a perturbed other car: the ego's acceleration total variation, how
+// often its belief crosses 0.5 and how long it stays ambiguous, over amplitudes and frequencies.
+int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
+                      const std::vector<double>& amplitudes, const std::vector<double>& freqs) {
+  const MergeProblem problem{MergeParams()};
+  const double merge_s = problem.scenario().merge_s_m;
+  const Strategy egos[2] = {Strategy::kMl, Strategy::kMpogames};
+  std::vector<SimOptions> runs;
+  for (const double a : amplitudes) {
+    for (const double f : freqs) {
+      for (const Strategy ego : egos) {
+        for (int n = 0; n < c.seeds; ++n) {
+          SimOptions o;
+          o.strategy[0] = ego;
+          o.strategy[1] = other;
+          o.perturb = a > 0 ? kind : Perturbation::kNone;
+          o.perturb_amplitude_mps2 = a;
+          o.perturb_frequency_hz = f;
+          o.beta = c.beta;
+          o.seed = static_cast<uint64_t>(c.seed) * 1000003ULL + static_cast<uint64_t>(n);
+          runs.push_back(o);
+        }
+      }
+    }
+  }
+  const std::vector<SimResult> res = run_all(runs, c.jobs);
+  if (!c.json) {
+    std::printf(
+        "ego ml / mpogames vs %s with %s perturbation of its acceleration, beta %g, %d seeds "
+        "(medians)\n\n"
+        "%6s %6s %-9s %7s %8s %10s %9s %9s %8s\n",
+        to_string(other), to_string(kind), c.beta, c.seeds, "A", "f_Hz", "ego", "success", "tv",
+        "tv_pass", "crossings", "ambig_s", "jerk");
+  } else {
+    std::printf("{\"other\":\"%s\",\"perturb\":\"%s\",\"seeds\":%d,\"seed\":%ld,\"rows\":[",
+                to_string(other), to_string(kind), c.seeds, c.seed);
+  }
+  size_t i = 0;
+  bool first_row = true;
+  for (const double a : amplitudes) {
+    for (const double f : freqs) {
+      for (const Strategy ego : egos) {
+        std::vector<double> tv, tv_pass, crossings, ambiguous, jerk;
+        double success = 0;
+        for (int n = 0; n < c.seeds; ++n, ++i) {
+          const SimResult& r = res[i];
+          success += r.success ? 1.0 / c.seeds : 0.0;
+          const double tp = first_pass_s(r, merge_s);
+          double tvp = 0, amb = 0;
+          int cross = 0;
+          for (size_t k = 1; k < r.trace.size(); ++k) {
+            const SimTick& p = r.trace[k - 1];
+            const SimTick& q = r.trace[k];
+            if (q.t_s <= tp + 0.5) tvp += std::abs(q.accel_mps2[0] - p.accel_mps2[0]);
+            const double b0 = p.belief_car0_first[0], b1 = q.belief_car0_first[0];
+            if ((b0 - 0.5) * (b1 - 0.5) < 0) ++cross;
+            if (b1 > 0.25 && b1 < 0.75) amb += q.t_s - p.t_s;
+          }
+          tv.push_back(r.accel_tv[0]);
+          tv_pass.push_back(tvp);
+          crossings.push_back(cross);
+          ambiguous.push_back(amb);
+          jerk.push_back(r.peak_jerk_mps3[0]);
+        }
+        if (c.json) {
+          std::printf(
+              "%s{\"amplitude_mps2\":%g,\"frequency_hz\":%g,\"ego\":\"%s\",\"success\":%.3g,"
+              "\"ego_accel_tv\":%.6g,\"ego_accel_tv_to_pass\":%.6g,\"belief_crossings\":%.4g,"
+              "\"ambiguous_s\":%.4g,\"ego_peak_jerk_mps3\":%.5g}",
+              first_row ? "" : ",", a, f, to_string(ego), success, median(tv), median(tv_pass),
+              median(crossings), median(ambiguous), median(jerk));
+        } else {
+          std::printf("%6.2f %6.2f %-9s %7.2f %8.3f %10.3f %9.1f %9.2f %8.1f\n", a, f,
+                      to_string(ego), success, median(tv), median(tv_pass), median(crossings),
+                      median(ambiguous), median(jerk));
+        }
+        first_row = false;
+      }
+    }
+  }
+  if (c.json) std::printf("]}\n");
+  if (!c.json) {
+    std::printf(
+        "\ntv: total variation of the ego's applied acceleration over the run [m/s^2];\n"
+        "tv_pass: up to 0.5 s after the first car passes the merge point; crossings: how often\n"
+        "the ego's belief crosses 0.5; ambig_s: seconds with the belief in (0.25, 0.75);\n"
+        "jerk: the peak |da|/dt at the policy rate [m/s^3].\n");
+  }
+  return 0;
+}
+
+int main_study(int argc, char** argv) {
+  if (argc < 3) cli::usage_error(kProgram, "study needs an experiment: inference or perturb");
+  const std::string what = argv[2];
+  if (what != "inference" && what != "perturb") {
+    cli::usage_error(kProgram, "study: unknown experiment '" + what + "' (inference, perturb)");
+  }
+  StudyCommon c;
+  Strategy other = Strategy::kMpogames;
+  Perturbation kind = Perturbation::kSine;
+  std::vector<double> amplitudes = {0.0, 0.5, 1.0, 2.0};
+  std::vector<double> freqs = {1.0};
+  for (int i = 3; i < argc; ++i) {
+    const std::string a = argv[i];
+    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
+    if (a == "--seeds") {
+      const long n = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (n < 1) cli::usage_error(kProgram, "--seeds must be >= 1, got " + std::string(next));
+      c.seeds = static_cast<int>(n);
+    } else if (a == "--seed") {
+      c.seed = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (c.seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+    } else if (a == "--jobs") {
+      const long j = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (j < 1 || j > 64)
+        cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
+      c.jobs = static_cast<int>(j);
+    } else if (a == "--json") {
+      c.json = true;
+    } else if (a == "--beta") {
+      c.beta = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (!(c.beta > 0)) cli::usage_error(kProgram, "--beta must be > 0, got " + std::string(next));
+    } else if (a == "--other" && what == "perturb") {
+      other = parse_strategy_or_exit(a, next);
+      ++i;
+    } else if (a == "--perturb" && what == "perturb") {
+      const std::string v = next != nullptr ? next : "";
+      ++i;
+      if (v == "sine")
+        kind = Perturbation::kSine;
+      else if (v == "noise")
+        kind = Perturbation::kNoise;
+      else
+        cli::usage_error(kProgram, "--perturb: unknown value '" + v + "' (sine, noise)");
+    } else if (a == "--amplitudes" && what == "perturb") {
+      amplitudes = parse_list(a, next, 0.0);
+      ++i;
+    } else if (a == "--frequencies" && what == "perturb") {
+      freqs = parse_list(a, next, 0.0);
+      ++i;
+    } else if (a == "--help" || a == "-h") {
+      print_help();
+      return 0;
+    } else {
+      cli::usage_error(kProgram, "unknown option for 'study " + what + "': '" + a + "'");
+    }
+  }
+  return what == "inference" ? run_study_inference(c)
+                             : run_study_perturb(c, other, kind, amplitudes, freqs);
+}
+
 int main_modes(int argc, char** argv) {
   ModesOptions o;
   for (int i = 2; i < argc; ++i) {
@@ -430,6 +755,7 @@ int main(int argc, char** argv) {
     if (command == "modes") return mpog::main_modes(argc, argv);
     if (command == "merge") return mpog::main_merge(argc, argv);
     if (command == "matrix") return mpog::main_matrix(argc, argv);
+    if (command == "study") return mpog::main_study(argc, argv);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mpog-sim: %s\n", e.what());
     return 1;
