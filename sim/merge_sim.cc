@@ -271,6 +271,8 @@ SimResult run_merge(const SimOptions& o, const MergeParams& params) {
 
   r.degenerate_updates = agents[0]->planner.counters().degenerate_updates +
                          agents[1]->planner.counters().degenerate_updates;
+  r.bounded_estimates = agents[0]->planner.counters().bounded_estimates +
+                        agents[1]->planner.counters().bounded_estimates;
   r.ne_solve_ms_mean = r.ne_solves > 0 ? ne_ms_total / static_cast<double>(r.ne_solves) : 0.0;
   const auto& b = agents[0]->planner.belief();
   for (int z = 0; z < 2; ++z) r.belief_final[z] = z < b.num_modes() ? b.probability(z) : NAN;

@@ -70,7 +70,8 @@ struct SimResult {
   int64_t ne_recoveries = 0;  // warm starts that collapsed into another mode (re-solved cold)
   int64_t invalid_modes = 0;
   int64_t degenerate_updates = 0;
-  std::vector<SimTick> trace;  // one per policy tick (when record)
+  int64_t bounded_estimates = 0;  // control estimates by bounded least squares (both cars)
+  std::vector<SimTick> trace;     // one per policy tick (when record)
 };
 
 // Runs one merge. Deterministic for given options (the seed drives every random choice).

@@ -175,7 +175,8 @@ void print_merge_json(const SimResult& r) {
       "\"merge_order\":%s,\"time_to_merge_s\":%s,\"ego_accel_tv\":%.4f,"
       "\"other_accel_tv\":%.4f,\"ego_peak_jerk_mps3\":%.3f,\"other_peak_jerk_mps3\":%.3f,"
       "\"belief_final\":[%.6f,%.6f],\"ne_solves\":%lld,\"ne_solve_ms_mean\":%.3f,"
-      "\"ne_iterations\":%lld,\"ne_recoveries\":%lld}\n",
+      "\"ne_iterations\":%lld,\"ne_recoveries\":%lld,\"degenerate_updates\":%lld,"
+      "\"bounded_estimates\":%lld}\n",
       r.success ? "true" : "false", r.collision ? "true" : "false", r.freeze ? "true" : "false",
       r.min_dist_m, order,
       r.time_to_merge_s < 0 ? "null" : std::to_string(r.time_to_merge_s).c_str(), r.accel_tv[0],
@@ -183,7 +184,8 @@ void print_merge_json(const SimResult& r) {
       std::isfinite(r.belief_final[0]) ? r.belief_final[0] : -1.0,
       std::isfinite(r.belief_final[1]) ? r.belief_final[1] : -1.0,
       static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean,
-      static_cast<long long>(r.ne_iterations), static_cast<long long>(r.ne_recoveries));
+      static_cast<long long>(r.ne_iterations), static_cast<long long>(r.ne_recoveries),
+      static_cast<long long>(r.degenerate_updates), static_cast<long long>(r.bounded_estimates));
 }
 
 bool write_plots(const SimResult& r, const std::string& dir, const std::string& csv) {
