@@ -567,6 +567,34 @@ TEST_F(MergeModesTest, WarmSolveAndLqPassAllocateNothing) {
 #endif
 }
 
+// Past the merge with the ego clearly ahead, "other first" does not exist: its warm solves collapse
+// and its cold retries fail. Each consecutive failed retry doubles the cooldown (5, 10, 20, ...),
+// and the mode is never reported valid.
+TEST_F(MergeModesTest, FailedColdRetriesBackOff) {
+  ThreadPool pool(1);
+  ModeOptions options;
+  options.recovery_cooldown = 5;
+  options.recovery_cooldown_max = 20;
+  auto solver = MakeSolver(&pool, options);
+  const MergeScenario& sc = problem().scenario();
+  MergeState x;
+  x.segment<car::kStateDim>(MergeDims::state_offset(kEgo)) =
+      car_state_on_lane(sc.lanes[kEgo], sc.merge_s_m + 1.0, 0.0, 2.0);
+  x.segment<car::kStateDim>(MergeDims::state_offset(kOther)) =
+      car_state_on_lane(sc.lanes[kOther], sc.merge_s_m - 2.0, 0.0, 2.0);
+  std::vector<int> retries;
+  for (int k = 0; k < 60; ++k) {
+    solver->solve(x, 0);
+    const ModeResult<D>& m = solver->mode(kOtherFirst);
+    if (m.recovered) retries.push_back(k);
+    EXPECT_FALSE(m.valid) << "solve " << k;
+    EXPECT_TRUE(solver->mode(kEgoFirst).valid) << "solve " << k;
+  }
+  // Solve 0 is cold; 1 is the first warm solve (collapsed: retry), then 5, 10, 20, 20 solves of
+  // cooldown between retries.
+  EXPECT_EQ(retries, (std::vector<int>{1, 7, 18, 39}));
+}
+
 TEST_F(MergeModesTest, NonFiniteStartIsRejectedAndKeepsThePreviousSolutions) {
   ThreadPool pool(2);
   auto solver = MakeSolver(&pool);
