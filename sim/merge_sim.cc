@@ -9,6 +9,7 @@
 #include <random>
 
 #include "common/check.h"
+#include "common/thread_pool.h"
 
 namespace mpog {
 
@@ -270,6 +271,8 @@ SimResult run_merge(const SimOptions& o, const MergeParams& params) {
 
   r.degenerate_updates = agents[0]->planner.counters().degenerate_updates +
                          agents[1]->planner.counters().degenerate_updates;
+  r.bounded_estimates = agents[0]->planner.counters().bounded_estimates +
+                        agents[1]->planner.counters().bounded_estimates;
   r.ne_solve_ms_mean = r.ne_solves > 0 ? ne_ms_total / static_cast<double>(r.ne_solves) : 0.0;
   const auto& b = agents[0]->planner.belief();
   for (int z = 0; z < 2; ++z) r.belief_final[z] = z < b.num_modes() ? b.probability(z) : NAN;
@@ -314,6 +317,45 @@ bool write_trace_csv(const SimResult& result, const std::string& path, std::stri
   }
   std::fclose(f);
   return true;
+}
+
+MatrixResult run_matrix(const MatrixOptions& options) {
+  MPOG_THROW_UNLESS(options.trials >= 1, "trials must be >= 1, got " << options.trials);
+  MPOG_THROW_UNLESS(options.jobs >= 1, "jobs must be >= 1, got " << options.jobs);
+  MPOG_THROW_UNLESS(!options.strategies.empty(), "the matrix needs at least one strategy");
+  validate(options.base);
+  MatrixResult m;
+  m.strategies = options.strategies;
+  m.trials = options.trials;
+  const size_t S = options.strategies.size();
+  const int trials = options.trials;
+  m.cells.resize(S * S);
+  for (MatrixCell& c : m.cells) c.runs.resize(static_cast<size_t>(trials));
+  // One task per run; each writes only its own slot, so the order of completion does not matter.
+  const int n = static_cast<int>(S * S) * trials;
+  auto task = [&](int i) {
+    const size_t cell = static_cast<size_t>(i / trials);
+    const int trial = i % trials;
+    SimOptions o = options.base;
+    o.strategy[0] = options.strategies[cell / S];
+    o.strategy[1] = options.strategies[cell % S];
+    o.seed = options.seed * 1000003ULL + static_cast<uint64_t>(trial);
+    o.record = false;
+    m.cells[cell].runs[static_cast<size_t>(trial)] = run_merge(o);
+  };
+  ThreadPool pool(options.jobs);
+  pool.parallel_for(n, task);
+  for (MatrixCell& c : m.cells) {
+    for (const SimResult& r : c.runs) {
+      c.success += r.success ? 1.0 : 0.0;
+      c.collision += r.collision ? 1.0 : 0.0;
+      c.freeze += r.freeze ? 1.0 : 0.0;
+    }
+    c.success /= trials;
+    c.collision /= trials;
+    c.freeze /= trials;
+  }
+  return m;
 }
 
 }  // namespace mpog

@@ -4,15 +4,192 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
+#include <cstdlib>
+#include <new>
 #include <random>
 
 #include "common/belief.h"
+
+// ---------------------------------------------------------------------------------------------
+// Allocation counting. Every global operator new / delete variant is replaced, and (on glibc) so
+// are malloc, calloc and realloc: Eigen's aligned allocator, which holds the solvers' workspaces,
+// allocates with std::malloc, not operator new. Counting happens only while g_counting is set; the
+// counters are atomic because the pool's workers run inside the counted region.
+// Under AddressSanitizer the replacements are left out (ASan owns the allocator); the test skips.
+#if defined(__SANITIZE_ADDRESS__)
+#define MPOG_COUNT_ALLOCATIONS 0
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define MPOG_COUNT_ALLOCATIONS 0
+#else
+#define MPOG_COUNT_ALLOCATIONS 1
+#endif
+#else
+#define MPOG_COUNT_ALLOCATIONS 1
+#endif
+
+namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_new_calls{0};
+std::atomic<long> g_malloc_calls{0};
+}  // namespace
+
+#if MPOG_COUNT_ALLOCATIONS
+
+#if defined(__GLIBC__)
+extern "C" {
+void* __libc_malloc(std::size_t size);
+void* __libc_calloc(std::size_t count, std::size_t size);
+void* __libc_realloc(void* p, std::size_t size);
+
+void* malloc(std::size_t size) {
+  if (g_counting.load(std::memory_order_relaxed)) {
+    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
+  }
+  return __libc_malloc(size);
+}
+void* calloc(std::size_t count, std::size_t size) {
+  if (g_counting.load(std::memory_order_relaxed)) {
+    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
+  }
+  return __libc_calloc(count, size);
+}
+void* realloc(void* p, std::size_t size) {
+  if (g_counting.load(std::memory_order_relaxed)) {
+    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
+  }
+  return __libc_realloc(p, size);
+}
+}  // extern "C"
+#endif
+
+namespace {
+void CountNew() {
+  if (g_counting.load(std::memory_order_relaxed)) {
+    g_new_calls.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+void* NewBlock(std::size_t size) {
+  CountNew();
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* NewAlignedBlock(std::size_t size, std::align_val_t align) {
+  CountNew();
+  const std::size_t a = std::max(static_cast<std::size_t>(align), sizeof(void*));
+  void* p = nullptr;
+  if (posix_memalign(&p, a, size == 0 ? 1 : size) != 0) throw std::bad_alloc();
+  return p;
+}
+}  // namespace
+
+// GCC's -Wmismatched-new-delete cannot see that these replacements pair malloc with free.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+void* operator new(std::size_t size) {
+  return NewBlock(size);
+}
+void* operator new[](std::size_t size) {
+  return NewBlock(size);
+}
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return NewBlock(size);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
+  try {
+    return NewBlock(size);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new(std::size_t size, std::align_val_t align) {
+  return NewAlignedBlock(size, align);
+}
+void* operator new[](std::size_t size, std::align_val_t align) {
+  return NewAlignedBlock(size, align);
+}
+void* operator new(std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
+  try {
+    return NewAlignedBlock(size, align);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
+  try {
+    return NewAlignedBlock(size, align);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
+
+#endif  // MPOG_COUNT_ALLOCATIONS
 
 namespace mpog {
 namespace {
 
 constexpr double kTol = 1e-12;
+
+// RAII: counts allocations between construction and Stop().
+class AllocationCounter {
+ public:
+  AllocationCounter() {
+    g_new_calls.store(0);
+    g_malloc_calls.store(0);
+    g_counting.store(true);
+  }
+  ~AllocationCounter() { g_counting.store(false); }
+  void Stop() { g_counting.store(false); }
+  long new_calls() const { return g_new_calls.load(); }
+  long malloc_calls() const { return g_malloc_calls.load(); }
+};
 
 struct Modes {
   MergeProblem problem{MergeParams()};
@@ -101,6 +278,120 @@ TEST(Planner, ControlEstimateRecoversKnownControls) {
     EXPECT_NEAR(est[0], u[0], 1e-9);
     EXPECT_NEAR(est[1], u[1], 1e-9);
   }
+}
+
+// The bounded least squares (NLopt) on the discrete dynamics: forced on in-bounds controls it
+// recovers them; where the exact inversion leaves the box it returns the box's least-squares
+// point (no in-bounds control on a grid fits the observed states better).
+TEST(Planner, BoundedLeastSquaresRecoversKnownControls) {
+  Modes m;
+  const Bicycle& bike = m.problem.game().bicycle(kOther);
+  const CarControl lo = m.problem.game().control_lower().segment<2>(2);
+  const CarControl hi = m.problem.game().control_upper().segment<2>(2);
+  const CarState c = m.x0.segment<8>(8);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  for (int trial = 0; trial < 10; ++trial) {
+    const CarControl u(2.0 * U(rng), 2.0 * U(rng));
+    CarState cn = c;
+    for (int k = 0; k < 4; ++k) bike.integrate(cn, u, 0.005, &cn);
+    const ControlEstimate exact =
+        MergePlanner::estimate_controls_bounded(bike, c, cn, 0.02, lo, hi);
+    EXPECT_TRUE(exact.ok && exact.exact);
+    EXPECT_EQ(exact.evaluations, 0);
+    EXPECT_NEAR(exact.u[1], u[1], 1e-9);
+    const ControlEstimate ls =
+        MergePlanner::estimate_controls_bounded(bike, c, cn, 0.02, lo, hi, 0.005, true);
+    ASSERT_TRUE(ls.ok);
+    EXPECT_FALSE(ls.exact);
+    EXPECT_GT(ls.evaluations, 0);
+    EXPECT_NEAR(ls.u[0], u[0], 1e-5) << "trial " << trial;
+    EXPECT_NEAR(ls.u[1], u[1], 1e-5) << "trial " << trial;
+    EXPECT_LT(ls.residual, 1e-16);
+  }
+}
+
+TEST(Planner, BoundedLeastSquaresWhereTheInversionLeavesTheBox) {
+  Modes m;
+  const Bicycle& bike = m.problem.game().bicycle(kOther);
+  const CarControl lo = m.problem.game().control_lower().segment<2>(2);
+  const CarControl hi = m.problem.game().control_upper().segment<2>(2);
+  const CarState c = m.x0.segment<8>(8);
+  // A perturbed car brakes harder than the model's bound (-3 m/s^2) while steering.
+  const CarControl u(0.8, lo[1] - 2.0);
+  CarState cn = c;
+  for (int k = 0; k < 4; ++k) bike.integrate(cn, u, 0.005, &cn);
+  const CarControl inv = MergePlanner::estimate_controls(
+      m.x0,
+      [&] {
+        MergeState x = m.x0;
+        x.segment<8>(8) = cn;
+        return x;
+      }(),
+      kOther, 0.02);
+  EXPECT_LT(inv[1], lo[1]);  // the exact inversion is outside the box
+  const ControlEstimate e = MergePlanner::estimate_controls_bounded(bike, c, cn, 0.02, lo, hi);
+  ASSERT_TRUE(e.ok);
+  EXPECT_FALSE(e.exact);
+  EXPECT_NEAR(e.u[1], lo[1], 1e-6);  // the bound is active
+  EXPECT_NEAR(e.u[0], u[0], 1e-2);   // the steering rate is still identified
+  for (double a = lo[1]; a <= hi[1]; a += 0.25) {
+    for (double d = lo[0]; d <= hi[0]; d += 0.2) {
+      EXPECT_GE(MergePlanner::dynamics_residual(bike, c, CarControl(d, a), cn, 0.02),
+                e.residual - 1e-15)
+          << d << " " << a;
+    }
+  }
+  // In the planner: the belief update uses the bounded estimate and counts it.
+  MergePlanner planner(&m.problem, PlannerParams{});
+  planner.set_modes(m.set());
+  MergeState x1 = m.x0;
+  x1.segment<8>(8) = cn;
+  planner.observe(0, m.x0);
+  planner.observe(20'000'000, x1);
+  EXPECT_EQ(planner.counters().bounded_estimates, 1);
+  EXPECT_NEAR(planner.estimated_other_control()[1], lo[1], 1e-6);
+  EXPECT_EQ(planner.counters().degenerate_updates, 0);
+  // Non-finite input or no time step: no estimate.
+  EXPECT_FALSE(MergePlanner::estimate_controls_bounded(bike, c, cn, 0.0, lo, hi).ok);
+}
+
+// The policy tick (observe: re-projection, control estimate, belief update; act: QMDP) allocates
+// nothing once constructed, on the exact-inversion path. The bounded least-squares fallback
+// (NLopt) does allocate, and is counted as such: it is off the common path.
+TEST(Planner, PolicyTickAllocatesNothingOnTheExactPath) {
+#if !MPOG_COUNT_ALLOCATIONS
+  GTEST_SKIP() << "allocation counting is disabled under AddressSanitizer";
+#else
+  Modes m;
+  MergePlanner planner(&m.problem, PlannerParams{});
+  planner.set_modes(m.set());
+  const Trajectory<MergeDims>& truth = m.solver.mode(kOtherFirst).lq.nominal;
+  planner.observe(0, truth.x[0]);
+  {
+    AllocationCounter counter;
+    for (int k = 1; k <= 20; ++k) {
+      planner.observe(k * 50'000'000LL, truth.x[k]);
+      const PlannerStep step = planner.act(k * 50'000'000LL);
+      ASSERT_TRUE(step.ok);
+    }
+    counter.Stop();
+    EXPECT_EQ(counter.new_calls(), 0) << "operator new during policy ticks";
+    EXPECT_EQ(counter.malloc_calls(), 0) << "malloc during policy ticks";
+  }
+  EXPECT_EQ(planner.counters().bounded_estimates, 0);
+  EXPECT_EQ(planner.counters().belief_updates, 20);
+  // The fallback allocates: forced on once, it is seen by the counter.
+  const Bicycle& bike = m.problem.game().bicycle(kOther);
+  const CarControl lo = m.problem.game().control_lower().segment<2>(2);
+  const CarControl hi = m.problem.game().control_upper().segment<2>(2);
+  AllocationCounter counter;
+  const ControlEstimate e = MergePlanner::estimate_controls_bounded(
+      bike, truth.x[0].segment<8>(8), truth.x[1].segment<8>(8), 0.05, lo, hi, 0.005, true);
+  counter.Stop();
+  EXPECT_TRUE(e.ok);
+  EXPECT_GT(counter.new_calls() + counter.malloc_calls(), 0);
+#endif
 }
 
 TEST(Planner, QmdpOneHotIsThatModesPolicyAndBlendIsContinuous) {
