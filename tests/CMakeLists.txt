@@ -1,9 +1,12 @@
 include(GoogleTest)
 
 # mpog_test(name SOURCES ... DEPS ... [PREFIX p]): a GoogleTest executable registered with ctest
-# (each case as p + Suite.Case, so `ctest -R p` selects them).
+# (each case as p + Suite.Case, p defaulting to "name.", so `ctest -R name` selects them).
 function(mpog_test name)
   cmake_parse_arguments(ARG "" "PREFIX" "SOURCES;DEPS" ${ARGN})
+  if(NOT DEFINED ARG_PREFIX)
+    set(ARG_PREFIX "${name}.")
+  endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main mpog_warnings)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
