@@ -64,6 +64,7 @@ add_subdirectory(hw)
 add_subdirectory(idl)
 add_subdirectory(common/dds)
 add_subdirectory(sim)
+add_subdirectory(services)
 
 if(MPOG_BUILD_TESTS)
   enable_testing()

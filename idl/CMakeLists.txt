@@ -84,3 +84,10 @@ function(mpog_idl type idl)
 endfunction()
 
 mpog_idl(VehicleState VehicleState.idl)
+# LoopStats is not a topic of its own (it is a field of every service's output), but its code is
+# generated once here for the files that include it.
+mpog_idl(LoopStats LoopStats.idl)
+mpog_idl(GameModes GameModes.idl DEPENDS LoopStats.idl)
+mpog_idl(Belief Belief.idl DEPENDS LoopStats.idl)
+mpog_idl(EgoPlan EgoPlan.idl DEPENDS LoopStats.idl)
+mpog_idl(TrackerStatus TrackerStatus.idl DEPENDS LoopStats.idl)

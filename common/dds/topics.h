@@ -9,9 +9,18 @@ namespace mpog::dds {
 inline constexpr const char* kStateProfile = "state";
 inline constexpr const char* kModesProfile = "modes";
 inline constexpr const char* kPlanProfile = "plan";
+inline constexpr const char* kTelemetryProfile = "telemetry";
 inline constexpr const char* kLatchedProfile = "latched";
 
 // mpog::msg::VehicleState, one instance per car, 100 Hz.
 inline constexpr const char* kVehicleStateTopic = "mpog/vehicle_state";
+// mpog::msg::GameModes, one instance per ego car, 10 Hz (kModesProfile).
+inline constexpr const char* kGameModesTopic = "mpog/game_modes";
+// mpog::msg::EgoPlan, one instance per car, 50 Hz (kPlanProfile).
+inline constexpr const char* kEgoPlanTopic = "mpog/ego_plan";
+// mpog::msg::Belief, one instance per car, 50 Hz (kTelemetryProfile).
+inline constexpr const char* kBeliefTopic = "mpog/belief";
+// mpog::msg::TrackerStatus, one instance per car, 100 Hz (kTelemetryProfile).
+inline constexpr const char* kTrackerStatusTopic = "mpog/tracker_status";
 
 }  // namespace mpog::dds

@@ -3,7 +3,8 @@
   mpog's DDS QoS profiles (Fast DDS 2.9 XML). Loaded by mpog::dds::Participant
   (common/dds/participant.h); the choices are explained in deploy/dds/README.md.
   Participant profiles: "loopback" (the default) and "shm_loopback".
-  Topic classes, each a data_writer and a data_reader profile: "state", "modes", "plan", "latched".
+  Topic classes, each a data_writer and a data_reader profile: "state", "modes", "plan",
+  "telemetry", "latched".
   Durations are sec + nanosec.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -198,6 +199,47 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
         <deadline><period><sec>0</sec><nanosec>100000000</nanosec></period></deadline>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- "telemetry": periodic status for monitors and the launcher (Belief 50 Hz, TrackerStatus
+         100 Hz; one instance per car). Best effort like "state": the next sample supersedes a lost
+         one. Deadline 500 ms: a monitor notices a dead service; nothing consumes it in the loop. -->
+    <data_writer profile_name="telemetry">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>32</max_samples>
+          <max_instances>32</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>32</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="telemetry">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>128</max_samples>
+          <max_instances>32</max_instances>
+          <max_samples_per_instance>4</max_samples_per_instance>
+          <allocated_samples>128</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>500000000</nanosec></period></deadline>
         <data_sharing><kind>OFF</kind></data_sharing>
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>

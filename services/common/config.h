@@ -1,0 +1,74 @@
+// Service configuration: a key=value file (deploy/config/*.conf) overridden by command-line flags.
+//
+// File format: one `key = value` per line; `#` starts a comment (whole line or after the value);
+// blank lines are ignored; keys are [a-z0-9_.]+; values are trimmed. Flags: `--key=value` or
+// `--key value` (the same keys), `--config FILE` (read before the other flags apply, whatever
+// their order), `--help`. A key the service does not declare, a malformed line or a value that
+// does not parse is a ConfigError naming the key, the value and where it came from; mains turn
+// it into exit code 2 (kConfigExitCode).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace mpog::services {
+
+inline constexpr int kConfigExitCode = 2;
+
+class ConfigError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+// One key a service accepts, with its default and a line of help.
+struct ConfigKey {
+  std::string name;
+  std::string default_value;
+  std::string help;
+};
+
+class Config {
+ public:
+  // Throws ConfigError for a duplicate declared key.
+  explicit Config(std::vector<ConfigKey> keys);
+
+  // Reads a file (throws ConfigError naming the file, line, key and value).
+  void load_file(const std::string& path);
+  // Parses argv (argv[0] is the program): --config FILE first, then every --key value. Sets
+  // help_requested() on --help (nothing else is then checked).
+  void parse_args(int argc, const char* const* argv);
+  // Sets one key (source names where it came from, for errors). Throws for an unknown key.
+  void set(const std::string& key, const std::string& value, const std::string& source);
+
+  bool help_requested() const { return help_; }
+  std::string help_text(const std::string& program, const std::string& summary) const;
+
+  // Typed getters: throw ConfigError "key 'k' = 'v' (source): reason" when the value does not
+  // parse or is out of [min, max].
+  std::string get_string(const std::string& key) const;
+  double get_double(const std::string& key, double min, double max) const;
+  int64_t get_int(const std::string& key, int64_t min, int64_t max) const;
+  bool get_bool(const std::string& key) const;
+  // One of `choices`.
+  std::string get_choice(const std::string& key, const std::vector<std::string>& choices) const;
+
+  // Throws ConfigError naming key, value and source with `reason`.
+  [[noreturn]] void fail(const std::string& key, const std::string& reason) const;
+
+ private:
+  struct Entry {
+    ConfigKey key;
+    std::string value;
+    std::string source = "default";
+  };
+  const Entry& entry(const std::string& key) const;
+
+  std::vector<std::string> order_;
+  std::map<std::string, Entry> entries_;
+  bool help_ = false;
+};
+
+}  // namespace mpog::services

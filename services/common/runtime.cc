@@ -1,0 +1,111 @@
+#include "services/common/runtime.h"
+
+#include <spdlog/sinks/stdout_sinks.h>
+#include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+
+#include "services/common/config.h"
+
+namespace mpog::services {
+
+int64_t monotonic_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+void setup_logging(const std::string& name, const std::string& level) {
+  const spdlog::level::level_enum l = spdlog::level::from_str(level);
+  // from_str maps anything unknown to "off": only accept "off" when it was asked for.
+  if (l == spdlog::level::off && level != "off") {
+    throw ConfigError("config key 'log.level' = '" + level +
+                      "': not one of trace, debug, info, warn, error, critical, off");
+  }
+  auto logger = spdlog::stderr_logger_mt(name);
+  logger->set_pattern("[%H:%M:%S.%e] [%n] [%l] %v");
+  logger->set_level(l);
+  logger->flush_on(spdlog::level::warn);
+  spdlog::set_default_logger(logger);
+}
+
+namespace {
+std::atomic<bool> g_shutdown{false};
+extern "C" void on_signal(int) {
+  g_shutdown.store(true);
+}
+}  // namespace
+
+void install_shutdown_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = 0;  // no SA_RESTART: blocking waits return EINTR and the loop checks the flag
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+bool shutdown_requested() {
+  return g_shutdown.load();
+}
+
+void request_shutdown() {
+  g_shutdown.store(true);
+}
+
+SystemdNotifier::SystemdNotifier() {
+  const char* socket_path = std::getenv("NOTIFY_SOCKET");
+  if (socket_path == nullptr || socket_path[0] == '\0') return;
+  path_ = socket_path;
+  if (path_.size() >= sizeof(sockaddr_un::sun_path)) return;
+  fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  const char* usec = std::getenv("WATCHDOG_USEC");
+  const char* pid = std::getenv("WATCHDOG_PID");
+  const bool ours = pid == nullptr || std::atoll(pid) == static_cast<long long>(getpid());
+  if (usec != nullptr && ours) watchdog_ns_ = std::atoll(usec) * 1000LL;
+}
+
+SystemdNotifier::~SystemdNotifier() {
+  if (fd_ >= 0) close(fd_);
+}
+
+bool SystemdNotifier::send(const std::string& state) {
+  if (fd_ < 0) return false;
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::memcpy(addr.sun_path, path_.data(), path_.size());
+  if (addr.sun_path[0] == '@') addr.sun_path[0] = '\0';  // abstract namespace
+  const socklen_t len = static_cast<socklen_t>(offsetof(sockaddr_un, sun_path) + path_.size());
+  const ssize_t n = sendto(fd_, state.data(), state.size(), MSG_NOSIGNAL,
+                           reinterpret_cast<const sockaddr*>(&addr), len);
+  return n == static_cast<ssize_t>(state.size());
+}
+
+void SystemdNotifier::watchdog(int64_t now_ns) {
+  if (fd_ < 0 || watchdog_ns_ <= 0) return;
+  if (last_watchdog_ns_ != 0 && now_ns - last_watchdog_ns_ < watchdog_ns_ / 2) return;
+  last_watchdog_ns_ = now_ns;
+  static const std::string kWatchdog = "WATCHDOG=1";
+  send(kWatchdog);
+}
+
+bool RateLimiter::allow(int64_t now_ns, uint64_t* suppressed) {
+  if (any_ && now_ns - last_ns_ < interval_ns_) {
+    ++suppressed_;
+    return false;
+  }
+  any_ = true;
+  last_ns_ = now_ns;
+  if (suppressed != nullptr) *suppressed = suppressed_;
+  suppressed_ = 0;
+  return true;
+}
+
+}  // namespace mpog::services

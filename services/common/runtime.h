@@ -1,0 +1,73 @@
+// What every service process needs around its node: spdlog setup, SIGINT/SIGTERM turned into a
+// shutdown flag, systemd's notify protocol, a rate limiter for logs on the real-time path, and the
+// steady clock (CLOCK_MONOTONIC) the stack stamps samples with.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <string>
+
+#include "common/clock.h"
+
+namespace mpog::services {
+
+// CLOCK_MONOTONIC in nanoseconds: the clock of every stamp_ns on this machine.
+int64_t monotonic_ns();
+
+class MonotonicClock final : public Clock {
+ public:
+  int64_t now_ns() const override { return monotonic_ns(); }
+};
+
+// Sets spdlog's default logger to stderr with `name` in every line and `level` (trace, debug,
+// info, warn, error, critical, off). Throws ConfigError for an unknown level.
+void setup_logging(const std::string& name, const std::string& level);
+
+// Installs SIGINT and SIGTERM handlers that set a flag (and nothing else). Idempotent.
+void install_shutdown_handlers();
+bool shutdown_requested();
+// For tests and for a main that decides to stop by itself.
+void request_shutdown();
+
+// systemd's notify protocol (sd_notify(3)) over a plain AF_UNIX datagram socket: inactive unless
+// NOTIFY_SOCKET is set (a path, or '@' for the abstract namespace). WATCHDOG_USEC (with
+// WATCHDOG_PID absent or ours) sets the keep-alive interval; watchdog() sends WATCHDOG=1 at most
+// every half interval.
+class SystemdNotifier {
+ public:
+  SystemdNotifier();  // reads the environment
+  ~SystemdNotifier();
+  SystemdNotifier(const SystemdNotifier&) = delete;
+  SystemdNotifier& operator=(const SystemdNotifier&) = delete;
+
+  bool enabled() const { return fd_ >= 0; }
+  bool send(const std::string& state);  // false when disabled or the send failed
+  bool ready() { return send("READY=1"); }
+  bool stopping() { return send("STOPPING=1"); }
+  // Call every loop tick: sends WATCHDOG=1 when due (no-op without WATCHDOG_USEC).
+  void watchdog(int64_t now_ns);
+  int64_t watchdog_interval_ns() const { return watchdog_ns_; }
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+  int64_t watchdog_ns_ = 0;
+  int64_t last_watchdog_ns_ = 0;
+};
+
+// At most one event per interval passes; the ones in between are counted and reported with the
+// next one that passes (so a log line can say "and N more").
+class RateLimiter {
+ public:
+  explicit RateLimiter(std::chrono::nanoseconds interval) : interval_ns_(interval.count()) {}
+  // True when this event should be logged; *suppressed receives how many were not since the last.
+  bool allow(int64_t now_ns, uint64_t* suppressed);
+
+ private:
+  int64_t interval_ns_;
+  int64_t last_ns_ = 0;
+  bool any_ = false;
+  uint64_t suppressed_ = 0;
+};
+
+}  // namespace mpog::services

@@ -1,0 +1,46 @@
+#include "services/common/service.h"
+
+#include <cstdio>
+
+#include "services/common/runtime.h"
+
+namespace mpog::services {
+
+std::vector<ConfigKey> common_keys() {
+  return {
+      {"log.level", "info", "trace, debug, info, warn, error, critical or off"},
+      {"loop.report_period_s", "1.0",
+       "how often the loop statistics are logged and refreshed in the published samples"},
+      {"dds.domain", "-1", "DDS domain 0..232 (-1: MPOG_DDS_DOMAIN, else 0)"},
+      {"dds.participant_profile", "",
+       "participant profile of deploy/dds/mpog_qos.xml (empty: MPOG_DDS_PARTICIPANT_PROFILE, "
+       "else loopback)"},
+  };
+}
+
+std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more) {
+  std::vector<ConfigKey> keys = std::move(more);
+  for (ConfigKey& k : common_keys()) keys.push_back(std::move(k));
+  return keys;
+}
+
+std::optional<int> start_service(Config* config, int argc, char** argv, const std::string& program,
+                                 const std::string& summary) {
+  try {
+    config->parse_args(argc, argv);
+    if (config->help_requested()) {
+      std::fputs(config->help_text(program, summary).c_str(), stdout);
+      return 0;
+    }
+    setup_logging(program, config->get_string("log.level"));
+    config->get_double("loop.report_period_s", 0.05, 3600.0);
+    config->get_int("dds.domain", -1, 232);
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr, "%s: %s\n", program.c_str(), e.what());
+    return kConfigExitCode;
+  }
+  install_shutdown_handlers();
+  return std::nullopt;
+}
+
+}  // namespace mpog::services

@@ -1,0 +1,24 @@
+// The start of every service main: the common config keys, --help, config errors (exit code 2,
+// naming the key and value), logging and the shutdown handlers.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "services/common/config.h"
+
+namespace mpog::services {
+
+// Keys every service accepts: log.level, loop.report_period_s, dds.domain, dds.participant_profile.
+std::vector<ConfigKey> common_keys();
+// Appends `more` to the common keys.
+std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more);
+
+// Parses argv into *config; on --help prints the help to stdout and returns 0; on a ConfigError
+// prints it to stderr and returns kConfigExitCode; otherwise sets up logging (named `program`) and
+// the SIGINT/SIGTERM handlers and returns nullopt (carry on).
+std::optional<int> start_service(Config* config, int argc, char** argv, const std::string& program,
+                                 const std::string& summary);
+
+}  // namespace mpog::services

@@ -1,0 +1,121 @@
+#include "services/ne_farm/farm_node.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+
+#include "common/check.h"
+
+namespace mpog::services {
+
+void validate(const FarmParams& p) {
+  MPOG_THROW_UNLESS(p.car == 0 || p.car == 1, "car must be 0 or 1, got " << p.car);
+  MPOG_THROW_UNLESS(std::isfinite(p.beta) && p.beta > 0, "beta must be > 0, got " << p.beta);
+  MPOG_THROW_UNLESS(std::isfinite(p.base_age_s) && p.base_age_s >= 0,
+                    "base_age_s must be >= 0, got " << p.base_age_s);
+}
+
+namespace {
+MergeInitializer make_init(const MergeProblem* p, const FarmParams& f) {
+  validate(f);
+  const Strategy s = f.strategy;
+  if (strategy_num_modes(s) == 2) {
+    return MergeInitializer(&p->scenario(), &p->game(), p->params(),
+                            {strategy_mode_kind(s, f.car, 0), strategy_mode_kind(s, f.car, 1)});
+  }
+  return MergeInitializer(&p->scenario(), &p->game(), p->params(),
+                          {strategy_mode_kind(s, f.car, 0)});
+}
+ModeOptions mode_options(const FarmParams& f) {
+  ModeOptions m;
+  m.num_modes = strategy_num_modes(f.strategy);
+  m.beta = f.beta;
+  return m;
+}
+}  // namespace
+
+FarmNode::FarmNode(const MergeProblem* problem, const FarmParams& params, ThreadPool* pool)
+    : problem_(problem),
+      params_(params),
+      init_(make_init(problem, params)),
+      solver_(&problem->game(), &init_, mode_options(params), pool) {
+  modes_.car_id(static_cast<uint8_t>(params.car));
+  modes_.strategy(static_cast<uint8_t>(params.strategy));
+  modes_.dt_s(problem->game().params().bicycle.dt_s);
+  modes_.beta(params.beta);
+  size_game_modes(solver_.num_modes(), problem->game().horizon(), &modes_);
+}
+
+void FarmNode::log_drop(int64_t now_ns, SampleCheck c) {
+  uint64_t suppressed = 0;
+  if (drop_log_.allow(now_ns, &suppressed)) {
+    spdlog::warn("dropped a VehicleState sample: {}; {} more dropped since the last message",
+                 to_string(c), suppressed);
+  }
+}
+
+bool FarmNode::on_state(const msg::VehicleState& s, int64_t now_ns) {
+  const SampleCheck c = check_vehicle_state(s, 2);
+  if (c != SampleCheck::kOk) {
+    ++bad_states_;
+    log_drop(now_ns, c);
+    return false;
+  }
+  const int k = s.car_id();
+  if (has_latest_[k] && s.stamp_ns() <= latest_[k].stamp_ns()) return false;
+  latest_[k] = s;
+  has_latest_[k] = true;
+  if (!has_latest_[0] || !has_latest_[1]) return true;
+  const int64_t t = std::min(latest_[0].stamp_ns(), latest_[1].stamp_ns());
+  if (t <= last_joint_ns_) return true;
+  Joint& j = history_[static_cast<std::size_t>(history_next_)];
+  j.t_ns = t;
+  for (int i = 0; i < 2; ++i) {
+    j.x.segment<car::kStateDim>(MergeDims::state_offset(i)) = to_car_state(latest_[i]);
+  }
+  history_next_ = (history_next_ + 1) % kHistory;
+  history_count_ = std::min(history_count_ + 1, kHistory);
+  last_joint_ns_ = t;
+  return true;
+}
+
+bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
+  if (history_count_ == 0) return false;
+  // The newest joint state at least base_age_s older than the newest one (or the oldest kept).
+  const int64_t limit = last_joint_ns_ - static_cast<int64_t>(params_.base_age_s * 1e9);
+  const Joint* base = nullptr;
+  for (int n = 0; n < history_count_; ++n) {
+    const Joint& j =
+        history_[static_cast<std::size_t>((history_next_ - 1 - n + kHistory) % kHistory)];
+    base = &j;
+    if (j.t_ns <= limit) break;
+  }
+  if (solved_once_ && base->t_ns <= base_ns_) return false;  // nothing newer to solve from
+  MergeState x0 = base->x;
+  for (int i = 0; i < 2; ++i) {
+    const int o = MergeDims::state_offset(i);
+    CarState xi = x0.segment<car::kStateDim>(o);
+    problem_->game().bicycle(i).project_onto_lane(&xi, xi[car::kS]);
+    x0.segment<car::kStateDim>(o) = xi;
+  }
+  const double dt_ns = problem_->game().params().bicycle.dt_s * 1e9;
+  const int shift =
+      solved_once_
+          ? static_cast<int>(std::llround(static_cast<double>(base->t_ns - base_ns_) / dt_ns))
+          : 0;
+  const int64_t t0 = clock.now_ns();
+  solver_.solve(x0, shift);
+  const int64_t t1 = clock.now_ns();
+  solved_once_ = true;
+  base_ns_ = base->t_ns;
+  for (int z = 0; z < solver_.num_modes(); ++z) {
+    to_msg(solver_.mode(z), params_.car, &modes_.modes()[static_cast<std::size_t>(z)]);
+  }
+  modes_.stamp_ns(now_ns);
+  modes_.seq(++seq_);
+  modes_.base_stamp_ns(base_ns_);
+  modes_.solve_duration_ns(t1 - t0);
+  return true;
+}
+
+}  // namespace mpog::services

@@ -1,0 +1,69 @@
+// The NE farm of one car (mpog-ne-farm): keeps a short history of joint states (both cars'
+// newest VehicleState), and at each tick solves the car's Z modes (MultiModeSolver on its thread
+// pool, warm-started) from the joint state one planner period older than the newest, as the paper
+// and sim/merge_sim.cc do, so that the planner's belief update finds the policies it needs at the
+// state it updates from. Fills GameModes. No DDS, no clock (times passed in).
+// Allocation-free after construction (the solver's warm solves are).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "common/merge.h"
+#include "common/planner.h"
+#include "common/thread_pool.h"
+#include "services/common/messages.h"
+#include "services/common/runtime.h"
+
+namespace mpog::services {
+
+struct FarmParams {
+  int car = 0;
+  Strategy strategy = Strategy::kMpogames;  // which modes to solve (strategy_mode_kind)
+  double beta = 1.0;
+  double base_age_s = 0.02;  // solve from the joint state this much older than the newest
+};
+
+void validate(const FarmParams& p);
+
+class FarmNode {
+ public:
+  FarmNode(const MergeProblem* problem, const FarmParams& params, ThreadPool* pool);
+
+  bool on_state(const msg::VehicleState& s, int64_t now_ns);
+  // Solves when there is a joint state to solve from; true when modes() is to be published.
+  // now_ns stamps the sample; solve_ns_clock measures the solve (may be the same clock).
+  bool tick(int64_t now_ns, const Clock& clock);
+
+  const msg::GameModes& modes() const { return modes_; }
+  msg::GameModes& mutable_modes() { return modes_; }
+  const MultiModeSolver<MergeDims>& solver() const { return solver_; }
+  uint64_t bad_states() const { return bad_states_; }
+
+ private:
+  static constexpr int kHistory = 32;
+  struct Joint {
+    int64_t t_ns = 0;
+    MergeState x = MergeState::Zero();
+  };
+  void log_drop(int64_t now_ns, SampleCheck c);
+
+  const MergeProblem* problem_;
+  FarmParams params_;
+  MergeInitializer init_;
+  MultiModeSolver<MergeDims> solver_;
+  std::array<msg::VehicleState, 2> latest_;
+  std::array<bool, 2> has_latest_{};
+  std::array<Joint, kHistory> history_{};
+  int history_count_ = 0;
+  int history_next_ = 0;
+  int64_t last_joint_ns_ = 0;
+  bool solved_once_ = false;
+  int64_t base_ns_ = 0;
+  msg::GameModes modes_;
+  uint32_t seq_ = 0;
+  uint64_t bad_states_ = 0;
+  RateLimiter drop_log_{std::chrono::seconds(1)};
+};
+
+}  // namespace mpog::services

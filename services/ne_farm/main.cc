@@ -1,0 +1,117 @@
+// mpog-ne-farm --car K: solves car K's modes at 10 Hz from the latest VehicleStates on the core's
+// thread pool and publishes GameModes (services/ne_farm/farm_node.h). docs/stack.md.
+#include <spdlog/spdlog.h>
+
+#include <exception>
+
+#include "GameModesTopic.h"
+#include "VehicleStateTopic.h"
+#include "common/dds/participant.h"
+#include "common/dds/publisher.h"
+#include "common/dds/subscriber.h"
+#include "common/dds/topics.h"
+#include "services/common/loop.h"
+#include "services/common/runtime.h"
+#include "services/common/service.h"
+#include "services/ne_farm/farm_node.h"
+
+namespace {
+
+using namespace mpog;
+using namespace mpog::services;
+
+int run(const Config& c) {
+  FarmParams p;
+  p.car = static_cast<int>(c.get_int("car", 0, 1));
+  const std::string strategy = c.get_string("strategy");
+  const auto s = parse_strategy(strategy);
+  if (!s) c.fail("strategy", std::string("not one of ") + strategy_names());
+  p.strategy = *s;
+  p.beta = c.get_double("beta", 1e-6, 1e6);
+  p.base_age_s = c.get_double("base_age_s", 0.0, 1.0);
+  const int threads = static_cast<int>(c.get_int("threads", 1, 16));
+  const double rate_hz = c.get_double("rate_hz", 0.1, 100.0);
+  const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
+
+  MergeProblem problem;
+  ThreadPool pool(threads);
+  FarmNode node(&problem, p, &pool);
+  MonotonicClock clock;
+
+  dds::ParticipantConfig pc;
+  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
+  pc.participant_profile = c.get_string("dds.participant_profile");
+  pc.name = "mpog-ne-farm-" + std::to_string(p.car);
+  dds::Participant participant(pc);
+  {
+    dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
+                                              dds::kStateProfile);
+    dds::Publisher<msg::GameModes> modes_pub(participant, dds::kGameModesTopic, dds::kModesProfile);
+    PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
+    LoopReport report;
+    SystemdNotifier notifier;
+    notifier.ready();
+    spdlog::info("car {} strategy {} ({} modes), {} Hz, {} threads", p.car, to_string(p.strategy),
+                 node.solver().num_modes(), rate_hz, threads);
+    int64_t next_report = monotonic_ns() + static_cast<int64_t>(report_s * 1e9);
+    uint64_t published = 0, invalid = 0;
+    while (!shutdown_requested()) {
+      if (loop.wait_next() < 0) continue;
+      const int64_t now = monotonic_ns();
+      states.take([&](const msg::VehicleState& st) { node.on_state(st, now); });
+      if (node.tick(now, clock)) {
+        to_msg(loop.stats().last(), &node.mutable_modes().loop());
+        if (modes_pub.publish(node.modes())) ++published;
+        for (const auto& m : node.modes().modes()) invalid += m.valid() ? 0 : 1;
+      }
+      loop.end_tick();
+      notifier.watchdog(now);
+      if (now >= next_report) {
+        loop.stats().report(now, &report);
+        next_report = now + static_cast<int64_t>(report_s * 1e9);
+        spdlog::info(
+            "loop {:.1f} Hz, misses {}/{}, solve p50 {:.3f} ms p99 {:.3f} ms max {:.3f} ms; "
+            "published {}, invalid modes {}, bad states {}",
+            report.rate_hz, report.deadline_misses, report.ticks, report.compute_p50_s * 1e3,
+            report.compute_p99_s * 1e3, report.compute_max_s * 1e3, published, invalid,
+            node.bad_states());
+      }
+    }
+    notifier.stopping();
+    spdlog::info("stopping: {} ticks, {} deadline misses", loop.stats().ticks(),
+                 loop.stats().deadline_misses());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Config config(with_common_keys({
+      {"car", "0", "which car's game (0 or 1)"},
+      {"strategy", "mpogames", "the car's strategy (decides which modes: mpogames/ml solve both)"},
+      {"rate_hz", "10", "solve rate"},
+      {"threads", "1", "thread-pool size for the modes' solves"},
+      {"beta", "1.0", "MaxEnt inverse temperature"},
+      {"base_age_s", "0.02",
+       "solve from the joint state this much older than the newest (one "
+       "planner period)"},
+  }));
+  if (auto code = start_service(&config, argc, argv, "mpog-ne-farm",
+                                "Solves the car's local Nash equilibria (modes); publishes "
+                                "GameModes.")) {
+    return *code;
+  }
+  try {
+    return run(config);
+  } catch (const ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return kConfigExitCode;
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("configuration: {}", e.what());
+    return kConfigExitCode;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+}

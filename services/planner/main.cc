@@ -1,0 +1,131 @@
+// mpog-planner --car K --strategy S: belief update and the strategy at 50 Hz from VehicleState and
+// the car's GameModes; publishes EgoPlan and Belief (services/planner/planner_node.h).
+// docs/stack.md.
+#include <spdlog/spdlog.h>
+
+#include <exception>
+
+#include "BeliefTopic.h"
+#include "EgoPlanTopic.h"
+#include "GameModesTopic.h"
+#include "VehicleStateTopic.h"
+#include "common/dds/participant.h"
+#include "common/dds/publisher.h"
+#include "common/dds/subscriber.h"
+#include "common/dds/topics.h"
+#include "services/common/loop.h"
+#include "services/common/runtime.h"
+#include "services/common/service.h"
+#include "services/planner/planner_node.h"
+
+namespace {
+
+using namespace mpog;
+using namespace mpog::services;
+
+int run(const Config& c) {
+  PlannerNodeParams p;
+  p.car = static_cast<int>(c.get_int("car", 0, 1));
+  const std::string strategy = c.get_string("strategy");
+  const auto s = parse_strategy(strategy);
+  if (!s) c.fail("strategy", std::string("not one of ") + strategy_names());
+  p.strategy = *s;
+  p.inference = c.get_choice("inference", {"maxent", "naive"}) == "maxent" ? Inference::kMaxEnt
+                                                                           : Inference::kNaive;
+  p.plan_steps = static_cast<int>(c.get_int("plan_steps", 2, 64));
+  p.stale_modes_s = c.get_double("stale_modes_s", 0.01, 60.0);
+  const double rate_hz = c.get_double("rate_hz", 1.0, 1000.0);
+  const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
+
+  MergeProblem problem;
+  PlannerNode node(&problem, p);
+
+  dds::ParticipantConfig pc;
+  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
+  pc.participant_profile = c.get_string("dds.participant_profile");
+  pc.name = "mpog-planner-" + std::to_string(p.car);
+  dds::Participant participant(pc);
+  {
+    dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
+                                              dds::kStateProfile);
+    dds::Subscriber<msg::GameModes> modes(participant, dds::kGameModesTopic, dds::kModesProfile);
+    dds::Publisher<msg::EgoPlan> plan_pub(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Publisher<msg::Belief> belief_pub(participant, dds::kBeliefTopic, dds::kTelemetryProfile);
+    PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
+    LoopReport report;
+    SystemdNotifier notifier;
+    notifier.ready();
+    spdlog::info("car {} strategy {}, {} Hz, stale modes after {} s", p.car, to_string(p.strategy),
+                 rate_hz, p.stale_modes_s);
+    int64_t next_report = monotonic_ns() + static_cast<int64_t>(report_s * 1e9);
+    uint8_t last_flags = 255;
+    while (!shutdown_requested()) {
+      if (loop.wait_next() < 0) continue;
+      const int64_t now = monotonic_ns();
+      states.take([&](const msg::VehicleState& st) { node.on_state(st, now); });
+      modes.take([&](const msg::GameModes& m) {
+        // Only ours: the topic is keyed by car and every farm publishes on it.
+        if (m.car_id() == p.car) node.on_modes(m, now);
+      });
+      if (node.tick(now)) {
+        to_msg(loop.stats().last(), &node.mutable_plan().loop());
+        to_msg(loop.stats().last(), &node.mutable_belief().loop());
+        plan_pub.publish(node.plan());
+        belief_pub.publish(node.belief());
+        if (node.plan().flags() != last_flags) {
+          spdlog::info("plan flags {} (1 stale modes, 2 brake, 4 policy failed)",
+                       static_cast<int>(node.plan().flags()));
+          last_flags = node.plan().flags();
+        }
+      }
+      loop.end_tick();
+      notifier.watchdog(now);
+      if (now >= next_report) {
+        loop.stats().report(now, &report);
+        next_report = now + static_cast<int64_t>(report_s * 1e9);
+        const auto& b = node.belief();
+        spdlog::info(
+            "loop {:.1f} Hz, misses {}/{}, compute p50 {:.3f} ms p99 {:.3f} ms max {:.3f} ms; "
+            "modes {}, belief [{:.3f}, {:.3f}], bad states {}, bad modes {}",
+            report.rate_hz, report.deadline_misses, report.ticks, report.compute_p50_s * 1e3,
+            report.compute_p99_s * 1e3, report.compute_max_s * 1e3, node.modes_received(),
+            b.probability()[0], b.probability()[1], node.bad_states(), node.bad_modes());
+      }
+    }
+    notifier.stopping();
+    spdlog::info("stopping: {} ticks, {} deadline misses", loop.stats().ticks(),
+                 loop.stats().deadline_misses());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Config config(with_common_keys({
+      {"car", "0", "which car (0 or 1)"},
+      {"strategy", "mpogames", "mpogames, ml, noinf, yield or noyield"},
+      {"inference", "maxent", "maxent (the modes' MaxEnt policies) or naive (positions)"},
+      {"rate_hz", "50", "planner rate"},
+      {"plan_steps", "20", "EgoPlan points at the game's dt (0.05 s): 20 = 1 s"},
+      {"stale_modes_s", "0.5",
+       "GameModes older than this: follow the last plan's tail, then brake"},
+  }));
+  if (auto code = start_service(&config, argc, argv, "mpog-planner",
+                                "Belief over the modes and the chosen strategy; publishes "
+                                "EgoPlan and Belief.")) {
+    return *code;
+  }
+  try {
+    return run(config);
+  } catch (const ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return kConfigExitCode;
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("configuration: {}", e.what());
+    return kConfigExitCode;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,255 @@
+#include "services/planner/planner_node.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/check.h"
+#include "common/qmdp.h"
+
+namespace mpog::services {
+
+void validate(const PlannerNodeParams& p) {
+  MPOG_THROW_UNLESS(p.car == 0 || p.car == 1, "car must be 0 or 1, got " << p.car);
+  MPOG_THROW_UNLESS(p.plan_steps >= 2 && p.plan_steps <= 64,
+                    "plan_steps must be in [2, 64], got " << p.plan_steps);
+  MPOG_THROW_UNLESS(std::isfinite(p.stale_modes_s) && p.stale_modes_s > 0,
+                    "stale_modes_s must be > 0, got " << p.stale_modes_s);
+}
+
+namespace {
+PlannerParams planner_params(const PlannerNodeParams& p) {
+  validate(p);
+  PlannerParams q;
+  q.car = p.car;
+  q.strategy = p.strategy;
+  q.inference = p.inference;
+  q.stale_after_s = p.stale_modes_s;
+  return q;
+}
+}  // namespace
+
+PlannerNode::PlannerNode(const MergeProblem* problem, const PlannerNodeParams& params)
+    : problem_(problem), params_(params), planner_(problem, planner_params(params)) {
+  const int T = problem->game().horizon();
+  for (auto& b : buffers_) b = LqGameSolution<MergeDims>(T);
+  plan_.car_id(static_cast<uint8_t>(params.car));
+  plan_.strategy(static_cast<uint8_t>(params.strategy));
+  plan_.dt_s(problem->game().params().bicycle.dt_s);
+  plan_.points().resize(static_cast<std::size_t>(params.plan_steps));
+  plan_.mode_used(-1);
+  belief_.car_id(static_cast<uint8_t>(params.car));
+}
+
+void PlannerNode::log_drop(int64_t now_ns, const char* what, SampleCheck c, const char* why) {
+  uint64_t suppressed = 0;
+  if (drop_log_.allow(now_ns, &suppressed)) {
+    spdlog::warn("dropped a {} sample: {} ({}); {} more dropped since the last message", what,
+                 to_string(c), why, suppressed);
+  }
+}
+
+bool PlannerNode::on_state(const msg::VehicleState& s, int64_t now_ns) {
+  const SampleCheck c = check_vehicle_state(s, 2);
+  if (c != SampleCheck::kOk) {
+    ++bad_states_;
+    log_drop(now_ns, "VehicleState", c, "check_vehicle_state");
+    return false;
+  }
+  const int k = s.car_id();
+  if (has_latest_[k] && s.stamp_ns() <= latest_[k].stamp_ns()) return false;
+  latest_[k] = s;
+  has_latest_[k] = true;
+  return true;
+}
+
+bool PlannerNode::on_modes(const msg::GameModes& m, int64_t now_ns) {
+  const char* why = "";
+  const SampleCheck c = check_game_modes(m, problem_->game(), params_.car, &why);
+  if (c != SampleCheck::kOk) {
+    ++bad_modes_;
+    log_drop(now_ns, "GameModes", c, why);
+    return false;
+  }
+  if (has_modes_ && m.base_stamp_ns() <= modes_base_ns_) return false;
+  // One buffer per mode, rebuilt in place: on_modes() and tick() run on one thread, so the
+  // planner never sees a half-written mode.
+  ModeSet set;
+  set.num_modes = static_cast<int>(m.modes().size());
+  for (int z = 0; z < set.num_modes; ++z) {
+    LqGameSolution<MergeDims>* out = &buffers_[static_cast<std::size_t>(z)];
+    const msg::ModeSolution& ms = m.modes()[static_cast<std::size_t>(z)];
+    set.valid[z] = ms.valid();
+    if (ms.valid()) from_msg(ms, problem_->game(), params_.car, m.beta(), out);
+    set.modes[z] = out;
+  }
+  set.base_ns = m.base_stamp_ns();
+  planner_.set_modes(set);
+  set_ = set;
+  has_modes_ = true;
+  modes_base_ns_ = m.base_stamp_ns();
+  ++modes_received_;
+  belief_.modes_base_stamp_ns(modes_base_ns_);
+  return true;
+}
+
+bool PlannerNode::tick(int64_t now_ns) {
+  // The newest joint observation: both cars, stamped by the older of the two.
+  if (has_latest_[0] && has_latest_[1]) {
+    const int64_t t = std::min(latest_[0].stamp_ns(), latest_[1].stamp_ns());
+    if (!has_observation_ || t > observed_ns_) {
+      MergeState x;
+      for (int i = 0; i < 2; ++i) {
+        x.segment<car::kStateDim>(MergeDims::state_offset(i)) = to_car_state(latest_[i]);
+      }
+      planner_.observe(t, x);
+      // The rollout starts from the lane-projected state the planner uses.
+      for (int i = 0; i < 2; ++i) {
+        const int o = MergeDims::state_offset(i);
+        CarState xi = x.segment<car::kStateDim>(o);
+        problem_->game().bicycle(i).project_onto_lane(
+            &xi, has_observation_ ? observed_[o + car::kS] : xi[car::kS]);
+        x.segment<car::kStateDim>(o) = xi;
+      }
+      observed_ = x;
+      observed_ns_ = t;
+      has_observation_ = true;
+    }
+  }
+  if (!has_observation_) return false;
+
+  const PlannerStep step = planner_.act(observed_ns_);
+  const bool fresh = step.ok && !step.stale;
+  uint8_t flags = 0;
+  if (fresh) {
+    rollout(observed_, step.tau, step);
+    plan_.start_stamp_ns(observed_ns_);
+    plan_.mode_used(static_cast<int8_t>(step.mode_used));
+    has_plan_ = true;
+  } else {
+    flags = step.stale ? msg::kPlanStaleModes : msg::kPlanPolicyFailed;
+    const double span_s = plan_.dt_s() * static_cast<double>(plan_.points().size() - 1);
+    const bool tail_left =
+        has_plan_ && static_cast<double>(observed_ns_ - plan_.start_stamp_ns()) * 1e-9 < span_s &&
+        (plan_.flags() & msg::kPlanBrake) == 0;
+    if (!tail_left) {
+      // Keep braking from the plan we already brake along; start one only once.
+      if (!has_plan_ || (plan_.flags() & msg::kPlanBrake) == 0 ||
+          static_cast<double>(observed_ns_ - plan_.start_stamp_ns()) * 1e-9 >= span_s) {
+        brake_rollout(observed_);
+        plan_.start_stamp_ns(observed_ns_);
+        plan_.mode_used(-1);
+        has_plan_ = true;
+      }
+      flags |= msg::kPlanBrake;
+    }
+  }
+  plan_.flags(flags);
+  plan_.stamp_ns(now_ns);
+  plan_.seq(++plan_seq_);
+
+  belief_.stamp_ns(now_ns);
+  belief_.seq(++belief_seq_);
+  belief_.observation_stamp_ns(observed_ns_);
+  const auto& b = planner_.belief();
+  belief_.num_modes(static_cast<uint8_t>(b.num_modes()));
+  for (int z = 0; z < 2; ++z) belief_.probability()[z] = z < b.num_modes() ? b.probability(z) : 0;
+  belief_.other_steer_rate_radps(planner_.estimated_other_control()[car::kDzeta]);
+  belief_.other_accel_mps2(planner_.estimated_other_control()[car::kAccel]);
+  const PlannerCounters& c = planner_.counters();
+  belief_.belief_updates(static_cast<uint64_t>(c.belief_updates));
+  belief_.degenerate_updates(static_cast<uint64_t>(c.degenerate_updates));
+  belief_.invalid_observations(static_cast<uint64_t>(c.invalid_observations) + bad_states_);
+  return true;
+}
+
+void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& step) {
+  const MergeGame& game = problem_->game();
+  const int T = game.horizon();
+  const int ego = params_.car, other = 1 - ego;
+  const int oe = MergeDims::state_offset(ego), oo = MergeDims::state_offset(other);
+  const int ce = MergeDims::control_offset(ego), co = MergeDims::control_offset(other);
+  const double dt = game.params().bicycle.dt_s;
+  const MergeControl& lo = game.control_lower();
+  const MergeControl& hi = game.control_upper();
+  // The strategy's weights (as MergePlanner::act): the belief over valid modes for mpogames, the
+  // followed mode alone otherwise.
+  double w[ModeSet::kMaxModes] = {0.0, 0.0};
+  const int Z = set_.num_modes;
+  double total = 0.0;
+  for (int z = 0; z < Z; ++z) {
+    if (!set_.valid[z]) continue;
+    w[z] = params_.strategy == Strategy::kMpogames
+               ? (Z == 1 ? 1.0 : planner_.belief().probability(z))
+               : (z == step.mode_used ? 1.0 : 0.0);
+    total += w[z];
+  }
+  for (int z = 0; z < Z; ++z) w[z] = total > 0 ? w[z] / total : 0.0;
+  const LqGameSolution<MergeDims>& followed = *set_.modes[step.mode_used];
+
+  MergeState x = x0;
+  CarControl u_ego = step.control;
+  auto& pts = plan_.points();
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    const int tau = std::min(tau0 + static_cast<int>(k), T - 1);
+    if (k > 0) {
+      int taus[ModeSet::kMaxModes] = {tau, tau};
+      const EgoPolicy<MergeDims> pol =
+          qmdp_policy<MergeDims>(set_.modes.data(), w, taus, Z, x, ego, followed.beta);
+      if (pol.ok) {
+        for (int j = 0; j < car::kControlDim; ++j) {
+          u_ego[j] = std::clamp(pol.mean[j], lo[ce + j], hi[ce + j]);
+        }
+      }
+    }
+    msg::PlanPoint& p = pts[k];
+    p.px_m(x[oe + car::kPx]);
+    p.py_m(x[oe + car::kPy]);
+    p.heading_rad(x[oe + car::kTheta]);
+    p.speed_mps(x[oe + car::kV]);
+    p.steer_rad(x[oe + car::kZeta]);
+    p.steer_rate_radps(u_ego[car::kDzeta]);
+    p.accel_mps2(u_ego[car::kAccel]);
+    // The other car at the followed mode's policy mean.
+    const MergeControl u_all = followed.policy_mean(tau, x);
+    CarControl u_other = u_all.segment<car::kControlDim>(co);
+    for (int j = 0; j < car::kControlDim; ++j) {
+      u_other[j] = std::clamp(u_other[j], lo[co + j], hi[co + j]);
+    }
+    CarState xn;
+    game.bicycle(ego).integrate(x.segment<car::kStateDim>(oe), u_ego, dt, &xn);
+    xn[car::kV] = std::max(0.0, xn[car::kV]);
+    CarState yn;
+    game.bicycle(other).integrate(x.segment<car::kStateDim>(oo), u_other, dt, &yn);
+    yn[car::kV] = std::max(0.0, yn[car::kV]);
+    x.segment<car::kStateDim>(oe) = xn;
+    x.segment<car::kStateDim>(oo) = yn;
+  }
+}
+
+void PlannerNode::brake_rollout(const MergeState& x0) {
+  const MergeGame& game = problem_->game();
+  const int ego = params_.car;
+  const int oe = MergeDims::state_offset(ego);
+  const double dt = game.params().bicycle.dt_s;
+  CarControl u;
+  u[car::kDzeta] = 0.0;
+  u[car::kAccel] = game.cost_params(ego).accel_min_bound_mps2;
+  CarState x = x0.segment<car::kStateDim>(oe);
+  for (msg::PlanPoint& p : plan_.points()) {
+    p.px_m(x[car::kPx]);
+    p.py_m(x[car::kPy]);
+    p.heading_rad(x[car::kTheta]);
+    p.speed_mps(x[car::kV]);
+    p.steer_rad(x[car::kZeta]);
+    p.steer_rate_radps(0.0);
+    p.accel_mps2(x[car::kV] > 0 ? u[car::kAccel] : 0.0);
+    CarState xn;
+    game.bicycle(ego).integrate(x, x[car::kV] > 0 ? u : CarControl::Zero(), dt, &xn);
+    xn[car::kV] = std::max(0.0, xn[car::kV]);
+    x = xn;
+  }
+}
+
+}  // namespace mpog::services

@@ -1,0 +1,169 @@
+// mpog-tracker --car K --can URI: tracks the car's EgoPlan with its own VehicleState and drives
+// its VESC over CAN (services/tracker/tracker_node.h); publishes TrackerStatus. Event-driven: a
+// tick per new own state (lowest state-to-command latency), and a fallback tick when none came
+// for 1.5 periods (the watchdog keeps running without states). docs/stack.md.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <exception>
+
+#include "EgoPlanTopic.h"
+#include "TrackerStatusTopic.h"
+#include "VehicleStateTopic.h"
+#include "common/dds/participant.h"
+#include "common/dds/publisher.h"
+#include "common/dds/subscriber.h"
+#include "common/dds/topics.h"
+#include "hw/can_bus.h"
+#include "hw/vesc_client.h"
+#include "services/common/runtime.h"
+#include "services/common/service.h"
+#include "services/tracker/tracker_node.h"
+
+namespace {
+
+using namespace mpog;
+using namespace mpog::services;
+
+int run(const Config& c) {
+  TrackerParams p;
+  p.car = static_cast<int>(c.get_int("car", 0, 1));
+  p.num_cars = 2;
+  p.wheelbase_m = c.get_double("wheelbase_m", 0.01, 10.0);
+  p.lookahead_s = c.get_double("lookahead_s", 0.01, 5.0);
+  p.min_lookahead_m = c.get_double("min_lookahead_m", 0.01, 10.0);
+  p.speed_lead_s = c.get_double("speed_lead_s", 0.0, 1.0);
+  p.plan_timeout_s = c.get_double("plan_timeout_s", 0.001, 10.0);
+  p.state_timeout_s = c.get_double("state_timeout_s", 0.001, 10.0);
+  p.brake_decel_mps2 = c.get_double("brake_decel_mps2", 0.1, 20.0);
+  p.max_speed_mps = c.get_double("max_speed_mps", 0.1, kMaxPlausibleSpeedMps);
+  p.max_steer_rad = c.get_double("max_steer_rad", 0.01, kMaxPlausibleSteerRad);
+  const double rate_hz = c.get_double("rate_hz", 1.0, 1000.0);
+  hw::VescClientConfig v;
+  v.controller_id = static_cast<uint8_t>(c.get_int("vesc.controller_id", -1, 254) < 0
+                                             ? p.car + 1
+                                             : c.get_int("vesc.controller_id", 0, 254));
+  v.speed_to_erpm_gain = c.get_double("vesc.speed_to_erpm_gain", -1e6, 1e6);
+  v.steering_angle_to_servo_gain = c.get_double("vesc.steering_angle_to_servo_gain", -100, 100);
+  v.steering_angle_to_servo_offset = c.get_double("vesc.steering_angle_to_servo_offset", -10, 10);
+  const std::string uri = c.get_string("can");
+  const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
+
+  MonotonicClock clock;
+  std::unique_ptr<hw::CanBus> bus;
+  try {
+    bus = hw::open_can_bus(uri);
+  } catch (const std::invalid_argument& e) {
+    c.fail("can", e.what());
+  }
+  bus->set_filters(hw::vesc_feedback_filters(v.controller_id));
+  hw::VescClient vesc(bus.get(), v, &clock);
+  TrackerNode node(p, &vesc, &clock);
+
+  dds::ParticipantConfig pc;
+  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
+  pc.participant_profile = c.get_string("dds.participant_profile");
+  pc.name = "mpog-tracker-" + std::to_string(p.car);
+  dds::Participant participant(pc);
+  {
+    dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
+                                              dds::kStateProfile);
+    dds::Subscriber<msg::EgoPlan> plans(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Publisher<msg::TrackerStatus> status_pub(participant, dds::kTrackerStatusTopic,
+                                                  dds::kTelemetryProfile);
+    const int64_t period_ns = static_cast<int64_t>(1e9 / rate_hz);
+    const int64_t fallback_ns = period_ns * 3 / 2;
+    LoopStatistics stats(period_ns, static_cast<int>(4 * rate_hz * report_s) + 16);
+    LoopReport report;
+    SystemdNotifier notifier;
+    notifier.ready();
+    spdlog::info("car {} on {} (VESC id {}), {} Hz, plan timeout {} s", p.car, bus->name(),
+                 v.controller_id, rate_hz, p.plan_timeout_s);
+    int64_t last_tick = monotonic_ns();
+    int64_t next_report = last_tick + static_cast<int64_t>(report_s * 1e9);
+    uint8_t last_wd = 255;
+    while (!shutdown_requested()) {
+      const int64_t now = monotonic_ns();
+      const int64_t wait_ns = std::max<int64_t>(0, last_tick + fallback_ns - now);
+      states.wait(std::chrono::nanoseconds(wait_ns));
+      bool fresh = false;
+      states.take([&](const msg::VehicleState& s) { fresh = node.on_state(s) || fresh; });
+      plans.take([&](const msg::EgoPlan& plan) { node.on_plan(plan); });
+      const int64_t t = monotonic_ns();
+      if (!fresh && t < last_tick + fallback_ns) continue;
+      node.tick();
+      const hw::CanBusStats cs = bus->stats();
+      msg::TrackerStatus& st = node.mutable_status();
+      st.can_rx_frames(cs.rx_frames);
+      st.can_tx_frames(cs.tx_frames);
+      st.can_errors(cs.tx_drops + cs.io_errors + cs.error_frames + cs.malformed);
+      to_msg(stats.last(), &st.loop());
+      status_pub.publish(st);
+      const int64_t end = monotonic_ns();
+      stats.record(t, end, last_tick + fallback_ns);
+      last_tick = t;
+      notifier.watchdog(end);
+      if (st.watchdog() != last_wd) {
+        spdlog::info("watchdog: {}", static_cast<int>(st.watchdog()));
+        last_wd = st.watchdog();
+      }
+      if (end >= next_report) {
+        stats.report(end, &report);
+        next_report = end + static_cast<int64_t>(report_s * 1e9);
+        spdlog::info(
+            "loop {:.1f} Hz, misses {}/{}, compute p50 {:.3f} ms p99 {:.3f} ms max {:.3f} ms; "
+            "state->CAN {:.3f} ms; commands {}, bad states {}, bad plans {}, watchdog {}",
+            report.rate_hz, report.deadline_misses, report.ticks, report.compute_p50_s * 1e3,
+            report.compute_p99_s * 1e3, report.compute_max_s * 1e3,
+            static_cast<double>(st.state_to_command_ns()) * 1e-6, st.commands_sent(),
+            st.bad_states(), st.bad_plans(), static_cast<int>(st.watchdog()));
+      }
+    }
+    notifier.stopping();
+    // Leave the car stopped: one last zero-speed command.
+    vesc.set_speed(0.0);
+    spdlog::info("stopping: {} ticks, {} deadline misses", stats.ticks(), stats.deadline_misses());
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Config config(with_common_keys({
+      {"car", "0", "which car (0 or 1)"},
+      {"can", "udp://239.0.0.1:20000", "CAN bus URI: socketcan:IFACE, udp://GROUP:PORT, mem:NAME"},
+      {"rate_hz", "100", "tick rate when no state arrives (a tick per new own state otherwise)"},
+      {"wheelbase_m", "0.33", "pure pursuit wheelbase"},
+      {"lookahead_s", "0.3", "pure pursuit target: the plan's point this far ahead in time"},
+      {"min_lookahead_m", "0.3", "... and at least this far from the car"},
+      {"speed_lead_s", "0.05", "speed command: the plan's speed this far ahead"},
+      {"plan_timeout_s", "0.2", "watchdog: a plan older than this stops the car"},
+      {"state_timeout_s", "0.1", "no own VehicleState for this long stops the car"},
+      {"brake_decel_mps2", "2.5", "deceleration of the stop ramp"},
+      {"max_speed_mps", "3.5", "speed command limit"},
+      {"max_steer_rad", "0.42", "steering command limit"},
+      {"vesc.controller_id", "-1", "the car's VESC CAN id (-1: car + 1)"},
+      {"vesc.speed_to_erpm_gain", "4614", "ERPM per m/s (F1TENTH vesc.yaml)"},
+      {"vesc.steering_angle_to_servo_gain", "-1.2135", "servo per rad"},
+      {"vesc.steering_angle_to_servo_offset", "0.5304", "servo at 0 rad"},
+  }));
+  if (auto code = start_service(&config, argc, argv, "mpog-tracker",
+                                "Tracks the car's EgoPlan and drives its VESC over CAN.")) {
+    return *code;
+  }
+  try {
+    return run(config);
+  } catch (const ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return kConfigExitCode;
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("configuration: {}", e.what());
+    return kConfigExitCode;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,197 @@
+#include "services/tracker/tracker_node.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/check.h"
+
+namespace mpog::services {
+
+void validate(const TrackerParams& p) {
+  MPOG_THROW_UNLESS(p.num_cars >= 1 && p.num_cars <= kMaxCars,
+                    "num_cars must be in [1, 32], got " << p.num_cars);
+  MPOG_THROW_UNLESS(p.car >= 0 && p.car < p.num_cars,
+                    "car must be in [0, " << p.num_cars << "), got " << p.car);
+  MPOG_THROW_UNLESS(p.wheelbase_m > 0, "wheelbase_m must be > 0, got " << p.wheelbase_m);
+  MPOG_THROW_UNLESS(p.lookahead_s > 0, "lookahead_s must be > 0, got " << p.lookahead_s);
+  MPOG_THROW_UNLESS(p.min_lookahead_m > 0,
+                    "min_lookahead_m must be > 0, got " << p.min_lookahead_m);
+  MPOG_THROW_UNLESS(p.speed_lead_s >= 0, "speed_lead_s must be >= 0, got " << p.speed_lead_s);
+  MPOG_THROW_UNLESS(p.plan_timeout_s > 0, "plan_timeout_s must be > 0, got " << p.plan_timeout_s);
+  MPOG_THROW_UNLESS(p.state_timeout_s > 0,
+                    "state_timeout_s must be > 0, got " << p.state_timeout_s);
+  MPOG_THROW_UNLESS(p.brake_decel_mps2 > 0,
+                    "brake_decel_mps2 must be > 0, got " << p.brake_decel_mps2);
+  MPOG_THROW_UNLESS(p.max_speed_mps > 0, "max_speed_mps must be > 0, got " << p.max_speed_mps);
+  MPOG_THROW_UNLESS(p.max_steer_rad > 0, "max_steer_rad must be > 0, got " << p.max_steer_rad);
+}
+
+TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, const Clock* clock)
+    : params_(params), vesc_(vesc), clock_(clock) {
+  validate(params);
+  MPOG_THROW_UNLESS(vesc != nullptr && clock != nullptr, "the tracker needs a VESC and a clock");
+  plan_.points().reserve(64);
+  status_.car_id(static_cast<uint8_t>(params.car));
+  status_.watchdog(msg::kWatchdogNoPlan);
+  status_.plan_age_ns(-1);
+  status_.state_age_ns(-1);
+}
+
+void TrackerNode::log_drop(const char* what, SampleCheck c, const char* why) {
+  uint64_t suppressed = 0;
+  if (drop_log_.allow(clock_->now_ns(), &suppressed)) {
+    spdlog::warn("dropped a {} sample: {} ({}); {} more dropped since the last message", what,
+                 to_string(c), why, suppressed);
+  }
+}
+
+bool TrackerNode::on_state(const msg::VehicleState& s) {
+  const SampleCheck c = check_vehicle_state(s, params_.num_cars);
+  if (c != SampleCheck::kOk) {
+    ++bad_states_;
+    log_drop("VehicleState", c, "check_vehicle_state");
+    return false;
+  }
+  if (s.car_id() != params_.car) return false;
+  if (has_state_ && s.stamp_ns() <= state_.stamp_ns()) return false;  // old or repeated
+  state_ = s;
+  has_state_ = true;
+  state_rx_ns_ = clock_->now_ns();
+  state_used_ = false;
+  return true;
+}
+
+bool TrackerNode::on_plan(const msg::EgoPlan& p) {
+  const char* why = "";
+  const SampleCheck c = check_plan(p, params_.car, &why);
+  if (c != SampleCheck::kOk) {
+    ++bad_plans_;
+    log_drop("EgoPlan", c, why);
+    return false;
+  }
+  if (p.points().size() > plan_.points().capacity()) {
+    ++bad_plans_;
+    log_drop("EgoPlan", SampleCheck::kImpossible, "more than 64 points");
+    return false;
+  }
+  plan_ = p;  // within the reserved capacity: no allocation
+  has_plan_ = true;
+  return true;
+}
+
+msg::PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {
+  const auto& pts = plan_.points();
+  const double f = static_cast<double>(t_ns - plan_.start_stamp_ns()) * 1e-9 / plan_.dt_s();
+  const int last = static_cast<int>(pts.size()) - 1;
+  *beyond = f > last;
+  if (f <= 0 || last == 0) return pts[0];
+  if (f >= last) return pts[static_cast<std::size_t>(last)];
+  const int k = static_cast<int>(std::floor(f));
+  const double w = f - k;
+  const msg::PlanPoint& a = pts[static_cast<std::size_t>(k)];
+  const msg::PlanPoint& b = pts[static_cast<std::size_t>(k + 1)];
+  msg::PlanPoint q = a;
+  q.px_m(a.px_m() + w * (b.px_m() - a.px_m()));
+  q.py_m(a.py_m() + w * (b.py_m() - a.py_m()));
+  q.speed_mps(a.speed_mps() + w * (b.speed_mps() - a.speed_mps()));
+  q.steer_rad(a.steer_rad() + w * (b.steer_rad() - a.steer_rad()));
+  double dh = b.heading_rad() - a.heading_rad();
+  dh = std::atan2(std::sin(dh), std::cos(dh));
+  q.heading_rad(a.heading_rad() + w * dh);
+  return q;
+}
+
+void TrackerNode::tick() {
+  const int64_t now = clock_->now_ns();
+  vesc_->poll();
+  const int64_t plan_age = has_plan_ ? now - plan_.stamp_ns() : -1;
+  const int64_t state_age = has_state_ ? now - state_.stamp_ns() : -1;
+  uint8_t wd = msg::kWatchdogOk;
+  if (!has_plan_) {
+    wd = msg::kWatchdogNoPlan;
+  } else if (static_cast<double>(plan_age) * 1e-9 > params_.plan_timeout_s) {
+    wd = msg::kWatchdogStalePlan;
+  } else if (!has_state_ || static_cast<double>(state_age) * 1e-9 > params_.state_timeout_s) {
+    wd = msg::kWatchdogNoState;
+  } else if ((plan_.flags() & msg::kPlanBrake) != 0) {
+    wd = msg::kWatchdogPlanBrake;
+  }
+
+  double speed_cmd = 0.0;
+  double steer_cmd = steer_cmd_rad_;
+  double cross_track = 0.0, speed_err = 0.0;
+  if (wd == msg::kWatchdogOk) {
+    ramping_ = false;
+    bool beyond = false;
+    const msg::PlanPoint ref = plan_at(now, &beyond);
+    const msg::PlanPoint ahead_v =
+        plan_at(now + static_cast<int64_t>(params_.speed_lead_s * 1e9), &beyond);
+    speed_cmd = std::clamp(ahead_v.speed_mps(), 0.0, params_.max_speed_mps);
+    const double x = state_.px_m(), y = state_.py_m(), th = state_.heading_rad();
+    cross_track = std::hypot(ref.px_m() - x, ref.py_m() - y);
+    speed_err = ref.speed_mps() - state_.speed_mps();
+    // Pure pursuit toward the plan's point lookahead_s ahead, pushed out along its heading to at
+    // least min_lookahead_m from the car.
+    msg::PlanPoint target = plan_at(now + static_cast<int64_t>(params_.lookahead_s * 1e9), &beyond);
+    double dx = target.px_m() - x, dy = target.py_m() - y;
+    double ld = std::hypot(dx, dy);
+    if (ld < params_.min_lookahead_m) {
+      const double extra = params_.min_lookahead_m - ld;
+      dx += extra * std::cos(target.heading_rad());
+      dy += extra * std::sin(target.heading_rad());
+      ld = std::hypot(dx, dy);
+    }
+    const double lx = std::cos(th) * dx + std::sin(th) * dy;
+    const double ly = -std::sin(th) * dx + std::cos(th) * dy;
+    const double alpha = std::atan2(ly, lx);
+    steer_cmd = std::atan2(2.0 * params_.wheelbase_m * std::sin(alpha), ld);
+    steer_cmd = std::clamp(steer_cmd, -params_.max_steer_rad, params_.max_steer_rad);
+  } else if (wd == msg::kWatchdogNoPlan) {
+    speed_cmd = 0.0;  // hold still (SET_RPM 0)
+    ramping_ = false;
+  } else {
+    // Stop ramp from the speed measured when it began (or the last command).
+    if (!ramping_) {
+      ramping_ = true;
+      const double v0 = has_state_ ? state_.speed_mps() : status_.speed_cmd_mps();
+      ramp_speed_mps_ = std::clamp(v0, 0.0, params_.max_speed_mps);
+    }
+    const double dt =
+        status_.stamp_ns() > 0 ? static_cast<double>(now - status_.stamp_ns()) * 1e-9 : 0.01;
+    ramp_speed_mps_ = std::max(0.0, ramp_speed_mps_ - params_.brake_decel_mps2 * std::max(dt, 0.0));
+    speed_cmd = ramp_speed_mps_;
+  }
+
+  // Last line of defence: nothing non-finite reaches the motor.
+  if (!std::isfinite(speed_cmd)) speed_cmd = 0.0;
+  if (!std::isfinite(steer_cmd)) steer_cmd = 0.0;
+  const hw::CommandStatus a = vesc_->set_speed(speed_cmd);
+  const hw::CommandStatus b = vesc_->set_steering_angle(steer_cmd);
+  if (a != hw::CommandStatus::kSent) ++command_failures_;
+  if (b != hw::CommandStatus::kSent) ++command_failures_;
+  steer_cmd_rad_ = steer_cmd;
+  const int64_t sent_ns = clock_->now_ns();
+
+  status_.stamp_ns(now);
+  status_.seq(++seq_);
+  status_.watchdog(wd);
+  status_.plan_age_ns(plan_age);
+  status_.state_age_ns(state_age);
+  status_.speed_cmd_mps(speed_cmd);
+  status_.steer_cmd_rad(steer_cmd);
+  status_.cross_track_error_m(cross_track);
+  status_.speed_error_mps(speed_err);
+  status_.state_to_command_ns(has_state_ && !state_used_ ? sent_ns - state_rx_ns_ : -1);
+  state_used_ = true;
+  const hw::VescHealth health = vesc_->health();
+  status_.commands_sent(health.counters.commands_sent);
+  status_.command_failures(command_failures_);
+  status_.bad_states(bad_states_);
+  status_.bad_plans(bad_plans_);
+  status_.vesc_status_fresh(health.status_fresh);
+  status_.vesc_speed_mps(vesc_->feedback().speed_mps);
+}
+
+}  // namespace mpog::services

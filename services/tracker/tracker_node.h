@@ -1,0 +1,87 @@
+// The tracker of one car (mpog-tracker): follows the planner's EgoPlan with the car's own
+// VehicleState by pure pursuit (steering toward the plan's point lookahead_s ahead in time, at
+// least min_lookahead_m away) and the plan's speed, and sends speed and steering to the car's VESC
+// over CAN (hw/vesc_client.h). Watchdog: no plan, a plan older than plan_timeout_s, a plan that
+// asks to brake, or an own state older than state_timeout_s → the speed command ramps down to 0
+// at brake_decel_mps2 from the last measured speed (steering held), reported in TrackerStatus.
+//
+// Received samples pass services/common/messages.h's checks first: a bad one is counted, logged
+// (rate-limited) and dropped, and never reaches the motor; commands are checked finite again
+// before they are sent. No DDS: the main wires topics; tests drive it with a mem: CAN bus.
+// Allocation-free after construction.
+#pragma once
+
+#include <cstdint>
+
+#include "common/clock.h"
+#include "hw/vesc_client.h"
+#include "services/common/loop.h"
+#include "services/common/messages.h"
+#include "services/common/runtime.h"
+
+namespace mpog::services {
+
+struct TrackerParams {
+  int car = 0;
+  int num_cars = 2;
+  double wheelbase_m = 0.33;
+  double lookahead_s = 0.3;       // pure pursuit target: the plan's point this far ahead
+  double min_lookahead_m = 0.3;   // ... and at least this far from the car
+  double speed_lead_s = 0.05;     // speed command: the plan's speed this far ahead
+  double plan_timeout_s = 0.2;    // watchdog: a plan older than this is stale
+  double state_timeout_s = 0.1;   // no own state for this long: stop
+  double brake_decel_mps2 = 2.5;  // deceleration of the stop ramp
+  double max_speed_mps = 3.5;     // command limits (the VESC client clamps again in ERPM)
+  double max_steer_rad = 0.42;
+};
+
+// Throws std::invalid_argument naming the bad parameter.
+void validate(const TrackerParams& p);
+
+class TrackerNode {
+ public:
+  // `vesc` and `clock` outlive the node.
+  TrackerNode(const TrackerParams& params, hw::VescClient* vesc, const Clock* clock);
+
+  // A received VehicleState (any car; only ours is used). False when dropped (bad or not ours).
+  bool on_state(const msg::VehicleState& s);
+  // A received EgoPlan. False when dropped.
+  bool on_plan(const msg::EgoPlan& p);
+  // One control tick at the clock's now: watchdog, tracking, one speed and one steering command.
+  void tick();
+  // Publishes-to-be: the status after the last tick (with the loop statistics given).
+  const msg::TrackerStatus& status() const { return status_; }
+  msg::TrackerStatus& mutable_status() { return status_; }
+
+  uint64_t bad_states() const { return bad_states_; }
+  uint64_t bad_plans() const { return bad_plans_; }
+  uint8_t watchdog() const { return status_.watchdog(); }
+  // Receive time of the own state the last command was computed from (-1: none).
+  int64_t last_state_receive_ns() const { return state_rx_ns_; }
+
+ private:
+  // The plan's interpolated point at time t_ns (clamped to its span); *beyond: past its end.
+  msg::PlanPoint plan_at(int64_t t_ns, bool* beyond) const;
+  void log_drop(const char* what, SampleCheck c, const char* why);
+
+  TrackerParams params_;
+  hw::VescClient* vesc_;
+  const Clock* clock_;
+  msg::VehicleState state_;
+  bool has_state_ = false;
+  int64_t state_rx_ns_ = -1;
+  bool state_used_ = true;
+  msg::EgoPlan plan_;
+  bool has_plan_ = false;
+  msg::TrackerStatus status_;
+  double ramp_speed_mps_ = 0.0;
+  bool ramping_ = false;
+  double steer_cmd_rad_ = 0.0;
+  uint64_t bad_states_ = 0;
+  uint64_t bad_plans_ = 0;
+  uint64_t command_failures_ = 0;
+  uint32_t seq_ = 0;
+  RateLimiter drop_log_{std::chrono::seconds(1)};
+};
+
+}  // namespace mpog::services
