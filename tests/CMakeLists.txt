@@ -90,3 +90,14 @@ set_tests_properties(hw_can_cli_unknown_scheme PROPERTIES
 add_subdirectory(fuzz)
 mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
+# The real-time stack (services/): config, loop statistics, sd_notify, the services' exit codes;
+# topic conversions without DDS; the node classes (tracker over mem: CAN, farm + planner in-process).
+mpog_test(services_runtime_test SOURCES unit/services_runtime_test.cc DEPS mpog_service_runtime)
+add_dependencies(services_runtime_test mpog-ne-farm mpog-planner mpog-tracker)
+target_compile_definitions(services_runtime_test PRIVATE
+  MPOG_NE_FARM="$<TARGET_FILE:mpog-ne-farm>" MPOG_PLANNER="$<TARGET_FILE:mpog-planner>"
+  MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
+mpog_test(services_messages_test SOURCES unit/services_messages_test.cc
+  DEPS mpog_service_messages mpog_planner)
+mpog_test(services_nodes_test SOURCES unit/services_nodes_test.cc
+  DEPS mpog_tracker_node mpog_farm_node mpog_planner_node)

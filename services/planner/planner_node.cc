@@ -130,13 +130,14 @@ bool PlannerNode::tick(int64_t now_ns) {
   } else {
     flags = step.stale ? msg::kPlanStaleModes : msg::kPlanPolicyFailed;
     const double span_s = plan_.dt_s() * static_cast<double>(plan_.points().size() - 1);
+    // The tail ends by the clock (now), not by the observations: states that stop coming must
+    // not stretch it.
+    const double plan_age_s = static_cast<double>(now_ns - plan_.start_stamp_ns()) * 1e-9;
     const bool tail_left =
-        has_plan_ && static_cast<double>(observed_ns_ - plan_.start_stamp_ns()) * 1e-9 < span_s &&
-        (plan_.flags() & msg::kPlanBrake) == 0;
+        has_plan_ && plan_age_s < span_s && (plan_.flags() & msg::kPlanBrake) == 0;
     if (!tail_left) {
       // Keep braking from the plan we already brake along; start one only once.
-      if (!has_plan_ || (plan_.flags() & msg::kPlanBrake) == 0 ||
-          static_cast<double>(observed_ns_ - plan_.start_stamp_ns()) * 1e-9 >= span_s) {
+      if (!has_plan_ || (plan_.flags() & msg::kPlanBrake) == 0 || plan_age_s >= span_s) {
         brake_rollout(observed_);
         plan_.start_stamp_ns(observed_ns_);
         plan_.mode_used(-1);

@@ -64,6 +64,7 @@ bool TrackerNode::on_state(const msg::VehicleState& s) {
 }
 
 bool TrackerNode::on_plan(const msg::EgoPlan& p) {
+  if (p.car_id() != params_.car) return false;  // another car's plan (one keyed topic for all)
   const char* why = "";
   const SampleCheck c = check_plan(p, params_.car, &why);
   if (c != SampleCheck::kOk) {

@@ -1,0 +1,378 @@
+// The services' node classes without DDS: the tracker over a mem: CAN bus with the VESC's side
+// decoding every frame (tracking, the plan watchdog's stop ramp, bad samples never reaching the
+// motor), and the NE farm feeding the planner in-process with injected times (fresh plans, the
+// stale-modes tail, then braking), allocation-free once warm.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "common/clock.h"
+#include "hw/can_bus.h"
+#include "hw/vesc.h"
+#include "hw/vesc_client.h"
+#include "services/ne_farm/farm_node.h"
+#include "services/planner/planner_node.h"
+#include "services/tracker/tracker_node.h"
+#include "tests/unit/alloc_counter.h"
+
+namespace mpog::services {
+namespace {
+
+constexpr int64_t kMs = 1'000'000;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+class TrackerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    static int counter = 0;
+    const std::string uri =
+        "mem:tracker-" + std::to_string(::getpid()) + "-" + std::to_string(counter++);
+    car_bus_ = hw::open_can_bus(uri);
+    vesc_bus_ = hw::open_can_bus(uri);
+    vcfg_.controller_id = kId;
+    vesc_ = std::make_unique<hw::VescClient>(car_bus_.get(), vcfg_, &clock_);
+    clock_.set_ns(10'000 * kMs);
+    node_ = std::make_unique<TrackerNode>(params_, vesc_.get(), &clock_);
+    plan_.points().reserve(64);
+  }
+
+  // A straight plan along +x at speed v from the car's position, starting now.
+  void MakePlan(double v, double y = 0.0) {
+    plan_.car_id(0);
+    plan_.stamp_ns(clock_.now_ns());
+    plan_.start_stamp_ns(clock_.now_ns());
+    plan_.dt_s(0.05);
+    plan_.flags(0);
+    plan_.points().resize(20);
+    for (int k = 0; k < 20; ++k) {
+      msg::PlanPoint& p = plan_.points()[k];
+      p.px_m(x_ + v * 0.05 * k);
+      p.py_m(y);
+      p.heading_rad(0.0);
+      p.speed_mps(v);
+      p.steer_rad(0.0);
+      p.steer_rate_radps(0.0);
+      p.accel_mps2(0.0);
+    }
+  }
+  void SendState(double v) {
+    state_.car_id(0);
+    state_.stamp_ns(clock_.now_ns());
+    state_.seq(state_.seq() + 1);
+    state_.px_m(x_);
+    state_.py_m(0.0);
+    state_.heading_rad(0.0);
+    state_.speed_mps(v);
+    state_.lane_id(msg::kNoLane);
+    node_->on_state(state_);
+  }
+  // Every command the VESC received since the last call, decoded (the test fails on any frame
+  // that does not decode or carries a non-finite value).
+  std::vector<hw::vesc::Command> Commands() {
+    std::vector<hw::vesc::Command> out;
+    hw::CanFrame f;
+    while (vesc_bus_->receive(&f, hw::CanBus::kNoWait) == hw::CanStatus::kOk) {
+      const auto d = hw::vesc::decode_command(f, kId);
+      EXPECT_TRUE(d.ok()) << hw::vesc::to_string(d.status);
+      EXPECT_TRUE(std::isfinite(d.value.value));
+      out.push_back(d.value);
+    }
+    return out;
+  }
+  double LastErpm() {
+    double erpm = kNaN;
+    for (const auto& c : Commands()) {
+      if (c.kind == hw::vesc::CommandKind::kRpm) erpm = c.value;
+    }
+    return erpm;
+  }
+
+  static constexpr uint8_t kId = 1;
+  ManualClock clock_;
+  hw::VescClientConfig vcfg_;
+  std::unique_ptr<hw::CanBus> car_bus_, vesc_bus_;
+  std::unique_ptr<hw::VescClient> vesc_;
+  TrackerParams params_;
+  std::unique_ptr<TrackerNode> node_;
+  msg::EgoPlan plan_;
+  msg::VehicleState state_;
+  double x_ = 0.0;
+};
+
+TEST_F(TrackerTest, NoPlanHoldsStillThenTracksPlanSpeedAndSteersTowardIt) {
+  SendState(0.0);
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogNoPlan);
+  EXPECT_DOUBLE_EQ(LastErpm(), 0.0);
+
+  MakePlan(1.5);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  clock_.advance_ns(10 * kMs);
+  SendState(1.5);
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  const auto cmds = Commands();
+  ASSERT_EQ(cmds.size(), 2u);
+  EXPECT_EQ(cmds[0].kind, hw::vesc::CommandKind::kRpm);
+  EXPECT_NEAR(cmds[0].value, 1.5 * 4614.0, 1.0);
+  EXPECT_EQ(cmds[1].kind, hw::vesc::CommandKind::kServoPos);
+  EXPECT_NEAR(cmds[1].value, 0.5304, 1e-3);  // straight ahead
+
+  // A plan 0.5 m to the left: pure pursuit steers left (positive angle: servo below centre, the
+  // F1TENTH gain is negative).
+  MakePlan(1.5, 0.5);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  node_->tick();
+  EXPECT_GT(node_->status().steer_cmd_rad(), 0.1);
+  const auto c2 = Commands();
+  ASSERT_EQ(c2.size(), 2u);
+  EXPECT_LT(c2[1].value, 0.5304 - 0.1);
+}
+
+TEST_F(TrackerTest, StalePlanRampsTheCarToAStopWithinTheWatchdogLimit) {
+  MakePlan(2.0);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  SendState(2.0);
+  node_->tick();
+  EXPECT_NEAR(LastErpm(), 2.0 * 4614.0, 1.0);
+  // The planner dies: no more plans; states keep coming every 10 ms.
+  double last_erpm = 2.0 * 4614.0;
+  int64_t stopped_at = -1;
+  const int64_t start = clock_.now_ns();
+  for (int k = 1; k <= 150; ++k) {
+    clock_.advance_ns(10 * kMs);
+    x_ += 0.02;
+    SendState(std::max(0.0, 2.0 - 2.5 * (k * 0.01)));
+    node_->tick();
+    const double erpm = LastErpm();
+    const double age_s = static_cast<double>(clock_.now_ns() - start) * 1e-9;
+    if (age_s <= params_.plan_timeout_s) {
+      EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk) << age_s;
+    } else {
+      EXPECT_EQ(node_->watchdog(), msg::kWatchdogStalePlan) << age_s;
+      EXPECT_LE(erpm, last_erpm + 1e-9);  // monotone ramp down
+      if (erpm == 0.0 && stopped_at < 0) stopped_at = clock_.now_ns();
+    }
+    last_erpm = erpm;
+  }
+  ASSERT_GT(stopped_at, 0);
+  // Stopped within the plan timeout + the ramp from the measured speed (+ one tick).
+  const double bound_s = params_.plan_timeout_s + 2.0 / params_.brake_decel_mps2 + 0.02;
+  EXPECT_LE(static_cast<double>(stopped_at - start) * 1e-9, bound_s);
+  EXPECT_EQ(last_erpm, 0.0);
+  // A fresh plan resumes tracking.
+  MakePlan(1.0);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  EXPECT_NEAR(LastErpm(), 1.0 * 4614.0, 1.0);
+}
+
+TEST_F(TrackerTest, BadSamplesAreCountedDroppedAndNeverReachTheMotor) {
+  MakePlan(1.0);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  SendState(1.0);
+  node_->tick();
+  EXPECT_NEAR(LastErpm(), 4614.0, 1.0);
+
+  msg::VehicleState bad = state_;
+  bad.stamp_ns(clock_.now_ns() + 1);
+  bad.speed_mps(kNaN);
+  EXPECT_FALSE(node_->on_state(bad));
+  bad.speed_mps(1.0);
+  bad.px_m(std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(node_->on_state(bad));
+  bad.px_m(0.0);
+  bad.car_id(9);  // unknown car
+  EXPECT_FALSE(node_->on_state(bad));
+  bad.car_id(0);
+  bad.speed_mps(-40.0);  // impossible
+  EXPECT_FALSE(node_->on_state(bad));
+  EXPECT_EQ(node_->bad_states(), 4u);
+
+  msg::EgoPlan bad_plan = plan_;
+  bad_plan.points()[3].speed_mps(kNaN);
+  EXPECT_FALSE(node_->on_plan(bad_plan));
+  bad_plan = plan_;
+  bad_plan.points()[5].py_m(-std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(node_->on_plan(bad_plan));
+  bad_plan = plan_;
+  bad_plan.points()[0].speed_mps(1e9);
+  EXPECT_FALSE(node_->on_plan(bad_plan));
+  bad_plan = plan_;
+  bad_plan.car_id(1);  // another car's plan
+  EXPECT_FALSE(node_->on_plan(bad_plan));
+  bad_plan = plan_;
+  bad_plan.dt_s(0.0);
+  EXPECT_FALSE(node_->on_plan(bad_plan));
+  EXPECT_EQ(node_->bad_plans(), 4u);  // the other car's plan is ignored, not counted as bad
+
+  // The tick after them still tracks the last good plan and state; every frame decodes finite.
+  clock_.advance_ns(10 * kMs);
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  EXPECT_NEAR(LastErpm(), 4614.0, 1.0);
+  EXPECT_EQ(node_->status().bad_states(), 4u);
+  EXPECT_EQ(node_->status().bad_plans(), 4u);
+}
+
+TEST_F(TrackerTest, NoFreshStateStopsTheCar) {
+  MakePlan(1.0);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  SendState(1.0);
+  node_->tick();
+  clock_.advance_ns(static_cast<int64_t>(params_.state_timeout_s * 1e9) + 10 * kMs);
+  plan_.stamp_ns(clock_.now_ns());  // the plan stays fresh
+  ASSERT_TRUE(node_->on_plan(plan_));
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogNoState);
+  EXPECT_LT(LastErpm(), 4614.0);
+}
+
+TEST_F(TrackerTest, WarmTickDoesNotAllocate) {
+  if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
+  MakePlan(1.0);
+  node_->on_plan(plan_);
+  SendState(1.0);
+  node_->tick();
+  Commands();
+  test::CountAllocations count;
+  for (int k = 0; k < 20; ++k) {
+    clock_.advance_ns(10 * kMs);
+    SendState(1.0);
+    node_->on_plan(plan_);
+    node_->tick();
+  }
+  EXPECT_EQ(count.count(), 0);
+}
+
+// The NE farm and the planner in one process, times injected: a straight run of both cars at
+// constant speed from the symmetric start.
+class FarmPlannerTest : public ::testing::Test {
+ protected:
+  FarmPlannerTest()
+      : farm_(&problem_, FarmParams{}, &pool_), planner_(&problem_, PlannerNodeParams{}) {
+    x_ = problem_.symmetric_start(3.0, 2.0);
+  }
+  // Advances the cars by dt (car 0 with its plan's first control, car 1 holding its speed) and
+  // hands both nodes the states stamped t_ns.
+  void Step(int64_t t_ns, double dt_s) {
+    for (int i = 0; i < 2; ++i) {
+      const int o = MergeDims::state_offset(i);
+      if (dt_s > 0) {
+        CarControl u = CarControl::Zero();
+        if (i == 0 && !planner_.plan().points().empty() && planner_.plan().flags() == 0) {
+          u[car::kDzeta] = planner_.plan().points()[0].steer_rate_radps();
+          u[car::kAccel] = planner_.plan().points()[0].accel_mps2();
+        }
+        CarState xn;
+        problem_.game().bicycle(i).integrate(x_.segment<car::kStateDim>(o), u, dt_s, &xn);
+        xn[car::kV] = std::max(0.0, xn[car::kV]);
+        x_.segment<car::kStateDim>(o) = xn;
+      }
+      to_vehicle_state(x_.segment<car::kStateDim>(o), i, t_ns, seq_++, &vs_);
+      farm_.on_state(vs_, t_ns);
+      planner_.on_state(vs_, t_ns);
+    }
+  }
+
+  MergeProblem problem_;
+  ThreadPool pool_{1};
+  FarmNode farm_;
+  PlannerNode planner_;
+  MergeState x_;
+  msg::VehicleState vs_;
+  uint32_t seq_ = 1;
+  ManualClock clock_;
+};
+
+TEST_F(FarmPlannerTest, FreshPlansThenTheStaleTailThenBraking) {
+  int64_t t = 1'000 * kMs;
+  Step(t, 0.0);
+  EXPECT_FALSE(planner_.tick(t) && planner_.plan().flags() == 0);  // no modes yet
+  int64_t last_fresh_start = -1;
+  // 1 s with modes every 100 ms and planner ticks every 20 ms.
+  for (int k = 1; k <= 50; ++k) {
+    t += 20 * kMs;
+    Step(t, 0.02);
+    if (k % 5 == 1) {
+      ASSERT_TRUE(farm_.tick(t, clock_));
+      EXPECT_LT(farm_.modes().base_stamp_ns(), t);  // from an older state
+      ASSERT_TRUE(planner_.on_modes(farm_.modes(), t));
+    }
+    ASSERT_TRUE(planner_.tick(t));
+    const msg::EgoPlan& p = planner_.plan();
+    ASSERT_EQ(p.flags(), 0) << "k=" << k;
+    EXPECT_EQ(p.start_stamp_ns(), t);
+    EXPECT_EQ(p.points().size(), 20u);
+    EXPECT_NEAR(p.points()[0].px_m(), x_[car::kPx], 1e-9);
+    for (const auto& q : p.points()) {
+      EXPECT_TRUE(std::isfinite(q.px_m()) && std::isfinite(q.speed_mps()));
+      EXPECT_GE(q.speed_mps(), 0.0);
+      EXPECT_LE(q.speed_mps(), 3.5);
+    }
+    const auto& b = planner_.belief();
+    EXPECT_EQ(b.num_modes(), 2);
+    EXPECT_NEAR(b.probability()[0] + b.probability()[1], 1.0, 1e-12);
+    last_fresh_start = p.start_stamp_ns();
+  }
+  EXPECT_GT(planner_.belief().belief_updates(), 40u);
+  // The farm stops: the planner follows the last plan's tail (same start), flagged, then brakes.
+  bool saw_tail = false, saw_brake = false;
+  for (int k = 1; k <= 75; ++k) {
+    t += 20 * kMs;
+    Step(t, 0.02);
+    ASSERT_TRUE(planner_.tick(t));
+    const msg::EgoPlan& p = planner_.plan();
+    const double since_s = static_cast<double>(t - last_fresh_start) * 1e-9;
+    if (p.flags() == 0) {
+      EXPECT_LE(since_s, 0.5 + 0.15) << "fresh plans from stale modes";
+      EXPECT_EQ(p.start_stamp_ns(), t);
+      last_fresh_start = t;
+    } else if (p.flags() == msg::kPlanStaleModes) {
+      EXPECT_FALSE(saw_brake);
+      saw_tail = true;
+      EXPECT_EQ(p.start_stamp_ns(), last_fresh_start);  // the tail of the last plan
+    } else {
+      ASSERT_EQ(p.flags(), msg::kPlanStaleModes | msg::kPlanBrake);
+      EXPECT_GE(since_s, 0.95 - 1e-9);  // only once the 1 s tail has run out
+      saw_brake = true;
+      for (std::size_t j = 1; j < p.points().size(); ++j) {
+        EXPECT_LE(p.points()[j].speed_mps(), p.points()[j - 1].speed_mps() + 1e-12);
+      }
+      EXPECT_LT(p.points().back().speed_mps(), p.points().front().speed_mps());
+    }
+  }
+  EXPECT_TRUE(saw_tail);
+  EXPECT_TRUE(saw_brake);
+}
+
+TEST_F(FarmPlannerTest, BadModesAreDroppedAndWarmPlannerTicksDoNotAllocate) {
+  int64_t t = 1'000 * kMs;
+  Step(t, 0.0);
+  t += 20 * kMs;
+  Step(t, 0.02);
+  ASSERT_TRUE(farm_.tick(t, clock_));
+  msg::GameModes bad = farm_.modes();
+  bad.modes()[0].nominal_x()[3] = kNaN;
+  EXPECT_FALSE(planner_.on_modes(bad, t));
+  EXPECT_EQ(planner_.bad_modes(), 1u);
+  ASSERT_TRUE(planner_.on_modes(farm_.modes(), t));
+  ASSERT_TRUE(planner_.tick(t));
+  if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
+  test::CountAllocations count;
+  for (int k = 0; k < 10; ++k) {
+    t += 20 * kMs;
+    Step(t, 0.02);
+    planner_.tick(t);
+  }
+  planner_.on_modes(bad, t);
+  EXPECT_EQ(count.count(), 0);
+}
+
+}  // namespace
+}  // namespace mpog::services
