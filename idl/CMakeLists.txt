@@ -32,8 +32,14 @@ target_include_directories(mpog_idl PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mpog_idl PUBLIC fastcdr fastrtps)
 set_target_properties(mpog_idl PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
+# NO_WIRE_TYPEOBJECT: the type's writers and readers do not announce its type object and type
+# information in discovery. Needed for types with sequences: Fast DDS 2.9.1 crashes (SIGSEGV in
+# TypeObjectFactory::get_sequence_identifier, from PDP::check_and_notify_type_discovery) in any
+# participant that discovers a remote endpoint announcing such a type object, even one that never
+# uses the topic. Matching is by type name, as without -typeobject; the type object is still
+# generated and registered in-process.
 function(mpog_idl type idl)
-  cmake_parse_arguments(ARG "" "" "DEPENDS" ${ARGN})
+  cmake_parse_arguments(ARG "NO_WIRE_TYPEOBJECT" "" "DEPENDS" ${ARGN})
   if(type MATCHES "::")
     set(qualified ${type})
     string(REGEX REPLACE "^.*::" "" name ${type})
@@ -77,6 +83,11 @@ function(mpog_idl type idl)
   set(MPOG_IDL_BASE ${base})
   set(MPOG_IDL_NAME ${name})
   set(MPOG_IDL_TYPE ${qualified})
+  if(ARG_NO_WIRE_TYPEOBJECT OR NOT MPOG_IDL_TYPEOBJECT)
+    set(MPOG_IDL_WIRE_TYPEOBJECT 0)
+  else()
+    set(MPOG_IDL_WIRE_TYPEOBJECT 1)
+  endif()
   configure_file(${CMAKE_CURRENT_FUNCTION_LIST_DIR}/topic_binding.h.in ${out}/${name}Topic.h @ONLY)
   configure_file(${CMAKE_CURRENT_FUNCTION_LIST_DIR}/topic_binding.cxx.in ${out}/${name}Topic.cxx
                  @ONLY)
@@ -87,7 +98,7 @@ mpog_idl(VehicleState VehicleState.idl)
 # LoopStats is not a topic of its own (it is a field of every service's output), but its code is
 # generated once here for the files that include it.
 mpog_idl(LoopStats LoopStats.idl)
-mpog_idl(GameModes GameModes.idl DEPENDS LoopStats.idl)
-mpog_idl(Belief Belief.idl DEPENDS LoopStats.idl)
-mpog_idl(EgoPlan EgoPlan.idl DEPENDS LoopStats.idl)
-mpog_idl(TrackerStatus TrackerStatus.idl DEPENDS LoopStats.idl)
+mpog_idl(GameModes GameModes.idl DEPENDS LoopStats.idl NO_WIRE_TYPEOBJECT)
+mpog_idl(Belief Belief.idl DEPENDS LoopStats.idl NO_WIRE_TYPEOBJECT)
+mpog_idl(EgoPlan EgoPlan.idl DEPENDS LoopStats.idl NO_WIRE_TYPEOBJECT)
+mpog_idl(TrackerStatus TrackerStatus.idl DEPENDS LoopStats.idl NO_WIRE_TYPEOBJECT)

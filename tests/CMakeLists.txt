@@ -142,3 +142,14 @@ foreach(case IN ITEMS
   add_test(NAME plant_cli_${name}_exit COMMAND $<TARGET_FILE:mpog-plant> ${args})
   set_tests_properties(plant_cli_${name}_exit PROPERTIES WILL_FAIL TRUE)
 endforeach()
+# The whole stack as processes (deploy/launch.sh over udp CAN and loopback DDS): merges, and the
+# tracker's watchdog stopping a car whose planner was killed. CPU-heavy: one at a time.
+set(MPOG_STACK_BINS mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor)
+add_test(NAME stack_merge_mpogames_vs_yield COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh
+  ${CMAKE_BINARY_DIR}/bin mpogames yield)
+add_test(NAME stack_merge_mpogames_vs_mpogames
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh ${CMAKE_BINARY_DIR}/bin mpogames mpogames)
+add_test(NAME stack_planner_kill
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_planner_kill.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames stack_planner_kill
+  PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)

@@ -1,7 +1,8 @@
 // mpog-tracker --car K --can URI: tracks the car's EgoPlan with its own VehicleState and drives
 // its VESC over CAN (services/tracker/tracker_node.h); publishes TrackerStatus. Event-driven: a
 // tick per new own state (lowest state-to-command latency), and a fallback tick when none came
-// for 1.5 periods (the watchdog keeps running without states). docs/stack.md.
+// for 1.5 periods (the watchdog keeps running without states). A deadline miss is a tick that
+// ended more than one period after what triggered it. docs/stack.md.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -43,7 +44,7 @@ int run(const Config& c) {
   const double rate_hz = c.get_double("rate_hz", 1.0, 1000.0);
   hw::VescClientConfig v;
   v.controller_id = static_cast<uint8_t>(c.get_int("vesc.controller_id", -1, 254) < 0
-                                             ? p.car + 1
+                                             ? p.car
                                              : c.get_int("vesc.controller_id", 0, 254));
   v.speed_to_erpm_gain = c.get_double("vesc.speed_to_erpm_gain", -1e6, 1e6);
   v.steering_angle_to_servo_gain = c.get_double("vesc.steering_angle_to_servo_gain", -100, 100);
@@ -102,7 +103,8 @@ int run(const Config& c) {
       to_msg(stats.last(), &st.loop());
       status_pub.publish(st);
       const int64_t end = monotonic_ns();
-      stats.record(t, end, last_tick + fallback_ns);
+      // Deadline: one period after what triggered the tick (a new state, or the fallback timer).
+      stats.record(t, end, t + period_ns);
       last_tick = t;
       notifier.watchdog(end);
       if (st.watchdog() != last_wd) {
@@ -145,7 +147,7 @@ int main(int argc, char** argv) {
       {"brake_decel_mps2", "2.5", "deceleration of the stop ramp"},
       {"max_speed_mps", "3.5", "speed command limit"},
       {"max_steer_rad", "0.42", "steering command limit"},
-      {"vesc.controller_id", "-1", "the car's VESC CAN id (-1: car + 1)"},
+      {"vesc.controller_id", "-1", "the car's VESC CAN id (-1: the car number, as mpog-plant)"},
       {"vesc.speed_to_erpm_gain", "4614", "ERPM per m/s (F1TENTH vesc.yaml)"},
       {"vesc.steering_angle_to_servo_gain", "-1.2135", "servo per rad"},
       {"vesc.steering_angle_to_servo_offset", "0.5304", "servo at 0 rad"},

@@ -150,8 +150,19 @@ void TrackerNode::tick() {
     steer_cmd = std::atan2(2.0 * params_.wheelbase_m * std::sin(alpha), ld);
     steer_cmd = std::clamp(steer_cmd, -params_.max_steer_rad, params_.max_steer_rad);
   } else if (wd == msg::kWatchdogNoPlan) {
-    speed_cmd = 0.0;  // hold still (SET_RPM 0)
+    // No plan has ever arrived: command nothing. The motor stays released (a car at rest stays
+    // at rest; the VESC's own timeout releases a motor that was driven before).
     ramping_ = false;
+    status_.stamp_ns(now);
+    status_.seq(++seq_);
+    status_.watchdog(wd);
+    status_.plan_age_ns(plan_age);
+    status_.state_age_ns(state_age);
+    status_.state_to_command_ns(-1);
+    state_used_ = true;
+    status_.bad_states(bad_states_);
+    status_.bad_plans(bad_plans_);
+    return;
   } else {
     // Stop ramp from the speed measured when it began (or the last command).
     if (!ramping_) {
@@ -184,7 +195,9 @@ void TrackerNode::tick() {
   status_.steer_cmd_rad(steer_cmd);
   status_.cross_track_error_m(cross_track);
   status_.speed_error_mps(speed_err);
-  status_.state_to_command_ns(has_state_ && !state_used_ ? sent_ns - state_rx_ns_ : -1);
+  // From the sample's stamp (the plant's / mocap's measurement time, same monotonic clock on one
+  // machine) to the command on the bus; only for the tick a new state triggered.
+  status_.state_to_command_ns(has_state_ && !state_used_ ? sent_ns - state_.stamp_ns() : -1);
   state_used_ = true;
   const hw::VescHealth health = vesc_->health();
   status_.commands_sent(health.counters.commands_sent);

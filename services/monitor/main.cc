@@ -1,0 +1,124 @@
+// mpog-monitor: records a merge from the topics (VehicleState, Belief, EgoPlan, GameModes,
+// TrackerStatus) and prints its outcome as one JSON object with mpog-sim merge --json's fields,
+// plus the stack's statistics (services/monitor/merge_monitor.h). Ends after duration_s from the
+// first joint state, end_after_merged_s after both cars merged, or on SIGINT/SIGTERM.
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <exception>
+
+#include "BeliefTopic.h"
+#include "EgoPlanTopic.h"
+#include "GameModesTopic.h"
+#include "TrackerStatusTopic.h"
+#include "VehicleStateTopic.h"
+#include "common/dds/participant.h"
+#include "common/dds/subscriber.h"
+#include "common/dds/topics.h"
+#include "services/common/runtime.h"
+#include "services/common/service.h"
+#include "services/monitor/merge_monitor.h"
+
+namespace {
+
+using namespace mpog;
+using namespace mpog::services;
+
+int run(const Config& c) {
+  MonitorParams p;
+  p.car_radius_m = c.get_double("car_radius_m", 0.01, 10.0);
+  p.freeze_speed_mps = c.get_double("freeze_speed_mps", 0.0, 10.0);
+  p.merged_margin_m = c.get_double("merged_margin_m", 0.0, 100.0);
+  const double duration_s = c.get_double("duration_s", 0.1, 3600.0);
+  const double after_merged_s = c.get_double("end_after_merged_s", 0.0, 3600.0);
+  const double start_timeout_s = c.get_double("start_timeout_s", 0.1, 3600.0);
+  const std::string out_path = c.get_string("out");
+
+  MergeProblem problem;
+  MergeMonitor monitor(&problem.scenario(), p);
+  dds::ParticipantConfig pc;
+  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
+  pc.participant_profile = c.get_string("dds.participant_profile");
+  pc.name = "mpog-monitor";
+  dds::Participant participant(pc);
+  int rc = 0;
+  {
+    dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
+                                              dds::kStateProfile);
+    dds::Subscriber<msg::Belief> beliefs(participant, dds::kBeliefTopic, dds::kTelemetryProfile);
+    dds::Subscriber<msg::EgoPlan> plans(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Subscriber<msg::GameModes> modes(participant, dds::kGameModesTopic, dds::kModesProfile);
+    dds::Subscriber<msg::TrackerStatus> trackers(participant, dds::kTrackerStatusTopic,
+                                                 dds::kTelemetryProfile);
+    SystemdNotifier notifier;
+    notifier.ready();
+    const int64_t begin = monotonic_ns();
+    int64_t merged_at = -1;
+    while (!shutdown_requested()) {
+      states.wait(std::chrono::milliseconds(5));
+      states.take([&](const msg::VehicleState& s) { monitor.on_state(s); });
+      beliefs.take([&](const msg::Belief& b) { monitor.on_belief(b); });
+      plans.take([&](const msg::EgoPlan& q) { monitor.on_plan(q); });
+      modes.take([&](const msg::GameModes& m) { monitor.on_modes(m); });
+      trackers.take([&](const msg::TrackerStatus& t) { monitor.on_tracker_status(t); });
+      const int64_t now = monotonic_ns();
+      if (!monitor.started()) {
+        if (static_cast<double>(now - begin) * 1e-9 > start_timeout_s) {
+          spdlog::error("no VehicleState of both cars within {} s", start_timeout_s);
+          rc = 1;
+          break;
+        }
+        continue;
+      }
+      if (monitor.elapsed_s() >= duration_s) break;
+      if (monitor.both_merged()) {
+        if (merged_at < 0) merged_at = now;
+        if (static_cast<double>(now - merged_at) * 1e-9 >= after_merged_s) break;
+      }
+    }
+  }
+  const std::string json = monitor.json();
+  if (out_path.empty()) {
+    std::printf("%s\n", json.c_str());
+  } else {
+    std::FILE* f = std::fopen(out_path.c_str(), "w");
+    if (f == nullptr) {
+      spdlog::error("cannot write {}", out_path);
+      return 1;
+    }
+    std::fprintf(f, "%s\n", json.c_str());
+    std::fclose(f);
+  }
+  return rc;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Config config(with_common_keys({
+      {"duration_s", "12", "stop this long after the first joint state"},
+      {"end_after_merged_s", "0.5", "stop this long after both cars merged"},
+      {"start_timeout_s", "30", "fail (exit 1) when no state of both cars arrives by then"},
+      {"car_radius_m", "0.3", "collision: centre distance below twice this"},
+      {"freeze_speed_mps", "0.1", "freeze: a car slower than this before the merge point"},
+      {"merged_margin_m", "0.5", "merged: this far past the merge point"},
+      {"out", "", "write the JSON here (empty: stdout)"},
+  }));
+  if (auto code = start_service(&config, argc, argv, "mpog-monitor",
+                                "Records a merge from the topics; prints its outcome as JSON.")) {
+    return *code;
+  }
+  try {
+    return run(config);
+  } catch (const ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return kConfigExitCode;
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("configuration: {}", e.what());
+    return kConfigExitCode;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
+}

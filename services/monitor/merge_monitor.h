@@ -1,0 +1,79 @@
+// The merge's outcome from the VehicleState stream (mpog-monitor, the launcher's recorder), with
+// sim/merge_sim.cc's definitions: collision = centre distance below twice car_radius_m; freeze =
+// a car slower than freeze_speed_mps before the merge point (after the first joint sample);
+// merge_order +1 car 0 first / -1 car 1 first by who crossed the merge point first;
+// time_to_merge_s = when the second car crossed it (from the first joint sample); success = both
+// cars merged_margin_m past the merge point at the end, no collision, no freeze. The accelerations'
+// total variation is over the plant's published accel_mps2 (the applied control) at the state
+// rate. Also the stack's statistics: every service's last LoopStats and the tracker's
+// state-to-command latency. No DDS.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/merge.h"
+#include "services/common/messages.h"
+
+namespace mpog::services {
+
+struct MonitorParams {
+  double car_radius_m = 0.3;
+  double freeze_speed_mps = 0.1;
+  double merged_margin_m = 0.5;
+  double stopped_speed_mps = 0.05;  // a car slower than this is stopped (watchdog checks)
+};
+
+struct ServiceStats {
+  bool seen = false;
+  msg::LoopStats loop;
+  uint64_t samples = 0;
+};
+
+class MergeMonitor {
+ public:
+  MergeMonitor(const MergeScenario* scenario, const MonitorParams& params);
+
+  void on_state(const msg::VehicleState& s);
+  void on_belief(const msg::Belief& b);
+  void on_plan(const msg::EgoPlan& p);
+  void on_modes(const msg::GameModes& m);
+  void on_tracker_status(const msg::TrackerStatus& s);
+
+  // Both cars merged_margin_m past the merge point (the run can end).
+  bool both_merged() const;
+  double elapsed_s() const;  // since the first joint sample
+  bool started() const { return t0_ns_ >= 0; }
+  // One JSON object: the mpog-sim merge --json fields, then "stack" (statistics) and "cars".
+  std::string json() const;
+
+ private:
+  const MergeScenario* scenario_;
+  MonitorParams params_;
+  std::array<msg::VehicleState, 2> latest_;
+  std::array<bool, 2> has_{};
+  int64_t t0_ns_ = -1;
+  int64_t last_ns_ = -1;
+  double min_dist_m_ = 1e300;
+  bool collision_ = false;
+  bool freeze_ = false;
+  std::array<double, 2> pass_s_{-1, -1};
+  std::array<double, 2> accel_tv_{0, 0};
+  std::array<double, 2> last_accel_{0, 0};
+  std::array<bool, 2> has_accel_{};
+  std::array<double, 2> max_speed_{0, 0};
+  // Each car's last plan time and since when it is stopped (-1: moving at the end).
+  std::array<double, 2> last_plan_s_{-1, -1};
+  std::array<double, 2> stopped_since_s_{-1, -1};
+  std::array<double, 2> belief_final_{NAN, NAN};
+  std::array<uint64_t, 2> bad_states_{};
+  std::array<uint64_t, 2> samples_{};
+  std::array<ServiceStats, 2> farm_, planner_, tracker_;
+  std::array<int, 2> last_watchdog_{-1, -1};
+  std::array<uint64_t, 2> stale_plan_ticks_{};
+  std::vector<int64_t> latency_ns_;
+};
+
+}  // namespace mpog::services

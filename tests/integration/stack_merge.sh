@@ -1,0 +1,21 @@
+#!/bin/bash
+# The whole stack as real processes (deploy/launch.sh: mpog-plant, per car mpog-ne-farm,
+# mpog-planner, mpog-tracker on the udp CAN bus, DDS on loopback, mpog-monitor): one merge with
+# the given strategies must succeed (both cars past the merge point, no collision, no freeze), and
+# every service must exit 0 on SIGTERM.
+#   tests/integration/stack_merge.sh BIN_DIR EGO OTHER
+set -euo pipefail
+bin="$1"; ego="$2"; other="$3"
+here=$(cd "$(dirname "$0")" && pwd)
+logs=$(mktemp -d /tmp/mpog-stack-merge.XXXXXX)
+trap 'rm -rf "$logs"' EXIT
+out=$("$here/../../deploy/launch.sh" --bin "$bin" --ego "$ego" --other "$other" --duration-s 12 \
+  --logs "$logs") || { echo "stack_merge: launch.sh failed" >&2; tail -n 20 "$logs"/*.log >&2; exit 1; }
+echo "$out"
+field() { echo "$out" | grep -o "\"$1\":[^,}]*" | head -1 | cut -d: -f2; }
+[[ $(field success) == true ]] || { echo "stack_merge: FAIL: no success" >&2; exit 1; }
+[[ $(field collision) == false ]] || { echo "stack_merge: FAIL: collision" >&2; exit 1; }
+[[ $(field freeze) == false ]] || { echo "stack_merge: FAIL: freeze" >&2; exit 1; }
+order=$(field merge_order)
+[[ $order == 1 || $order == -1 ]] || { echo "stack_merge: FAIL: merge order $order" >&2; exit 1; }
+echo "stack_merge: $ego vs $other: success, merge_order $order"
