@@ -130,10 +130,11 @@ std::string MergeMonitor::json() const {
   o << "{\"success\":" << (success ? "true" : "false")
     << ",\"collision\":" << (collision_ ? "true" : "false")
     << ",\"freeze\":" << (freeze_ ? "true" : "false")
-    << ",\"min_dist_m\":" << num(has_[0] && has_[1] ? min_dist_m_ : NAN)
-    << ",\"merge_order\":" << order << ",\"time_to_merge_s\":" << num(ttm)
-    << ",\"ego_accel_tv\":" << num(accel_tv_[0]) << ",\"other_accel_tv\":" << num(accel_tv_[1])
-    << ",\"belief_final\":[" << num(belief_final_[0]) << "," << num(belief_final_[1]) << "]";
+    << ",\"min_dist_m\":" << num(has_[0] && has_[1] ? min_dist_m_ : NAN) << ",\"merge_order\":"
+    << (order == 1 ? "\"ego_first\"" : (order == -1 ? "\"other_first\"" : "null"))
+    << ",\"time_to_merge_s\":" << num(ttm) << ",\"ego_accel_tv\":" << num(accel_tv_[0])
+    << ",\"other_accel_tv\":" << num(accel_tv_[1]) << ",\"belief_final\":[" << num(belief_final_[0])
+    << "," << num(belief_final_[1]) << "]";
   o << ",\"duration_s\":" << num(elapsed_s()) << ",\"cars\":[";
   for (int k = 0; k < 2; ++k) {
     o << (k ? "," : "") << "{\"samples\":" << samples_[k] << ",\"bad_states\":" << bad_states_[k]
@@ -141,8 +142,7 @@ std::string MergeMonitor::json() const {
       << ",\"final_speed_mps\":" << num(has_[k] ? latest_[k].speed_mps() : NAN)
       << ",\"max_speed_mps\":" << num(max_speed_[k]) << ",\"passed_merge_s\":" << num(pass_s_[k])
       << ",\"last_plan_s\":" << num(last_plan_s_[k])
-      << ",\"stopped_since_s\":" << num(stopped_since_s_[k])
-      << ",\"stopped_after_last_plan_s\":"
+      << ",\"stopped_since_s\":" << num(stopped_since_s_[k]) << ",\"stopped_after_last_plan_s\":"
       << num(stopped_since_s_[k] >= 0 && last_plan_s_[k] >= 0
                  ? std::max(0.0, stopped_since_s_[k] - last_plan_s_[k])
                  : NAN)

@@ -1,7 +1,7 @@
 // The merge's outcome from the VehicleState stream (mpog-monitor, the launcher's recorder), with
 // sim/merge_sim.cc's definitions: collision = centre distance below twice car_radius_m; freeze =
 // a car slower than freeze_speed_mps before the merge point (after the first joint sample);
-// merge_order +1 car 0 first / -1 car 1 first by who crossed the merge point first;
+// merge_order "ego_first" (car 0) / "other_first" / null by who crossed the merge point first;
 // time_to_merge_s = when the second car crossed it (from the first joint sample); success = both
 // cars merged_margin_m past the merge point at the end, no collision, no freeze. The accelerations'
 // total variation is over the plant's published accel_mps2 (the applied control) at the state

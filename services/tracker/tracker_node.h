@@ -27,7 +27,7 @@ struct TrackerParams {
   double wheelbase_m = 0.33;
   double lookahead_s = 0.3;       // pure pursuit target: the plan's point this far ahead
   double min_lookahead_m = 0.3;   // ... and at least this far from the car
-  double speed_lead_s = 0.05;     // speed command: the plan's speed this far ahead
+  double speed_lead_s = 0.15;     // speed command: the plan's speed this far ahead (motor lag)
   double plan_timeout_s = 0.2;    // watchdog: a plan older than this is stale
   double state_timeout_s = 0.1;   // no own state for this long: stop
   double brake_decel_mps2 = 2.5;  // deceleration of the stop ramp

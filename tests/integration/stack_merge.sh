@@ -17,5 +17,6 @@ field() { echo "$out" | grep -o "\"$1\":[^,}]*" | head -1 | cut -d: -f2; }
 [[ $(field collision) == false ]] || { echo "stack_merge: FAIL: collision" >&2; exit 1; }
 [[ $(field freeze) == false ]] || { echo "stack_merge: FAIL: freeze" >&2; exit 1; }
 order=$(field merge_order)
-[[ $order == 1 || $order == -1 ]] || { echo "stack_merge: FAIL: merge order $order" >&2; exit 1; }
+[[ $order == '"ego_first"' || $order == '"other_first"' ]] ||
+  { echo "stack_merge: FAIL: merge order $order" >&2; exit 1; }
 echo "stack_merge: $ego vs $other: success, merge_order $order"
