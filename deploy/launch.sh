@@ -7,7 +7,8 @@
 # belief_final), then per car and the stack's statistics. docs/stack.md.
 #
 #   deploy/launch.sh [--ego S] [--other S] [--duration-s D] [--can URI] [--bin DIR] [--logs DIR]
-#                    [--kill-planner CAR:T]
+#                    [--kill-planner CAR:T] [--end-after-merged-s T] [--start-distance-m D]
+#                    [--start-speed-mps V]
 #   S: mpogames | ml | noinf | yield | noyield (default mpogames, yield)
 #   --can URI: the cars' CAN bus (default udp://239.0.0.1:PORT with a per-run port; socketcan:vcan0
 #   where the kernel has vcan). --kill-planner CAR:T: kill -9 that car's planner T s after the
@@ -27,8 +28,9 @@ logs=""
 kill_planner=""
 start_distance=3.0
 start_speed=2.0
+end_after_merged=0.5
 
-usage() { sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --ego) ego=$2; shift 2 ;;
@@ -40,6 +42,7 @@ while [[ $# -gt 0 ]]; do
     --kill-planner) kill_planner=$2; shift 2 ;;
     --start-distance-m) start_distance=$2; shift 2 ;;
     --start-speed-mps) start_speed=$2; shift 2 ;;
+    --end-after-merged-s) end_after_merged=$2; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
   esac
@@ -72,6 +75,7 @@ stop_all() {
 trap 'stop_all' EXIT
 
 start monitor "$bin/mpog-monitor" --config "$cfg/monitor.conf" --duration_s "$duration" \
+  --end_after_merged_s "$end_after_merged" \
   --out "$logs/outcome.json"
 monitor_pid=${pids[0]}
 strategy=("$ego" "$other")

@@ -117,7 +117,9 @@ bool PlannerNode::tick(int64_t now_ns) {
       has_observation_ = true;
     }
   }
-  if (!has_observation_) return false;
+  // Nothing to publish before the first observation and the first modes: the tracker then has no
+  // plan and commands nothing (rather than braking on a plan made of nothing).
+  if (!has_observation_ || !has_modes_) return false;
 
   const PlannerStep step = planner_.act(observed_ns_);
   const bool fresh = step.ok && !step.stale;

@@ -39,7 +39,8 @@ class PlannerNode {
   bool on_state(const msg::VehicleState& s, int64_t now_ns);
   // False when dropped (bad, not ours, older than the modes in use).
   bool on_modes(const msg::GameModes& m, int64_t now_ns);
-  // One planner tick; returns true when plan() and belief() are to be published.
+  // One planner tick; returns true when plan() and belief() are to be published (from the first
+  // GameModes and joint observation on).
   bool tick(int64_t now_ns);
 
   const msg::EgoPlan& plan() const { return plan_; }

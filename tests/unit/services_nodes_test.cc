@@ -103,11 +103,11 @@ class TrackerTest : public ::testing::Test {
   double x_ = 0.0;
 };
 
-TEST_F(TrackerTest, NoPlanHoldsStillThenTracksPlanSpeedAndSteersTowardIt) {
+TEST_F(TrackerTest, NoPlanCommandsNothingThenTracksPlanSpeedAndSteersTowardIt) {
   SendState(0.0);
   node_->tick();
   EXPECT_EQ(node_->watchdog(), msg::kWatchdogNoPlan);
-  EXPECT_DOUBLE_EQ(LastErpm(), 0.0);
+  EXPECT_TRUE(Commands().empty());  // no plan yet: the motor is not commanded at all
 
   MakePlan(1.5);
   ASSERT_TRUE(node_->on_plan(plan_));
@@ -293,7 +293,7 @@ class FarmPlannerTest : public ::testing::Test {
 TEST_F(FarmPlannerTest, FreshPlansThenTheStaleTailThenBraking) {
   int64_t t = 1'000 * kMs;
   Step(t, 0.0);
-  EXPECT_FALSE(planner_.tick(t) && planner_.plan().flags() == 0);  // no modes yet
+  EXPECT_FALSE(planner_.tick(t));  // no modes yet: nothing to publish
   int64_t last_fresh_start = -1;
   // 1 s with modes every 100 ms and planner ticks every 20 ms.
   for (int k = 1; k <= 50; ++k) {
