@@ -149,8 +149,9 @@ void TrackerNode::tick() {
     const double alpha = std::atan2(ly, lx);
     steer_cmd = std::atan2(2.0 * params_.wheelbase_m * std::sin(alpha), ld);
     steer_cmd = std::clamp(steer_cmd, -params_.max_steer_rad, params_.max_steer_rad);
-  } else if (wd == msg::kWatchdogNoPlan) {
-    // No plan has ever arrived: command nothing. The motor stays released (a car at rest stays
+  } else if (wd == msg::kWatchdogNoPlan || (!has_state_ && !commanded_)) {
+    // No plan has ever arrived, or no own state yet and nothing commanded so far (there is no
+    // speed to ramp down from): command nothing. The motor stays released (a car at rest stays
     // at rest; the VESC's own timeout releases a motor that was driven before).
     ramping_ = false;
     status_.stamp_ns(now);
@@ -179,6 +180,7 @@ void TrackerNode::tick() {
   // Last line of defence: nothing non-finite reaches the motor.
   if (!std::isfinite(speed_cmd)) speed_cmd = 0.0;
   if (!std::isfinite(steer_cmd)) steer_cmd = 0.0;
+  commanded_ = true;
   const hw::CommandStatus a = vesc_->set_speed(speed_cmd);
   const hw::CommandStatus b = vesc_->set_steering_angle(steer_cmd);
   if (a != hw::CommandStatus::kSent) ++command_failures_;

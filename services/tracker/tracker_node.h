@@ -76,6 +76,7 @@ class TrackerNode {
   msg::TrackerStatus status_;
   double ramp_speed_mps_ = 0.0;
   bool ramping_ = false;
+  bool commanded_ = false;  // a command was ever sent
   double steer_cmd_rad_ = 0.0;
   uint64_t bad_states_ = 0;
   uint64_t bad_plans_ = 0;

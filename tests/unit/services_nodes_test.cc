@@ -220,6 +220,18 @@ TEST_F(TrackerTest, BadSamplesAreCountedDroppedAndNeverReachTheMotor) {
   EXPECT_EQ(node_->status().bad_plans(), 4u);
 }
 
+TEST_F(TrackerTest, PlanBeforeAnyStateCommandsNothing) {
+  MakePlan(1.0);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogNoState);
+  EXPECT_TRUE(Commands().empty());  // no speed to ramp from: the motor is left released
+  SendState(1.0);
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  EXPECT_NEAR(LastErpm(), 4614.0, 1.0);
+}
+
 TEST_F(TrackerTest, NoFreshStateStopsTheCar) {
   MakePlan(1.0);
   ASSERT_TRUE(node_->on_plan(plan_));
