@@ -26,7 +26,7 @@ duration=12
 can=""
 logs=""
 kill_planner=""
-start_distance=3.0
+start_distance=3.5  # 0.5 m more than mpog-sim: the stack takes 0.1-0.3 s (discovery of the plant, the first solve) to take control while the cars coast
 start_speed=2.0
 end_after_merged=0.5
 

@@ -146,11 +146,11 @@ endforeach()
 # tracker's watchdog stopping a car whose planner was killed. CPU-heavy: one at a time.
 add_test(NAME stack_merge_mpogames_vs_yield COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh
   ${CMAKE_BINARY_DIR}/bin mpogames yield)
-# Not mpogames against mpogames: from the plant's exactly symmetric start that pair collides in
-# mpog-sim too (mpog-sim merge --ego mpogames --other mpogames --symmetric: min_dist 0.52 m).
+add_test(NAME stack_merge_mpogames_vs_mpogames
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh ${CMAKE_BINARY_DIR}/bin mpogames mpogames)
 add_test(NAME stack_planner_kill
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_planner_kill.sh ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(stack_merge_mpogames_vs_yield stack_planner_kill
+set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames stack_planner_kill
   PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
 mpog_test(services_monitor_test SOURCES unit/services_monitor_test.cc DEPS mpog_merge_monitor
   PREFIX services_monitor_test.)
