@@ -154,3 +154,10 @@ set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpoga
   PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
 mpog_test(services_monitor_test SOURCES unit/services_monitor_test.cc DEPS mpog_merge_monitor
   PREFIX services_monitor_test.)
+# mpog-tracker as a process over DDS and the udp bus: tracking, bad samples never reaching the
+# motor, the watchdog, SIGTERM.
+mpog_test(services_tracker_process_test SOURCES unit/services_tracker_process_test.cc
+  DEPS mpog_dds mpog_idl mpog_can_bus mpog_service_runtime PREFIX services_tracker_process_test.)
+add_dependencies(services_tracker_process_test mpog-tracker)
+target_compile_definitions(services_tracker_process_test PRIVATE
+  MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
