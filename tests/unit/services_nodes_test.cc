@@ -386,5 +386,26 @@ TEST_F(FarmPlannerTest, BadModesAreDroppedAndWarmPlannerTicksDoNotAllocate) {
   EXPECT_EQ(count.count(), 0);
 }
 
+TEST_F(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
+  if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
+  int64_t t = 1'000 * kMs;
+  for (int k = 0; k < 12; ++k) {  // warm: cold solves, then warm ones
+    t += 20 * kMs;
+    Step(t, 0.02);
+    if (k % 5 == 1) farm_.tick(t, clock_);
+  }
+  long allocations = 0;
+  for (int k = 0; k < 10; ++k) {
+    t += 20 * kMs;
+    Step(t, 0.02);
+    if (k % 5 == 1) {
+      test::CountAllocations count;
+      ASSERT_TRUE(farm_.tick(t, clock_));
+      allocations += count.count();
+    }
+  }
+  EXPECT_EQ(allocations, 0);
+}
+
 }  // namespace
 }  // namespace mpog::services
