@@ -206,6 +206,7 @@ void TrackerNode::tick() {
   status_.command_failures(command_failures_);
   status_.bad_states(bad_states_);
   status_.bad_plans(bad_plans_);
+  status_.can_bus_state(static_cast<uint8_t>(health.bus.state));
   status_.vesc_status_fresh(health.status_fresh);
   status_.vesc_speed_mps(vesc_->feedback().speed_mps);
 }
