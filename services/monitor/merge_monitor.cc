@@ -53,27 +53,18 @@ void MergeMonitor::on_belief(const msg::Belief& b) {
 
 void MergeMonitor::on_plan(const msg::EgoPlan& p) {
   if (p.car_id() >= 2) return;
-  ServiceStats& s = planner_[p.car_id()];
-  s.seen = true;
-  s.loop = p.loop();
-  ++s.samples;
+  planner_[p.car_id()].update(p.loop());
   if (t0_ns_ >= 0) last_plan_s_[p.car_id()] = static_cast<double>(p.stamp_ns() - t0_ns_) * 1e-9;
 }
 
 void MergeMonitor::on_modes(const msg::GameModes& m) {
   if (m.car_id() >= 2) return;
-  ServiceStats& s = farm_[m.car_id()];
-  s.seen = true;
-  s.loop = m.loop();
-  ++s.samples;
+  farm_[m.car_id()].update(m.loop());
 }
 
 void MergeMonitor::on_tracker_status(const msg::TrackerStatus& st) {
   if (st.car_id() >= 2) return;
-  ServiceStats& s = tracker_[st.car_id()];
-  s.seen = true;
-  s.loop = st.loop();
-  ++s.samples;
+  tracker_[st.car_id()].update(st.loop());
   last_watchdog_[st.car_id()] = st.watchdog();
   if (st.watchdog() == msg::kWatchdogStalePlan) ++stale_plan_ticks_[st.car_id()];
   if (st.state_to_command_ns() >= 0 && latency_ns_.size() < latency_ns_.capacity()) {
@@ -111,8 +102,9 @@ void loop_json(std::ostringstream& o, const ServiceStats& s) {
     << ",\"deadline_misses\":" << l.deadline_misses() << ",\"miss_ratio\":" << num(miss)
     << ",\"compute_p50_ms\":" << num(l.compute_p50_s() * 1e3)
     << ",\"compute_p99_ms\":" << num(l.compute_p99_s() * 1e3)
-    << ",\"compute_max_ms\":" << num(l.compute_max_s() * 1e3) << ",\"samples\":" << s.samples
-    << "}";
+    << ",\"compute_max_ms\":" << num(l.compute_max_s() * 1e3)
+    << ",\"worst_window_p99_ms\":" << num(s.worst_p99_s * 1e3)
+    << ",\"run_max_ms\":" << num(s.worst_max_s * 1e3) << ",\"samples\":" << s.samples << "}";
 }
 }  // namespace
 

@@ -9,6 +9,7 @@
 // state-to-command latency. No DDS.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <string>
@@ -28,8 +29,17 @@ struct MonitorParams {
 
 struct ServiceStats {
   bool seen = false;
-  msg::LoopStats loop;
+  msg::LoopStats loop;  // the last report window (totals since start)
   uint64_t samples = 0;
+  double worst_p99_s = 0.0;  // over every report window seen
+  double worst_max_s = 0.0;
+  void update(const msg::LoopStats& l) {
+    seen = true;
+    loop = l;
+    ++samples;
+    worst_p99_s = std::max(worst_p99_s, l.compute_p99_s());
+    worst_max_s = std::max(worst_max_s, l.compute_max_s());
+  }
 };
 
 class MergeMonitor {
