@@ -95,6 +95,18 @@ set_tests_properties(hw_can_cli_unknown_scheme PROPERTIES
 add_subdirectory(fuzz)
 mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
+# The real-time stack (services/): config, loop statistics, sd_notify, the services' exit codes;
+# topic conversions without DDS; the node classes (tracker over mem: CAN, farm + planner in-process).
+mpog_test(services_runtime_test SOURCES unit/services_runtime_test.cc DEPS mpog_service_runtime
+  PREFIX services_runtime_test.)
+add_dependencies(services_runtime_test mpog-ne-farm mpog-planner mpog-tracker)
+target_compile_definitions(services_runtime_test PRIVATE
+  MPOG_NE_FARM="$<TARGET_FILE:mpog-ne-farm>" MPOG_PLANNER="$<TARGET_FILE:mpog-planner>"
+  MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
+mpog_test(services_messages_test SOURCES unit/services_messages_test.cc
+  DEPS mpog_service_messages mpog_planner PREFIX services_messages_test.)
+mpog_test(services_nodes_test SOURCES unit/services_nodes_test.cc
+  DEPS mpog_tracker_node mpog_farm_node mpog_planner_node PREFIX services_nodes_test.)
 # The mock plant (sim/): VESC emulator and plant dynamics with time passed in.
 mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant PREFIX plant_test.)
 mpog_test(plant_loop_test SOURCES unit/plant_loop_test.cc DEPS mpog_plant_runner mpog_vesc_client
@@ -149,3 +161,22 @@ mpog_sim_usage_test(sim_cli_zero_trials "--trials must be >= 1, got 0" matrix --
 mpog_sim_usage_test(sim_cli_zero_jobs "--jobs must be in 1..64, got 0" matrix --trials 1 --jobs 0)
 mpog_sim_usage_test(sim_cli_unknown_inference "--inference: unknown value 'bayes'"
                     merge --ego ml --other ml --inference bayes)
+# The whole stack as processes (deploy/launch.sh over udp CAN and loopback DDS): merges, and the
+# tracker's watchdog stopping a car whose planner was killed. CPU-heavy: one at a time.
+add_test(NAME stack_merge_mpogames_vs_yield COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh
+  ${CMAKE_BINARY_DIR}/bin mpogames yield)
+add_test(NAME stack_merge_mpogames_vs_mpogames
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh ${CMAKE_BINARY_DIR}/bin mpogames mpogames)
+add_test(NAME stack_planner_kill
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_planner_kill.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames stack_planner_kill
+  PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
+mpog_test(services_monitor_test SOURCES unit/services_monitor_test.cc DEPS mpog_merge_monitor
+  PREFIX services_monitor_test.)
+# mpog-tracker as a process over DDS and the udp bus: tracking, bad samples never reaching the
+# motor, the watchdog, SIGTERM.
+mpog_test(services_tracker_process_test SOURCES unit/services_tracker_process_test.cc
+  DEPS mpog_dds mpog_idl mpog_can_bus mpog_service_runtime PREFIX services_tracker_process_test.)
+add_dependencies(services_tracker_process_test mpog-tracker)
+target_compile_definitions(services_tracker_process_test PRIVATE
+  MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
