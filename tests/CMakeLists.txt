@@ -124,6 +124,11 @@ add_dependencies(plant_loop_test mpog-plant mpog-vesc-drive mpog-can)  # built w
 if(MPOG_VCAN_TESTS)
   mpog_vcan_test(plant_vcan VCAN 1 TIMEOUT 180
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/plant_vcan.sh ${CMAKE_BINARY_DIR}/bin)
+  # mpog-tracker driving VESC 23 in mpog-plant over socketcan:vcan0, fed by mpog-plan-replay (a
+  # constant-speed plan: the game's solves cannot keep their rates under TCG): the speed follows the
+  # plan, candump sees the tracker's frames, the watchdog stops the car when the plans stop.
+  mpog_vcan_test(stack_vcan VCAN 1 TIMEOUT 240
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_vcan.sh ${CMAKE_BINARY_DIR}/bin)
 endif()
 # mpog-plant's bad input: a clear error naming the value, a non-zero exit.
 add_test(NAME plant_cli_help COMMAND $<TARGET_FILE:mpog-plant> --help)
@@ -169,7 +174,14 @@ add_test(NAME stack_merge_mpogames_vs_mpogames
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh ${CMAKE_BINARY_DIR}/bin mpogames mpogames)
 add_test(NAME stack_planner_kill
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_planner_kill.sh ${CMAKE_BINARY_DIR}/bin)
+# Clean shutdown leaves nothing in /dev/shm: every participant on shared memory, and the default
+# loopback profile creating nothing there (only this run's domain and processes are judged).
+foreach(profile IN ITEMS shm_loopback loopback)
+  add_test(NAME stack_shm_clean_${profile}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})
+endforeach()
 set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames stack_planner_kill
+  stack_shm_clean_shm_loopback stack_shm_clean_loopback
   PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
 mpog_test(services_monitor_test SOURCES unit/services_monitor_test.cc DEPS mpog_merge_monitor
   PREFIX services_monitor_test.)
@@ -180,3 +192,8 @@ mpog_test(services_tracker_process_test SOURCES unit/services_tracker_process_te
 add_dependencies(services_tracker_process_test mpog-tracker)
 target_compile_definitions(services_tracker_process_test PRIVATE
   MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
+# mpog-plan-replay's bad input: exit code 2 and a line naming the key and value.
+add_test(NAME services_plan_replay_bad_speed
+  COMMAND sh -c "$<TARGET_FILE:mpog-plan-replay> --speed_mps 9 2>&1; echo \"rc=$?\"")
+set_tests_properties(services_plan_replay_bad_speed PROPERTIES
+  PASS_REGULAR_EXPRESSION "config key 'speed_mps' = '9' \\(flag --speed_mps\\): out of range.*rc=2")
