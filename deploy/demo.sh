@@ -31,5 +31,7 @@ if [ "$core" -eq 1 ]; then
   ./build/bin/mpog-sim modes
 fi
 echo
-echo "== One merge through the stack: mpogames (car 0) vs yield (car 1), udp CAN, DDS on loopback =="
-./deploy/launch.sh --ego mpogames --other yield "${args[@]}"
+# Defaults mpogames (car 0) vs yield (car 1) on the udp CAN bus; later options override them.
+launch=(./deploy/launch.sh --ego mpogames --other yield "${args[@]}")
+echo "== One merge through the stack (DDS on loopback): ${launch[*]} =="
+"${launch[@]}"
