@@ -5,9 +5,10 @@
 # every process. While it runs, the Fast DDS files (fastrtps_*, sem.fastrtps_*, fast_datasharing*)
 # that the run's processes (those with this run's MPOG_DDS_DOMAIN in their environment) map or hold
 # open are collected, plus the SHM port files of this run's domain (numbered like UDP ports: 7400 +
-# 250 x domain + offset < 250). The check: the run used shared memory (some were seen), the merge
-# succeeded, and afterwards none of them is left. Files of other tests running in parallel are
-# never judged (other domains, other processes).
+# 250 x domain + offset < 250). The check: the run used shared memory (some were seen), every
+# process exited 0 on SIGTERM (launch.sh), the monitor saw both cars, and afterwards none of those
+# files is left. Files of other tests running in parallel are never judged (other domains, other
+# processes).
 # With "loopback" (the default profile) it checks the other half: the run creates no such file.
 #   tests/integration/stack_shm.sh BIN_DIR shm_loopback|loopback
 set -euo pipefail
@@ -44,7 +45,10 @@ kill "$poll"; wait "$poll" 2>/dev/null || true; poll=
 ours >>"$seen"
 sort -u "$seen" | while read -r n; do fastdds_name "$n" && echo "$n"; done >"$logs/files.txt" || true
 echo "$out" | head -c 300; echo
-echo "$out" | grep -q '"success":true' || { echo "stack_shm: FAIL: the merge did not succeed" >&2; exit 1; }
+# The run happened over DDS (the monitor saw both cars' states); whether the merge succeeded is
+# stack_merge_*'s check, not this one's.
+[[ $(echo "$out" | grep -oE '"samples":[1-9][0-9]*' | wc -l) -ge 2 ]] ||
+  { echo "stack_shm: FAIL: the monitor did not receive both cars' states" >&2; exit 1; }
 count=$(wc -l <"$logs/files.txt")
 if [[ $profile == shm_loopback ]]; then
   [[ $count -gt 0 ]] || { echo "stack_shm: FAIL: no shared-memory file seen: SHM not used" >&2; exit 1; }
