@@ -272,6 +272,7 @@ class IlqrSolver {
     using IM = typename D::InputMatrix;
     using GM = typename D::GainMatrix;
     using CM = typename D::ControlMatrix;
+    using XXBlock = Eigen::Matrix<double, D::NXA, D::NXA>;
     const Control& lo = ocp_->control_lower();
     const Control& hi = ocp_->control_upper();
     State Vx = cost_[horizon()].q;
@@ -279,8 +280,8 @@ class IlqrSolver {
     *dV1 = 0.0;
     *dV2 = 0.0;
     SM VxxA, Qxx;
-    IM VxxB;
-    GM Qux, QuuK, KtQuu_tmp;
+    IM VxxB, Kt, Quxt;
+    GM Qux, W;
     CM Quu, Quu_reg;
     State Qx;
     Control Qu;
@@ -295,7 +296,20 @@ class IlqrSolver {
       Qx += l.q;
       blockdiag::mul_Bt<D>(B, Vx, Qu);
       Qu += l.r;
-      blockdiag::mul_At<D>(A, VxxA, Qxx);
+      // Qxx = A'Vxx A + Q is symmetric: the blocks on and above the diagonal, then the mirror.
+      for (int i = 0; i < D::N; ++i) {
+        const int oi = D::state_offset(i);
+        const XXBlock Ait = A.template block<D::NXA, D::NXA>(oi, oi).transpose();
+        for (int j = i; j < D::N; ++j) {
+          const int oj = D::state_offset(j);
+          Qxx.template block<D::NXA, D::NXA>(oi, oj).noalias() =
+              Ait.lazyProduct(VxxA.template block<D::NXA, D::NXA>(oi, oj));
+          if (j > i) {
+            Qxx.template block<D::NXA, D::NXA>(oj, oi) =
+                Qxx.template block<D::NXA, D::NXA>(oi, oj).transpose();
+          }
+        }
+      }
       Qxx += l.Q;
       blockdiag::mul_Bt<D>(B, VxxB, Quu);
       Quu += l.R;
@@ -310,49 +324,84 @@ class IlqrSolver {
       k_[t] = qp.x;
       // Feedback on the free coordinates only: K_f = -Quu_ff^-1 Qux_f, zero on clamped rows.
       GM& K = K_[t];
-      {
-        CM inv_ff = CM::Zero();
-        int idx[D::NU];
-        int nf = 0;
-        for (int i = 0; i < D::NU; ++i) {
-          if (qp.free[i]) idx[nf++] = i;
-        }
-        if (nf == D::NU) {
-          Eigen::LLT<CM> llt(Quu_reg);
-          if (llt.info() != Eigen::Success) return false;
-          inv_ff = llt.solve(CM::Identity());
-        } else if (nf > 0) {
-          using DynMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, D::NU, D::NU>;
-          DynMat Hff(nf, nf);
-          for (int a = 0; a < nf; ++a) {
-            for (int b = 0; b < nf; ++b) Hff(a, b) = Quu_reg(idx[a], idx[b]);
-          }
-          Eigen::LLT<DynMat> llt(Hff);
-          if (llt.info() != Eigen::Success) return false;
-          const DynMat inv = llt.solve(DynMat::Identity(nf, nf));
-          for (int a = 0; a < nf; ++a) {
-            for (int b = 0; b < nf; ++b) inv_ff(idx[a], idx[b]) = inv(a, b);
-          }
-        }
-        K.noalias() = -inv_ff.lazyProduct(Qux);
-      }
+      if (!free_feedback(Quu_reg, Qux, qp.free, &K)) return false;
       const Control& k = k_[t];
       const Control Quu_k = Quu * k;
       *dV1 += k.dot(Qu);
       *dV2 += 0.5 * k.dot(Quu_k);
-      // Value update with the unregularised Q (Tassa et al. 2012, eq. 11).
+      // Value update with the unregularised Q (Tassa et al. 2012, eq. 11). K' and Qux' are
+      // stored column-major so the products below stream contiguous columns.
+      Kt = K.transpose();
+      Quxt = Qux.transpose();
       Vx = Qx;
-      Vx.noalias() += K.transpose() * (Quu_k + Qu);
-      Vx.noalias() += Qux.transpose() * k;
-      QuuK.noalias() = Quu.lazyProduct(K);
-      KtQuu_tmp = QuuK + Qux;  // K'Quu K + K'Qux = K'(Quu K + Qux)
+      Vx.noalias() += Kt * (Quu_k + Qu);
+      Vx.noalias() += Quxt * k;
+      W.noalias() = Quu.lazyProduct(K);
+      W += Qux;  // K'Quu K + K'Qux = K'(Quu K + Qux)
       Vxx = Qxx;
-      Vxx.noalias() += K.transpose().lazyProduct(KtQuu_tmp);
-      Vxx.noalias() += Qux.transpose().lazyProduct(K);
-      Vxx = 0.5 * (Vxx + Vxx.transpose()).eval();
+      Vxx.noalias() += Kt.lazyProduct(W);
+      Vxx.noalias() += Quxt.lazyProduct(K);
+      // Vxx <- (Vxx + Vxx')/2 in place (the diagonal is unchanged by it).
+      for (int c = 0; c < D::NX; ++c) {
+        for (int r = c + 1; r < D::NX; ++r) {
+          const double v = 0.5 * (Vxx(r, c) + Vxx(c, r));
+          Vxx(r, c) = v;
+          Vxx(c, r) = v;
+        }
+      }
     }
     return true;
   }
+
+// GCC 12 reports -Warray-bounds for the NU = 1 instantiation on loop bodies that never run (as
+// in box_qp.h).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+  // K = -Quu_ff^-1 Qux_f on the free rows (`free`), zero on the clamped ones, by a Cholesky
+  // factorisation of the free block of H = Quu_reg (false when it is not positive definite, as
+  // Eigen::LLT decides: a pivot <= 0). Fixed sizes and row-major right-hand sides: no GEMM, no
+  // dynamic blocking.
+  static bool free_feedback(const typename D::ControlMatrix& H, const typename D::GainMatrix& Qux,
+                            const Eigen::Matrix<bool, D::NU, 1>& free, typename D::GainMatrix* K) {
+    using Rows = Eigen::Matrix<double, D::NU, D::NX, Eigen::RowMajor>;
+    int idx[D::NU];
+    int nf = 0;
+    for (int i = 0; i < D::NU; ++i) {
+      if (free[i]) idx[nf++] = i;
+    }
+    K->setZero();
+    if (nf == 0) return true;
+    double L[D::NU][D::NU];
+    for (int a = 0; a < nf; ++a) {
+      for (int b = 0; b <= a; ++b) {
+        double x = H(idx[a], idx[b]);
+        for (int c = 0; c < b; ++c) x -= L[a][c] * L[b][c];
+        if (b < a) {
+          L[a][b] = x / L[b][b];
+        } else {
+          if (x <= 0.0) return false;
+          L[a][a] = std::sqrt(x);
+        }
+      }
+    }
+    Rows Y;
+    for (int a = 0; a < nf; ++a) Y.row(a) = Qux.row(idx[a]);
+    for (int a = 0; a < nf; ++a) {  // L y = rhs
+      for (int c = 0; c < a; ++c) Y.row(a) -= L[a][c] * Y.row(c);
+      Y.row(a) /= L[a][a];
+    }
+    for (int a = nf - 1; a >= 0; --a) {  // L' k = y
+      for (int c = a + 1; c < nf; ++c) Y.row(a) -= L[c][a] * Y.row(c);
+      Y.row(a) /= L[a][a];
+    }
+    for (int a = 0; a < nf; ++a) K->row(idx[a]) = -Y.row(a);
+    return true;
+  }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
   double max_step() const {
     double m = 0.0;
