@@ -122,7 +122,10 @@ class IlqrSolver {
   void set_initial_controls(const AlignedVector<Control>& u) {
     MPOG_THROW_UNLESS(static_cast<int>(u.size()) == horizon(),
                       "initial controls: expected " << horizon() << " steps, got " << u.size());
-    for (int t = 0; t < horizon(); ++t) working_.u[t] = u[t];
+    for (int t = 0; t < horizon(); ++t) {
+      working_.u[t] = u[t];
+      k_[t].setZero();  // the box QPs' starting points: nothing carries over from earlier solves
+    }
     has_start_ = true;
   }
   // Warm start: the last good solution shifted `steps` forward (receding horizon).
