@@ -110,7 +110,9 @@ class IlqrSolver {
     candidate_ = Trajectory<D>(T);
     solution_ = Trajectory<D>(T);
     lin_.resize(T);
+    lin_candidate_.resize(T);
     cost_.resize(T + 1);
+    cost_candidate_.resize(T + 1);
     K_.resize(T, D::GainMatrix::Zero());
     k_.resize(T, Control::Zero());
   }
@@ -159,6 +161,7 @@ class IlqrSolver {
     const Control& hi = ocp_->control_upper();
     for (int t = 0; t < horizon(); ++t) working_.u[t] = working_.u[t].cwiseMax(lo).cwiseMin(hi);
     working_.x[0] = x0;
+    // The start's rollout also linearises along it (the first backward pass needs it there).
     double J = rollout_cost(&working_);
     report.initial_cost = J;
     if (!std::isfinite(J)) {
@@ -169,7 +172,7 @@ class IlqrSolver {
         std::max(options_.regularization_min, regularization_ / options_.regularization_factor);
     mu = std::max(mu, options_.regularization_init);
     report.status = SolveStatus::kMaxIterations;
-    bool need_linearize = true;
+    bool need_linearize = false;
     for (int it = 0; it < options_.max_iterations; ++it) {
       if (clock != nullptr && options_.time_budget_ns > 0 &&
           clock->now_ns() - start_ns >= options_.time_budget_ns) {
@@ -199,8 +202,13 @@ class IlqrSolver {
       bool accepted = false;
       double alpha = 1.0;
       double J_new = J;
+      // The full step (alpha = 1, nearly always the one accepted) rolls out with the dynamics
+      // Jacobians and cost expansions into the candidate buffers: accepted, they are exactly what
+      // linearize() would recompute at the new trajectory, so the next pass takes them as they are.
+      bool expanded = false;
       for (int ls = 0; ls < options_.max_line_search_steps; ++ls) {
-        J_new = forward_pass(alpha);
+        expanded = ls == 0;
+        J_new = forward_pass(alpha, expanded);
         ++report.forward_passes;
         const double expected = -(alpha * dV1 + alpha * alpha * dV2);
         if (std::isfinite(J_new) && J_new < J && (J - J_new) >= options_.armijo * expected) {
@@ -218,7 +226,11 @@ class IlqrSolver {
         continue;
       }
       std::swap(working_, candidate_);
-      need_linearize = true;
+      if (expanded) {
+        std::swap(lin_, lin_candidate_);
+        std::swap(cost_, cost_candidate_);
+      }
+      need_linearize = !expanded;
       const double decrease = J - J_new;
       J = J_new;
       mu = std::max(options_.regularization_min, mu / options_.regularization_decrease);
@@ -252,13 +264,15 @@ class IlqrSolver {
     return report;
   }
 
-  double rollout_cost(Trajectory<D>* traj) const {
+  // Rolls out traj->u from traj->x[0] and returns the cost, linearising along the way (lin_,
+  // cost_): the same values as a rollout followed by linearize(traj).
+  double rollout_cost(Trajectory<D>* traj) {
     double J = 0.0;
     for (int t = 0; t < horizon(); ++t) {
-      J += ocp_->running_cost(t, traj->x[t], traj->u[t], nullptr);
-      ocp_->step(t, traj->x[t], traj->u[t], &traj->x[t + 1], nullptr);
+      J += ocp_->running_cost(t, traj->x[t], traj->u[t], &cost_[t]);
+      ocp_->step(t, traj->x[t], traj->u[t], &traj->x[t + 1], &lin_[t]);
     }
-    return J + ocp_->terminal_cost(traj->x[horizon()], nullptr);
+    return J + ocp_->terminal_cost(traj->x[horizon()], &cost_[horizon()]);
   }
 
   void linearize(const Trajectory<D>& traj) {
@@ -412,7 +426,9 @@ class IlqrSolver {
     return m;
   }
 
-  double forward_pass(double alpha) {
+  // Rolls out u = u_bar + alpha k + K dx into candidate_ and returns its cost; with `expand`
+  // also the Jacobians and cost expansions along it (lin_candidate_, cost_candidate_).
+  double forward_pass(double alpha, bool expand) {
     const Control& lo = ocp_->control_lower();
     const Control& hi = ocp_->control_upper();
     candidate_.x[0] = working_.x[0];
@@ -421,18 +437,21 @@ class IlqrSolver {
       Control u = working_.u[t] + alpha * k_[t];
       u.noalias() += K_[t] * (candidate_.x[t] - working_.x[t]);
       candidate_.u[t] = u.cwiseMax(lo).cwiseMin(hi);
-      J += ocp_->running_cost(t, candidate_.x[t], candidate_.u[t], nullptr);
-      ocp_->step(t, candidate_.x[t], candidate_.u[t], &candidate_.x[t + 1], nullptr);
+      J += ocp_->running_cost(t, candidate_.x[t], candidate_.u[t],
+                              expand ? &cost_candidate_[t] : nullptr);
+      ocp_->step(t, candidate_.x[t], candidate_.u[t], &candidate_.x[t + 1],
+                 expand ? &lin_candidate_[t] : nullptr);
       if (!candidate_.x[t + 1].allFinite()) return std::numeric_limits<double>::infinity();
     }
-    return J + ocp_->terminal_cost(candidate_.x[horizon()], nullptr);
+    return J + ocp_->terminal_cost(candidate_.x[horizon()],
+                                   expand ? &cost_candidate_[horizon()] : nullptr);
   }
 
   const Ocp<D>* ocp_;
   IlqrOptions options_;
   Trajectory<D> working_, candidate_, solution_;
-  AlignedVector<Linearization<D>> lin_;
-  AlignedVector<CostExpansion<D>> cost_;
+  AlignedVector<Linearization<D>> lin_, lin_candidate_;  // along working_ / candidate_
+  AlignedVector<CostExpansion<D>> cost_, cost_candidate_;
   AlignedVector<typename D::GainMatrix> K_;
   AlignedVector<Control> k_;
   double regularization_ = 0.0;
