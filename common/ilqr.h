@@ -110,7 +110,9 @@ class IlqrSolver {
     candidate_ = Trajectory<D>(T);
     solution_ = Trajectory<D>(T);
     lin_.resize(T);
+    lin_candidate_.resize(T);
     cost_.resize(T + 1);
+    cost_candidate_.resize(T + 1);
     K_.resize(T, D::GainMatrix::Zero());
     k_.resize(T, Control::Zero());
   }
@@ -122,7 +124,10 @@ class IlqrSolver {
   void set_initial_controls(const AlignedVector<Control>& u) {
     MPOG_THROW_UNLESS(static_cast<int>(u.size()) == horizon(),
                       "initial controls: expected " << horizon() << " steps, got " << u.size());
-    for (int t = 0; t < horizon(); ++t) working_.u[t] = u[t];
+    for (int t = 0; t < horizon(); ++t) {
+      working_.u[t] = u[t];
+      k_[t].setZero();  // the box QPs' starting points: nothing carries over from earlier solves
+    }
     has_start_ = true;
   }
   // Warm start: the last good solution shifted `steps` forward (receding horizon).
@@ -156,6 +161,7 @@ class IlqrSolver {
     const Control& hi = ocp_->control_upper();
     for (int t = 0; t < horizon(); ++t) working_.u[t] = working_.u[t].cwiseMax(lo).cwiseMin(hi);
     working_.x[0] = x0;
+    // The start's rollout also linearises along it (the first backward pass needs it there).
     double J = rollout_cost(&working_);
     report.initial_cost = J;
     if (!std::isfinite(J)) {
@@ -166,7 +172,7 @@ class IlqrSolver {
         std::max(options_.regularization_min, regularization_ / options_.regularization_factor);
     mu = std::max(mu, options_.regularization_init);
     report.status = SolveStatus::kMaxIterations;
-    bool need_linearize = true;
+    bool need_linearize = false;
     for (int it = 0; it < options_.max_iterations; ++it) {
       if (clock != nullptr && options_.time_budget_ns > 0 &&
           clock->now_ns() - start_ns >= options_.time_budget_ns) {
@@ -196,8 +202,13 @@ class IlqrSolver {
       bool accepted = false;
       double alpha = 1.0;
       double J_new = J;
+      // The full step (alpha = 1, nearly always the one accepted) rolls out with the dynamics
+      // Jacobians and cost expansions into the candidate buffers: accepted, they are exactly what
+      // linearize() would recompute at the new trajectory, so the next pass takes them as they are.
+      bool expanded = false;
       for (int ls = 0; ls < options_.max_line_search_steps; ++ls) {
-        J_new = forward_pass(alpha);
+        expanded = ls == 0;
+        J_new = forward_pass(alpha, expanded);
         ++report.forward_passes;
         const double expected = -(alpha * dV1 + alpha * alpha * dV2);
         if (std::isfinite(J_new) && J_new < J && (J - J_new) >= options_.armijo * expected) {
@@ -215,7 +226,11 @@ class IlqrSolver {
         continue;
       }
       std::swap(working_, candidate_);
-      need_linearize = true;
+      if (expanded) {
+        std::swap(lin_, lin_candidate_);
+        std::swap(cost_, cost_candidate_);
+      }
+      need_linearize = !expanded;
       const double decrease = J - J_new;
       J = J_new;
       mu = std::max(options_.regularization_min, mu / options_.regularization_decrease);
@@ -249,13 +264,15 @@ class IlqrSolver {
     return report;
   }
 
-  double rollout_cost(Trajectory<D>* traj) const {
+  // Rolls out traj->u from traj->x[0] and returns the cost, linearising along the way (lin_,
+  // cost_): the same values as a rollout followed by linearize(traj).
+  double rollout_cost(Trajectory<D>* traj) {
     double J = 0.0;
     for (int t = 0; t < horizon(); ++t) {
-      J += ocp_->running_cost(t, traj->x[t], traj->u[t], nullptr);
-      ocp_->step(t, traj->x[t], traj->u[t], &traj->x[t + 1], nullptr);
+      J += ocp_->running_cost(t, traj->x[t], traj->u[t], &cost_[t]);
+      ocp_->step(t, traj->x[t], traj->u[t], &traj->x[t + 1], &lin_[t]);
     }
-    return J + ocp_->terminal_cost(traj->x[horizon()], nullptr);
+    return J + ocp_->terminal_cost(traj->x[horizon()], &cost_[horizon()]);
   }
 
   void linearize(const Trajectory<D>& traj) {
@@ -272,6 +289,7 @@ class IlqrSolver {
     using IM = typename D::InputMatrix;
     using GM = typename D::GainMatrix;
     using CM = typename D::ControlMatrix;
+    using XXBlock = Eigen::Matrix<double, D::NXA, D::NXA>;
     const Control& lo = ocp_->control_lower();
     const Control& hi = ocp_->control_upper();
     State Vx = cost_[horizon()].q;
@@ -279,8 +297,8 @@ class IlqrSolver {
     *dV1 = 0.0;
     *dV2 = 0.0;
     SM VxxA, Qxx;
-    IM VxxB;
-    GM Qux, QuuK, KtQuu_tmp;
+    IM VxxB, Kt, Quxt;
+    GM Qux, W;
     CM Quu, Quu_reg;
     State Qx;
     Control Qu;
@@ -295,7 +313,20 @@ class IlqrSolver {
       Qx += l.q;
       blockdiag::mul_Bt<D>(B, Vx, Qu);
       Qu += l.r;
-      blockdiag::mul_At<D>(A, VxxA, Qxx);
+      // Qxx = A'Vxx A + Q is symmetric: the blocks on and above the diagonal, then the mirror.
+      for (int i = 0; i < D::N; ++i) {
+        const int oi = D::state_offset(i);
+        const XXBlock Ait = A.template block<D::NXA, D::NXA>(oi, oi).transpose();
+        for (int j = i; j < D::N; ++j) {
+          const int oj = D::state_offset(j);
+          Qxx.template block<D::NXA, D::NXA>(oi, oj).noalias() =
+              Ait.lazyProduct(VxxA.template block<D::NXA, D::NXA>(oi, oj));
+          if (j > i) {
+            Qxx.template block<D::NXA, D::NXA>(oj, oi) =
+                Qxx.template block<D::NXA, D::NXA>(oi, oj).transpose();
+          }
+        }
+      }
       Qxx += l.Q;
       blockdiag::mul_Bt<D>(B, VxxB, Quu);
       Quu += l.R;
@@ -310,49 +341,84 @@ class IlqrSolver {
       k_[t] = qp.x;
       // Feedback on the free coordinates only: K_f = -Quu_ff^-1 Qux_f, zero on clamped rows.
       GM& K = K_[t];
-      {
-        CM inv_ff = CM::Zero();
-        int idx[D::NU];
-        int nf = 0;
-        for (int i = 0; i < D::NU; ++i) {
-          if (qp.free[i]) idx[nf++] = i;
-        }
-        if (nf == D::NU) {
-          Eigen::LLT<CM> llt(Quu_reg);
-          if (llt.info() != Eigen::Success) return false;
-          inv_ff = llt.solve(CM::Identity());
-        } else if (nf > 0) {
-          using DynMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, D::NU, D::NU>;
-          DynMat Hff(nf, nf);
-          for (int a = 0; a < nf; ++a) {
-            for (int b = 0; b < nf; ++b) Hff(a, b) = Quu_reg(idx[a], idx[b]);
-          }
-          Eigen::LLT<DynMat> llt(Hff);
-          if (llt.info() != Eigen::Success) return false;
-          const DynMat inv = llt.solve(DynMat::Identity(nf, nf));
-          for (int a = 0; a < nf; ++a) {
-            for (int b = 0; b < nf; ++b) inv_ff(idx[a], idx[b]) = inv(a, b);
-          }
-        }
-        K.noalias() = -inv_ff.lazyProduct(Qux);
-      }
+      if (!free_feedback(Quu_reg, Qux, qp.free, &K)) return false;
       const Control& k = k_[t];
       const Control Quu_k = Quu * k;
       *dV1 += k.dot(Qu);
       *dV2 += 0.5 * k.dot(Quu_k);
-      // Value update with the unregularised Q (Tassa et al. 2012, eq. 11).
+      // Value update with the unregularised Q (Tassa et al. 2012, eq. 11). K' and Qux' are
+      // stored column-major so the products below stream contiguous columns.
+      Kt = K.transpose();
+      Quxt = Qux.transpose();
       Vx = Qx;
-      Vx.noalias() += K.transpose() * (Quu_k + Qu);
-      Vx.noalias() += Qux.transpose() * k;
-      QuuK.noalias() = Quu.lazyProduct(K);
-      KtQuu_tmp = QuuK + Qux;  // K'Quu K + K'Qux = K'(Quu K + Qux)
+      Vx.noalias() += Kt * (Quu_k + Qu);
+      Vx.noalias() += Quxt * k;
+      W.noalias() = Quu.lazyProduct(K);
+      W += Qux;  // K'Quu K + K'Qux = K'(Quu K + Qux)
       Vxx = Qxx;
-      Vxx.noalias() += K.transpose().lazyProduct(KtQuu_tmp);
-      Vxx.noalias() += Qux.transpose().lazyProduct(K);
-      Vxx = 0.5 * (Vxx + Vxx.transpose()).eval();
+      Vxx.noalias() += Kt.lazyProduct(W);
+      Vxx.noalias() += Quxt.lazyProduct(K);
+      // Vxx <- (Vxx + Vxx')/2 in place (the diagonal is unchanged by it).
+      for (int c = 0; c < D::NX; ++c) {
+        for (int r = c + 1; r < D::NX; ++r) {
+          const double v = 0.5 * (Vxx(r, c) + Vxx(c, r));
+          Vxx(r, c) = v;
+          Vxx(c, r) = v;
+        }
+      }
     }
     return true;
   }
+
+// GCC 12 reports -Warray-bounds for the NU = 1 instantiation on loop bodies that never run (as
+// in box_qp.h).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#endif
+  // K = -Quu_ff^-1 Qux_f on the free rows (`free`), zero on the clamped ones, by a Cholesky
+  // factorisation of the free block of H = Quu_reg (false when it is not positive definite, as
+  // Eigen::LLT decides: a pivot <= 0). Fixed sizes and row-major right-hand sides: no GEMM, no
+  // dynamic blocking.
+  static bool free_feedback(const typename D::ControlMatrix& H, const typename D::GainMatrix& Qux,
+                            const Eigen::Matrix<bool, D::NU, 1>& free, typename D::GainMatrix* K) {
+    using Rows = Eigen::Matrix<double, D::NU, D::NX, Eigen::RowMajor>;
+    int idx[D::NU];
+    int nf = 0;
+    for (int i = 0; i < D::NU; ++i) {
+      if (free[i]) idx[nf++] = i;
+    }
+    K->setZero();
+    if (nf == 0) return true;
+    double L[D::NU][D::NU];
+    for (int a = 0; a < nf; ++a) {
+      for (int b = 0; b <= a; ++b) {
+        double x = H(idx[a], idx[b]);
+        for (int c = 0; c < b; ++c) x -= L[a][c] * L[b][c];
+        if (b < a) {
+          L[a][b] = x / L[b][b];
+        } else {
+          if (x <= 0.0) return false;
+          L[a][a] = std::sqrt(x);
+        }
+      }
+    }
+    Rows Y;
+    for (int a = 0; a < nf; ++a) Y.row(a) = Qux.row(idx[a]);
+    for (int a = 0; a < nf; ++a) {  // L y = rhs
+      for (int c = 0; c < a; ++c) Y.row(a) -= L[a][c] * Y.row(c);
+      Y.row(a) /= L[a][a];
+    }
+    for (int a = nf - 1; a >= 0; --a) {  // L' k = y
+      for (int c = a + 1; c < nf; ++c) Y.row(a) -= L[c][a] * Y.row(c);
+      Y.row(a) /= L[a][a];
+    }
+    for (int a = 0; a < nf; ++a) K->row(idx[a]) = -Y.row(a);
+    return true;
+  }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 
   double max_step() const {
     double m = 0.0;
@@ -360,7 +426,9 @@ class IlqrSolver {
     return m;
   }
 
-  double forward_pass(double alpha) {
+  // Rolls out u = u_bar + alpha k + K dx into candidate_ and returns its cost; with `expand`
+  // also the Jacobians and cost expansions along it (lin_candidate_, cost_candidate_).
+  double forward_pass(double alpha, bool expand) {
     const Control& lo = ocp_->control_lower();
     const Control& hi = ocp_->control_upper();
     candidate_.x[0] = working_.x[0];
@@ -369,18 +437,21 @@ class IlqrSolver {
       Control u = working_.u[t] + alpha * k_[t];
       u.noalias() += K_[t] * (candidate_.x[t] - working_.x[t]);
       candidate_.u[t] = u.cwiseMax(lo).cwiseMin(hi);
-      J += ocp_->running_cost(t, candidate_.x[t], candidate_.u[t], nullptr);
-      ocp_->step(t, candidate_.x[t], candidate_.u[t], &candidate_.x[t + 1], nullptr);
+      J += ocp_->running_cost(t, candidate_.x[t], candidate_.u[t],
+                              expand ? &cost_candidate_[t] : nullptr);
+      ocp_->step(t, candidate_.x[t], candidate_.u[t], &candidate_.x[t + 1],
+                 expand ? &lin_candidate_[t] : nullptr);
       if (!candidate_.x[t + 1].allFinite()) return std::numeric_limits<double>::infinity();
     }
-    return J + ocp_->terminal_cost(candidate_.x[horizon()], nullptr);
+    return J + ocp_->terminal_cost(candidate_.x[horizon()],
+                                   expand ? &cost_candidate_[horizon()] : nullptr);
   }
 
   const Ocp<D>* ocp_;
   IlqrOptions options_;
   Trajectory<D> working_, candidate_, solution_;
-  AlignedVector<Linearization<D>> lin_;
-  AlignedVector<CostExpansion<D>> cost_;
+  AlignedVector<Linearization<D>> lin_, lin_candidate_;  // along working_ / candidate_
+  AlignedVector<CostExpansion<D>> cost_, cost_candidate_;
   AlignedVector<typename D::GainMatrix> K_;
   AlignedVector<Control> k_;
   double regularization_ = 0.0;
