@@ -166,8 +166,13 @@ Participant::Participant(const ParticipantConfig& config)
                     "unknown DDS participant profile '" << impl_->participant_profile << "' in '"
                                                         << impl_->profiles_file << "'");
   if (!config.name.empty()) qos.name(config.name);
-  impl_->participant = factory->create_participant(static_cast<fdds::DomainId_t>(impl_->domain_id),
-                                                   qos, nullptr, fdds::StatusMask::none());
+  if (config.discovery) impl_->discovery = std::make_unique<internal::DiscoveryListener>();
+  // StatusMask::none(): the listener only gets the discovery callbacks, which are not
+  // status-driven; with data_on_readers in the mask it would take on_data_available from the
+  // readers' listeners (docs DDS.md).
+  impl_->participant =
+      factory->create_participant(static_cast<fdds::DomainId_t>(impl_->domain_id), qos,
+                                  impl_->discovery.get(), fdds::StatusMask::none());
   if (impl_->participant == nullptr) {
     throw std::runtime_error("Fast DDS refused to create a participant in domain " +
                              std::to_string(impl_->domain_id) + " with profile '" +

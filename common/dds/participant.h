@@ -11,6 +11,8 @@
 #include <memory>
 #include <string>
 
+#include "common/dds/discovery.h"
+
 namespace mpog::dds {
 
 namespace internal {
@@ -32,6 +34,10 @@ struct ParticipantConfig {
   std::string participant_profile;
   // Participant name announced in discovery (for the monitor); empty keeps the profile's.
   std::string name;
+  // Record the remote participants and endpoints discovery announces (common/dds/discovery.h).
+  // Costs a participant listener (StatusMask::none(): discovery callbacks are not status-driven,
+  // and a wider mask would take on_data_available away from the readers' own listeners).
+  bool discovery = false;
 };
 
 class Participant {
@@ -51,6 +57,9 @@ class Participant {
   int domain_id() const;
   const std::string& profiles_file() const;
   const std::string& participant_profile() const;
+  // What discovery has announced so far. Throws std::logic_error unless created with
+  // ParticipantConfig::discovery.
+  DiscoverySnapshot discovered() const;
 
  private:
   friend class internal::WriterCore;

@@ -12,6 +12,8 @@
 #include <mutex>
 #include <string>
 
+#include "common/dds/discovery_listener.h"
+
 namespace mpog::dds::internal {
 
 struct ParticipantImpl {
@@ -46,6 +48,8 @@ struct ParticipantImpl {
   std::map<std::string, TopicEntry> topics;
   std::map<std::string, std::unique_ptr<std::mutex>> key_locks;  // by type name
   int endpoints = 0;
+
+  std::unique_ptr<DiscoveryListener> discovery;  // null unless ParticipantConfig::discovery
 };
 
 }  // namespace mpog::dds::internal

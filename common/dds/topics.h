@@ -11,6 +11,8 @@ inline constexpr const char* kModesProfile = "modes";
 inline constexpr const char* kPlanProfile = "plan";
 inline constexpr const char* kTelemetryProfile = "telemetry";
 inline constexpr const char* kLatchedProfile = "latched";
+// Data reader profile only: best-effort, volatile, no deadline (mpog-monitor's readers).
+inline constexpr const char* kMonitorProfile = "monitor";
 
 // mpog::msg::VehicleState, one instance per car, 100 Hz.
 inline constexpr const char* kVehicleStateTopic = "mpog/vehicle_state";

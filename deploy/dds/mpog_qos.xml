@@ -273,5 +273,19 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
+    <!-- "monitor": mpog-monitor's readers (echo, hz, delay). Best-effort and volatile, so that a
+         monitor never asks a writer for retransmissions or history (it cannot slow the stack
+         down); no deadline, so it matches every writer profile above. -->
+    <data_reader profile_name="monitor">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
+    </data_reader>
   </profiles>
 </dds>

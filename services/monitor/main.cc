@@ -1,7 +1,9 @@
 // mpog-monitor: records a merge from the topics (VehicleState, Belief, EgoPlan, GameModes,
 // TrackerStatus) and prints its outcome as one JSON object with mpog-sim merge --json's fields,
 // plus the stack's statistics (services/monitor/merge_monitor.h). Ends after duration_s from the
-// first joint state, end_after_merged_s after both cars merged, or on SIGINT/SIGTERM.
+// first joint state, end_after_merged_s after both cars merged, or on SIGINT/SIGTERM. That is
+// `mpog-monitor merge [--key value ...]`, also without the word (the launcher's invocation).
+// `mpog-monitor list | echo | hz | delay` watch the topics live (services/monitor/inspect.h).
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -18,6 +20,7 @@
 #include "common/dds/topics.h"
 #include "services/common/runtime.h"
 #include "services/common/service.h"
+#include "services/monitor/inspect.h"
 #include "services/monitor/merge_monitor.h"
 
 namespace {
@@ -96,6 +99,15 @@ int run(const Config& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && mpog::services::is_inspect_command(argv[1])) {
+    return mpog::services::run_inspect(argc - 1, argv + 1);
+  }
+  if (argc >= 2 && std::string(argv[1]) == "merge") {
+    // `merge` is the default command: drop the word and parse the rest as before.
+    argv[1] = argv[0];
+    ++argv;
+    --argc;
+  }
   Config config(with_common_keys({
       {"duration_s", "12", "stop this long after the first joint state"},
       {"end_after_merged_s", "0.5", "stop this long after both cars merged"},
@@ -105,8 +117,10 @@ int main(int argc, char** argv) {
       {"merged_margin_m", "0.5", "merged: this far past the merge point"},
       {"out", "", "write the JSON here (empty: stdout)"},
   }));
-  if (auto code = start_service(&config, argc, argv, "mpog-monitor",
-                                "Records a merge from the topics; prints its outcome as JSON.")) {
+  if (auto code =
+          start_service(&config, argc, argv, "mpog-monitor",
+                        "Records a merge from the topics; prints its outcome as JSON. (Also: "
+                        "mpog-monitor list | echo | hz | delay --help.)")) {
     return *code;
   }
   try {

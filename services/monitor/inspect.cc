@@ -1,0 +1,412 @@
+#include "services/monitor/inspect.h"
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "common/dds/participant.h"
+#include "common/dds/subscriber.h"
+#include "common/dds/topics.h"
+#include "services/common/runtime.h"
+#include "services/monitor/topic_json.h"
+#include "services/monitor/window_stats.h"
+
+namespace mpog::services {
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitNothing = 1;
+constexpr int kExitUsage = 2;
+constexpr int64_t kNsPerS = 1000000000LL;
+// How long without a sample (or an endpoint, for list) before saying that nothing is there yet.
+constexpr int64_t kQuietNoticeNs = kNsPerS;
+
+constexpr const char* kHelp =
+    "usage: mpog-monitor list  [--wait-s W] [--json] [common options]\n"
+    "       mpog-monitor echo  TOPIC [--car K] [--count N] [common options]\n"
+    "       mpog-monitor hz    TOPIC [--car K] [--window N] [--count N] [--json] [common options]\n"
+    "       mpog-monitor delay TOPIC [--car K] [--window N] [--count N] [--json] [common options]\n"
+    "       mpog-monitor merge [merge options]   (also: mpog-monitor --key value ...; --help)\n"
+    "\n"
+    "list: every topic discovery announces (topic, type, writers, readers, each endpoint's\n"
+    "      participant and QoS); printed W s (default 1) after the first endpoint is seen.\n"
+    "echo: each sample as one JSON line. hz: per second, the arrival rate over the last N\n"
+    "      inter-arrival times (default 100) and their min/max/std. delay: per second, now minus\n"
+    "      the samples' stamp_ns over the last N samples. Stamps are CLOCK_MONOTONIC of the\n"
+    "      publisher's host: run delay on the same machine.\n"
+    "Common options:\n"
+    "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else 0)\n"
+    "  --participant-profile P  participant profile of the QoS XML (default:\n"
+    "                           MPOG_DDS_PARTICIPANT_PROFILE, else loopback)\n"
+    "  --timeout-s T            give up (exit 1) when nothing is discovered / no sample arrives\n"
+    "                           within T s (default 0: wait until SIGINT/SIGTERM)\n"
+    "  --duration-s D           stop (exit 0) after D s (default 0: no limit)\n"
+    "  --car K                  only samples of car K (0..31)\n"
+    "  --count N                stop after N samples (echo) or N reports (hz, delay)\n"
+    "  --json                   JSON output (list, hz, delay)\n"
+    "Exit: 0 done, 1 nothing discovered or no sample within --timeout-s, 2 usage.\n";
+
+struct UsageError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+struct Options {
+  std::string command;
+  std::string topic;
+  int domain = -1;
+  std::string profile;
+  double timeout_s = 0.0;
+  double duration_s = 0.0;
+  double wait_s = 1.0;
+  int car = -1;
+  int window = 100;
+  long count = 0;
+  bool json = false;
+};
+
+double parse_seconds(const std::string& flag, const char* text) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || errno != 0 || !std::isfinite(v) || v < 0.0) {
+    throw UsageError(flag + ": expected seconds >= 0, got '" + text + "'");
+  }
+  return v;
+}
+
+long parse_long(const std::string& flag, const char* text, long lo, long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text, &end, 10);
+  if (end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
+    throw UsageError(flag + ": expected an integer in [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "], got '" + text + "'");
+  }
+  return v;
+}
+
+Options parse(int argc, char** argv) {
+  Options o;
+  o.command = argv[0];
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) throw UsageError(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--domain") {
+      o.domain = static_cast<int>(parse_long(a, value(), 0, dds::kMaxDomainId));
+    } else if (a == "--participant-profile") {
+      o.profile = value();
+    } else if (a == "--timeout-s") {
+      o.timeout_s = parse_seconds(a, value());
+    } else if (a == "--duration-s") {
+      o.duration_s = parse_seconds(a, value());
+    } else if (a == "--wait-s") {
+      o.wait_s = parse_seconds(a, value());
+    } else if (a == "--car") {
+      o.car = static_cast<int>(parse_long(a, value(), 0, 31));
+    } else if (a == "--window") {
+      o.window = static_cast<int>(parse_long(a, value(), 2, 100000));
+    } else if (a == "--count") {
+      o.count = parse_long(a, value(), 1, 1000000000L);
+    } else if (a == "--json") {
+      o.json = true;
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError("unknown option '" + a + "'");
+    } else if (o.topic.empty() && o.command != "list") {
+      o.topic = a;
+    } else {
+      throw UsageError("unexpected argument '" + a + "'");
+    }
+  }
+  if (o.command != "list" && o.topic.empty()) {
+    throw UsageError(o.command + " needs a TOPIC");
+  }
+  return o;
+}
+
+std::unique_ptr<dds::Participant> make_participant(const Options& o) {
+  dds::ParticipantConfig pc;
+  pc.domain_id = o.domain;
+  pc.participant_profile = o.profile;
+  pc.name = "mpog-monitor";
+  pc.discovery = true;
+  return std::make_unique<dds::Participant>(pc);
+}
+
+// " up to T s" or " (Ctrl-C to stop)".
+std::string until_text(double timeout_s) {
+  if (timeout_s <= 0) return " (Ctrl-C to stop)";
+  char buf[48];
+  std::snprintf(buf, sizeof(buf), " up to %g s", timeout_s);
+  return buf;
+}
+
+double s_since(int64_t from_ns, int64_t now_ns) {
+  return static_cast<double>(now_ns - from_ns) * 1e-9;
+}
+
+std::string qos_text(const dds::DiscoveredEndpoint& e) {
+  std::string s = e.reliable ? "reliable" : "best_effort";
+  s += e.transient_local ? " transient_local" : " volatile";
+  if (e.deadline_ns >= 0) {
+    char buf[48];
+    std::snprintf(buf, sizeof(buf), " deadline %.3g ms", static_cast<double>(e.deadline_ns) * 1e-6);
+    s += buf;
+  }
+  return s;
+}
+
+void print_list(const dds::DiscoverySnapshot& snap, int domain, bool json) {
+  struct TopicRow {
+    std::string type;
+    int writers = 0;
+    int readers = 0;
+    std::vector<const dds::DiscoveredEndpoint*> endpoints;
+  };
+  std::map<std::string, TopicRow> topics;
+  for (const dds::DiscoveredEndpoint& e : snap.endpoints) {
+    TopicRow& row = topics[e.topic];
+    if (row.type.empty()) row.type = e.type;
+    (e.writer ? row.writers : row.readers)++;
+    row.endpoints.push_back(&e);
+  }
+  if (json) {
+    std::string out = "{\"domain\":" + std::to_string(domain) + ",\"participants\":[";
+    for (std::size_t i = 0; i < snap.participants.size(); ++i) {
+      out += (i > 0 ? "," : "") + json_string(snap.participants[i]);
+    }
+    out += "],\"topics\":[";
+    bool first = true;
+    for (const auto& [name, row] : topics) {
+      out += first ? "" : ",";
+      first = false;
+      out += "{\"topic\":" + json_string(name) + ",\"type\":" + json_string(row.type) +
+             ",\"writers\":" + std::to_string(row.writers) +
+             ",\"readers\":" + std::to_string(row.readers) + ",\"endpoints\":[";
+      for (std::size_t i = 0; i < row.endpoints.size(); ++i) {
+        const dds::DiscoveredEndpoint& e = *row.endpoints[i];
+        out += std::string(i > 0 ? "," : "") + "{\"kind\":\"" + (e.writer ? "writer" : "reader") +
+               "\",\"participant\":" + json_string(e.participant) +
+               ",\"reliable\":" + (e.reliable ? "true" : "false") +
+               ",\"transient_local\":" + (e.transient_local ? "true" : "false") +
+               ",\"deadline_ns\":" + std::to_string(e.deadline_ns) +
+               ",\"guid\":" + json_string(e.guid) + "}";
+      }
+      out += "]}";
+    }
+    out += "]}";
+    std::printf("%s\n", out.c_str());
+    return;
+  }
+  std::printf("domain %d: %zu participant(s), %zu topic(s)\n", domain, snap.participants.size(),
+              topics.size());
+  for (const auto& [name, row] : topics) {
+    std::printf("%s  [%s]  writers %d, readers %d\n", name.c_str(), row.type.c_str(), row.writers,
+                row.readers);
+    for (const dds::DiscoveredEndpoint* e : row.endpoints) {
+      std::printf("    %s  %-22s %s\n", e->writer ? "writer" : "reader",
+                  e->participant.empty() ? "?" : e->participant.c_str(), qos_text(*e).c_str());
+    }
+  }
+}
+
+int run_list(const Options& o) {
+  auto participant = make_participant(o);
+  const int64_t begin = monotonic_ns();
+  int64_t first_seen = -1;
+  bool noticed = false;
+  while (!shutdown_requested()) {
+    const int64_t now = monotonic_ns();
+    const dds::DiscoverySnapshot snap = participant->discovered();
+    if (!snap.endpoints.empty()) {
+      if (first_seen < 0) first_seen = now;
+      if (s_since(first_seen, now) >= o.wait_s) {
+        print_list(snap, participant->domain_id(), o.json);
+        std::fflush(stdout);
+        return kExitOk;
+      }
+    } else if (o.timeout_s > 0 && s_since(begin, now) >= o.timeout_s) {
+      std::fprintf(stderr,
+                   "mpog-monitor: nothing discovered on DDS domain %d within %g s (%zu "
+                   "participant(s), no topic): is the stack running, on this domain?\n",
+                   participant->domain_id(), o.timeout_s, snap.participants.size());
+      return kExitNothing;
+    } else if (!noticed && now - begin >= kQuietNoticeNs) {
+      noticed = true;
+      std::fprintf(stderr, "mpog-monitor: nothing discovered yet on DDS domain %d; waiting%s\n",
+                   participant->domain_id(), until_text(o.timeout_s).c_str());
+    }
+    timespec ts{0, 50000000};
+    nanosleep(&ts, nullptr);
+  }
+  return kExitNothing;
+}
+
+// A window report (hz, delay).
+void print_report(const Options& o, const char* what, const WindowSummary& s, uint64_t samples) {
+  if (o.command == "hz") {
+    const double rate = s.mean > 0 ? 1.0 / s.mean : 0.0;
+    if (o.json) {
+      std::printf(
+          "{\"topic\":%s,\"rate_hz\":%s,\"min_s\":%s,\"max_s\":%s,\"std_s\":%s,\"window\":%zu,"
+          "\"samples\":%llu}\n",
+          json_string(o.topic).c_str(), json_number(rate).c_str(), json_number(s.min).c_str(),
+          json_number(s.max).c_str(), json_number(s.std_dev).c_str(), s.count,
+          static_cast<unsigned long long>(samples));
+    } else {
+      std::printf("%s: average rate %.3f Hz  min %.6f s  max %.6f s  std dev %.6f s  window %zu\n",
+                  what, rate, s.min, s.max, s.std_dev, s.count);
+    }
+  } else {
+    if (o.json) {
+      std::printf(
+          "{\"topic\":%s,\"delay_mean_s\":%s,\"min_s\":%s,\"max_s\":%s,\"std_s\":%s,"
+          "\"window\":%zu,\"samples\":%llu,\"clock\":\"CLOCK_MONOTONIC\"}\n",
+          json_string(o.topic).c_str(), json_number(s.mean).c_str(), json_number(s.min).c_str(),
+          json_number(s.max).c_str(), json_number(s.std_dev).c_str(), s.count,
+          static_cast<unsigned long long>(samples));
+    } else {
+      std::printf("%s: average delay %.6f s  min %.6f s  max %.6f s  std dev %.6f s  window %zu\n",
+                  what, s.mean, s.min, s.max, s.std_dev, s.count);
+    }
+  }
+  std::fflush(stdout);
+}
+
+template <class T>
+int run_topic(const Options& o, const char* profile) {
+  auto participant = make_participant(o);
+  int rc = kExitOk;
+  {
+    dds::Subscriber<T> reader(*participant, o.topic, profile);
+    WindowStats window(static_cast<std::size_t>(o.window));
+    const int64_t begin = monotonic_ns();
+    int64_t last_arrival = -1;
+    int64_t next_report = -1;
+    uint64_t samples = 0;
+    long reports = 0;
+    bool noticed = false;
+    bool done = false;
+    while (!done && !shutdown_requested()) {
+      reader.wait(std::chrono::milliseconds(100));
+      reader.take([&](const T& s) {
+        if (done || (o.car >= 0 && static_cast<int>(s.car_id()) != o.car)) return;
+        const int64_t now = monotonic_ns();
+        ++samples;
+        if (o.command == "echo") {
+          std::printf("%s\n", to_json(s).c_str());
+          std::fflush(stdout);
+          if (o.count > 0 && static_cast<long>(samples) >= o.count) done = true;
+        } else if (o.command == "hz") {
+          if (last_arrival >= 0) window.add(s_since(last_arrival, now));
+          last_arrival = now;
+        } else {
+          window.add(s_since(s.stamp_ns(), now));
+        }
+        if (next_report < 0) next_report = now + kNsPerS;
+      });
+      const int64_t now = monotonic_ns();
+      if (o.command != "echo" && next_report >= 0 && now >= next_report && window.count() > 0) {
+        print_report(o, o.topic.c_str(), window.summary(), samples);
+        next_report += kNsPerS;
+        if (o.count > 0 && ++reports >= o.count) done = true;
+      }
+      if (o.duration_s > 0 && s_since(begin, now) >= o.duration_s) break;
+      if (samples > 0) continue;
+      if (o.timeout_s > 0 && s_since(begin, now) >= o.timeout_s) {
+        const dds::DiscoverySnapshot snap = participant->discovered();
+        int writers = 0;
+        for (const auto& e : snap.endpoints) writers += e.writer && e.topic == o.topic ? 1 : 0;
+        std::fprintf(stderr,
+                     "mpog-monitor: no sample on %s%s within %g s (DDS domain %d: %zu "
+                     "participant(s), %d writer(s) of this topic)\n",
+                     o.topic.c_str(),
+                     o.car >= 0 ? (" of car " + std::to_string(o.car)).c_str() : "", o.timeout_s,
+                     participant->domain_id(), snap.participants.size(), writers);
+        rc = kExitNothing;
+        break;
+      }
+      if (!noticed && now - begin >= kQuietNoticeNs) {
+        noticed = true;
+        const dds::DiscoverySnapshot snap = participant->discovered();
+        std::fprintf(stderr, "mpog-monitor: %s on DDS domain %d; waiting for %s%s\n",
+                     snap.participants.empty() ? "nothing discovered yet" : "no sample yet",
+                     participant->domain_id(), o.topic.c_str(), until_text(o.timeout_s).c_str());
+      }
+    }
+  }
+  return rc;
+}
+
+struct KnownTopic {
+  const char* name;
+  const char* type;
+  int (*run)(const Options&, const char*);
+};
+
+const std::vector<KnownTopic>& known_topics() {
+  static const std::vector<KnownTopic> kTopics = {
+      {dds::kVehicleStateTopic, "mpog::msg::VehicleState", &run_topic<msg::VehicleState>},
+      {dds::kGameModesTopic, "mpog::msg::GameModes", &run_topic<msg::GameModes>},
+      {dds::kEgoPlanTopic, "mpog::msg::EgoPlan", &run_topic<msg::EgoPlan>},
+      {dds::kBeliefTopic, "mpog::msg::Belief", &run_topic<msg::Belief>},
+      {dds::kTrackerStatusTopic, "mpog::msg::TrackerStatus", &run_topic<msg::TrackerStatus>},
+  };
+  return kTopics;
+}
+
+}  // namespace
+
+bool is_inspect_command(const char* name) {
+  return std::strcmp(name, "list") == 0 || std::strcmp(name, "echo") == 0 ||
+         std::strcmp(name, "hz") == 0 || std::strcmp(name, "delay") == 0;
+}
+
+int run_inspect(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+      std::fputs(kHelp, stdout);
+      return kExitOk;
+    }
+  }
+  try {
+    Options o = parse(argc, argv);
+    install_shutdown_handlers();
+    if (o.command == "list") return run_list(o);
+    std::string name = o.topic;
+    if (!name.empty() && name[0] == '/') name.erase(0, 1);  // ROS-style "/mpog/vehicle_state"
+    for (const KnownTopic& t : known_topics()) {
+      if (name == t.name) {
+        o.topic = t.name;
+        return t.run(o, dds::kMonitorProfile);
+      }
+    }
+    std::string known;
+    for (const KnownTopic& t : known_topics()) {
+      known += std::string("\n  ") + t.name + "  [" + t.type + "]";
+    }
+    std::fprintf(stderr, "mpog-monitor %s: unknown topic '%s'; this stack's topics are:%s\n",
+                 o.command.c_str(), o.topic.c_str(), known.c_str());
+    return kExitUsage;
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "mpog-monitor: %s\n(try mpog-monitor %s --help)\n", e.what(), argv[0]);
+    return kExitUsage;
+  } catch (const std::invalid_argument& e) {  // DDS configuration (profile, domain)
+    std::fprintf(stderr, "mpog-monitor: %s\n", e.what());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "mpog-monitor: %s\n", e.what());
+    return kExitNothing;
+  }
+}
+
+}  // namespace mpog::services
