@@ -22,6 +22,7 @@
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
 #include "common/dds/topics.h"
+#include "services/common/runtime.h"
 #include "sim/plant.h"
 #include "sim/plant_runner.h"
 
@@ -371,7 +372,11 @@ int run(const Options& o) {
   std::vector<RateLimitedCounter> rx_drops(runner.buses().size());
   constexpr int64_t kWarnPeriodNs = 1000000000;
 
+  // systemd's notify protocol (services/common/runtime.h): READY=1 once the publisher exists,
+  // WATCHDOG=1 from the loop thread (every half WATCHDOG_USEC, checked at the state rate).
+  services::SystemdNotifier notifier;
   auto on_state = [&](int64_t now_ns) {
+    notifier.watchdog(now_ns);
     const double t_s = static_cast<double>(now_ns - plant.start_ns()) * 1e-9;
     for (int i = 0; i < plant.num_cars(); ++i) {
       const CarOutput out = plant.output(i);
@@ -445,7 +450,9 @@ int run(const Options& o) {
     }
   };
 
+  notifier.ready();
   const PlantRunnerStats st = runner.run(g_stop, on_state, on_event);
+  notifier.stopping();
   if (trace != nullptr) std::fclose(trace);
   spdlog::info("stopped after {:.2f} s ({} collisions)", st.wall_s, plant.collisions());
 

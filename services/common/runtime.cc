@@ -1,12 +1,17 @@
 #include "services/common/runtime.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
+#include <sys/mman.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/un.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <csignal>
 #include <cstdlib>
 #include <cstring>
@@ -94,6 +99,44 @@ void SystemdNotifier::watchdog(int64_t now_ns) {
   last_watchdog_ns_ = now_ns;
   static const std::string kWatchdog = "WATCHDOG=1";
   send(kWatchdog);
+}
+
+namespace {
+std::string limit_text(int resource) {
+  rlimit rl{};
+  if (getrlimit(resource, &rl) != 0) return "unknown";
+  if (rl.rlim_cur == RLIM_INFINITY) return "unlimited";
+  return std::to_string(static_cast<unsigned long long>(rl.rlim_cur));
+}
+}  // namespace
+
+bool set_thread_realtime(int priority) {
+  if (priority == 0) return true;
+  sched_param param{};
+  param.sched_priority = priority;
+  const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param);
+  if (rc == 0) {
+    spdlog::info("loop thread: SCHED_FIFO priority {}", priority);
+    return true;
+  }
+  spdlog::warn(
+      "rt_priority {}: SCHED_FIFO not set for the loop thread ({}; RLIMIT_RTPRIO is {}: "
+      "LimitRTPRIO= in the unit, or CAP_SYS_NICE); running at normal priority",
+      priority, std::strerror(rc), limit_text(RLIMIT_RTPRIO));
+  return false;
+}
+
+bool lock_memory() {
+  if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+    spdlog::info("memory locked (mlockall)");
+    return true;
+  }
+  const int err = errno;
+  spdlog::warn(
+      "mlockall: {} (RLIMIT_MEMLOCK is {} bytes: LimitMEMLOCK= in the unit); memory not "
+      "locked",
+      std::strerror(err), limit_text(RLIMIT_MEMLOCK));
+  return false;
 }
 
 bool RateLimiter::allow(int64_t now_ns, uint64_t* suppressed) {

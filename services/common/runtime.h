@@ -55,6 +55,17 @@ class SystemdNotifier {
   int64_t last_watchdog_ns_ = 0;
 };
 
+// Real-time scheduling of the calling thread only (pthread_setschedparam on pthread_self()), so a
+// service raises its loop thread and DDS's threads keep their policy. Call it after the DDS
+// entities exist: threads created later by the calling thread would inherit SCHED_FIFO.
+// priority 0: nothing (true). 1..99: SCHED_FIFO at that priority; when not permitted (EPERM: no
+// CAP_SYS_NICE and RLIMIT_RTPRIO below it; systemd's LimitRTPRIO= sets that limit) it logs a
+// warning naming the limit and returns false; the service carries on at normal priority.
+bool set_thread_realtime(int priority);
+// mlockall(MCL_CURRENT | MCL_FUTURE): no page faults on the real-time path. On failure (EPERM,
+// ENOMEM: RLIMIT_MEMLOCK, systemd's LimitMEMLOCK=) logs a warning and returns false.
+bool lock_memory();
+
 // At most one event per interval passes; the ones in between are counted and reported with the
 // next one that passes (so a log line can say "and N more").
 class RateLimiter {

@@ -15,6 +15,9 @@ std::vector<ConfigKey> common_keys() {
       {"dds.participant_profile", "",
        "participant profile of deploy/dds/mpog_qos.xml (empty: MPOG_DDS_PARTICIPANT_PROFILE, "
        "else loopback)"},
+      {"rt_priority", "0",
+       "SCHED_FIFO priority 1..99 of the loop thread only (0: off); a warning when not permitted"},
+      {"mlockall", "false", "lock the process's memory (mlockall) before the loop"},
   };
 }
 
@@ -35,12 +38,19 @@ std::optional<int> start_service(Config* config, int argc, char** argv, const st
     setup_logging(program, config->get_string("log.level"));
     config->get_double("loop.report_period_s", 0.05, 3600.0);
     config->get_int("dds.domain", -1, 232);
+    config->get_int("rt_priority", 0, 99);
+    config->get_bool("mlockall");
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "%s: %s\n", program.c_str(), e.what());
     return kConfigExitCode;
   }
   install_shutdown_handlers();
   return std::nullopt;
+}
+
+void apply_realtime(const Config& config) {
+  if (config.get_bool("mlockall")) lock_memory();
+  set_thread_realtime(static_cast<int>(config.get_int("rt_priority", 0, 99)));
 }
 
 }  // namespace mpog::services

@@ -10,7 +10,8 @@
 
 namespace mpog::services {
 
-// Keys every service accepts: log.level, loop.report_period_s, dds.domain, dds.participant_profile.
+// Keys every service accepts: log.level, loop.report_period_s, dds.domain, dds.participant_profile,
+// rt_priority, mlockall.
 std::vector<ConfigKey> common_keys();
 // Appends `more` to the common keys.
 std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more);
@@ -20,5 +21,9 @@ std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more);
 // the SIGINT/SIGTERM handlers and returns nullopt (carry on).
 std::optional<int> start_service(Config* config, int argc, char** argv, const std::string& program,
                                  const std::string& summary);
+
+// The loop thread's real-time setup from rt_priority and mlockall (runtime.h): call on the loop
+// thread once the DDS entities exist, before the loop. Failures are warnings, never fatal.
+void apply_realtime(const Config& config);
 
 }  // namespace mpog::services

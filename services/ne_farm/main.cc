@@ -49,6 +49,7 @@ int run(const Config& c) {
     dds::Publisher<msg::GameModes> modes_pub(participant, dds::kGameModesTopic, dds::kModesProfile);
     PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
     LoopReport report;
+    apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
     notifier.ready();
     spdlog::info("car {} strategy {} ({} modes), {} Hz, {} threads", p.car, to_string(p.strategy),

@@ -53,6 +53,7 @@ int run(const Config& c) {
     dds::Publisher<msg::Belief> belief_pub(participant, dds::kBeliefTopic, dds::kTelemetryProfile);
     PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
     LoopReport report;
+    apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
     notifier.ready();
     spdlog::info("car {} strategy {}, {} Hz, stale modes after {} s", p.car, to_string(p.strategy),

@@ -78,6 +78,7 @@ int run(const Config& c) {
     const int64_t fallback_ns = period_ns * 3 / 2;
     LoopStatistics stats(period_ns, static_cast<int>(4 * rate_hz * report_s) + 16);
     LoopReport report;
+    apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
     notifier.ready();
     spdlog::info("car {} on {} (VESC id {}), {} Hz, plan timeout {} s", p.car, bus->name(),
