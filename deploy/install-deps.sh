@@ -12,6 +12,7 @@ packages=(
   can-utils iproute2
   clang libclang-rt-14-dev
   qemu-system-x86 busybox-static kmod
+  systemd python3  # tests/ops: systemd-analyze verify of the units; JSON checks of mpog-monitor
 )
 
 missing=()
