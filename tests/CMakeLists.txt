@@ -180,3 +180,17 @@ mpog_test(services_tracker_process_test SOURCES unit/services_tracker_process_te
 add_dependencies(services_tracker_process_test mpog-tracker)
 target_compile_definitions(services_tracker_process_test PRIVATE
   MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
+# Operations (docs/operations.md). systemd's notify protocol from the real service processes
+# (NOTIFY_SOCKET at a test socket, WATCHDOG_USEC): READY=1, WATCHDOG=1 every half interval.
+mpog_test(services_notify_test SOURCES unit/services_notify_test.cc)
+target_compile_definitions(services_notify_test PRIVATE MPOG_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+add_dependencies(services_notify_test mpog-tracker mpog-plant)
+# mpog-monitor list/echo/hz/delay against a running mpog-plant, and its bad-input errors.
+add_test(NAME ops_monitor_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/monitor_cli.sh
+  ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(ops_monitor_cli PROPERTIES TIMEOUT 120)
+# The systemd units installed for a prefix (cmake --install + deploy/install-units.sh) pass
+# systemd-analyze verify without a single line of output.
+add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_verify.sh
+  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(ops_units_verify PROPERTIES TIMEOUT 120)

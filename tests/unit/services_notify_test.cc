@@ -1,0 +1,169 @@
+// systemd's notify protocol from real service processes: mpog-tracker (on an in-process mem: CAN
+// bus, DDS on loopback) and mpog-plant (--no-dds), started with NOTIFY_SOCKET pointing at this
+// test's AF_UNIX datagram socket and WATCHDOG_USEC set, as systemd starts a Type=notify unit with
+// WatchdogSec=. Each must send READY=1, then WATCHDOG=1 about every half WATCHDOG_USEC, and
+// STOPPING=1 on SIGTERM (exit 0). Timing is asserted loosely: this is a behaviour test.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#ifndef MPOG_BIN_DIR
+#error "MPOG_BIN_DIR: the directory of the built executables (tests/CMakeLists.txt)"
+#endif
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Message {
+  std::string text;
+  double t_s;  // since the process started
+};
+
+class NotifySocket {
+ public:
+  NotifySocket() {
+    path_ = "/tmp/mpog-notify-test-" + std::to_string(getpid()) + "-" + std::to_string(counter_++) +
+            ".sock";
+    unlink(path_.c_str());
+    fd_ = socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    std::strncpy(addr.sun_path, path_.c_str(), sizeof(addr.sun_path) - 1);
+    EXPECT_EQ(bind(fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)), 0)
+        << std::strerror(errno);
+    timeval tv{0, 50000};
+    setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  }
+  ~NotifySocket() {
+    close(fd_);
+    unlink(path_.c_str());
+  }
+  const std::string& path() const { return path_; }
+  // Collects datagrams until `until` (or STOPPING=1 when stop_on_stopping).
+  void collect(Clock::time_point start, Clock::time_point until, std::vector<Message>* out,
+               bool stop_on_stopping) {
+    char buf[256];
+    while (Clock::now() < until) {
+      const ssize_t n = recv(fd_, buf, sizeof(buf), 0);
+      if (n <= 0) continue;
+      const double t = std::chrono::duration<double>(Clock::now() - start).count();
+      out->push_back({std::string(buf, static_cast<std::size_t>(n)), t});
+      if (stop_on_stopping && out->back().text == "STOPPING=1") return;
+    }
+  }
+
+ private:
+  static inline int counter_ = 0;
+  std::string path_;
+  int fd_ = -1;
+};
+
+pid_t spawn(const std::vector<std::string>& args, const std::vector<std::string>& env) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    for (const std::string& e : env) putenv(const_cast<char*>(e.c_str()));
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    const int null_fd = open("/dev/null", O_WRONLY);  // the services log to stderr
+    dup2(null_fd, 2);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int wait_exit(pid_t pid) {
+  int status = 0;
+  for (int i = 0; i < 100; ++i) {  // up to 10 s
+    if (waitpid(pid, &status, WNOHANG) == pid) return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    usleep(100000);
+  }
+  kill(pid, SIGKILL);
+  waitpid(pid, &status, 0);
+  return -2;
+}
+
+// Runs the command for run_s with WATCHDOG_USEC = 2 * half_interval_s, then SIGTERM.
+void expect_notify_protocol(const std::vector<std::string>& args, double half_interval_s,
+                            double run_s) {
+  NotifySocket sock;
+  const std::string notify = "NOTIFY_SOCKET=" + sock.path();
+  const std::string usec =
+      "WATCHDOG_USEC=" + std::to_string(static_cast<long long>(2 * half_interval_s * 1e6));
+  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
+  const Clock::time_point start = Clock::now();
+  const pid_t pid = spawn(args, {notify, usec, domain});
+  ASSERT_GT(pid, 0);
+  std::vector<Message> messages;
+  sock.collect(
+      start,
+      start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(run_s)),
+      &messages, false);
+  kill(pid, SIGTERM);
+  sock.collect(start, Clock::now() + std::chrono::seconds(5), &messages, true);
+  EXPECT_EQ(wait_exit(pid), 0) << args[0];
+
+  ASSERT_FALSE(messages.empty()) << args[0] << " sent nothing to NOTIFY_SOCKET";
+  EXPECT_EQ(messages.front().text, "READY=1");
+  EXPECT_EQ(messages.back().text, "STOPPING=1");
+  std::vector<double> times;
+  for (const Message& m : messages) {
+    if (m.text == "WATCHDOG=1")
+      times.push_back(m.t_s);
+    else
+      EXPECT_TRUE(m.text == "READY=1" || m.text == "STOPPING=1") << m.text;
+  }
+  const double ready_s = messages.front().t_s;
+  // From READY to SIGTERM a keep-alive every half interval: count and spacing within a factor.
+  const double expected = (run_s - ready_s) / half_interval_s;
+  EXPECT_GE(static_cast<double>(times.size()), 0.6 * expected) << "READY at " << ready_s << " s";
+  EXPECT_LE(static_cast<double>(times.size()), 1.3 * expected + 2);
+  for (std::size_t i = 1; i < times.size(); ++i) {
+    const double gap = times[i] - times[i - 1];
+    EXPECT_GE(gap, 0.9 * half_interval_s) << "WATCHDOG=1 " << i << " came too early";
+    EXPECT_LE(gap, 2.5 * half_interval_s) << "WATCHDOG=1 " << i << " came too late";
+  }
+}
+
+TEST(SystemdNotify, TrackerSendsReadyThenWatchdogAtHalfTheInterval) {
+  expect_notify_protocol({std::string(MPOG_BIN_DIR) + "/mpog-tracker", "--car", "0", "--can",
+                          "mem:notify-test", "--log.level", "warn"},
+                         0.1, 2.5);
+}
+
+TEST(SystemdNotify, PlantWithoutDdsSendsReadyThenWatchdog) {
+  expect_notify_protocol(
+      {std::string(MPOG_BIN_DIR) + "/mpog-plant", "--no-dds", "--log-level", "warn"}, 0.15, 2.5);
+}
+
+TEST(SystemdNotify, NoWatchdogForAnotherPid) {
+  // WATCHDOG_PID names another process: READY=1 still, but no keep-alives (sd_notify(3)).
+  NotifySocket sock;
+  const std::string notify = "NOTIFY_SOCKET=" + sock.path();
+  const Clock::time_point start = Clock::now();
+  const pid_t pid =
+      spawn({std::string(MPOG_BIN_DIR) + "/mpog-plant", "--no-dds", "--log-level", "warn"},
+            {notify, "WATCHDOG_USEC=100000", "WATCHDOG_PID=1"});
+  std::vector<Message> messages;
+  sock.collect(start, start + std::chrono::milliseconds(1200), &messages, false);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid), 0);
+  ASSERT_FALSE(messages.empty());
+  EXPECT_EQ(messages.front().text, "READY=1");
+  for (const Message& m : messages) EXPECT_NE(m.text, "WATCHDOG=1");
+}
+
+}  // namespace
