@@ -194,3 +194,6 @@ set_tests_properties(ops_monitor_cli PROPERTIES TIMEOUT 120)
 add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_verify.sh
   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(ops_units_verify PROPERTIES TIMEOUT 120)
+mpog_test(dds_discovery_test SOURCES unit/dds_discovery_test.cc DEPS mpog_dds mpog_idl)
+mpog_test(ops_monitor_unit_test SOURCES unit/ops_monitor_unit_test.cc
+  DEPS mpog_topic_json mpog_service_runtime)
