@@ -81,16 +81,25 @@ TEST(Discovery, ReadersOfTheDiscoveringParticipantStillGetTheirData) {
   ASSERT_TRUE(pub.wait_for_matched(1, kMatchTimeout));
   EXPECT_FALSE(sub.qos().reliable);  // the monitor profile: best-effort, volatile
   EXPECT_FALSE(sub.qos().transient_local);
-  int received = 0;
-  for (uint32_t seq = 0; seq < 50 && received < 5; ++seq) {
+  // wait() blocks before the sample exists, so only the reader's own on_data_available can end it
+  // early: with data_on_readers in the participant listener's mask, that callback would go to the
+  // listener instead and wait() would run into its timeout.
+  for (uint32_t seq = 0; seq < 3; ++seq) {
+    sub.take([](const msg::VehicleState&) {});
+    bool woke = false;
+    double waited_s = 0.0;
+    std::thread waiter([&] {
+      const auto t0 = std::chrono::steady_clock::now();
+      woke = sub.wait(std::chrono::seconds(3));
+      waited_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
     pub.publish(test::MakeState(0, seq));
-    // wait() is woken by the reader's own on_data_available: the participant listener must not
-    // take it.
-    if (sub.wait(std::chrono::milliseconds(200))) {
-      received += sub.take([](const msg::VehicleState&) {});
-    }
+    waiter.join();
+    EXPECT_TRUE(woke) << "sample " << seq;
+    EXPECT_LT(waited_s, 1.5) << "sample " << seq << ": wait() was not woken by the sample";
+    EXPECT_EQ(sub.take([](const msg::VehicleState&) {}), 1);
   }
-  EXPECT_GE(received, 5);
 }
 
 TEST(Discovery, OffByDefault) {
