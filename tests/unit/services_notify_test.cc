@@ -131,11 +131,18 @@ void expect_notify_protocol(const std::vector<std::string>& args, double half_in
   const double expected = (run_s - ready_s) / half_interval_s;
   EXPECT_GE(static_cast<double>(times.size()), 0.6 * expected) << "READY at " << ready_s << " s";
   EXPECT_LE(static_cast<double>(times.size()), 1.3 * expected + 2);
+  // Gaps as this process receives them: a late wake-up of the receiver shortens the next gap, so
+  // single gaps are checked loosely and the mean closely (the sender never sends earlier than
+  // half the interval after the previous keep-alive).
+  ASSERT_GE(times.size(), 3u);
   for (std::size_t i = 1; i < times.size(); ++i) {
     const double gap = times[i] - times[i - 1];
-    EXPECT_GE(gap, 0.9 * half_interval_s) << "WATCHDOG=1 " << i << " came too early";
-    EXPECT_LE(gap, 2.5 * half_interval_s) << "WATCHDOG=1 " << i << " came too late";
+    EXPECT_GE(gap, 0.4 * half_interval_s) << "WATCHDOG=1 " << i << " came too early";
+    EXPECT_LE(gap, 3.0 * half_interval_s) << "WATCHDOG=1 " << i << " came too late";
   }
+  const double mean_gap = (times.back() - times.front()) / static_cast<double>(times.size() - 1);
+  EXPECT_GE(mean_gap, 0.95 * half_interval_s);
+  EXPECT_LE(mean_gap, 1.6 * half_interval_s);
 }
 
 TEST(SystemdNotify, TrackerSendsReadyThenWatchdogAtHalfTheInterval) {
