@@ -94,7 +94,12 @@ function(mpog_idl type idl)
   target_sources(mpog_idl PRIVATE ${out}/${name}Topic.cxx)
 endfunction()
 
-mpog_idl(VehicleState VehicleState.idl)
+# VehicleState too: a participant with a listener (mpog-monitor's discovery, common/dds/discovery.h)
+# makes Fast DDS 2.9.1 build a dynamic type from every type object it discovers, and for this keyed
+# type that intermittently crashes (SIGSEGV in DynamicType::get_all_members from
+# TypeObjectFactory::get_key_from_hash, PDP::check_and_notify_type_discovery; about 1 monitor run
+# in 15 against the full stack). Announcing no type object at all avoids that code path.
+mpog_idl(VehicleState VehicleState.idl NO_WIRE_TYPEOBJECT)
 # LoopStats is not a topic of its own (it is a field of every service's output), but its code is
 # generated once here for the files that include it.
 mpog_idl(LoopStats LoopStats.idl)

@@ -137,7 +137,7 @@ std::unique_ptr<dds::Participant> make_participant(const Options& o) {
   dds::ParticipantConfig pc;
   pc.domain_id = o.domain;
   pc.participant_profile = o.profile;
-  pc.name = "mpog-monitor";
+  pc.name = "mpog-monitor-" + o.command;  // apart from the merge recorder ("mpog-monitor")
   pc.discovery = true;
   return std::make_unique<dds::Participant>(pc);
 }

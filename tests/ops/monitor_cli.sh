@@ -83,7 +83,7 @@ if "mpog-plant" not in lst["participants"]: fail(f"list: participants {lst['part
 lst2 = json.load(open(f"{tmp}/list2.json"))
 t2 = {t["topic"]: t for t in lst2["topics"]}["mpog/vehicle_state"]
 readers = [e for e in t2["endpoints"] if e["kind"] == "reader"]
-if len(readers) != 1 or readers[0]["participant"] != "mpog-monitor" or readers[0]["reliable"] \
+if len(readers) != 1 or readers[0]["participant"] != "mpog-monitor-echo" or readers[0]["reliable"] \
         or readers[0]["transient_local"]:
     fail(f"list: the monitor's reader is not one best-effort volatile reader: {t2}")
 
