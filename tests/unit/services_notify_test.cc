@@ -2,9 +2,12 @@
 // bus, DDS on loopback) and mpog-plant (--no-dds), started with NOTIFY_SOCKET pointing at this
 // test's AF_UNIX datagram socket and WATCHDOG_USEC set, as systemd starts a Type=notify unit with
 // WatchdogSec=. Each must send READY=1, then WATCHDOG=1 about every half WATCHDOG_USEC, and
-// STOPPING=1 on SIGTERM (exit 0). Timing is asserted loosely: this is a behaviour test.
+// STOPPING=1 on SIGTERM (exit 0). Timing is asserted loosely: this is a behaviour test. Also:
+// --rt_priority raises the tracker's loop thread only (Fast DDS's threads keep SCHED_OTHER).
+#include <dirent.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -16,6 +19,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <string>
+#include <thread>
 #include <vector>
 
 #ifndef MPOG_BIN_DIR
@@ -171,6 +175,52 @@ TEST(SystemdNotify, NoWatchdogForAnotherPid) {
   ASSERT_FALSE(messages.empty());
   EXPECT_EQ(messages.front().text, "READY=1");
   for (const Message& m : messages) EXPECT_NE(m.text, "WATCHDOG=1");
+}
+
+TEST(Realtime, TrackerRaisesOnlyItsLoopThread) {
+  // --rt_priority: SCHED_FIFO on the loop thread (the main thread here), DDS's threads untouched.
+  NotifySocket sock;
+  const std::string notify = "NOTIFY_SOCKET=" + sock.path();
+  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
+  const Clock::time_point start = Clock::now();
+  const pid_t pid = spawn({std::string(MPOG_BIN_DIR) + "/mpog-tracker", "--car", "0", "--can",
+                           "mem:rt-test", "--rt_priority", "5", "--log.level", "warn"},
+                          {notify, domain});
+  std::vector<Message> messages;
+  sock.collect(start, start + std::chrono::milliseconds(1500), &messages, false);
+  ASSERT_FALSE(messages.empty());
+  EXPECT_EQ(messages.front().text, "READY=1");  // raised just before READY
+  // Whether this machine permits SCHED_FIFO 5 to us (root, CAP_SYS_NICE or RLIMIT_RTPRIO >= 5).
+  bool permitted = false;
+  std::thread probe([&] {
+    sched_param param{};
+    param.sched_priority = 5;
+    permitted = pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) == 0;
+  });
+  probe.join();
+  int fifo_others = 0;
+  int others = 0;
+  int main_policy = -1;
+  const std::string task_dir = "/proc/" + std::to_string(pid) + "/task";
+  DIR* dir = opendir(task_dir.c_str());
+  ASSERT_NE(dir, nullptr);
+  while (dirent* e = readdir(dir)) {
+    if (e->d_name[0] == '.') continue;
+    const pid_t tid = static_cast<pid_t>(std::atoi(e->d_name));
+    const int policy = sched_getscheduler(tid);
+    if (tid == pid) {
+      main_policy = policy;
+    } else {
+      ++others;
+      fifo_others += policy == SCHED_FIFO ? 1 : 0;
+    }
+  }
+  closedir(dir);
+  kill(pid, SIGTERM);
+  EXPECT_EQ(wait_exit(pid), 0);
+  EXPECT_EQ(main_policy, permitted ? SCHED_FIFO : SCHED_OTHER);
+  EXPECT_GE(others, 1);  // Fast DDS's threads
+  EXPECT_EQ(fifo_others, 0) << "a thread other than the loop thread runs SCHED_FIFO";
 }
 
 }  // namespace
