@@ -197,3 +197,20 @@ add_test(NAME services_plan_replay_bad_speed
   COMMAND sh -c "$<TARGET_FILE:mpog-plan-replay> --speed_mps 9 2>&1; echo \"rc=$?\"")
 set_tests_properties(services_plan_replay_bad_speed PROPERTIES
   PASS_REGULAR_EXPRESSION "config key 'speed_mps' = '9' \\(flag --speed_mps\\): out of range.*rc=2")
+# Operations (docs/operations.md). systemd's notify protocol from the real service processes
+# (NOTIFY_SOCKET at a test socket, WATCHDOG_USEC): READY=1, WATCHDOG=1 every half interval.
+mpog_test(services_notify_test SOURCES unit/services_notify_test.cc)
+target_compile_definitions(services_notify_test PRIVATE MPOG_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+add_dependencies(services_notify_test mpog-tracker mpog-plant)
+# mpog-monitor list/echo/hz/delay against a running mpog-plant, and its bad-input errors.
+add_test(NAME ops_monitor_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/monitor_cli.sh
+  ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(ops_monitor_cli PROPERTIES TIMEOUT 120)
+# The systemd units installed for a prefix (cmake --install + deploy/install-units.sh) pass
+# systemd-analyze verify without a single line of output.
+add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_verify.sh
+  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(ops_units_verify PROPERTIES TIMEOUT 120)
+mpog_test(dds_discovery_test SOURCES unit/dds_discovery_test.cc DEPS mpog_dds mpog_idl)
+mpog_test(ops_monitor_unit_test SOURCES unit/ops_monitor_unit_test.cc
+  DEPS mpog_topic_json mpog_service_runtime)
