@@ -1,5 +1,12 @@
 include(GoogleTest)
 
+# One replacement of global operator new/delete and malloc/calloc/realloc counting allocations
+# (support/alloc_counter.h). OBJECT library: linking it adds the object itself to the executable,
+# so the replacements are always in (an archive member would only be pulled in on demand).
+add_library(mpog_alloc_counter OBJECT support/alloc_counter.cc)
+target_include_directories(mpog_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(mpog_alloc_counter PRIVATE mpog_warnings)
+
 # mpog_test(name SOURCES ... DEPS ... [PREFIX p]): a GoogleTest executable registered with ctest
 # (each case as p + Suite.Case, p defaulting to "name.", so `ctest -R name` selects them).
 function(mpog_test name)
@@ -14,14 +21,14 @@ function(mpog_test name)
                        PROPERTIES TIMEOUT 300)
 endfunction()
 
-mpog_test(lane_test SOURCES unit/lane_test.cc DEPS mpog_geometry)
+mpog_test(lane_test SOURCES unit/lane_test.cc DEPS mpog_geometry mpog_alloc_counter)
 mpog_test(nlopt_ocp_test SOURCES unit/nlopt_ocp_test.cc DEPS mpog_nlopt_ocp mpog_merge)
 mpog_test(bicycle_test SOURCES unit/bicycle_test.cc DEPS mpog_merge)
 mpog_test(toy_test SOURCES unit/toy_test.cc DEPS mpog_toy)
 mpog_test(lq_game_test SOURCES unit/lq_game_test.cc DEPS mpog_game)
 mpog_test(car_game_test SOURCES unit/car_game_test.cc DEPS mpog_merge)
 mpog_test(ilqr_test SOURCES unit/ilqr_test.cc DEPS mpog_merge)
-mpog_test(merge_modes_test SOURCES unit/merge_modes_test.cc DEPS mpog_merge)
+mpog_test(merge_modes_test SOURCES unit/merge_modes_test.cc DEPS mpog_merge mpog_alloc_counter)
 # mpog-toy end to end: the JSON has the MPOGames block; a bad beta is a usage error.
 add_test(NAME toy_cli_json COMMAND $<TARGET_FILE:mpog-toy> --json)
 set_tests_properties(toy_cli_json PROPERTIES PASS_REGULAR_EXPRESSION "\"mpogames\":\\{\"b0\":\\[")
@@ -36,7 +43,7 @@ mpog_test(dds_pubsub_test SOURCES unit/dds_pubsub_test.cc DEPS mpog_dds mpog_idl
 mpog_test(dds_config_test SOURCES unit/dds_config_test.cc DEPS mpog_dds mpog_idl)
 mpog_test(dds_shm_test SOURCES unit/dds_shm_test.cc DEPS mpog_dds mpog_idl)
 mpog_test(dds_two_process_test SOURCES unit/dds_two_process_test.cc DEPS mpog_dds mpog_idl)
-mpog_test(dds_alloc_test SOURCES unit/dds_alloc_test.cc DEPS mpog_dds mpog_idl)
+mpog_test(dds_alloc_test SOURCES unit/dds_alloc_test.cc DEPS mpog_dds mpog_idl mpog_alloc_counter)
 # Real kernel vcan (tests/vcan/README.md). This kernel has no CAN, so vcan tests run inside a qemu
 # guest booting Debian's kernel (natively where the host kernel has vcan). vcan_kernel fetches that
 # kernel into the build tree once (network to the Debian mirror on first run; no-op when not needed).
@@ -93,7 +100,7 @@ set_tests_properties(hw_can_cli_unknown_scheme PROPERTIES
   PASS_REGULAR_EXPRESSION "unknown CAN bus URI scheme in 'can0'")
 # The decoders under seeded random input (the libFuzzer build is the "fuzz" preset).
 add_subdirectory(fuzz)
-mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner)
+mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner mpog_alloc_counter)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
 # The real-time stack (services/): config, loop statistics, sd_notify, the services' exit codes;
 # topic conversions without DDS; the node classes (tracker over mem: CAN, farm + planner in-process).
@@ -104,13 +111,15 @@ target_compile_definitions(services_runtime_test PRIVATE
   MPOG_NE_FARM="$<TARGET_FILE:mpog-ne-farm>" MPOG_PLANNER="$<TARGET_FILE:mpog-planner>"
   MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
 mpog_test(services_messages_test SOURCES unit/services_messages_test.cc
-  DEPS mpog_service_messages mpog_planner PREFIX services_messages_test.)
+  DEPS mpog_service_messages mpog_planner mpog_alloc_counter PREFIX services_messages_test.)
 mpog_test(services_nodes_test SOURCES unit/services_nodes_test.cc
-  DEPS mpog_tracker_node mpog_farm_node mpog_planner_node PREFIX services_nodes_test.)
+  DEPS mpog_tracker_node mpog_farm_node mpog_planner_node mpog_alloc_counter
+  PREFIX services_nodes_test.)
 # The mock plant (sim/): VESC emulator and plant dynamics with time passed in.
-mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant PREFIX plant_test.)
+mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant mpog_alloc_counter
+  PREFIX plant_test.)
 mpog_test(plant_loop_test SOURCES unit/plant_loop_test.cc DEPS mpog_plant_runner mpog_vesc_client
-  PREFIX plant_loop_test.)
+  mpog_alloc_counter PREFIX plant_loop_test.)
 # mpog-plant publishing every car's VehicleState to a subscriber in the test (DDS on loopback).
 mpog_test(plant_dds_test SOURCES unit/plant_dds_test.cc DEPS mpog_dds mpog_idl PREFIX plant_dds_test.)
 target_compile_definitions(plant_dds_test PRIVATE MPOG_PLANT="$<TARGET_FILE:mpog-plant>")

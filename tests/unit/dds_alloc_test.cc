@@ -9,9 +9,9 @@
 // Message objects are created before the counted loop: with fastddsgen -typeobject a generated
 // type's default constructor registers its type object, which allocates (copies do not).
 //
-// Every global operator new and (on glibc) malloc/calloc/realloc is replaced; counting is per
-// thread, while t_counting is set. Under AddressSanitizer the replacements are left out and the
-// test skips (ASan owns the allocator).
+// Every global operator new and (on glibc) malloc/calloc/realloc is replaced (tests/support/
+// alloc_counter.h); counting is per thread, while a CountAllocations is in scope. Under
+// AddressSanitizer the replacements are left out and the test skips (ASan owns the allocator).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -19,151 +19,23 @@
 #include <cstdlib>
 #include <cstring>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
-#include <new>
 
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
+#include "tests/support/alloc_counter.h"
 #include "tests/unit/dds_test_util.h"
-
-#if defined(__SANITIZE_ADDRESS__)
-#define MPOG_COUNT_ALLOCATIONS 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define MPOG_COUNT_ALLOCATIONS 0
-#else
-#define MPOG_COUNT_ALLOCATIONS 1
-#endif
-#else
-#define MPOG_COUNT_ALLOCATIONS 1
-#endif
-
-namespace {
-thread_local bool t_counting = false;
-thread_local long t_allocations = 0;
-inline void Count() {
-  if (t_counting) ++t_allocations;
-}
-}  // namespace
-
-#if MPOG_COUNT_ALLOCATIONS
-
-#if defined(__GLIBC__)
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* p, std::size_t size);
-void* malloc(std::size_t size) {
-  Count();
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t count, std::size_t size) {
-  Count();
-  return __libc_calloc(count, size);
-}
-void* realloc(void* p, std::size_t size) {
-  Count();
-  return __libc_realloc(p, size);
-}
-}  // extern "C"
-#endif
-
-namespace {
-void* NewBlock(std::size_t size) {
-  Count();
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* NewAlignedBlock(std::size_t size, std::align_val_t align) {
-  Count();
-  const std::size_t a = std::max(static_cast<std::size_t>(align), sizeof(void*));
-  void* p = nullptr;
-  if (posix_memalign(&p, a, size == 0 ? 1 : size) != 0) throw std::bad_alloc();
-  return p;
-}
-}  // namespace
-
-// GCC's -Wmismatched-new-delete cannot see that these replacements pair malloc with free.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  return NewBlock(size);
-}
-void* operator new[](std::size_t size) {
-  return NewBlock(size);
-}
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  try {
-    return NewBlock(size);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
-  try {
-    return NewBlock(size);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new(std::size_t size, std::align_val_t align) {
-  return NewAlignedBlock(size, align);
-}
-void* operator new[](std::size_t size, std::align_val_t align) {
-  return NewAlignedBlock(size, align);
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
-}
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
-
-#endif  // MPOG_COUNT_ALLOCATIONS
 
 namespace mpog::dds {
 namespace {
 
 using mpog::msg::VehicleState;
+using mpog::test::CountAllocations;
 using test::kMatchTimeout;
 using test::MakeState;
 using test::TestConfig;
-
-// Counts allocations on this thread while in scope.
-class CountAllocations {
- public:
-  CountAllocations() {
-    t_allocations = 0;
-    t_counting = true;
-  }
-  ~CountAllocations() { t_counting = false; }
-  long count() const { return t_allocations; }
-};
 
 TEST(DdsAlloc, SteadyStatePublishAndTakeDoNotAllocate) {
   if (!MPOG_COUNT_ALLOCATIONS) GTEST_SKIP() << "allocation counting is off under AddressSanitizer";

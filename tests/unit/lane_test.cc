@@ -3,40 +3,15 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <limits>
-#include <new>
 #include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-// Counts global allocations so the tests can check that evaluation and projection allocate nothing.
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// GCC's -Wmismatched-new-delete cannot see that these replacements pair malloc with free.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+#include "tests/support/alloc_counter.h"
 
 namespace mpog {
 namespace {
@@ -441,10 +416,11 @@ TEST(LaneProjectionTest, WrapsRelativeHeading) {
 }
 
 TEST(LaneProjectionTest, EvaluationAndProjectionDoNotAllocate) {
+  if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
   const MergeScenario scenario = MergeScenario::make(MergeGeometry{});
   const Lane& lane = scenario.lanes[0];
   double sink = 0.0;
-  const long before = g_allocations.load();
+  test::CountAllocations counter(test::AllocScope::kAllThreads);
   for (double s = -1.0; s <= lane.length_m() + 1.0; s += 0.1) {
     const LanePoint p = lane.at(s);
     double dk = 0.0;
@@ -453,7 +429,8 @@ TEST(LaneProjectionTest, EvaluationAndProjectionDoNotAllocate) {
     const FrenetPose g = lane.project(p.x_m - 0.1, p.y_m + 0.1, 0.2, s);
     sink += f.s_m + g.n_m;
   }
-  EXPECT_EQ(g_allocations.load(), before);
+  counter.Stop();
+  EXPECT_EQ(counter.new_calls(), 0);
   EXPECT_TRUE(std::isfinite(sink));
 }
 

@@ -12,7 +12,6 @@
 #include <cstdlib>
 #include <limits>
 #include <memory>
-#include <new>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -23,167 +22,14 @@
 #include "common/modes.h"
 #include "common/potential_game.h"
 #include "common/thread_pool.h"
+#include "tests/support/alloc_counter.h"
 
 // ---------------------------------------------------------------------------------------------
-// Allocation counting. Every global operator new / delete variant is replaced, and (on glibc) so
-// are malloc, calloc and realloc: Eigen's aligned allocator, which holds the solvers' workspaces,
-// allocates with std::malloc, not operator new. Counting happens only while g_counting is set; the
-// counters are atomic because the pool's workers run inside the counted region.
+// Allocation counting (tests/support/alloc_counter.h): every global operator new / delete variant
+// and (on glibc) malloc, calloc and realloc are replaced: Eigen's aligned allocator, which holds
+// the solvers' workspaces, allocates with std::malloc, not operator new. The counting is
+// process-wide (AllocScope::kAllThreads) because the pool's workers run inside the counted region.
 // Under AddressSanitizer the replacements are left out (ASan owns the allocator); the test skips.
-#if defined(__SANITIZE_ADDRESS__)
-#define MPOG_COUNT_ALLOCATIONS 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define MPOG_COUNT_ALLOCATIONS 0
-#else
-#define MPOG_COUNT_ALLOCATIONS 1
-#endif
-#else
-#define MPOG_COUNT_ALLOCATIONS 1
-#endif
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_new_calls{0};
-std::atomic<long> g_malloc_calls{0};
-}  // namespace
-
-#if MPOG_COUNT_ALLOCATIONS
-
-#if defined(__GLIBC__)
-extern "C" {
-void* __libc_malloc(std::size_t size);
-void* __libc_calloc(std::size_t count, std::size_t size);
-void* __libc_realloc(void* p, std::size_t size);
-
-void* malloc(std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) {
-    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
-  }
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t count, std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) {
-    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
-  }
-  return __libc_calloc(count, size);
-}
-void* realloc(void* p, std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) {
-    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
-  }
-  return __libc_realloc(p, size);
-}
-}  // extern "C"
-#endif
-
-namespace {
-void CountNew() {
-  if (g_counting.load(std::memory_order_relaxed)) {
-    g_new_calls.fetch_add(1, std::memory_order_relaxed);
-  }
-}
-void* NewBlock(std::size_t size) {
-  CountNew();
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* NewAlignedBlock(std::size_t size, std::align_val_t align) {
-  CountNew();
-  const std::size_t a = std::max(static_cast<std::size_t>(align), sizeof(void*));
-  void* p = nullptr;
-  if (posix_memalign(&p, a, size == 0 ? 1 : size) != 0) throw std::bad_alloc();
-  return p;
-}
-}  // namespace
-
-// GCC's -Wmismatched-new-delete cannot see that these replacements pair malloc with free.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  return NewBlock(size);
-}
-void* operator new[](std::size_t size) {
-  return NewBlock(size);
-}
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
-  try {
-    return NewBlock(size);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
-  try {
-    return NewBlock(size);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new(std::size_t size, std::align_val_t align) {
-  return NewAlignedBlock(size, align);
-}
-void* operator new[](std::size_t size, std::align_val_t align) {
-  return NewAlignedBlock(size, align);
-}
-void* operator new(std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
-  try {
-    return NewAlignedBlock(size, align);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void* operator new[](std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
-  try {
-    return NewAlignedBlock(size, align);
-  } catch (...) {
-    return nullptr;
-  }
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, const std::nothrow_t&) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, const std::nothrow_t&) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept {
-  std::free(p);
-}
-void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept {
-  std::free(p);
-}
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
-
-#endif  // MPOG_COUNT_ALLOCATIONS
-
 namespace mpog {
 namespace {
 
@@ -209,20 +55,6 @@ void ExpectInvalidArgument(Fn&& fn, const std::string& needle) {
         << "message '" << e.what() << "' does not contain '" << needle << "'";
   }
 }
-
-// RAII: counts allocations between construction and Stop().
-class AllocationCounter {
- public:
-  AllocationCounter() {
-    g_new_calls.store(0);
-    g_malloc_calls.store(0);
-    g_counting.store(true);
-  }
-  ~AllocationCounter() { g_counting.store(false); }
-  void Stop() { g_counting.store(false); }
-  long new_calls() const { return g_new_calls.load(); }
-  long malloc_calls() const { return g_malloc_calls.load(); }
-};
 
 // The merge problem is built once (it is immutable); solvers are built per test.
 class MergeModesTest : public ::testing::Test {
@@ -522,7 +354,7 @@ TEST_F(MergeModesTest, WarmSolveAndLqPassAllocateNothing) {
     ASSERT_EQ(lq.solve(solver->mode(kEgoFirst).lq.nominal, &out), LqStatus::kOk);
     x = solver->mode(kEgoFirst).lq.nominal.x[1];
     {
-      AllocationCounter counter;
+      test::CountAllocations counter(test::AllocScope::kAllThreads);
       solver->solve(x, 1);
       counter.Stop();
       EXPECT_EQ(counter.new_calls(), 0) << threads << " threads: operator new during a warm solve";
@@ -533,7 +365,7 @@ TEST_F(MergeModesTest, WarmSolveAndLqPassAllocateNothing) {
       EXPECT_EQ(solver->mode(z).report.status, SolveStatus::kConverged);
     }
     {
-      AllocationCounter counter;
+      test::CountAllocations counter(test::AllocScope::kAllThreads);
       const LqStatus s1 = lq.solve(solver->mode(kOtherFirst).lq.nominal, &out);
       const LqStatus s2 = lq.solve(solver->mode(kEgoFirst).lq.nominal, &out, true);
       counter.Stop();
@@ -545,7 +377,7 @@ TEST_F(MergeModesTest, WarmSolveAndLqPassAllocateNothing) {
     {
       // A dispatch of the pool on its own.
       std::atomic<int> sum{0};
-      AllocationCounter counter;
+      test::CountAllocations counter(test::AllocScope::kAllThreads);
       pool.parallel_for(8, [&](int k) { sum.fetch_add(k); });
       counter.Stop();
       EXPECT_EQ(sum.load(), 28);
@@ -554,7 +386,7 @@ TEST_F(MergeModesTest, WarmSolveAndLqPassAllocateNothing) {
   }
   // The counter itself works (so the zeros above mean something).
   {
-    AllocationCounter counter;
+    test::CountAllocations counter(test::AllocScope::kAllThreads);
     auto p = std::make_unique<std::vector<double> >(100);
     void* m = std::malloc(64);
     counter.Stop();

@@ -11,7 +11,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
-#include <new>
 #include <string>
 #include <thread>
 #include <vector>
@@ -21,29 +20,7 @@
 #include "hw/vesc_client.h"
 #include "sim/plant.h"
 #include "sim/plant_runner.h"
-
-// Counts global allocations (the pattern of tests/unit/lane_test.cc).
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+#include "tests/support/alloc_counter.h"
 
 namespace mpog::sim {
 namespace {
@@ -210,23 +187,27 @@ TEST(PlantLoop, RunnerLoopAllocatesNothingOnceRunning) {
   std::atomic<bool> stop{false};
   int samples = 0;
   long first = -1, last = -1;
+  test::CountAllocations counter(test::AllocScope::kAllThreads);
   // The sink commands the VESC now and then (frames the loop then drains and applies) and reads
   // the allocation count; everything between its first and last call is the loop's own work.
   const PlantRunnerStats stats = runner.run(
       stop,
       [&](int64_t) {
         if (samples % 2 == 0) client_side->send(rpm, hw::CanBus::kNoWait);
-        const long now = g_allocations.load();
+        const long now = counter.new_calls();
         if (samples == 5) first = now;  // warm: a few periods in
         last = now;
         ++samples;
       },
       nullptr);
   ASSERT_GT(samples, 20);
-  EXPECT_EQ(last, first);
+  if (test::kCountAllocations) {
+    EXPECT_EQ(last, first);
+  }
   EXPECT_GT(stats.rx_frames, 10u);
   EXPECT_GT(stats.status_sent, 10u);
   EXPECT_GT(plant.vesc(0)->counters().motor_commands, 10u);
+  if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
 }
 
 }  // namespace

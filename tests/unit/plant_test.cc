@@ -6,38 +6,14 @@
 
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cmath>
 #include <cstdlib>
-#include <new>
 #include <random>
 #include <stdexcept>
 #include <string>
 
 #include "sim/vesc_emulator.h"
-
-// Counts global allocations (the pattern of tests/unit/lane_test.cc).
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-#endif
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
+#include "tests/support/alloc_counter.h"
 
 namespace mpog::sim {
 namespace {
@@ -598,6 +574,7 @@ TEST(SpeedProfile, ParseErrorsNameThePoint) {
 }
 
 TEST(Plant, StepsFramesAndStatusAllocateNothingOnceWarm) {
+  if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
   PlantConfig c = one_vesc_car();
   PlantCarConfig second = c.cars[0];
   second.car_id = 1;
@@ -623,9 +600,10 @@ TEST(Plant, StepsFramesAndStatusAllocateNothingOnceWarm) {
     (void)plant.output(0);
   };
   for (int k = 0; k < 50; ++k) tick();  // warm
-  const long before = g_allocations.load();
+  test::CountAllocations counter(test::AllocScope::kAllThreads);
   for (int k = 0; k < 400; ++k) tick();  // includes the car-1 timeout and car 0's motion
-  EXPECT_EQ(g_allocations.load(), before);
+  counter.Stop();
+  EXPECT_EQ(counter.new_calls(), 0);
 }
 
 }  // namespace

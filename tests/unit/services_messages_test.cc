@@ -10,7 +10,7 @@
 #include "common/planner.h"
 #include "common/qmdp.h"
 #include "services/common/messages.h"
-#include "tests/unit/alloc_counter.h"
+#include "tests/support/alloc_counter.h"
 
 namespace mpog::services {
 namespace {

@@ -17,7 +17,7 @@
 #include "services/ne_farm/farm_node.h"
 #include "services/planner/planner_node.h"
 #include "services/tracker/tracker_node.h"
-#include "tests/unit/alloc_counter.h"
+#include "tests/support/alloc_counter.h"
 
 namespace mpog::services {
 namespace {

@@ -1,51 +1,92 @@
-// Allocation counting for the services' tests (a copy of dds_alloc_test.cc's replacements, which
-// stay where they are): every global operator new and (on glibc) malloc/calloc/realloc counts on
-// the current thread while a CountAllocations is in scope. Include from exactly one source file of
-// a test executable. Under AddressSanitizer nothing is replaced and kCountAllocations is false.
-#pragma once
+#include "tests/support/alloc_counter.h"
 
 #include <algorithm>
-#include <cstdint>
+#include <atomic>
+#include <cstddef>
 #include <cstdlib>
 #include <new>
 
-#if defined(__SANITIZE_ADDRESS__)
-#define MPOG_COUNT_ALLOCATIONS 0
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define MPOG_COUNT_ALLOCATIONS 0
-#else
-#define MPOG_COUNT_ALLOCATIONS 1
-#endif
-#else
-#define MPOG_COUNT_ALLOCATIONS 1
-#endif
-
 namespace {
+// kAllThreads: atomic, seen by every thread.
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_new_calls{0};
+std::atomic<long> g_malloc_calls{0};
+// kThisThread: the constructing thread's own.
 thread_local bool t_counting = false;
-thread_local long t_allocations = 0;
-inline void Count() {
-  if (t_counting) ++t_allocations;
+thread_local long t_new_calls = 0;
+thread_local long t_malloc_calls = 0;
+
+#if MPOG_COUNT_ALLOCATIONS
+inline void CountNew() {
+  if (g_counting.load(std::memory_order_relaxed))
+    g_new_calls.fetch_add(1, std::memory_order_relaxed);
+  if (t_counting) ++t_new_calls;
 }
+#if defined(__GLIBC__)
+inline void CountMalloc() {
+  if (g_counting.load(std::memory_order_relaxed)) {
+    g_malloc_calls.fetch_add(1, std::memory_order_relaxed);
+  }
+  if (t_counting) ++t_malloc_calls;
+}
+#endif
+#endif  // MPOG_COUNT_ALLOCATIONS
 }  // namespace
+
+namespace mpog::test {
+
+CountAllocations::CountAllocations(AllocScope scope) : scope_(scope) {
+  if (scope_ == AllocScope::kAllThreads) {
+    g_new_calls.store(0);
+    g_malloc_calls.store(0);
+    g_counting.store(true);
+  } else {
+    t_new_calls = 0;
+    t_malloc_calls = 0;
+    t_counting = true;
+  }
+}
+
+CountAllocations::~CountAllocations() {
+  Stop();
+}
+
+void CountAllocations::Stop() {
+  if (scope_ == AllocScope::kAllThreads) {
+    g_counting.store(false);
+  } else {
+    t_counting = false;
+  }
+}
+
+long CountAllocations::new_calls() const {
+  return scope_ == AllocScope::kAllThreads ? g_new_calls.load() : t_new_calls;
+}
+
+long CountAllocations::malloc_calls() const {
+  return scope_ == AllocScope::kAllThreads ? g_malloc_calls.load() : t_malloc_calls;
+}
+
+}  // namespace mpog::test
 
 #if MPOG_COUNT_ALLOCATIONS
 
+// Eigen's aligned allocator (the solvers' workspaces) allocates with std::malloc, not operator new.
 #if defined(__GLIBC__)
 extern "C" {
 void* __libc_malloc(std::size_t size);
 void* __libc_calloc(std::size_t count, std::size_t size);
 void* __libc_realloc(void* p, std::size_t size);
 void* malloc(std::size_t size) {
-  Count();
+  CountMalloc();
   return __libc_malloc(size);
 }
 void* calloc(std::size_t count, std::size_t size) {
-  Count();
+  CountMalloc();
   return __libc_calloc(count, size);
 }
 void* realloc(void* p, std::size_t size) {
-  Count();
+  CountMalloc();
   return __libc_realloc(p, size);
 }
 }  // extern "C"
@@ -53,12 +94,12 @@ void* realloc(void* p, std::size_t size) {
 
 namespace {
 void* NewBlock(std::size_t size) {
-  Count();
+  CountNew();
   if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
   throw std::bad_alloc();
 }
 void* NewAlignedBlock(std::size_t size, std::align_val_t align) {
-  Count();
+  CountNew();
   const std::size_t a = std::max(static_cast<std::size_t>(align), sizeof(void*));
   void* p = nullptr;
   if (posix_memalign(&p, a, size == 0 ? 1 : size) != 0) throw std::bad_alloc();
@@ -97,6 +138,20 @@ void* operator new(std::size_t size, std::align_val_t align) {
 void* operator new[](std::size_t size, std::align_val_t align) {
   return NewAlignedBlock(size, align);
 }
+void* operator new(std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
+  try {
+    return NewAlignedBlock(size, align);
+  } catch (...) {
+    return nullptr;
+  }
+}
+void* operator new[](std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
+  try {
+    return NewAlignedBlock(size, align);
+  } catch (...) {
+    return nullptr;
+  }
+}
 void operator delete(void* p) noexcept {
   std::free(p);
 }
@@ -107,6 +162,12 @@ void operator delete(void* p, std::size_t) noexcept {
   std::free(p);
 }
 void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, const std::nothrow_t&) noexcept {
   std::free(p);
 }
 void operator delete(void* p, std::align_val_t) noexcept {
@@ -121,21 +182,14 @@ void operator delete(void* p, std::size_t, std::align_val_t) noexcept {
 void operator delete[](void* p, std::size_t, std::align_val_t) noexcept {
   std::free(p);
 }
+void operator delete(void* p, std::align_val_t, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::align_val_t, const std::nothrow_t&) noexcept {
+  std::free(p);
+}
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
 #endif
 
 #endif  // MPOG_COUNT_ALLOCATIONS
-namespace mpog::test {
-inline constexpr bool kCountAllocations = MPOG_COUNT_ALLOCATIONS != 0;
-// Counts allocations on this thread while in scope.
-class CountAllocations {
- public:
-  CountAllocations() {
-    t_allocations = 0;
-    t_counting = true;
-  }
-  ~CountAllocations() { t_counting = false; }
-  long count() const { return t_allocations; }
-};
-}  // namespace mpog::test
