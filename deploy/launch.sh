@@ -89,7 +89,7 @@ done
 planner_pid() { for i in "${!names[@]}"; do [[ ${names[$i]} == "planner_$1" ]] && echo "${pids[$i]}"; done; }
 sleep 1.5  # discovery (announcements every 250 ms) and the first cold solves' set-up
 start plant "$bin/mpog-plant" --car "0:$can" --car "1:$can" --start-distance-m "$start_distance" \
-  --start-speed-mps "$start_speed" --duration-s "$(echo "$duration + 2" | bc)" --stats \
+  --start-speed-mps "$start_speed" --duration-s "$(awk -v d="$duration" 'BEGIN { print d + 2 }')" --stats \
   --trace "$logs/plant_trace.csv"
 plant_pid=${pids[-1]}
 if [[ -n "$kill_planner" ]]; then
