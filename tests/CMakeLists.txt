@@ -193,10 +193,10 @@ set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpoga
   stack_shm_clean_shm_loopback stack_shm_clean_loopback
   PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
 if(MPOG_SANITIZE)
-  # Sanitized services are not real-time: the merge's outcome is judged in the Release run only
-  # (tests/integration/stack_merge.sh).
+  # Sanitized services are not real-time: the merge's outcome (and car 0 avoiding the stopped car
+  # in the kill test) is judged in the Release run only (tests/integration/stack_*.sh).
   set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames
-    PROPERTIES ENVIRONMENT MPOG_STACK_CHECK=health)
+    stack_planner_kill PROPERTIES ENVIRONMENT MPOG_STACK_CHECK=health)
 endif()
 mpog_test(services_monitor_test SOURCES unit/services_monitor_test.cc DEPS mpog_merge_monitor
   PREFIX services_monitor_test.)
