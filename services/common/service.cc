@@ -1,6 +1,10 @@
 #include "services/common/service.h"
 
+#include <spdlog/spdlog.h>
+
 #include <cstdio>
+#include <exception>
+#include <stdexcept>
 
 #include "services/common/runtime.h"
 
@@ -51,6 +55,21 @@ std::optional<int> start_service(Config* config, int argc, char** argv, const st
 void apply_realtime(const Config& config) {
   if (config.get_bool("mlockall")) lock_memory();
   set_thread_realtime(static_cast<int>(config.get_int("rt_priority", 0, 99)));
+}
+
+int run_service(const Config& config, int (*run)(const Config&)) {
+  try {
+    return run(config);
+  } catch (const ConfigError& e) {
+    spdlog::error("{}", e.what());
+    return kConfigExitCode;
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("configuration: {}", e.what());
+    return kConfigExitCode;
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 1;
+  }
 }
 
 }  // namespace mpog::services

@@ -22,6 +22,11 @@ std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more);
 std::optional<int> start_service(Config* config, int argc, char** argv, const std::string& program,
                                  const std::string& summary);
 
+// Runs a service's body and maps what escapes it to the exit code: a ConfigError or a
+// std::invalid_argument (a bad value found while building the node) is logged and gives
+// kConfigExitCode, any other exception is logged and gives 1.
+int run_service(const Config& config, int (*run)(const Config&));
+
 // The loop thread's real-time setup from rt_priority and mlockall (runtime.h): call on the loop
 // thread once the DDS entities exist, before the loop. Failures are warnings, never fatal.
 void apply_realtime(const Config& config);

@@ -123,16 +123,5 @@ int main(int argc, char** argv) {
                         "mpog-monitor list | echo | hz | delay --help.)")) {
     return *code;
   }
-  try {
-    return run(config);
-  } catch (const ConfigError& e) {
-    spdlog::error("{}", e.what());
-    return kConfigExitCode;
-  } catch (const std::invalid_argument& e) {
-    spdlog::error("configuration: {}", e.what());
-    return kConfigExitCode;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
+  return run_service(config, run);
 }

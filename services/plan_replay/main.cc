@@ -108,13 +108,5 @@ int main(int argc, char** argv) {
                                 "(test stand-in where the game cannot run).")) {
     return *code;
   }
-  try {
-    return run(config);
-  } catch (const ConfigError& e) {
-    spdlog::error("{}", e.what());
-    return kConfigExitCode;
-  } catch (const std::exception& e) {
-    spdlog::error("{}", e.what());
-    return 1;
-  }
+  return run_service(config, run);
 }
