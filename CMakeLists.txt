@@ -26,6 +26,26 @@ else()
   set(MPOG_MARCH "" CACHE STRING "Value of -march= for the whole build (empty: compiler default)")
 endif()
 
+# ccache (Debian's, installed by deploy/install-deps.sh) when present: MPOG_CCACHE=OFF turns it
+# off. base_dir is the source root, so a fresh clone in another folder hits what an earlier build
+# on this machine cached; -fdebug-prefix-map keeps the -g builds' objects free of that folder too.
+# The precompiled headers of the tests need the pch_defines,time_macros sloppiness (ccache docs,
+# "Precompiled headers").
+option(MPOG_CCACHE "Compile through ccache when it is installed" ON)
+if(MPOG_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(MPOG_CCACHE_PROGRAM ccache NO_CACHE)
+  if(MPOG_CCACHE_PROGRAM)
+    set(CMAKE_CXX_COMPILER_LAUNCHER
+        ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${PROJECT_SOURCE_DIR}
+        CCACHE_SLOPPINESS=pch_defines,time_macros,include_file_mtime,include_file_ctime
+        ${MPOG_CCACHE_PROGRAM})
+    add_compile_options(-fdebug-prefix-map=${PROJECT_SOURCE_DIR}=.)
+    message(STATUS "mpog: compiling through ${MPOG_CCACHE_PROGRAM} (base_dir ${PROJECT_SOURCE_DIR})")
+  else()
+    message(STATUS "mpog: ccache not found: compiling without a compiler cache")
+  endif()
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(NLopt 2.7 REQUIRED)
 find_package(spdlog REQUIRED)

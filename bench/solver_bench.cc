@@ -4,7 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include "common/merge.h"
-#include "common/nlopt_ocp.h"
+#include "common/merge_nlopt.h"
 #include "common/planner.h"
 
 namespace mpog {

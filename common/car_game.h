@@ -68,27 +68,7 @@ class CarGame final : public PotentialGame<CarDims<kCars>> {
 
   // One lane and one cost per car. Throws std::invalid_argument naming the bad value.
   CarGame(const CarGameParams& params, const std::array<const Lane*, kCars>& lanes,
-          const std::array<CarCostParams, kCars>& costs)
-      : params_(params), costs_(costs) {
-    MPOG_THROW_UNLESS(params.horizon > 0, "horizon must be > 0, got " << params.horizon);
-    const CollisionParams& c = params.collision;
-    MPOG_THROW_UNLESS(std::isfinite(c.safe_distance_m) && c.safe_distance_m > 0,
-                      "collision safe_distance_m must be > 0, got " << c.safe_distance_m);
-    MPOG_THROW_UNLESS(std::isfinite(c.weight) && c.weight >= 0,
-                      "collision weight must be >= 0, got " << c.weight);
-    MPOG_THROW_UNLESS(std::isfinite(c.band_m2) && c.band_m2 > 0,
-                      "collision band_m2 must be > 0, got " << c.band_m2);
-    bikes_.reserve(kCars);
-    for (int i = 0; i < kCars; ++i) {
-      validate(costs[i], i);
-      bikes_.emplace_back(params.bicycle, lanes[i]);
-      const int o = D::control_offset(i);
-      lower_[o + car::kDzeta] = -costs[i].steer_rate_bound_radps;
-      upper_[o + car::kDzeta] = costs[i].steer_rate_bound_radps;
-      lower_[o + car::kAccel] = costs[i].accel_min_bound_mps2;
-      upper_[o + car::kAccel] = costs[i].accel_max_bound_mps2;
-    }
-  }
+          const std::array<CarCostParams, kCars>& costs);
 
   int horizon() const override { return params_.horizon; }
   const CarGameParams& params() const { return params_; }
@@ -96,87 +76,15 @@ class CarGame final : public PotentialGame<CarDims<kCars>> {
   const Bicycle& bicycle(int car) const { return bikes_[car]; }
 
   void step(int /*t*/, const State& x, const Control& u, State* x_next,
-            Linearization<D>* lin) const override {
-    if (lin != nullptr) {
-      lin->A.setZero();
-      lin->B.setZero();
-    }
-    for (int i = 0; i < kCars; ++i) {
-      const int ox = D::state_offset(i), ou = D::control_offset(i);
-      const CarState xi = x.template segment<car::kStateDim>(ox);
-      const CarControl ui = u.template segment<car::kControlDim>(ou);
-      CarState xn;
-      if (lin != nullptr) {
-        CarStateJacobian A;
-        CarInputJacobian B;
-        bikes_[i].step(xi, ui, &xn, &A, &B);
-        lin->A.template block<car::kStateDim, car::kStateDim>(ox, ox) = A;
-        lin->B.template block<car::kStateDim, car::kControlDim>(ox, ou) = B;
-      } else {
-        bikes_[i].step(xi, ui, &xn, nullptr, nullptr);
-      }
-      x_next->template segment<car::kStateDim>(ox) = xn;
-    }
-  }
+            Linearization<D>* lin) const override;
 
   double self_running(int player, int /*t*/, const State& x, const Control& u,
-                      CostExpansion<D>* e) const override {
-    const CarCostParams& p = costs_[player];
-    double value = state_terms(player, x, 1.0, e);
-    const int o = D::control_offset(player);
-    const double dz = u[o + car::kDzeta], a = u[o + car::kAccel];
-    value += quad_u(e, o + car::kDzeta, p.w_steer_rate, dz);
-    value += quad_u(e, o + car::kAccel, p.w_accel, a);
-    value += hinge_u(e, o + car::kDzeta, p.w_control_limit, 1.0, dz - p.soft_steer_rate_radps);
-    value += hinge_u(e, o + car::kDzeta, p.w_control_limit, -1.0, -dz - p.soft_steer_rate_radps);
-    value += hinge_u(e, o + car::kAccel, p.w_control_limit, 1.0, a - p.soft_accel_max_mps2);
-    value += hinge_u(e, o + car::kAccel, p.w_control_limit, -1.0, p.soft_accel_min_mps2 - a);
-    return value;
-  }
+                      CostExpansion<D>* e) const override;
 
-  double self_terminal(int player, const State& x, CostExpansion<D>* e) const override {
-    return state_terms(player, x, costs_[player].terminal_weight, e);
-  }
+  double self_terminal(int player, const State& x, CostExpansion<D>* e) const override;
 
   double coupling(int i, int j, const State& x, bool /*terminal*/,
-                  CostExpansion<D>* e) const override {
-    const CollisionParams& c = params_.collision;
-    const int oi = D::state_offset(i), oj = D::state_offset(j);
-    const double dx = x[oi + car::kPx] - x[oj + car::kPx];
-    const double dy = x[oi + car::kPy] - x[oj + car::kPy];
-    const double z = c.safe_distance_m * c.safe_distance_m - (dx * dx + dy * dy);
-    if (z <= 0.0) return 0.0;
-    double h, dh, ddh;
-    if (z < c.band_m2) {
-      h = z * z / (2.0 * c.band_m2);
-      dh = z / c.band_m2;
-      ddh = 1.0 / c.band_m2;
-    } else {
-      h = z - 0.5 * c.band_m2;
-      dh = 1.0;
-      ddh = 0.0;
-    }
-    const double w = c.weight;
-    if (e != nullptr) {
-      // grad z = [-2 d; +2 d] over (p_i, p_j); Hessian of z = -2 [[I, -I], [-I, I]].
-      const double g[2] = {-2.0 * dx, -2.0 * dy};
-      const int idx_i[2] = {oi + car::kPx, oi + car::kPy};
-      const int idx_j[2] = {oj + car::kPx, oj + car::kPy};
-      for (int a = 0; a < 2; ++a) {
-        e->q[idx_i[a]] += w * dh * g[a];
-        e->q[idx_j[a]] -= w * dh * g[a];
-        for (int b = 0; b < 2; ++b) {
-          const double gauss = w * ddh * g[a] * g[b];
-          const double curv = (a == b) ? -2.0 * w * dh : 0.0;
-          e->Q(idx_i[a], idx_i[b]) += gauss + curv;
-          e->Q(idx_j[a], idx_j[b]) += gauss + curv;
-          e->Q(idx_i[a], idx_j[b]) += -gauss - curv;
-          e->Q(idx_j[a], idx_i[b]) += -gauss - curv;
-        }
-      }
-    }
-    return w * h;
-  }
+                  CostExpansion<D>* e) const override;
 
   const Control& control_lower() const override { return lower_; }
   const Control& control_upper() const override { return upper_; }
@@ -270,5 +178,116 @@ class CarGame final : public PotentialGame<CarDims<kCars>> {
   Control lower_ = Control::Zero();
   Control upper_ = Control::Zero();
 };
+
+template <int kCars>
+CarGame<kCars>::CarGame(const CarGameParams& params, const std::array<const Lane*, kCars>& lanes,
+                        const std::array<CarCostParams, kCars>& costs)
+    : params_(params), costs_(costs) {
+  MPOG_THROW_UNLESS(params.horizon > 0, "horizon must be > 0, got " << params.horizon);
+  const CollisionParams& c = params.collision;
+  MPOG_THROW_UNLESS(std::isfinite(c.safe_distance_m) && c.safe_distance_m > 0,
+                    "collision safe_distance_m must be > 0, got " << c.safe_distance_m);
+  MPOG_THROW_UNLESS(std::isfinite(c.weight) && c.weight >= 0,
+                    "collision weight must be >= 0, got " << c.weight);
+  MPOG_THROW_UNLESS(std::isfinite(c.band_m2) && c.band_m2 > 0,
+                    "collision band_m2 must be > 0, got " << c.band_m2);
+  bikes_.reserve(kCars);
+  for (int i = 0; i < kCars; ++i) {
+    validate(costs[i], i);
+    bikes_.emplace_back(params.bicycle, lanes[i]);
+    const int o = D::control_offset(i);
+    lower_[o + car::kDzeta] = -costs[i].steer_rate_bound_radps;
+    upper_[o + car::kDzeta] = costs[i].steer_rate_bound_radps;
+    lower_[o + car::kAccel] = costs[i].accel_min_bound_mps2;
+    upper_[o + car::kAccel] = costs[i].accel_max_bound_mps2;
+  }
+}
+
+template <int kCars>
+void CarGame<kCars>::step(int /*t*/, const State& x, const Control& u, State* x_next,
+                          Linearization<D>* lin) const {
+  if (lin != nullptr) {
+    lin->A.setZero();
+    lin->B.setZero();
+  }
+  for (int i = 0; i < kCars; ++i) {
+    const int ox = D::state_offset(i), ou = D::control_offset(i);
+    const CarState xi = x.template segment<car::kStateDim>(ox);
+    const CarControl ui = u.template segment<car::kControlDim>(ou);
+    CarState xn;
+    if (lin != nullptr) {
+      CarStateJacobian A;
+      CarInputJacobian B;
+      bikes_[i].step(xi, ui, &xn, &A, &B);
+      lin->A.template block<car::kStateDim, car::kStateDim>(ox, ox) = A;
+      lin->B.template block<car::kStateDim, car::kControlDim>(ox, ou) = B;
+    } else {
+      bikes_[i].step(xi, ui, &xn, nullptr, nullptr);
+    }
+    x_next->template segment<car::kStateDim>(ox) = xn;
+  }
+}
+
+template <int kCars>
+double CarGame<kCars>::self_running(int player, int /*t*/, const State& x, const Control& u,
+                                    CostExpansion<D>* e) const {
+  const CarCostParams& p = costs_[player];
+  double value = state_terms(player, x, 1.0, e);
+  const int o = D::control_offset(player);
+  const double dz = u[o + car::kDzeta], a = u[o + car::kAccel];
+  value += quad_u(e, o + car::kDzeta, p.w_steer_rate, dz);
+  value += quad_u(e, o + car::kAccel, p.w_accel, a);
+  value += hinge_u(e, o + car::kDzeta, p.w_control_limit, 1.0, dz - p.soft_steer_rate_radps);
+  value += hinge_u(e, o + car::kDzeta, p.w_control_limit, -1.0, -dz - p.soft_steer_rate_radps);
+  value += hinge_u(e, o + car::kAccel, p.w_control_limit, 1.0, a - p.soft_accel_max_mps2);
+  value += hinge_u(e, o + car::kAccel, p.w_control_limit, -1.0, p.soft_accel_min_mps2 - a);
+  return value;
+}
+
+template <int kCars>
+double CarGame<kCars>::self_terminal(int player, const State& x, CostExpansion<D>* e) const {
+  return state_terms(player, x, costs_[player].terminal_weight, e);
+}
+
+template <int kCars>
+double CarGame<kCars>::coupling(int i, int j, const State& x, bool /*terminal*/,
+                                CostExpansion<D>* e) const {
+  const CollisionParams& c = params_.collision;
+  const int oi = D::state_offset(i), oj = D::state_offset(j);
+  const double dx = x[oi + car::kPx] - x[oj + car::kPx];
+  const double dy = x[oi + car::kPy] - x[oj + car::kPy];
+  const double z = c.safe_distance_m * c.safe_distance_m - (dx * dx + dy * dy);
+  if (z <= 0.0) return 0.0;
+  double h, dh, ddh;
+  if (z < c.band_m2) {
+    h = z * z / (2.0 * c.band_m2);
+    dh = z / c.band_m2;
+    ddh = 1.0 / c.band_m2;
+  } else {
+    h = z - 0.5 * c.band_m2;
+    dh = 1.0;
+    ddh = 0.0;
+  }
+  const double w = c.weight;
+  if (e != nullptr) {
+    // grad z = [-2 d; +2 d] over (p_i, p_j); Hessian of z = -2 [[I, -I], [-I, I]].
+    const double g[2] = {-2.0 * dx, -2.0 * dy};
+    const int idx_i[2] = {oi + car::kPx, oi + car::kPy};
+    const int idx_j[2] = {oj + car::kPx, oj + car::kPy};
+    for (int a = 0; a < 2; ++a) {
+      e->q[idx_i[a]] += w * dh * g[a];
+      e->q[idx_j[a]] -= w * dh * g[a];
+      for (int b = 0; b < 2; ++b) {
+        const double gauss = w * ddh * g[a] * g[b];
+        const double curv = (a == b) ? -2.0 * w * dh : 0.0;
+        e->Q(idx_i[a], idx_i[b]) += gauss + curv;
+        e->Q(idx_j[a], idx_j[b]) += gauss + curv;
+        e->Q(idx_i[a], idx_j[b]) += -gauss - curv;
+        e->Q(idx_j[a], idx_i[b]) += -gauss - curv;
+      }
+    }
+  }
+  return w * h;
+}
 
 }  // namespace mpog

@@ -70,53 +70,7 @@ class IterativeLqGameSolver {
 
   // Solves from x0 starting at `initial_controls` (one per step). A wrong size or non-finite
   // input returns status kInvalidInput without solving.
-  IterativeLqGameReport solve(const State& x0, const AlignedVector<Control>& initial_controls) {
-    IterativeLqGameReport report;
-    const int T = horizon();
-    if (static_cast<int>(initial_controls.size()) != T || !x0.allFinite()) return report;
-    candidate_.x[0] = x0;
-    for (int t = 0; t < T; ++t) {
-      if (!initial_controls[t].allFinite()) return report;
-      candidate_.u[t] = initial_controls[t];
-    }
-    rollout(*game_, &candidate_);
-    current_ = 0;
-    report.status = lq_.solve(candidate_, &solutions_[current_], /*deterministic=*/true);
-    if (!usable(report.status)) return report;
-    report.max_alpha = max_alpha(solutions_[current_]);
-    if (!std::isfinite(report.max_alpha)) {
-      report.status = LqStatus::kNonFinite;
-      return report;
-    }
-
-    for (int it = 0; it < options_.max_iterations; ++it) {
-      if (report.max_alpha < options_.tolerance) break;
-      const LqGameSolution<D>& sol = solutions_[current_];
-      LqGameSolution<D>& trial = solutions_[1 - current_];
-      double eps = options_.initial_step;
-      bool accepted = false;
-      for (int k = 0; k <= options_.max_step_halvings && !accepted;
-           ++k, eps *= options_.step_shrink) {
-        if (!feedback_rollout(sol, eps)) continue;
-        const LqStatus status = lq_.solve(candidate_, &trial, /*deterministic=*/true);
-        if (!usable(status)) continue;
-        const double a = max_alpha(trial);
-        if (!(a < report.max_alpha)) continue;
-        current_ = 1 - current_;
-        report.status = status;
-        report.max_alpha = a;
-        report.last_step = eps;
-        ++report.iterations;
-        accepted = true;
-      }
-      if (!accepted) {
-        report.stalled = true;
-        break;
-      }
-    }
-    report.converged = report.max_alpha < options_.tolerance && report.status == LqStatus::kOk;
-    return report;
-  }
+  IterativeLqGameReport solve(const State& x0, const AlignedVector<Control>& initial_controls);
 
   // The feedback-Nash LQ game at the returned nominal (deterministic: the values c^i carry no
   // MaxEnt terms). solution().nominal is the equilibrium trajectory when converged.
@@ -159,5 +113,55 @@ class IterativeLqGameSolver {
   int current_ = 0;
   Trajectory<D> candidate_;
 };
+
+template <class D>
+IterativeLqGameReport IterativeLqGameSolver<D>::solve(
+    const State& x0, const AlignedVector<Control>& initial_controls) {
+  IterativeLqGameReport report;
+  const int T = horizon();
+  if (static_cast<int>(initial_controls.size()) != T || !x0.allFinite()) return report;
+  candidate_.x[0] = x0;
+  for (int t = 0; t < T; ++t) {
+    if (!initial_controls[t].allFinite()) return report;
+    candidate_.u[t] = initial_controls[t];
+  }
+  rollout(*game_, &candidate_);
+  current_ = 0;
+  report.status = lq_.solve(candidate_, &solutions_[current_], /*deterministic=*/true);
+  if (!usable(report.status)) return report;
+  report.max_alpha = max_alpha(solutions_[current_]);
+  if (!std::isfinite(report.max_alpha)) {
+    report.status = LqStatus::kNonFinite;
+    return report;
+  }
+
+  for (int it = 0; it < options_.max_iterations; ++it) {
+    if (report.max_alpha < options_.tolerance) break;
+    const LqGameSolution<D>& sol = solutions_[current_];
+    LqGameSolution<D>& trial = solutions_[1 - current_];
+    double eps = options_.initial_step;
+    bool accepted = false;
+    for (int k = 0; k <= options_.max_step_halvings && !accepted;
+         ++k, eps *= options_.step_shrink) {
+      if (!feedback_rollout(sol, eps)) continue;
+      const LqStatus status = lq_.solve(candidate_, &trial, /*deterministic=*/true);
+      if (!usable(status)) continue;
+      const double a = max_alpha(trial);
+      if (!(a < report.max_alpha)) continue;
+      current_ = 1 - current_;
+      report.status = status;
+      report.max_alpha = a;
+      report.last_step = eps;
+      ++report.iterations;
+      accepted = true;
+    }
+    if (!accepted) {
+      report.stalled = true;
+      break;
+    }
+  }
+  report.converged = report.max_alpha < options_.tolerance && report.status == LqStatus::kOk;
+  return report;
+}
 
 }  // namespace mpog

@@ -69,53 +69,7 @@ class IlqrSolver {
   using Control = typename D::Control;
 
   // Throws std::invalid_argument for a null problem or inconsistent options.
-  IlqrSolver(const Ocp<D>* ocp, const IlqrOptions& options) : ocp_(ocp), options_(options) {
-    MPOG_THROW_UNLESS(ocp != nullptr, "iLQR needs a problem");
-    const int T = ocp->horizon();
-    MPOG_THROW_UNLESS(T > 0, "horizon must be > 0, got " << T);
-    MPOG_THROW_UNLESS(options.max_iterations > 0,
-                      "max_iterations must be > 0, got " << options.max_iterations);
-    MPOG_THROW_UNLESS(options.regularization_min > 0 &&
-                          options.regularization_init >= options.regularization_min &&
-                          options.regularization_max > options.regularization_init,
-                      "regularization must satisfy 0 < min <= init < max, got min="
-                          << options.regularization_min << " init=" << options.regularization_init
-                          << " max=" << options.regularization_max);
-    MPOG_THROW_UNLESS(std::isfinite(options.regularization_max),
-                      "regularization_max must be finite, got " << options.regularization_max);
-    MPOG_THROW_UNLESS(options.regularization_factor > 1,
-                      "regularization_factor must be > 1, got " << options.regularization_factor);
-    MPOG_THROW_UNLESS(
-        std::isfinite(options.regularization_decrease) && options.regularization_decrease > 1,
-        "regularization_decrease must be > 1, got " << options.regularization_decrease);
-    MPOG_THROW_UNLESS(std::isfinite(options.cost_tolerance) && options.cost_tolerance >= 0,
-                      "cost_tolerance must be >= 0, got " << options.cost_tolerance);
-    MPOG_THROW_UNLESS(std::isfinite(options.step_tolerance) && options.step_tolerance >= 0,
-                      "step_tolerance must be >= 0, got " << options.step_tolerance);
-    MPOG_THROW_UNLESS(options.max_line_search_steps >= 1,
-                      "max_line_search_steps must be >= 1, got " << options.max_line_search_steps);
-    MPOG_THROW_UNLESS(options.armijo >= 0 && options.armijo < 1,
-                      "armijo must be in [0, 1), got " << options.armijo);
-    MPOG_THROW_UNLESS(options.line_search_shrink > 0 && options.line_search_shrink < 1,
-                      "line_search_shrink must be in (0, 1), got " << options.line_search_shrink);
-    MPOG_THROW_UNLESS(options.time_budget_ns >= 0,
-                      "time_budget_ns must be >= 0, got " << options.time_budget_ns);
-    const Control& lo = ocp->control_lower();
-    const Control& hi = ocp->control_upper();
-    for (int i = 0; i < D::NU; ++i) {
-      MPOG_THROW_UNLESS(lo[i] <= hi[i],
-                        "control bound " << i << ": lower " << lo[i] << " exceeds upper " << hi[i]);
-    }
-    working_ = Trajectory<D>(T);
-    candidate_ = Trajectory<D>(T);
-    solution_ = Trajectory<D>(T);
-    lin_.resize(T);
-    lin_candidate_.resize(T);
-    cost_.resize(T + 1);
-    cost_candidate_.resize(T + 1);
-    K_.resize(T, D::GainMatrix::Zero());
-    k_.resize(T, Control::Zero());
-  }
+  IlqrSolver(const Ocp<D>* ocp, const IlqrOptions& options);
 
   int horizon() const { return working_.horizon(); }
   const Ocp<D>& problem() const { return *ocp_; }
@@ -141,109 +95,7 @@ class IlqrSolver {
 
   // Solves from x0, starting at the current start controls (zeros if none were set).
   // Never throws; allocation-free.
-  SolveReport solve(const State& x0, const Clock* clock = nullptr) {
-    SolveReport report;
-    for (int i = 0; i < D::NX; ++i) {
-      if (!std::isfinite(x0[i])) {
-        report.status = SolveStatus::kInvalidInput;
-        report.bad_index = i;
-        return finish(report, false);
-      }
-    }
-    for (int t = 0; t < horizon(); ++t) {
-      if (!working_.u[t].allFinite()) {
-        report.status = SolveStatus::kInvalidInput;
-        return finish(report, false);
-      }
-    }
-    const int64_t start_ns = clock != nullptr ? clock->now_ns() : 0;
-    const Control& lo = ocp_->control_lower();
-    const Control& hi = ocp_->control_upper();
-    for (int t = 0; t < horizon(); ++t) working_.u[t] = working_.u[t].cwiseMax(lo).cwiseMin(hi);
-    working_.x[0] = x0;
-    // The start's rollout also linearises along it (the first backward pass needs it there).
-    double J = rollout_cost(&working_);
-    report.initial_cost = J;
-    if (!std::isfinite(J)) {
-      report.status = SolveStatus::kDiverged;
-      return finish(report, false);
-    }
-    double mu =
-        std::max(options_.regularization_min, regularization_ / options_.regularization_factor);
-    mu = std::max(mu, options_.regularization_init);
-    report.status = SolveStatus::kMaxIterations;
-    bool need_linearize = false;
-    for (int it = 0; it < options_.max_iterations; ++it) {
-      if (clock != nullptr && options_.time_budget_ns > 0 &&
-          clock->now_ns() - start_ns >= options_.time_budget_ns) {
-        report.status = SolveStatus::kTimeBudget;
-        break;
-      }
-      report.iterations = it + 1;
-      if (need_linearize) linearize(working_);
-      need_linearize = false;
-      double dV1 = 0.0, dV2 = 0.0;
-      ++report.backward_passes;
-      while (!backward_pass(mu, &dV1, &dV2)) {
-        ++report.backward_passes;
-        mu *= options_.regularization_factor;
-        if (mu > options_.regularization_max) break;
-      }
-      if (mu > options_.regularization_max) {
-        report.status = SolveStatus::kStalled;
-        break;
-      }
-      report.max_step = max_step();
-      if (report.max_step < options_.step_tolerance) {
-        report.status = SolveStatus::kConverged;
-        break;
-      }
-      // Line search on the true cost.
-      bool accepted = false;
-      double alpha = 1.0;
-      double J_new = J;
-      // The full step (alpha = 1, nearly always the one accepted) rolls out with the dynamics
-      // Jacobians and cost expansions into the candidate buffers: accepted, they are exactly what
-      // linearize() would recompute at the new trajectory, so the next pass takes them as they are.
-      bool expanded = false;
-      for (int ls = 0; ls < options_.max_line_search_steps; ++ls) {
-        expanded = ls == 0;
-        J_new = forward_pass(alpha, expanded);
-        ++report.forward_passes;
-        const double expected = -(alpha * dV1 + alpha * alpha * dV2);
-        if (std::isfinite(J_new) && J_new < J && (J - J_new) >= options_.armijo * expected) {
-          accepted = true;
-          break;
-        }
-        alpha *= options_.line_search_shrink;
-      }
-      if (!accepted) {
-        mu *= options_.regularization_factor;
-        if (mu > options_.regularization_max) {
-          report.status = SolveStatus::kStalled;
-          break;
-        }
-        continue;
-      }
-      std::swap(working_, candidate_);
-      if (expanded) {
-        std::swap(lin_, lin_candidate_);
-        std::swap(cost_, cost_candidate_);
-      }
-      need_linearize = !expanded;
-      const double decrease = J - J_new;
-      J = J_new;
-      mu = std::max(options_.regularization_min, mu / options_.regularization_decrease);
-      if (decrease <= options_.cost_tolerance * (1.0 + std::abs(J))) {
-        report.status = SolveStatus::kConverged;
-        break;
-      }
-    }
-    report.cost = J;
-    report.regularization = mu;
-    regularization_ = mu;
-    return finish(report, true);
-  }
+  SolveReport solve(const State& x0, const Clock* clock = nullptr);
 
   // The last good solution (valid once has_solution()).
   const Trajectory<D>& solution() const { return solution_; }
@@ -458,5 +310,160 @@ class IlqrSolver {
   bool has_solution_ = false;
   bool has_start_ = false;
 };
+
+template <class D>
+IlqrSolver<D>::IlqrSolver(const Ocp<D>* ocp, const IlqrOptions& options)
+    : ocp_(ocp), options_(options) {
+  MPOG_THROW_UNLESS(ocp != nullptr, "iLQR needs a problem");
+  const int T = ocp->horizon();
+  MPOG_THROW_UNLESS(T > 0, "horizon must be > 0, got " << T);
+  MPOG_THROW_UNLESS(options.max_iterations > 0,
+                    "max_iterations must be > 0, got " << options.max_iterations);
+  MPOG_THROW_UNLESS(options.regularization_min > 0 &&
+                        options.regularization_init >= options.regularization_min &&
+                        options.regularization_max > options.regularization_init,
+                    "regularization must satisfy 0 < min <= init < max, got min="
+                        << options.regularization_min << " init=" << options.regularization_init
+                        << " max=" << options.regularization_max);
+  MPOG_THROW_UNLESS(std::isfinite(options.regularization_max),
+                    "regularization_max must be finite, got " << options.regularization_max);
+  MPOG_THROW_UNLESS(options.regularization_factor > 1,
+                    "regularization_factor must be > 1, got " << options.regularization_factor);
+  MPOG_THROW_UNLESS(
+      std::isfinite(options.regularization_decrease) && options.regularization_decrease > 1,
+      "regularization_decrease must be > 1, got " << options.regularization_decrease);
+  MPOG_THROW_UNLESS(std::isfinite(options.cost_tolerance) && options.cost_tolerance >= 0,
+                    "cost_tolerance must be >= 0, got " << options.cost_tolerance);
+  MPOG_THROW_UNLESS(std::isfinite(options.step_tolerance) && options.step_tolerance >= 0,
+                    "step_tolerance must be >= 0, got " << options.step_tolerance);
+  MPOG_THROW_UNLESS(options.max_line_search_steps >= 1,
+                    "max_line_search_steps must be >= 1, got " << options.max_line_search_steps);
+  MPOG_THROW_UNLESS(options.armijo >= 0 && options.armijo < 1,
+                    "armijo must be in [0, 1), got " << options.armijo);
+  MPOG_THROW_UNLESS(options.line_search_shrink > 0 && options.line_search_shrink < 1,
+                    "line_search_shrink must be in (0, 1), got " << options.line_search_shrink);
+  MPOG_THROW_UNLESS(options.time_budget_ns >= 0,
+                    "time_budget_ns must be >= 0, got " << options.time_budget_ns);
+  const Control& lo = ocp->control_lower();
+  const Control& hi = ocp->control_upper();
+  for (int i = 0; i < D::NU; ++i) {
+    MPOG_THROW_UNLESS(lo[i] <= hi[i],
+                      "control bound " << i << ": lower " << lo[i] << " exceeds upper " << hi[i]);
+  }
+  working_ = Trajectory<D>(T);
+  candidate_ = Trajectory<D>(T);
+  solution_ = Trajectory<D>(T);
+  lin_.resize(T);
+  lin_candidate_.resize(T);
+  cost_.resize(T + 1);
+  cost_candidate_.resize(T + 1);
+  K_.resize(T, D::GainMatrix::Zero());
+  k_.resize(T, Control::Zero());
+}
+
+template <class D>
+SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock) {
+  SolveReport report;
+  for (int i = 0; i < D::NX; ++i) {
+    if (!std::isfinite(x0[i])) {
+      report.status = SolveStatus::kInvalidInput;
+      report.bad_index = i;
+      return finish(report, false);
+    }
+  }
+  for (int t = 0; t < horizon(); ++t) {
+    if (!working_.u[t].allFinite()) {
+      report.status = SolveStatus::kInvalidInput;
+      return finish(report, false);
+    }
+  }
+  const int64_t start_ns = clock != nullptr ? clock->now_ns() : 0;
+  const Control& lo = ocp_->control_lower();
+  const Control& hi = ocp_->control_upper();
+  for (int t = 0; t < horizon(); ++t) working_.u[t] = working_.u[t].cwiseMax(lo).cwiseMin(hi);
+  working_.x[0] = x0;
+  // The start's rollout also linearises along it (the first backward pass needs it there).
+  double J = rollout_cost(&working_);
+  report.initial_cost = J;
+  if (!std::isfinite(J)) {
+    report.status = SolveStatus::kDiverged;
+    return finish(report, false);
+  }
+  double mu =
+      std::max(options_.regularization_min, regularization_ / options_.regularization_factor);
+  mu = std::max(mu, options_.regularization_init);
+  report.status = SolveStatus::kMaxIterations;
+  bool need_linearize = false;
+  for (int it = 0; it < options_.max_iterations; ++it) {
+    if (clock != nullptr && options_.time_budget_ns > 0 &&
+        clock->now_ns() - start_ns >= options_.time_budget_ns) {
+      report.status = SolveStatus::kTimeBudget;
+      break;
+    }
+    report.iterations = it + 1;
+    if (need_linearize) linearize(working_);
+    need_linearize = false;
+    double dV1 = 0.0, dV2 = 0.0;
+    ++report.backward_passes;
+    while (!backward_pass(mu, &dV1, &dV2)) {
+      ++report.backward_passes;
+      mu *= options_.regularization_factor;
+      if (mu > options_.regularization_max) break;
+    }
+    if (mu > options_.regularization_max) {
+      report.status = SolveStatus::kStalled;
+      break;
+    }
+    report.max_step = max_step();
+    if (report.max_step < options_.step_tolerance) {
+      report.status = SolveStatus::kConverged;
+      break;
+    }
+    // Line search on the true cost.
+    bool accepted = false;
+    double alpha = 1.0;
+    double J_new = J;
+    // The full step (alpha = 1, nearly always the one accepted) rolls out with the dynamics
+    // Jacobians and cost expansions into the candidate buffers: accepted, they are exactly what
+    // linearize() would recompute at the new trajectory, so the next pass takes them as they are.
+    bool expanded = false;
+    for (int ls = 0; ls < options_.max_line_search_steps; ++ls) {
+      expanded = ls == 0;
+      J_new = forward_pass(alpha, expanded);
+      ++report.forward_passes;
+      const double expected = -(alpha * dV1 + alpha * alpha * dV2);
+      if (std::isfinite(J_new) && J_new < J && (J - J_new) >= options_.armijo * expected) {
+        accepted = true;
+        break;
+      }
+      alpha *= options_.line_search_shrink;
+    }
+    if (!accepted) {
+      mu *= options_.regularization_factor;
+      if (mu > options_.regularization_max) {
+        report.status = SolveStatus::kStalled;
+        break;
+      }
+      continue;
+    }
+    std::swap(working_, candidate_);
+    if (expanded) {
+      std::swap(lin_, lin_candidate_);
+      std::swap(cost_, cost_candidate_);
+    }
+    need_linearize = !expanded;
+    const double decrease = J - J_new;
+    J = J_new;
+    mu = std::max(options_.regularization_min, mu / options_.regularization_decrease);
+    if (decrease <= options_.cost_tolerance * (1.0 + std::abs(J))) {
+      report.status = SolveStatus::kConverged;
+      break;
+    }
+  }
+  report.cost = J;
+  report.regularization = mu;
+  regularization_ = mu;
+  return finish(report, true);
+}
 
 }  // namespace mpog

@@ -97,135 +97,7 @@ class MaxEntLqGame {
   // Fills `out` (sized for the game's horizon) around the nominal. `deterministic` skips the
   // MaxEnt constants (the plain feedback-Nash game, as iLQGames uses it). Allocation-free.
   LqStatus solve(const Trajectory<D>& nominal, LqGameSolution<D>* out,
-                 bool deterministic = false) const {
-    const int T = game_->horizon();
-    if (nominal.horizon() != T || out->horizon != T) return LqStatus::kInvalidInput;
-    out->beta = beta_;
-    for (int t = 0; t <= T; ++t) out->nominal.x[t] = nominal.x[t];
-    for (int t = 0; t < T; ++t) out->nominal.u[t] = nominal.u[t];
-
-    // Terminal values: the quadratised Phi^i.
-    for (int i = 0; i < D::N; ++i) {
-      CostExpansion<D>& e = out->cost[i][T];
-      game_->terminal_cost(i, nominal.x[T], &e);
-      if (!finite(e)) return LqStatus::kNonFinite;
-      out->Z[i][T] = e.Q;
-      out->zeta[i][T] = e.q;
-      out->c[i][T] = e.value;
-    }
-    LqStatus status = LqStatus::kOk;
-    State scratch;
-    for (int t = T - 1; t >= 0; --t) {
-      game_->step(t, nominal.x[t], nominal.u[t], &scratch, &out->lin[t]);
-      const SM& A = out->lin[t].A;
-      const IM& B = out->lin[t].B;
-      if (!A.allFinite() || !B.allFinite()) return LqStatus::kNonFinite;
-      for (int i = 0; i < D::N; ++i) {
-        game_->running_cost(i, t, nominal.x[t], nominal.u[t], &out->cost[i][t]);
-        if (!finite(out->cost[i][t])) return LqStatus::kNonFinite;
-      }
-      // Stacked system S [P] = [Y_P], S [alpha] = [Y_alpha]; row block i uses player i's value.
-      CM S;
-      GM YP;
-      Control Ya;
-      for (int i = 0; i < D::N; ++i) {
-        const int oi = D::control_offset(i);
-        const SM& Zi = out->Z[i][t + 1];
-        const State& zi = out->zeta[i][t + 1];
-        const auto Bi = B.template middleCols<D::NUA>(oi);
-        const Eigen::Matrix<double, D::NUA, D::NX> Bit = Bi.transpose();
-        Eigen::Matrix<double, D::NUA, D::NX> BiZ;
-        BiZ.noalias() = Bit.lazyProduct(Zi);
-        S.template middleRows<D::NUA>(oi).noalias() = BiZ.lazyProduct(B);
-        S.template block<D::NUA, D::NUA>(oi, oi) +=
-            out->cost[i][t].R.template block<D::NUA, D::NUA>(oi, oi);
-        YP.template middleRows<D::NUA>(oi).noalias() = BiZ.lazyProduct(A);
-        Ya.template segment<D::NUA>(oi).noalias() = Bi.transpose() * zi;
-        Ya.template segment<D::NUA>(oi) += out->cost[i][t].r.template segment<D::NUA>(oi);
-      }
-      Eigen::PartialPivLU<CM> lu(S);
-      if (!(lu.rcond() > kSingularRcond)) {
-        return LqStatus::kSingular;
-      }
-      GM& P = out->P[t];
-      Control& alpha = out->alpha[t];
-      P.noalias() = lu.solve(YP);
-      alpha.noalias() = lu.solve(Ya);
-
-      SM F = A;
-      F.noalias() -= B.lazyProduct(P);
-      const SM Ft = F.transpose();  // column-major left operand for the lazy products below
-      State d;
-      d.noalias() = -B * alpha;
-
-      // Policies: H^ii = R^ii + B^i' Z^i B^i (the diagonal block of S), Sigma^i = (beta H^ii)^-1.
-      CM& H = out->H[t];
-      CM& Sigma = out->covariance[t];
-      H.setZero();
-      Sigma.setZero();
-      std::array<double, D::N> half_logdet{};
-      for (int i = 0; i < D::N; ++i) {
-        const int oi = D::control_offset(i);
-        const PM Hii = S.template block<D::NUA, D::NUA>(oi, oi);
-        H.template block<D::NUA, D::NUA>(oi, oi) = Hii;
-        Eigen::LLT<PM> llt(Hii);
-        if (llt.info() != Eigen::Success) {
-          status = LqStatus::kIndefinite;
-          half_logdet[i] = 0.0;
-          continue;
-        }
-        Sigma.template block<D::NUA, D::NUA>(oi, oi) = llt.solve(PM::Identity()) / beta_;
-        // 1/2 ln det(beta H / (2 pi)) from the Cholesky factor.
-        double logdet = 0.0;
-        for (int k = 0; k < D::NUA; ++k) logdet += 2.0 * std::log(llt.matrixL()(k, k));
-        half_logdet[i] = 0.5 * (logdet + D::NUA * std::log(beta_ / (2.0 * kPi)));
-      }
-
-      for (int i = 0; i < D::N; ++i) {
-        const CostExpansion<D>& e = out->cost[i][t];
-        const SM& Zn = out->Z[i][t + 1];
-        const State& zn = out->zeta[i][t + 1];
-        // zeta <- F'(zeta + Z d) + q + sum_j P^j'(R^ij alpha^j - r^ij)
-        State zd = zn;
-        zd.noalias() += Zn * d;
-        State& zeta = out->zeta[i][t];
-        zeta.noalias() = Ft * zd;
-        zeta += e.q;
-        Control Ra = e.R * alpha - e.r;  // R^i is block-diagonal over players (separable costs)
-        zeta.noalias() += P.transpose() * Ra;
-        // Z <- F'Z F + Q + sum_j P^j' R^ij P^j
-        SM ZF;
-        ZF.noalias() = Zn.lazyProduct(F);
-        SM& Z = out->Z[i][t];
-        Z.noalias() = Ft.lazyProduct(ZF);
-        Z += e.Q;
-        GM RP;
-        RP.noalias() = e.R.lazyProduct(P);
-        const typename D::InputMatrix Pt = P.transpose();
-        Z.noalias() += Pt.lazyProduct(RP);
-        Z = 0.5 * (Z + Z.transpose()).eval();
-        // Constant: nominal cost, the deterministic terms at dx = 0, and the MaxEnt terms.
-        double c = out->c[i][t + 1] + e.value;
-        c += 0.5 * alpha.dot(e.R * alpha) - e.r.dot(alpha);
-        c += 0.5 * d.dot(Zn * d) + zn.dot(d);
-        if (!deterministic) {
-          c += half_logdet[i] / beta_;
-          // + 1/2 sum_{j != i} tr(H^ij Sigma^j), H^ij = R^ij + B^j' Z^i B^j.
-          for (int j = 0; j < D::N; ++j) {
-            if (j == i) continue;
-            const int oj = D::control_offset(j);
-            const auto Bj = B.template middleCols<D::NUA>(oj);
-            PM Hij;
-            Hij.noalias() = Bj.transpose() * Zn * Bj;
-            Hij += e.R.template block<D::NUA, D::NUA>(oj, oj);
-            c += 0.5 * (Hij * Sigma.template block<D::NUA, D::NUA>(oj, oj)).trace();
-          }
-        }
-        out->c[i][t] = c;
-      }
-    }
-    return status;
-  }
+                 bool deterministic = false) const;
 
  private:
   static constexpr double kPi = 3.14159265358979323846;
@@ -237,5 +109,137 @@ class MaxEntLqGame {
   const Game<D>* game_;
   double beta_;
 };
+
+template <class D>
+LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>* out,
+                                bool deterministic) const {
+  const int T = game_->horizon();
+  if (nominal.horizon() != T || out->horizon != T) return LqStatus::kInvalidInput;
+  out->beta = beta_;
+  for (int t = 0; t <= T; ++t) out->nominal.x[t] = nominal.x[t];
+  for (int t = 0; t < T; ++t) out->nominal.u[t] = nominal.u[t];
+
+  // Terminal values: the quadratised Phi^i.
+  for (int i = 0; i < D::N; ++i) {
+    CostExpansion<D>& e = out->cost[i][T];
+    game_->terminal_cost(i, nominal.x[T], &e);
+    if (!finite(e)) return LqStatus::kNonFinite;
+    out->Z[i][T] = e.Q;
+    out->zeta[i][T] = e.q;
+    out->c[i][T] = e.value;
+  }
+  LqStatus status = LqStatus::kOk;
+  State scratch;
+  for (int t = T - 1; t >= 0; --t) {
+    game_->step(t, nominal.x[t], nominal.u[t], &scratch, &out->lin[t]);
+    const SM& A = out->lin[t].A;
+    const IM& B = out->lin[t].B;
+    if (!A.allFinite() || !B.allFinite()) return LqStatus::kNonFinite;
+    for (int i = 0; i < D::N; ++i) {
+      game_->running_cost(i, t, nominal.x[t], nominal.u[t], &out->cost[i][t]);
+      if (!finite(out->cost[i][t])) return LqStatus::kNonFinite;
+    }
+    // Stacked system S [P] = [Y_P], S [alpha] = [Y_alpha]; row block i uses player i's value.
+    CM S;
+    GM YP;
+    Control Ya;
+    for (int i = 0; i < D::N; ++i) {
+      const int oi = D::control_offset(i);
+      const SM& Zi = out->Z[i][t + 1];
+      const State& zi = out->zeta[i][t + 1];
+      const auto Bi = B.template middleCols<D::NUA>(oi);
+      const Eigen::Matrix<double, D::NUA, D::NX> Bit = Bi.transpose();
+      Eigen::Matrix<double, D::NUA, D::NX> BiZ;
+      BiZ.noalias() = Bit.lazyProduct(Zi);
+      S.template middleRows<D::NUA>(oi).noalias() = BiZ.lazyProduct(B);
+      S.template block<D::NUA, D::NUA>(oi, oi) +=
+          out->cost[i][t].R.template block<D::NUA, D::NUA>(oi, oi);
+      YP.template middleRows<D::NUA>(oi).noalias() = BiZ.lazyProduct(A);
+      Ya.template segment<D::NUA>(oi).noalias() = Bi.transpose() * zi;
+      Ya.template segment<D::NUA>(oi) += out->cost[i][t].r.template segment<D::NUA>(oi);
+    }
+    Eigen::PartialPivLU<CM> lu(S);
+    if (!(lu.rcond() > kSingularRcond)) {
+      return LqStatus::kSingular;
+    }
+    GM& P = out->P[t];
+    Control& alpha = out->alpha[t];
+    P.noalias() = lu.solve(YP);
+    alpha.noalias() = lu.solve(Ya);
+
+    SM F = A;
+    F.noalias() -= B.lazyProduct(P);
+    const SM Ft = F.transpose();  // column-major left operand for the lazy products below
+    State d;
+    d.noalias() = -B * alpha;
+
+    // Policies: H^ii = R^ii + B^i' Z^i B^i (the diagonal block of S), Sigma^i = (beta H^ii)^-1.
+    CM& H = out->H[t];
+    CM& Sigma = out->covariance[t];
+    H.setZero();
+    Sigma.setZero();
+    std::array<double, D::N> half_logdet{};
+    for (int i = 0; i < D::N; ++i) {
+      const int oi = D::control_offset(i);
+      const PM Hii = S.template block<D::NUA, D::NUA>(oi, oi);
+      H.template block<D::NUA, D::NUA>(oi, oi) = Hii;
+      Eigen::LLT<PM> llt(Hii);
+      if (llt.info() != Eigen::Success) {
+        status = LqStatus::kIndefinite;
+        half_logdet[i] = 0.0;
+        continue;
+      }
+      Sigma.template block<D::NUA, D::NUA>(oi, oi) = llt.solve(PM::Identity()) / beta_;
+      // 1/2 ln det(beta H / (2 pi)) from the Cholesky factor.
+      double logdet = 0.0;
+      for (int k = 0; k < D::NUA; ++k) logdet += 2.0 * std::log(llt.matrixL()(k, k));
+      half_logdet[i] = 0.5 * (logdet + D::NUA * std::log(beta_ / (2.0 * kPi)));
+    }
+
+    for (int i = 0; i < D::N; ++i) {
+      const CostExpansion<D>& e = out->cost[i][t];
+      const SM& Zn = out->Z[i][t + 1];
+      const State& zn = out->zeta[i][t + 1];
+      // zeta <- F'(zeta + Z d) + q + sum_j P^j'(R^ij alpha^j - r^ij)
+      State zd = zn;
+      zd.noalias() += Zn * d;
+      State& zeta = out->zeta[i][t];
+      zeta.noalias() = Ft * zd;
+      zeta += e.q;
+      Control Ra = e.R * alpha - e.r;  // R^i is block-diagonal over players (separable costs)
+      zeta.noalias() += P.transpose() * Ra;
+      // Z <- F'Z F + Q + sum_j P^j' R^ij P^j
+      SM ZF;
+      ZF.noalias() = Zn.lazyProduct(F);
+      SM& Z = out->Z[i][t];
+      Z.noalias() = Ft.lazyProduct(ZF);
+      Z += e.Q;
+      GM RP;
+      RP.noalias() = e.R.lazyProduct(P);
+      const typename D::InputMatrix Pt = P.transpose();
+      Z.noalias() += Pt.lazyProduct(RP);
+      Z = 0.5 * (Z + Z.transpose()).eval();
+      // Constant: nominal cost, the deterministic terms at dx = 0, and the MaxEnt terms.
+      double c = out->c[i][t + 1] + e.value;
+      c += 0.5 * alpha.dot(e.R * alpha) - e.r.dot(alpha);
+      c += 0.5 * d.dot(Zn * d) + zn.dot(d);
+      if (!deterministic) {
+        c += half_logdet[i] / beta_;
+        // + 1/2 sum_{j != i} tr(H^ij Sigma^j), H^ij = R^ij + B^j' Z^i B^j.
+        for (int j = 0; j < D::N; ++j) {
+          if (j == i) continue;
+          const int oj = D::control_offset(j);
+          const auto Bj = B.template middleCols<D::NUA>(oj);
+          PM Hij;
+          Hij.noalias() = Bj.transpose() * Zn * Bj;
+          Hij += e.R.template block<D::NUA, D::NUA>(oj, oj);
+          c += 0.5 * (Hij * Sigma.template block<D::NUA, D::NUA>(oj, oj)).trace();
+        }
+      }
+      out->c[i][t] = c;
+    }
+  }
+  return status;
+}
 
 }  // namespace mpog

@@ -8,6 +8,7 @@
 #include "common/car_game.h"
 #include "common/lane.h"
 #include "common/modes.h"
+#include "common/qmdp.h"
 
 namespace mpog {
 
@@ -15,6 +16,23 @@ using MergeDims = CarDims<2>;
 using MergeGame = CarGame<2>;
 using MergeState = MergeDims::State;
 using MergeControl = MergeDims::Control;
+
+// The solvers for the merge's dimensions are compiled once, in merge_ilqr.cc and merge_lq.cc: every
+// other translation unit that includes this header links them instead of instantiating them again.
+extern template class PotentialGame<MergeDims>;
+extern template class CarGame<2>;
+extern template class IlqrSolver<MergeDims>;
+extern template struct LqGameSolution<MergeDims>;
+extern template class MaxEntLqGame<MergeDims>;
+extern template class MultiModeSolver<MergeDims>;
+extern template bool ego_q_function<MergeDims>(const LqGameSolution<MergeDims>&, int, int,
+                                               const MergeState&, MergeDims::PlayerControlMatrix*,
+                                               MergeDims::PlayerControl*);
+extern template EgoPolicy<MergeDims> qmdp_policy<MergeDims>(const LqGameSolution<MergeDims>* const*,
+                                                            const double*, const int*, int,
+                                                            const MergeState&, int, double);
+extern template double value_sum<MergeDims>(const LqGameSolution<MergeDims>&, int,
+                                            const MergeState&);
 
 inline constexpr int kEgo = 0;
 inline constexpr int kOther = 1;

@@ -72,22 +72,7 @@ class MultiModeSolver {
 
   // Throws std::invalid_argument for null arguments, num_modes < 1, beta <= 0, bad iLQR options.
   MultiModeSolver(const PotentialGame<D>* game, const ModeInitializer<D>* init,
-                  const ModeOptions& options, ThreadPool* pool)
-      : game_(game), init_(init), options_(options), pool_(pool), lq_(game, options.beta) {
-    MPOG_THROW_UNLESS(game != nullptr && init != nullptr && pool != nullptr,
-                      "the mode solver needs a game, an initializer and a thread pool");
-    MPOG_THROW_UNLESS(options.num_modes >= 1, "num_modes must be >= 1, got " << options.num_modes);
-    MPOG_THROW_UNLESS(options.recovery_cooldown >= 0,
-                      "recovery_cooldown must be >= 0, got " << options.recovery_cooldown);
-    MPOG_THROW_UNLESS(options.recovery_cooldown_max >= options.recovery_cooldown,
-                      "recovery_cooldown_max must be >= recovery_cooldown, got "
-                          << options.recovery_cooldown_max);
-    const int T = game->horizon();
-    for (int z = 0; z < options.num_modes; ++z) {
-      modes_.push_back(std::make_unique<Mode>(game, options.ilqr, T));
-      modes_.back()->next_cooldown = options.recovery_cooldown;
-    }
-  }
+                  const ModeOptions& options, ThreadPool* pool);
 
   int num_modes() const { return static_cast<int>(modes_.size()); }
   const ModeResult<D>& mode(int z) const { return modes_[z]->result; }
@@ -101,53 +86,10 @@ class MultiModeSolver {
 
   // Solves every mode from x0. `shift_steps` is how many planner steps have passed since the last
   // solve (the warm start shifts by that much). Never throws; allocation-free once warm.
-  void solve(const State& x0, int shift_steps, const Clock* clock = nullptr) {
-    pool_->parallel_for(num_modes(), [&](int z) { solve_mode(z, x0, shift_steps, clock); });
-  }
+  void solve(const State& x0, int shift_steps, const Clock* clock = nullptr);
 
   // Solves one mode on the calling thread (what each pool task runs).
-  void solve_mode(int z, const State& x0, int shift_steps, const Clock* clock) {
-    Mode& m = *modes_[z];
-    ModeResult<D>& r = m.result;
-    r.warm = m.has_previous && m.ilqr.has_solution();
-    r.recovered = false;
-    if (r.warm) {
-      m.ilqr.warm_start_from_solution(shift_steps);
-    } else {
-      cold_start(z, x0, &m);
-    }
-    r.report = m.ilqr.solve(x0, clock);
-    r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
-    const bool collapsed =
-        r.warm && (!usable(r.report.status) || !init_->matches(z, m.ilqr.solution()));
-    if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0) {
-      cold_start(z, x0, &m);
-      r.report = m.ilqr.solve(x0, clock);
-      r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
-      r.recovered = true;
-    } else if (m.cooldown > 0) {
-      --m.cooldown;
-    }
-    r.distinct = usable(r.report.status) && init_->matches(z, m.ilqr.solution());
-    // A cold re-solve that used up its iteration budget found no equilibrium in that basin from
-    // this state (still descending, e.g. towards the other mode): no mode, and the cooldown.
-    if (r.recovered && r.report.status != SolveStatus::kConverged) r.distinct = false;
-    if (r.recovered && !r.distinct) {
-      m.cooldown = m.next_cooldown;
-      m.next_cooldown = std::min(2 * m.next_cooldown, options_.recovery_cooldown_max);
-    } else if (r.distinct) {
-      m.next_cooldown = options_.recovery_cooldown;
-    }
-    if (!usable(r.report.status)) {
-      r.valid = false;
-      r.lq_status = LqStatus::kInvalidInput;
-      m.has_previous = m.ilqr.has_solution();
-      return;
-    }
-    r.lq_status = lq_.solve(m.ilqr.solution(), &r.lq);
-    r.valid = r.lq_status == LqStatus::kOk && r.distinct;
-    m.has_previous = true;
-  }
+  void solve_mode(int z, const State& x0, int shift_steps, const Clock* clock);
 
  private:
   struct Mode {
@@ -175,5 +117,73 @@ class MultiModeSolver {
   MaxEntLqGame<D> lq_;
   std::vector<std::unique_ptr<Mode>> modes_;
 };
+
+template <class D>
+MultiModeSolver<D>::MultiModeSolver(const PotentialGame<D>* game, const ModeInitializer<D>* init,
+                                    const ModeOptions& options, ThreadPool* pool)
+    : game_(game), init_(init), options_(options), pool_(pool), lq_(game, options.beta) {
+  MPOG_THROW_UNLESS(game != nullptr && init != nullptr && pool != nullptr,
+                    "the mode solver needs a game, an initializer and a thread pool");
+  MPOG_THROW_UNLESS(options.num_modes >= 1, "num_modes must be >= 1, got " << options.num_modes);
+  MPOG_THROW_UNLESS(options.recovery_cooldown >= 0,
+                    "recovery_cooldown must be >= 0, got " << options.recovery_cooldown);
+  MPOG_THROW_UNLESS(
+      options.recovery_cooldown_max >= options.recovery_cooldown,
+      "recovery_cooldown_max must be >= recovery_cooldown, got " << options.recovery_cooldown_max);
+  const int T = game->horizon();
+  for (int z = 0; z < options.num_modes; ++z) {
+    modes_.push_back(std::make_unique<Mode>(game, options.ilqr, T));
+    modes_.back()->next_cooldown = options.recovery_cooldown;
+  }
+}
+
+template <class D>
+void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* clock) {
+  pool_->parallel_for(num_modes(), [&](int z) { solve_mode(z, x0, shift_steps, clock); });
+}
+
+template <class D>
+void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, const Clock* clock) {
+  Mode& m = *modes_[z];
+  ModeResult<D>& r = m.result;
+  r.warm = m.has_previous && m.ilqr.has_solution();
+  r.recovered = false;
+  if (r.warm) {
+    m.ilqr.warm_start_from_solution(shift_steps);
+  } else {
+    cold_start(z, x0, &m);
+  }
+  r.report = m.ilqr.solve(x0, clock);
+  r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
+  const bool collapsed =
+      r.warm && (!usable(r.report.status) || !init_->matches(z, m.ilqr.solution()));
+  if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0) {
+    cold_start(z, x0, &m);
+    r.report = m.ilqr.solve(x0, clock);
+    r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
+    r.recovered = true;
+  } else if (m.cooldown > 0) {
+    --m.cooldown;
+  }
+  r.distinct = usable(r.report.status) && init_->matches(z, m.ilqr.solution());
+  // A cold re-solve that used up its iteration budget found no equilibrium in that basin from
+  // this state (still descending, e.g. towards the other mode): no mode, and the cooldown.
+  if (r.recovered && r.report.status != SolveStatus::kConverged) r.distinct = false;
+  if (r.recovered && !r.distinct) {
+    m.cooldown = m.next_cooldown;
+    m.next_cooldown = std::min(2 * m.next_cooldown, options_.recovery_cooldown_max);
+  } else if (r.distinct) {
+    m.next_cooldown = options_.recovery_cooldown;
+  }
+  if (!usable(r.report.status)) {
+    r.valid = false;
+    r.lq_status = LqStatus::kInvalidInput;
+    m.has_previous = m.ilqr.has_solution();
+    return;
+  }
+  r.lq_status = lq_.solve(m.ilqr.solution(), &r.lq);
+  r.valid = r.lq_status == LqStatus::kOk && r.distinct;
+  m.has_previous = true;
+}
 
 }  // namespace mpog

@@ -59,43 +59,7 @@ class NloptOcpSolver {
 
   // Throws std::invalid_argument (naming the value) for a null ocp, a non-positive horizon,
   // inconsistent bounds or bad options.
-  NloptOcpSolver(const Ocp<D>* ocp, const NloptOptions& options) : ocp_(ocp), options_(options) {
-    MPOG_THROW_UNLESS(ocp != nullptr, "the NLopt backend needs a problem");
-    const int T = ocp->horizon();
-    MPOG_THROW_UNLESS(T > 0, "horizon must be > 0, got " << T);
-    const int algorithm = static_cast<int>(options.algorithm);
-    MPOG_THROW_UNLESS(algorithm >= 0 && algorithm < static_cast<int>(nlopt::NUM_ALGORITHMS),
-                      "unknown NLopt algorithm " << algorithm);
-    MPOG_THROW_UNLESS(options.max_evaluations > 0,
-                      "max_evaluations must be > 0, got " << options.max_evaluations);
-    MPOG_THROW_UNLESS(std::isfinite(options.ftol_rel) && options.ftol_rel >= 0,
-                      "ftol_rel must be finite and >= 0, got " << options.ftol_rel);
-    MPOG_THROW_UNLESS(std::isfinite(options.xtol_rel) && options.xtol_rel >= 0,
-                      "xtol_rel must be finite and >= 0, got " << options.xtol_rel);
-    MPOG_THROW_UNLESS(std::isfinite(options.max_time_s) && options.max_time_s >= 0,
-                      "max_time_s must be finite and >= 0, got " << options.max_time_s);
-    const Control& lo = ocp->control_lower();
-    const Control& hi = ocp->control_upper();
-    for (int i = 0; i < D::NU; ++i) {
-      MPOG_THROW_UNLESS(lo[i] <= hi[i],
-                        "control bound " << i << ": lower " << lo[i] << " exceeds upper " << hi[i]);
-    }
-    const size_t n = static_cast<size_t>(T) * D::NU;
-    traj_ = Trajectory<D>(T);
-    solution_ = Trajectory<D>(T);
-    lin_.resize(static_cast<size_t>(T));
-    cost_.resize(static_cast<size_t>(T) + 1);
-    lower_.resize(n);
-    upper_.resize(n);
-    for (int t = 0; t < T; ++t) {
-      for (int i = 0; i < D::NU; ++i) {
-        lower_[flat_index(t, i)] = lo[i];
-        upper_[flat_index(t, i)] = hi[i];
-      }
-    }
-    u_.resize(n);
-    best_u_.resize(n);
-  }
+  NloptOcpSolver(const Ocp<D>* ocp, const NloptOptions& options);
   // The NLopt callback holds `this`.
   NloptOcpSolver(const NloptOcpSolver&) = delete;
   NloptOcpSolver& operator=(const NloptOcpSolver&) = delete;
@@ -108,17 +72,7 @@ class NloptOcpSolver {
   // bounds. The solution is the best point NLopt evaluated (never worse than the start), also
   // when NLopt stops with an error code such as ROUNDOFF_LIMITED. Never throws: a wrong size or
   // a non-finite input gives result INVALID_ARGS and leaves the previous solution in place.
-  NloptReport solve(const State& x0, const AlignedVector<Control>& initial_u) noexcept {
-    NloptReport report;
-    try {
-      solve_impl(x0, initial_u, &report);
-    } catch (const std::exception& e) {  // e.g. std::bad_alloc from NLopt
-      report.result = static_cast<int>(nlopt::FAILURE);
-      report.ok = false;
-      report.message = e.what();
-    }
-    return report;
-  }
+  NloptReport solve(const State& x0, const AlignedVector<Control>& initial_u) noexcept;
 
   // The trajectory of the last solve (x_0..x_T, u_0..u_{T-1}).
   const Trajectory<D>& solution() const { return solution_; }
@@ -128,38 +82,7 @@ class NloptOcpSolver {
   //   lambda_T = dPhi/dx(x_T),
   //   grad_u_t = l_u + B_t' lambda_{t+1},  lambda_t = l_x + A_t' lambda_{t+1}.
   // Evaluates at U exactly as given (no clamping). Allocation-free.
-  double cost_and_gradient(const State& x0, const double* u_flat, double* grad_flat) {
-    const int T = horizon();
-    traj_.x[0] = x0;
-    for (int t = 0; t < T; ++t) {
-      traj_.u[t] = Eigen::Map<const Control>(u_flat + flat_index(t, 0));
-    }
-    double J = 0.0;
-    if (grad_flat == nullptr) {
-      for (int t = 0; t < T; ++t) {
-        J += ocp_->running_cost(t, traj_.x[t], traj_.u[t], nullptr);
-        ocp_->step(t, traj_.x[t], traj_.u[t], &traj_.x[t + 1], nullptr);
-      }
-      return J + ocp_->terminal_cost(traj_.x[T], nullptr);
-    }
-    for (int t = 0; t < T; ++t) {
-      J += ocp_->running_cost(t, traj_.x[t], traj_.u[t], &cost_[t]);
-      ocp_->step(t, traj_.x[t], traj_.u[t], &traj_.x[t + 1], &lin_[t]);
-    }
-    J += ocp_->terminal_cost(traj_.x[T], &cost_[T]);
-    // General (not block-diagonal) products: the backend makes no structural assumption. Written as
-    // lambda' B and lambda' A: dot products with the (column-major) columns.
-    State lambda = cost_[T].q;
-    for (int t = T - 1; t >= 0; --t) {
-      Eigen::Map<Control> g(grad_flat + flat_index(t, 0));
-      g = cost_[t].r;
-      g.noalias() += (lambda.transpose().lazyProduct(lin_[t].B)).transpose();
-      const State next = lambda;
-      lambda = cost_[t].q;
-      lambda.noalias() += (next.transpose().lazyProduct(lin_[t].A)).transpose();
-    }
-    return J;
-  }
+  double cost_and_gradient(const State& x0, const double* u_flat, double* grad_flat);
 
  private:
   static size_t flat_index(int t, int i) { return static_cast<size_t>(t) * D::NU + i; }
@@ -250,5 +173,94 @@ class NloptOcpSolver {
   double best_cost_ = std::numeric_limits<double>::infinity();
   int evaluations_ = 0;
 };
+
+template <class D>
+NloptOcpSolver<D>::NloptOcpSolver(const Ocp<D>* ocp, const NloptOptions& options)
+    : ocp_(ocp), options_(options) {
+  MPOG_THROW_UNLESS(ocp != nullptr, "the NLopt backend needs a problem");
+  const int T = ocp->horizon();
+  MPOG_THROW_UNLESS(T > 0, "horizon must be > 0, got " << T);
+  const int algorithm = static_cast<int>(options.algorithm);
+  MPOG_THROW_UNLESS(algorithm >= 0 && algorithm < static_cast<int>(nlopt::NUM_ALGORITHMS),
+                    "unknown NLopt algorithm " << algorithm);
+  MPOG_THROW_UNLESS(options.max_evaluations > 0,
+                    "max_evaluations must be > 0, got " << options.max_evaluations);
+  MPOG_THROW_UNLESS(std::isfinite(options.ftol_rel) && options.ftol_rel >= 0,
+                    "ftol_rel must be finite and >= 0, got " << options.ftol_rel);
+  MPOG_THROW_UNLESS(std::isfinite(options.xtol_rel) && options.xtol_rel >= 0,
+                    "xtol_rel must be finite and >= 0, got " << options.xtol_rel);
+  MPOG_THROW_UNLESS(std::isfinite(options.max_time_s) && options.max_time_s >= 0,
+                    "max_time_s must be finite and >= 0, got " << options.max_time_s);
+  const Control& lo = ocp->control_lower();
+  const Control& hi = ocp->control_upper();
+  for (int i = 0; i < D::NU; ++i) {
+    MPOG_THROW_UNLESS(lo[i] <= hi[i],
+                      "control bound " << i << ": lower " << lo[i] << " exceeds upper " << hi[i]);
+  }
+  const size_t n = static_cast<size_t>(T) * D::NU;
+  traj_ = Trajectory<D>(T);
+  solution_ = Trajectory<D>(T);
+  lin_.resize(static_cast<size_t>(T));
+  cost_.resize(static_cast<size_t>(T) + 1);
+  lower_.resize(n);
+  upper_.resize(n);
+  for (int t = 0; t < T; ++t) {
+    for (int i = 0; i < D::NU; ++i) {
+      lower_[flat_index(t, i)] = lo[i];
+      upper_[flat_index(t, i)] = hi[i];
+    }
+  }
+  u_.resize(n);
+  best_u_.resize(n);
+}
+
+template <class D>
+NloptReport NloptOcpSolver<D>::solve(const State& x0,
+                                     const AlignedVector<Control>& initial_u) noexcept {
+  NloptReport report;
+  try {
+    solve_impl(x0, initial_u, &report);
+  } catch (const std::exception& e) {  // e.g. std::bad_alloc from NLopt
+    report.result = static_cast<int>(nlopt::FAILURE);
+    report.ok = false;
+    report.message = e.what();
+  }
+  return report;
+}
+
+template <class D>
+double NloptOcpSolver<D>::cost_and_gradient(const State& x0, const double* u_flat,
+                                            double* grad_flat) {
+  const int T = horizon();
+  traj_.x[0] = x0;
+  for (int t = 0; t < T; ++t) {
+    traj_.u[t] = Eigen::Map<const Control>(u_flat + flat_index(t, 0));
+  }
+  double J = 0.0;
+  if (grad_flat == nullptr) {
+    for (int t = 0; t < T; ++t) {
+      J += ocp_->running_cost(t, traj_.x[t], traj_.u[t], nullptr);
+      ocp_->step(t, traj_.x[t], traj_.u[t], &traj_.x[t + 1], nullptr);
+    }
+    return J + ocp_->terminal_cost(traj_.x[T], nullptr);
+  }
+  for (int t = 0; t < T; ++t) {
+    J += ocp_->running_cost(t, traj_.x[t], traj_.u[t], &cost_[t]);
+    ocp_->step(t, traj_.x[t], traj_.u[t], &traj_.x[t + 1], &lin_[t]);
+  }
+  J += ocp_->terminal_cost(traj_.x[T], &cost_[T]);
+  // General (not block-diagonal) products: the backend makes no structural assumption. Written as
+  // lambda' B and lambda' A: dot products with the (column-major) columns.
+  State lambda = cost_[T].q;
+  for (int t = T - 1; t >= 0; --t) {
+    Eigen::Map<Control> g(grad_flat + flat_index(t, 0));
+    g = cost_[t].r;
+    g.noalias() += (lambda.transpose().lazyProduct(lin_[t].B)).transpose();
+    const State next = lambda;
+    lambda = cost_[t].q;
+    lambda.noalias() += (next.transpose().lazyProduct(lin_[t].A)).transpose();
+  }
+  return J;
+}
 
 }  // namespace mpog

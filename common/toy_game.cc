@@ -8,6 +8,14 @@
 
 namespace mpog {
 
+template struct LqGameSolution<ToyDims>;
+template class MaxEntLqGame<ToyDims>;
+template class IterativeLqGameSolver<ToyDims>;
+template EgoPolicy<ToyDims> qmdp_policy<ToyDims>(const LqGameSolution<ToyDims>* const*,
+                                                 const double*, const int*, int, const ToyState&,
+                                                 int, double);
+template double value_sum<ToyDims>(const LqGameSolution<ToyDims>&, int, const ToyState&);
+
 double softmin(double a, double b, double* weight_a) {
   // -ln(e^-a + e^-b) = min(a, b) - ln(1 + e^-|a - b|); the smaller argument has weight 1/(1 + e).
   const double e = std::exp(-std::fabs(a - b));

@@ -13,12 +13,22 @@
 #include "common/game.h"
 #include "common/ilq_games.h"
 #include "common/lq_game.h"
+#include "common/qmdp.h"
 
 namespace mpog {
 
 using ToyDims = GameDims<2, 1, 1>;
 using ToyState = ToyDims::State;
 using ToyControl = ToyDims::Control;
+
+// The solvers for the toy's dimensions are compiled once, in toy_game.cc.
+extern template struct LqGameSolution<ToyDims>;
+extern template class MaxEntLqGame<ToyDims>;
+extern template class IterativeLqGameSolver<ToyDims>;
+extern template EgoPolicy<ToyDims> qmdp_policy<ToyDims>(const LqGameSolution<ToyDims>* const*,
+                                                        const double*, const int*, int,
+                                                        const ToyState&, int, double);
+extern template double value_sum<ToyDims>(const LqGameSolution<ToyDims>&, int, const ToyState&);
 
 // The defaults the paper's printed numbers imply (docs/toy.md).
 inline constexpr double kToyDefaultEps = 0.1;

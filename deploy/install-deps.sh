@@ -14,6 +14,10 @@ packages=(
   qemu-system-x86 busybox-static kmod
   systemd python3  # tests/ops: systemd-analyze verify of the units; JSON checks of mpog-monitor
 )
+# Wanted, not needed: the build runs without them (and says so).
+optional=(
+  ccache  # the compiler cache (CMakeLists.txt, MPOG_CCACHE)
+)
 
 missing=()
 for p in "${packages[@]}"; do
@@ -22,13 +26,30 @@ for p in "${packages[@]}"; do
   fi
 done
 
-if [ "${#missing[@]}" -eq 0 ]; then
-  echo "install-deps: all ${#packages[@]} packages already installed"
+missing_optional=()
+for p in "${optional[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing_optional+=("$p")
+  fi
+done
+
+if [ "${#missing[@]}" -eq 0 ] && [ "${#missing_optional[@]}" -eq 0 ]; then
+  echo "install-deps: all $(( ${#packages[@]} + ${#optional[@]} )) packages already installed"
   exit 0
 fi
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "install-deps: installing the optional ${missing_optional[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  if ! { $SUDO apt-get update -qq && \
+         $SUDO apt-get install -y -qq --no-install-recommends "${missing_optional[@]}"; }; then
+    echo "install-deps: could not install ${missing_optional[*]}; continuing without" >&2
+  fi
+  exit 0
+fi
+missing+=("${missing_optional[@]}")
 echo "install-deps: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq

@@ -7,6 +7,16 @@ add_library(mpog_alloc_counter OBJECT support/alloc_counter.cc)
 target_include_directories(mpog_alloc_counter PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(mpog_alloc_counter PRIVATE mpog_warnings)
 
+# One precompiled header for every test (GoogleTest, Eigen and the standard library: what their
+# units spend most of their parsing on), compiled once here and reused by each mpog_test target;
+# they all compile with the same flags.
+add_library(mpog_test_pch OBJECT support/pch.cc)
+target_link_libraries(mpog_test_pch PRIVATE GTest::gtest Eigen3::Eigen mpog_warnings)
+target_precompile_headers(mpog_test_pch PRIVATE
+  <gtest/gtest.h> <Eigen/Core> <Eigen/Cholesky> <Eigen/LU>
+  <algorithm> <array> <atomic> <chrono> <cmath> <cstdint> <cstdio> <cstring> <functional>
+  <limits> <memory> <random> <sstream> <string> <thread> <vector>)
+
 # mpog_test(name SOURCES ... DEPS ... [PREFIX p]): a GoogleTest executable registered with ctest
 # (each case as p + Suite.Case, p defaulting to "name.", so `ctest -R name` selects them).
 function(mpog_test name)
@@ -15,7 +25,8 @@ function(mpog_test name)
     set(ARG_PREFIX "${name}.")
   endif()
   add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main mpog_warnings)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest_main Eigen3::Eigen mpog_warnings)
+  target_precompile_headers(${name} REUSE_FROM mpog_test_pch)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   gtest_discover_tests(${name} TEST_PREFIX "${ARG_PREFIX}" DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 300)
@@ -136,8 +147,14 @@ if(MPOG_VCAN_TESTS)
   # mpog-tracker driving VESC 23 in mpog-plant over socketcan:vcan0, fed by mpog-plan-replay (a
   # constant-speed plan: the game's solves cannot keep their rates under TCG): the speed follows the
   # plan, candump sees the tracker's frames, the watchdog stops the car when the plans stop.
+  # Sanitized services under TCG are far from real time: there the run judges the chain (fresh
+  # and stale plan reported, the tracker's frames on the bus, the car ends stopped, clean exits),
+  # not how closely the speed holds the plan nor how fast the stop comes (MPOG_STACK_CHECK=health).
+  if(MPOG_SANITIZE)
+    set(stack_vcan_env env MPOG_STACK_CHECK=health)
+  endif()
   mpog_vcan_test(stack_vcan VCAN 1 TIMEOUT 240
-    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_vcan.sh ${CMAKE_BINARY_DIR}/bin)
+    COMMAND ${stack_vcan_env} ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_vcan.sh ${CMAKE_BINARY_DIR}/bin)
 endif()
 # mpog-plant's bad input: a clear error naming the value, a non-zero exit.
 add_test(NAME plant_cli_help COMMAND $<TARGET_FILE:mpog-plant> --help)

@@ -35,8 +35,9 @@ ours() {  # the /dev/shm Fast DDS files of this run's processes and this run's d
     port=$(echo "$n" | sed -n 's/^\(sem\.\)\{0,1\}fastrtps_port\([0-9]*\).*/\2/p')
     [[ -n $port ]] && (( port >= lo && port < hi )) && echo "$n"
   done
+  return 0  # (the loop's last test may be false: that is not a failure)
 }
-( while :; do ours >>"$seen"; sleep 0.2; done ) &
+( while :; do ours >>"$seen" || true; sleep 0.2; done ) &
 poll=$!
 out=$(MPOG_DDS_DOMAIN=$domain MPOG_DDS_PARTICIPANT_PROFILE=$profile "$here/../../deploy/launch.sh" \
   --bin "$bin" --ego mpogames --other yield --duration-s 12 --logs "$logs") ||

@@ -61,6 +61,9 @@ echo_pid=$!
 sleep 1
 mon list --json --wait-s 1.5 --timeout-s 10 >"$tmp/list2.json" || fail "second list: exit $?"
 wait "$echo_pid" || fail "echo --duration-s: exit $?"
+# Every sample checked below is in: stop the plant now (SIGTERM: a clean exit 0 with its trace
+# written) rather than waiting out its --duration-s, which only bounds a hung run.
+kill -TERM "$plant_pid" 2>/dev/null || true  # (it may have reached its end already)
 wait "$plant_pid" || fail "plant: exit $? ($(cat "$tmp/plant.log"))"
 plant_pid=""
 

@@ -1,5 +1,3 @@
-#include "common/nlopt_ocp.h"
-
 #include <gtest/gtest.h>
 
 #include <Eigen/Cholesky>
@@ -13,6 +11,7 @@
 
 #include "common/ilqr.h"
 #include "common/merge.h"
+#include "common/merge_nlopt.h"
 
 namespace mpog {
 namespace {

@@ -100,15 +100,23 @@ grep -E 'watchdog|stopping' "$out/tracker.log"
 grep -E 'loop' "$out/tracker.log" | tail -n 1
 
 # Speed follows the plan: over the last 2 s before the source stopped (the car started at rest).
-awk -F, -v a="$stop_src" 'NR > 1 && $1 > a - 2.0 && $1 < a - 0.3 { n++; if ($6 < '$speed' - 0.1 || $6 > '$speed' + 0.1) bad++ }
-     END { exit !(n > 50 && bad == 0) }' "$out/trace.csv" ||
-  fail "car 0's speed did not hold the plan's $speed +- 0.1 m/s"
+# Under the sanitizers (MPOG_STACK_CHECK=health) only that the car moved toward the plan's speed.
+if [[ ${MPOG_STACK_CHECK:-outcome} == health ]]; then
+  awk -F, -v a="$stop_src" 'NR > 1 && $1 < a && $6 > 0.3 { n++ } END { exit !(n > 0) }' "$out/trace.csv" ||
+    fail "car 0 never moved under the plan (sanitizer run)"
+else
+  awk -F, -v a="$stop_src" 'NR > 1 && $1 > a - 2.0 && $1 < a - 0.3 { n++; if ($6 < '$speed' - 0.1 || $6 > '$speed' + 0.1) bad++ }
+       END { exit !(n > 50 && bad == 0) }' "$out/trace.csv" ||
+    fail "car 0's speed did not hold the plan's $speed +- 0.1 m/s"
+fi
 grep -q 'watchdog: 0$' "$out/tracker.log" || fail "the tracker never reported a fresh plan (watchdog 0)"
 grep -q 'watchdog: 2$' "$out/tracker.log" || fail "the tracker never reported a stale plan (watchdog 2)"
 stop_t=$(awk -F, -v a="$stop_src" 'NR > 1 && $1 + 0 > a && $6 + 0 <= 0.005 { print $1; exit }' "$out/trace.csv")
 [ -n "$stop_t" ] || fail "trace: car 0 never stopped"
-awk -v a="$stop_src" -v b="$stop_t" 'BEGIN { exit !(b - a < 3.0) }' ||
-  fail "car 0 stopped at $stop_t s: more than 3 s after the plan source stopped at $stop_src s"
+if [[ ${MPOG_STACK_CHECK:-outcome} != health ]]; then
+  awk -v a="$stop_src" -v b="$stop_t" 'BEGIN { exit !(b - a < 3.0) }' ||
+    fail "car 0 stopped at $stop_t s: more than 3 s after the plan source stopped at $stop_src s"
+fi
 tail -n 20 "$out/trace.csv" | awk -F, '{ n++; if ($6 + 0 > 0.005 || $9 + 0 != 0) bad++ }
   END { exit !(n > 0 && bad == 0) }' || fail "trace: car 0 did not end at speed 0, ERPM 0"
 echo "stack_vcan: car 0 stopped at t = $stop_t s (plan source stopped at $stop_src s)"
