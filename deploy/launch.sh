@@ -7,14 +7,23 @@
 # belief_final), then per car and the stack's statistics. docs/stack.md.
 #
 #   deploy/launch.sh [--ego S] [--other S] [--duration-s D] [--can URI] [--bin DIR] [--logs DIR]
-#                    [--kill-planner CAR:T] [--end-after-merged-s T] [--start-distance-m D]
-#                    [--start-speed-mps V]
+#                    [--fault F]... [--kill-planner CAR:T] [--restart on-failure|no]
+#                    [--restart-sec S] [--watchdog-sec S] [--end-after-merged-s T]
+#                    [--start-distance-m D] [--start-speed-mps V]
 #   S: mpogames | ml | noinf | yield | noyield (default mpogames, yield)
 #   --can URI: the cars' CAN bus (default udp://239.0.0.1:PORT with a per-run port; socketcan:vcan0
-#   where the kernel has vcan). --kill-planner CAR:T: kill -9 that car's planner T s after the
-#   plant starts (the tracker's watchdog must stop the car).
+#   where the kernel has vcan).
+#   --fault F, T s after the plant starts: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
+#   or tracker), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP for D s, then SIGCONT).
+#   --kill-planner CAR:T is --fault kill:planner:CAR:T.
+# Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
+# WATCHDOG_USEC; one that exits non-zero, or stops sending WATCHDOG=1 for --watchdog-sec (default
+# $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL), is restarted after --restart-sec (default 1) unless --restart no. The
+# plant dying ends the run with an error. The outcome JSON gains "supervision" (exits, watchdog
+# kills, restarts per service) and "incidents"; "clean" is success without any incident.
 # Each run uses its own DDS domain (MPOG_DDS_DOMAIN, default from the PID) so runs do not mix.
-# Exit: 0 when the run completed (whatever its outcome), 1 when a process failed, 2 on usage.
+# Exit: 0 when the run completed (whatever its outcome), 1 when a process failed (other than by an
+# injected fault) or the plant died, 2 on usage.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -25,12 +34,16 @@ other=yield
 duration=12
 can=""
 logs=""
-kill_planner=""
 start_distance=3.5  # 0.5 m more than mpog-sim: the stack takes 0.1-0.3 s (discovery of the plant, the first solve) to take control while the cars coast
 start_speed=2.0
 end_after_merged=0.5
 
-usage() { sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; }
+restart=on-failure
+restart_sec=1
+watchdog_sec=${MPOG_WATCHDOG_SEC:-2}  # the units' WatchdogSec=2; sanitized builds need longer
+faults=()
+
+usage() { sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --ego) ego=$2; shift 2 ;;
@@ -39,7 +52,11 @@ while [[ $# -gt 0 ]]; do
     --can) can=$2; shift 2 ;;
     --bin) bin=$2; shift 2 ;;
     --logs) logs=$2; shift 2 ;;
-    --kill-planner) kill_planner=$2; shift 2 ;;
+    --kill-planner) faults+=("kill:planner:$2"); shift 2 ;;
+    --fault) faults+=("$2"); shift 2 ;;
+    --restart) restart=$2; shift 2 ;;
+    --restart-sec) restart_sec=$2; shift 2 ;;
+    --watchdog-sec) watchdog_sec=$2; shift 2 ;;
     --start-distance-m) start_distance=$2; shift 2 ;;
     --start-speed-mps) start_speed=$2; shift 2 ;;
     --end-after-merged-s) end_after_merged=$2; shift 2 ;;
@@ -52,6 +69,25 @@ for s in "$ego" "$other"; do
     *) echo "launch.sh: strategy '$s' is not one of mpogames, ml, noinf, yield, noyield" >&2; exit 2 ;;
   esac
 done
+is_num() { [[ $1 =~ ^[0-9]+([.][0-9]+)?$ ]]; }
+case "$restart" in on-failure|no) ;;
+  *) echo "launch.sh: --restart '$restart' is not on-failure or no" >&2; exit 2 ;;
+esac
+is_num "$restart_sec" || { echo "launch.sh: --restart-sec '$restart_sec' is not a number >= 0" >&2; exit 2; }
+{ is_num "$watchdog_sec" && awk -v w="$watchdog_sec" 'BEGIN { exit !(w > 0) }'; } ||
+  { echo "launch.sh: --watchdog-sec '$watchdog_sec' is not a number > 0" >&2; exit 2; }
+for f in ${faults[@]+"${faults[@]}"}; do
+  IFS=: read -r fkind fsvc fa fb fc <<<"$f"
+  ok=0
+  case "$fkind:$fsvc" in
+    kill:plant) is_num "${fa:-}" && [[ -z ${fb:-} ]] && ok=1 ;;
+    kill:ne_farm|kill:planner|kill:tracker)
+      [[ ${fa:-} =~ ^[01]$ ]] && is_num "${fb:-}" && [[ -z ${fc:-} ]] && ok=1 ;;
+    stop:ne_farm|stop:planner|stop:tracker)
+      [[ ${fa:-} =~ ^[01]$ ]] && is_num "${fb:-}" && is_num "${fc:-}" && ok=1 ;;
+  esac
+  [[ $ok -eq 1 ]] || { echo "launch.sh: bad --fault '$f' (kill:SERVICE:CAR:T, kill:plant:T or stop:SERVICE:CAR:T:D)" >&2; exit 2; }
+done
 for b in mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor; do
   [[ -x "$bin/$b" ]] || { echo "launch.sh: $bin/$b not built (cmake --build build)" >&2; exit 1; }
 done
@@ -61,68 +97,225 @@ if [[ -z "$logs" ]]; then logs=$(mktemp -d /tmp/mpog-launch.XXXXXX); fi
 mkdir -p "$logs"
 cfg="$here/config"
 
-pids=()
-names=()
-start() {  # name, command...
-  local name=$1; shift
-  "$@" >"$logs/$name.log" 2>&1 &
-  pids+=($!)
-  names+=("$name")
+services=(ne_farm_0 planner_0 tracker_0 ne_farm_1 planner_1 tracker_1)
+notify="$logs/notify"
+mkdir -p "$notify"
+strategy=("$ego" "$other")
+service_cmd() {  # name → the service's command line
+  local kind=${1%_*} car=${1##*_}
+  case "$kind" in
+    ne_farm) echo "$bin/mpog-ne-farm --config $cfg/ne_farm.conf --car $car --strategy ${strategy[$car]}" ;;
+    planner) echo "$bin/mpog-planner --config $cfg/planner.conf --car $car --strategy ${strategy[$car]}" ;;
+    tracker) echo "$bin/mpog-tracker --config $cfg/tracker.conf --car $car --can $can" ;;
+  esac
 }
+
+declare -A pid restarts exits wd_kills restart_at started_at injected fault_at fault_kind fault_len
+monitor_pid=""
+plant_pid=""
+listener_pid=""
 stop_all() {
-  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  for n in "${!pid[@]}"; do [[ -n ${pid[$n]} ]] && kill -TERM "${pid[$n]}" 2>/dev/null; done
+  for p in $monitor_pid $plant_pid $listener_pid; do kill -TERM "$p" 2>/dev/null || true; done
 }
 trap 'stop_all' EXIT
+us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer microseconds
+restart_us=$(us "$restart_sec")
+watchdog_us=$(us "$watchdog_sec")
+start_service() {  # name
+  local n=$1
+  rm -f "$notify/$n.alive" "$notify/$n.ready"
+  # shellcheck disable=SC2046
+  NOTIFY_SOCKET="$notify/$n.sock" WATCHDOG_USEC=$watchdog_us \
+    $(service_cmd "$n") >>"$logs/$n.log" 2>&1 &
+  pid[$n]=$!
+  started_at[$n]=${EPOCHREALTIME/./}
+}
 
-start monitor "$bin/mpog-monitor" --config "$cfg/monitor.conf" --duration_s "$duration" \
-  --end_after_merged_s "$end_after_merged" \
-  --out "$logs/outcome.json"
-monitor_pid=${pids[0]}
-strategy=("$ego" "$other")
-for car in 0 1; do
-  start "ne_farm_$car" "$bin/mpog-ne-farm" --config "$cfg/ne_farm.conf" --car $car \
-    --strategy "${strategy[$car]}"
-  start "planner_$car" "$bin/mpog-planner" --config "$cfg/planner.conf" --car $car \
-    --strategy "${strategy[$car]}"
-  start "tracker_$car" "$bin/mpog-tracker" --config "$cfg/tracker.conf" --car $car --can "$can"
+python3 "$here/notify_listen.py" "$notify" "${services[@]}" >"$logs/notify_listen.log" 2>&1 &
+listener_pid=$!
+for _ in $(seq 100); do [[ -e $notify/listening ]] && break; sleep 0.05; done
+[[ -e $notify/listening ]] || { echo "launch.sh: the notify listener did not start ($logs/notify_listen.log)" >&2; exit 1; }
+
+"$bin/mpog-monitor" --config "$cfg/monitor.conf" --duration_s "$duration" \
+  --end_after_merged_s "$end_after_merged" --out "$logs/outcome.json" >"$logs/monitor.log" 2>&1 &
+monitor_pid=$!
+for n in "${services[@]}"; do
+  restarts[$n]=0; exits[$n]=""; wd_kills[$n]=0; restart_at[$n]=""; injected[$n]=0; fault_at[$n]=""
+  start_service "$n"
 done
-planner_pid() { for i in "${!names[@]}"; do [[ ${names[$i]} == "planner_$1" ]] && echo "${pids[$i]}"; done; }
 sleep 1.5  # discovery (announcements every 250 ms) and the first cold solves' set-up
-start plant "$bin/mpog-plant" --car "0:$can" --car "1:$can" --start-distance-m "$start_distance" \
+"$bin/mpog-plant" --car "0:$can" --car "1:$can" --start-distance-m "$start_distance" \
   --start-speed-mps "$start_speed" --duration-s "$(awk -v d="$duration" 'BEGIN { print d + 2 }')" --stats \
-  --trace "$logs/plant_trace.csv"
-plant_pid=${pids[-1]}
-if [[ -n "$kill_planner" ]]; then
-  kcar=${kill_planner%%:*}
-  kt=${kill_planner#*:}
-  ( sleep "$kt"; kill -9 "$(planner_pid "$kcar")" 2>/dev/null || true ) &
-fi
+  --trace "$logs/plant_trace.csv" >"$logs/plant.log" 2>&1 &
+plant_pid=$!
+t_plant=${EPOCHREALTIME/./}
+note() {
+  local t=$(( ${EPOCHREALTIME/./} - t_plant ))
+  printf 'launch.sh: %d.%02d s: %s\n' $((t / 1000000)) $((t % 1000000 / 10000)) "$*" >&2
+}
 
-# The monitor ends the run (duration, or both cars merged).
+# Faults, each at its time after the plant's start.
+for f in ${faults[@]+"${faults[@]}"}; do
+  IFS=: read -r fkind fsvc fa fb fc <<<"$f"
+  if [[ $fsvc == plant ]]; then
+    ( sleep "$fa"; kill -9 "$plant_pid" 2>/dev/null || true ) &
+    continue
+  fi
+  n="${fsvc}_$fa"
+  injected[$n]=1
+  fault_at[$n]=$(( t_plant + $(us "$fb") ))
+  fault_kind[$n]=$fkind
+  fault_len[$n]=${fc:-0}
+done
+
+# Supervision until the monitor ends the run (duration, both merged, or its own limits). Integer
+# microseconds from $EPOCHREALTIME: the loop forks only for the keep-alive files' times.
+plant_died=0
+tick=0
+while kill -0 "$monitor_pid" 2>/dev/null; do
+  sleep 0.05
+  tick=$((tick + 1))
+  now=${EPOCHREALTIME/./}
+  if ! kill -0 "$plant_pid" 2>/dev/null; then
+    prc=0; wait "$plant_pid" || prc=$?
+    note "the plant exited ($prc) before the run ended: ending the run"
+    plant_died=1
+    plant_pid=""
+    break
+  fi
+  for n in "${services[@]}"; do
+    if [[ -n ${fault_at[$n]} && $now -ge ${fault_at[$n]} ]]; then
+      fault_at[$n]=""
+      if [[ ${fault_kind[$n]} == kill ]]; then
+        note "fault: kill -9 $n"; kill -9 "${pid[$n]}" 2>/dev/null || true
+      else
+        note "fault: SIGSTOP $n for ${fault_len[$n]} s"; kill -STOP "${pid[$n]}" 2>/dev/null || true
+        ( sleep "${fault_len[$n]}"; kill -CONT "${pid[$n]}" 2>/dev/null || true ) &
+      fi
+    fi
+    if [[ -n ${restart_at[$n]} ]]; then
+      if [[ $now -ge ${restart_at[$n]} ]]; then
+        restart_at[$n]=""
+        restarts[$n]=$(( ${restarts[$n]} + 1 ))
+        note "restarting $n (restart ${restarts[$n]})"
+        start_service "$n"
+      fi
+      continue
+    fi
+    [[ -n ${pid[$n]} ]] || continue
+    if ! kill -0 "${pid[$n]}" 2>/dev/null; then
+      rc=0; wait "${pid[$n]}" || rc=$?
+      exits[$n]="${exits[$n]}${exits[$n]:+,}$rc"
+      pid[$n]=""
+      if [[ $restart == on-failure && $rc -ne 0 ]]; then
+        note "$n exited with $rc; restarting in $restart_sec s (log: $logs/$n.log)"
+        restart_at[$n]=$(( now + restart_us ))
+      else
+        note "$n exited with $rc (log: $logs/$n.log)"
+      fi
+      continue
+    fi
+    # The sd_notify watchdog, as systemd's WatchdogSec= judges it: no READY=1 / WATCHDOG=1 for
+    # watchdog_sec since the start or the last keep-alive. Checked every 0.25 s.
+    (( tick % 5 == 0 )) || continue
+    last=${started_at[$n]}
+    if [[ -e $notify/$n.alive ]]; then
+      m=$(stat -c %.6Y "$notify/$n.alive" 2>/dev/null) && last=${m/./}
+      (( last >= started_at[$n] )) || last=${started_at[$n]}
+    fi
+    if (( now - last > watchdog_us )); then
+      note "$n sent no WATCHDOG=1 for $watchdog_sec s: SIGABRT, then SIGKILL"
+      wd_kills[$n]=$(( ${wd_kills[$n]} + 1 ))
+      kill -ABRT "${pid[$n]}" 2>/dev/null || true
+      kill -CONT "${pid[$n]}" 2>/dev/null || true  # a stopped process acts on SIGABRT only when continued
+      ( sleep 0.5; kill -9 "${pid[$n]}" 2>/dev/null || true ) &
+      started_at[$n]=$now
+    fi
+  done
+done
+
 monitor_rc=0
+if [[ $plant_died -eq 1 ]]; then
+  # The monitor notices the silence itself (state_silence_s); give it that long, then stop it.
+  for _ in $(seq 100); do kill -0 "$monitor_pid" 2>/dev/null || break; sleep 0.05; done
+  kill -TERM "$monitor_pid" 2>/dev/null || true
+fi
 wait "$monitor_pid" || monitor_rc=$?
 failed=0
-for i in "${!pids[@]}"; do
-  p=${pids[$i]}
-  [[ $p == "$monitor_pid" ]] && continue
-  if kill -0 "$p" 2>/dev/null; then kill -TERM "$p"; fi
+for n in "${services[@]}"; do
+  [[ -n ${pid[$n]} ]] && kill -TERM "${pid[$n]}" 2>/dev/null || true
 done
-for i in "${!pids[@]}"; do
-  p=${pids[$i]}
-  [[ $p == "$monitor_pid" ]] && continue
+[[ -n $plant_pid ]] && kill -TERM "$plant_pid" 2>/dev/null || true
+for n in "${services[@]}"; do
+  [[ -n ${pid[$n]} ]] || continue
   rc=0
-  wait "$p" || rc=$?
-  # A planner we killed on purpose exits by SIGKILL (137); anything else must exit 0.
-  if [[ $rc -ne 0 && ! ( -n "$kill_planner" && ${names[$i]} == "planner_${kill_planner%%:*}" ) ]]; then
-    echo "launch.sh: ${names[$i]} exited with $rc (log: $logs/${names[$i]}.log)" >&2
+  wait "${pid[$n]}" || rc=$?
+  if [[ $rc -ne 0 ]]; then
+    echo "launch.sh: $n exited with $rc at the end (log: $logs/$n.log)" >&2
     failed=1
   fi
 done
+for n in "${services[@]}"; do
+  # A service that died without an injected fault is a failure of the run.
+  if [[ -n ${exits[$n]} && ${injected[$n]} -eq 0 ]]; then
+    echo "launch.sh: $n exited during the run (${exits[$n]}; log: $logs/$n.log)" >&2
+    failed=1
+  fi
+done
+if [[ -n $plant_pid ]]; then
+  rc=0; wait "$plant_pid" || rc=$?
+  [[ $rc -eq 0 ]] || { echo "launch.sh: mpog-plant exited with $rc (log: $logs/plant.log)" >&2; failed=1; }
+fi
+kill -TERM "$listener_pid" 2>/dev/null || true
+wait "$listener_pid" 2>/dev/null || true
 trap - EXIT
-if [[ $monitor_rc -ne 0 || ! -s "$logs/outcome.json" ]]; then
+if [[ ! -s "$logs/outcome.json" ]]; then
+  echo "launch.sh: the monitor wrote no outcome ($monitor_rc; log: $logs/monitor.log)" >&2
+  exit 1
+fi
+# The supervision's record goes into the outcome: exits, watchdog kills and restarts per service.
+sup="{"
+for n in "${services[@]}"; do
+  sup+="\"$n\":{\"exits\":[${exits[$n]}],\"watchdog_kills\":${wd_kills[$n]},\"restarts\":${restarts[$n]}},"
+done
+sup+="\"plant_died\":$([[ $plant_died -eq 1 ]] && echo true || echo false)}"
+python3 - "$logs/outcome.json" "$sup" <<'PY'
+import json, sys
+path, sup = sys.argv[1], json.loads(sys.argv[2])
+o = json.load(open(path))
+o["supervision"] = sup
+incidents = list(o.get("incidents", []))
+for name, s in sup.items():
+    if name == "plant_died":
+        continue
+    if s["exits"]: incidents.append(f"{name} exited ({', '.join(map(str, s['exits']))})")
+    if s["watchdog_kills"]: incidents.append(f"{name} stopped answering its watchdog")
+    if s["restarts"]: incidents.append(f"{name} restarted {s['restarts']}x")
+if sup["plant_died"]: incidents.append("the plant died")
+causes = {2: "stale plan", 4: "no fresh state"}
+for k, c in enumerate(o.get("cars", [])):
+    if c.get("watchdog_stops"):
+        incidents.append(f"car {k}: {c['watchdog_stops']} watchdog stop(s), last cause "
+                         f"{causes.get(c['last_stop_cause'], c['last_stop_cause'])}, "
+                         f"{c['resumes']} resumed")
+    last, dur = c.get("last_tracker_status_s"), o.get("duration_s") or 0.0
+    if last is None or last < dur - 0.5:
+        incidents.append(f"car {k}: no TrackerStatus after {last} s (run {dur} s)")
+if o.get("ended"): incidents.append(f"the recording ended by {o['ended']}")
+o["incidents"] = incidents
+o["clean"] = bool(o["success"]) and not incidents
+json.dump(o, open(path, "w"), separators=(",", ":"))
+PY
+cat "$logs/outcome.json"
+echo
+echo "launch.sh: logs in $logs" >&2
+if [[ $plant_died -eq 1 ]]; then
+  echo "launch.sh: FAILED: the plant died during the run (log: $logs/plant.log)" >&2
+  exit 1
+fi
+if [[ $monitor_rc -ne 0 ]]; then
   echo "launch.sh: the monitor failed ($monitor_rc; log: $logs/monitor.log)" >&2
   exit 1
 fi
-cat "$logs/outcome.json"
-echo "launch.sh: logs in $logs" >&2
 exit $failed

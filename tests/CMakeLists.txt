@@ -200,6 +200,9 @@ add_test(NAME stack_merge_mpogames_vs_mpogames
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh ${CMAKE_BINARY_DIR}/bin mpogames mpogames)
 add_test(NAME stack_planner_kill
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_planner_kill.sh ${CMAKE_BINARY_DIR}/bin)
+# The plant dying ends the launcher with exit 1 and a message (docs/operations.md, supervision).
+add_test(NAME stack_plant_death
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_plant_death.sh ${CMAKE_BINARY_DIR}/bin)
 # Clean shutdown leaves nothing in /dev/shm: every participant on shared memory, and the default
 # loopback profile creating nothing there (only this run's domain and processes are judged).
 foreach(profile IN ITEMS shm_loopback loopback)
@@ -207,13 +210,17 @@ foreach(profile IN ITEMS shm_loopback loopback)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})
 endforeach()
 set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames stack_planner_kill
-  stack_shm_clean_shm_loopback stack_shm_clean_loopback
+  stack_plant_death stack_shm_clean_shm_loopback stack_shm_clean_loopback
   PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
 if(MPOG_SANITIZE)
   # Sanitized services are not real-time: the merge's outcome (and car 0 avoiding the stopped car
   # in the kill test) is judged in the Release run only (tests/integration/stack_*.sh).
   set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames
-    stack_planner_kill PROPERTIES ENVIRONMENT MPOG_STACK_CHECK=health)
+    stack_planner_kill PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=10")
+  # A sanitized NE farm's first cold solves take over a second: launch.sh's sd_notify watchdog
+  # (2 s, as the units) would restart it. 10 s there; Release keeps the units' 2 s.
+  set_tests_properties(stack_plant_death stack_shm_clean_shm_loopback stack_shm_clean_loopback
+    PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=10)
 endif()
 mpog_test(services_monitor_test SOURCES unit/services_monitor_test.cc DEPS mpog_merge_monitor
   PREFIX services_monitor_test.)

@@ -36,6 +36,9 @@ int run(const Config& c) {
   const double duration_s = c.get_double("duration_s", 0.1, 3600.0);
   const double after_merged_s = c.get_double("end_after_merged_s", 0.0, 3600.0);
   const double start_timeout_s = c.get_double("start_timeout_s", 0.1, 3600.0);
+  const double state_silence_s = c.get_double("state_silence_s", 0.05, 3600.0);
+  double wall_timeout_s = c.get_double("wall_timeout_s", 0.0, 86400.0);
+  if (wall_timeout_s == 0.0) wall_timeout_s = start_timeout_s + duration_s + 10.0;
   const std::string out_path = c.get_string("out");
 
   MergeProblem problem;
@@ -58,17 +61,38 @@ int run(const Config& c) {
     notifier.ready();
     const int64_t begin = monotonic_ns();
     int64_t merged_at = -1;
+    int64_t last_state_at = -1;
     while (!shutdown_requested()) {
       states.wait(std::chrono::milliseconds(5));
-      states.take([&](const msg::VehicleState& s) { monitor.on_state(s); });
+      states.take([&](const msg::VehicleState& s) {
+        monitor.on_state(s);
+        last_state_at = monotonic_ns();
+      });
       beliefs.take([&](const msg::Belief& b) { monitor.on_belief(b); });
       plans.take([&](const msg::EgoPlan& q) { monitor.on_plan(q); });
       modes.take([&](const msg::GameModes& m) { monitor.on_modes(m); });
       trackers.take([&](const msg::TrackerStatus& t) { monitor.on_tracker_status(t); });
       const int64_t now = monotonic_ns();
+      // The monitor's own limits, so that whoever waits for it always gets an answer: wall time
+      // (whatever the samples say) and, once the run has started, the states going silent (the
+      // plant, or the network to it, died).
+      if (static_cast<double>(now - begin) * 1e-9 > wall_timeout_s) {
+        spdlog::error("the run did not end within wall_timeout_s = {} s", wall_timeout_s);
+        monitor.set_end_reason("wall_timeout");
+        rc = 1;
+        break;
+      }
+      if (monitor.started() && static_cast<double>(now - last_state_at) * 1e-9 > state_silence_s) {
+        spdlog::error("no VehicleState for {} s (state_silence_s): the plant stopped publishing",
+                      state_silence_s);
+        monitor.set_end_reason("state_silence");
+        rc = 1;
+        break;
+      }
       if (!monitor.started()) {
         if (static_cast<double>(now - begin) * 1e-9 > start_timeout_s) {
           spdlog::error("no VehicleState of both cars within {} s", start_timeout_s);
+          monitor.set_end_reason("start_timeout");
           rc = 1;
           break;
         }
@@ -112,6 +136,10 @@ int main(int argc, char** argv) {
       {"duration_s", "12", "stop this long after the first joint state"},
       {"end_after_merged_s", "0.5", "stop this long after both cars merged"},
       {"start_timeout_s", "30", "fail (exit 1) when no state of both cars arrives by then"},
+      {"state_silence_s", "2", "fail (exit 1) when the states stop this long after the start"},
+      {"wall_timeout_s", "0",
+       "fail (exit 1) after this much wall time whatever the samples do (0: start_timeout_s + "
+       "duration_s + 10)"},
       {"car_radius_m", "0.3", "collision: centre distance below twice this"},
       {"freeze_speed_mps", "0.1", "freeze: a car slower than this before the merge point"},
       {"merged_margin_m", "0.5", "merged: this far past the merge point"},

@@ -65,7 +65,12 @@ void MergeMonitor::on_modes(const msg::GameModes& m) {
 void MergeMonitor::on_tracker_status(const msg::TrackerStatus& st) {
   if (st.car_id() >= 2) return;
   tracker_[st.car_id()].update(st.loop());
-  last_watchdog_[st.car_id()] = st.watchdog();
+  const int k = st.car_id();
+  last_watchdog_[k] = st.watchdog();
+  watchdog_stops_[k] = std::max(watchdog_stops_[k], st.watchdog_stops());
+  if (st.watchdog_stops() > 0) last_stop_cause_[k] = st.last_stop_cause();
+  resumes_[k] = std::max(resumes_[k], st.resumes());
+  if (t0_ns_ >= 0) tracker_last_s_[k] = static_cast<double>(st.stamp_ns() - t0_ns_) * 1e-9;
   if (st.watchdog() == msg::kWatchdogStalePlan) ++stale_plan_ticks_[st.car_id()];
   if (st.state_to_command_ns() >= 0 && latency_ns_.size() < latency_ns_.capacity()) {
     latency_ns_.push_back(st.state_to_command_ns());
@@ -110,7 +115,7 @@ void loop_json(std::ostringstream& o, const ServiceStats& s) {
 
 std::string MergeMonitor::json() const {
   const bool merged = both_merged();
-  const bool success = merged && !collision_ && !freeze_;
+  const bool success = merged && !collision_ && !freeze_ && end_reason_ == nullptr;
   int order = 0;
   if (pass_s_[0] >= 0 || pass_s_[1] >= 0) {
     const double p0 = pass_s_[0] < 0 ? INFINITY : pass_s_[0];
@@ -127,7 +132,13 @@ std::string MergeMonitor::json() const {
     << ",\"time_to_merge_s\":" << num(ttm) << ",\"ego_accel_tv\":" << num(accel_tv_[0])
     << ",\"other_accel_tv\":" << num(accel_tv_[1]) << ",\"belief_final\":[" << num(belief_final_[0])
     << "," << num(belief_final_[1]) << "]";
-  o << ",\"duration_s\":" << num(elapsed_s()) << ",\"cars\":[";
+  o << ",\"duration_s\":" << num(elapsed_s()) << ",\"ended\":";
+  if (end_reason_ != nullptr) {
+    o << "\"" << end_reason_ << "\"";
+  } else {
+    o << "null";
+  }
+  o << ",\"cars\":[";
   for (int k = 0; k < 2; ++k) {
     o << (k ? "," : "") << "{\"samples\":" << samples_[k] << ",\"bad_states\":" << bad_states_[k]
       << ",\"final_s_m\":" << num(has_[k] ? latest_[k].s_m() : NAN)
@@ -138,7 +149,9 @@ std::string MergeMonitor::json() const {
       << num(stopped_since_s_[k] >= 0 && last_plan_s_[k] >= 0
                  ? std::max(0.0, stopped_since_s_[k] - last_plan_s_[k])
                  : NAN)
-      << ",\"last_watchdog\":" << last_watchdog_[k]
+      << ",\"last_watchdog\":" << last_watchdog_[k] << ",\"watchdog_stops\":" << watchdog_stops_[k]
+      << ",\"last_stop_cause\":" << last_stop_cause_[k] << ",\"resumes\":" << resumes_[k]
+      << ",\"last_tracker_status_s\":" << num(tracker_last_s_[k])
       << ",\"stale_plan_ticks\":" << stale_plan_ticks_[k] << "}";
   }
   o << "],\"stack\":{";

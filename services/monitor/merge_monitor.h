@@ -56,6 +56,10 @@ class MergeMonitor {
   bool both_merged() const;
   double elapsed_s() const;  // since the first joint sample
   bool started() const { return t0_ns_ >= 0; }
+  // Why the recording ended when it was not the run's own end (duration or both merged):
+  // "start_timeout", "state_silence", "wall_timeout". In the JSON as "ended" (null otherwise); a
+  // run with an end reason is never a success.
+  void set_end_reason(const char* reason) { end_reason_ = reason; }
   // One JSON object: the mpog-sim merge --json fields, then "stack" (statistics) and "cars".
   std::string json() const;
 
@@ -82,8 +86,13 @@ class MergeMonitor {
   std::array<uint64_t, 2> samples_{};
   std::array<ServiceStats, 2> farm_, planner_, tracker_;
   std::array<int, 2> last_watchdog_{-1, -1};
+  std::array<uint32_t, 2> watchdog_stops_{};
+  std::array<int, 2> last_stop_cause_{-1, -1};
+  std::array<uint32_t, 2> resumes_{};
+  std::array<double, 2> tracker_last_s_{-1, -1};
   std::array<uint64_t, 2> stale_plan_ticks_{};
   std::vector<int64_t> latency_ns_;
+  const char* end_reason_ = nullptr;
 };
 
 }  // namespace mpog::services

@@ -41,6 +41,7 @@ int run(const Config& c) {
   p.brake_decel_mps2 = c.get_double("brake_decel_mps2", 0.1, 20.0);
   p.max_speed_mps = c.get_double("max_speed_mps", 0.1, kMaxPlausibleSpeedMps);
   p.max_steer_rad = c.get_double("max_steer_rad", 0.01, kMaxPlausibleSteerRad);
+  p.resume_fresh_plans = static_cast<int>(c.get_int("resume_fresh_plans", 1, 1000));
   const double rate_hz = c.get_double("rate_hz", 1.0, 1000.0);
   hw::VescClientConfig v;
   v.controller_id = static_cast<uint8_t>(c.get_int("vesc.controller_id", -1, 254) < 0
@@ -149,6 +150,8 @@ int main(int argc, char** argv) {
       {"brake_decel_mps2", "2.5", "deceleration of the stop ramp"},
       {"max_speed_mps", "3.5", "speed command limit"},
       {"max_steer_rad", "0.42", "steering command limit"},
+      {"resume_fresh_plans", "10",
+       "a latched watchdog stop resumes after this many consecutive fresh plans"},
       {"vesc.controller_id", "-1", "the car's VESC CAN id (-1: the car number, as mpog-plant)"},
       {"vesc.speed_to_erpm_gain", "4614", "ERPM per m/s (F1TENTH vesc.yaml)"},
       {"vesc.steering_angle_to_servo_gain", "-1.2135", "servo per rad"},

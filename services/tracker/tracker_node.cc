@@ -26,6 +26,8 @@ void validate(const TrackerParams& p) {
                     "brake_decel_mps2 must be > 0, got " << p.brake_decel_mps2);
   MPOG_THROW_UNLESS(p.max_speed_mps > 0, "max_speed_mps must be > 0, got " << p.max_speed_mps);
   MPOG_THROW_UNLESS(p.max_steer_rad > 0, "max_steer_rad must be > 0, got " << p.max_steer_rad);
+  MPOG_THROW_UNLESS(p.resume_fresh_plans >= 1 && p.resume_fresh_plans <= 1000,
+                    "resume_fresh_plans must be in [1, 1000], got " << p.resume_fresh_plans);
 }
 
 TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, const Clock* clock)
@@ -77,8 +79,12 @@ bool TrackerNode::on_plan(const msg::EgoPlan& p) {
     log_drop("EgoPlan", SampleCheck::kImpossible, "more than 64 points");
     return false;
   }
+  const bool newer = !has_plan_ || p.stamp_ns() > plan_.stamp_ns();
   plan_ = p;  // within the reserved capacity: no allocation
   has_plan_ = true;
+  // A fresh plan counts toward releasing a latched stop (a repeated or old one does not).
+  const double age_s = static_cast<double>(clock_->now_ns() - p.stamp_ns()) * 1e-9;
+  if (latched_ && newer && age_s <= params_.plan_timeout_s) ++fresh_plans_;
   return true;
 }
 
@@ -118,6 +124,27 @@ void TrackerNode::tick() {
     wd = msg::kWatchdogNoState;
   } else if ((plan_.flags() & msg::kPlanBrake) != 0) {
     wd = msg::kWatchdogPlanBrake;
+  }
+  // Latching: a stale-plan / no-state stop of a car that was driven holds until the resume
+  // condition (resume_fresh_plans consecutive fresh plans, with a fresh state) holds.
+  if ((wd == msg::kWatchdogStalePlan || wd == msg::kWatchdogNoState) && commanded_) {
+    if (!latched_) {
+      latched_ = true;
+      ++watchdog_stops_;
+      last_stop_cause_ = wd;
+      spdlog::warn("watchdog stop ({}): latched until {} consecutive fresh plans",
+                   wd == msg::kWatchdogStalePlan ? "stale plan" : "no fresh state",
+                   params_.resume_fresh_plans);
+    }
+    fresh_plans_ = 0;
+  } else if (latched_ && wd == msg::kWatchdogOk) {
+    if (fresh_plans_ >= params_.resume_fresh_plans) {
+      latched_ = false;
+      ++resumes_;
+      spdlog::info("latched stop released after {} fresh plans", fresh_plans_);
+    } else {
+      wd = msg::kWatchdogLatched;
+    }
   }
 
   double speed_cmd = 0.0;
@@ -163,6 +190,9 @@ void TrackerNode::tick() {
     state_used_ = true;
     status_.bad_states(bad_states_);
     status_.bad_plans(bad_plans_);
+    status_.watchdog_stops(watchdog_stops_);
+    status_.last_stop_cause(last_stop_cause_);
+    status_.resumes(resumes_);
     return;
   } else {
     // Stop ramp from the speed measured when it began (or the last command).
@@ -206,6 +236,9 @@ void TrackerNode::tick() {
   status_.command_failures(command_failures_);
   status_.bad_states(bad_states_);
   status_.bad_plans(bad_plans_);
+  status_.watchdog_stops(watchdog_stops_);
+  status_.last_stop_cause(last_stop_cause_);
+  status_.resumes(resumes_);
   status_.can_bus_state(static_cast<uint8_t>(health.bus.state));
   status_.vesc_status_fresh(health.status_fresh);
   status_.vesc_speed_mps(vesc_->feedback().speed_mps);

@@ -4,6 +4,10 @@
 // over CAN (hw/vesc_client.h). Watchdog: no plan, a plan older than plan_timeout_s, a plan that
 // asks to brake, or an own state older than state_timeout_s → the speed command ramps down to 0
 // at brake_decel_mps2 from the last measured speed (steering held), reported in TrackerStatus.
+// A stale-plan or no-state stop latches: the car stays stopped (kWatchdogLatched) until
+// resume_fresh_plans consecutive fresh plans have arrived with a fresh own state, and never simply
+// drives off on the first plan after a fault (a planner that was SIGSTOPped and continued, or
+// restarted). A plan that asks to brake is the planner's own decision and does not latch.
 //
 // Received samples pass services/common/messages.h's checks first: a bad one is counted, logged
 // (rate-limited) and dropped, and never reaches the motor; commands are checked finite again
@@ -33,6 +37,7 @@ struct TrackerParams {
   double brake_decel_mps2 = 2.5;  // deceleration of the stop ramp
   double max_speed_mps = 3.5;     // command limits (the VESC client clamps again in ERPM)
   double max_steer_rad = 0.42;
+  int resume_fresh_plans = 10;  // latched stop: consecutive fresh plans before resuming (1..1000)
 };
 
 // Throws std::invalid_argument naming the bad parameter.
@@ -56,6 +61,7 @@ class TrackerNode {
   uint64_t bad_states() const { return bad_states_; }
   uint64_t bad_plans() const { return bad_plans_; }
   uint8_t watchdog() const { return status_.watchdog(); }
+  bool latched() const { return latched_; }
   // Receive time of the own state the last command was computed from (-1: none).
   int64_t last_state_receive_ns() const { return state_rx_ns_; }
 
@@ -78,6 +84,11 @@ class TrackerNode {
   bool ramping_ = false;
   bool commanded_ = false;  // a command was ever sent
   double steer_cmd_rad_ = 0.0;
+  bool latched_ = false;
+  int fresh_plans_ = 0;  // consecutive fresh plans while latched
+  uint32_t watchdog_stops_ = 0;
+  uint32_t resumes_ = 0;
+  uint8_t last_stop_cause_ = 0;
   uint64_t bad_states_ = 0;
   uint64_t bad_plans_ = 0;
   uint64_t command_failures_ = 0;

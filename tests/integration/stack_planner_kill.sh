@@ -3,7 +3,8 @@
 # makes its tracker's watchdog stop the car:
 # the car is at rest within plan_timeout_s + the stop ramp from at most 2.5 m/s at
 # brake_decel_mps2 + 0.3 s of motor lag after its last plan, the tracker reports the stale plan,
-# and there is no collision.
+# and there is no collision. Supervision is off (--restart no): the stop itself is judged here. The
+# stop is latched and reported (watchdog_stops 1, cause stale plan), and the outcome is not clean.
 #   tests/integration/stack_planner_kill.sh BIN_DIR
 set -euo pipefail
 bin="$1"
@@ -11,7 +12,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 logs=$(mktemp -d /tmp/mpog-stack-kill.XXXXXX)
 trap 'rm -rf "$logs"' EXIT
 out=$("$here/../../deploy/launch.sh" --bin "$bin" --ego mpogames --other yield \
-  --duration-s 5 --kill-planner 1:1.0 --logs "$logs") ||
+  --duration-s 5 --kill-planner 1:1.0 --restart no --logs "$logs") ||
   { echo "stack_planner_kill: launch.sh failed" >&2; tail -n 20 "$logs"/*.log >&2; exit 1; }
 echo "$out"
 car1=$(echo "$out" | grep -o '"cars":\[{[^]]*\]' | sed 's/.*},{//')
@@ -31,4 +32,8 @@ awk -v s="$stopped" -v b="$bound" 'BEGIN { exit !(s <= b) }' ||
   { echo "stack_planner_kill: FAIL: stopped $stopped s after its last plan (bound $bound s)" >&2; exit 1; }
 [[ $(field "$car1" last_watchdog) == 2 ]] ||
   { echo "stack_planner_kill: FAIL: tracker 1 does not report a stale plan" >&2; exit 1; }
+[[ $(field "$car1" watchdog_stops) == 1 && $(field "$car1" last_stop_cause) == 2 ]] ||
+  { echo "stack_planner_kill: FAIL: tracker 1 does not report one latched stale-plan stop" >&2; exit 1; }
+[[ $(field "$out" clean) == false ]] && echo "$out" | grep -q '"incidents":\[".*planner_1 exited' ||
+  { echo "stack_planner_kill: FAIL: the outcome does not report the killed planner" >&2; exit 1; }
 echo "stack_planner_kill: car 1 stopped ${stopped} s after its last plan (bound ${bound} s)"

@@ -164,12 +164,77 @@ TEST_F(TrackerTest, StalePlanRampsTheCarToAStopWithinTheWatchdogLimit) {
   const double bound_s = params_.plan_timeout_s + 2.0 / params_.brake_decel_mps2 + 0.02;
   EXPECT_LE(static_cast<double>(stopped_at - start) * 1e-9, bound_s);
   EXPECT_EQ(last_erpm, 0.0);
-  // A fresh plan resumes tracking.
+  EXPECT_TRUE(node_->latched());
+  EXPECT_EQ(node_->status().watchdog_stops(), 1u);
+  EXPECT_EQ(node_->status().last_stop_cause(), msg::kWatchdogStalePlan);
+  // The stop latches: one fresh plan (the planner continued or restarted) does not release it,
+  // nor do resume_fresh_plans - 1; the car stays commanded to 0 throughout.
+  for (int k = 1; k < params_.resume_fresh_plans; ++k) {
+    clock_.advance_ns(20 * kMs);
+    SendState(0.0);
+    MakePlan(1.0);
+    ASSERT_TRUE(node_->on_plan(plan_));
+    node_->tick();
+    EXPECT_EQ(node_->watchdog(), msg::kWatchdogLatched) << k;
+    EXPECT_EQ(LastErpm(), 0.0) << k;
+  }
+  // A repeated (not newer) plan does not count.
+  ASSERT_TRUE(node_->on_plan(plan_));
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogLatched);
+  // The resume_fresh_plans-th consecutive fresh plan releases it: tracking resumes.
+  clock_.advance_ns(20 * kMs);
+  SendState(0.0);
   MakePlan(1.0);
   ASSERT_TRUE(node_->on_plan(plan_));
   node_->tick();
   EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  EXPECT_FALSE(node_->latched());
+  EXPECT_EQ(node_->status().resumes(), 1u);
   EXPECT_NEAR(LastErpm(), 1.0 * 4614.0, 1.0);
+}
+
+TEST_F(TrackerTest, AStaleGapWhileLatchedRestartsTheResumeCount) {
+  MakePlan(1.0);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  SendState(1.0);
+  node_->tick();
+  // Plans stop: a latched stale-plan stop.
+  clock_.advance_ns(static_cast<int64_t>(params_.plan_timeout_s * 1e9) + 10 * kMs);
+  SendState(1.0);
+  node_->tick();
+  ASSERT_EQ(node_->watchdog(), msg::kWatchdogStalePlan);
+  // resume_fresh_plans - 1 fresh plans, then another gap: the count starts again.
+  for (int k = 1; k < params_.resume_fresh_plans; ++k) {
+    clock_.advance_ns(20 * kMs);
+    SendState(0.0);
+    MakePlan(1.0);
+    ASSERT_TRUE(node_->on_plan(plan_));
+    node_->tick();
+  }
+  clock_.advance_ns(static_cast<int64_t>(params_.plan_timeout_s * 1e9) + 10 * kMs);
+  SendState(0.0);
+  node_->tick();
+  EXPECT_EQ(node_->watchdog(), msg::kWatchdogStalePlan);
+  for (int k = 1; k <= params_.resume_fresh_plans; ++k) {
+    clock_.advance_ns(20 * kMs);
+    SendState(0.0);
+    MakePlan(1.0);
+    ASSERT_TRUE(node_->on_plan(plan_));
+    node_->tick();
+    EXPECT_EQ(node_->watchdog(),
+              k < params_.resume_fresh_plans ? msg::kWatchdogLatched : msg::kWatchdogOk)
+        << k;
+  }
+  EXPECT_EQ(node_->status().watchdog_stops(), 1u);  // one stop, latched across the second gap
+}
+
+TEST(TrackerParamsTest, ResumeFreshPlansOutOfRangeIsRejected) {
+  TrackerParams p;
+  p.resume_fresh_plans = 0;
+  EXPECT_THROW(validate(p), std::invalid_argument);
+  p.resume_fresh_plans = 1001;
+  EXPECT_THROW(validate(p), std::invalid_argument);
 }
 
 TEST_F(TrackerTest, BadSamplesAreCountedDroppedAndNeverReachTheMotor) {
