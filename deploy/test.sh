@@ -18,11 +18,25 @@ for arg in "$@"; do
 done
 
 phases=()
-phase() {  # name, command...: runs it, records its wall time; a failure ends the script
+summary() {
+  echo "== test.sh: wall time per phase =="
+  printf '%s\n' "${phases[@]}"
+  printf '%-22s %5d s\n' "total" "$SECONDS"
+  if [ -n "${hits0:-}" ] && command -v ccache >/dev/null 2>&1; then
+    read -r hits1 misses1 < <(ccache_counts)
+    echo "ccache: $((hits1 - hits0)) hits, $((misses1 - misses0)) misses in this run"
+  fi
+}
+phase() {  # name, command...: runs it, records its wall time; a failure ends the script with its code
   local name=$1; shift
-  local t0=$SECONDS
-  "$@"
+  local t0=$SECONDS rc=0
+  "$@" || rc=$?
   phases+=("$(printf '%-22s %5d s' "$name" $((SECONDS - t0)))")
+  if [ "$rc" -ne 0 ]; then
+    summary
+    echo "test.sh: FAILED: $name (exit $rc)" >&2
+    exit "$rc"
+  fi
 }
 ccache_counts() {  # hits misses (this machine's totals; the difference is this run's)
   ccache --print-stats 2>/dev/null | awk -F'\t' '
@@ -51,10 +65,4 @@ if [ "$quick" -eq 0 ]; then
   phase "sanitizer tests" ctest --preset asan -j "$jobs"
 fi
 
-echo "== test.sh: wall time per phase =="
-printf '%s\n' "${phases[@]}"
-printf '%-22s %5d s\n' "total" "$SECONDS"
-if command -v ccache >/dev/null 2>&1; then
-  read -r hits1 misses1 < <(ccache_counts)
-  echo "ccache: $((hits1 - hits0)) hits, $((misses1 - misses0)) misses in this run"
-fi
+summary
