@@ -299,6 +299,9 @@ for k, c in enumerate(o.get("cars", [])):
         incidents.append(f"car {k}: {c['watchdog_stops']} watchdog stop(s), last cause "
                          f"{causes.get(c['last_stop_cause'], c['last_stop_cause'])}, "
                          f"{c['resumes']} resumed")
+    if c.get("plan_seq_regressions"):
+        incidents.append(f"car {k}: {c['plan_seq_regressions']} plan(s) out of sequence "
+                         "(a restarted planner or a second plan writer)")
     last, dur = c.get("last_tracker_status_s"), o.get("duration_s") or 0.0
     if last is None or last < dur - 0.5:
         incidents.append(f"car {k}: no TrackerStatus after {last} s (run {dur} s)")

@@ -70,6 +70,7 @@ void MergeMonitor::on_tracker_status(const msg::TrackerStatus& st) {
   watchdog_stops_[k] = std::max(watchdog_stops_[k], st.watchdog_stops());
   if (st.watchdog_stops() > 0) last_stop_cause_[k] = st.last_stop_cause();
   resumes_[k] = std::max(resumes_[k], st.resumes());
+  plan_seq_regressions_[k] = std::max(plan_seq_regressions_[k], st.plan_seq_regressions());
   if (t0_ns_ >= 0) tracker_last_s_[k] = static_cast<double>(st.stamp_ns() - t0_ns_) * 1e-9;
   if (st.watchdog() == msg::kWatchdogStalePlan) ++stale_plan_ticks_[st.car_id()];
   if (st.state_to_command_ns() >= 0 && latency_ns_.size() < latency_ns_.capacity()) {
@@ -151,6 +152,7 @@ std::string MergeMonitor::json() const {
                  : NAN)
       << ",\"last_watchdog\":" << last_watchdog_[k] << ",\"watchdog_stops\":" << watchdog_stops_[k]
       << ",\"last_stop_cause\":" << last_stop_cause_[k] << ",\"resumes\":" << resumes_[k]
+      << ",\"plan_seq_regressions\":" << plan_seq_regressions_[k]
       << ",\"last_tracker_status_s\":" << num(tracker_last_s_[k])
       << ",\"stale_plan_ticks\":" << stale_plan_ticks_[k] << "}";
   }

@@ -151,6 +151,7 @@ std::string to_json(const msg::TrackerStatus& s) {
       .add("watchdog_stops", s.watchdog_stops())
       .add("last_stop_cause", s.last_stop_cause())
       .add("resumes", s.resumes())
+      .add("plan_seq_regressions", s.plan_seq_regressions())
       .add("plan_age_ns", s.plan_age_ns())
       .add("state_age_ns", s.state_age_ns())
       .add("speed_cmd_mps", s.speed_cmd_mps())

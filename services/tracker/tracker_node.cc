@@ -80,6 +80,16 @@ bool TrackerNode::on_plan(const msg::EgoPlan& p) {
     return false;
   }
   const bool newer = !has_plan_ || p.stamp_ns() > plan_.stamp_ns();
+  if (has_plan_ && p.seq() <= plan_.seq()) {
+    ++plan_seq_regressions_;
+    uint64_t suppressed = 0;
+    if (seq_log_.allow(clock_->now_ns(), &suppressed)) {
+      spdlog::warn(
+          "EgoPlan seq {} after {}: a restarted planner or a second writer of car {}'s "
+          "plans ({} regressions so far)",
+          p.seq(), plan_.seq(), params_.car, plan_seq_regressions_);
+    }
+  }
   plan_ = p;  // within the reserved capacity: no allocation
   has_plan_ = true;
   // A fresh plan counts toward releasing a latched stop (a repeated or old one does not).
@@ -193,6 +203,7 @@ void TrackerNode::tick() {
     status_.watchdog_stops(watchdog_stops_);
     status_.last_stop_cause(last_stop_cause_);
     status_.resumes(resumes_);
+    status_.plan_seq_regressions(plan_seq_regressions_);
     return;
   } else {
     // Stop ramp from the speed measured when it began (or the last command).
@@ -239,6 +250,7 @@ void TrackerNode::tick() {
   status_.watchdog_stops(watchdog_stops_);
   status_.last_stop_cause(last_stop_cause_);
   status_.resumes(resumes_);
+  status_.plan_seq_regressions(plan_seq_regressions_);
   status_.can_bus_state(static_cast<uint8_t>(health.bus.state));
   status_.vesc_status_fresh(health.status_fresh);
   status_.vesc_speed_mps(vesc_->feedback().speed_mps);

@@ -60,6 +60,7 @@ class TrackerNode {
 
   uint64_t bad_states() const { return bad_states_; }
   uint64_t bad_plans() const { return bad_plans_; }
+  uint64_t plan_seq_regressions() const { return plan_seq_regressions_; }
   uint8_t watchdog() const { return status_.watchdog(); }
   bool latched() const { return latched_; }
   // Receive time of the own state the last command was computed from (-1: none).
@@ -88,12 +89,14 @@ class TrackerNode {
   int fresh_plans_ = 0;  // consecutive fresh plans while latched
   uint32_t watchdog_stops_ = 0;
   uint32_t resumes_ = 0;
+  uint64_t plan_seq_regressions_ = 0;
   uint8_t last_stop_cause_ = 0;
   uint64_t bad_states_ = 0;
   uint64_t bad_plans_ = 0;
   uint64_t command_failures_ = 0;
   uint32_t seq_ = 0;
   RateLimiter drop_log_{std::chrono::seconds(1)};
+  RateLimiter seq_log_{std::chrono::seconds(1)};
 };
 
 }  // namespace mpog::services

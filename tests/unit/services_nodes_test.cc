@@ -43,6 +43,7 @@ class TrackerTest : public ::testing::Test {
   // A straight plan along +x at speed v from the car's position, starting now.
   void MakePlan(double v, double y = 0.0) {
     plan_.car_id(0);
+    plan_.seq(plan_.seq() + 1);
     plan_.stamp_ns(clock_.now_ns());
     plan_.start_stamp_ns(clock_.now_ns());
     plan_.dt_s(0.05);
@@ -69,6 +70,14 @@ class TrackerTest : public ::testing::Test {
     state_.speed_mps(v);
     state_.lane_id(msg::kNoLane);
     node_->on_state(state_);
+  }
+  // 20 ms on, the car at rest: a state, a fresh 1 m/s plan (accepted), one tick.
+  void FreshPlanTick() {
+    clock_.advance_ns(20 * kMs);
+    SendState(0.0);
+    MakePlan(1.0);
+    ASSERT_TRUE(node_->on_plan(plan_));
+    node_->tick();
   }
   // Every command the VESC received since the last call, decoded (the test fails on any frame
   // that does not decode or carries a non-finite value).
@@ -170,11 +179,7 @@ TEST_F(TrackerTest, StalePlanRampsTheCarToAStopWithinTheWatchdogLimit) {
   // The stop latches: one fresh plan (the planner continued or restarted) does not release it,
   // nor do resume_fresh_plans - 1; the car stays commanded to 0 throughout.
   for (int k = 1; k < params_.resume_fresh_plans; ++k) {
-    clock_.advance_ns(20 * kMs);
-    SendState(0.0);
-    MakePlan(1.0);
-    ASSERT_TRUE(node_->on_plan(plan_));
-    node_->tick();
+    FreshPlanTick();
     EXPECT_EQ(node_->watchdog(), msg::kWatchdogLatched) << k;
     EXPECT_EQ(LastErpm(), 0.0) << k;
   }
@@ -183,11 +188,7 @@ TEST_F(TrackerTest, StalePlanRampsTheCarToAStopWithinTheWatchdogLimit) {
   node_->tick();
   EXPECT_EQ(node_->watchdog(), msg::kWatchdogLatched);
   // The resume_fresh_plans-th consecutive fresh plan releases it: tracking resumes.
-  clock_.advance_ns(20 * kMs);
-  SendState(0.0);
-  MakePlan(1.0);
-  ASSERT_TRUE(node_->on_plan(plan_));
-  node_->tick();
+  FreshPlanTick();
   EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
   EXPECT_FALSE(node_->latched());
   EXPECT_EQ(node_->status().resumes(), 1u);
@@ -206,27 +207,40 @@ TEST_F(TrackerTest, AStaleGapWhileLatchedRestartsTheResumeCount) {
   ASSERT_EQ(node_->watchdog(), msg::kWatchdogStalePlan);
   // resume_fresh_plans - 1 fresh plans, then another gap: the count starts again.
   for (int k = 1; k < params_.resume_fresh_plans; ++k) {
-    clock_.advance_ns(20 * kMs);
-    SendState(0.0);
-    MakePlan(1.0);
-    ASSERT_TRUE(node_->on_plan(plan_));
-    node_->tick();
+    FreshPlanTick();
   }
   clock_.advance_ns(static_cast<int64_t>(params_.plan_timeout_s * 1e9) + 10 * kMs);
   SendState(0.0);
   node_->tick();
   EXPECT_EQ(node_->watchdog(), msg::kWatchdogStalePlan);
   for (int k = 1; k <= params_.resume_fresh_plans; ++k) {
-    clock_.advance_ns(20 * kMs);
-    SendState(0.0);
-    MakePlan(1.0);
-    ASSERT_TRUE(node_->on_plan(plan_));
-    node_->tick();
+    FreshPlanTick();
     EXPECT_EQ(node_->watchdog(),
               k < params_.resume_fresh_plans ? msg::kWatchdogLatched : msg::kWatchdogOk)
         << k;
   }
   EXPECT_EQ(node_->status().watchdog_stops(), 1u);  // one stop, latched across the second gap
+}
+
+TEST_F(TrackerTest, PlansOutOfSequenceAreCountedAndStillFollowed) {
+  MakePlan(1.0);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  SendState(1.0);
+  node_->tick();
+  MakePlan(1.0);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  EXPECT_EQ(node_->plan_seq_regressions(), 0u);
+  // A second writer (or a restarted planner) starts its seq again: counted, reported, followed
+  // (dropping it would leave a restarted planner unheard for good).
+  clock_.advance_ns(10 * kMs);
+  MakePlan(1.5);
+  plan_.seq(1);
+  ASSERT_TRUE(node_->on_plan(plan_));
+  SendState(1.0);
+  node_->tick();
+  EXPECT_EQ(node_->plan_seq_regressions(), 1u);
+  EXPECT_EQ(node_->status().plan_seq_regressions(), 1u);
+  EXPECT_NEAR(LastErpm(), 1.5 * 4614.0, 1.0);
 }
 
 TEST(TrackerParamsTest, ResumeFreshPlansOutOfRangeIsRejected) {
@@ -321,6 +335,7 @@ TEST_F(TrackerTest, WarmTickDoesNotAllocate) {
   for (int k = 0; k < 20; ++k) {
     clock_.advance_ns(10 * kMs);
     SendState(1.0);
+    MakePlan(1.0);  // a new plan (next seq) within the reserved capacity, as the planner sends
     node_->on_plan(plan_);
     node_->tick();
   }
