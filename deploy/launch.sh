@@ -18,9 +18,10 @@
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
 # Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
 # WATCHDOG_USEC; one that exits non-zero, or stops sending WATCHDOG=1 for --watchdog-sec (default
-# $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL), is restarted after --restart-sec (default 1) unless --restart no. The
-# plant dying ends the run with an error. The outcome JSON gains "supervision" (exits, watchdog
-# kills, restarts per service) and "incidents"; "clean" is success without any incident.
+# $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL), is restarted after --restart-sec (default 1)
+# unless --restart no. The plant dying ends the run with an error. The outcome JSON gains
+# "supervision" (exits, watchdog kills, restarts per service) and "incidents"; "clean" is success
+# without any incident.
 # Each run uses its own DDS domain (MPOG_DDS_DOMAIN, default from the PID) so runs do not mix.
 # Exit: 0 when the run completed (whatever its outcome), 1 when a process failed (other than by an
 # injected fault) or the plant died, 2 on usage.
@@ -43,7 +44,7 @@ restart_sec=1
 watchdog_sec=${MPOG_WATCHDOG_SEC:-2}  # the units' WatchdogSec=2; sanitized builds need longer
 faults=()
 
-usage() { sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --ego) ego=$2; shift 2 ;;
@@ -101,14 +102,6 @@ services=(ne_farm_0 planner_0 tracker_0 ne_farm_1 planner_1 tracker_1)
 notify="$logs/notify"
 mkdir -p "$notify"
 strategy=("$ego" "$other")
-service_cmd() {  # name → the service's command line
-  local kind=${1%_*} car=${1##*_}
-  case "$kind" in
-    ne_farm) echo "$bin/mpog-ne-farm --config $cfg/ne_farm.conf --car $car --strategy ${strategy[$car]}" ;;
-    planner) echo "$bin/mpog-planner --config $cfg/planner.conf --car $car --strategy ${strategy[$car]}" ;;
-    tracker) echo "$bin/mpog-tracker --config $cfg/tracker.conf --car $car --can $can" ;;
-  esac
-}
 
 declare -A pid restarts exits wd_kills restart_at started_at injected fault_at fault_kind fault_len
 monitor_pid=""
@@ -122,12 +115,16 @@ trap 'stop_all' EXIT
 us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer microseconds
 restart_us=$(us "$restart_sec")
 watchdog_us=$(us "$watchdog_sec")
-start_service() {  # name
-  local n=$1
+start_service() {  # name: ne_farm_K, planner_K or tracker_K
+  local n=$1 kind=${1%_*} car=${1##*_}
+  local cmd=()
+  case "$kind" in
+    ne_farm) cmd=("$bin/mpog-ne-farm" --config "$cfg/ne_farm.conf" --car "$car" --strategy "${strategy[$car]}") ;;
+    planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car" --strategy "${strategy[$car]}") ;;
+    tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car" --can "$can") ;;
+  esac
   rm -f "$notify/$n.alive" "$notify/$n.ready"
-  # shellcheck disable=SC2046
-  NOTIFY_SOCKET="$notify/$n.sock" WATCHDOG_USEC=$watchdog_us \
-    $(service_cmd "$n") >>"$logs/$n.log" 2>&1 &
+  NOTIFY_SOCKET="$notify/$n.sock" WATCHDOG_USEC=$watchdog_us "${cmd[@]}" >>"$logs/$n.log" 2>&1 &
   pid[$n]=$!
   started_at[$n]=${EPOCHREALTIME/./}
 }
