@@ -71,5 +71,35 @@ TEST(MergeMonitor, CollisionFreezeAndLatencies) {
   EXPECT_TRUE(Has(st.monitor.json(), "\"bad_states\":1")) << st.monitor.json();
 }
 
+TEST(MergeMonitor, AnEarlyEndAndWatchdogStopsAreReportedAndNeverASuccess) {
+  Stream st;
+  const double m = st.problem.scenario().merge_s_m;
+  for (int i = 0; i <= 30; ++i) {  // the merge of the first test: a success on its own
+    const double t = 0.1 * i;
+    st.state(0, t, t, 0.0, m - 1.0 + t, 2.0);
+    st.state(1, t, t - 1.0, 0.0, m - 2.0 + t, 2.0);
+  }
+  msg::TrackerStatus ts;
+  ts.car_id(1);
+  ts.stamp_ns(st.s.stamp_ns());
+  ts.watchdog(msg::kWatchdogLatched);
+  ts.watchdog_stops(2);
+  ts.last_stop_cause(msg::kWatchdogNoState);
+  ts.resumes(1);
+  ts.plan_seq_regressions(3);
+  st.monitor.on_tracker_status(ts);
+  std::string j = st.monitor.json();
+  EXPECT_TRUE(Has(j, "\"success\":true")) << j;
+  EXPECT_TRUE(Has(j, "\"ended\":null")) << j;
+  EXPECT_TRUE(Has(j,
+                  "\"last_watchdog\":5,\"watchdog_stops\":2,\"last_stop_cause\":4,"
+                  "\"resumes\":1,\"plan_seq_regressions\":3,\"last_tracker_status_s\":3"))
+      << j;
+  st.monitor.set_end_reason("state_silence");
+  j = st.monitor.json();
+  EXPECT_TRUE(Has(j, "\"success\":false")) << j;
+  EXPECT_TRUE(Has(j, "\"ended\":\"state_silence\"")) << j;
+}
+
 }  // namespace
 }  // namespace mpog::services
