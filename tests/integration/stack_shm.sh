@@ -45,7 +45,7 @@ out=$(MPOG_DDS_DOMAIN=$domain MPOG_DDS_PARTICIPANT_PROFILE=$profile "$here/../..
 kill "$poll"; wait "$poll" 2>/dev/null || true; poll=
 ours >>"$seen"
 sort -u "$seen" | while read -r n; do fastdds_name "$n" && echo "$n"; done >"$logs/files.txt" || true
-echo "$out" | head -c 300; echo
+printf '%.300s\n' "$out"  # (no pipe: head exiting early must not fail the script under pipefail)
 # The run happened over DDS (the monitor saw both cars' states); whether the merge succeeded is
 # stack_merge_*'s check, not this one's.
 [[ $(echo "$out" | grep -oE '"samples":[1-9][0-9]*' | wc -l) -ge 2 ]] ||
