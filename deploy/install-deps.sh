@@ -40,21 +40,18 @@ fi
 
 SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
-if [ "${#missing[@]}" -eq 0 ]; then
-  echo "install-deps: installing the optional ${missing_optional[*]}"
-  export DEBIAN_FRONTEND=noninteractive
-  if ! { $SUDO apt-get update -qq && \
-         $SUDO apt-get install -y -qq --no-install-recommends "${missing_optional[@]}"; }; then
-    echo "install-deps: could not install ${missing_optional[*]}; continuing without" >&2
-  fi
-  exit 0
-fi
-missing+=("${missing_optional[@]}")
-echo "install-deps: installing ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
-# fastddsgen runs on Java; --no-install-recommends can leave it without a runtime.
-if ! command -v java >/dev/null 2>&1; then
-  $SUDO apt-get install -y -qq --no-install-recommends default-jre-headless
+if [ "${#missing[@]}" -gt 0 ]; then
+  echo "install-deps: installing ${missing[*]}"
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  # fastddsgen runs on Java; --no-install-recommends can leave it without a runtime.
+  if ! command -v java >/dev/null 2>&1; then
+    $SUDO apt-get install -y -qq --no-install-recommends default-jre-headless
+  fi
+fi
+if [ "${#missing_optional[@]}" -gt 0 ]; then
+  echo "install-deps: installing the optional ${missing_optional[*]}"
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing_optional[@]}" ||
+    echo "install-deps: could not install ${missing_optional[*]}; continuing without" >&2
 fi

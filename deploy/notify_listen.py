@@ -4,8 +4,8 @@
     notify_listen.py DIR NAME...
 
 Binds one datagram socket DIR/NAME.sock per service (the launcher starts each service with
-NOTIFY_SOCKET pointing at its socket) and, for every message a service sends, touches
-DIR/NAME.ready on READY=1 and DIR/NAME.alive on READY=1 or WATCHDOG=1. The launcher compares
+NOTIFY_SOCKET pointing at its socket) and touches DIR/NAME.alive for every READY=1 or WATCHDOG=1
+a service sends. The launcher compares
 NAME.alive's modification time with the watchdog interval. Ends on SIGTERM or when its parent (the
 launcher) is gone. Debian's python3 only.
 """
@@ -45,8 +45,6 @@ def main():
         for s in readable:
             data = s.recv(4096).decode("utf-8", "replace").split("\n")
             name = socks[s]
-            if "READY=1" in data:
-                touch(os.path.join(directory, name + ".ready"))
             if "READY=1" in data or "WATCHDOG=1" in data:
                 touch(os.path.join(directory, name + ".alive"))
 

@@ -98,6 +98,20 @@ bool TrackerNode::on_plan(const msg::EgoPlan& p) {
   return true;
 }
 
+void TrackerNode::report(int64_t now, uint8_t wd, int64_t plan_age, int64_t state_age) {
+  status_.stamp_ns(now);
+  status_.seq(++seq_);
+  status_.watchdog(wd);
+  status_.plan_age_ns(plan_age);
+  status_.state_age_ns(state_age);
+  status_.bad_states(bad_states_);
+  status_.bad_plans(bad_plans_);
+  status_.watchdog_stops(watchdog_stops_);
+  status_.last_stop_cause(last_stop_cause_);
+  status_.resumes(resumes_);
+  status_.plan_seq_regressions(plan_seq_regressions_);
+}
+
 msg::PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {
   const auto& pts = plan_.points();
   const double f = static_cast<double>(t_ns - plan_.start_stamp_ns()) * 1e-9 / plan_.dt_s();
@@ -191,19 +205,9 @@ void TrackerNode::tick() {
     // speed to ramp down from): command nothing. The motor stays released (a car at rest stays
     // at rest; the VESC's own timeout releases a motor that was driven before).
     ramping_ = false;
-    status_.stamp_ns(now);
-    status_.seq(++seq_);
-    status_.watchdog(wd);
-    status_.plan_age_ns(plan_age);
-    status_.state_age_ns(state_age);
+    report(now, wd, plan_age, state_age);
     status_.state_to_command_ns(-1);
     state_used_ = true;
-    status_.bad_states(bad_states_);
-    status_.bad_plans(bad_plans_);
-    status_.watchdog_stops(watchdog_stops_);
-    status_.last_stop_cause(last_stop_cause_);
-    status_.resumes(resumes_);
-    status_.plan_seq_regressions(plan_seq_regressions_);
     return;
   } else {
     // Stop ramp from the speed measured when it began (or the last command).
@@ -229,11 +233,7 @@ void TrackerNode::tick() {
   steer_cmd_rad_ = steer_cmd;
   const int64_t sent_ns = clock_->now_ns();
 
-  status_.stamp_ns(now);
-  status_.seq(++seq_);
-  status_.watchdog(wd);
-  status_.plan_age_ns(plan_age);
-  status_.state_age_ns(state_age);
+  report(now, wd, plan_age, state_age);
   status_.speed_cmd_mps(speed_cmd);
   status_.steer_cmd_rad(steer_cmd);
   status_.cross_track_error_m(cross_track);
@@ -245,12 +245,6 @@ void TrackerNode::tick() {
   const hw::VescHealth health = vesc_->health();
   status_.commands_sent(health.counters.commands_sent);
   status_.command_failures(command_failures_);
-  status_.bad_states(bad_states_);
-  status_.bad_plans(bad_plans_);
-  status_.watchdog_stops(watchdog_stops_);
-  status_.last_stop_cause(last_stop_cause_);
-  status_.resumes(resumes_);
-  status_.plan_seq_regressions(plan_seq_regressions_);
   status_.can_bus_state(static_cast<uint8_t>(health.bus.state));
   status_.vesc_status_fresh(health.status_fresh);
   status_.vesc_speed_mps(vesc_->feedback().speed_mps);

@@ -70,6 +70,8 @@ class TrackerNode {
   // The plan's interpolated point at time t_ns (clamped to its span); *beyond: past its end.
   msg::PlanPoint plan_at(int64_t t_ns, bool* beyond) const;
   void log_drop(const char* what, SampleCheck c, const char* why);
+  // The status fields every tick sets, commanded or not: stamp, seq, watchdog, ages, counters.
+  void report(int64_t now, uint8_t wd, int64_t plan_age, int64_t state_age);
 
   TrackerParams params_;
   hw::VescClient* vesc_;
