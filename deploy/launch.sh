@@ -17,8 +17,9 @@
 #   or tracker), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP for D s, then SIGCONT).
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
 # Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
-# WATCHDOG_USEC; one that exits non-zero, or stops sending WATCHDOG=1 for --watchdog-sec (default
-# $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL), is restarted after --restart-sec (default 1)
+# WATCHDOG_USEC; one that exits non-zero, or after its READY=1 stops sending WATCHDOG=1 for
+# --watchdog-sec (default $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL; before READY=1 it has
+# systemd's default 90 s), is restarted after --restart-sec (default 1)
 # unless --restart no. The plant dying ends the run with an error. The outcome JSON gains
 # "supervision" (exits, watchdog kills, restarts per service) and "incidents"; "clean" is success
 # without any incident.
@@ -44,7 +45,7 @@ restart_sec=1
 watchdog_sec=${MPOG_WATCHDOG_SEC:-2}  # the units' WatchdogSec=2; sanitized builds need longer
 faults=()
 
-usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --ego) ego=$2; shift 2 ;;
@@ -115,6 +116,7 @@ trap 'stop_all' EXIT
 us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer microseconds
 restart_us=$(us "$restart_sec")
 watchdog_us=$(us "$watchdog_sec")
+start_timeout_us=90000000  # systemd's default TimeoutStartSec (the units do not set it)
 start_service() {  # name: ne_farm_K, planner_K or tracker_K
   local n=$1 kind=${1%_*} car=${1##*_}
   local cmd=()
@@ -123,7 +125,7 @@ start_service() {  # name: ne_farm_K, planner_K or tracker_K
     planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car" --strategy "${strategy[$car]}") ;;
     tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car" --can "$can") ;;
   esac
-  rm -f "$notify/$n.alive" "$notify/$n.ready"
+  rm -f "$notify/$n.alive"
   NOTIFY_SOCKET="$notify/$n.sock" WATCHDOG_USEC=$watchdog_us "${cmd[@]}" >>"$logs/$n.log" 2>&1 &
   pid[$n]=$!
   started_at[$n]=${EPOCHREALTIME/./}
@@ -213,16 +215,20 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
       fi
       continue
     fi
-    # The sd_notify watchdog, as systemd's WatchdogSec= judges it: no READY=1 / WATCHDOG=1 for
-    # watchdog_sec since the start or the last keep-alive. Checked every 0.25 s.
+    # The sd_notify watchdog as systemd judges it: until READY=1, TimeoutStartSec (its default,
+    # 90 s); from READY=1 on, WatchdogSec= since the last READY=1 / WATCHDOG=1. Every 0.25 s.
     (( tick % 5 == 0 )) || continue
     last=${started_at[$n]}
+    limit=$start_timeout_us
+    why="sent no READY=1 within $(( start_timeout_us / 1000000 )) s"
     if [[ -e $notify/$n.alive ]]; then
       m=$(stat -c %.6Y "$notify/$n.alive" 2>/dev/null) && last=${m/./}
       (( last >= started_at[$n] )) || last=${started_at[$n]}
+      limit=$watchdog_us
+      why="sent no WATCHDOG=1 for $watchdog_sec s"
     fi
-    if (( now - last > watchdog_us )); then
-      note "$n sent no WATCHDOG=1 for $watchdog_sec s: SIGABRT, then SIGKILL"
+    if (( now - last > limit )); then
+      note "$n $why: SIGABRT, then SIGKILL"
       wd_kills[$n]=$(( ${wd_kills[$n]} + 1 ))
       kill -ABRT "${pid[$n]}" 2>/dev/null || true
       kill -CONT "${pid[$n]}" 2>/dev/null || true  # a stopped process acts on SIGABRT only when continued

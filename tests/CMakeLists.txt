@@ -216,11 +216,12 @@ if(MPOG_SANITIZE)
   # Sanitized services are not real-time: the merge's outcome (and car 0 avoiding the stopped car
   # in the kill test) is judged in the Release run only (tests/integration/stack_*.sh).
   set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames
-    stack_planner_kill PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=10")
-  # A sanitized NE farm's first cold solves take over a second: launch.sh's sd_notify watchdog
-  # (2 s, as the units) would restart it. 10 s there; Release keeps the units' 2 s.
+    stack_planner_kill PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
+  # A sanitized NE farm's solves take seconds (5 s seen with the other core busy), and a service
+  # sends WATCHDOG=1 between loop ticks at most every half interval: launch.sh's sd_notify
+  # watchdog (2 s, as the units) would restart it. 30 s there; Release keeps the units' 2 s.
   set_tests_properties(stack_plant_death stack_shm_clean_shm_loopback stack_shm_clean_loopback
-    PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=10)
+    PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
 endif()
 mpog_test(services_monitor_test SOURCES unit/services_monitor_test.cc DEPS mpog_merge_monitor
   PREFIX services_monitor_test.)
