@@ -190,12 +190,7 @@ void MergePlanner::observe(int64_t t_ns, const MergeState& x_in) {
     return;
   }
   MergeState x = x_in;
-  for (int i = 0; i < 2; ++i) {
-    const int o = MergeDims::state_offset(i);
-    CarState xi = x.segment<car::kStateDim>(o);
-    problem_->game().bicycle(i).project_onto_lane(&xi, has_obs_ ? obs_[o + car::kS] : NAN);
-    x.segment<car::kStateDim>(o) = xi;
-  }
+  project_onto_lanes(problem_->game(), &x, has_obs_ ? &obs_ : nullptr);
   if (has_obs_ && t_ns > obs_ns_) update_belief(obs_, obs_ns_, x, t_ns);
   obs_ = x;
   obs_ns_ = t_ns;

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "common/belief.h"
+#include "common/limits.h"
 #include "common/merge.h"
 #include "common/qmdp.h"
 
@@ -52,7 +53,7 @@ struct PlannerParams {
 
 // One set of mode solutions and the time of the state they were solved from.
 struct ModeSet {
-  static constexpr int kMaxModes = 2;
+  static constexpr int kMaxModes = mpog::kMaxModes;
   int num_modes = 0;
   std::array<const LqGameSolution<MergeDims>*, kMaxModes> modes{};
   std::array<bool, kMaxModes> valid{};
@@ -107,6 +108,11 @@ class MergePlanner {
 
   // The car's control at time t_ns from the latest observation.
   PlannerStep act(int64_t t_ns);
+
+  // The latest observation as the planner uses it (projected onto the lanes), and its time.
+  const MergeState& observation() const { return obs_; }
+  int64_t observation_ns() const { return obs_ns_; }
+  bool has_observation() const { return has_obs_; }
 
   // The other car's controls estimated at the last update (exact inversion of the integrators).
   const CarControl& estimated_other_control() const { return u_other_hat_; }

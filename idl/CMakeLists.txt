@@ -107,3 +107,8 @@ mpog_idl(GameModes GameModes.idl DEPENDS LoopStats.idl NO_WIRE_TYPEOBJECT)
 mpog_idl(Belief Belief.idl DEPENDS LoopStats.idl NO_WIRE_TYPEOBJECT)
 mpog_idl(EgoPlan EgoPlan.idl DEPENDS LoopStats.idl NO_WIRE_TYPEOBJECT)
 mpog_idl(TrackerStatus TrackerStatus.idl DEPENDS LoopStats.idl NO_WIRE_TYPEOBJECT)
+
+# The DDS edge: the topic types from / to the nodes' core messages (nodes/types.h), field for
+# field, with the bounds tied to common/limits.h at compile time. Used by every process that
+# speaks DDS (the services, mpog-plant); the nodes themselves never see a generated type.
+mpog_library(mpog_idl_convert SOURCES convert.cc DEPS mpog_idl mpog_node_types)

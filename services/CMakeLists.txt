@@ -1,5 +1,6 @@
-# The real-time stack: one folder per executable, each a thin main around a node class that knows
-# nothing of DDS (tested without it); common/ holds what they share. docs/stack.md.
+# The real-time stack: one folder per executable, each a thin main that wires a node (nodes/: no
+# DDS, tested and simulated without it) to its topics through the DDS edge (idl/convert.h);
+# common/ holds what the mains share. docs/stack.md.
 add_subdirectory(common)
 add_subdirectory(ne_farm)
 add_subdirectory(planner)

@@ -287,9 +287,9 @@ VescEmulator::FrameResult Plant::handle_frame(int car, const hw::CanFrame& frame
   return r;
 }
 
-CarOutput Plant::output(int car) const {
+nodes::VehicleState Plant::output(int car) const {
   const Car& c = cars_[car];
-  CarOutput o;
+  nodes::VehicleState o;
   o.car_id = c.config.car_id;
   o.px_m = c.x[car::kPx];
   o.py_m = c.x[car::kPy];

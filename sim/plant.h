@@ -18,6 +18,7 @@
 
 #include "common/bicycle.h"
 #include "common/lane.h"
+#include "nodes/types.h"
 #include "sim/vesc_emulator.h"
 
 namespace mpog::sim {
@@ -78,7 +79,7 @@ struct PlantConfig {
   std::vector<PlantCarConfig> cars;
 
   static constexpr double kMinRateHz = 200.0;
-  static constexpr int kMaxCars = 32;
+  static constexpr int kMaxCars = mpog::kMaxCars;
 };
 
 // Throws std::invalid_argument naming the bad value (rate, radius, car ids duplicated or > 31,
@@ -100,15 +101,6 @@ struct PlantEvent {
   int car = 0;       // index into PlantConfig::cars
   int other = -1;    // the other car of a collision
   double value = 0.0;
-};
-
-// One car's measured state (what VehicleState carries), plain C++.
-struct CarOutput {
-  uint8_t car_id = 0;
-  double px_m = 0.0, py_m = 0.0, heading_rad = 0.0, speed_mps = 0.0, steer_rad = 0.0;
-  double yaw_rate_radps = 0.0, accel_mps2 = 0.0;
-  uint8_t lane_id = 0;
-  double s_m = 0.0, n_m = 0.0, xi_rad = 0.0;
 };
 
 class Plant {
@@ -140,7 +132,8 @@ class Plant {
   VescEmulator* vesc(int car) { return cars_[car].vesc.get(); }
   const VescEmulator* vesc(int car) const { return cars_[car].vesc.get(); }
   const CarState& state(int car) const { return cars_[car].x; }
-  CarOutput output(int car) const;
+  // Car `car`'s measured state as a VehicleState (stamp_ns and seq left 0: the caller stamps it).
+  nodes::VehicleState output(int car) const;
   bool in_collision(int a, int b) const;
   uint64_t collisions() const { return collisions_; }
 

@@ -22,7 +22,8 @@
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
 #include "common/dds/topics.h"
-#include "services/common/runtime.h"
+#include "idl/convert.h"
+#include "runtime/runtime.h"
 #include "sim/plant.h"
 #include "sim/plant_runner.h"
 
@@ -372,29 +373,18 @@ int run(const Options& o) {
   std::vector<RateLimitedCounter> rx_drops(runner.buses().size());
   constexpr int64_t kWarnPeriodNs = 1000000000;
 
-  // systemd's notify protocol (services/common/runtime.h): READY=1 once the publisher exists,
+  // systemd's notify protocol (runtime/runtime.h): READY=1 once the publisher exists,
   // WATCHDOG=1 from the loop thread (every half WATCHDOG_USEC, checked at the state rate).
-  services::SystemdNotifier notifier;
+  runtime::SystemdNotifier notifier;
   auto on_state = [&](int64_t now_ns) {
     notifier.watchdog(now_ns);
     const double t_s = static_cast<double>(now_ns - plant.start_ns()) * 1e-9;
     for (int i = 0; i < plant.num_cars(); ++i) {
-      const CarOutput out = plant.output(i);
+      nodes::VehicleState out = plant.output(i);
       if (state_pub) {
-        sample.car_id(out.car_id);
-        sample.stamp_ns(now_ns);
-        sample.seq(seq[static_cast<std::size_t>(i)]++);
-        sample.px_m(out.px_m);
-        sample.py_m(out.py_m);
-        sample.heading_rad(out.heading_rad);
-        sample.speed_mps(out.speed_mps);
-        sample.steer_rad(out.steer_rad);
-        sample.yaw_rate_radps(out.yaw_rate_radps);
-        sample.accel_mps2(out.accel_mps2);
-        sample.lane_id(out.lane_id);
-        sample.s_m(out.s_m);
-        sample.n_m(out.n_m);
-        sample.xi_rad(out.xi_rad);
+        out.stamp_ns = now_ns;
+        out.seq = seq[static_cast<std::size_t>(i)]++;
+        msg::to_msg(out, &sample);
         if (state_pub->publish(sample)) {
           ++published;
         } else {
@@ -483,7 +473,7 @@ int run(const Options& o) {
         static_cast<unsigned long long>(st.command_replies),
         static_cast<unsigned long long>(st.receive_errors));
     for (int i = 0; i < plant.num_cars(); ++i) {
-      const CarOutput out = plant.output(i);
+      const nodes::VehicleState out = plant.output(i);
       const VescEmulator* v = plant.vesc(i);
       if (v == nullptr) {
         std::printf("car %d: scripted, speed %.3f m/s, s %.3f m\n", i, out.speed_mps, out.s_m);

@@ -115,17 +115,25 @@ mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner mpog_alloc
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
 # The real-time stack (services/): config, loop statistics, sd_notify, the services' exit codes;
 # topic conversions without DDS; the node classes (tracker over mem: CAN, farm + planner in-process).
-mpog_test(services_runtime_test SOURCES unit/services_runtime_test.cc DEPS mpog_service_runtime
+mpog_test(services_runtime_test SOURCES unit/services_runtime_test.cc DEPS mpog_service
   PREFIX services_runtime_test.)
 add_dependencies(services_runtime_test mpog-ne-farm mpog-planner mpog-tracker)
 target_compile_definitions(services_runtime_test PRIVATE
   MPOG_NE_FARM="$<TARGET_FILE:mpog-ne-farm>" MPOG_PLANNER="$<TARGET_FILE:mpog-planner>"
   MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
+# The DDS edge (idl/convert.h): every topic type to and from its core message.
 mpog_test(services_messages_test SOURCES unit/services_messages_test.cc
-  DEPS mpog_service_messages mpog_planner mpog_alloc_counter PREFIX services_messages_test.)
-mpog_test(services_nodes_test SOURCES unit/services_nodes_test.cc
-  DEPS mpog_tracker_node mpog_farm_node mpog_planner_node mpog_alloc_counter
-  PREFIX services_nodes_test.)
+  DEPS mpog_idl_convert mpog_alloc_counter PREFIX services_messages_test.)
+# The nodes (nodes/): their messages and checks, the farm, planner and tracker, the merge recorder.
+# None of them (nor their tests) links Fast DDS or Fast CDR: the configure step checks it.
+mpog_test(nodes_messages_test SOURCES unit/nodes_messages_test.cc
+  DEPS mpog_node_types mpog_planner mpog_alloc_counter PREFIX nodes_messages_test.)
+mpog_test(nodes_test SOURCES unit/nodes_test.cc
+  DEPS mpog_tracker_node mpog_farm_node mpog_planner_node mpog_alloc_counter PREFIX nodes_test.)
+mpog_test(nodes_recorder_test SOURCES unit/nodes_recorder_test.cc DEPS mpog_merge_recorder
+  PREFIX nodes_recorder_test.)
+mpog_forbid_link_deps(TARGETS nodes_messages_test nodes_test nodes_recorder_test
+  FORBIDDEN mpog_idl mpog_dds fastrtps fastcdr)
 # The mock plant (sim/): VESC emulator and plant dynamics with time passed in.
 mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant mpog_alloc_counter
   PREFIX plant_test.)
@@ -223,12 +231,10 @@ if(MPOG_SANITIZE)
   set_tests_properties(stack_plant_death stack_shm_clean_shm_loopback stack_shm_clean_loopback
     PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
 endif()
-mpog_test(services_monitor_test SOURCES unit/services_monitor_test.cc DEPS mpog_merge_monitor
-  PREFIX services_monitor_test.)
 # mpog-tracker as a process over DDS and the udp bus: tracking, bad samples never reaching the
 # motor, the watchdog, SIGTERM.
 mpog_test(services_tracker_process_test SOURCES unit/services_tracker_process_test.cc
-  DEPS mpog_dds mpog_idl mpog_can_bus mpog_service_runtime PREFIX services_tracker_process_test.)
+  DEPS mpog_dds mpog_idl mpog_can_bus mpog_runtime PREFIX services_tracker_process_test.)
 add_dependencies(services_tracker_process_test mpog-tracker)
 target_compile_definitions(services_tracker_process_test PRIVATE
   MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
@@ -253,4 +259,4 @@ add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_ver
 set_tests_properties(ops_units_verify PROPERTIES TIMEOUT 120)
 mpog_test(dds_discovery_test SOURCES unit/dds_discovery_test.cc DEPS mpog_dds mpog_idl)
 mpog_test(ops_monitor_unit_test SOURCES unit/ops_monitor_unit_test.cc
-  DEPS mpog_topic_json mpog_service_runtime)
+  DEPS mpog_topic_json mpog_runtime)

@@ -6,9 +6,11 @@
 #include <exception>
 #include <stdexcept>
 
-#include "services/common/runtime.h"
+#include "runtime/runtime.h"
 
 namespace mpog::services {
+
+using namespace runtime;  // NOLINT(google-build-using-namespace): the services are built on it
 
 std::vector<ConfigKey> common_keys() {
   return {

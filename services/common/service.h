@@ -6,9 +6,14 @@
 #include <string>
 #include <vector>
 
-#include "services/common/config.h"
+#include "runtime/config.h"
 
 namespace mpog::services {
+
+using runtime::Config;
+using runtime::ConfigError;
+using runtime::ConfigKey;
+using runtime::kConfigExitCode;
 
 // Keys every service accepts: log.level, loop.report_period_s, dds.domain, dds.participant_profile,
 // rt_priority, mlockall.

@@ -14,11 +14,13 @@
 #include "common/dds/participant.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
-#include "services/common/runtime.h"
+#include "runtime/runtime.h"
 #include "services/monitor/topic_json.h"
 #include "services/monitor/window_stats.h"
 
 namespace mpog::services {
+
+using namespace runtime;  // NOLINT(google-build-using-namespace): the services are built on it
 namespace {
 
 constexpr int kExitOk = 0;

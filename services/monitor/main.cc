@@ -1,6 +1,6 @@
 // mpog-monitor: records a merge from the topics (VehicleState, Belief, EgoPlan, GameModes,
 // TrackerStatus) and prints its outcome as one JSON object with mpog-sim merge --json's fields,
-// plus the stack's statistics (services/monitor/merge_monitor.h). Ends after duration_s from the
+// plus the stack's statistics (nodes/merge_recorder.h). Ends after duration_s from the
 // first joint state, end_after_merged_s after both cars merged, or on SIGINT/SIGTERM. That is
 // `mpog-monitor merge [--key value ...]`, also without the word (the launcher's invocation).
 // `mpog-monitor list | echo | hz | delay` watch the topics live (services/monitor/inspect.h).
@@ -18,18 +18,21 @@
 #include "common/dds/participant.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
-#include "services/common/runtime.h"
+#include "idl/convert.h"
+#include "nodes/merge_recorder.h"
+#include "runtime/runtime.h"
 #include "services/common/service.h"
 #include "services/monitor/inspect.h"
-#include "services/monitor/merge_monitor.h"
 
 namespace {
 
 using namespace mpog;
+using namespace mpog::nodes;
+using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
-  MonitorParams p;
+  RecorderParams p;
   p.car_radius_m = c.get_double("car_radius_m", 0.01, 10.0);
   p.freeze_speed_mps = c.get_double("freeze_speed_mps", 0.0, 10.0);
   p.merged_margin_m = c.get_double("merged_margin_m", 0.0, 100.0);
@@ -42,7 +45,7 @@ int run(const Config& c) {
   const std::string out_path = c.get_string("out");
 
   MergeProblem problem;
-  MergeMonitor monitor(&problem.scenario(), p);
+  MergeRecorder monitor(&problem.scenario(), p);
   dds::ParticipantConfig pc;
   pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
   pc.participant_profile = c.get_string("dds.participant_profile");
@@ -57,6 +60,12 @@ int run(const Config& c) {
     dds::Subscriber<msg::GameModes> modes(participant, dds::kGameModesTopic, dds::kModesProfile);
     dds::Subscriber<msg::TrackerStatus> trackers(participant, dds::kTrackerStatusTopic,
                                                  dds::kTelemetryProfile);
+    // The DDS edge's core copies, made once.
+    nodes::VehicleState state;
+    nodes::Belief belief;
+    nodes::EgoPlan plan;
+    nodes::GameModes game_modes;
+    nodes::TrackerStatus tracker;
     SystemdNotifier notifier;
     notifier.ready();
     const int64_t begin = monotonic_ns();
@@ -65,13 +74,26 @@ int run(const Config& c) {
     while (!shutdown_requested()) {
       states.wait(std::chrono::milliseconds(5));
       states.take([&](const msg::VehicleState& s) {
-        monitor.on_state(s);
+        from_msg(s, &state);
+        monitor.on_state(state);
         last_state_at = monotonic_ns();
       });
-      beliefs.take([&](const msg::Belief& b) { monitor.on_belief(b); });
-      plans.take([&](const msg::EgoPlan& q) { monitor.on_plan(q); });
-      modes.take([&](const msg::GameModes& m) { monitor.on_modes(m); });
-      trackers.take([&](const msg::TrackerStatus& t) { monitor.on_tracker_status(t); });
+      beliefs.take([&](const msg::Belief& b) {
+        from_msg(b, &belief);
+        monitor.on_belief(belief);
+      });
+      plans.take([&](const msg::EgoPlan& q) {
+        from_msg(q, &plan);
+        monitor.on_plan(plan);
+      });
+      modes.take([&](const msg::GameModes& m) {
+        from_msg(m, &game_modes);
+        monitor.on_modes(game_modes);
+      });
+      trackers.take([&](const msg::TrackerStatus& t) {
+        from_msg(t, &tracker);
+        monitor.on_tracker_status(tracker);
+      });
       const int64_t now = monotonic_ns();
       // The monitor's own limits, so that whoever waits for it always gets an answer: wall time
       // (whatever the samples say) and, once the run has started, the states going silent (the

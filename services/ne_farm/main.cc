@@ -1,5 +1,5 @@
 // mpog-ne-farm --car K: solves car K's modes at 10 Hz from the latest VehicleStates on the core's
-// thread pool and publishes GameModes (services/ne_farm/farm_node.h). docs/stack.md.
+// thread pool and publishes GameModes (nodes/farm_node.h). docs/stack.md.
 #include <spdlog/spdlog.h>
 
 #include <exception>
@@ -10,14 +10,17 @@
 #include "common/dds/publisher.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
-#include "services/common/loop.h"
-#include "services/common/runtime.h"
+#include "idl/convert.h"
+#include "nodes/farm_node.h"
+#include "runtime/loop.h"
+#include "runtime/runtime.h"
 #include "services/common/service.h"
-#include "services/ne_farm/farm_node.h"
 
 namespace {
 
 using namespace mpog;
+using namespace mpog::nodes;
+using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
@@ -49,6 +52,8 @@ int run(const Config& c) {
     dds::Publisher<msg::GameModes> modes_pub(participant, dds::kGameModesTopic, dds::kModesProfile);
     PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
     LoopReport report;
+    nodes::VehicleState state;  // the DDS edge's core copies, made once
+    msg::GameModes modes_msg;
     apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
     notifier.ready();
@@ -59,11 +64,17 @@ int run(const Config& c) {
     while (!shutdown_requested()) {
       if (loop.wait_next() < 0) continue;
       const int64_t now = monotonic_ns();
-      states.take([&](const msg::VehicleState& st) { node.on_state(st, now); });
+      states.take([&](const msg::VehicleState& st) {
+        from_msg(st, &state);
+        node.on_state(state, now);
+      });
       if (node.tick(now, clock)) {
-        to_msg(loop.stats().last(), &node.mutable_modes().loop());
-        if (modes_pub.publish(node.modes())) ++published;
-        for (const auto& m : node.modes().modes()) invalid += m.valid() ? 0 : 1;
+        node.mutable_modes().loop = loop.stats().last();
+        to_msg(node.modes(), &modes_msg);
+        if (modes_pub.publish(modes_msg)) ++published;
+        for (int z = 0; z < node.modes().num_modes; ++z) {
+          invalid += node.modes().modes[static_cast<std::size_t>(z)].valid ? 0 : 1;
+        }
       }
       loop.end_tick();
       notifier.watchdog(now);

@@ -16,14 +16,15 @@
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "common/merge.h"
-#include "services/common/loop.h"
-#include "services/common/messages.h"
-#include "services/common/runtime.h"
+#include "idl/convert.h"
+#include "runtime/loop.h"
+#include "runtime/runtime.h"
 #include "services/common/service.h"
 
 namespace {
 
 using namespace mpog;
+using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {

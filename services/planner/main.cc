@@ -1,5 +1,5 @@
 // mpog-planner --car K --strategy S: belief update and the strategy at 50 Hz from VehicleState and
-// the car's GameModes; publishes EgoPlan and Belief (services/planner/planner_node.h).
+// the car's GameModes; publishes EgoPlan and Belief (nodes/planner_node.h).
 // docs/stack.md.
 #include <spdlog/spdlog.h>
 
@@ -13,14 +13,17 @@
 #include "common/dds/publisher.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
-#include "services/common/loop.h"
-#include "services/common/runtime.h"
+#include "idl/convert.h"
+#include "nodes/planner_node.h"
+#include "runtime/loop.h"
+#include "runtime/runtime.h"
 #include "services/common/service.h"
-#include "services/planner/planner_node.h"
 
 namespace {
 
 using namespace mpog;
+using namespace mpog::nodes;
+using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
@@ -53,6 +56,10 @@ int run(const Config& c) {
     dds::Publisher<msg::Belief> belief_pub(participant, dds::kBeliefTopic, dds::kTelemetryProfile);
     PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
     LoopReport report;
+    nodes::VehicleState state;  // the DDS edge's core copies, made once
+    nodes::GameModes modes_in;
+    msg::EgoPlan plan_msg;
+    msg::Belief belief_msg;
     apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
     notifier.ready();
@@ -63,20 +70,27 @@ int run(const Config& c) {
     while (!shutdown_requested()) {
       if (loop.wait_next() < 0) continue;
       const int64_t now = monotonic_ns();
-      states.take([&](const msg::VehicleState& st) { node.on_state(st, now); });
+      states.take([&](const msg::VehicleState& st) {
+        from_msg(st, &state);
+        node.on_state(state, now);
+      });
       modes.take([&](const msg::GameModes& m) {
         // Only ours: the topic is keyed by car and every farm publishes on it.
-        if (m.car_id() == p.car) node.on_modes(m, now);
+        if (m.car_id() != p.car) return;
+        from_msg(m, &modes_in);
+        node.on_modes(modes_in, now);
       });
       if (node.tick(now)) {
-        to_msg(loop.stats().last(), &node.mutable_plan().loop());
-        to_msg(loop.stats().last(), &node.mutable_belief().loop());
-        plan_pub.publish(node.plan());
-        belief_pub.publish(node.belief());
-        if (node.plan().flags() != last_flags) {
+        node.mutable_plan().loop = loop.stats().last();
+        node.mutable_belief().loop = loop.stats().last();
+        to_msg(node.plan(), &plan_msg);
+        to_msg(node.belief(), &belief_msg);
+        plan_pub.publish(plan_msg);
+        belief_pub.publish(belief_msg);
+        if (node.plan().flags != last_flags) {
           spdlog::info("plan flags {} (1 stale modes, 2 brake, 4 policy failed)",
-                       static_cast<int>(node.plan().flags()));
-          last_flags = node.plan().flags();
+                       static_cast<int>(node.plan().flags));
+          last_flags = node.plan().flags;
         }
       }
       loop.end_tick();
@@ -90,7 +104,7 @@ int run(const Config& c) {
             "modes {}, belief [{:.3f}, {:.3f}], bad states {}, bad modes {}",
             report.rate_hz, report.deadline_misses, report.ticks, report.compute_p50_s * 1e3,
             report.compute_p99_s * 1e3, report.compute_max_s * 1e3, node.modes_received(),
-            b.probability()[0], b.probability()[1], node.bad_states(), node.bad_modes());
+            b.probability[0], b.probability[1], node.bad_states(), node.bad_modes());
       }
     }
     notifier.stopping();

@@ -1,5 +1,5 @@
 // mpog-tracker --car K --can URI: tracks the car's EgoPlan with its own VehicleState and drives
-// its VESC over CAN (services/tracker/tracker_node.h); publishes TrackerStatus. Event-driven: a
+// its VESC over CAN (nodes/tracker_node.h); publishes TrackerStatus. Event-driven: a
 // tick per new own state (lowest state-to-command latency), and a fallback tick when none came
 // for 1.5 periods (the watchdog keeps running without states). A deadline miss is a tick that
 // ended more than one period after what triggered it. docs/stack.md.
@@ -19,13 +19,16 @@
 #include "common/dds/topics.h"
 #include "hw/can_bus.h"
 #include "hw/vesc_client.h"
-#include "services/common/runtime.h"
+#include "idl/convert.h"
+#include "nodes/tracker_node.h"
+#include "runtime/runtime.h"
 #include "services/common/service.h"
-#include "services/tracker/tracker_node.h"
 
 namespace {
 
 using namespace mpog;
+using namespace mpog::nodes;
+using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
@@ -79,6 +82,9 @@ int run(const Config& c) {
     const int64_t fallback_ns = period_ns * 3 / 2;
     LoopStatistics stats(period_ns, static_cast<int>(4 * rate_hz * report_s) + 16);
     LoopReport report;
+    nodes::VehicleState state;  // the DDS edge's core copies, made once
+    nodes::EgoPlan plan_in;
+    msg::TrackerStatus status_msg;
     apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
     notifier.ready();
@@ -92,26 +98,33 @@ int run(const Config& c) {
       const int64_t wait_ns = std::max<int64_t>(0, last_tick + fallback_ns - now);
       states.wait(std::chrono::nanoseconds(wait_ns));
       bool fresh = false;
-      states.take([&](const msg::VehicleState& s) { fresh = node.on_state(s) || fresh; });
-      plans.take([&](const msg::EgoPlan& plan) { node.on_plan(plan); });
+      states.take([&](const msg::VehicleState& s) {
+        from_msg(s, &state);
+        fresh = node.on_state(state) || fresh;
+      });
+      plans.take([&](const msg::EgoPlan& plan) {
+        from_msg(plan, &plan_in);
+        node.on_plan(plan_in);
+      });
       const int64_t t = monotonic_ns();
       if (!fresh && t < last_tick + fallback_ns) continue;
       node.tick();
       const hw::CanBusStats cs = bus->stats();
-      msg::TrackerStatus& st = node.mutable_status();
-      st.can_rx_frames(cs.rx_frames);
-      st.can_tx_frames(cs.tx_frames);
-      st.can_errors(cs.tx_drops + cs.io_errors + cs.error_frames + cs.malformed);
-      to_msg(stats.last(), &st.loop());
-      status_pub.publish(st);
+      nodes::TrackerStatus& st = node.mutable_status();
+      st.can_rx_frames = cs.rx_frames;
+      st.can_tx_frames = cs.tx_frames;
+      st.can_errors = cs.tx_drops + cs.io_errors + cs.error_frames + cs.malformed;
+      st.loop = stats.last();
+      to_msg(st, &status_msg);
+      status_pub.publish(status_msg);
       const int64_t end = monotonic_ns();
       // Deadline: one period after what triggered the tick (a new state, or the fallback timer).
       stats.record(t, end, t + period_ns);
       last_tick = t;
       notifier.watchdog(end);
-      if (st.watchdog() != last_wd) {
-        spdlog::info("watchdog: {}", static_cast<int>(st.watchdog()));
-        last_wd = st.watchdog();
+      if (st.watchdog != last_wd) {
+        spdlog::info("watchdog: {}", static_cast<int>(st.watchdog));
+        last_wd = st.watchdog;
       }
       if (end >= next_report) {
         stats.report(end, &report);
@@ -121,8 +134,8 @@ int run(const Config& c) {
             "state->CAN {:.3f} ms; commands {}, bad states {}, bad plans {}, watchdog {}",
             report.rate_hz, report.deadline_misses, report.ticks, report.compute_p50_s * 1e3,
             report.compute_p99_s * 1e3, report.compute_max_s * 1e3,
-            static_cast<double>(st.state_to_command_ns()) * 1e-6, st.commands_sent(),
-            st.bad_states(), st.bad_plans(), static_cast<int>(st.watchdog()));
+            static_cast<double>(st.state_to_command_ns) * 1e-6, st.commands_sent, st.bad_states,
+            st.bad_plans, static_cast<int>(st.watchdog));
       }
     }
     notifier.stopping();

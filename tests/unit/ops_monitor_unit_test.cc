@@ -8,11 +8,12 @@
 #include <limits>
 #include <thread>
 
-#include "services/common/runtime.h"
+#include "runtime/runtime.h"
 #include "services/monitor/topic_json.h"
 #include "services/monitor/window_stats.h"
 
 namespace mpog::services {
+using namespace runtime;  // NOLINT(google-build-using-namespace)
 namespace {
 
 TEST(WindowStats, KeepsTheLastValuesOnly) {

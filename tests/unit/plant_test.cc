@@ -417,7 +417,7 @@ TEST(Plant, CarSpeedAndSteeringFollowTheVesc) {
   // Arc length travelled ~ the integral of the speed (the car drifts off the centreline with its
   // steering, so not exactly).
   EXPECT_NEAR(plant.state(0)[car::kS] - s0, distance, 0.1);
-  const CarOutput out = plant.output(0);
+  const nodes::VehicleState out = plant.output(0);
   EXPECT_NEAR(out.yaw_rate_radps, std::tan(0.1) / 0.33 * out.speed_mps, 1e-3);
   EXPECT_EQ(plant.steps(), 400u);
 }

@@ -1,167 +1,337 @@
-// services/common/messages.h without DDS: the GameModes round trip rebuilds exactly what the
-// planner uses (nominal, policies, the ego's value function, the recomputed linearisation and cost
-// expansion), so QMDP, the likelihoods and the prior are bit-identical to the in-process ones; the
-// checks drop NaN/Inf, wrong sizes and unknown cars; conversions allocate nothing once sized.
+// The DDS edge (idl/convert.h) without a participant: every core message survives core -> topic
+// type -> core unchanged, field for field (each field set to a distinct value, so a field left
+// out or swapped fails); a sample longer than the core's capacity is kept as a count that the
+// nodes' checks reject; warm conversions allocate nothing.
 #include <gtest/gtest.h>
 
-#include <cmath>
+#include <string>
 
-#include "common/belief.h"
-#include "common/planner.h"
-#include "common/qmdp.h"
-#include "services/common/messages.h"
+#include "common/merge.h"
+#include "idl/convert.h"
+#include "nodes/messages.h"
 #include "tests/support/alloc_counter.h"
 
-namespace mpog::services {
+namespace mpog::msg {
 namespace {
 
-struct Solved {
-  MergeProblem problem{MergeParams()};
-  ThreadPool pool{1};
-  MultiModeSolver<MergeDims> solver{&problem.game(), &problem.initializer(), ModeOptions(), &pool};
-  MergeState x0 = problem.symmetric_start(3.0, 2.0);
-  Solved() { solver.solve(x0, 0); }
+// Distinct values for every field: 1, 2, 3, ... (as the field's type).
+class Counter {
+ public:
+  template <typename T>
+  T next() {
+    return static_cast<T>(++n_);
+  }
+
+ private:
+  int n_ = 0;
 };
 
-Solved& solved() {
-  static Solved s;
+nodes::VehicleState MakeState(Counter* c) {
+  nodes::VehicleState s;
+  s.car_id = c->next<uint8_t>();
+  s.stamp_ns = c->next<int64_t>();
+  s.seq = c->next<uint32_t>();
+  s.px_m = c->next<double>();
+  s.py_m = c->next<double>();
+  s.heading_rad = c->next<double>();
+  s.speed_mps = c->next<double>();
+  s.steer_rad = c->next<double>();
+  s.yaw_rate_radps = c->next<double>();
+  s.accel_mps2 = c->next<double>();
+  s.lane_id = c->next<uint8_t>();
+  s.s_m = c->next<double>();
+  s.n_m = c->next<double>();
+  s.xi_rad = c->next<double>();
   return s;
 }
 
-TEST(GameModesConvert, RoundTripRebuildsWhatThePlannerUses) {
-  Solved& s = solved();
-  const MergeGame& game = s.problem.game();
-  const int T = game.horizon();
-  for (int ego : {0, 1}) {
-    msg::GameModes m;
-    m.car_id(static_cast<uint8_t>(ego));
-    m.dt_s(game.params().bicycle.dt_s);
-    m.beta(1.0);
-    size_game_modes(2, T, &m);
-    for (int z = 0; z < 2; ++z) to_msg(s.solver.mode(z), ego, &m.modes()[z]);
-    const char* why = nullptr;
-    ASSERT_EQ(check_game_modes(m, game, ego, &why), SampleCheck::kOk) << why;
+runtime::LoopReport MakeLoop(Counter* c) {
+  runtime::LoopReport l;
+  l.period_s = c->next<double>();
+  l.rate_hz = c->next<double>();
+  l.ticks = c->next<uint64_t>();
+  l.deadline_misses = c->next<uint64_t>();
+  l.compute_p50_s = c->next<double>();
+  l.compute_p99_s = c->next<double>();
+  l.compute_max_s = c->next<double>();
+  return l;
+}
 
-    for (int z = 0; z < 2; ++z) {
-      const ModeResult<MergeDims>& r = s.solver.mode(z);
-      ASSERT_TRUE(r.valid);
-      const LqGameSolution<MergeDims>& a = r.lq;
-      LqGameSolution<MergeDims> b(T);
-      from_msg(m.modes()[z], game, ego, 1.0, &b);
-      EXPECT_EQ(m.modes()[z].label(), r.label);
-      for (int t = 0; t <= T; ++t) {
-        EXPECT_EQ(b.nominal.x[t], a.nominal.x[t]);
-        EXPECT_EQ(b.Z[ego][t], a.Z[ego][t]) << "t=" << t;
-        EXPECT_EQ(b.zeta[ego][t], a.zeta[ego][t]);
-        EXPECT_EQ(b.c[ego][t], a.c[ego][t]);
-      }
-      for (int t = 0; t < T; ++t) {
-        EXPECT_EQ(b.nominal.u[t], a.nominal.u[t]);
-        EXPECT_EQ(b.P[t], a.P[t]);
-        EXPECT_EQ(b.alpha[t], a.alpha[t]);
-        EXPECT_EQ(b.H[t], a.H[t]);  // block-diagonal: the blocks are all of it
-        EXPECT_TRUE(b.covariance[t].isApprox(a.covariance[t], 1e-12));
-        EXPECT_EQ(b.lin[t].A, a.lin[t].A);
-        EXPECT_EQ(b.lin[t].B, a.lin[t].B);
-        EXPECT_EQ(b.cost[ego][t].r, a.cost[ego][t].r);
-      }
-      // What the planner computes from them: the other's likelihood, the ego's QMDP control, the
-      // prior's value sum, at a state off the nominal.
-      MergeState x = a.nominal.x[5];
-      x[MergeDims::state_offset(1 - ego) + car::kV] += 0.1;
-      const CarControl u(0.05, -0.2);
-      EXPECT_EQ(policy_log_likelihood(b, 1 - ego, 5, x, u),
-                policy_log_likelihood(a, 1 - ego, 5, x, u));
-      const LqGameSolution<MergeDims>* pa[1] = {&a};
-      const LqGameSolution<MergeDims>* pb[1] = {&b};
-      const double w[1] = {1.0};
-      const int tau[1] = {5};
-      const EgoPolicy<MergeDims> qa = qmdp_policy<MergeDims>(pa, w, tau, 1, x, ego, 1.0);
-      const EgoPolicy<MergeDims> qb = qmdp_policy<MergeDims>(pb, w, tau, 1, x, ego, 1.0);
-      ASSERT_TRUE(qa.ok && qb.ok);
-      EXPECT_EQ(qa.mean, qb.mean);
-      EXPECT_DOUBLE_EQ(value_sum(b, 0, b.nominal.x[0]), value_sum(a, 0, a.nominal.x[0]));
-    }
+void ExpectLoop(const runtime::LoopReport& a, const runtime::LoopReport& b) {
+  EXPECT_EQ(a.period_s, b.period_s);
+  EXPECT_EQ(a.rate_hz, b.rate_hz);
+  EXPECT_EQ(a.ticks, b.ticks);
+  EXPECT_EQ(a.deadline_misses, b.deadline_misses);
+  EXPECT_EQ(a.compute_p50_s, b.compute_p50_s);
+  EXPECT_EQ(a.compute_p99_s, b.compute_p99_s);
+  EXPECT_EQ(a.compute_max_s, b.compute_max_s);
+}
+
+TEST(EdgeConvert, VehicleStateRoundTrip) {
+  Counter c;
+  const nodes::VehicleState a = MakeState(&c);
+  VehicleState m;
+  to_msg(a, &m);
+  EXPECT_EQ(m.xi_rad(), a.xi_rad);
+  nodes::VehicleState b;
+  from_msg(m, &b);
+  EXPECT_EQ(b.car_id, a.car_id);
+  EXPECT_EQ(b.stamp_ns, a.stamp_ns);
+  EXPECT_EQ(b.seq, a.seq);
+  EXPECT_EQ(b.px_m, a.px_m);
+  EXPECT_EQ(b.py_m, a.py_m);
+  EXPECT_EQ(b.heading_rad, a.heading_rad);
+  EXPECT_EQ(b.speed_mps, a.speed_mps);
+  EXPECT_EQ(b.steer_rad, a.steer_rad);
+  EXPECT_EQ(b.yaw_rate_radps, a.yaw_rate_radps);
+  EXPECT_EQ(b.accel_mps2, a.accel_mps2);
+  EXPECT_EQ(b.lane_id, a.lane_id);
+  EXPECT_EQ(b.s_m, a.s_m);
+  EXPECT_EQ(b.n_m, a.n_m);
+  EXPECT_EQ(b.xi_rad, a.xi_rad);
+}
+
+nodes::EgoPlan MakePlan(Counter* c, int points) {
+  nodes::EgoPlan p;
+  p.car_id = c->next<uint8_t>();
+  p.stamp_ns = c->next<int64_t>();
+  p.seq = c->next<uint32_t>();
+  p.start_stamp_ns = c->next<int64_t>();
+  p.dt_s = c->next<double>();
+  p.strategy = c->next<uint8_t>();
+  p.flags = c->next<uint8_t>();
+  p.mode_used = c->next<int8_t>();
+  p.num_points = points;
+  for (int k = 0; k < points; ++k) {
+    nodes::PlanPoint& q = p.points[static_cast<std::size_t>(k)];
+    q.px_m = c->next<double>();
+    q.py_m = c->next<double>();
+    q.heading_rad = c->next<double>();
+    q.speed_mps = c->next<double>();
+    q.steer_rad = c->next<double>();
+    q.steer_rate_radps = c->next<double>();
+    q.accel_mps2 = c->next<double>();
   }
+  p.loop = MakeLoop(c);
+  return p;
 }
 
-TEST(GameModesConvert, ChecksDropBadSamples) {
-  Solved& s = solved();
-  const MergeGame& game = s.problem.game();
-  msg::GameModes m;
-  m.car_id(0);
-  m.dt_s(game.params().bicycle.dt_s);
-  m.beta(1.0);
-  size_game_modes(2, game.horizon(), &m);
-  for (int z = 0; z < 2; ++z) to_msg(s.solver.mode(z), 0, &m.modes()[z]);
-  const char* why = nullptr;
-  EXPECT_EQ(check_game_modes(m, game, 1, &why), SampleCheck::kUnknownCar);
-  msg::GameModes bad = m;
-  bad.modes()[1].gain_p()[17] = NAN;
-  EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kNonFinite);
-  bad = m;
-  bad.modes()[0].ego_z()[3] = INFINITY;
-  EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kNonFinite);
-  bad = m;
-  bad.modes()[0].alpha().pop_back();
-  EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kImpossible);
-  bad = m;
-  bad.horizon_steps(10);
-  EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kImpossible);
-  bad = m;
-  bad.beta(-1);
-  EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kImpossible);
-  bad = m;
-  bad.modes()[1].valid(false);  // an invalid mode's numbers are not looked at
-  bad.modes()[1].gain_p()[0] = NAN;
-  EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kOk);
+TEST(EdgeConvert, EgoPlanRoundTrip) {
+  Counter c;
+  const nodes::EgoPlan a = MakePlan(&c, 20);
+  EgoPlan m;
+  to_msg(a, &m);
+  ASSERT_EQ(m.points().size(), 20u);
+  nodes::EgoPlan b;
+  from_msg(m, &b);
+  EXPECT_EQ(b.car_id, a.car_id);
+  EXPECT_EQ(b.stamp_ns, a.stamp_ns);
+  EXPECT_EQ(b.seq, a.seq);
+  EXPECT_EQ(b.start_stamp_ns, a.start_stamp_ns);
+  EXPECT_EQ(b.dt_s, a.dt_s);
+  EXPECT_EQ(b.strategy, a.strategy);
+  EXPECT_EQ(b.flags, a.flags);
+  EXPECT_EQ(b.mode_used, a.mode_used);
+  ASSERT_EQ(b.num_points, 20);
+  for (std::size_t k = 0; k < 20; ++k) {
+    EXPECT_EQ(b.points[k].px_m, a.points[k].px_m);
+    EXPECT_EQ(b.points[k].py_m, a.points[k].py_m);
+    EXPECT_EQ(b.points[k].heading_rad, a.points[k].heading_rad);
+    EXPECT_EQ(b.points[k].speed_mps, a.points[k].speed_mps);
+    EXPECT_EQ(b.points[k].steer_rad, a.points[k].steer_rad);
+    EXPECT_EQ(b.points[k].steer_rate_radps, a.points[k].steer_rate_radps);
+    EXPECT_EQ(b.points[k].accel_mps2, a.points[k].accel_mps2);
+  }
+  ExpectLoop(b.loop, a.loop);
 }
 
-TEST(VehicleStateConvert, RoundTripAndChecks) {
-  CarState x;
-  x << 1.0, -2.0, 1.5, 0.3, -0.1, 4.0, 0.05, 0.02;
-  msg::VehicleState s;
-  to_vehicle_state(x, 1, 123, 7, &s);
-  EXPECT_EQ(check_vehicle_state(s, 2), SampleCheck::kOk);
-  EXPECT_EQ(to_car_state(s), x);
-  EXPECT_EQ(check_vehicle_state(s, 1), SampleCheck::kUnknownCar);
-  msg::VehicleState bad = s;
-  bad.speed_mps(NAN);
-  EXPECT_EQ(check_vehicle_state(bad, 2), SampleCheck::kNonFinite);
-  bad = s;
-  bad.px_m(-INFINITY);
-  EXPECT_EQ(check_vehicle_state(bad, 2), SampleCheck::kNonFinite);
-  bad = s;
-  bad.speed_mps(50.0);
-  EXPECT_EQ(check_vehicle_state(bad, 2), SampleCheck::kImpossible);
-  bad = s;
-  bad.steer_rad(-2.0);
-  EXPECT_EQ(check_vehicle_state(bad, 2), SampleCheck::kImpossible);
+TEST(EdgeConvert, APlanLongerThanTheCapacityIsKeptAsACountTheCheckRejects) {
+  // A sample from the wire can carry at most the IDL bound (= kMaxPlanPoints, static_assert in
+  // convert.cc); a topic type filled in process is not bounded, so this is what a bad writer of
+  // the same process could hand over.
+  Counter c;
+  nodes::EgoPlan a = MakePlan(&c, kMaxPlanPoints);
+  a.car_id = 0;
+  a.dt_s = 0.05;
+  EgoPlan m;
+  to_msg(a, &m);
+  m.points().push_back(m.points().back());
+  nodes::EgoPlan b;
+  from_msg(m, &b);
+  EXPECT_EQ(b.num_points, kMaxPlanPoints + 1);
+  const char* why = "";
+  EXPECT_EQ(nodes::check_plan(b, 0, &why), nodes::SampleCheck::kImpossible);
+  EXPECT_NE(std::string(why).find("kMaxPlanPoints"), std::string::npos) << why;
 }
 
-TEST(MessagesAlloc, WarmConversionsDoNotAllocate) {
+TEST(EdgeConvert, GameModesRoundTripAndModeCountCheck) {
+  MergeProblem problem;
+  ThreadPool pool(1);
+  MultiModeSolver<MergeDims> solver(&problem.game(), &problem.initializer(), ModeOptions(), &pool);
+  solver.solve(problem.symmetric_start(3.0, 2.0), 0);
+  Counter c;
+  nodes::GameModes a;
+  nodes::size_game_modes(2, problem.game().horizon(), &a);
+  for (int z = 0; z < 2; ++z) nodes::to_mode_solution(solver.mode(z), 0, &a.modes[z]);
+  a.car_id = 0;
+  a.stamp_ns = c.next<int64_t>();
+  a.seq = c.next<uint32_t>();
+  a.base_stamp_ns = c.next<int64_t>();
+  a.solve_duration_ns = c.next<int64_t>();
+  a.strategy = c.next<uint8_t>();
+  a.dt_s = problem.game().params().bicycle.dt_s;
+  a.beta = 1.0;
+  a.loop = MakeLoop(&c);
+  GameModes m;
+  to_msg(a, &m);
+  ASSERT_EQ(m.modes().size(), 2u);
+  nodes::GameModes b;
+  from_msg(m, &b);
+  EXPECT_EQ(b.stamp_ns, a.stamp_ns);
+  EXPECT_EQ(b.seq, a.seq);
+  EXPECT_EQ(b.base_stamp_ns, a.base_stamp_ns);
+  EXPECT_EQ(b.solve_duration_ns, a.solve_duration_ns);
+  EXPECT_EQ(b.strategy, a.strategy);
+  EXPECT_EQ(b.num_agents, a.num_agents);
+  EXPECT_EQ(b.state_dim, a.state_dim);
+  EXPECT_EQ(b.control_dim, a.control_dim);
+  EXPECT_EQ(b.horizon_steps, a.horizon_steps);
+  EXPECT_EQ(b.dt_s, a.dt_s);
+  EXPECT_EQ(b.beta, a.beta);
+  ExpectLoop(b.loop, a.loop);
+  ASSERT_EQ(b.num_modes, 2);
+  for (std::size_t z = 0; z < 2; ++z) {
+    const nodes::ModeSolution& x = a.modes[z];
+    const nodes::ModeSolution& y = b.modes[z];
+    EXPECT_EQ(y.valid, x.valid);
+    EXPECT_EQ(y.lq_status, x.lq_status);
+    EXPECT_EQ(y.solve_status, x.solve_status);
+    EXPECT_EQ(y.label, x.label);
+    EXPECT_EQ(y.warm, x.warm);
+    EXPECT_EQ(y.recovered, x.recovered);
+    EXPECT_EQ(y.iterations, x.iterations);
+    EXPECT_EQ(y.nominal_x, x.nominal_x);
+    EXPECT_EQ(y.nominal_u, x.nominal_u);
+    EXPECT_EQ(y.gain_p, x.gain_p);
+    EXPECT_EQ(y.alpha, x.alpha);
+    EXPECT_EQ(y.h_blocks, x.h_blocks);
+    EXPECT_EQ(y.ego_z, x.ego_z);
+    EXPECT_EQ(y.ego_zeta, x.ego_zeta);
+    EXPECT_EQ(y.ego_c, x.ego_c);
+    EXPECT_EQ(y.initial_values, x.initial_values);
+  }
+  const char* why = "";
+  EXPECT_EQ(nodes::check_game_modes(b, problem.game(), 0, &why), nodes::SampleCheck::kOk) << why;
+  // Three modes from the wire: kept as a count, rejected.
+  m.modes().push_back(m.modes().back());
+  from_msg(m, &b);
+  EXPECT_EQ(b.num_modes, 3);
+  EXPECT_EQ(nodes::check_game_modes(b, problem.game(), 0, &why), nodes::SampleCheck::kImpossible);
+
   if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
-  Solved& s = solved();
-  const MergeGame& game = s.problem.game();
-  msg::GameModes m;
-  m.car_id(0);
-  m.dt_s(game.params().bicycle.dt_s);
-  m.beta(1.0);
-  size_game_modes(2, game.horizon(), &m);
-  LqGameSolution<MergeDims> b(game.horizon());
-  msg::VehicleState vs;
-  CarState x = CarState::Zero();
+  m.modes().pop_back();
+  from_msg(m, &b);
+  to_msg(b, &m);
   test::CountAllocations count;
   for (int k = 0; k < 3; ++k) {
-    size_game_modes(2, game.horizon(), &m);
-    for (int z = 0; z < 2; ++z) to_msg(s.solver.mode(z), 0, &m.modes()[z]);
-    check_game_modes(m, game, 0, nullptr);
-    from_msg(m.modes()[1], game, 0, 1.0, &b);
-    to_vehicle_state(x, 0, 1, 1, &vs);
-    x = to_car_state(vs);
+    from_msg(m, &b);
+    to_msg(b, &m);
   }
   EXPECT_EQ(count.count(), 0);
 }
 
+TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
+  Counter c;
+  nodes::Belief a;
+  a.car_id = c.next<uint8_t>();
+  a.stamp_ns = c.next<int64_t>();
+  a.seq = c.next<uint32_t>();
+  a.observation_stamp_ns = c.next<int64_t>();
+  a.modes_base_stamp_ns = c.next<int64_t>();
+  a.num_modes = c.next<uint8_t>();
+  a.probability = {c.next<double>(), c.next<double>()};
+  a.other_steer_rate_radps = c.next<double>();
+  a.other_accel_mps2 = c.next<double>();
+  a.belief_updates = c.next<uint64_t>();
+  a.degenerate_updates = c.next<uint64_t>();
+  a.invalid_observations = c.next<uint64_t>();
+  a.loop = MakeLoop(&c);
+  Belief bm;
+  to_msg(a, &bm);
+  nodes::Belief b;
+  from_msg(bm, &b);
+  EXPECT_EQ(b.car_id, a.car_id);
+  EXPECT_EQ(b.stamp_ns, a.stamp_ns);
+  EXPECT_EQ(b.seq, a.seq);
+  EXPECT_EQ(b.observation_stamp_ns, a.observation_stamp_ns);
+  EXPECT_EQ(b.modes_base_stamp_ns, a.modes_base_stamp_ns);
+  EXPECT_EQ(b.num_modes, a.num_modes);
+  EXPECT_EQ(b.probability, a.probability);
+  EXPECT_EQ(b.other_steer_rate_radps, a.other_steer_rate_radps);
+  EXPECT_EQ(b.other_accel_mps2, a.other_accel_mps2);
+  EXPECT_EQ(b.belief_updates, a.belief_updates);
+  EXPECT_EQ(b.degenerate_updates, a.degenerate_updates);
+  EXPECT_EQ(b.invalid_observations, a.invalid_observations);
+  ExpectLoop(b.loop, a.loop);
+
+  nodes::TrackerStatus s;
+  s.car_id = c.next<uint8_t>();
+  s.stamp_ns = c.next<int64_t>();
+  s.seq = c.next<uint32_t>();
+  s.watchdog = c.next<uint8_t>();
+  s.plan_age_ns = c.next<int64_t>();
+  s.state_age_ns = c.next<int64_t>();
+  s.speed_cmd_mps = c.next<double>();
+  s.steer_cmd_rad = c.next<double>();
+  s.cross_track_error_m = c.next<double>();
+  s.speed_error_mps = c.next<double>();
+  s.state_to_command_ns = c.next<int64_t>();
+  s.commands_sent = c.next<uint64_t>();
+  s.command_failures = c.next<uint64_t>();
+  s.bad_states = c.next<uint64_t>();
+  s.bad_plans = c.next<uint64_t>();
+  s.can_rx_frames = c.next<uint64_t>();
+  s.can_tx_frames = c.next<uint64_t>();
+  s.can_errors = c.next<uint64_t>();
+  s.can_bus_state = c.next<uint8_t>();
+  s.vesc_status_fresh = true;
+  s.vesc_speed_mps = c.next<double>();
+  s.watchdog_stops = c.next<uint32_t>();
+  s.last_stop_cause = c.next<uint8_t>();
+  s.resumes = c.next<uint32_t>();
+  s.plan_seq_regressions = c.next<uint64_t>();
+  s.loop = MakeLoop(&c);
+  TrackerStatus sm;
+  to_msg(s, &sm);
+  nodes::TrackerStatus t;
+  from_msg(sm, &t);
+  EXPECT_EQ(t.car_id, s.car_id);
+  EXPECT_EQ(t.stamp_ns, s.stamp_ns);
+  EXPECT_EQ(t.seq, s.seq);
+  EXPECT_EQ(t.watchdog, s.watchdog);
+  EXPECT_EQ(t.plan_age_ns, s.plan_age_ns);
+  EXPECT_EQ(t.state_age_ns, s.state_age_ns);
+  EXPECT_EQ(t.speed_cmd_mps, s.speed_cmd_mps);
+  EXPECT_EQ(t.steer_cmd_rad, s.steer_cmd_rad);
+  EXPECT_EQ(t.cross_track_error_m, s.cross_track_error_m);
+  EXPECT_EQ(t.speed_error_mps, s.speed_error_mps);
+  EXPECT_EQ(t.state_to_command_ns, s.state_to_command_ns);
+  EXPECT_EQ(t.commands_sent, s.commands_sent);
+  EXPECT_EQ(t.command_failures, s.command_failures);
+  EXPECT_EQ(t.bad_states, s.bad_states);
+  EXPECT_EQ(t.bad_plans, s.bad_plans);
+  EXPECT_EQ(t.can_rx_frames, s.can_rx_frames);
+  EXPECT_EQ(t.can_tx_frames, s.can_tx_frames);
+  EXPECT_EQ(t.can_errors, s.can_errors);
+  EXPECT_EQ(t.can_bus_state, s.can_bus_state);
+  EXPECT_EQ(t.vesc_status_fresh, s.vesc_status_fresh);
+  EXPECT_EQ(t.vesc_speed_mps, s.vesc_speed_mps);
+  EXPECT_EQ(t.watchdog_stops, s.watchdog_stops);
+  EXPECT_EQ(t.last_stop_cause, s.last_stop_cause);
+  EXPECT_EQ(t.resumes, s.resumes);
+  EXPECT_EQ(t.plan_seq_regressions, s.plan_seq_regressions);
+  ExpectLoop(t.loop, s.loop);
+}
+
 }  // namespace
-}  // namespace mpog::services
+}  // namespace mpog::msg

@@ -1,6 +1,6 @@
-// services/common: config file + flags (errors name key, value and source; the services exit with
-// code 2), loop statistics (percentiles, misses, rate from given times), the rate limiter, and
-// systemd's notify protocol against a real AF_UNIX datagram socket.
+// runtime/ (what services and the plant share): config file + flags (errors name key, value and
+// source; the services exit with code 2), loop statistics (percentiles, misses, rate from given
+// times), the rate limiter, and systemd's notify protocol against a real AF_UNIX datagram socket.
 #include <gtest/gtest.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -12,11 +12,11 @@
 #include <fstream>
 #include <string>
 
-#include "services/common/config.h"
-#include "services/common/loop.h"
-#include "services/common/runtime.h"
+#include "runtime/config.h"
+#include "runtime/loop.h"
+#include "runtime/runtime.h"
 
-namespace mpog::services {
+namespace mpog::runtime {
 namespace {
 
 Config MakeConfig() {
@@ -230,4 +230,4 @@ TEST(SystemdNotifier, SendsReadyAndWatchdogToNotifySocket) {
 }
 
 }  // namespace
-}  // namespace mpog::services
+}  // namespace mpog::runtime

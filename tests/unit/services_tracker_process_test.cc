@@ -23,9 +23,10 @@
 #include "common/dds/topics.h"
 #include "hw/can_bus.h"
 #include "hw/vesc.h"
-#include "services/common/runtime.h"
+#include "runtime/runtime.h"
 
 namespace mpog::services {
+using namespace runtime;  // NOLINT(google-build-using-namespace)
 namespace {
 
 using namespace std::chrono_literals;

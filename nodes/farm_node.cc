@@ -1,4 +1,4 @@
-#include "services/ne_farm/farm_node.h"
+#include "nodes/farm_node.h"
 
 #include <spdlog/spdlog.h>
 
@@ -6,7 +6,7 @@
 
 #include "common/check.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 
 void validate(const FarmParams& p) {
   MPOG_THROW_UNLESS(p.car == 0 || p.car == 1, "car must be 0 or 1, got " << p.car);
@@ -39,10 +39,10 @@ FarmNode::FarmNode(const MergeProblem* problem, const FarmParams& params, Thread
       params_(params),
       init_(make_init(problem, params)),
       solver_(&problem->game(), &init_, mode_options(params), pool) {
-  modes_.car_id(static_cast<uint8_t>(params.car));
-  modes_.strategy(static_cast<uint8_t>(params.strategy));
-  modes_.dt_s(problem->game().params().bicycle.dt_s);
-  modes_.beta(params.beta);
+  modes_.car_id = static_cast<uint8_t>(params.car);
+  modes_.strategy = static_cast<uint8_t>(params.strategy);
+  modes_.dt_s = problem->game().params().bicycle.dt_s;
+  modes_.beta = params.beta;
   size_game_modes(solver_.num_modes(), problem->game().horizon(), &modes_);
 }
 
@@ -54,19 +54,19 @@ void FarmNode::log_drop(int64_t now_ns, SampleCheck c) {
   }
 }
 
-bool FarmNode::on_state(const msg::VehicleState& s, int64_t now_ns) {
+bool FarmNode::on_state(const VehicleState& s, int64_t now_ns) {
   const SampleCheck c = check_vehicle_state(s, 2);
   if (c != SampleCheck::kOk) {
     ++bad_states_;
     log_drop(now_ns, c);
     return false;
   }
-  const int k = s.car_id();
-  if (has_latest_[k] && s.stamp_ns() <= latest_[k].stamp_ns()) return false;
+  const int k = s.car_id;
+  if (has_latest_[k] && s.stamp_ns <= latest_[k].stamp_ns) return false;
   latest_[k] = s;
   has_latest_[k] = true;
   if (!has_latest_[0] || !has_latest_[1]) return true;
-  const int64_t t = std::min(latest_[0].stamp_ns(), latest_[1].stamp_ns());
+  const int64_t t = std::min(latest_[0].stamp_ns, latest_[1].stamp_ns);
   if (t <= last_joint_ns_) return true;
   Joint& j = history_[static_cast<std::size_t>(history_next_)];
   j.t_ns = t;
@@ -92,12 +92,7 @@ bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
   }
   if (solved_once_ && base->t_ns <= base_ns_) return false;  // nothing newer to solve from
   MergeState x0 = base->x;
-  for (int i = 0; i < 2; ++i) {
-    const int o = MergeDims::state_offset(i);
-    CarState xi = x0.segment<car::kStateDim>(o);
-    problem_->game().bicycle(i).project_onto_lane(&xi, xi[car::kS]);
-    x0.segment<car::kStateDim>(o) = xi;
-  }
+  project_onto_lanes(problem_->game(), &x0);
   const double dt_ns = problem_->game().params().bicycle.dt_s * 1e9;
   const int shift =
       solved_once_
@@ -109,13 +104,13 @@ bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
   solved_once_ = true;
   base_ns_ = base->t_ns;
   for (int z = 0; z < solver_.num_modes(); ++z) {
-    to_msg(solver_.mode(z), params_.car, &modes_.modes()[static_cast<std::size_t>(z)]);
+    to_mode_solution(solver_.mode(z), params_.car, &modes_.modes[static_cast<std::size_t>(z)]);
   }
-  modes_.stamp_ns(now_ns);
-  modes_.seq(++seq_);
-  modes_.base_stamp_ns(base_ns_);
-  modes_.solve_duration_ns(t1 - t0);
+  modes_.stamp_ns = now_ns;
+  modes_.seq = ++seq_;
+  modes_.base_stamp_ns = base_ns_;
+  modes_.solve_duration_ns = t1 - t0;
   return true;
 }
 
-}  // namespace mpog::services
+}  // namespace mpog::nodes

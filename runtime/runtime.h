@@ -9,7 +9,7 @@
 
 #include "common/clock.h"
 
-namespace mpog::services {
+namespace mpog::runtime {
 
 // CLOCK_MONOTONIC in nanoseconds: the clock of every stamp_ns on this machine.
 int64_t monotonic_ns();
@@ -81,4 +81,4 @@ class RateLimiter {
   uint64_t suppressed_ = 0;
 };
 
-}  // namespace mpog::services
+}  // namespace mpog::runtime

@@ -12,10 +12,10 @@
 #include "common/merge.h"
 #include "common/planner.h"
 #include "common/thread_pool.h"
-#include "services/common/messages.h"
-#include "services/common/runtime.h"
+#include "nodes/messages.h"
+#include "runtime/runtime.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 
 struct FarmParams {
   int car = 0;
@@ -30,13 +30,13 @@ class FarmNode {
  public:
   FarmNode(const MergeProblem* problem, const FarmParams& params, ThreadPool* pool);
 
-  bool on_state(const msg::VehicleState& s, int64_t now_ns);
+  bool on_state(const VehicleState& s, int64_t now_ns);
   // Solves when there is a joint state to solve from; true when modes() is to be published.
   // now_ns stamps the sample; solve_ns_clock measures the solve (may be the same clock).
   bool tick(int64_t now_ns, const Clock& clock);
 
-  const msg::GameModes& modes() const { return modes_; }
-  msg::GameModes& mutable_modes() { return modes_; }
+  const GameModes& modes() const { return modes_; }
+  GameModes& mutable_modes() { return modes_; }
   const MultiModeSolver<MergeDims>& solver() const { return solver_; }
   uint64_t bad_states() const { return bad_states_; }
 
@@ -52,7 +52,7 @@ class FarmNode {
   FarmParams params_;
   MergeInitializer init_;
   MultiModeSolver<MergeDims> solver_;
-  std::array<msg::VehicleState, 2> latest_;
+  std::array<VehicleState, 2> latest_;
   std::array<bool, 2> has_latest_{};
   std::array<Joint, kHistory> history_{};
   int history_count_ = 0;
@@ -60,10 +60,10 @@ class FarmNode {
   int64_t last_joint_ns_ = 0;
   bool solved_once_ = false;
   int64_t base_ns_ = 0;
-  msg::GameModes modes_;
+  GameModes modes_;
   uint32_t seq_ = 0;
   uint64_t bad_states_ = 0;
-  RateLimiter drop_log_{std::chrono::seconds(1)};
+  runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
 };
 
-}  // namespace mpog::services
+}  // namespace mpog::nodes

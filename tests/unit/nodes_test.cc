@@ -1,6 +1,6 @@
-// The services' node classes without DDS: the tracker over a mem: CAN bus with the VESC's side
-// decoding every frame (tracking, the plan watchdog's stop ramp, bad samples never reaching the
-// motor), and the NE farm feeding the planner in-process with injected times (fresh plans, the
+// The stack's node classes (nodes/) without DDS: the tracker over a mem: CAN bus with the VESC's
+// side decoding every frame (tracking, the plan watchdog's stop ramp, bad samples never reaching
+// the motor), and the NE farm feeding the planner in-process with injected times (fresh plans, the
 // stale-modes tail, then braking), allocation-free once warm.
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -14,12 +14,12 @@
 #include "hw/can_bus.h"
 #include "hw/vesc.h"
 #include "hw/vesc_client.h"
-#include "services/ne_farm/farm_node.h"
-#include "services/planner/planner_node.h"
-#include "services/tracker/tracker_node.h"
+#include "nodes/farm_node.h"
+#include "nodes/planner_node.h"
+#include "nodes/tracker_node.h"
 #include "tests/support/alloc_counter.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 namespace {
 
 constexpr int64_t kMs = 1'000'000;
@@ -37,38 +37,37 @@ class TrackerTest : public ::testing::Test {
     vesc_ = std::make_unique<hw::VescClient>(car_bus_.get(), vcfg_, &clock_);
     clock_.set_ns(10'000 * kMs);
     node_ = std::make_unique<TrackerNode>(params_, vesc_.get(), &clock_);
-    plan_.points().reserve(64);
   }
 
   // A straight plan along +x at speed v from the car's position, starting now.
   void MakePlan(double v, double y = 0.0) {
-    plan_.car_id(0);
-    plan_.seq(plan_.seq() + 1);
-    plan_.stamp_ns(clock_.now_ns());
-    plan_.start_stamp_ns(clock_.now_ns());
-    plan_.dt_s(0.05);
-    plan_.flags(0);
-    plan_.points().resize(20);
+    plan_.car_id = 0;
+    plan_.seq = plan_.seq + 1;
+    plan_.stamp_ns = clock_.now_ns();
+    plan_.start_stamp_ns = clock_.now_ns();
+    plan_.dt_s = 0.05;
+    plan_.flags = 0;
+    plan_.num_points = 20;
     for (int k = 0; k < 20; ++k) {
-      msg::PlanPoint& p = plan_.points()[k];
-      p.px_m(x_ + v * 0.05 * k);
-      p.py_m(y);
-      p.heading_rad(0.0);
-      p.speed_mps(v);
-      p.steer_rad(0.0);
-      p.steer_rate_radps(0.0);
-      p.accel_mps2(0.0);
+      PlanPoint& p = plan_.points[k];
+      p.px_m = x_ + v * 0.05 * k;
+      p.py_m = y;
+      p.heading_rad = 0.0;
+      p.speed_mps = v;
+      p.steer_rad = 0.0;
+      p.steer_rate_radps = 0.0;
+      p.accel_mps2 = 0.0;
     }
   }
   void SendState(double v) {
-    state_.car_id(0);
-    state_.stamp_ns(clock_.now_ns());
-    state_.seq(state_.seq() + 1);
-    state_.px_m(x_);
-    state_.py_m(0.0);
-    state_.heading_rad(0.0);
-    state_.speed_mps(v);
-    state_.lane_id(msg::kNoLane);
+    state_.car_id = 0;
+    state_.stamp_ns = clock_.now_ns();
+    state_.seq = state_.seq + 1;
+    state_.px_m = x_;
+    state_.py_m = 0.0;
+    state_.heading_rad = 0.0;
+    state_.speed_mps = v;
+    state_.lane_id = kNoLane;
     node_->on_state(state_);
   }
   // 20 ms on, the car at rest: a state, a fresh 1 m/s plan (accepted), one tick.
@@ -107,15 +106,15 @@ class TrackerTest : public ::testing::Test {
   std::unique_ptr<hw::VescClient> vesc_;
   TrackerParams params_;
   std::unique_ptr<TrackerNode> node_;
-  msg::EgoPlan plan_;
-  msg::VehicleState state_;
+  EgoPlan plan_;
+  VehicleState state_;
   double x_ = 0.0;
 };
 
 TEST_F(TrackerTest, NoPlanCommandsNothingThenTracksPlanSpeedAndSteersTowardIt) {
   SendState(0.0);
   node_->tick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogNoPlan);
+  EXPECT_EQ(node_->watchdog(), kWatchdogNoPlan);
   EXPECT_TRUE(Commands().empty());  // no plan yet: the motor is not commanded at all
 
   MakePlan(1.5);
@@ -123,7 +122,7 @@ TEST_F(TrackerTest, NoPlanCommandsNothingThenTracksPlanSpeedAndSteersTowardIt) {
   clock_.advance_ns(10 * kMs);
   SendState(1.5);
   node_->tick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  EXPECT_EQ(node_->watchdog(), kWatchdogOk);
   const auto cmds = Commands();
   ASSERT_EQ(cmds.size(), 2u);
   EXPECT_EQ(cmds[0].kind, hw::vesc::CommandKind::kRpm);
@@ -136,7 +135,7 @@ TEST_F(TrackerTest, NoPlanCommandsNothingThenTracksPlanSpeedAndSteersTowardIt) {
   MakePlan(1.5, 0.5);
   ASSERT_TRUE(node_->on_plan(plan_));
   node_->tick();
-  EXPECT_GT(node_->status().steer_cmd_rad(), 0.1);
+  EXPECT_GT(node_->status().steer_cmd_rad, 0.1);
   const auto c2 = Commands();
   ASSERT_EQ(c2.size(), 2u);
   EXPECT_LT(c2[1].value, 0.5304 - 0.1);
@@ -160,9 +159,9 @@ TEST_F(TrackerTest, StalePlanRampsTheCarToAStopWithinTheWatchdogLimit) {
     const double erpm = LastErpm();
     const double age_s = static_cast<double>(clock_.now_ns() - start) * 1e-9;
     if (age_s <= params_.plan_timeout_s) {
-      EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk) << age_s;
+      EXPECT_EQ(node_->watchdog(), kWatchdogOk) << age_s;
     } else {
-      EXPECT_EQ(node_->watchdog(), msg::kWatchdogStalePlan) << age_s;
+      EXPECT_EQ(node_->watchdog(), kWatchdogStalePlan) << age_s;
       EXPECT_LE(erpm, last_erpm + 1e-9);  // monotone ramp down
       if (erpm == 0.0 && stopped_at < 0) stopped_at = clock_.now_ns();
     }
@@ -174,24 +173,24 @@ TEST_F(TrackerTest, StalePlanRampsTheCarToAStopWithinTheWatchdogLimit) {
   EXPECT_LE(static_cast<double>(stopped_at - start) * 1e-9, bound_s);
   EXPECT_EQ(last_erpm, 0.0);
   EXPECT_TRUE(node_->latched());
-  EXPECT_EQ(node_->status().watchdog_stops(), 1u);
-  EXPECT_EQ(node_->status().last_stop_cause(), msg::kWatchdogStalePlan);
+  EXPECT_EQ(node_->status().watchdog_stops, 1u);
+  EXPECT_EQ(node_->status().last_stop_cause, kWatchdogStalePlan);
   // The stop latches: one fresh plan (the planner continued or restarted) does not release it,
   // nor do resume_fresh_plans - 1; the car stays commanded to 0 throughout.
   for (int k = 1; k < params_.resume_fresh_plans; ++k) {
     FreshPlanTick();
-    EXPECT_EQ(node_->watchdog(), msg::kWatchdogLatched) << k;
+    EXPECT_EQ(node_->watchdog(), kWatchdogLatched) << k;
     EXPECT_EQ(LastErpm(), 0.0) << k;
   }
   // A repeated (not newer) plan does not count.
   ASSERT_TRUE(node_->on_plan(plan_));
   node_->tick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogLatched);
+  EXPECT_EQ(node_->watchdog(), kWatchdogLatched);
   // The resume_fresh_plans-th consecutive fresh plan releases it: tracking resumes.
   FreshPlanTick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  EXPECT_EQ(node_->watchdog(), kWatchdogOk);
   EXPECT_FALSE(node_->latched());
-  EXPECT_EQ(node_->status().resumes(), 1u);
+  EXPECT_EQ(node_->status().resumes, 1u);
   EXPECT_NEAR(LastErpm(), 1.0 * 4614.0, 1.0);
 }
 
@@ -204,7 +203,7 @@ TEST_F(TrackerTest, AStaleGapWhileLatchedRestartsTheResumeCount) {
   clock_.advance_ns(static_cast<int64_t>(params_.plan_timeout_s * 1e9) + 10 * kMs);
   SendState(1.0);
   node_->tick();
-  ASSERT_EQ(node_->watchdog(), msg::kWatchdogStalePlan);
+  ASSERT_EQ(node_->watchdog(), kWatchdogStalePlan);
   // resume_fresh_plans - 1 fresh plans, then another gap: the count starts again.
   for (int k = 1; k < params_.resume_fresh_plans; ++k) {
     FreshPlanTick();
@@ -212,14 +211,13 @@ TEST_F(TrackerTest, AStaleGapWhileLatchedRestartsTheResumeCount) {
   clock_.advance_ns(static_cast<int64_t>(params_.plan_timeout_s * 1e9) + 10 * kMs);
   SendState(0.0);
   node_->tick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogStalePlan);
+  EXPECT_EQ(node_->watchdog(), kWatchdogStalePlan);
   for (int k = 1; k <= params_.resume_fresh_plans; ++k) {
     FreshPlanTick();
-    EXPECT_EQ(node_->watchdog(),
-              k < params_.resume_fresh_plans ? msg::kWatchdogLatched : msg::kWatchdogOk)
+    EXPECT_EQ(node_->watchdog(), k < params_.resume_fresh_plans ? kWatchdogLatched : kWatchdogOk)
         << k;
   }
-  EXPECT_EQ(node_->status().watchdog_stops(), 1u);  // one stop, latched across the second gap
+  EXPECT_EQ(node_->status().watchdog_stops, 1u);  // one stop, latched across the second gap
 }
 
 TEST_F(TrackerTest, PlansOutOfSequenceAreCountedAndStillFollowed) {
@@ -234,12 +232,12 @@ TEST_F(TrackerTest, PlansOutOfSequenceAreCountedAndStillFollowed) {
   // (dropping it would leave a restarted planner unheard for good).
   clock_.advance_ns(10 * kMs);
   MakePlan(1.5);
-  plan_.seq(1);
+  plan_.seq = 1;
   ASSERT_TRUE(node_->on_plan(plan_));
   SendState(1.0);
   node_->tick();
   EXPECT_EQ(node_->plan_seq_regressions(), 1u);
-  EXPECT_EQ(node_->status().plan_seq_regressions(), 1u);
+  EXPECT_EQ(node_->status().plan_seq_regressions, 1u);
   EXPECT_NEAR(LastErpm(), 1.5 * 4614.0, 1.0);
 }
 
@@ -258,56 +256,56 @@ TEST_F(TrackerTest, BadSamplesAreCountedDroppedAndNeverReachTheMotor) {
   node_->tick();
   EXPECT_NEAR(LastErpm(), 4614.0, 1.0);
 
-  msg::VehicleState bad = state_;
-  bad.stamp_ns(clock_.now_ns() + 1);
-  bad.speed_mps(kNaN);
+  VehicleState bad = state_;
+  bad.stamp_ns = clock_.now_ns() + 1;
+  bad.speed_mps = kNaN;
   EXPECT_FALSE(node_->on_state(bad));
-  bad.speed_mps(1.0);
-  bad.px_m(std::numeric_limits<double>::infinity());
+  bad.speed_mps = 1.0;
+  bad.px_m = std::numeric_limits<double>::infinity();
   EXPECT_FALSE(node_->on_state(bad));
-  bad.px_m(0.0);
-  bad.car_id(9);  // unknown car
+  bad.px_m = 0.0;
+  bad.car_id = 9;  // unknown car
   EXPECT_FALSE(node_->on_state(bad));
-  bad.car_id(0);
-  bad.speed_mps(-40.0);  // impossible
+  bad.car_id = 0;
+  bad.speed_mps = -40.0;  // impossible
   EXPECT_FALSE(node_->on_state(bad));
   EXPECT_EQ(node_->bad_states(), 4u);
 
-  msg::EgoPlan bad_plan = plan_;
-  bad_plan.points()[3].speed_mps(kNaN);
+  EgoPlan bad_plan = plan_;
+  bad_plan.points[3].speed_mps = kNaN;
   EXPECT_FALSE(node_->on_plan(bad_plan));
   bad_plan = plan_;
-  bad_plan.points()[5].py_m(-std::numeric_limits<double>::infinity());
+  bad_plan.points[5].py_m = -std::numeric_limits<double>::infinity();
   EXPECT_FALSE(node_->on_plan(bad_plan));
   bad_plan = plan_;
-  bad_plan.points()[0].speed_mps(1e9);
+  bad_plan.points[0].speed_mps = 1e9;
   EXPECT_FALSE(node_->on_plan(bad_plan));
   bad_plan = plan_;
-  bad_plan.car_id(1);  // another car's plan
+  bad_plan.car_id = 1;  // another car's plan
   EXPECT_FALSE(node_->on_plan(bad_plan));
   bad_plan = plan_;
-  bad_plan.dt_s(0.0);
+  bad_plan.dt_s = 0.0;
   EXPECT_FALSE(node_->on_plan(bad_plan));
   EXPECT_EQ(node_->bad_plans(), 4u);  // the other car's plan is ignored, not counted as bad
 
   // The tick after them still tracks the last good plan and state; every frame decodes finite.
   clock_.advance_ns(10 * kMs);
   node_->tick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  EXPECT_EQ(node_->watchdog(), kWatchdogOk);
   EXPECT_NEAR(LastErpm(), 4614.0, 1.0);
-  EXPECT_EQ(node_->status().bad_states(), 4u);
-  EXPECT_EQ(node_->status().bad_plans(), 4u);
+  EXPECT_EQ(node_->status().bad_states, 4u);
+  EXPECT_EQ(node_->status().bad_plans, 4u);
 }
 
 TEST_F(TrackerTest, PlanBeforeAnyStateCommandsNothing) {
   MakePlan(1.0);
   ASSERT_TRUE(node_->on_plan(plan_));
   node_->tick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogNoState);
+  EXPECT_EQ(node_->watchdog(), kWatchdogNoState);
   EXPECT_TRUE(Commands().empty());  // no speed to ramp from: the motor is left released
   SendState(1.0);
   node_->tick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogOk);
+  EXPECT_EQ(node_->watchdog(), kWatchdogOk);
   EXPECT_NEAR(LastErpm(), 4614.0, 1.0);
 }
 
@@ -317,10 +315,10 @@ TEST_F(TrackerTest, NoFreshStateStopsTheCar) {
   SendState(1.0);
   node_->tick();
   clock_.advance_ns(static_cast<int64_t>(params_.state_timeout_s * 1e9) + 10 * kMs);
-  plan_.stamp_ns(clock_.now_ns());  // the plan stays fresh
+  plan_.stamp_ns = clock_.now_ns();  // the plan stays fresh
   ASSERT_TRUE(node_->on_plan(plan_));
   node_->tick();
-  EXPECT_EQ(node_->watchdog(), msg::kWatchdogNoState);
+  EXPECT_EQ(node_->watchdog(), kWatchdogNoState);
   EXPECT_LT(LastErpm(), 4614.0);
 }
 
@@ -357,9 +355,9 @@ class FarmPlannerTest : public ::testing::Test {
       const int o = MergeDims::state_offset(i);
       if (dt_s > 0) {
         CarControl u = CarControl::Zero();
-        if (i == 0 && !planner_.plan().points().empty() && planner_.plan().flags() == 0) {
-          u[car::kDzeta] = planner_.plan().points()[0].steer_rate_radps();
-          u[car::kAccel] = planner_.plan().points()[0].accel_mps2();
+        if (i == 0 && planner_.plan().num_points > 0 && planner_.plan().flags == 0) {
+          u[car::kDzeta] = planner_.plan().points[0].steer_rate_radps;
+          u[car::kAccel] = planner_.plan().points[0].accel_mps2;
         }
         CarState xn;
         problem_.game().bicycle(i).integrate(x_.segment<car::kStateDim>(o), u, dt_s, &xn);
@@ -377,7 +375,7 @@ class FarmPlannerTest : public ::testing::Test {
   FarmNode farm_;
   PlannerNode planner_;
   MergeState x_;
-  msg::VehicleState vs_;
+  VehicleState vs_;
   uint32_t seq_ = 1;
   ManualClock clock_;
 };
@@ -393,50 +391,52 @@ TEST_F(FarmPlannerTest, FreshPlansThenTheStaleTailThenBraking) {
     Step(t, 0.02);
     if (k % 5 == 1) {
       ASSERT_TRUE(farm_.tick(t, clock_));
-      EXPECT_LT(farm_.modes().base_stamp_ns(), t);  // from an older state
+      EXPECT_LT(farm_.modes().base_stamp_ns, t);  // from an older state
       ASSERT_TRUE(planner_.on_modes(farm_.modes(), t));
     }
     ASSERT_TRUE(planner_.tick(t));
-    const msg::EgoPlan& p = planner_.plan();
-    ASSERT_EQ(p.flags(), 0) << "k=" << k;
-    EXPECT_EQ(p.start_stamp_ns(), t);
-    EXPECT_EQ(p.points().size(), 20u);
-    EXPECT_NEAR(p.points()[0].px_m(), x_[car::kPx], 1e-9);
-    for (const auto& q : p.points()) {
-      EXPECT_TRUE(std::isfinite(q.px_m()) && std::isfinite(q.speed_mps()));
-      EXPECT_GE(q.speed_mps(), 0.0);
-      EXPECT_LE(q.speed_mps(), 3.5);
+    const EgoPlan& p = planner_.plan();
+    ASSERT_EQ(p.flags, 0) << "k=" << k;
+    EXPECT_EQ(p.start_stamp_ns, t);
+    EXPECT_EQ(p.num_points, 20);
+    EXPECT_NEAR(p.points[0].px_m, x_[car::kPx], 1e-9);
+    for (int j = 0; j < p.num_points; ++j) {
+      const PlanPoint& q = p.points[static_cast<std::size_t>(j)];
+      EXPECT_TRUE(std::isfinite(q.px_m) && std::isfinite(q.speed_mps));
+      EXPECT_GE(q.speed_mps, 0.0);
+      EXPECT_LE(q.speed_mps, 3.5);
     }
     const auto& b = planner_.belief();
-    EXPECT_EQ(b.num_modes(), 2);
-    EXPECT_NEAR(b.probability()[0] + b.probability()[1], 1.0, 1e-12);
-    last_fresh_start = p.start_stamp_ns();
+    EXPECT_EQ(b.num_modes, 2);
+    EXPECT_NEAR(b.probability[0] + b.probability[1], 1.0, 1e-12);
+    last_fresh_start = p.start_stamp_ns;
   }
-  EXPECT_GT(planner_.belief().belief_updates(), 40u);
+  EXPECT_GT(planner_.belief().belief_updates, 40u);
   // The farm stops: the planner follows the last plan's tail (same start), flagged, then brakes.
   bool saw_tail = false, saw_brake = false;
   for (int k = 1; k <= 75; ++k) {
     t += 20 * kMs;
     Step(t, 0.02);
     ASSERT_TRUE(planner_.tick(t));
-    const msg::EgoPlan& p = planner_.plan();
+    const EgoPlan& p = planner_.plan();
     const double since_s = static_cast<double>(t - last_fresh_start) * 1e-9;
-    if (p.flags() == 0) {
+    if (p.flags == 0) {
       EXPECT_LE(since_s, 0.5 + 0.15) << "fresh plans from stale modes";
-      EXPECT_EQ(p.start_stamp_ns(), t);
+      EXPECT_EQ(p.start_stamp_ns, t);
       last_fresh_start = t;
-    } else if (p.flags() == msg::kPlanStaleModes) {
+    } else if (p.flags == kPlanStaleModes) {
       EXPECT_FALSE(saw_brake);
       saw_tail = true;
-      EXPECT_EQ(p.start_stamp_ns(), last_fresh_start);  // the tail of the last plan
+      EXPECT_EQ(p.start_stamp_ns, last_fresh_start);  // the tail of the last plan
     } else {
-      ASSERT_EQ(p.flags(), msg::kPlanStaleModes | msg::kPlanBrake);
+      ASSERT_EQ(p.flags, kPlanStaleModes | kPlanBrake);
       EXPECT_GE(since_s, 0.95 - 1e-9);  // only once the 1 s tail has run out
       saw_brake = true;
-      for (std::size_t j = 1; j < p.points().size(); ++j) {
-        EXPECT_LE(p.points()[j].speed_mps(), p.points()[j - 1].speed_mps() + 1e-12);
+      for (std::size_t j = 1; j < static_cast<std::size_t>(p.num_points); ++j) {
+        EXPECT_LE(p.points[j].speed_mps, p.points[j - 1].speed_mps + 1e-12);
       }
-      EXPECT_LT(p.points().back().speed_mps(), p.points().front().speed_mps());
+      EXPECT_LT(p.points[static_cast<std::size_t>(p.num_points - 1)].speed_mps,
+                p.points[0].speed_mps);
     }
   }
   EXPECT_TRUE(saw_tail);
@@ -449,8 +449,8 @@ TEST_F(FarmPlannerTest, BadModesAreDroppedAndWarmPlannerTicksDoNotAllocate) {
   t += 20 * kMs;
   Step(t, 0.02);
   ASSERT_TRUE(farm_.tick(t, clock_));
-  msg::GameModes bad = farm_.modes();
-  bad.modes()[0].nominal_x()[3] = kNaN;
+  GameModes bad = farm_.modes();
+  bad.modes[0].nominal_x[3] = kNaN;
   EXPECT_FALSE(planner_.on_modes(bad, t));
   EXPECT_EQ(planner_.bad_modes(), 1u);
   ASSERT_TRUE(planner_.on_modes(farm_.modes(), t));
@@ -488,4 +488,4 @@ TEST_F(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
 }
 
 }  // namespace
-}  // namespace mpog::services
+}  // namespace mpog::nodes

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-namespace mpog::services {
+namespace mpog::runtime {
 
 inline constexpr int kConfigExitCode = 2;
 
@@ -71,4 +71,4 @@ class Config {
   bool help_ = false;
 };
 
-}  // namespace mpog::services
+}  // namespace mpog::runtime

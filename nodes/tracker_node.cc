@@ -1,4 +1,4 @@
-#include "services/tracker/tracker_node.h"
+#include "nodes/tracker_node.h"
 
 #include <spdlog/spdlog.h>
 
@@ -7,7 +7,7 @@
 
 #include "common/check.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 
 void validate(const TrackerParams& p) {
   MPOG_THROW_UNLESS(p.num_cars >= 1 && p.num_cars <= kMaxCars,
@@ -34,11 +34,10 @@ TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, cons
     : params_(params), vesc_(vesc), clock_(clock) {
   validate(params);
   MPOG_THROW_UNLESS(vesc != nullptr && clock != nullptr, "the tracker needs a VESC and a clock");
-  plan_.points().reserve(64);
-  status_.car_id(static_cast<uint8_t>(params.car));
-  status_.watchdog(msg::kWatchdogNoPlan);
-  status_.plan_age_ns(-1);
-  status_.state_age_ns(-1);
+  status_.car_id = static_cast<uint8_t>(params.car);
+  status_.watchdog = kWatchdogNoPlan;
+  status_.plan_age_ns = -1;
+  status_.state_age_ns = -1;
 }
 
 void TrackerNode::log_drop(const char* what, SampleCheck c, const char* why) {
@@ -49,15 +48,15 @@ void TrackerNode::log_drop(const char* what, SampleCheck c, const char* why) {
   }
 }
 
-bool TrackerNode::on_state(const msg::VehicleState& s) {
+bool TrackerNode::on_state(const VehicleState& s) {
   const SampleCheck c = check_vehicle_state(s, params_.num_cars);
   if (c != SampleCheck::kOk) {
     ++bad_states_;
     log_drop("VehicleState", c, "check_vehicle_state");
     return false;
   }
-  if (s.car_id() != params_.car) return false;
-  if (has_state_ && s.stamp_ns() <= state_.stamp_ns()) return false;  // old or repeated
+  if (s.car_id != params_.car) return false;
+  if (has_state_ && s.stamp_ns <= state_.stamp_ns) return false;  // old or repeated
   state_ = s;
   has_state_ = true;
   state_rx_ns_ = clock_->now_ns();
@@ -65,8 +64,8 @@ bool TrackerNode::on_state(const msg::VehicleState& s) {
   return true;
 }
 
-bool TrackerNode::on_plan(const msg::EgoPlan& p) {
-  if (p.car_id() != params_.car) return false;  // another car's plan (one keyed topic for all)
+bool TrackerNode::on_plan(const EgoPlan& p) {
+  if (p.car_id != params_.car) return false;  // another car's plan (one keyed topic for all)
   const char* why = "";
   const SampleCheck c = check_plan(p, params_.car, &why);
   if (c != SampleCheck::kOk) {
@@ -74,125 +73,120 @@ bool TrackerNode::on_plan(const msg::EgoPlan& p) {
     log_drop("EgoPlan", c, why);
     return false;
   }
-  if (p.points().size() > plan_.points().capacity()) {
-    ++bad_plans_;
-    log_drop("EgoPlan", SampleCheck::kImpossible, "more than 64 points");
-    return false;
-  }
-  const bool newer = !has_plan_ || p.stamp_ns() > plan_.stamp_ns();
-  if (has_plan_ && p.seq() <= plan_.seq()) {
+  const bool newer = !has_plan_ || p.stamp_ns > plan_.stamp_ns;
+  if (has_plan_ && p.seq <= plan_.seq) {
     ++plan_seq_regressions_;
     uint64_t suppressed = 0;
     if (seq_log_.allow(clock_->now_ns(), &suppressed)) {
       spdlog::warn(
           "EgoPlan seq {} after {}: a restarted planner or a second writer of car {}'s "
           "plans ({} regressions so far)",
-          p.seq(), plan_.seq(), params_.car, plan_seq_regressions_);
+          p.seq, plan_.seq, params_.car, plan_seq_regressions_);
     }
   }
   plan_ = p;  // within the reserved capacity: no allocation
   has_plan_ = true;
   // A fresh plan counts toward releasing a latched stop (a repeated or old one does not).
-  const double age_s = static_cast<double>(clock_->now_ns() - p.stamp_ns()) * 1e-9;
+  const double age_s = static_cast<double>(clock_->now_ns() - p.stamp_ns) * 1e-9;
   if (latched_ && newer && age_s <= params_.plan_timeout_s) ++fresh_plans_;
   return true;
 }
 
 void TrackerNode::report(int64_t now, uint8_t wd, int64_t plan_age, int64_t state_age) {
-  status_.stamp_ns(now);
-  status_.seq(++seq_);
-  status_.watchdog(wd);
-  status_.plan_age_ns(plan_age);
-  status_.state_age_ns(state_age);
-  status_.bad_states(bad_states_);
-  status_.bad_plans(bad_plans_);
-  status_.watchdog_stops(watchdog_stops_);
-  status_.last_stop_cause(last_stop_cause_);
-  status_.resumes(resumes_);
-  status_.plan_seq_regressions(plan_seq_regressions_);
+  status_.stamp_ns = now;
+  status_.seq = ++seq_;
+  status_.watchdog = wd;
+  status_.plan_age_ns = plan_age;
+  status_.state_age_ns = state_age;
+  status_.bad_states = bad_states_;
+  status_.bad_plans = bad_plans_;
+  status_.watchdog_stops = watchdog_stops_;
+  status_.last_stop_cause = last_stop_cause_;
+  status_.resumes = resumes_;
+  status_.plan_seq_regressions = plan_seq_regressions_;
 }
 
-msg::PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {
-  const auto& pts = plan_.points();
-  const double f = static_cast<double>(t_ns - plan_.start_stamp_ns()) * 1e-9 / plan_.dt_s();
-  const int last = static_cast<int>(pts.size()) - 1;
+PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {
+  const auto& pts = plan_.points;
+  const double f = static_cast<double>(t_ns - plan_.start_stamp_ns) * 1e-9 / plan_.dt_s;
+  const int last = plan_.num_points - 1;
   *beyond = f > last;
   if (f <= 0 || last == 0) return pts[0];
   if (f >= last) return pts[static_cast<std::size_t>(last)];
   const int k = static_cast<int>(std::floor(f));
   const double w = f - k;
-  const msg::PlanPoint& a = pts[static_cast<std::size_t>(k)];
-  const msg::PlanPoint& b = pts[static_cast<std::size_t>(k + 1)];
-  msg::PlanPoint q = a;
-  q.px_m(a.px_m() + w * (b.px_m() - a.px_m()));
-  q.py_m(a.py_m() + w * (b.py_m() - a.py_m()));
-  q.speed_mps(a.speed_mps() + w * (b.speed_mps() - a.speed_mps()));
-  q.steer_rad(a.steer_rad() + w * (b.steer_rad() - a.steer_rad()));
-  double dh = b.heading_rad() - a.heading_rad();
+  const PlanPoint& a = pts[static_cast<std::size_t>(k)];
+  const PlanPoint& b = pts[static_cast<std::size_t>(k + 1)];
+  PlanPoint q = a;
+  q.px_m = a.px_m + w * (b.px_m - a.px_m);
+  q.py_m = a.py_m + w * (b.py_m - a.py_m);
+  q.speed_mps = a.speed_mps + w * (b.speed_mps - a.speed_mps);
+  q.steer_rad = a.steer_rad + w * (b.steer_rad - a.steer_rad);
+  double dh = b.heading_rad - a.heading_rad;
   dh = std::atan2(std::sin(dh), std::cos(dh));
-  q.heading_rad(a.heading_rad() + w * dh);
+  q.heading_rad = a.heading_rad + w * dh;
   return q;
 }
 
 void TrackerNode::tick() {
   const int64_t now = clock_->now_ns();
   vesc_->poll();
-  const int64_t plan_age = has_plan_ ? now - plan_.stamp_ns() : -1;
-  const int64_t state_age = has_state_ ? now - state_.stamp_ns() : -1;
-  uint8_t wd = msg::kWatchdogOk;
+  const int64_t plan_age = has_plan_ ? now - plan_.stamp_ns : -1;
+  const int64_t state_age = has_state_ ? now - state_.stamp_ns : -1;
+  uint8_t wd = kWatchdogOk;
   if (!has_plan_) {
-    wd = msg::kWatchdogNoPlan;
+    wd = kWatchdogNoPlan;
   } else if (static_cast<double>(plan_age) * 1e-9 > params_.plan_timeout_s) {
-    wd = msg::kWatchdogStalePlan;
+    wd = kWatchdogStalePlan;
   } else if (!has_state_ || static_cast<double>(state_age) * 1e-9 > params_.state_timeout_s) {
-    wd = msg::kWatchdogNoState;
-  } else if ((plan_.flags() & msg::kPlanBrake) != 0) {
-    wd = msg::kWatchdogPlanBrake;
+    wd = kWatchdogNoState;
+  } else if ((plan_.flags & kPlanBrake) != 0) {
+    wd = kWatchdogPlanBrake;
   }
   // Latching: a stale-plan / no-state stop of a car that was driven holds until the resume
   // condition (resume_fresh_plans consecutive fresh plans, with a fresh state) holds.
-  if ((wd == msg::kWatchdogStalePlan || wd == msg::kWatchdogNoState) && commanded_) {
+  if ((wd == kWatchdogStalePlan || wd == kWatchdogNoState) && commanded_) {
     if (!latched_) {
       latched_ = true;
       ++watchdog_stops_;
       last_stop_cause_ = wd;
       spdlog::warn("watchdog stop ({}): latched until {} consecutive fresh plans",
-                   wd == msg::kWatchdogStalePlan ? "stale plan" : "no fresh state",
+                   wd == kWatchdogStalePlan ? "stale plan" : "no fresh state",
                    params_.resume_fresh_plans);
     }
     fresh_plans_ = 0;
-  } else if (latched_ && wd == msg::kWatchdogOk) {
+  } else if (latched_ && wd == kWatchdogOk) {
     if (fresh_plans_ >= params_.resume_fresh_plans) {
       latched_ = false;
       ++resumes_;
       spdlog::info("latched stop released after {} fresh plans", fresh_plans_);
     } else {
-      wd = msg::kWatchdogLatched;
+      wd = kWatchdogLatched;
     }
   }
 
   double speed_cmd = 0.0;
   double steer_cmd = steer_cmd_rad_;
   double cross_track = 0.0, speed_err = 0.0;
-  if (wd == msg::kWatchdogOk) {
+  if (wd == kWatchdogOk) {
     ramping_ = false;
     bool beyond = false;
-    const msg::PlanPoint ref = plan_at(now, &beyond);
-    const msg::PlanPoint ahead_v =
+    const PlanPoint ref = plan_at(now, &beyond);
+    const PlanPoint ahead_v =
         plan_at(now + static_cast<int64_t>(params_.speed_lead_s * 1e9), &beyond);
-    speed_cmd = std::clamp(ahead_v.speed_mps(), 0.0, params_.max_speed_mps);
-    const double x = state_.px_m(), y = state_.py_m(), th = state_.heading_rad();
-    cross_track = std::hypot(ref.px_m() - x, ref.py_m() - y);
-    speed_err = ref.speed_mps() - state_.speed_mps();
+    speed_cmd = std::clamp(ahead_v.speed_mps, 0.0, params_.max_speed_mps);
+    const double x = state_.px_m, y = state_.py_m, th = state_.heading_rad;
+    cross_track = std::hypot(ref.px_m - x, ref.py_m - y);
+    speed_err = ref.speed_mps - state_.speed_mps;
     // Pure pursuit toward the plan's point lookahead_s ahead, pushed out along its heading to at
     // least min_lookahead_m from the car.
-    msg::PlanPoint target = plan_at(now + static_cast<int64_t>(params_.lookahead_s * 1e9), &beyond);
-    double dx = target.px_m() - x, dy = target.py_m() - y;
+    PlanPoint target = plan_at(now + static_cast<int64_t>(params_.lookahead_s * 1e9), &beyond);
+    double dx = target.px_m - x, dy = target.py_m - y;
     double ld = std::hypot(dx, dy);
     if (ld < params_.min_lookahead_m) {
       const double extra = params_.min_lookahead_m - ld;
-      dx += extra * std::cos(target.heading_rad());
-      dy += extra * std::sin(target.heading_rad());
+      dx += extra * std::cos(target.heading_rad);
+      dy += extra * std::sin(target.heading_rad);
       ld = std::hypot(dx, dy);
     }
     const double lx = std::cos(th) * dx + std::sin(th) * dy;
@@ -200,24 +194,24 @@ void TrackerNode::tick() {
     const double alpha = std::atan2(ly, lx);
     steer_cmd = std::atan2(2.0 * params_.wheelbase_m * std::sin(alpha), ld);
     steer_cmd = std::clamp(steer_cmd, -params_.max_steer_rad, params_.max_steer_rad);
-  } else if (wd == msg::kWatchdogNoPlan || (!has_state_ && !commanded_)) {
+  } else if (wd == kWatchdogNoPlan || (!has_state_ && !commanded_)) {
     // No plan has ever arrived, or no own state yet and nothing commanded so far (there is no
     // speed to ramp down from): command nothing. The motor stays released (a car at rest stays
     // at rest; the VESC's own timeout releases a motor that was driven before).
     ramping_ = false;
     report(now, wd, plan_age, state_age);
-    status_.state_to_command_ns(-1);
+    status_.state_to_command_ns = -1;
     state_used_ = true;
     return;
   } else {
     // Stop ramp from the speed measured when it began (or the last command).
     if (!ramping_) {
       ramping_ = true;
-      const double v0 = has_state_ ? state_.speed_mps() : status_.speed_cmd_mps();
+      const double v0 = has_state_ ? state_.speed_mps : status_.speed_cmd_mps;
       ramp_speed_mps_ = std::clamp(v0, 0.0, params_.max_speed_mps);
     }
     const double dt =
-        status_.stamp_ns() > 0 ? static_cast<double>(now - status_.stamp_ns()) * 1e-9 : 0.01;
+        status_.stamp_ns > 0 ? static_cast<double>(now - status_.stamp_ns) * 1e-9 : 0.01;
     ramp_speed_mps_ = std::max(0.0, ramp_speed_mps_ - params_.brake_decel_mps2 * std::max(dt, 0.0));
     speed_cmd = ramp_speed_mps_;
   }
@@ -234,20 +228,20 @@ void TrackerNode::tick() {
   const int64_t sent_ns = clock_->now_ns();
 
   report(now, wd, plan_age, state_age);
-  status_.speed_cmd_mps(speed_cmd);
-  status_.steer_cmd_rad(steer_cmd);
-  status_.cross_track_error_m(cross_track);
-  status_.speed_error_mps(speed_err);
+  status_.speed_cmd_mps = speed_cmd;
+  status_.steer_cmd_rad = steer_cmd;
+  status_.cross_track_error_m = cross_track;
+  status_.speed_error_mps = speed_err;
   // From the sample's stamp (the plant's / mocap's measurement time, same monotonic clock on one
   // machine) to the command on the bus; only for the tick a new state triggered.
-  status_.state_to_command_ns(has_state_ && !state_used_ ? sent_ns - state_.stamp_ns() : -1);
+  status_.state_to_command_ns = has_state_ && !state_used_ ? sent_ns - state_.stamp_ns : -1;
   state_used_ = true;
   const hw::VescHealth health = vesc_->health();
-  status_.commands_sent(health.counters.commands_sent);
-  status_.command_failures(command_failures_);
-  status_.can_bus_state(static_cast<uint8_t>(health.bus.state));
-  status_.vesc_status_fresh(health.status_fresh);
-  status_.vesc_speed_mps(vesc_->feedback().speed_mps);
+  status_.commands_sent = health.counters.commands_sent;
+  status_.command_failures = command_failures_;
+  status_.can_bus_state = static_cast<uint8_t>(health.bus.state);
+  status_.vesc_status_fresh = health.status_fresh;
+  status_.vesc_speed_mps = vesc_->feedback().speed_mps;
 }
 
-}  // namespace mpog::services
+}  // namespace mpog::nodes

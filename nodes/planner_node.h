@@ -16,10 +16,10 @@
 
 #include "common/merge.h"
 #include "common/planner.h"
-#include "services/common/messages.h"
-#include "services/common/runtime.h"
+#include "nodes/messages.h"
+#include "runtime/runtime.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 
 struct PlannerNodeParams {
   int car = 0;
@@ -36,17 +36,17 @@ class PlannerNode {
   PlannerNode(const MergeProblem* problem, const PlannerNodeParams& params);
 
   // False when dropped (bad sample, car outside the merge, not newer).
-  bool on_state(const msg::VehicleState& s, int64_t now_ns);
+  bool on_state(const VehicleState& s, int64_t now_ns);
   // False when dropped (bad, not ours, older than the modes in use).
-  bool on_modes(const msg::GameModes& m, int64_t now_ns);
+  bool on_modes(const GameModes& m, int64_t now_ns);
   // One planner tick; returns true when plan() and belief() are to be published (from the first
   // GameModes and joint observation on).
   bool tick(int64_t now_ns);
 
-  const msg::EgoPlan& plan() const { return plan_; }
-  msg::EgoPlan& mutable_plan() { return plan_; }
-  const msg::Belief& belief() const { return belief_; }
-  msg::Belief& mutable_belief() { return belief_; }
+  const EgoPlan& plan() const { return plan_; }
+  EgoPlan& mutable_plan() { return plan_; }
+  const Belief& belief() const { return belief_; }
+  Belief& mutable_belief() { return belief_; }
   const MergePlanner& planner() const { return planner_; }
   uint64_t bad_states() const { return bad_states_; }
   uint64_t bad_modes() const { return bad_modes_; }
@@ -64,20 +64,18 @@ class PlannerNode {
   bool has_modes_ = false;
   ModeSet set_;
   int64_t modes_base_ns_ = 0;
-  std::array<msg::VehicleState, 2> latest_;
+  std::array<VehicleState, 2> latest_;
   std::array<bool, 2> has_latest_{};
-  int64_t observed_ns_ = 0;
-  MergeState observed_ = MergeState::Zero();
-  bool has_observation_ = false;
-  msg::EgoPlan plan_;
+  int64_t joint_ns_ = 0;  // stamp of the last joint state handed to the planner
+  EgoPlan plan_;
   bool has_plan_ = false;
-  msg::Belief belief_;
+  Belief belief_;
   uint32_t plan_seq_ = 0;
   uint32_t belief_seq_ = 0;
   uint64_t bad_states_ = 0;
   uint64_t bad_modes_ = 0;
   uint64_t modes_received_ = 0;
-  RateLimiter drop_log_{std::chrono::seconds(1)};
+  runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
 };
 
-}  // namespace mpog::services
+}  // namespace mpog::nodes

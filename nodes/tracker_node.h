@@ -9,7 +9,7 @@
 // drives off on the first plan after a fault (a planner that was SIGSTOPped and continued, or
 // restarted). A plan that asks to brake is the planner's own decision and does not latch.
 //
-// Received samples pass services/common/messages.h's checks first: a bad one is counted, logged
+// Received samples pass idl/convert.h's checks first: a bad one is counted, logged
 // (rate-limited) and dropped, and never reaches the motor; commands are checked finite again
 // before they are sent. No DDS: the main wires topics; tests drive it with a mem: CAN bus.
 // Allocation-free after construction.
@@ -19,11 +19,11 @@
 
 #include "common/clock.h"
 #include "hw/vesc_client.h"
-#include "services/common/loop.h"
-#include "services/common/messages.h"
-#include "services/common/runtime.h"
+#include "nodes/messages.h"
+#include "runtime/loop.h"
+#include "runtime/runtime.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 
 struct TrackerParams {
   int car = 0;
@@ -49,26 +49,26 @@ class TrackerNode {
   TrackerNode(const TrackerParams& params, hw::VescClient* vesc, const Clock* clock);
 
   // A received VehicleState (any car; only ours is used). False when dropped (bad or not ours).
-  bool on_state(const msg::VehicleState& s);
+  bool on_state(const VehicleState& s);
   // A received EgoPlan. False when dropped.
-  bool on_plan(const msg::EgoPlan& p);
+  bool on_plan(const EgoPlan& p);
   // One control tick at the clock's now: watchdog, tracking, one speed and one steering command.
   void tick();
   // Publishes-to-be: the status after the last tick (with the loop statistics given).
-  const msg::TrackerStatus& status() const { return status_; }
-  msg::TrackerStatus& mutable_status() { return status_; }
+  const TrackerStatus& status() const { return status_; }
+  TrackerStatus& mutable_status() { return status_; }
 
   uint64_t bad_states() const { return bad_states_; }
   uint64_t bad_plans() const { return bad_plans_; }
   uint64_t plan_seq_regressions() const { return plan_seq_regressions_; }
-  uint8_t watchdog() const { return status_.watchdog(); }
+  uint8_t watchdog() const { return status_.watchdog; }
   bool latched() const { return latched_; }
   // Receive time of the own state the last command was computed from (-1: none).
   int64_t last_state_receive_ns() const { return state_rx_ns_; }
 
  private:
   // The plan's interpolated point at time t_ns (clamped to its span); *beyond: past its end.
-  msg::PlanPoint plan_at(int64_t t_ns, bool* beyond) const;
+  PlanPoint plan_at(int64_t t_ns, bool* beyond) const;
   void log_drop(const char* what, SampleCheck c, const char* why);
   // The status fields every tick sets, commanded or not: stamp, seq, watchdog, ages, counters.
   void report(int64_t now, uint8_t wd, int64_t plan_age, int64_t state_age);
@@ -76,13 +76,13 @@ class TrackerNode {
   TrackerParams params_;
   hw::VescClient* vesc_;
   const Clock* clock_;
-  msg::VehicleState state_;
+  VehicleState state_;
   bool has_state_ = false;
   int64_t state_rx_ns_ = -1;
   bool state_used_ = true;
-  msg::EgoPlan plan_;
+  EgoPlan plan_;
   bool has_plan_ = false;
-  msg::TrackerStatus status_;
+  TrackerStatus status_;
   double ramp_speed_mps_ = 0.0;
   bool ramping_ = false;
   bool commanded_ = false;  // a command was ever sent
@@ -97,8 +97,8 @@ class TrackerNode {
   uint64_t bad_plans_ = 0;
   uint64_t command_failures_ = 0;
   uint32_t seq_ = 0;
-  RateLimiter drop_log_{std::chrono::seconds(1)};
-  RateLimiter seq_log_{std::chrono::seconds(1)};
+  runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
+  runtime::RateLimiter seq_log_{std::chrono::seconds(1)};
 };
 
-}  // namespace mpog::services
+}  // namespace mpog::nodes

@@ -1,4 +1,4 @@
-#include "services/planner/planner_node.h"
+#include "nodes/planner_node.h"
 
 #include <spdlog/spdlog.h>
 
@@ -8,7 +8,7 @@
 #include "common/check.h"
 #include "common/qmdp.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 
 void validate(const PlannerNodeParams& p) {
   MPOG_THROW_UNLESS(p.car == 0 || p.car == 1, "car must be 0 or 1, got " << p.car);
@@ -34,12 +34,12 @@ PlannerNode::PlannerNode(const MergeProblem* problem, const PlannerNodeParams& p
     : problem_(problem), params_(params), planner_(problem, planner_params(params)) {
   const int T = problem->game().horizon();
   for (auto& b : buffers_) b = LqGameSolution<MergeDims>(T);
-  plan_.car_id(static_cast<uint8_t>(params.car));
-  plan_.strategy(static_cast<uint8_t>(params.strategy));
-  plan_.dt_s(problem->game().params().bicycle.dt_s);
-  plan_.points().resize(static_cast<std::size_t>(params.plan_steps));
-  plan_.mode_used(-1);
-  belief_.car_id(static_cast<uint8_t>(params.car));
+  plan_.car_id = static_cast<uint8_t>(params.car);
+  plan_.strategy = static_cast<uint8_t>(params.strategy);
+  plan_.dt_s = problem->game().params().bicycle.dt_s;
+  plan_.num_points = params.plan_steps;
+  plan_.mode_used = -1;
+  belief_.car_id = static_cast<uint8_t>(params.car);
 }
 
 void PlannerNode::log_drop(int64_t now_ns, const char* what, SampleCheck c, const char* why) {
@@ -50,21 +50,21 @@ void PlannerNode::log_drop(int64_t now_ns, const char* what, SampleCheck c, cons
   }
 }
 
-bool PlannerNode::on_state(const msg::VehicleState& s, int64_t now_ns) {
+bool PlannerNode::on_state(const VehicleState& s, int64_t now_ns) {
   const SampleCheck c = check_vehicle_state(s, 2);
   if (c != SampleCheck::kOk) {
     ++bad_states_;
     log_drop(now_ns, "VehicleState", c, "check_vehicle_state");
     return false;
   }
-  const int k = s.car_id();
-  if (has_latest_[k] && s.stamp_ns() <= latest_[k].stamp_ns()) return false;
+  const int k = s.car_id;
+  if (has_latest_[k] && s.stamp_ns <= latest_[k].stamp_ns) return false;
   latest_[k] = s;
   has_latest_[k] = true;
   return true;
 }
 
-bool PlannerNode::on_modes(const msg::GameModes& m, int64_t now_ns) {
+bool PlannerNode::on_modes(const GameModes& m, int64_t now_ns) {
   const char* why = "";
   const SampleCheck c = check_game_modes(m, problem_->game(), params_.car, &why);
   if (c != SampleCheck::kOk) {
@@ -72,98 +72,90 @@ bool PlannerNode::on_modes(const msg::GameModes& m, int64_t now_ns) {
     log_drop(now_ns, "GameModes", c, why);
     return false;
   }
-  if (has_modes_ && m.base_stamp_ns() <= modes_base_ns_) return false;
+  if (has_modes_ && m.base_stamp_ns <= modes_base_ns_) return false;
   // One buffer per mode, rebuilt in place: on_modes() and tick() run on one thread, so the
   // planner never sees a half-written mode.
   ModeSet set;
-  set.num_modes = static_cast<int>(m.modes().size());
+  set.num_modes = m.num_modes;
   for (int z = 0; z < set.num_modes; ++z) {
     LqGameSolution<MergeDims>* out = &buffers_[static_cast<std::size_t>(z)];
-    const msg::ModeSolution& ms = m.modes()[static_cast<std::size_t>(z)];
-    set.valid[z] = ms.valid();
-    if (ms.valid()) from_msg(ms, problem_->game(), params_.car, m.beta(), out);
+    const ModeSolution& ms = m.modes[static_cast<std::size_t>(z)];
+    set.valid[z] = ms.valid;
+    if (ms.valid) to_lq_solution(ms, problem_->game(), params_.car, m.beta, out);
     set.modes[z] = out;
   }
-  set.base_ns = m.base_stamp_ns();
+  set.base_ns = m.base_stamp_ns;
   planner_.set_modes(set);
   set_ = set;
   has_modes_ = true;
-  modes_base_ns_ = m.base_stamp_ns();
+  modes_base_ns_ = m.base_stamp_ns;
   ++modes_received_;
-  belief_.modes_base_stamp_ns(modes_base_ns_);
+  belief_.modes_base_stamp_ns = modes_base_ns_;
   return true;
 }
 
 bool PlannerNode::tick(int64_t now_ns) {
   // The newest joint observation: both cars, stamped by the older of the two.
   if (has_latest_[0] && has_latest_[1]) {
-    const int64_t t = std::min(latest_[0].stamp_ns(), latest_[1].stamp_ns());
-    if (!has_observation_ || t > observed_ns_) {
+    const int64_t t = std::min(latest_[0].stamp_ns, latest_[1].stamp_ns);
+    if (t > joint_ns_) {
       MergeState x;
       for (int i = 0; i < 2; ++i) {
         x.segment<car::kStateDim>(MergeDims::state_offset(i)) = to_car_state(latest_[i]);
       }
-      planner_.observe(t, x);
-      // The rollout starts from the lane-projected state the planner uses.
-      for (int i = 0; i < 2; ++i) {
-        const int o = MergeDims::state_offset(i);
-        CarState xi = x.segment<car::kStateDim>(o);
-        problem_->game().bicycle(i).project_onto_lane(
-            &xi, has_observation_ ? observed_[o + car::kS] : xi[car::kS]);
-        x.segment<car::kStateDim>(o) = xi;
-      }
-      observed_ = x;
-      observed_ns_ = t;
-      has_observation_ = true;
+      planner_.observe(t, x);  // projects onto the lanes (or drops a non-finite state)
+      joint_ns_ = t;
     }
   }
   // Nothing to publish before the first observation and the first modes: the tracker then has no
   // plan and commands nothing (rather than braking on a plan made of nothing).
-  if (!has_observation_ || !has_modes_) return false;
+  if (!planner_.has_observation() || !has_modes_) return false;
+  // The rollout starts from the lane-projected state the planner uses.
+  const MergeState& observed = planner_.observation();
+  const int64_t observed_ns = planner_.observation_ns();
 
-  const PlannerStep step = planner_.act(observed_ns_);
+  const PlannerStep step = planner_.act(observed_ns);
   const bool fresh = step.ok && !step.stale;
   uint8_t flags = 0;
   if (fresh) {
-    rollout(observed_, step.tau, step);
-    plan_.start_stamp_ns(observed_ns_);
-    plan_.mode_used(static_cast<int8_t>(step.mode_used));
+    rollout(observed, step.tau, step);
+    plan_.start_stamp_ns = observed_ns;
+    plan_.mode_used = static_cast<int8_t>(step.mode_used);
     has_plan_ = true;
   } else {
-    flags = step.stale ? msg::kPlanStaleModes : msg::kPlanPolicyFailed;
-    const double span_s = plan_.dt_s() * static_cast<double>(plan_.points().size() - 1);
+    flags = step.stale ? kPlanStaleModes : kPlanPolicyFailed;
+    const double span_s = plan_.dt_s * static_cast<double>(plan_.num_points - 1);
     // The tail ends by the clock (now), not by the observations: states that stop coming must
     // not stretch it.
-    const double plan_age_s = static_cast<double>(now_ns - plan_.start_stamp_ns()) * 1e-9;
-    const bool tail_left =
-        has_plan_ && plan_age_s < span_s && (plan_.flags() & msg::kPlanBrake) == 0;
+    const double plan_age_s = static_cast<double>(now_ns - plan_.start_stamp_ns) * 1e-9;
+    const bool tail_left = has_plan_ && plan_age_s < span_s && (plan_.flags & kPlanBrake) == 0;
     if (!tail_left) {
       // Keep braking from the plan we already brake along; start one only once.
-      if (!has_plan_ || (plan_.flags() & msg::kPlanBrake) == 0 || plan_age_s >= span_s) {
-        brake_rollout(observed_);
-        plan_.start_stamp_ns(observed_ns_);
-        plan_.mode_used(-1);
+      if (!has_plan_ || (plan_.flags & kPlanBrake) == 0 || plan_age_s >= span_s) {
+        brake_rollout(observed);
+        plan_.start_stamp_ns = observed_ns;
+        plan_.mode_used = -1;
         has_plan_ = true;
       }
-      flags |= msg::kPlanBrake;
+      flags |= kPlanBrake;
     }
   }
-  plan_.flags(flags);
-  plan_.stamp_ns(now_ns);
-  plan_.seq(++plan_seq_);
+  plan_.flags = flags;
+  plan_.stamp_ns = now_ns;
+  plan_.seq = ++plan_seq_;
 
-  belief_.stamp_ns(now_ns);
-  belief_.seq(++belief_seq_);
-  belief_.observation_stamp_ns(observed_ns_);
+  belief_.stamp_ns = now_ns;
+  belief_.seq = ++belief_seq_;
+  belief_.observation_stamp_ns = observed_ns;
   const auto& b = planner_.belief();
-  belief_.num_modes(static_cast<uint8_t>(b.num_modes()));
-  for (int z = 0; z < 2; ++z) belief_.probability()[z] = z < b.num_modes() ? b.probability(z) : 0;
-  belief_.other_steer_rate_radps(planner_.estimated_other_control()[car::kDzeta]);
-  belief_.other_accel_mps2(planner_.estimated_other_control()[car::kAccel]);
+  belief_.num_modes = static_cast<uint8_t>(b.num_modes());
+  for (int z = 0; z < 2; ++z) belief_.probability[z] = z < b.num_modes() ? b.probability(z) : 0;
+  belief_.other_steer_rate_radps = planner_.estimated_other_control()[car::kDzeta];
+  belief_.other_accel_mps2 = planner_.estimated_other_control()[car::kAccel];
   const PlannerCounters& c = planner_.counters();
-  belief_.belief_updates(static_cast<uint64_t>(c.belief_updates));
-  belief_.degenerate_updates(static_cast<uint64_t>(c.degenerate_updates));
-  belief_.invalid_observations(static_cast<uint64_t>(c.invalid_observations) + bad_states_);
+  belief_.belief_updates = static_cast<uint64_t>(c.belief_updates);
+  belief_.degenerate_updates = static_cast<uint64_t>(c.degenerate_updates);
+  belief_.invalid_observations = static_cast<uint64_t>(c.invalid_observations) + bad_states_;
   return true;
 }
 
@@ -193,8 +185,8 @@ void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& ste
 
   MergeState x = x0;
   CarControl u_ego = step.control;
-  auto& pts = plan_.points();
-  for (std::size_t k = 0; k < pts.size(); ++k) {
+  auto& pts = plan_.points;
+  for (std::size_t k = 0; k < static_cast<std::size_t>(plan_.num_points); ++k) {
     const int tau = std::min(tau0 + static_cast<int>(k), T - 1);
     if (k > 0) {
       int taus[ModeSet::kMaxModes] = {tau, tau};
@@ -206,14 +198,14 @@ void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& ste
         }
       }
     }
-    msg::PlanPoint& p = pts[k];
-    p.px_m(x[oe + car::kPx]);
-    p.py_m(x[oe + car::kPy]);
-    p.heading_rad(x[oe + car::kTheta]);
-    p.speed_mps(x[oe + car::kV]);
-    p.steer_rad(x[oe + car::kZeta]);
-    p.steer_rate_radps(u_ego[car::kDzeta]);
-    p.accel_mps2(u_ego[car::kAccel]);
+    PlanPoint& p = pts[k];
+    p.px_m = x[oe + car::kPx];
+    p.py_m = x[oe + car::kPy];
+    p.heading_rad = x[oe + car::kTheta];
+    p.speed_mps = x[oe + car::kV];
+    p.steer_rad = x[oe + car::kZeta];
+    p.steer_rate_radps = u_ego[car::kDzeta];
+    p.accel_mps2 = u_ego[car::kAccel];
     // The other car at the followed mode's policy mean.
     const MergeControl u_all = followed.policy_mean(tau, x);
     CarControl u_other = u_all.segment<car::kControlDim>(co);
@@ -240,14 +232,15 @@ void PlannerNode::brake_rollout(const MergeState& x0) {
   u[car::kDzeta] = 0.0;
   u[car::kAccel] = game.cost_params(ego).accel_min_bound_mps2;
   CarState x = x0.segment<car::kStateDim>(oe);
-  for (msg::PlanPoint& p : plan_.points()) {
-    p.px_m(x[car::kPx]);
-    p.py_m(x[car::kPy]);
-    p.heading_rad(x[car::kTheta]);
-    p.speed_mps(x[car::kV]);
-    p.steer_rad(x[car::kZeta]);
-    p.steer_rate_radps(0.0);
-    p.accel_mps2(x[car::kV] > 0 ? u[car::kAccel] : 0.0);
+  for (int k = 0; k < plan_.num_points; ++k) {
+    PlanPoint& p = plan_.points[static_cast<std::size_t>(k)];
+    p.px_m = x[car::kPx];
+    p.py_m = x[car::kPy];
+    p.heading_rad = x[car::kTheta];
+    p.speed_mps = x[car::kV];
+    p.steer_rad = x[car::kZeta];
+    p.steer_rate_radps = 0.0;
+    p.accel_mps2 = x[car::kV] > 0 ? u[car::kAccel] : 0.0;
     CarState xn;
     game.bicycle(ego).integrate(x, x[car::kV] > 0 ? u : CarControl::Zero(), dt, &xn);
     xn[car::kV] = std::max(0.0, xn[car::kV]);
@@ -255,4 +248,4 @@ void PlannerNode::brake_rollout(const MergeState& x0) {
   }
 }
 
-}  // namespace mpog::services
+}  // namespace mpog::nodes

@@ -1,4 +1,4 @@
-#include "services/common/config.h"
+#include "runtime/config.h"
 
 #include <cerrno>
 #include <cmath>
@@ -6,7 +6,7 @@
 #include <fstream>
 #include <sstream>
 
-namespace mpog::services {
+namespace mpog::runtime {
 
 namespace {
 
@@ -185,4 +185,4 @@ std::string Config::get_choice(const std::string& key,
   fail(key, "not one of " + list);
 }
 
-}  // namespace mpog::services
+}  // namespace mpog::runtime

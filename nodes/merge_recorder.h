@@ -16,11 +16,11 @@
 #include <vector>
 
 #include "common/merge.h"
-#include "services/common/messages.h"
+#include "nodes/messages.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 
-struct MonitorParams {
+struct RecorderParams {
   double car_radius_m = 0.3;
   double freeze_speed_mps = 0.1;
   double merged_margin_m = 0.5;
@@ -29,28 +29,28 @@ struct MonitorParams {
 
 struct ServiceStats {
   bool seen = false;
-  msg::LoopStats loop;  // the last report window (totals since start)
+  LoopReport loop;  // the last report window (totals since start)
   uint64_t samples = 0;
   double worst_p99_s = 0.0;  // over every report window seen
   double worst_max_s = 0.0;
-  void update(const msg::LoopStats& l) {
+  void update(const LoopReport& l) {
     seen = true;
     loop = l;
     ++samples;
-    worst_p99_s = std::max(worst_p99_s, l.compute_p99_s());
-    worst_max_s = std::max(worst_max_s, l.compute_max_s());
+    worst_p99_s = std::max(worst_p99_s, l.compute_p99_s);
+    worst_max_s = std::max(worst_max_s, l.compute_max_s);
   }
 };
 
-class MergeMonitor {
+class MergeRecorder {
  public:
-  MergeMonitor(const MergeScenario* scenario, const MonitorParams& params);
+  MergeRecorder(const MergeScenario* scenario, const RecorderParams& params);
 
-  void on_state(const msg::VehicleState& s);
-  void on_belief(const msg::Belief& b);
-  void on_plan(const msg::EgoPlan& p);
-  void on_modes(const msg::GameModes& m);
-  void on_tracker_status(const msg::TrackerStatus& s);
+  void on_state(const VehicleState& s);
+  void on_belief(const Belief& b);
+  void on_plan(const EgoPlan& p);
+  void on_modes(const GameModes& m);
+  void on_tracker_status(const TrackerStatus& s);
 
   // Both cars merged_margin_m past the merge point (the run can end).
   bool both_merged() const;
@@ -65,8 +65,8 @@ class MergeMonitor {
 
  private:
   const MergeScenario* scenario_;
-  MonitorParams params_;
-  std::array<msg::VehicleState, 2> latest_;
+  RecorderParams params_;
+  std::array<VehicleState, 2> latest_;
   std::array<bool, 2> has_{};
   int64_t t0_ns_ = -1;
   int64_t last_ns_ = -1;
@@ -96,4 +96,4 @@ class MergeMonitor {
   const char* end_reason_ = nullptr;
 };
 
-}  // namespace mpog::services
+}  // namespace mpog::nodes

@@ -1,92 +1,91 @@
-#include "services/monitor/merge_monitor.h"
+#include "nodes/merge_recorder.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
-#include "services/common/loop.h"
+#include "runtime/loop.h"
 
-namespace mpog::services {
+namespace mpog::nodes {
 
-MergeMonitor::MergeMonitor(const MergeScenario* scenario, const MonitorParams& params)
+MergeRecorder::MergeRecorder(const MergeScenario* scenario, const RecorderParams& params)
     : scenario_(scenario), params_(params) {
   latency_ns_.reserve(1 << 16);
 }
 
-void MergeMonitor::on_state(const msg::VehicleState& s) {
+void MergeRecorder::on_state(const VehicleState& s) {
   if (check_vehicle_state(s, 2) != SampleCheck::kOk) {
-    if (s.car_id() < 2) ++bad_states_[s.car_id()];
+    if (s.car_id < 2) ++bad_states_[s.car_id];
     return;
   }
-  const int k = s.car_id();
-  if (has_[k] && s.stamp_ns() <= latest_[k].stamp_ns()) return;
+  const int k = s.car_id;
+  if (has_[k] && s.stamp_ns <= latest_[k].stamp_ns) return;
   latest_[k] = s;
   has_[k] = true;
   ++samples_[k];
   if (!has_[0] || !has_[1]) return;
-  if (t0_ns_ < 0) t0_ns_ = std::min(latest_[0].stamp_ns(), latest_[1].stamp_ns());
-  last_ns_ = std::max(last_ns_, s.stamp_ns());
-  const double t_s = static_cast<double>(s.stamp_ns() - t0_ns_) * 1e-9;
-  const double d =
-      std::hypot(latest_[0].px_m() - latest_[1].px_m(), latest_[0].py_m() - latest_[1].py_m());
+  if (t0_ns_ < 0) t0_ns_ = std::min(latest_[0].stamp_ns, latest_[1].stamp_ns);
+  last_ns_ = std::max(last_ns_, s.stamp_ns);
+  const double t_s = static_cast<double>(s.stamp_ns - t0_ns_) * 1e-9;
+  const double d = std::hypot(latest_[0].px_m - latest_[1].px_m, latest_[0].py_m - latest_[1].py_m);
   min_dist_m_ = std::min(min_dist_m_, d);
   if (d < 2.0 * params_.car_radius_m) collision_ = true;
-  const double sk = s.s_m();
+  const double sk = s.s_m;
   if (pass_s_[k] < 0 && sk >= scenario_->merge_s_m) pass_s_[k] = t_s;
-  if (sk < scenario_->merge_s_m && s.speed_mps() < params_.freeze_speed_mps) freeze_ = true;
-  if (has_accel_[k]) accel_tv_[k] += std::abs(s.accel_mps2() - last_accel_[k]);
-  last_accel_[k] = s.accel_mps2();
+  if (sk < scenario_->merge_s_m && s.speed_mps < params_.freeze_speed_mps) freeze_ = true;
+  if (has_accel_[k]) accel_tv_[k] += std::abs(s.accel_mps2 - last_accel_[k]);
+  last_accel_[k] = s.accel_mps2;
   has_accel_[k] = true;
-  max_speed_[k] = std::max(max_speed_[k], s.speed_mps());
-  if (std::abs(s.speed_mps()) < params_.stopped_speed_mps) {
+  max_speed_[k] = std::max(max_speed_[k], s.speed_mps);
+  if (std::abs(s.speed_mps) < params_.stopped_speed_mps) {
     if (stopped_since_s_[k] < 0) stopped_since_s_[k] = t_s;
   } else {
     stopped_since_s_[k] = -1;
   }
 }
 
-void MergeMonitor::on_belief(const msg::Belief& b) {
-  if (b.car_id() != 0) return;  // the ego's belief, as mpog-sim reports it
-  for (int z = 0; z < 2; ++z) belief_final_[z] = z < b.num_modes() ? b.probability()[z] : NAN;
+void MergeRecorder::on_belief(const Belief& b) {
+  if (b.car_id != 0) return;  // the ego's belief, as mpog-sim reports it
+  for (int z = 0; z < 2; ++z) belief_final_[z] = z < b.num_modes ? b.probability[z] : NAN;
 }
 
-void MergeMonitor::on_plan(const msg::EgoPlan& p) {
-  if (p.car_id() >= 2) return;
-  planner_[p.car_id()].update(p.loop());
-  if (t0_ns_ >= 0) last_plan_s_[p.car_id()] = static_cast<double>(p.stamp_ns() - t0_ns_) * 1e-9;
+void MergeRecorder::on_plan(const EgoPlan& p) {
+  if (p.car_id >= 2) return;
+  planner_[p.car_id].update(p.loop);
+  if (t0_ns_ >= 0) last_plan_s_[p.car_id] = static_cast<double>(p.stamp_ns - t0_ns_) * 1e-9;
 }
 
-void MergeMonitor::on_modes(const msg::GameModes& m) {
-  if (m.car_id() >= 2) return;
-  farm_[m.car_id()].update(m.loop());
+void MergeRecorder::on_modes(const GameModes& m) {
+  if (m.car_id >= 2) return;
+  farm_[m.car_id].update(m.loop);
 }
 
-void MergeMonitor::on_tracker_status(const msg::TrackerStatus& st) {
-  if (st.car_id() >= 2) return;
-  tracker_[st.car_id()].update(st.loop());
-  const int k = st.car_id();
-  last_watchdog_[k] = st.watchdog();
-  watchdog_stops_[k] = std::max(watchdog_stops_[k], st.watchdog_stops());
-  if (st.watchdog_stops() > 0) last_stop_cause_[k] = st.last_stop_cause();
-  resumes_[k] = std::max(resumes_[k], st.resumes());
-  plan_seq_regressions_[k] = std::max(plan_seq_regressions_[k], st.plan_seq_regressions());
-  if (t0_ns_ >= 0) tracker_last_s_[k] = static_cast<double>(st.stamp_ns() - t0_ns_) * 1e-9;
-  if (st.watchdog() == msg::kWatchdogStalePlan) ++stale_plan_ticks_[st.car_id()];
-  if (st.state_to_command_ns() >= 0 && latency_ns_.size() < latency_ns_.capacity()) {
-    latency_ns_.push_back(st.state_to_command_ns());
+void MergeRecorder::on_tracker_status(const TrackerStatus& st) {
+  if (st.car_id >= 2) return;
+  tracker_[st.car_id].update(st.loop);
+  const int k = st.car_id;
+  last_watchdog_[k] = st.watchdog;
+  watchdog_stops_[k] = std::max(watchdog_stops_[k], st.watchdog_stops);
+  if (st.watchdog_stops > 0) last_stop_cause_[k] = st.last_stop_cause;
+  resumes_[k] = std::max(resumes_[k], st.resumes);
+  plan_seq_regressions_[k] = std::max(plan_seq_regressions_[k], st.plan_seq_regressions);
+  if (t0_ns_ >= 0) tracker_last_s_[k] = static_cast<double>(st.stamp_ns - t0_ns_) * 1e-9;
+  if (st.watchdog == kWatchdogStalePlan) ++stale_plan_ticks_[st.car_id];
+  if (st.state_to_command_ns >= 0 && latency_ns_.size() < latency_ns_.capacity()) {
+    latency_ns_.push_back(st.state_to_command_ns);
   }
 }
 
-bool MergeMonitor::both_merged() const {
+bool MergeRecorder::both_merged() const {
   if (!has_[0] || !has_[1]) return false;
   for (int i = 0; i < 2; ++i) {
-    if (latest_[i].s_m() < scenario_->merge_s_m + params_.merged_margin_m) return false;
+    if (latest_[i].s_m < scenario_->merge_s_m + params_.merged_margin_m) return false;
   }
   return true;
 }
 
-double MergeMonitor::elapsed_s() const {
+double MergeRecorder::elapsed_s() const {
   return t0_ns_ < 0 ? 0.0 : static_cast<double>(last_ns_ - t0_ns_) * 1e-9;
 }
 
@@ -102,19 +101,19 @@ void loop_json(std::ostringstream& o, const ServiceStats& s) {
     o << "null";
     return;
   }
-  const msg::LoopStats& l = s.loop;
-  const double miss = l.ticks() > 0 ? static_cast<double>(l.deadline_misses()) / l.ticks() : 0.0;
-  o << "{\"rate_hz\":" << num(l.rate_hz()) << ",\"ticks\":" << l.ticks()
-    << ",\"deadline_misses\":" << l.deadline_misses() << ",\"miss_ratio\":" << num(miss)
-    << ",\"compute_p50_ms\":" << num(l.compute_p50_s() * 1e3)
-    << ",\"compute_p99_ms\":" << num(l.compute_p99_s() * 1e3)
-    << ",\"compute_max_ms\":" << num(l.compute_max_s() * 1e3)
+  const LoopReport& l = s.loop;
+  const double miss = l.ticks > 0 ? static_cast<double>(l.deadline_misses) / l.ticks : 0.0;
+  o << "{\"rate_hz\":" << num(l.rate_hz) << ",\"ticks\":" << l.ticks
+    << ",\"deadline_misses\":" << l.deadline_misses << ",\"miss_ratio\":" << num(miss)
+    << ",\"compute_p50_ms\":" << num(l.compute_p50_s * 1e3)
+    << ",\"compute_p99_ms\":" << num(l.compute_p99_s * 1e3)
+    << ",\"compute_max_ms\":" << num(l.compute_max_s * 1e3)
     << ",\"worst_window_p99_ms\":" << num(s.worst_p99_s * 1e3)
     << ",\"run_max_ms\":" << num(s.worst_max_s * 1e3) << ",\"samples\":" << s.samples << "}";
 }
 }  // namespace
 
-std::string MergeMonitor::json() const {
+std::string MergeRecorder::json() const {
   const bool merged = both_merged();
   const bool success = merged && !collision_ && !freeze_ && end_reason_ == nullptr;
   int order = 0;
@@ -142,8 +141,8 @@ std::string MergeMonitor::json() const {
   o << ",\"cars\":[";
   for (int k = 0; k < 2; ++k) {
     o << (k ? "," : "") << "{\"samples\":" << samples_[k] << ",\"bad_states\":" << bad_states_[k]
-      << ",\"final_s_m\":" << num(has_[k] ? latest_[k].s_m() : NAN)
-      << ",\"final_speed_mps\":" << num(has_[k] ? latest_[k].speed_mps() : NAN)
+      << ",\"final_s_m\":" << num(has_[k] ? latest_[k].s_m : NAN)
+      << ",\"final_speed_mps\":" << num(has_[k] ? latest_[k].speed_mps : NAN)
       << ",\"max_speed_mps\":" << num(max_speed_[k]) << ",\"passed_merge_s\":" << num(pass_s_[k])
       << ",\"last_plan_s\":" << num(last_plan_s_[k])
       << ",\"stopped_since_s\":" << num(stopped_since_s_[k]) << ",\"stopped_after_last_plan_s\":"
@@ -160,8 +159,10 @@ std::string MergeMonitor::json() const {
   std::vector<int64_t> lat = latency_ns_;
   o << "\"state_to_command\":{\"samples\":" << lat.size();
   if (!lat.empty()) {
-    const double p50 = static_cast<double>(percentile_in_place(lat.data(), lat.size(), 0.5));
-    const double p99 = static_cast<double>(percentile_in_place(lat.data(), lat.size(), 0.99));
+    const double p50 =
+        static_cast<double>(runtime::percentile_in_place(lat.data(), lat.size(), 0.5));
+    const double p99 =
+        static_cast<double>(runtime::percentile_in_place(lat.data(), lat.size(), 0.99));
     const double mx = static_cast<double>(*std::max_element(lat.begin(), lat.end()));
     o << ",\"p50_ms\":" << num(p50 * 1e-6) << ",\"p99_ms\":" << num(p99 * 1e-6)
       << ",\"max_ms\":" << num(mx * 1e-6);
@@ -181,4 +182,4 @@ std::string MergeMonitor::json() const {
   return o.str();
 }
 
-}  // namespace mpog::services
+}  // namespace mpog::nodes

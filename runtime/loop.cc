@@ -1,13 +1,13 @@
-#include "services/common/loop.h"
+#include "runtime/loop.h"
 
 #include <algorithm>
 #include <cerrno>
 #include <ctime>
 
 #include "common/check.h"
-#include "services/common/runtime.h"
+#include "runtime/runtime.h"
 
-namespace mpog::services {
+namespace mpog::runtime {
 
 int64_t percentile_in_place(int64_t* values, std::size_t n, double p) {
   if (n == 0) return 0;
@@ -82,4 +82,4 @@ void PeriodicLoop::end_tick() {
   stats_.record(tick_start_ns_, monotonic_ns(), tick_deadline_ns_);
 }
 
-}  // namespace mpog::services
+}  // namespace mpog::runtime

@@ -1,4 +1,4 @@
-#include "services/common/runtime.h"
+#include "runtime/runtime.h"
 
 #include <pthread.h>
 #include <sched.h>
@@ -17,9 +17,9 @@
 #include <cstring>
 #include <ctime>
 
-#include "services/common/config.h"
+#include "runtime/config.h"
 
-namespace mpog::services {
+namespace mpog::runtime {
 
 int64_t monotonic_ns() {
   timespec ts{};
@@ -151,4 +151,4 @@ bool RateLimiter::allow(int64_t now_ns, uint64_t* suppressed) {
   return true;
 }
 
-}  // namespace mpog::services
+}  // namespace mpog::runtime

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-namespace mpog::services {
+namespace mpog::runtime {
 
 struct LoopReport {
   double period_s = 0.0;
@@ -74,4 +74,4 @@ class PeriodicLoop {
   LoopStatistics stats_;
 };
 
-}  // namespace mpog::services
+}  // namespace mpog::runtime

@@ -1,0 +1,169 @@
+// The nodes' messages in core types: what the farm, the planner, the tracker and the merge
+// recorder take and return. Plain C++ (no DDS, no generated types): the services convert them to
+// and from the topic types at the DDS edge (idl/convert.h), the simulator hands them
+// from node to node in process (sim/stack_sim.h). Field for field the topics of idl/ (their
+// comments say what each field means); the bounds are common/limits.h's.
+//
+// Fixed capacity where the topic has a bounded sequence (plan points, modes): copying a message
+// allocates nothing. A count above the capacity (a sample from the wire that is too big) is kept
+// as the count, with only the capacity's worth of elements: the checks (nodes/checks.h) reject it.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "common/limits.h"
+#include "runtime/loop.h"
+
+namespace mpog::nodes {
+
+using runtime::LoopReport;
+
+// VehicleState.lane_id when the publisher did not project the car onto a lane.
+inline constexpr uint8_t kNoLane = 255;
+
+// One car's measured state (topic mpog/vehicle_state).
+struct VehicleState {
+  uint8_t car_id = 0;
+  int64_t stamp_ns = 0;  // measurement time
+  uint32_t seq = 0;
+  double px_m = 0.0;
+  double py_m = 0.0;
+  double heading_rad = 0.0;
+  double speed_mps = 0.0;
+  double steer_rad = 0.0;
+  double yaw_rate_radps = 0.0;
+  double accel_mps2 = 0.0;
+  uint8_t lane_id = kNoLane;
+  double s_m = 0.0;
+  double n_m = 0.0;
+  double xi_rad = 0.0;
+};
+
+// EgoPlan.flags bits.
+inline constexpr uint8_t kPlanStaleModes = 1;    // GameModes too old: the last plan's tail
+inline constexpr uint8_t kPlanBrake = 2;         // the tail ran out (or no modes yet): brake
+inline constexpr uint8_t kPlanPolicyFailed = 4;  // the strategy gave no control this tick
+
+struct PlanPoint {
+  double px_m = 0.0;
+  double py_m = 0.0;
+  double heading_rad = 0.0;
+  double speed_mps = 0.0;
+  double steer_rad = 0.0;
+  double steer_rate_radps = 0.0;  // control applied from this point to the next
+  double accel_mps2 = 0.0;
+};
+
+// The planner's reference plan for its car's tracker (topic mpog/ego_plan).
+struct EgoPlan {
+  uint8_t car_id = 0;
+  int64_t stamp_ns = 0;  // publication time: the tracker's watchdog uses it
+  uint32_t seq = 0;
+  int64_t start_stamp_ns = 0;  // time of points[0]
+  double dt_s = 0.0;
+  uint8_t strategy = 0;
+  uint8_t flags = 0;
+  int8_t mode_used = -1;
+  int num_points = 0;  // <= kMaxPlanPoints in a valid plan
+  std::array<PlanPoint, kMaxPlanPoints> points{};
+  LoopReport loop;
+};
+
+// One mode of a car's game (topic mpog/game_modes, ModeSolution): the same flattened arrays as
+// the topic (column-major matrices, time-major), sized by size_game_modes().
+struct ModeSolution {
+  bool valid = false;
+  uint8_t lq_status = 0;
+  uint8_t solve_status = 0;
+  int8_t label = -1;
+  bool warm = false;
+  bool recovered = false;
+  uint32_t iterations = 0;
+  std::vector<double> nominal_x;  // (T+1) x NX
+  std::vector<double> nominal_u;  // T x NU
+  std::vector<double> gain_p;     // T x (NU x NX)
+  std::vector<double> alpha;      // T x NU
+  std::vector<double> h_blocks;   // T x N x (NUA x NUA)
+  std::vector<double> ego_z;      // (T+1) x upper triangle of NX x NX
+  std::vector<double> ego_zeta;   // (T+1) x NX
+  std::vector<double> ego_c;      // T+1
+  std::array<double, kMaxGameAgents> initial_values{};
+};
+
+// The farm's solved modes for one ego car.
+struct GameModes {
+  uint8_t car_id = 0;
+  int64_t stamp_ns = 0;
+  uint32_t seq = 0;
+  int64_t base_stamp_ns = 0;  // stamp of the state the modes were solved from
+  int64_t solve_duration_ns = 0;
+  uint8_t strategy = 0;
+  uint8_t num_agents = 0;
+  uint8_t state_dim = 0;
+  uint8_t control_dim = 0;
+  uint16_t horizon_steps = 0;
+  double dt_s = 0.0;
+  double beta = 0.0;
+  int num_modes = 0;  // <= kMaxModes in a valid sample
+  std::array<ModeSolution, kMaxModes> modes{};
+  LoopReport loop;
+};
+
+// One planner's belief (topic mpog/belief).
+struct Belief {
+  uint8_t car_id = 0;
+  int64_t stamp_ns = 0;
+  uint32_t seq = 0;
+  int64_t observation_stamp_ns = 0;
+  int64_t modes_base_stamp_ns = 0;
+  uint8_t num_modes = 0;
+  std::array<double, kMaxModes> probability{};
+  double other_steer_rate_radps = 0.0;
+  double other_accel_mps2 = 0.0;
+  uint64_t belief_updates = 0;
+  uint64_t degenerate_updates = 0;
+  uint64_t invalid_observations = 0;
+  LoopReport loop;
+};
+
+// TrackerStatus.watchdog (idl/TrackerStatus.idl says what each means).
+inline constexpr uint8_t kWatchdogOk = 0;
+inline constexpr uint8_t kWatchdogNoPlan = 1;
+inline constexpr uint8_t kWatchdogStalePlan = 2;
+inline constexpr uint8_t kWatchdogPlanBrake = 3;
+inline constexpr uint8_t kWatchdogNoState = 4;
+inline constexpr uint8_t kWatchdogLatched = 5;
+
+// One tracker's status (topic mpog/tracker_status).
+struct TrackerStatus {
+  uint8_t car_id = 0;
+  int64_t stamp_ns = 0;
+  uint32_t seq = 0;
+  uint8_t watchdog = kWatchdogNoPlan;
+  int64_t plan_age_ns = -1;
+  int64_t state_age_ns = -1;
+  double speed_cmd_mps = 0.0;
+  double steer_cmd_rad = 0.0;
+  double cross_track_error_m = 0.0;
+  double speed_error_mps = 0.0;
+  int64_t state_to_command_ns = -1;
+  uint64_t commands_sent = 0;
+  uint64_t command_failures = 0;
+  uint64_t bad_states = 0;
+  uint64_t bad_plans = 0;
+  uint64_t can_rx_frames = 0;
+  uint64_t can_tx_frames = 0;
+  uint64_t can_errors = 0;
+  uint8_t can_bus_state = 0;
+  bool vesc_status_fresh = false;
+  double vesc_speed_mps = 0.0;
+  uint32_t watchdog_stops = 0;
+  uint8_t last_stop_cause = 0;
+  uint32_t resumes = 0;
+  uint64_t plan_seq_regressions = 0;
+  LoopReport loop;
+};
+
+}  // namespace mpog::nodes
