@@ -6,6 +6,7 @@ set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libnlopt-dev libnlopt-cxx-dev libspdlog-dev libfmt-dev
+  libtomlplusplus-dev  # scenario files (common/scenario.h)
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
