@@ -90,6 +90,101 @@ double squared_distance(double x, double y, const CurvePoint& c) {
   return dx * dx + dy * dy;
 }
 
+// from_points: consecutive points closer than this are duplicates.
+constexpr double kMinPointSpacingM = 1e-6;
+// Arclength inversion: Newton step tolerance and iteration cap.
+constexpr double kArclengthTolM = 1e-13;
+constexpr int kMaxArclengthIterations = 50;
+
+// An interpolating cubic spline on strictly increasing, non-uniform knots t_0 < ... < t_n with
+// not-a-knot end conditions (the third derivative is continuous at t_1 and t_(n-1), so any cubic,
+// a straight line in particular, is reproduced exactly); through 3 points it is their parabola.
+// Only from_points uses it, to fit x(t) and y(t) on the chord arclength.
+class KnotSpline {
+ public:
+  KnotSpline(const std::vector<double>& t, const std::vector<double>& y) : t_(t), y_(y) {
+    const std::size_t n = t_.size() - 1;  // intervals, >= 2
+    std::vector<double> h(n);
+    for (std::size_t i = 0; i < n; ++i) h[i] = t_[i + 1] - t_[i];
+    m_.assign(n + 1, 0.0);
+    auto rhs = [&](std::size_t i) {  // interior knot i
+      return 6.0 * ((y_[i + 1] - y_[i]) / h[i] - (y_[i] - y_[i - 1]) / h[i - 1]);
+    };
+    if (n == 2) {
+      const double m = rhs(1) / (3.0 * (h[0] + h[1]));  // 2 * the second divided difference
+      m_.assign(3, m);
+      return;
+    }
+    // Interior equations h[i-1] M[i-1] + 2 (h[i-1] + h[i]) M[i] + h[i] M[i+1] = rhs(i), i = 1..n-1,
+    // with M[0] = M[1] (1 + h0/h1) - M[2] h0/h1 and M[n] likewise eliminated (not-a-knot): a
+    // diagonally dominant tridiagonal system in M[1..n-1], solved by the Thomas algorithm.
+    std::vector<double> sub(n, 0.0), diag(n, 0.0), sup(n, 0.0), r(n, 0.0);
+    for (std::size_t i = 1; i < n; ++i) {
+      sub[i] = h[i - 1];
+      diag[i] = 2.0 * (h[i - 1] + h[i]);
+      sup[i] = h[i];
+      r[i] = rhs(i);
+    }
+    diag[1] = 3.0 * h[0] + 2.0 * h[1] + h[0] * h[0] / h[1];
+    sup[1] = h[1] - h[0] * h[0] / h[1];
+    sub[1] = 0.0;
+    diag[n - 1] = 2.0 * h[n - 2] + 3.0 * h[n - 1] + h[n - 1] * h[n - 1] / h[n - 2];
+    sub[n - 1] = h[n - 2] - h[n - 1] * h[n - 1] / h[n - 2];
+    sup[n - 1] = 0.0;
+    for (std::size_t i = 2; i < n; ++i) {
+      const double w = sub[i] / diag[i - 1];
+      diag[i] -= w * sup[i - 1];
+      r[i] -= w * r[i - 1];
+    }
+    m_[n - 1] = r[n - 1] / diag[n - 1];
+    for (std::size_t i = n - 2; i >= 1; --i) m_[i] = (r[i] - sup[i] * m_[i + 1]) / diag[i];
+    m_[0] = m_[1] * (1.0 + h[0] / h[1]) - m_[2] * h[0] / h[1];
+    m_[n] = m_[n - 1] * (1.0 + h[n - 1] / h[n - 2]) - m_[n - 2] * h[n - 1] / h[n - 2];
+  }
+
+  // Value and first two derivatives at t on interval i (t in [t_i, t_(i+1)]); any may be null.
+  void evaluate(std::size_t i, double t, double* v, double* d, double* dd) const {
+    const double h = t_[i + 1] - t_[i];
+    const double b = (t - t_[i]) / h;
+    const double a = 1.0 - b;
+    if (v != nullptr) {
+      *v = a * y_[i] + b * y_[i + 1] +
+           ((a * a * a - a) * m_[i] + (b * b * b - b) * m_[i + 1]) * (h * h / 6.0);
+    }
+    if (d != nullptr) {
+      *d = (y_[i + 1] - y_[i]) / h +
+           ((1.0 - 3.0 * a * a) * m_[i] + (3.0 * b * b - 1.0) * m_[i + 1]) * (h / 6.0);
+    }
+    if (dd != nullptr) *dd = a * m_[i] + b * m_[i + 1];
+  }
+
+ private:
+  std::vector<double> t_, y_, m_;
+};
+
+// |r'(t)| of the planar curve (x(t), y(t)) on interval i.
+double curve_speed(const KnotSpline& xs, const KnotSpline& ys, std::size_t i, double t) {
+  double dx = 0.0, dy = 0.0;
+  xs.evaluate(i, t, nullptr, &dx, nullptr);
+  ys.evaluate(i, t, nullptr, &dy, nullptr);
+  return std::hypot(dx, dy);
+}
+
+// Arclength of the curve over [a, b] inside interval i: 5-point Gauss-Legendre (the speed is a
+// smooth function close to 1 on a chord-parametrised spline, so this is exact to rounding).
+double curve_arclength(const KnotSpline& xs, const KnotSpline& ys, std::size_t i, double a,
+                       double b) {
+  static constexpr double kNodes[5] = {0.0, -0.5384693101056831, 0.5384693101056831,
+                                       -0.9061798459386640, 0.9061798459386640};
+  static constexpr double kWeights[5] = {0.5688888888888889, 0.4786286704993665, 0.4786286704993665,
+                                         0.2369268850561891, 0.2369268850561891};
+  const double mid = 0.5 * (a + b);
+  const double half = 0.5 * (b - a);
+  double sum = 0.0;
+  for (int q = 0; q < 5; ++q) sum += kWeights[q] * curve_speed(xs, ys, i, mid + half * kNodes[q]);
+  return half * sum;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
@@ -258,6 +353,112 @@ Lane Lane::from_curvature(double x0_m, double y0_m, double heading0_rad, double 
   lane.y_ = CubicSpline(0.0, h, std::move(ys));
   lane.heading_ = CubicSpline(0.0, h, std::move(psis));
   lane.curvature_ = CubicSpline(0.0, h, std::move(kappas));
+  return lane;
+}
+
+Lane Lane::from_points(const std::vector<Point>& points, double width_m, double ds_m) {
+  MPOG_THROW_UNLESS(points.size() >= 3,
+                    "lane needs at least 3 centreline points, got " << points.size());
+  MPOG_THROW_UNLESS(std::isfinite(width_m), "lane width_m must be finite, got " << width_m);
+  MPOG_THROW_UNLESS(width_m > 0.0, "lane width_m must be > 0, got " << width_m);
+  MPOG_THROW_UNLESS(std::isfinite(ds_m), "lane ds_m must be finite, got " << ds_m);
+  MPOG_THROW_UNLESS(ds_m > 0.0, "lane ds_m must be > 0, got " << ds_m);
+  const std::size_t n = points.size() - 1;  // intervals
+  for (std::size_t i = 0; i <= n; ++i) {
+    MPOG_THROW_UNLESS(std::isfinite(points[i].x_m) && std::isfinite(points[i].y_m),
+                      "lane point[" << i << "] must be finite, got (" << points[i].x_m << ", "
+                                    << points[i].y_m << ")");
+  }
+  // Chord arclength, duplicates and reversals.
+  std::vector<double> t(n + 1, 0.0), xv(n + 1), yv(n + 1);
+  for (std::size_t i = 0; i <= n; ++i) {
+    xv[i] = points[i].x_m;
+    yv[i] = points[i].y_m;
+  }
+  for (std::size_t i = 1; i <= n; ++i) {
+    const double cx = xv[i] - xv[i - 1];
+    const double cy = yv[i] - yv[i - 1];
+    const double chord = std::hypot(cx, cy);
+    MPOG_THROW_UNLESS(chord > kMinPointSpacingM,
+                      "lane point[" << i << "] (" << xv[i] << ", " << yv[i] << ") is within "
+                                    << kMinPointSpacingM << " m of point[" << i - 1
+                                    << "]: consecutive points must be distinct");
+    t[i] = t[i - 1] + chord;
+    if (i >= 2) {
+      const double px = xv[i - 1] - xv[i - 2];
+      const double py = yv[i - 1] - yv[i - 2];
+      const double turn = std::abs(std::atan2(px * cy - py * cx, px * cx + py * cy));
+      MPOG_THROW_UNLESS(turn < 0.5 * kPi, "lane point[" << i << "] (" << xv[i] << ", " << yv[i]
+                                                        << ") turns the centreline by " << turn
+                                                        << " rad at point[" << i - 1
+                                                        << "]: a sharp reversal (must be < pi/2)");
+    }
+  }
+  const KnotSpline xs(t, xv);
+  const KnotSpline ys(t, yv);
+
+  // True arclength at the points.
+  std::vector<double> s_at(n + 1, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    s_at[i + 1] = s_at[i] + curve_arclength(xs, ys, i, t[i], t[i + 1]);
+  const double length = s_at[n];
+  MPOG_THROW_UNLESS(ds_m <= length / 4.0,
+                    "lane ds_m must be <= length_m / 4 = " << length / 4.0 << ", got " << ds_m);
+  MPOG_THROW_UNLESS(
+      length / ds_m <= kMaxIntervals,
+      "lane length_m / ds_m must be <= " << kMaxIntervals << ", got " << length / ds_m);
+
+  // Resample on uniform knots in s: t(s) by safeguarded Newton on the arclength in each interval.
+  const std::size_t intervals = interval_count(length, ds_m);
+  const double h = length / static_cast<double>(intervals);
+  std::vector<double> kx(intervals + 1), ky(intervals + 1), kpsi(intervals + 1),
+      kkappa(intervals + 1);
+  std::size_t seg = 0;
+  for (std::size_t k = 0; k <= intervals; ++k) {
+    const double s = k == intervals ? length : static_cast<double>(k) * h;
+    while (seg + 1 < n && s > s_at[seg + 1]) ++seg;
+    double lo = t[seg];
+    double hi = t[seg + 1];
+    double tk =
+        lo + (hi - lo) * std::clamp((s - s_at[seg]) / (s_at[seg + 1] - s_at[seg]), 0.0, 1.0);
+    if (k == intervals) {
+      tk = t[n];
+    } else {
+      for (int iter = 0; iter < kMaxArclengthIterations; ++iter) {
+        const double f = s_at[seg] + curve_arclength(xs, ys, seg, t[seg], tk) - s;
+        if (f == 0.0) break;
+        if (f < 0.0) {
+          lo = tk;
+        } else {
+          hi = tk;
+        }
+        double next = tk - f / curve_speed(xs, ys, seg, tk);
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+        const double step = next - tk;
+        tk = next;
+        if (std::abs(step) < kArclengthTolM) break;
+      }
+    }
+    double dx = 0.0, dy = 0.0, ddx = 0.0, ddy = 0.0;
+    xs.evaluate(seg, tk, &kx[k], &dx, &ddx);
+    ys.evaluate(seg, tk, &ky[k], &dy, &ddy);
+    const double speed = std::hypot(dx, dy);
+    MPOG_THROW_UNLESS(speed > 1e-3, "lane points: the fitted centreline stalls near point["
+                                        << seg << "] (" << xv[seg] << ", " << yv[seg]
+                                        << "); space the points more evenly");
+    const double psi = std::atan2(dy, dx);
+    kpsi[k] = k == 0 ? psi : kpsi[k - 1] + wrap_angle(psi - kpsi[k - 1]);
+    kkappa[k] = (dx * ddy - dy * ddx) / (speed * speed * speed);
+  }
+
+  Lane lane;
+  lane.length_m_ = length;
+  lane.width_m_ = width_m;
+  lane.ds_m_ = h;
+  lane.x_ = CubicSpline(0.0, h, std::move(kx));
+  lane.y_ = CubicSpline(0.0, h, std::move(ky));
+  lane.heading_ = CubicSpline(0.0, h, std::move(kpsi));
+  lane.curvature_ = CubicSpline(0.0, h, std::move(kkappa));
   return lane;
 }
 

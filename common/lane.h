@@ -62,6 +62,21 @@ class Lane {
                              double ds_m, const std::function<double(double)>& curvature_of_s,
                              double width_m);
 
+  // A lane through centreline points (x, y), in driving order: at least 3 finite points,
+  // consecutive points distinct (more than 1e-6 m apart), no sharp reversal (consecutive chords
+  // turn by less than 90 degrees). Interpolating cubic splines x(t), y(t) (not-a-knot ends) are fit
+  // on the chord arclength t, the true arclength s(t) of that curve is integrated, and x, y,
+  // heading = atan2(y', x') (continuous, starting in (-pi, pi]) and the signed curvature
+  // (x' y'' - y' x'') / |r'|^3 are resampled on uniform knots in s (spacing ds_m, adjusted to
+  // divide the length) into the same splines from_curvature builds. s = 0 at the first point,
+  // length_m() = the arclength to the last. Throws std::invalid_argument naming the value for a
+  // bad point, width_m <= 0, ds_m <= 0 or ds_m > length_m / 4.
+  struct Point {
+    double x_m = 0.0;
+    double y_m = 0.0;
+  };
+  static Lane from_points(const std::vector<Point>& points, double width_m, double ds_m);
+
   double length_m() const { return length_m_; }
   double width_m() const { return width_m_; }
 

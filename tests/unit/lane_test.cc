@@ -314,6 +314,180 @@ TEST(LaneTest, DefaultLaneIsHarmless) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Lane::from_points
+
+// Points every ~`spacing` m along `lane` (uniform in s, both ends included).
+std::vector<Lane::Point> SamplePoints(const Lane& lane, double spacing) {
+  const int intervals = static_cast<int>(std::lround(lane.length_m() / spacing));
+  std::vector<Lane::Point> points;
+  for (int k = 0; k <= intervals; ++k) {
+    const LanePoint p = lane.at(lane.length_m() * k / intervals);
+    points.push_back({p.x_m, p.y_m});
+  }
+  return points;
+}
+
+struct FitErrors {
+  double position_m = 0.0;
+  double heading_rad = 0.0;
+  double curvature_per_m = 0.0;
+  double length_m = 0.0;
+};
+
+FitErrors CompareLanes(const Lane& fitted, const Lane& reference) {
+  FitErrors e;
+  e.length_m = std::abs(fitted.length_m() - reference.length_m());
+  for (double s = 0.0; s <= reference.length_m(); s += 0.0071) {
+    const LanePoint a = fitted.at(s);
+    const LanePoint b = reference.at(s);
+    e.position_m = std::max(e.position_m, std::hypot(a.x_m - b.x_m, a.y_m - b.y_m));
+    e.heading_rad = std::max(e.heading_rad, std::abs(a.heading_rad - b.heading_rad));
+    e.curvature_per_m =
+        std::max(e.curvature_per_m, std::abs(a.curvature_per_m - b.curvature_per_m));
+  }
+  return e;
+}
+
+TEST(LaneFromPointsTest, ReproducesTheMergeLanes) {
+  // The oracle: today's merge lanes, sampled every h = 0.1 to 0.25 m and refitted, compared at
+  // the same s over the whole lane. The errors of a cubic interpolant are O(h^4) in position,
+  // O(h^3) in heading and O(h^2) in curvature (a spline's second derivative): measured maxima
+  // (both lanes alike)
+  //   h = 0.10 m: position 3.0e-7 m, heading 7.9e-6 rad, curvature 6.1e-4 /m
+  //   h = 0.15 m: position 1.5e-6 m, heading 3.0e-5 rad, curvature 1.1e-3 /m
+  //   h = 0.20 m: position 3.2e-6 m, heading 4.8e-5 rad, curvature 1.3e-3 /m
+  //   h = 0.25 m: position 1.2e-5 m, heading 1.4e-4 rad, curvature 3.6e-3 /m
+  // The curvature error is ~0.06 h^2 /m^3, largest at the turn's peak (s = 3 m, curvature
+  // 0.3 /m, |kappa''| = 0.66 /m^3: 1.2 % of the peak at h = 0.25 m, 0.2 % at h = 0.1 m) and at
+  // the raised cosine's ends, where kappa'' jumps. The tolerances are those maxima with a margin
+  // of about 2; the 2 mm / 0.01 rad requirements are met by orders of magnitude.
+  const MergeScenario scenario = MergeScenario::make(MergeGeometry{});
+  struct Case {
+    double spacing, position, heading, curvature;
+  };
+  for (const Case c : {Case{0.1, 1e-6, 2e-5, 1.2e-3}, Case{0.15, 3e-6, 6e-5, 2e-3},
+                       Case{0.2, 7e-6, 1e-4, 2.5e-3}, Case{0.25, 2.5e-5, 3e-4, 6e-3}}) {
+    for (const Lane& reference : scenario.lanes) {
+      const Lane fitted = Lane::from_points(SamplePoints(reference, c.spacing), 0.8, 0.05);
+      const FitErrors e = CompareLanes(fitted, reference);
+      std::printf(
+          "from_points spacing %.2f m: position %.2e m, heading %.2e rad, curvature %.2e /m,"
+          " length %.2e m\n",
+          c.spacing, e.position_m, e.heading_rad, e.curvature_per_m, e.length_m);
+      EXPECT_LT(e.position_m, c.position) << "spacing " << c.spacing;
+      EXPECT_LT(e.position_m, 2e-3) << "spacing " << c.spacing;
+      EXPECT_LT(e.heading_rad, c.heading) << "spacing " << c.spacing;
+      EXPECT_LT(e.heading_rad, 0.01) << "spacing " << c.spacing;
+      EXPECT_LT(e.curvature_per_m, c.curvature) << "spacing " << c.spacing;
+      EXPECT_LT(e.length_m, 1e-5) << "spacing " << c.spacing;
+      EXPECT_EQ(fitted.width_m(), 0.8);
+    }
+  }
+}
+
+TEST(LaneFromPointsTest, CircleHasCurvatureOneOverR) {
+  // 3/4 of a circle of radius 2 m, counter-clockwise (left turn, +1/R) and clockwise (-1/R),
+  // points h = 0.1 m apart. The interior curvature error is the O(h^2) h^2 / (12 R^3) = 1e-4 /m
+  // (measured 1.0e-4); the not-a-knot ends are O(h^2) too with a larger constant (measured
+  // 8.8e-4 /m at the end points, decaying inwards over ~1 m). Both scale as h^2 (at h = 0.2 m:
+  // 4.2e-4 and 3.5e-3 /m).
+  const double radius = 2.0;
+  for (const double sign : {1.0, -1.0}) {
+    std::vector<Lane::Point> points;
+    const int count = static_cast<int>(std::lround(1.5 * kPi * radius / 0.1));
+    for (int k = 0; k <= count; ++k) {
+      const double a = 1.5 * kPi * k / count;
+      points.push_back({3.0 + radius * std::sin(a), -1.0 + sign * radius * (1.0 - std::cos(a))});
+    }
+    const Lane lane = Lane::from_points(points, 1.0, 0.05);
+    EXPECT_NEAR(lane.length_m(), 1.5 * kPi * radius, 1e-4);
+    for (double s = 0.0; s <= lane.length_m(); s += 0.013) {
+      const LanePoint p = lane.at(s);
+      const bool interior = s > 1.0 && s < lane.length_m() - 1.0;
+      EXPECT_NEAR(p.curvature_per_m, sign / radius, interior ? 1.5e-4 : 1.5e-3) << "s=" << s;
+      EXPECT_NEAR(p.heading_rad, sign * s / radius, 1e-4) << "s=" << s;
+      // The resampled splines (ds 0.05 m) have natural ends, like from_curvature's: an O(ds^2)
+      // ripple between the first and last few knots on a curve that starts in a turn.
+      const double position_tol = s > 0.5 && s < lane.length_m() - 0.5 ? 1e-6 : 1e-4;
+      EXPECT_NEAR(p.x_m, 3.0 + radius * std::sin(s / radius), position_tol) << "s=" << s;
+      EXPECT_NEAR(p.y_m, -1.0 + sign * radius * (1.0 - std::cos(s / radius)), position_tol)
+          << "s=" << s;
+    }
+    // project() works unchanged on the fitted lane.
+    const LanePoint mid = lane.at(2.0);
+    const FrenetPose f = lane.project(mid.x_m - 0.1 * std::sin(mid.heading_rad),
+                                      mid.y_m + 0.1 * std::cos(mid.heading_rad), mid.heading_rad);
+    EXPECT_NEAR(f.s_m, 2.0, 1e-7);
+    EXPECT_NEAR(f.n_m, 0.1, 1e-7);
+    EXPECT_NEAR(f.xi_rad, 0.0, 1e-7);
+  }
+}
+
+TEST(LaneFromPointsTest, StraightLineWithUnevenSpacingIsExact) {
+  const std::vector<Lane::Point> points = {
+      {1.0, 1.0}, {1.3, 1.4}, {2.5, 3.0}, {2.8, 3.4}, {7.0, 9.0}};
+  const Lane lane = Lane::from_points(points, 0.5, 0.1);
+  const double heading = std::atan2(0.8, 0.6);
+  EXPECT_NEAR(lane.length_m(), 10.0, kTol);
+  for (double s = -1.0; s <= 11.0; s += 0.037) {
+    const LanePoint p = lane.at(s);
+    EXPECT_NEAR(p.x_m, 1.0 + 0.6 * s, kTol) << "s=" << s;
+    EXPECT_NEAR(p.y_m, 1.0 + 0.8 * s, kTol) << "s=" << s;
+    EXPECT_NEAR(p.heading_rad, heading, kTol) << "s=" << s;
+    EXPECT_NEAR(p.curvature_per_m, 0.0, kTol) << "s=" << s;
+  }
+}
+
+TEST(LaneFromPointsTest, ThreePointsGiveTheirParabola) {
+  const Lane lane = Lane::from_points({{0.0, 0.0}, {1.0, 0.1}, {2.0, 0.0}}, 0.5, 0.05);
+  EXPECT_GT(lane.length_m(), 2.0);
+  EXPECT_NEAR(lane.at(0.5 * lane.length_m()).y_m, 0.1, 1e-6);
+  EXPECT_LT(lane.at(0.5 * lane.length_m()).curvature_per_m, 0.0);  // a right turn
+}
+
+TEST(LaneFromPointsTest, HeadingIsContinuousAcrossPi) {
+  // A loop through heading pi: the heading spline keeps increasing instead of wrapping.
+  std::vector<Lane::Point> points;
+  for (int k = 0; k <= 40; ++k) {
+    const double a = 1.8 * kPi * k / 40;
+    points.push_back({std::sin(a), 1.0 - std::cos(a)});
+  }
+  const Lane lane = Lane::from_points(points, 0.5, 0.05);
+  EXPECT_NEAR(lane.at(lane.length_m()).heading_rad, 1.8 * kPi, 1e-3);
+}
+
+TEST(LaneFromPointsTest, RejectsBadInput) {
+  const std::vector<Lane::Point> ok = {{0.0, 0.0}, {1.0, 0.0}, {2.0, 0.0}};
+  ExpectInvalidArgument(
+      [] {
+        Lane::from_points({{0.0, 0.0}, {1.0, 0.0}}, 0.8, 0.05);
+      },
+      "at least 3 centreline points, got 2");
+  ExpectInvalidArgument(
+      [] {
+        Lane::from_points({{0.0, 0.0}, {1.0, kNaN}, {2.0, 0.0}}, 0.8, 0.05);
+      },
+      "point[1] must be finite, got (1, nan)");
+  ExpectInvalidArgument(
+      [] {
+        Lane::from_points({{0.0, 0.0}, {0.0, 0.0}, {2.0, 0.0}}, 0.8, 0.05);
+      },
+      "point[1] (0, 0) is within 1e-06 m of point[0]");
+  ExpectInvalidArgument(
+      [] {
+        Lane::from_points({{0.0, 0.0}, {1.0, 0.0}, {0.5, 0.1}}, 0.8, 0.05);
+      },
+      "point[2] (0.5, 0.1) turns the centreline by");
+  ExpectInvalidArgument([&] { Lane::from_points(ok, -0.8, 0.05); },
+                        "width_m must be > 0, got -0.8");
+  ExpectInvalidArgument([&] { Lane::from_points(ok, kInf, 0.05); },
+                        "width_m must be finite, got inf");
+  ExpectInvalidArgument([&] { Lane::from_points(ok, 0.8, 0.0); }, "ds_m must be > 0, got 0");
+  ExpectInvalidArgument([&] { Lane::from_points(ok, 0.8, 1.0); },
+                        "ds_m must be <= length_m / 4 = 0.5, got 1");
+}
+
+// ---------------------------------------------------------------------------------------------
 // Projection
 
 // Cartesian pose of the curvilinear coordinates (s, n, xi).
