@@ -9,3 +9,12 @@ mpog_library(mpog_merge SOURCES merge.cc merge_ilqr.cc merge_lq.cc DEPS mpog_gam
 mpog_library(mpog_nlopt_ocp SOURCES nlopt_ocp.cc merge_nlopt.cc DEPS mpog_merge NLopt::nlopt)
 mpog_library(mpog_toy SOURCES toy_game.cc DEPS mpog_game)
 mpog_library(mpog_planner SOURCES planner.cc DEPS mpog_merge NLopt::nlopt)
+# Scenario files (docs/scenarios.md): TOML through toml++ (Debian's libtomlplusplus-dev ships a
+# CMake config; its pkg-config file is the fallback).
+find_package(tomlplusplus 3 QUIET CONFIG)
+if(NOT TARGET tomlplusplus::tomlplusplus)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(tomlplusplus REQUIRED IMPORTED_TARGET tomlplusplus>=3)
+  add_library(tomlplusplus::tomlplusplus ALIAS PkgConfig::tomlplusplus)
+endif()
+mpog_library(mpog_scenario SOURCES scenario.cc DEPS mpog_geometry tomlplusplus::tomlplusplus)
