@@ -33,6 +33,10 @@ function(mpog_test name)
 endfunction()
 
 mpog_test(lane_test SOURCES unit/lane_test.cc DEPS mpog_geometry mpog_alloc_counter)
+# Scenario files (common/scenario.h, deploy/scenarios/): merge2 against today's merge, every error.
+mpog_test(scenario_test SOURCES unit/scenario_test.cc DEPS mpog_scenario mpog_merge)
+target_compile_definitions(scenario_test PRIVATE
+  MPOG_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/deploy/scenarios")
 mpog_test(nlopt_ocp_test SOURCES unit/nlopt_ocp_test.cc DEPS mpog_nlopt_ocp mpog_merge)
 mpog_test(bicycle_test SOURCES unit/bicycle_test.cc DEPS mpog_merge)
 mpog_test(toy_test SOURCES unit/toy_test.cc DEPS mpog_toy)
