@@ -34,8 +34,14 @@ void MergeRecorder::on_state(const VehicleState& s) {
   const double sk = s.s_m;
   if (pass_s_[k] < 0 && sk >= scenario_->merge_s_m) pass_s_[k] = t_s;
   if (sk < scenario_->merge_s_m && s.speed_mps < params_.freeze_speed_mps) freeze_ = true;
-  if (has_accel_[k]) accel_tv_[k] += std::abs(s.accel_mps2 - last_accel_[k]);
+  if (has_accel_[k]) {
+    const double da = std::abs(s.accel_mps2 - last_accel_[k]);
+    accel_tv_[k] += da;
+    const double dt = static_cast<double>(s.stamp_ns - last_accel_ns_[k]) * 1e-9;
+    if (dt > 0) peak_jerk_[k] = std::max(peak_jerk_[k], da / dt);
+  }
   last_accel_[k] = s.accel_mps2;
+  last_accel_ns_[k] = s.stamp_ns;
   has_accel_[k] = true;
   max_speed_[k] = std::max(max_speed_[k], s.speed_mps);
   if (std::abs(s.speed_mps) < params_.stopped_speed_mps) {
@@ -113,26 +119,38 @@ void loop_json(std::ostringstream& o, const ServiceStats& s) {
 }
 }  // namespace
 
-std::string MergeRecorder::json() const {
-  const bool merged = both_merged();
-  const bool success = merged && !collision_ && !freeze_ && end_reason_ == nullptr;
-  int order = 0;
+MergeOutcome MergeRecorder::outcome() const {
+  MergeOutcome r;
+  r.collision = collision_;
+  r.freeze = freeze_;
+  r.success = both_merged() && !collision_ && !freeze_ && end_reason_ == nullptr;
+  r.min_dist_m = has_[0] && has_[1] ? min_dist_m_ : NAN;
   if (pass_s_[0] >= 0 || pass_s_[1] >= 0) {
     const double p0 = pass_s_[0] < 0 ? INFINITY : pass_s_[0];
     const double p1 = pass_s_[1] < 0 ? INFINITY : pass_s_[1];
-    order = p0 < p1 ? 1 : (p1 < p0 ? -1 : 0);
+    r.merge_order = p0 < p1 ? 1 : (p1 < p0 ? -1 : 0);
   }
-  const double ttm = (pass_s_[0] >= 0 && pass_s_[1] >= 0) ? std::max(pass_s_[0], pass_s_[1]) : -1;
+  r.time_to_merge_s =
+      (pass_s_[0] >= 0 && pass_s_[1] >= 0) ? std::max(pass_s_[0], pass_s_[1]) : -1.0;
+  r.accel_tv = accel_tv_;
+  r.peak_jerk_mps3 = peak_jerk_;
+  r.belief_final = belief_final_;
+  r.duration_s = elapsed_s();
+  return r;
+}
+
+std::string MergeRecorder::json() const {
+  const MergeOutcome r = outcome();
   std::ostringstream o;
-  o << "{\"success\":" << (success ? "true" : "false")
-    << ",\"collision\":" << (collision_ ? "true" : "false")
-    << ",\"freeze\":" << (freeze_ ? "true" : "false")
-    << ",\"min_dist_m\":" << num(has_[0] && has_[1] ? min_dist_m_ : NAN) << ",\"merge_order\":"
-    << (order == 1 ? "\"ego_first\"" : (order == -1 ? "\"other_first\"" : "null"))
-    << ",\"time_to_merge_s\":" << num(ttm) << ",\"ego_accel_tv\":" << num(accel_tv_[0])
-    << ",\"other_accel_tv\":" << num(accel_tv_[1]) << ",\"belief_final\":[" << num(belief_final_[0])
-    << "," << num(belief_final_[1]) << "]";
-  o << ",\"duration_s\":" << num(elapsed_s()) << ",\"ended\":";
+  o << "{\"success\":" << (r.success ? "true" : "false")
+    << ",\"collision\":" << (r.collision ? "true" : "false")
+    << ",\"freeze\":" << (r.freeze ? "true" : "false") << ",\"min_dist_m\":" << num(r.min_dist_m)
+    << ",\"merge_order\":"
+    << (r.merge_order == 1 ? "\"ego_first\"" : (r.merge_order == -1 ? "\"other_first\"" : "null"))
+    << ",\"time_to_merge_s\":" << num(r.time_to_merge_s)
+    << ",\"ego_accel_tv\":" << num(r.accel_tv[0]) << ",\"other_accel_tv\":" << num(r.accel_tv[1])
+    << ",\"belief_final\":[" << num(r.belief_final[0]) << "," << num(r.belief_final[1]) << "]";
+  o << ",\"duration_s\":" << num(r.duration_s) << ",\"ended\":";
   if (end_reason_ != nullptr) {
     o << "\"" << end_reason_ << "\"";
   } else {

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -42,6 +43,20 @@ struct ServiceStats {
   }
 };
 
+// The outcome's headline fields (json() prints them first).
+struct MergeOutcome {
+  bool success = false;
+  bool collision = false;
+  bool freeze = false;
+  double min_dist_m = NAN;        // NaN before the first joint sample
+  int merge_order = 0;            // +1 car 0 first, -1 car 1 first, 0 undecided
+  double time_to_merge_s = -1.0;  // -1: the second car never passed the merge point
+  std::array<double, 2> accel_tv{};
+  std::array<double, 2> peak_jerk_mps3{};  // largest |change of accel_mps2| / dt between samples
+  std::array<double, 2> belief_final{NAN, NAN};  // car 0's belief (as mpog-sim reports it)
+  double duration_s = 0.0;
+};
+
 class MergeRecorder {
  public:
   MergeRecorder(const MergeScenario* scenario, const RecorderParams& params);
@@ -60,6 +75,7 @@ class MergeRecorder {
   // "start_timeout", "state_silence", "wall_timeout". In the JSON as "ended" (null otherwise); a
   // run with an end reason is never a success.
   void set_end_reason(const char* reason) { end_reason_ = reason; }
+  MergeOutcome outcome() const;
   // One JSON object: the mpog-sim merge --json fields, then "stack" (statistics) and "cars".
   std::string json() const;
 
@@ -75,6 +91,8 @@ class MergeRecorder {
   bool freeze_ = false;
   std::array<double, 2> pass_s_{-1, -1};
   std::array<double, 2> accel_tv_{0, 0};
+  std::array<double, 2> peak_jerk_{0, 0};
+  std::array<int64_t, 2> last_accel_ns_{0, 0};
   std::array<double, 2> last_accel_{0, 0};
   std::array<bool, 2> has_accel_{};
   std::array<double, 2> max_speed_{0, 0};

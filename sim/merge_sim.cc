@@ -1,15 +1,28 @@
 #include "sim/merge_sim.h"
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <deque>
 #include <memory>
 #include <random>
+#include <string>
+#include <vector>
 
 #include "common/check.h"
+#include "common/clock.h"
 #include "common/thread_pool.h"
+#include "hw/can_bus.h"
+#include "hw/vesc_client.h"
+#include "nodes/farm_node.h"
+#include "nodes/merge_recorder.h"
+#include "nodes/planner_node.h"
+#include "nodes/tracker_node.h"
+#include "sim/plant.h"
+#include "sim/plant_runner.h"
 
 namespace mpog {
 
@@ -38,6 +51,20 @@ void validate(const SimOptions& o) {
   MPOG_THROW_UNLESS(o.plant_rate_hz >= o.policy_rate_hz,
                     "plant rate " << o.plant_rate_hz << " Hz must be >= the policy rate "
                                   << o.policy_rate_hz << " Hz");
+  MPOG_THROW_UNLESS(o.plant_rate_hz >= o.state_rate_hz && o.state_rate_hz > 0,
+                    "state rate " << o.state_rate_hz << " Hz must be in (0, the plant rate "
+                                  << o.plant_rate_hz << " Hz]");
+  // One simulated instant per plant step: every other period a whole number of them.
+  const double plant_s = 1.0 / o.plant_rate_hz;
+  for (const double hz : {o.state_rate_hz, o.policy_rate_hz, o.ne_rate_hz}) {
+    const double n = (1.0 / hz) / plant_s;
+    MPOG_THROW_UNLESS(std::abs(n - std::round(n)) < 1e-9,
+                      "the period of " << hz << " Hz must be a whole number of plant steps ("
+                                       << plant_s << " s)");
+  }
+  MPOG_THROW_UNLESS(o.modes_latency_s >= 0,
+                    "modes latency must be >= 0 s, got " << o.modes_latency_s);
+  MPOG_THROW_UNLESS(o.threads >= 1, "threads must be >= 1, got " << o.threads);
   MPOG_THROW_UNLESS(o.beta > 0 && std::isfinite(o.beta), "beta must be > 0, got " << o.beta);
   MPOG_THROW_UNLESS(o.perturb_amplitude_mps2 >= 0,
                     "perturbation amplitude must be >= 0, got " << o.perturb_amplitude_mps2);
@@ -48,247 +75,311 @@ void validate(const SimOptions& o) {
 
 namespace {
 
-// One car's planning stack: its own NE solver over its own modes, its belief and strategy.
-struct Agent {
-  Agent(const MergeProblem* problem, int car, Strategy s, const SimOptions& o, ThreadPool* pool)
-      : init(&problem->scenario(), &problem->game(), problem->params(),
-             strategy_num_modes(s) == 2
-                 ? std::initializer_list<MergeModeKind>{strategy_mode_kind(s, car, 0),
-                                                        strategy_mode_kind(s, car, 1)}
-                 : std::initializer_list<MergeModeKind>{strategy_mode_kind(s, car, 0)}),
-        solver(&problem->game(), &init, mode_options(s, o), pool),
-        planner(problem, planner_params(car, s, o)) {}
-
-  static ModeOptions mode_options(Strategy s, const SimOptions& o) {
-    ModeOptions m;
-    m.num_modes = strategy_num_modes(s);
-    m.beta = o.beta;
-    return m;
-  }
-  static PlannerParams planner_params(int car, Strategy s, const SimOptions& o) {
-    PlannerParams p;
-    p.car = car;
-    p.strategy = s;
-    p.inference = o.inference;
-    return p;
-  }
-
-  MergeInitializer init;
-  MultiModeSolver<MergeDims> solver;
-  MergePlanner planner;
-  bool solved_once = false;
-  int64_t base_ns = 0;
-};
-
 int64_t to_ns(double s) {
   return static_cast<int64_t>(std::llround(s * 1e9));
 }
+
+// One topic of the in-process transport: a sample published at t is delivered at t + latency, in
+// publication order (one writer per topic and car, as in the stack).
+template <typename T>
+class Topic {
+ public:
+  explicit Topic(int64_t latency_ns) : latency_ns_(latency_ns) {}
+  void publish(int64_t t_ns, const T& sample) { queue_.push_back({t_ns + latency_ns_, sample}); }
+  template <typename F>
+  void deliver(int64_t now_ns, F&& to) {
+    while (!queue_.empty() && queue_.front().at_ns <= now_ns) {
+      to(queue_.front().sample);
+      queue_.pop_front();
+    }
+  }
+
+ private:
+  struct Item {
+    int64_t at_ns;
+    T sample;
+  };
+  int64_t latency_ns_;
+  std::deque<Item> queue_;
+};
+
+// Car 1's perturbation a(t) (SimOptions::perturb): a sine, or Gaussian noise held for one planner
+// period, drawn in order from the run's generator (deterministic for a seed).
+class Perturber {
+ public:
+  Perturber(const SimOptions& o, std::mt19937_64* rng, int64_t t0_ns, int64_t slot_ns)
+      : o_(o), rng_(rng), t0_ns_(t0_ns), slot_ns_(slot_ns) {}
+  double accel(int64_t t_ns) {
+    const double t = static_cast<double>(t_ns - t0_ns_) * 1e-9;
+    if (o_.perturb == Perturbation::kSine) {
+      return o_.perturb_amplitude_mps2 * std::sin(2.0 * M_PI * o_.perturb_frequency_hz * t);
+    }
+    const int64_t slot = std::max<int64_t>(0, (t_ns - t0_ns_) / slot_ns_);
+    while (static_cast<int64_t>(noise_.size()) <= slot) noise_.push_back(normal_(*rng_));
+    return o_.perturb_amplitude_mps2 * noise_[static_cast<std::size_t>(slot)];
+  }
+  // The plan as the perturbed car drives it: a(t) on every point's acceleration, its integral
+  // from the plan's start on the speeds (never below 0) and, along the heading, the positions.
+  void apply(nodes::EgoPlan* p) {
+    const int64_t dt_ns = to_ns(p->dt_s);
+    const int sub = 10;  // integration sub-steps per plan step
+    double dv = 0.0, ds = 0.0;
+    for (int k = 0; k < p->num_points; ++k) {
+      nodes::PlanPoint& q = p->points[static_cast<std::size_t>(k)];
+      const int64_t t = p->start_stamp_ns + k * dt_ns;
+      if (k > 0) {
+        for (int j = 0; j < sub; ++j) {
+          const double a = accel(t - dt_ns + (2 * j + 1) * dt_ns / (2 * sub));
+          ds += (dv + 0.5 * a * p->dt_s / sub) * p->dt_s / sub;
+          dv += a * p->dt_s / sub;
+        }
+      }
+      q.accel_mps2 += accel(t);
+      q.speed_mps = std::max(0.0, q.speed_mps + dv);
+      q.px_m += ds * std::cos(q.heading_rad);
+      q.py_m += ds * std::sin(q.heading_rad);
+    }
+  }
+
+ private:
+  const SimOptions& o_;
+  std::mt19937_64* rng_;
+  int64_t t0_ns_;
+  int64_t slot_ns_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  std::vector<double> noise_;
+};
+
+std::string unique_bus_name(int car) {
+  static std::atomic<uint64_t> counter{0};
+  return "mem:mpog-sim-" + std::to_string(counter.fetch_add(1)) + "-" + std::to_string(car);
+}
+
+// Steady time for the farms' solve statistics (solve_duration_ns): the one wall-clock figure.
+class SteadyClock final : public Clock {
+ public:
+  int64_t now_ns() const override {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(
+               std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+  }
+};
+
+// One car's stack: the three nodes, the tracker's end of the car's CAN bus and its VESC client.
+struct CarStack {
+  std::unique_ptr<hw::CanBus> bus;
+  std::unique_ptr<hw::VescClient> vesc;
+  std::unique_ptr<nodes::FarmNode> farm;
+  std::unique_ptr<nodes::PlannerNode> planner;
+  std::unique_ptr<nodes::TrackerNode> tracker;
+  bool fresh_state = false;
+  int64_t last_tick_ns = -1;
+};
 
 }  // namespace
 
 SimResult run_merge(const SimOptions& o, const MergeParams& params) {
   validate(o);
+  const auto wall0 = std::chrono::steady_clock::now();
   MergeProblem problem(params);
   const MergeScenario& scenario = problem.scenario();
-  const double dt_s = params.game.bicycle.dt_s;
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  std::normal_distribution<double> normal(0.0, 1.0);
 
-  // Initial state around the symmetric start.
-  MergeState x;
+  const int64_t plant_ns = to_ns(1.0 / o.plant_rate_hz);
+  const int64_t state_ns = to_ns(1.0 / o.state_rate_hz);
+  const int64_t policy_ns = to_ns(1.0 / o.policy_rate_hz);
+  const int64_t ne_ns = to_ns(1.0 / o.ne_rate_hz);
+  const int64_t tracker_fallback_ns = state_ns * 3 / 2;  // as mpog-tracker: 1.5 periods
+  // Stamps must be > 0 (the nodes' checks): simulated time starts at 1 s.
+  const int64_t t0 = 1'000'000'000;
+  const int64_t end_ns = t0 + to_ns(o.duration_s);
+
+  // The plant: both cars on their lanes, each with an emulated VESC on its own mem: bus.
+  sim::PlantConfig pc;
+  pc.geometry = params.geometry;
+  pc.wheelbase_m = params.game.bicycle.wheelbase_m;
+  pc.rate_hz = o.plant_rate_hz;
+  pc.car_radius_m = o.car_radius_m;
+  std::vector<sim::PlantBus> plant_buses;
+  std::array<CarStack, 2> cars;
   for (int i = 0; i < 2; ++i) {
     const double d = o.start_distance_m + (o.randomize ? o.start_distance_jitter_m * unit(rng) : 0);
     const double v = o.start_speed_mps + (o.randomize ? o.start_speed_jitter_mps * unit(rng) : 0);
-    x.segment<car::kStateDim>(MergeDims::state_offset(i)) =
-        car_state_on_lane(scenario.lanes[i], scenario.merge_s_m - d, 0.0, v);
+    sim::PlantCarConfig car;
+    car.car_id = static_cast<uint8_t>(i);
+    car.lane = i;
+    car.start_s_m = scenario.merge_s_m - d;
+    car.start_speed_mps = v;
+    car.has_vesc = true;
+    car.vesc.controller_id = static_cast<uint8_t>(i);
+    pc.cars.push_back(car);
+    const std::string uri = unique_bus_name(i);
+    cars[static_cast<std::size_t>(i)].bus = hw::open_can_bus(uri);
+    sim::PlantBus pb;
+    pb.bus = hw::open_can_bus(uri);
+    pb.cars = {i};
+    plant_buses.push_back(std::move(pb));
+  }
+  sim::Plant plant(pc, t0);
+  sim::PlantRunnerOptions ro;
+  ro.state_rate_hz = o.state_rate_hz;
+  sim::PlantRunner runner(&plant, std::move(plant_buses), ro);
+  sim::PlantRunnerStats plant_stats;
+
+  // Per car the stack's nodes, as the services build them (their default parameters).
+  ManualClock clock;
+  clock.set_ns(t0);
+  const SteadyClock steady;
+  ThreadPool pool(o.threads);
+  for (int i = 0; i < 2; ++i) {
+    CarStack& c = cars[static_cast<std::size_t>(i)];
+    hw::VescClientConfig vc;
+    vc.controller_id = static_cast<uint8_t>(i);
+    c.bus->set_filters(hw::vesc_feedback_filters(vc.controller_id));
+    c.vesc = std::make_unique<hw::VescClient>(c.bus.get(), vc, &clock);
+    nodes::FarmParams fp;
+    fp.car = i;
+    fp.strategy = o.strategy[i];
+    fp.beta = o.beta;
+    fp.base_age_s = 1.0 / o.policy_rate_hz;  // one planner period, as ne_farm.conf
+    c.farm = std::make_unique<nodes::FarmNode>(&problem, fp, &pool);
+    nodes::PlannerNodeParams pp;
+    pp.car = i;
+    pp.strategy = o.strategy[i];
+    pp.inference = o.inference;
+    c.planner = std::make_unique<nodes::PlannerNode>(&problem, pp);
+    nodes::TrackerParams tp;
+    tp.car = i;
+    tp.num_cars = 2;
+    tp.wheelbase_m = params.game.bicycle.wheelbase_m;
+    c.tracker = std::make_unique<nodes::TrackerNode>(tp, c.vesc.get(), &clock);
   }
 
-  ThreadPool pool(1);
-  std::unique_ptr<Agent> agents[2] = {
-      std::make_unique<Agent>(&problem, 0, o.strategy[0], o, &pool),
-      std::make_unique<Agent>(&problem, 1, o.strategy[1], o, &pool)};
+  nodes::RecorderParams rp;
+  rp.car_radius_m = o.car_radius_m;
+  rp.freeze_speed_mps = o.freeze_speed_mps;
+  rp.merged_margin_m = o.merged_margin_m;
+  nodes::MergeRecorder recorder(&scenario, rp);
 
-  const int64_t plant_ns = to_ns(1.0 / o.plant_rate_hz);
-  const int64_t policy_ns = to_ns(1.0 / o.policy_rate_hz);
-  const int64_t ne_ns = to_ns(1.0 / o.ne_rate_hz);
-  const int64_t end_ns = to_ns(o.duration_s);
-  const int64_t obs_lat_ns = to_ns(o.observation_latency_s);
-  const int64_t act_lat_ns = to_ns(o.actuation_latency_s);
-
-  // History of true states (for observation latency) and pending commands (actuation latency).
-  struct Stamped {
-    int64_t t_ns;
-    MergeState x;
-  };
-  std::deque<Stamped> history;
-  struct Command {
-    int64_t apply_ns;
-    CarControl u;
-  };
-  std::deque<Command> pending[2];
-  CarControl applied[2] = {CarControl::Zero(), CarControl::Zero()};
-  double last_accel[2] = {0, 0};
-  bool have_last_accel = false;
-  // The previous observation each car saw (the NE solve starts from it).
-  MergeState prev_obs[2];
-  int64_t prev_obs_ns[2] = {-1, -1};
+  Topic<nodes::VehicleState> states(to_ns(o.observation_latency_s));
+  Topic<nodes::GameModes> modes(to_ns(o.modes_latency_s));
+  Topic<nodes::EgoPlan> plans(to_ns(o.actuation_latency_s));
+  Topic<nodes::Belief> beliefs(0);
+  Topic<nodes::TrackerStatus> statuses(0);
+  Perturber perturber(o, &rng, t0, policy_ns);
+  std::array<uint32_t, 2> state_seq{};
+  std::array<double, 2> last_zeta{};
 
   SimResult r;
-  r.min_dist_m = INFINITY;
-  double pass_time[2] = {-1, -1};
   double ne_ms_total = 0.0;
-  if (o.record) r.trace.reserve(static_cast<size_t>(end_ns / policy_ns + 2));
+  if (o.record) r.trace.reserve(static_cast<size_t>((end_ns - t0) / policy_ns + 2));
 
-  const int o0 = MergeDims::state_offset(0), o1 = MergeDims::state_offset(1);
-  auto observe_at = [&](int64_t t_ns, int64_t* t_obs) -> const MergeState& {
-    // The latest recorded state at or before t_ns.
-    const Stamped* best = &history.front();
-    for (const Stamped& h : history) {
-      if (h.t_ns <= t_ns) best = &h;
+  for (int64_t t = t0; t <= end_ns; t += plant_ns) {
+    clock.set_ns(t);
+    // The plant: commands on the buses applied, whole steps to t, the VESCs' STATUS frames.
+    runner.pump(t, &plant_stats, nullptr);
+    const int64_t since = t - t0;
+    if (since % state_ns == 0) {
+      for (int i = 0; i < 2; ++i) {
+        nodes::VehicleState s = plant.output(i);
+        s.stamp_ns = t;
+        s.seq = state_seq[static_cast<std::size_t>(i)]++;
+        states.publish(t, s);
+      }
     }
-    *t_obs = best->t_ns;
-    return best->x;
-  };
-
-  for (int64_t t = 0; t <= end_ns; t += plant_ns) {
-    history.push_back({t, x});
-    while (!history.empty() && history.front().t_ns < t - obs_lat_ns - 2 * policy_ns) {
-      history.pop_front();
+    states.deliver(t, [&](const nodes::VehicleState& s) {
+      recorder.on_state(s);
+      for (CarStack& c : cars) {
+        c.farm->on_state(s, t);
+        c.planner->on_state(s, t);
+        if (c.tracker->on_state(s)) c.fresh_state = true;
+      }
+    });
+    plans.deliver(t, [&](const nodes::EgoPlan& p) {
+      recorder.on_plan(p);
+      for (CarStack& c : cars) c.tracker->on_plan(p);
+    });
+    modes.deliver(t, [&](const nodes::GameModes& m) {
+      recorder.on_modes(m);
+      cars[m.car_id].planner->on_modes(m, t);
+    });
+    // The trackers: a tick per new own state, or the fallback tick (mpog-tracker's loop).
+    bool commanded = false;
+    for (CarStack& c : cars) {
+      if (!c.fresh_state && c.last_tick_ns >= 0 && t < c.last_tick_ns + tracker_fallback_ns) {
+        continue;
+      }
+      c.fresh_state = false;
+      c.last_tick_ns = t;
+      c.tracker->tick();
+      statuses.publish(t, c.tracker->status());
+      commanded = true;
     }
-    // Metrics on the true state.
-    const double dist =
-        std::hypot(x[o0 + car::kPx] - x[o1 + car::kPx], x[o0 + car::kPy] - x[o1 + car::kPy]);
-    r.min_dist_m = std::min(r.min_dist_m, dist);
-    if (dist < 2.0 * o.car_radius_m) r.collision = true;
-    for (int i = 0; i < 2; ++i) {
-      const int oi = MergeDims::state_offset(i);
-      const double s = x[oi + car::kS];
-      if (pass_time[i] < 0 && s >= scenario.merge_s_m) pass_time[i] = t * 1e-9;
-      if (s < scenario.merge_s_m && x[oi + car::kV] < o.freeze_speed_mps) r.freeze = true;
+    if (commanded) runner.pump(t, &plant_stats, nullptr);  // the commands reach the VESCs now
+    // The farms and the planners at their rates, from what they have received.
+    if (since % ne_ns == 0) {
+      for (CarStack& c : cars) {
+        if (!c.farm->tick(t, steady)) continue;
+        const nodes::GameModes& m = c.farm->modes();
+        ++r.ne_solves;
+        ne_ms_total += static_cast<double>(m.solve_duration_ns) * 1e-6;
+        for (int z = 0; z < m.num_modes; ++z) {
+          const nodes::ModeSolution& ms = m.modes[static_cast<std::size_t>(z)];
+          r.ne_iterations += ms.iterations;
+          r.ne_recoveries += ms.recovered ? 1 : 0;
+          r.invalid_modes += ms.valid ? 0 : 1;
+        }
+        modes.publish(t, m);
+      }
     }
-
-    if (t % policy_ns == 0) {
+    if (since % policy_ns == 0) {
       SimTick tick;
       for (int k = 0; k < 2; ++k) {
-        Agent& a = *agents[k];
-        int64_t t_obs = 0;
-        const MergeState obs = observe_at(t - obs_lat_ns, &t_obs);
-        // NE at its rate, from the previous observation (one policy period old).
-        const bool due = !a.solved_once || t - a.base_ns >= ne_ns + policy_ns - 1;
-        if (due) {
-          const bool first = !a.solved_once || prev_obs_ns[k] < 0;
-          const MergeState& base = first ? obs : prev_obs[k];
-          const int64_t base_ns = first ? t_obs : prev_obs_ns[k];
-          MergeState base_projected = base;
-          for (int i = 0; i < 2; ++i) {
-            const int oi = MergeDims::state_offset(i);
-            CarState xi = base_projected.segment<car::kStateDim>(oi);
-            problem.game().bicycle(i).project_onto_lane(&xi, xi[car::kS]);
-            base_projected.segment<car::kStateDim>(oi) = xi;
-          }
-          const int shift = a.solved_once
-                                ? static_cast<int>(std::llround(
-                                      static_cast<double>(base_ns - a.base_ns) / (dt_s * 1e9)))
-                                : 0;
-          const auto t0 = std::chrono::steady_clock::now();
-          a.solver.solve(base_projected, shift);
-          ne_ms_total +=
-              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
-                  .count();
-          ++r.ne_solves;
-          ModeSet set;
-          set.num_modes = a.solver.num_modes();
-          for (int z = 0; z < set.num_modes; ++z) {
-            set.modes[z] = &a.solver.mode(z).lq;
-            set.valid[z] = a.solver.mode(z).valid;
-            if (!set.valid[z]) ++r.invalid_modes;
-            r.ne_iterations += a.solver.mode(z).report.iterations;
-            r.ne_recoveries += a.solver.mode(z).recovered ? 1 : 0;
-          }
-          set.base_ns = base_ns;
-          a.planner.set_modes(set);
-          a.base_ns = base_ns;
-          a.solved_once = true;
+        CarStack& c = cars[static_cast<std::size_t>(k)];
+        if (c.planner->tick(t)) {
+          nodes::EgoPlan p = c.planner->plan();
+          if (k == kOther && o.perturb != Perturbation::kNone) perturber.apply(&p);
+          plans.publish(t, p);
+          beliefs.publish(t, c.planner->belief());
         }
-        a.planner.observe(t_obs, obs);
-        prev_obs[k] = obs;
-        prev_obs_ns[k] = t_obs;
-        const PlannerStep step = a.planner.act(t_obs);
-        CarControl u = step.control;
-        if (!step.ok) {
-          u[car::kDzeta] = 0.0;
-          u[car::kAccel] = params.costs[k].accel_min_bound_mps2;  // no plan: brake
-        }
-        if (k == kOther && o.perturb != Perturbation::kNone) {
-          const double ts = t * 1e-9;
-          u[car::kAccel] +=
-              o.perturb == Perturbation::kSine
-                  ? o.perturb_amplitude_mps2 * std::sin(2.0 * M_PI * o.perturb_frequency_hz * ts)
-                  : o.perturb_amplitude_mps2 * normal(rng);
-        }
-        pending[k].push_back({t + act_lat_ns, u});
-        const double b0 =
-            a.planner.belief().num_modes() == 2 ? a.planner.belief().probability(0) : NAN;
-        tick.belief_car0_first[k] = b0;
-        tick.estimated_other_accel_mps2[k] = a.planner.estimated_other_control()[car::kAccel];
+        const auto& b = c.planner->planner().belief();
+        tick.belief_car0_first[k] = b.num_modes() == 2 ? b.probability(0) : NAN;
+        tick.estimated_other_accel_mps2[k] =
+            c.planner->planner().estimated_other_control()[car::kAccel];
+        const CarState& x = plant.state(k);
+        tick.x.segment<car::kStateDim>(MergeDims::state_offset(k)) = x;
+        tick.accel_mps2[k] = plant.output(k).accel_mps2;
+        tick.steer_rate_radps[k] =
+            r.trace.empty() ? 0.0 : (x[car::kZeta] - last_zeta[k]) * o.policy_rate_hz;
+        last_zeta[k] = x[car::kZeta];
       }
-      // Commands due now become the applied controls.
-      for (int k = 0; k < 2; ++k) {
-        while (!pending[k].empty() && pending[k].front().apply_ns <= t) {
-          applied[k] = pending[k].front().u;
-          pending[k].pop_front();
-        }
-      }
-      for (int k = 0; k < 2; ++k) {
-        const double a_now = applied[k][car::kAccel];
-        if (have_last_accel) {
-          const double da = std::abs(a_now - last_accel[k]);
-          r.accel_tv[k] += da;
-          r.peak_jerk_mps3[k] = std::max(r.peak_jerk_mps3[k], da / (policy_ns * 1e-9));
-        }
-        last_accel[k] = a_now;
-        tick.accel_mps2[k] = a_now;
-        tick.steer_rate_radps[k] = applied[k][car::kDzeta];
-      }
-      have_last_accel = true;
-      tick.t_s = t * 1e-9;
-      tick.x = x;
+      tick.t_s = static_cast<double>(since) * 1e-9;
       if (o.record) r.trace.push_back(tick);
     }
-
-    // The plant: integrate each car with its applied (zero-order-hold) control; cars do not
-    // reverse.
-    for (int i = 0; i < 2; ++i) {
-      const int oi = MergeDims::state_offset(i);
-      const CarState xi = x.segment<car::kStateDim>(oi);
-      CarState xn;
-      problem.game().bicycle(i).integrate(xi, applied[i], plant_ns * 1e-9, &xn);
-      if (xn[car::kV] < 0.0) xn[car::kV] = 0.0;
-      x.segment<car::kStateDim>(oi) = xn;
-    }
+    beliefs.deliver(t, [&](const nodes::Belief& b) { recorder.on_belief(b); });
+    statuses.deliver(t, [&](const nodes::TrackerStatus& s) { recorder.on_tracker_status(s); });
   }
 
-  r.degenerate_updates = agents[0]->planner.counters().degenerate_updates +
-                         agents[1]->planner.counters().degenerate_updates;
-  r.bounded_estimates = agents[0]->planner.counters().bounded_estimates +
-                        agents[1]->planner.counters().bounded_estimates;
+  const nodes::MergeOutcome out = recorder.outcome();
+  r.success = out.success;
+  r.collision = out.collision;
+  r.freeze = out.freeze;
+  r.min_dist_m = out.min_dist_m;
+  r.merge_order = out.merge_order;
+  r.time_to_merge_s = out.time_to_merge_s;
+  for (int k = 0; k < 2; ++k) {
+    r.accel_tv[k] = out.accel_tv[static_cast<std::size_t>(k)];
+    r.peak_jerk_mps3[k] = out.peak_jerk_mps3[static_cast<std::size_t>(k)];
+    r.belief_final[k] = out.belief_final[static_cast<std::size_t>(k)];
+  }
+  for (const CarStack& c : cars) {
+    r.degenerate_updates += c.planner->planner().counters().degenerate_updates;
+    r.bounded_estimates += c.planner->planner().counters().bounded_estimates;
+    r.watchdog_stops += c.tracker->status().watchdog_stops;
+  }
   r.ne_solve_ms_mean = r.ne_solves > 0 ? ne_ms_total / static_cast<double>(r.ne_solves) : 0.0;
-  const auto& b = agents[0]->planner.belief();
-  for (int z = 0; z < 2; ++z) r.belief_final[z] = z < b.num_modes() ? b.probability(z) : NAN;
-  if (pass_time[0] >= 0 || pass_time[1] >= 0) {
-    const double p0 = pass_time[0] < 0 ? INFINITY : pass_time[0];
-    const double p1 = pass_time[1] < 0 ? INFINITY : pass_time[1];
-    r.merge_order = p0 < p1 ? 1 : (p1 < p0 ? -1 : 0);
-  }
-  if (pass_time[0] >= 0 && pass_time[1] >= 0)
-    r.time_to_merge_s = std::max(pass_time[0], pass_time[1]);
-  bool merged = true;
-  for (int i = 0; i < 2; ++i) {
-    merged =
-        merged && x[MergeDims::state_offset(i) + car::kS] >= scenario.merge_s_m + o.merged_margin_m;
-  }
-  r.success = merged && !r.collision && !r.freeze;
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return r;
 }
 

@@ -1,8 +1,11 @@
-// The closed-loop merge of the paper's Section V, in one process: each car runs its own strategy,
-// its own NE solves and its own belief (each is the ego of its own game). The true dynamics
-// integrate at a finer step than the planner; NE replans at ne_rate_hz (default 10 Hz), the policy
-// runs at policy_rate_hz (default 50 Hz). The NE solve at a policy tick starts from the previous
-// observation (one policy period old) so the belief update has the policies it needs.
+// The closed-loop merge of the paper's Section V in one process, on the stack's own code: per car
+// the same FarmNode, PlannerNode and TrackerNode that mpog-ne-farm, mpog-planner and mpog-tracker
+// run (nodes/), the tracker driving the same emulated VESC over a mem: CAN bus, on the same Plant
+// and PlantRunner::pump that mpog-plant runs (sim/plant.h), the outcome from the same
+// MergeRecorder that mpog-monitor runs. Between them an in-process transport with a manual clock:
+// simulated time, deterministic, at the stack's rates (plant 200 Hz, VehicleState 100 Hz, tracker
+// per own state, planner 50 Hz, farm 10 Hz) with the stack's message contents, and optional
+// per-topic latencies. Nothing here decides what a car does: that is the nodes' code.
 #pragma once
 
 #include <cstdint>
@@ -20,11 +23,15 @@ const char* to_string(Perturbation p);
 struct SimOptions {
   Strategy strategy[2] = {Strategy::kMpogames, Strategy::kMpogames};  // car 0 (ego), car 1
   Inference inference = Inference::kMaxEnt;
-  Perturbation perturb = Perturbation::kNone;  // applied to car 1's (the non-ego's) acceleration
-  double perturb_amplitude_mps2 = 1.0;         // sine amplitude, or the noise's std
+  // Car 1's (the non-ego's) acceleration perturbed: its EgoPlans reach its tracker with a(t) added
+  // to their accelerations and its integral (from the plan's start) to their speeds and positions,
+  // so the car drives its plan plus a(t) (a driver or actuator that does not do what was planned).
+  Perturbation perturb = Perturbation::kNone;
+  double perturb_amplitude_mps2 = 1.0;  // sine amplitude, or the noise's std
   double perturb_frequency_hz = 1.0;
-  double observation_latency_s = 0.0;
-  double actuation_latency_s = 0.0;
+  double observation_latency_s = 0.0;  // VehicleState: plant -> farm, planner, tracker, recorder
+  double actuation_latency_s = 0.0;    // EgoPlan: planner -> tracker
+  double modes_latency_s = 0.0;        // GameModes: farm -> planner (the solve itself takes none)
   uint64_t seed = 1;
   bool randomize = true;          // initial conditions around the symmetric start from the seed
   double start_distance_m = 3.0;  // before the merge point
@@ -32,9 +39,11 @@ struct SimOptions {
   double start_distance_jitter_m = 0.15;
   double start_speed_jitter_mps = 0.1;
   double duration_s = 10.0;
-  double ne_rate_hz = 10.0;
-  double policy_rate_hz = 50.0;
-  double plant_rate_hz = 200.0;
+  double ne_rate_hz = 10.0;      // the farms' rate
+  double policy_rate_hz = 50.0;  // the planners' rate
+  double state_rate_hz = 100.0;  // VehicleState (the trackers tick on each)
+  double plant_rate_hz = 200.0;  // the dynamics; every other period a multiple of this one's
+  int threads = 1;               // the farms' thread pool (the result does not depend on it)
   double beta = 1.0;
   double car_radius_m = 0.3;      // collision: centre distance below the sum of the radii
   double freeze_speed_mps = 0.1;  // freeze: a car slower than this before its merge point
@@ -45,11 +54,11 @@ struct SimOptions {
 // Throws std::invalid_argument naming the offending option.
 void validate(const SimOptions& options);
 
-struct SimTick {
+struct SimTick {  // one per planner tick
   double t_s = 0.0;
-  MergeState x = MergeState::Zero();  // true state
-  double accel_mps2[2] = {0, 0};      // applied
-  double steer_rate_radps[2] = {0, 0};
+  MergeState x = MergeState::Zero();     // true state (the plant's)
+  double accel_mps2[2] = {0, 0};         // the plant's (what VehicleState carries)
+  double steer_rate_radps[2] = {0, 0};   // the steering angle's change since the last tick
   double belief_car0_first[2] = {0, 0};  // each car's belief that car 0 goes first (mpogames/ml)
   double estimated_other_accel_mps2[2] = {0, 0};
 };
@@ -59,18 +68,20 @@ struct SimResult {
   bool collision = false;
   bool freeze = false;
   double min_dist_m = 0.0;
-  int merge_order = 0;            // +1 car 0 (ego) first, -1 car 1 first, 0 undecided
-  double time_to_merge_s = -1.0;  // when the second car passed the merge point (-1: never)
-  double accel_tv[2] = {0, 0};    // total variation of each car's applied acceleration
-  double peak_jerk_mps3[2] = {0, 0};
-  double belief_final[2] = {0, 0};  // the ego's final belief over (car 0 first, car 1 first)
-  double ne_solve_ms_mean = 0.0;
+  int merge_order = 0;                // +1 car 0 (ego) first, -1 car 1 first, 0 undecided
+  double time_to_merge_s = -1.0;      // when the second car passed the merge point (-1: never)
+  double accel_tv[2] = {0, 0};        // total variation of each car's acceleration (VehicleState)
+  double peak_jerk_mps3[2] = {0, 0};  // largest |change of acceleration| / dt between samples
+  double belief_final[2] = {0, 0};    // the ego's final belief over (car 0 first, car 1 first)
+  double ne_solve_ms_mean = 0.0;      // wall time of a farm's solve (the one non-simulated figure)
   int64_t ne_solves = 0;
   int64_t ne_iterations = 0;  // iLQR iterations over every mode solve
   int64_t ne_recoveries = 0;  // warm starts that collapsed into another mode (re-solved cold)
   int64_t invalid_modes = 0;
   int64_t degenerate_updates = 0;
   int64_t bounded_estimates = 0;  // control estimates by bounded least squares (both cars)
+  int64_t watchdog_stops = 0;     // both trackers' latched stops
+  double wall_s = 0.0;            // wall time of the run
   std::vector<SimTick> trace;     // one per policy tick (when record)
 };
 

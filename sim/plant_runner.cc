@@ -112,6 +112,23 @@ void PlantRunner::send_status(int64_t now_ns, PlantRunnerStats* stats) {
   }
 }
 
+void PlantRunner::pump(int64_t now_ns, PlantRunnerStats* stats, const EventSink& on_event) {
+  for (std::size_t b = 0; b < buses_.size(); ++b) drain(b, now_ns, stats);
+  const int steps = plant_->advance_to(now_ns);
+  if (steps > 0) {
+    stats->steps += static_cast<uint64_t>(steps);
+    send_status(plant_->time_ns(), stats);
+  }
+  PlantEvent events[16];
+  int n = 0;
+  while ((n = plant_->take_events(events, 16)) > 0) {
+    for (int k = 0; k < n; ++k) {
+      ++stats->events;
+      if (on_event) on_event(events[k]);
+    }
+  }
+}
+
 PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink& on_state,
                                   const EventSink& on_event) {
   PlantRunnerStats stats;
@@ -130,7 +147,6 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
                              : std::numeric_limits<int64_t>::max();
   int64_t next_step = plant_->time_ns() + step_ns;
   int64_t next_state = wall0;
-  PlantEvent events[16];
   int64_t now = wall0;
 
   while (!stop.load(std::memory_order_relaxed) && now < end_ns) {
@@ -146,23 +162,13 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
     }
     ++stats.wakeups;
     now = steady_now_ns();
-    for (std::size_t b = 0; b < buses_.size(); ++b) drain(b, now, &stats);
-
     if (now >= next_step) {
       const int64_t lateness = now - next_step;
       stats.max_step_lateness_ns = std::max(stats.max_step_lateness_ns, lateness);
       if (lateness > step_ns) ++stats.late_steps;
-      stats.steps += static_cast<uint64_t>(plant_->advance_to(now));
-      send_status(plant_->time_ns(), &stats);
-      next_step = plant_->time_ns() + step_ns;
     }
-    int n = 0;
-    while ((n = plant_->take_events(events, 16)) > 0) {
-      for (int k = 0; k < n; ++k) {
-        ++stats.events;
-        if (on_event) on_event(events[k]);
-      }
-    }
+    pump(now, &stats, on_event);
+    next_step = plant_->time_ns() + step_ns;
     if (now >= next_state) {
       ++stats.state_samples;
       if (on_state) on_state(now);

@@ -67,6 +67,12 @@ class PlantRunner {
   // two buses, a bus car without a VESC).
   PlantRunner(Plant* plant, std::vector<PlantBus> buses, const PlantRunnerOptions& options);
 
+  // One wake-up at now_ns, the loop's body: every bus drained (commands applied at now_ns), the
+  // plant advanced by whole steps to now_ns with each VESC's due STATUS frames sent after them,
+  // the events handed to `on_event`. run() calls it after each sleep; the simulator
+  // (sim/merge_sim.h) at each simulated instant. Allocation-free (the sink aside).
+  void pump(int64_t now_ns, PlantRunnerStats* stats, const EventSink& on_event);
+
   // Runs until `stop` is set or the duration has passed.
   PlantRunnerStats run(const std::atomic<bool>& stop, const StateSink& on_state,
                        const EventSink& on_event);

@@ -14,6 +14,7 @@
 
 #include "common/merge.h"
 #include "common/qmdp.h"
+#include "runtime/runtime.h"
 #include "sim/cli.h"
 #include "sim/merge_sim.h"
 
@@ -753,6 +754,9 @@ int main(int argc, char** argv) {
     return argc < 2 ? mpog::cli::kUsageError : 0;
   }
   const std::string command = argv[1];
+  // The nodes log what the services log (watchdog stops, dropped samples): to stderr, so stdout
+  // stays the results; warnings and worse only (a study runs thousands of merges).
+  mpog::runtime::setup_logging("mpog-sim", "warn");
   try {
     if (command == "modes") return mpog::main_modes(argc, argv);
     if (command == "merge") return mpog::main_merge(argc, argv);

@@ -46,6 +46,35 @@ TEST(MergeSim, DeterministicForASeed) {
   EXPECT_EQ(a.min_dist_m, b.min_dist_m);
 }
 
+TEST(MergeSim, BitIdenticalWhateverTheFarmsThreadCount) {
+  SimOptions one = options(Strategy::kMpogames, Strategy::kMpogames, 5);
+  SimOptions two = one;
+  two.threads = 2;  // both modes of a farm solved concurrently
+  const SimResult a = run_merge(one);
+  const SimResult b = run_merge(two);
+  ASSERT_EQ(a.trace.size(), b.trace.size());
+  for (size_t k = 0; k < a.trace.size(); ++k) {
+    ASSERT_EQ(a.trace[k].x, b.trace[k].x) << "tick " << k;
+    ASSERT_EQ(a.trace[k].belief_car0_first[0], b.trace[k].belief_car0_first[0]) << "tick " << k;
+  }
+  EXPECT_EQ(a.ne_iterations, b.ne_iterations);
+  EXPECT_EQ(a.accel_tv[0], b.accel_tv[0]);
+}
+
+// The simulator runs the stack's tracker: plans that arrive older than its plan timeout (0.2 s)
+// trip its watchdog and the car stops, as over DDS; with the plans on time nothing stops.
+TEST(MergeSim, LatePlansTripTheTrackersWatchdog) {
+  SimOptions o = options(Strategy::kMpogames, Strategy::kYield, 3);
+  o.duration_s = 3.0;
+  const SimResult on_time = run_merge(o);
+  EXPECT_EQ(on_time.watchdog_stops, 0);
+  o.actuation_latency_s = 0.3;
+  const SimResult late = run_merge(o);
+  EXPECT_GT(late.watchdog_stops, 0);
+  ASSERT_FALSE(late.trace.empty());
+  EXPECT_LT(late.trace.back().x[MergeDims::state_offset(0) + car::kV], 0.05);
+}
+
 TEST(MergeSim, BadOptionsNameTheValue) {
   SimOptions o;
   o.observation_latency_s = -0.01;
