@@ -178,15 +178,17 @@ if(MPOG_BUILD_BENCHMARKS)
 endif()
 
 # Install: cmake --install build --prefix P puts the services and tools in P/bin, their configs in
-# P/etc/mpog (/etc/mpog for the prefix /usr), the QoS profiles and the systemd units (templates for
+# P/etc/mpog (/etc/mpog for the prefix /usr), the QoS profiles, the scenarios and the systemd units (templates for
 # /opt/mpog) in P/share/mpog. deploy/install-units.sh then installs the units with P's paths.
 # docs/operations.md.
 include(GNUInstallDirs)
-install(TARGETS mpog-ne-farm mpog-planner mpog-tracker mpog-monitor mpog-plant
+install(TARGETS mpog-ne-farm mpog-planner mpog-tracker mpog-monitor mpog-plant mpog-sim
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 file(GLOB MPOG_CONFIG_FILES ${PROJECT_SOURCE_DIR}/deploy/config/*.conf)
 install(FILES ${MPOG_CONFIG_FILES} DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/mpog)
 install(FILES deploy/dds/mpog_qos.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog)
+install(DIRECTORY deploy/scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog/scenarios
+        FILES_MATCHING PATTERN "*.toml")
 file(GLOB MPOG_UNIT_FILES ${PROJECT_SOURCE_DIR}/deploy/systemd/*.service
      ${PROJECT_SOURCE_DIR}/deploy/systemd/*.target ${PROJECT_SOURCE_DIR}/deploy/systemd/*.example)
 install(FILES ${MPOG_UNIT_FILES} DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog/systemd)

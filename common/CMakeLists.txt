@@ -18,3 +18,7 @@ if(NOT TARGET tomlplusplus::tomlplusplus)
   add_library(tomlplusplus::tomlplusplus ALIAS PkgConfig::tomlplusplus)
 endif()
 mpog_library(mpog_scenario SOURCES scenario.cc DEPS mpog_geometry tomlplusplus::tomlplusplus)
+# The scenario as the merge game takes it (common/merge_scenario.h): what every entry point loads.
+mpog_library(mpog_merge_scenario SOURCES merge_scenario.cc DEPS mpog_scenario mpog_planner)
+target_compile_definitions(mpog_merge_scenario PRIVATE
+  MPOG_SOURCE_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/deploy/scenarios")

@@ -112,10 +112,9 @@ struct MergeGeometry {
 };
 
 struct MergeScenario {
-  MergeGeometry geometry;
+  MergeGeometry geometry;  // what make() built it from (a scenario file's lanes: unused)
   Lane lanes[2];
-  double merge_s_m =
-      0.0;  // arclength of the merge point on either lane (the lanes are mirror images)
+  double merge_s_m = 0.0;  // arclength of the merge point on either lane (the same on both)
 
   // Throws std::invalid_argument naming the value for non-positive lengths, width, or an approach
   // angle outside (0, pi/2).

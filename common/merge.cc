@@ -87,7 +87,7 @@ bool MergeInitializer::matches(int z, const Trajectory<MergeDims>& trajectory) c
 
 MergeProblem::MergeProblem(const MergeParams& params)
     : params_(params),
-      scenario_(MergeScenario::make(params.geometry)),
+      scenario_(params.scenario),
       game_(params.game, {&scenario_.lanes[0], &scenario_.lanes[1]}, params.costs),
       initializer_(&scenario_, &game_, params) {
   MPOG_THROW_UNLESS(params.init_fraction > 0 && params.init_fraction <= 1,

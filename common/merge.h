@@ -41,7 +41,9 @@ inline constexpr int kEgoFirst = 0;
 inline constexpr int kOtherFirst = 1;
 
 struct MergeParams {
-  MergeGeometry geometry;
+  // The lanes and the merge point: today's compiled-in merge unless a scenario file says
+  // otherwise (common/merge_scenario.h).
+  MergeScenario scenario = MergeScenario::make(MergeGeometry());
   CarGameParams game;
   std::array<CarCostParams, 2> costs;
   // Initialisation of the modes: a lane-keeping rollout in which the car that goes first

@@ -33,6 +33,10 @@ std::optional<Strategy> parse_strategy(const std::string& name) {
   return std::nullopt;
 }
 
+int num_strategies() {
+  return 5;
+}
+
 const char* strategy_names() {
   return "mpogames, ml, noinf, yield, noyield";
 }

@@ -32,6 +32,8 @@ const char* to_string(Strategy s);
 std::optional<Strategy> parse_strategy(const std::string& name);
 // "mpogames, ml, noinf, yield, noyield"
 const char* strategy_names();
+// How many strategies there are (Strategy values 0 .. num_strategies() - 1).
+int num_strategies();
 
 enum class Inference {
   kMaxEnt,  // likelihood of the estimated controls under each mode's MaxEnt policy (eq. 15)

@@ -6,11 +6,15 @@
 # collision, freeze, min_dist_m, merge_order, time_to_merge_s, ego_accel_tv, other_accel_tv,
 # belief_final), then per car and the stack's statistics. docs/stack.md.
 #
-#   deploy/launch.sh [--ego S] [--other S] [--duration-s D] [--can URI] [--bin DIR] [--logs DIR]
-#                    [--fault F]... [--kill-planner CAR:T] [--restart on-failure|no]
-#                    [--restart-sec S] [--watchdog-sec S] [--end-after-merged-s T]
-#                    [--start-distance-m D] [--start-speed-mps V]
-#   S: mpogames | ml | noinf | yield | noyield (default mpogames, yield)
+#   deploy/launch.sh [--scenario NAME|PATH] [--seed N] [--ego S] [--other S] [--duration-s D]
+#                    [--can URI] [--bin DIR] [--logs DIR] [--fault F]... [--kill-planner CAR:T]
+#                    [--restart on-failure|no] [--restart-sec S] [--watchdog-sec S]
+#                    [--end-after-merged-s T] [--start-distance-m D] [--start-speed-mps V]
+#   --scenario: the scenario file every process loads (default merge2, deploy/scenarios/;
+#   docs/scenarios.md): lanes, the cars' starts, strategies and VESC ids, rates, the vehicle.
+#   --seed N: the starts jittered by the scenario's amplitudes (default 0: as written).
+#   S: mpogames | ml | noinf | yield | noyield (default: the scenario's; merge2 mpogames, yield)
+#   --start-distance-m, --start-speed-mps: every car's start instead of the scenario's.
 #   --can URI: the cars' CAN bus (default udp://239.0.0.1:PORT with a per-run port; socketcan:vcan0
 #   where the kernel has vcan).
 #   --fault F, T s after the plant starts: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
@@ -31,13 +35,15 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/.." && pwd)
 bin="$root/build/bin"
-ego=mpogames
-other=yield
+scenario=merge2
+seed=0
+ego=""
+other=""
 duration=12
 can=""
 logs=""
-start_distance=3.5  # 0.5 m more than mpog-sim: the stack takes 0.1-0.3 s (discovery of the plant, the first solve) to take control while the cars coast
-start_speed=2.0
+start_distance=""  # empty: the scenario's starts
+start_speed=""
 end_after_merged=0.5
 
 restart=on-failure
@@ -45,9 +51,11 @@ restart_sec=1
 watchdog_sec=${MPOG_WATCHDOG_SEC:-2}  # the units' WatchdogSec=2; sanitized builds need longer
 faults=()
 
-usage() { sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,33p' "$0" | sed 's/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
+    --scenario) scenario=$2; shift 2 ;;
+    --seed) seed=$2; shift 2 ;;
     --ego) ego=$2; shift 2 ;;
     --other) other=$2; shift 2 ;;
     --duration-s) duration=$2; shift 2 ;;
@@ -67,11 +75,12 @@ while [[ $# -gt 0 ]]; do
   esac
 done
 for s in "$ego" "$other"; do
-  case "$s" in mpogames|ml|noinf|yield|noyield) ;;
+  case "$s" in ""|mpogames|ml|noinf|yield|noyield) ;;
     *) echo "launch.sh: strategy '$s' is not one of mpogames, ml, noinf, yield, noyield" >&2; exit 2 ;;
   esac
 done
 is_num() { [[ $1 =~ ^[0-9]+([.][0-9]+)?$ ]]; }
+[[ $seed =~ ^[0-9]+$ ]] || { echo "launch.sh: --seed '$seed' is not an integer >= 0" >&2; exit 2; }
 case "$restart" in on-failure|no) ;;
   *) echo "launch.sh: --restart '$restart' is not on-failure or no" >&2; exit 2 ;;
 esac
@@ -90,9 +99,11 @@ for f in ${faults[@]+"${faults[@]}"}; do
   esac
   [[ $ok -eq 1 ]] || { echo "launch.sh: bad --fault '$f' (kill:SERVICE:CAR:T, kill:plant:T or stop:SERVICE:CAR:T:D)" >&2; exit 2; }
 done
-for b in mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor; do
+for b in mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor mpog-sim; do
   [[ -x "$bin/$b" ]] || { echo "launch.sh: $bin/$b not built (cmake --build build)" >&2; exit 1; }
 done
+# The scenario loads (as every process will load it), or the run does not start: exit 2.
+"$bin/mpog-sim" scenario "$scenario" >/dev/null || exit 2
 export MPOG_DDS_DOMAIN=${MPOG_DDS_DOMAIN:-$(( $$ % 200 + 10 ))}
 [[ -n "$can" ]] || can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"
 if [[ -z "$logs" ]]; then logs=$(mktemp -d /tmp/mpog-launch.XXXXXX); fi
@@ -121,10 +132,12 @@ start_service() {  # name: ne_farm_K, planner_K or tracker_K
   local n=$1 kind=${1%_*} car=${1##*_}
   local cmd=()
   case "$kind" in
-    ne_farm) cmd=("$bin/mpog-ne-farm" --config "$cfg/ne_farm.conf" --car "$car" --strategy "${strategy[$car]}") ;;
-    planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car" --strategy "${strategy[$car]}") ;;
+    ne_farm) cmd=("$bin/mpog-ne-farm" --config "$cfg/ne_farm.conf" --car "$car") ;;
+    planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car") ;;
     tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car" --can "$can") ;;
   esac
+  cmd+=(--scenario "$scenario")
+  if [[ $kind != tracker && -n ${strategy[$car]} ]]; then cmd+=(--strategy "${strategy[$car]}"); fi
   rm -f "$notify/$n.alive"
   NOTIFY_SOCKET="$notify/$n.sock" WATCHDOG_USEC=$watchdog_us "${cmd[@]}" >>"$logs/$n.log" 2>&1 &
   pid[$n]=$!
@@ -136,7 +149,7 @@ listener_pid=$!
 for _ in $(seq 100); do [[ -e $notify/listening ]] && break; sleep 0.05; done
 [[ -e $notify/listening ]] || { echo "launch.sh: the notify listener did not start ($logs/notify_listen.log)" >&2; exit 1; }
 
-"$bin/mpog-monitor" --config "$cfg/monitor.conf" --duration_s "$duration" \
+"$bin/mpog-monitor" --config "$cfg/monitor.conf" --scenario "$scenario" --duration_s "$duration" \
   --end_after_merged_s "$end_after_merged" --out "$logs/outcome.json" >"$logs/monitor.log" 2>&1 &
 monitor_pid=$!
 for n in "${services[@]}"; do
@@ -144,8 +157,11 @@ for n in "${services[@]}"; do
   start_service "$n"
 done
 sleep 1.5  # discovery (announcements every 250 ms) and the first cold solves' set-up
-"$bin/mpog-plant" --car "0:$can" --car "1:$can" --start-distance-m "$start_distance" \
-  --start-speed-mps "$start_speed" --duration-s "$(awk -v d="$duration" 'BEGIN { print d + 2 }')" --stats \
+plant_start=()
+[[ -n $start_distance ]] && plant_start+=(--start-distance-m "$start_distance")
+[[ -n $start_speed ]] && plant_start+=(--start-speed-mps "$start_speed")
+"$bin/mpog-plant" --car "0:$can" --car "1:$can" --scenario "$scenario" --seed "$seed" \
+  ${plant_start[@]+"${plant_start[@]}"} --duration-s "$(awk -v d="$duration" 'BEGIN { print d + 2 }')" --stats \
   --trace "$logs/plant_trace.csv" >"$logs/plant.log" 2>&1 &
 plant_pid=$!
 t_plant=${EPOCHREALTIME/./}

@@ -7,8 +7,10 @@ mpog_library(mpog_farm_node SOURCES farm_node.cc DEPS mpog_node_types mpog_plann
 mpog_library(mpog_planner_node SOURCES planner_node.cc DEPS mpog_node_types mpog_planner)
 mpog_library(mpog_tracker_node SOURCES tracker_node.cc DEPS mpog_node_types mpog_vesc_client)
 mpog_library(mpog_merge_recorder SOURCES merge_recorder.cc DEPS mpog_node_types)
+mpog_library(mpog_node_setup SOURCES setup.cc
+  DEPS mpog_farm_node mpog_planner_node mpog_tracker_node mpog_merge_scenario)
 
 # No node library may reach Fast DDS, Fast CDR or the generated topic types, directly or through
 # a dependency: the configure step fails naming the path.
 mpog_forbid_link_deps(TARGETS mpog_node_types mpog_farm_node mpog_planner_node mpog_tracker_node
-  mpog_merge_recorder FORBIDDEN mpog_idl mpog_dds fastrtps fastcdr)
+  mpog_merge_recorder mpog_node_setup FORBIDDEN mpog_idl mpog_dds fastrtps fastcdr)

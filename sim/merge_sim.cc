@@ -20,6 +20,7 @@
 #include "nodes/farm_node.h"
 #include "nodes/merge_recorder.h"
 #include "nodes/planner_node.h"
+#include "nodes/setup.h"
 #include "nodes/tracker_node.h"
 #include "sim/plant.h"
 #include "sim/plant_runner.h"
@@ -44,34 +45,28 @@ void validate(const SimOptions& o) {
   MPOG_THROW_UNLESS(o.actuation_latency_s >= 0,
                     "actuation latency must be >= 0 s, got " << o.actuation_latency_s);
   MPOG_THROW_UNLESS(o.duration_s > 0, "duration must be > 0 s, got " << o.duration_s);
-  MPOG_THROW_UNLESS(o.ne_rate_hz > 0, "ne rate must be > 0 Hz, got " << o.ne_rate_hz);
-  MPOG_THROW_UNLESS(
-      o.policy_rate_hz >= o.ne_rate_hz,
-      "policy rate " << o.policy_rate_hz << " Hz must be >= the NE rate " << o.ne_rate_hz << " Hz");
-  MPOG_THROW_UNLESS(o.plant_rate_hz >= o.policy_rate_hz,
-                    "plant rate " << o.plant_rate_hz << " Hz must be >= the policy rate "
-                                  << o.policy_rate_hz << " Hz");
-  MPOG_THROW_UNLESS(o.plant_rate_hz >= o.state_rate_hz && o.state_rate_hz > 0,
-                    "state rate " << o.state_rate_hz << " Hz must be in (0, the plant rate "
-                                  << o.plant_rate_hz << " Hz]");
-  // One simulated instant per plant step: every other period a whole number of them.
-  const double plant_s = 1.0 / o.plant_rate_hz;
-  for (const double hz : {o.state_rate_hz, o.policy_rate_hz, o.ne_rate_hz}) {
-    const double n = (1.0 / hz) / plant_s;
-    MPOG_THROW_UNLESS(std::abs(n - std::round(n)) < 1e-9,
-                      "the period of " << hz << " Hz must be a whole number of plant steps ("
-                                       << plant_s << " s)");
-  }
   MPOG_THROW_UNLESS(o.modes_latency_s >= 0,
                     "modes latency must be >= 0 s, got " << o.modes_latency_s);
   MPOG_THROW_UNLESS(o.threads >= 1, "threads must be >= 1, got " << o.threads);
-  MPOG_THROW_UNLESS(o.beta > 0 && std::isfinite(o.beta), "beta must be > 0, got " << o.beta);
+  MPOG_THROW_UNLESS(std::isnan(o.beta) || (o.beta > 0 && std::isfinite(o.beta)),
+                    "beta must be > 0 (or NaN: the scenario's), got " << o.beta);
   MPOG_THROW_UNLESS(o.perturb_amplitude_mps2 >= 0,
                     "perturbation amplitude must be >= 0, got " << o.perturb_amplitude_mps2);
-  MPOG_THROW_UNLESS(o.start_distance_m > 0,
-                    "start distance must be > 0 m, got " << o.start_distance_m);
-  MPOG_THROW_UNLESS(o.start_speed_mps >= 0, "start speed must be >= 0, got " << o.start_speed_mps);
 }
+
+namespace {
+// The scenario's rates: one simulated instant per plant step, so every other period must be a
+// whole number of them.
+void validate_rates(const ScenarioRates& r) {
+  const double plant_s = 1.0 / r.plant_hz;
+  for (const double hz : {r.state_hz, r.planner_hz, r.farm_hz}) {
+    const double n = (1.0 / hz) / plant_s;
+    MPOG_THROW_UNLESS(n >= 1 - 1e-9 && std::abs(n - std::round(n)) < 1e-9,
+                      "the scenario's rate " << hz << " Hz has no whole number of plant steps ("
+                                             << plant_s << " s) per period");
+  }
+}
+}  // namespace
 
 namespace {
 
@@ -178,18 +173,28 @@ struct CarStack {
 
 }  // namespace
 
-SimResult run_merge(const SimOptions& o, const MergeParams& params) {
+SimResult run_merge(const SimOptions& o) {
   validate(o);
+  return run_merge(o, load_merge_setup(o.scenario));
+}
+
+SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
+  validate(o);
+  const ScenarioRates& rates = setup.scenario.rates;
+  validate_rates(rates);
+  const ScenarioVehicle& vehicle = setup.scenario.vehicle;
+  const MergeParams& params = setup.params;
+  const double beta = std::isnan(o.beta) ? setup.beta : o.beta;
   const auto wall0 = std::chrono::steady_clock::now();
   MergeProblem problem(params);
   const MergeScenario& scenario = problem.scenario();
-  std::mt19937_64 rng(o.seed);
-  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::mt19937_64 rng(o.seed);  // the perturbation's noise
+  const std::array<CarStart, 2> starts = merge_starts(setup, o.randomize ? o.seed : 0);
 
-  const int64_t plant_ns = to_ns(1.0 / o.plant_rate_hz);
-  const int64_t state_ns = to_ns(1.0 / o.state_rate_hz);
-  const int64_t policy_ns = to_ns(1.0 / o.policy_rate_hz);
-  const int64_t ne_ns = to_ns(1.0 / o.ne_rate_hz);
+  const int64_t plant_ns = to_ns(1.0 / rates.plant_hz);
+  const int64_t state_ns = to_ns(1.0 / rates.state_hz);
+  const int64_t policy_ns = to_ns(1.0 / rates.planner_hz);
+  const int64_t ne_ns = to_ns(1.0 / rates.farm_hz);
   const int64_t tracker_fallback_ns = state_ns * 3 / 2;  // as mpog-tracker: 1.5 periods
   // Stamps must be > 0 (the nodes' checks): simulated time starts at 1 s.
   const int64_t t0 = 1'000'000'000;
@@ -197,22 +202,22 @@ SimResult run_merge(const SimOptions& o, const MergeParams& params) {
 
   // The plant: both cars on their lanes, each with an emulated VESC on its own mem: bus.
   sim::PlantConfig pc;
-  pc.geometry = params.geometry;
-  pc.wheelbase_m = params.game.bicycle.wheelbase_m;
-  pc.rate_hz = o.plant_rate_hz;
-  pc.car_radius_m = o.car_radius_m;
+  pc.scenario = params.scenario;
+  pc.wheelbase_m = vehicle.wheelbase_m;
+  pc.rate_hz = rates.plant_hz;
+  pc.car_radius_m = vehicle.radius_m;
   std::vector<sim::PlantBus> plant_buses;
   std::array<CarStack, 2> cars;
   for (int i = 0; i < 2; ++i) {
-    const double d = o.start_distance_m + (o.randomize ? o.start_distance_jitter_m * unit(rng) : 0);
-    const double v = o.start_speed_mps + (o.randomize ? o.start_speed_jitter_mps * unit(rng) : 0);
+    const CarStart& start = starts[static_cast<std::size_t>(i)];
     sim::PlantCarConfig car;
     car.car_id = static_cast<uint8_t>(i);
-    car.lane = i;
-    car.start_s_m = scenario.merge_s_m - d;
-    car.start_speed_mps = v;
+    car.lane = start.lane;
+    car.start_s_m = start.s_m;
+    car.start_n_m = start.n_m;
+    car.start_speed_mps = start.speed_mps;
     car.has_vesc = true;
-    car.vesc.controller_id = static_cast<uint8_t>(i);
+    set_vesc(vehicle, setup.scenario.cars[static_cast<std::size_t>(i)].vesc_id, &car.vesc);
     pc.cars.push_back(car);
     const std::string uri = unique_bus_name(i);
     cars[static_cast<std::size_t>(i)].bus = hw::open_can_bus(uri);
@@ -223,7 +228,7 @@ SimResult run_merge(const SimOptions& o, const MergeParams& params) {
   }
   sim::Plant plant(pc, t0);
   sim::PlantRunnerOptions ro;
-  ro.state_rate_hz = o.state_rate_hz;
+  ro.state_rate_hz = rates.state_hz;
   sim::PlantRunner runner(&plant, std::move(plant_buses), ro);
   sim::PlantRunnerStats plant_stats;
 
@@ -234,30 +239,23 @@ SimResult run_merge(const SimOptions& o, const MergeParams& params) {
   ThreadPool pool(o.threads);
   for (int i = 0; i < 2; ++i) {
     CarStack& c = cars[static_cast<std::size_t>(i)];
-    hw::VescClientConfig vc;
-    vc.controller_id = static_cast<uint8_t>(i);
+    const hw::VescClientConfig vc = nodes::vesc_client_config(setup, i);
     c.bus->set_filters(hw::vesc_feedback_filters(vc.controller_id));
     c.vesc = std::make_unique<hw::VescClient>(c.bus.get(), vc, &clock);
-    nodes::FarmParams fp;
-    fp.car = i;
+    nodes::FarmParams fp = nodes::farm_params(setup, i);
     fp.strategy = o.strategy[i];
-    fp.beta = o.beta;
-    fp.base_age_s = 1.0 / o.policy_rate_hz;  // one planner period, as ne_farm.conf
+    fp.beta = beta;
     c.farm = std::make_unique<nodes::FarmNode>(&problem, fp, &pool);
-    nodes::PlannerNodeParams pp;
-    pp.car = i;
+    nodes::PlannerNodeParams pp = nodes::planner_params(setup, i);
     pp.strategy = o.strategy[i];
     pp.inference = o.inference;
     c.planner = std::make_unique<nodes::PlannerNode>(&problem, pp);
-    nodes::TrackerParams tp;
-    tp.car = i;
-    tp.num_cars = 2;
-    tp.wheelbase_m = params.game.bicycle.wheelbase_m;
+    const nodes::TrackerParams tp = nodes::tracker_params(setup, i);
     c.tracker = std::make_unique<nodes::TrackerNode>(tp, c.vesc.get(), &clock);
   }
 
   nodes::RecorderParams rp;
-  rp.car_radius_m = o.car_radius_m;
+  rp.car_radius_m = vehicle.radius_m;
   rp.freeze_speed_mps = o.freeze_speed_mps;
   rp.merged_margin_m = o.merged_margin_m;
   nodes::MergeRecorder recorder(&scenario, rp);
@@ -351,7 +349,7 @@ SimResult run_merge(const SimOptions& o, const MergeParams& params) {
         tick.x.segment<car::kStateDim>(MergeDims::state_offset(k)) = x;
         tick.accel_mps2[k] = plant.output(k).accel_mps2;
         tick.steer_rate_radps[k] =
-            r.trace.empty() ? 0.0 : (x[car::kZeta] - last_zeta[k]) * o.policy_rate_hz;
+            r.trace.empty() ? 0.0 : (x[car::kZeta] - last_zeta[k]) * rates.planner_hz;
         last_zeta[k] = x[car::kZeta];
       }
       tick.t_s = static_cast<double>(since) * 1e-9;
@@ -415,6 +413,7 @@ MatrixResult run_matrix(const MatrixOptions& options) {
   MPOG_THROW_UNLESS(options.jobs >= 1, "jobs must be >= 1, got " << options.jobs);
   MPOG_THROW_UNLESS(!options.strategies.empty(), "the matrix needs at least one strategy");
   validate(options.base);
+  const MergeSetup setup = load_merge_setup(options.base.scenario);
   MatrixResult m;
   m.strategies = options.strategies;
   m.trials = options.trials;
@@ -432,10 +431,10 @@ MatrixResult run_matrix(const MatrixOptions& options) {
     o.strategy[1] = options.strategies[cell % S];
     o.seed = options.seed * 1000003ULL + static_cast<uint64_t>(trial);
     o.record = false;
-    m.cells[cell].runs[static_cast<size_t>(trial)] = run_merge(o);
+    m.cells[cell].runs[static_cast<size_t>(trial)] = run_merge(o, setup);
   };
   ThreadPool pool(options.jobs);
-  pool.parallel_for(n, task);
+  pool.parallel_for(n, task);  // (each run's own state; the setup is shared read-only)
   for (MatrixCell& c : m.cells) {
     for (const SimResult& r : c.runs) {
       c.success += r.success ? 1.0 : 0.0;

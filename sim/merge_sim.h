@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/merge.h"
+#include "common/merge_scenario.h"
 #include "common/planner.h"
 
 namespace mpog {
@@ -32,20 +33,15 @@ struct SimOptions {
   double observation_latency_s = 0.0;  // VehicleState: plant -> farm, planner, tracker, recorder
   double actuation_latency_s = 0.0;    // EgoPlan: planner -> tracker
   double modes_latency_s = 0.0;        // GameModes: farm -> planner (the solve itself takes none)
+  // The scenario file (docs/scenarios.md): lanes, the cars' starts, horizon, dt, beta, the rates
+  // (plant, VehicleState, planner, farm) and the vehicle (its radius decides a collision). The
+  // strategies above replace the file's.
+  std::string scenario = kDefaultScenario;
   uint64_t seed = 1;
-  bool randomize = true;          // initial conditions around the symmetric start from the seed
-  double start_distance_m = 3.0;  // before the merge point
-  double start_speed_mps = 2.0;
-  double start_distance_jitter_m = 0.15;
-  double start_speed_jitter_mps = 0.1;
+  bool randomize = true;  // the starts jittered by the scenario's amplitudes from the seed
   double duration_s = 10.0;
-  double ne_rate_hz = 10.0;      // the farms' rate
-  double policy_rate_hz = 50.0;  // the planners' rate
-  double state_rate_hz = 100.0;  // VehicleState (the trackers tick on each)
-  double plant_rate_hz = 200.0;  // the dynamics; every other period a multiple of this one's
-  int threads = 1;               // the farms' thread pool (the result does not depend on it)
-  double beta = 1.0;
-  double car_radius_m = 0.3;      // collision: centre distance below the sum of the radii
+  int threads = 1;                // the farms' thread pool (the result does not depend on it)
+  double beta = NAN;              // the MaxEnt inverse temperature; NaN: the scenario's
   double freeze_speed_mps = 0.1;  // freeze: a car slower than this before its merge point
   double merged_margin_m = 0.5;   // success: both cars this far past the merge point
   bool record = true;             // keep the per-tick trace (CSV, plots, belief)
@@ -85,8 +81,12 @@ struct SimResult {
   std::vector<SimTick> trace;     // one per policy tick (when record)
 };
 
-// Runs one merge. Deterministic for given options (the seed drives every random choice).
-SimResult run_merge(const SimOptions& options, const MergeParams& params = MergeParams());
+// Runs one merge of options.scenario. Deterministic for given options (the seed drives every random
+// choice). Throws std::invalid_argument (options, rates that are no whole number of plant steps)
+// or ScenarioError (the scenario).
+SimResult run_merge(const SimOptions& options);
+// The same with the scenario already loaded (options.scenario is not read).
+SimResult run_merge(const SimOptions& options, const MergeSetup& setup);
 
 // The per-tick trace as CSV (header + one row per tick).
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error);

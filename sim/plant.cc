@@ -164,7 +164,7 @@ void validate(const PlantConfig& c) {
 Plant::Plant(const PlantConfig& config, int64_t start_ns)
     : config_(config), start_ns_(start_ns), t_ns_(start_ns) {
   validate(config);
-  scenario_ = MergeScenario::make(config.geometry);
+  scenario_ = config.scenario;
   step_ns_ = static_cast<int64_t>(std::llround(1e9 / config.rate_hz));
   dt_s_ = static_cast<double>(step_ns_) * 1e-9;
   BicycleParams bp;

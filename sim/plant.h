@@ -72,7 +72,8 @@ struct PlantCarConfig {
 };
 
 struct PlantConfig {
-  MergeGeometry geometry;  // the merge scenario (the only one so far)
+  // The lanes and the merge point (a scenario file: common/merge_scenario.h; default today's).
+  MergeScenario scenario = MergeScenario::make(MergeGeometry());
   double wheelbase_m = 0.33;
   double rate_hz = 200.0;  // integration rate; >= kMinRateHz
   double car_radius_m = 0.3;

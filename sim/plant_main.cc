@@ -22,6 +22,7 @@
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
 #include "common/dds/topics.h"
+#include "common/merge_scenario.h"
 #include "idl/convert.h"
 #include "runtime/runtime.h"
 #include "sim/plant.h"
@@ -54,18 +55,22 @@ constexpr const char* kHelp =
     "  candump -ta vcan0      # STATUS of VESC 23: 00000917 [8] ...\n"
     "\n"
     "Scenario and cars:\n"
-    "  --scenario merge        the two-lane merge (the only scenario; default)\n"
-    "  --cars N                cars 0..N-1 (car i on lane i mod 2; default 2)\n"
+    "  --scenario NAME|PATH    the scenario file (default merge2: deploy/scenarios/, docs/\n"
+    "                          scenarios.md): lanes, the cars' lanes, starts and VESC ids, the\n"
+    "                          rates and the vehicle (wheelbase, radius, VESC conversions)\n"
+    "  --seed N                the starts jittered by the scenario's amplitudes (default 0: none)\n"
+    "  --cars N                the scenario's cars 0..N-1 (default 2)\n"
     "  --car CAR:URI           car CAR's VESC is on bus URI: socketcan:IFACE | udp://GROUP:PORT |\n"
     "                          mem:NAME (repeatable; cars may share a bus with distinct ids)\n"
-    "  --vesc-id CAR:ID        that VESC's controller id, 0..254 (default: CAR)\n"
+    "  --vesc-id CAR:ID        that VESC's controller id, 0..254 (default: the scenario's)\n"
     "  --script CAR:FILE       car CAR (no bus) follows FILE: lines 'T_S,SPEED_MPS,STEER_RAD'\n"
     "  --profile CAR:PROFILE   the same inline: 'T,V,S;T,V,S;...' (piecewise linear, held after)\n"
-    "  --start-distance-m D    every car starts D m before the merge point (default 3)\n"
-    "  --start-speed-mps V     ... at speed V (default 0)\n"
+    "  --start-distance-m D    every car starts D m before the merge point (default: the\n"
+    "                          scenario's starts)\n"
+    "  --start-speed-mps V     ... at speed V (default: the scenario's)\n"
     "Timing:\n"
-    "  --rate-hz R             dynamics integration rate, >= 200 (default 200)\n"
-    "  --state-rate-hz R       VehicleState publish rate (default 100)\n"
+    "  --rate-hz R             dynamics integration rate, >= 200 (default: the scenario's, 200)\n"
+    "  --state-rate-hz R       VehicleState publish rate (default: the scenario's, 100)\n"
     "  --status-rate-hz R      VESC STATUS/STATUS_4/STATUS_5 rate, 0 = off (default 50)\n"
     "  --duration-s S          stop after S seconds (default 0: until SIGINT/SIGTERM)\n"
     "VESC model (docs/plant.md):\n"
@@ -137,15 +142,16 @@ std::pair<int, std::string> parse_car_arg(const std::string& flag, const char* t
 }
 
 struct Options {
-  std::string scenario = "merge";
+  std::string scenario = kDefaultScenario;
+  uint64_t seed = 0;  // jittered starts (0: as the scenario writes them)
   int cars = 2;
   std::map<int, std::string> bus_uri;
   std::map<int, int> vesc_id;
   std::map<int, SpeedProfile> script;
-  double start_distance_m = 3.0;
-  double start_speed_mps = 0.0;
-  double rate_hz = 200.0;
-  double state_rate_hz = 100.0;
+  double start_distance_m = NAN;  // NaN: the scenario's starts
+  double start_speed_mps = NAN;
+  double rate_hz = NAN;  // NaN: the scenario's rates
+  double state_rate_hz = NAN;
   double status_rate_hz = 50.0;
   double duration_s = 0.0;
   double timeout_ms = 500.0;
@@ -172,9 +178,8 @@ Options parse_options(int argc, char** argv) {
     };
     if (a == "--scenario") {
       o.scenario = value();
-      if (o.scenario != "merge") {
-        throw UsageError("--scenario: unknown scenario '" + o.scenario + "' (known: merge)");
-      }
+    } else if (a == "--seed") {
+      o.seed = static_cast<uint64_t>(parse_long(a, value(), 0, 1L << 62));
     } else if (a == "--cars") {
       o.cars = static_cast<int>(parse_long(a, value(), 1, 2));
     } else if (a == "--car") {
@@ -265,19 +270,27 @@ Options parse_options(int argc, char** argv) {
   return o;
 }
 
-PlantConfig make_config(const Options& o) {
+PlantConfig make_config(const Options& o, const MergeSetup& setup) {
   PlantConfig c;
-  c.rate_hz = o.rate_hz;
-  const double merge_s = MergeScenario::make(c.geometry).merge_s_m;
+  c.scenario = setup.params.scenario;
+  c.rate_hz = std::isnan(o.rate_hz) ? setup.scenario.rates.plant_hz : o.rate_hz;
+  c.wheelbase_m = setup.scenario.vehicle.wheelbase_m;
+  c.car_radius_m = setup.scenario.vehicle.radius_m;
+  const double merge_s = c.scenario.merge_s_m;
+  const std::array<CarStart, 2> starts = merge_starts(setup, o.seed);
   for (int i = 0; i < o.cars; ++i) {
+    const CarStart& start = starts[static_cast<std::size_t>(i)];
     PlantCarConfig car;
     car.car_id = static_cast<uint8_t>(i);
-    car.lane = i % 2;
-    car.start_s_m = merge_s - o.start_distance_m;
-    car.start_speed_mps = o.start_speed_mps;
+    car.lane = start.lane;
+    car.start_s_m = std::isnan(o.start_distance_m) ? start.s_m : merge_s - o.start_distance_m;
+    car.start_n_m = std::isnan(o.start_distance_m) ? start.n_m : 0.0;
+    car.start_speed_mps = std::isnan(o.start_speed_mps) ? start.speed_mps : o.start_speed_mps;
     car.has_vesc = o.bus_uri.count(i) != 0;
+    set_vesc(setup.scenario.vehicle, setup.scenario.cars[static_cast<std::size_t>(i)].vesc_id,
+             &car.vesc);
     const auto id = o.vesc_id.find(i);
-    car.vesc.controller_id = static_cast<uint8_t>(id != o.vesc_id.end() ? id->second : i);
+    if (id != o.vesc_id.end()) car.vesc.controller_id = static_cast<uint8_t>(id->second);
     car.vesc.status_rate_hz = o.status_rate_hz;
     car.vesc.timeout = std::chrono::nanoseconds(std::llround(o.timeout_ms * 1e6));
     car.vesc.timeout_mode = o.timeout_mode;
@@ -307,7 +320,8 @@ int run(const Options& o) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
-  const PlantConfig config = make_config(o);
+  const MergeSetup setup = load_merge_setup(o.scenario);
+  const PlantConfig config = make_config(o, setup);
   validate(config);  // std::invalid_argument -> usage error
 
   // Buses, one per distinct URI (cars may share one).
@@ -347,7 +361,9 @@ int run(const Options& o) {
 
   Plant plant(config, steady_now_ns());
   PlantRunnerOptions ro;
-  ro.state_rate_hz = o.state_rate_hz;
+  const double state_rate_hz =
+      std::isnan(o.state_rate_hz) ? setup.scenario.rates.state_hz : o.state_rate_hz;
+  ro.state_rate_hz = state_rate_hz;
   ro.duration_s = o.duration_s;
   ro.status_on_command = o.status_on_command;
   PlantRunner runner(&plant, std::move(buses), ro);
@@ -362,8 +378,9 @@ int run(const Options& o) {
                    config.cars[i].script.empty() ? "no bus, holds its start speed" : "scripted");
     }
   }
+  spdlog::info("scenario {} ({}), seed {}", setup.scenario.name, setup.scenario.source, o.seed);
   spdlog::info("running: dynamics {} Hz, state {} Hz{}, STATUS {} Hz, timeout {} ms ({})",
-               o.rate_hz, o.state_rate_hz, o.dds ? " over DDS" : " (no DDS)", o.status_rate_hz,
+               config.rate_hz, state_rate_hz, o.dds ? " over DDS" : " (no DDS)", o.status_rate_hz,
                o.timeout_ms, to_string(o.timeout_mode));
 
   msg::VehicleState sample;  // created once: the generated constructor allocates
@@ -534,6 +551,9 @@ int main(int argc, char** argv) {
   try {
     const mpog::sim::Options o = mpog::sim::parse_options(argc, argv);
     return mpog::sim::run(o);
+  } catch (const mpog::ScenarioError& e) {  // a scenario file that does not load
+    std::fprintf(stderr, "mpog-plant: %s\n", e.what());
+    return mpog::kScenarioErrorExitCode;
   } catch (const std::invalid_argument& e) {  // usage, configuration and bus URI errors
     std::fprintf(stderr, "mpog-plant: %s\n(try --help)\n", e.what());
     return mpog::sim::kExitUsage;

@@ -26,24 +26,32 @@ constexpr const char* kProgram = "mpog-sim";
 void print_help() {
   std::printf(
       "usage: mpog-sim modes [--distance M] [--speed V] [--beta B] [--threads N] [--json]\n"
-      "       mpog-sim merge --ego S --other S [--perturb none|sine|noise] [--latency-ms L]\n"
-      "                      [--seed N] [--inference maxent|naive] [--symmetric] [--json]\n"
-      "                      [--csv FILE] [--plot DIR] [--perturb-amplitude A]\n"
-      "                      [--perturb-frequency F]\n"
-      "       mpog-sim matrix --trials N [--seed S] [--jobs J] [--json]\n"
-      "       mpog-sim study inference [--seeds N] [--seed S] [--beta B] [--jobs J] [--json]\n"
-      "       mpog-sim study perturb [--other S] [--perturb sine|noise] [--amplitudes A,..]\n"
-      "                      [--frequencies F,..] [--seeds N] [--seed S] [--beta B] [--jobs J]\n"
-      "                      [--json]\n"
+      "       mpog-sim merge [--scenario NAME|PATH] [--ego S] [--other S]\n"
+      "                      [--perturb none|sine|noise] [--latency-ms L] [--seed N]\n"
+      "                      [--inference maxent|naive] [--symmetric] [--json] [--csv FILE]\n"
+      "                      [--plot DIR] [--perturb-amplitude A] [--perturb-frequency F]\n"
+      "       mpog-sim matrix --trials N [--scenario NAME|PATH] [--seed S] [--jobs J] [--json]\n"
+      "       mpog-sim study inference [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
+      "                      [--jobs J] [--json]\n"
+      "       mpog-sim study perturb [--scenario NAME|PATH] [--other S] [--perturb sine|noise]\n"
+      "                      [--amplitudes A,..] [--frequencies F,..] [--seeds N] [--seed S]\n"
+      "                      [--beta B] [--jobs J] [--json]\n"
+      "       mpog-sim scenario [NAME|PATH]    load a scenario and print what it holds\n"
       "  S is one of: mpogames, ml, noinf, yield, noyield\n"
+      "  --scenario     the scenario file (default merge2: deploy/scenarios/merge2.toml; a NAME\n"
+      "                 of that folder or a PATH, docs/scenarios.md): lanes, the cars' starts and\n"
+      "                 strategies, horizon, dt, beta, the stack's rates, the vehicle\n"
       "\n"
-      "merge    one closed-loop merge: each car runs its own strategy, NE solves (10 Hz) and\n"
-      "         belief; the policy runs at 50 Hz, the true dynamics at 200 Hz.\n"
-      "  --perturb      perturb the other car's acceleration: a 1 Hz, 1 m/s^2 sine, or Gaussian\n"
-      "                 noise of 1 m/s^2 std per policy tick\n"
+      "merge    one closed-loop merge on the stack's own nodes (farm, planner, tracker; the\n"
+      "         plant with its emulated VESCs); --ego/--other default to the scenario's.\n"
+      "         Each car runs its own strategy, NE solves (farm 10 Hz), belief (planner\n"
+      "         50 Hz) and tracker (per state, 100 Hz); the dynamics at 200 Hz.\n"
+      "  --perturb      perturb the other car's acceleration (its plans, as its tracker drives\n"
+      "                 them): a 1 Hz, 1 m/s^2 sine, or Gaussian noise of 1 m/s^2 std per\n"
+      "                 planner tick\n"
       "  --perturb-amplitude A  the sine's amplitude / the noise's std in m/s^2 (default 1)\n"
       "  --perturb-frequency F  the sine's frequency in Hz (default 1)\n"
-      "  --latency-ms L observation and actuation latency, each L ms\n"
+      "  --latency-ms L VehicleState and EgoPlan latency, each L ms\n"
       "  --seed N       randomises the start around the symmetric one (default 1)\n"
       "  --symmetric    start exactly symmetric (no randomisation)\n"
       "  --csv FILE     the per-tick trace; --plot DIR writes trajectories, beliefs and\n"
@@ -275,6 +283,10 @@ int main_merge(int argc, char** argv) {
         cli::usage_error(kProgram, "--inference: unknown value '" + v + "' (maxent, naive)");
     } else if (a == "--symmetric") {
       o.randomize = false;
+    } else if (a == "--scenario") {
+      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
+      o.scenario = next;
+      ++i;
     } else if (a == "--json") {
       json = true;
     } else if (a == "--csv") {
@@ -292,8 +304,10 @@ int main_merge(int argc, char** argv) {
       cli::usage_error(kProgram, "unknown option for 'merge': '" + a + "'");
     }
   }
-  if (!have_ego || !have_other) cli::usage_error(kProgram, "merge needs --ego S and --other S");
-  const SimResult r = run_merge(o);
+  const MergeSetup setup = load_merge_setup(o.scenario);
+  if (!have_ego) o.strategy[0] = setup.strategy[0];
+  if (!have_other) o.strategy[1] = setup.strategy[1];
+  const SimResult r = run_merge(o, setup);
   if (!plot_dir.empty() && csv.empty()) csv = plot_dir + "/merge.csv";
   if (!csv.empty()) {
     std::string error;
@@ -331,6 +345,7 @@ int main_matrix(int argc, char** argv) {
   long seed = 1;
   long jobs = 1;
   bool json = false;
+  std::string scenario = kDefaultScenario;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
@@ -347,6 +362,10 @@ int main_matrix(int argc, char** argv) {
       ++i;
       if (jobs < 1 || jobs > 64)
         cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
+    } else if (a == "--scenario") {
+      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
+      scenario = next;
+      ++i;
     } else if (a == "--json") {
       json = true;
     } else if (a == "--help" || a == "-h") {
@@ -361,6 +380,7 @@ int main_matrix(int argc, char** argv) {
   mo.trials = static_cast<int>(trials);
   mo.seed = static_cast<uint64_t>(seed);
   mo.jobs = static_cast<int>(jobs);
+  mo.base.scenario = scenario;
   const MatrixResult m = run_matrix(mo);
   const int S = static_cast<int>(m.strategies.size());
   if (json) {
@@ -456,7 +476,9 @@ double p_true(const SimTick& k, int truth) {
 }
 
 struct StudyCommon {
-  double beta = 1.0;
+  std::string scenario = kDefaultScenario;
+  MergeSetup setup;   // loaded once after the options
+  double beta = NAN;  // NaN: the scenario's
   int seeds = 10;
   long seed = 1;
   int jobs = 1;
@@ -464,19 +486,20 @@ struct StudyCommon {
 };
 
 // Runs `runs` (indices into options) on a pool; results in order.
-std::vector<SimResult> run_all(const std::vector<SimOptions>& options, int jobs) {
+std::vector<SimResult> run_all(const std::vector<SimOptions>& options, const MergeSetup& setup,
+                               int jobs) {
   std::vector<SimResult> results(options.size());
   ThreadPool pool(jobs);
-  pool.parallel_for(static_cast<int>(options.size()),
-                    [&](int i) { results[static_cast<size_t>(i)] = run_merge(options[i]); });
+  pool.parallel_for(static_cast<int>(options.size()), [&](int i) {
+    results[static_cast<size_t>(i)] = run_merge(options[static_cast<size_t>(i)], setup);
+  });
   return results;
 }
 
 // Naive vs MaxEnt inference near the merge point: ego mpogames against a single-mode other car
 // whose mode is known (yield: the ego goes first; noyield: the other goes first).
 int run_study_inference(const StudyCommon& c) {
-  const MergeProblem problem{MergeParams()};
-  const double merge_s = problem.scenario().merge_s_m;
+  const double merge_s = c.setup.params.scenario.merge_s_m;
   const Strategy others[2] = {Strategy::kYield, Strategy::kNoYield};
   const Inference infs[2] = {Inference::kMaxEnt, Inference::kNaive};
   std::vector<SimOptions> runs;
@@ -493,7 +516,7 @@ int run_study_inference(const StudyCommon& c) {
       }
     }
   }
-  const std::vector<SimResult> res = run_all(runs, c.jobs);
+  const std::vector<SimResult> res = run_all(runs, c.setup, c.jobs);
   if (!c.json) {
     std::printf(
         "ego mpogames vs a single-mode other car, %d seeds: the ego's belief in the true mode\n"
@@ -557,8 +580,7 @@ int run_study_inference(const StudyCommon& c) {
 // often its belief crosses 0.5 and how long it stays ambiguous, over amplitudes and frequencies.
 int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
                       const std::vector<double>& amplitudes, const std::vector<double>& freqs) {
-  const MergeProblem problem{MergeParams()};
-  const double merge_s = problem.scenario().merge_s_m;
+  const double merge_s = c.setup.params.scenario.merge_s_m;
   const Strategy egos[2] = {Strategy::kMl, Strategy::kMpogames};
   std::vector<SimOptions> runs;
   for (const double a : amplitudes) {
@@ -578,7 +600,7 @@ int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
       }
     }
   }
-  const std::vector<SimResult> res = run_all(runs, c.jobs);
+  const std::vector<SimResult> res = run_all(runs, c.setup, c.jobs);
   if (!c.json) {
     std::printf(
         "ego ml / mpogames vs %s with %s perturbation of its acceleration, beta %g, %d seeds "
@@ -675,6 +697,10 @@ int main_study(int argc, char** argv) {
       c.jobs = static_cast<int>(j);
     } else if (a == "--json") {
       c.json = true;
+    } else if (a == "--scenario") {
+      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
+      c.scenario = next;
+      ++i;
     } else if (a == "--beta") {
       c.beta = cli::parse_double(kProgram, a, next);
       ++i;
@@ -704,8 +730,55 @@ int main_study(int argc, char** argv) {
       cli::usage_error(kProgram, "unknown option for 'study " + what + "': '" + a + "'");
     }
   }
+  c.setup = load_merge_setup(c.scenario);
+  if (std::isnan(c.beta)) c.beta = c.setup.beta;
   return what == "inference" ? run_study_inference(c)
                              : run_study_perturb(c, other, kind, amplitudes, freqs);
+}
+
+// mpog-sim scenario [NAME|PATH]: loads a scenario as every entry point does and prints what it
+// holds (exit 2 naming file, line, key and value when it does not load).
+int main_scenario(int argc, char** argv) {
+  std::string name = kDefaultScenario;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      print_help();
+      return 0;
+    }
+    if (!a.empty() && a[0] == '-')
+      cli::usage_error(kProgram, "unknown option for 'scenario': '" + a + "'");
+    name = a;
+  }
+  const MergeSetup m = load_merge_setup(name);
+  const Scenario& s = m.scenario;
+  std::printf("scenario %s (%s)%s%s\n", s.name.c_str(), s.source.c_str(),
+              s.description.empty() ? "" : ": ", s.description.c_str());
+  for (const ScenarioLane& l : s.lanes) {
+    std::printf("  lane %-8s %zu points, %.2f m long, %.2f m wide\n", l.name.c_str(),
+                l.points.size(), l.lane.length_m(), l.width_m);
+  }
+  for (const ScenarioConflict& c : s.conflicts) {
+    std::printf("  conflict %s at (%.3f, %.3f): s %.3f m on %s, %.3f m on %s\n", c.name.c_str(),
+                c.x_m, c.y_m, c.s_m[0], c.lane_names[0].c_str(), c.s_m[1], c.lane_names[1].c_str());
+  }
+  for (const ScenarioCar& c : s.cars) {
+    std::printf(
+        "  car %d on %s: s %.3f m (%.3f m before the merge), n %.3f m, %.2f m/s (target "
+        "%.2f), VESC %d, %s\n",
+        c.id, s.lanes[static_cast<std::size_t>(c.lane)].name.c_str(), c.start_s_m,
+        m.params.scenario.merge_s_m - c.start_s_m, c.start_n_m, c.start_speed_mps,
+        c.target_speed_mps, c.vesc_id, c.strategy.c_str());
+  }
+  std::printf(
+      "  game: horizon %d x %.3f s, beta %g; rates: plant %g Hz, state %g Hz, planner %g Hz, "
+      "farm %g Hz\n",
+      s.horizon, s.dt_s, s.beta, s.rates.plant_hz, s.rates.state_hz, s.rates.planner_hz,
+      s.rates.farm_hz);
+  std::printf("  vehicle: wheelbase %.3f m, radius %.2f m, max steer %.2f rad, %.0f ERPM per m/s\n",
+              s.vehicle.wheelbase_m, s.vehicle.radius_m, s.vehicle.max_steer_rad,
+              s.vehicle.speed_to_erpm_gain);
+  return 0;
 }
 
 int main_modes(int argc, char** argv) {
@@ -762,6 +835,10 @@ int main(int argc, char** argv) {
     if (command == "merge") return mpog::main_merge(argc, argv);
     if (command == "matrix") return mpog::main_matrix(argc, argv);
     if (command == "study") return mpog::main_study(argc, argv);
+    if (command == "scenario") return mpog::main_scenario(argc, argv);
+  } catch (const mpog::ScenarioError& e) {
+    std::fprintf(stderr, "mpog-sim: %s\n", e.what());
+    return mpog::kScenarioErrorExitCode;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mpog-sim: %s\n", e.what());
     return 1;

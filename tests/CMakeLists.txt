@@ -215,6 +215,13 @@ add_test(NAME stack_planner_kill
 # The plant dying ends the launcher with exit 1 and a message (docs/operations.md, supervision).
 add_test(NAME stack_plant_death
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_plant_death.sh ${CMAKE_BINARY_DIR}/bin)
+# One scenario file through mpog-sim and deploy/launch.sh: both succeed in the same order.
+add_test(NAME stack_sim_vs_stack
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/sim_vs_stack.sh ${CMAKE_BINARY_DIR}/bin merge2)
+# A scenario that does not load: every entry point exits 2 naming file, line, key and value.
+add_test(NAME scenario_cli
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/scenario_cli.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(scenario_cli PROPERTIES TIMEOUT 120)
 # Clean shutdown leaves nothing in /dev/shm: every participant on shared memory, and the default
 # loopback profile creating nothing there (only this run's domain and processes are judged).
 foreach(profile IN ITEMS shm_loopback loopback)
@@ -222,13 +229,13 @@ foreach(profile IN ITEMS shm_loopback loopback)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})
 endforeach()
 set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames stack_planner_kill
-  stack_plant_death stack_shm_clean_shm_loopback stack_shm_clean_loopback
+  stack_plant_death stack_sim_vs_stack stack_shm_clean_shm_loopback stack_shm_clean_loopback
   PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
 if(MPOG_SANITIZE)
   # Sanitized services are not real-time: the merge's outcome (and car 0 avoiding the stopped car
   # in the kill test) is judged in the Release run only (tests/integration/stack_*.sh).
   set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames
-    stack_planner_kill PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
+    stack_planner_kill stack_sim_vs_stack PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
   # A sanitized NE farm's solves take seconds (5 s seen with the other core busy), and a service
   # sends WATCHDOG=1 between loop ticks at most every half interval: launch.sh's sd_notify
   # watchdog (2 s, as the units) would restart it. 30 s there; Release keeps the units' 2 s.

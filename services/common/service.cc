@@ -14,6 +14,9 @@ using namespace runtime;  // NOLINT(google-build-using-namespace): the services 
 
 std::vector<ConfigKey> common_keys() {
   return {
+      {"scenario", kDefaultScenario,
+       "the scenario file: a NAME of deploy/scenarios/ (installed: <prefix>/share/mpog/scenarios; "
+       "MPOG_SCENARIO_DIR overrides) or a PATH (docs/scenarios.md)"},
       {"log.level", "info", "trace, debug, info, warn, error, critical or off"},
       {"loop.report_period_s", "1.0",
        "how often the loop statistics are logged and refreshed in the published samples"},
@@ -25,6 +28,23 @@ std::vector<ConfigKey> common_keys() {
        "SCHED_FIFO priority 1..99 of the loop thread only (0: off); a warning when not permitted"},
       {"mlockall", "false", "lock the process's memory (mlockall) before the loop"},
   };
+}
+
+MergeSetup load_service_scenario(const Config& config) {
+  const std::string name = config.get_string("scenario");
+  try {
+    return load_merge_setup(name);
+  } catch (const ScenarioError& e) {
+    config.fail("scenario", e.what());
+  }
+}
+
+Strategy strategy_or_scenario(const Config& config, const MergeSetup& setup, int car) {
+  const std::string name = config.get_string("strategy");
+  if (name.empty()) return setup.strategy[static_cast<std::size_t>(car)];
+  const std::optional<Strategy> s = parse_strategy(name);
+  if (!s) config.fail("strategy", std::string("not one of ") + strategy_names());
+  return *s;
 }
 
 std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more) {

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/merge_scenario.h"
 #include "runtime/config.h"
 
 namespace mpog::services {
@@ -15,9 +16,15 @@ using runtime::ConfigError;
 using runtime::ConfigKey;
 using runtime::kConfigExitCode;
 
-// Keys every service accepts: log.level, loop.report_period_s, dds.domain, dds.participant_profile,
-// rt_priority, mlockall.
+// Keys every service accepts: scenario, log.level, loop.report_period_s, dds.domain,
+// dds.participant_profile, rt_priority, mlockall.
 std::vector<ConfigKey> common_keys();
+// The scenario named by the `scenario` key, loaded (a file that does not load is a ConfigError
+// naming the key, the file, its line, key and value: exit code 2).
+MergeSetup load_service_scenario(const Config& config);
+// The `strategy` key's strategy, or the scenario's for `car` when the key is empty.
+Strategy strategy_or_scenario(const Config& config, const MergeSetup& setup, int car);
+
 // Appends `more` to the common keys.
 std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more);
 

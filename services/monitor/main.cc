@@ -32,8 +32,9 @@ using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
+  const MergeSetup setup = load_service_scenario(c);
   RecorderParams p;
-  p.car_radius_m = c.get_double("car_radius_m", 0.01, 10.0);
+  p.car_radius_m = setup.scenario.vehicle.radius_m;
   p.freeze_speed_mps = c.get_double("freeze_speed_mps", 0.0, 10.0);
   p.merged_margin_m = c.get_double("merged_margin_m", 0.0, 100.0);
   const double duration_s = c.get_double("duration_s", 0.1, 3600.0);
@@ -44,8 +45,7 @@ int run(const Config& c) {
   if (wall_timeout_s == 0.0) wall_timeout_s = start_timeout_s + duration_s + 10.0;
   const std::string out_path = c.get_string("out");
 
-  MergeProblem problem;
-  MergeRecorder monitor(&problem.scenario(), p);
+  MergeRecorder monitor(&setup.params.scenario, p);
   dds::ParticipantConfig pc;
   pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
   pc.participant_profile = c.get_string("dds.participant_profile");
@@ -162,7 +162,6 @@ int main(int argc, char** argv) {
       {"wall_timeout_s", "0",
        "fail (exit 1) after this much wall time whatever the samples do (0: start_timeout_s + "
        "duration_s + 10)"},
-      {"car_radius_m", "0.3", "collision: centre distance below twice this"},
       {"freeze_speed_mps", "0.1", "freeze: a car slower than this before the merge point"},
       {"merged_margin_m", "0.5", "merged: this far past the merge point"},
       {"out", "", "write the JSON here (empty: stdout)"},

@@ -11,7 +11,7 @@
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "idl/convert.h"
-#include "nodes/farm_node.h"
+#include "nodes/setup.h"
 #include "runtime/loop.h"
 #include "runtime/runtime.h"
 #include "services/common/service.h"
@@ -24,19 +24,16 @@ using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
-  FarmParams p;
-  p.car = static_cast<int>(c.get_int("car", 0, 1));
-  const std::string strategy = c.get_string("strategy");
-  const auto s = parse_strategy(strategy);
-  if (!s) c.fail("strategy", std::string("not one of ") + strategy_names());
-  p.strategy = *s;
-  p.beta = c.get_double("beta", 1e-6, 1e6);
-  p.base_age_s = c.get_double("base_age_s", 0.0, 1.0);
+  const MergeSetup setup = load_service_scenario(c);
+  const int car = static_cast<int>(c.get_int("car", 0, 1));
+  FarmParams p = farm_params(setup, car);
+  p.strategy = strategy_or_scenario(c, setup, car);
+  if (c.get_double("base_age_s", -1.0, 1.0) >= 0) p.base_age_s = c.get_double("base_age_s", 0, 1);
   const int threads = static_cast<int>(c.get_int("threads", 1, 16));
-  const double rate_hz = c.get_double("rate_hz", 0.1, 100.0);
+  const double rate_hz = setup.scenario.rates.farm_hz;
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
 
-  MergeProblem problem;
+  MergeProblem problem(setup.params);
   ThreadPool pool(threads);
   FarmNode node(&problem, p, &pool);
   MonotonicClock clock;
@@ -101,13 +98,13 @@ int run(const Config& c) {
 int main(int argc, char** argv) {
   Config config(with_common_keys({
       {"car", "0", "which car's game (0 or 1)"},
-      {"strategy", "mpogames", "the car's strategy (decides which modes: mpogames/ml solve both)"},
-      {"rate_hz", "10", "solve rate"},
+      {"strategy", "",
+       "the car's strategy (decides which modes: mpogames/ml solve both); "
+       "empty: the scenario's"},
       {"threads", "1", "thread-pool size for the modes' solves"},
-      {"beta", "1.0", "MaxEnt inverse temperature"},
-      {"base_age_s", "0.02",
-       "solve from the joint state this much older than the newest (one "
-       "planner period)"},
+      {"base_age_s", "-1",
+       "solve from the joint state this much older than the newest (-1: one planner period of "
+       "the scenario)"},
   }));
   if (auto code = start_service(&config, argc, argv, "mpog-ne-farm",
                                 "Solves the car's local Nash equilibria (modes); publishes "

@@ -34,8 +34,8 @@ int run(const Config& c) {
   const double duration_s = c.get_double("duration_s", 0.1, 3600.0);
   const int steps = static_cast<int>(c.get_int("plan_steps", 2, 64));
   const double dt = 0.05;
-  MergeProblem problem;
-  const Lane& lane = problem.scenario().lanes[car % 2];
+  const MergeSetup setup = load_service_scenario(c);
+  const Lane& lane = setup.params.scenario.lanes[car % 2];
 
   dds::ParticipantConfig pc;
   pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));

@@ -14,7 +14,7 @@
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "idl/convert.h"
-#include "nodes/planner_node.h"
+#include "nodes/setup.h"
 #include "runtime/loop.h"
 #include "runtime/runtime.h"
 #include "services/common/service.h"
@@ -27,20 +27,18 @@ using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
-  PlannerNodeParams p;
-  p.car = static_cast<int>(c.get_int("car", 0, 1));
-  const std::string strategy = c.get_string("strategy");
-  const auto s = parse_strategy(strategy);
-  if (!s) c.fail("strategy", std::string("not one of ") + strategy_names());
-  p.strategy = *s;
+  const MergeSetup setup = load_service_scenario(c);
+  const int car = static_cast<int>(c.get_int("car", 0, 1));
+  PlannerNodeParams p = planner_params(setup, car);
+  p.strategy = strategy_or_scenario(c, setup, car);
   p.inference = c.get_choice("inference", {"maxent", "naive"}) == "maxent" ? Inference::kMaxEnt
                                                                            : Inference::kNaive;
   p.plan_steps = static_cast<int>(c.get_int("plan_steps", 2, 64));
   p.stale_modes_s = c.get_double("stale_modes_s", 0.01, 60.0);
-  const double rate_hz = c.get_double("rate_hz", 1.0, 1000.0);
+  const double rate_hz = setup.scenario.rates.planner_hz;
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
 
-  MergeProblem problem;
+  MergeProblem problem(setup.params);
   PlannerNode node(&problem, p);
 
   dds::ParticipantConfig pc;
@@ -119,9 +117,8 @@ int run(const Config& c) {
 int main(int argc, char** argv) {
   Config config(with_common_keys({
       {"car", "0", "which car (0 or 1)"},
-      {"strategy", "mpogames", "mpogames, ml, noinf, yield or noyield"},
+      {"strategy", "", "mpogames, ml, noinf, yield or noyield; empty: the scenario's"},
       {"inference", "maxent", "maxent (the modes' MaxEnt policies) or naive (positions)"},
-      {"rate_hz", "50", "planner rate"},
       {"plan_steps", "20", "EgoPlan points at the game's dt (0.05 s): 20 = 1 s"},
       {"stale_modes_s", "0.5",
        "GameModes older than this: follow the last plan's tail, then brake"},

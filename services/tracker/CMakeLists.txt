@@ -1,1 +1,1 @@
-mpog_executable(mpog-tracker SOURCES main.cc DEPS mpog_tracker_node mpog_idl_convert mpog_dds mpog_service)
+mpog_executable(mpog-tracker SOURCES main.cc DEPS mpog_node_setup mpog_idl_convert mpog_dds mpog_service)

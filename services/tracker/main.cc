@@ -20,7 +20,7 @@
 #include "hw/can_bus.h"
 #include "hw/vesc_client.h"
 #include "idl/convert.h"
-#include "nodes/tracker_node.h"
+#include "nodes/setup.h"
 #include "runtime/runtime.h"
 #include "services/common/service.h"
 
@@ -32,10 +32,10 @@ using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
-  TrackerParams p;
-  p.car = static_cast<int>(c.get_int("car", 0, 1));
-  p.num_cars = 2;
-  p.wheelbase_m = c.get_double("wheelbase_m", 0.01, 10.0);
+  const MergeSetup setup = load_service_scenario(c);
+  const int car = static_cast<int>(c.get_int("car", 0, 1));
+  // The vehicle (wheelbase, steering limit, VESC id and conversions) is the scenario's.
+  TrackerParams p = tracker_params(setup, car);
   p.lookahead_s = c.get_double("lookahead_s", 0.01, 5.0);
   p.min_lookahead_m = c.get_double("min_lookahead_m", 0.01, 10.0);
   p.speed_lead_s = c.get_double("speed_lead_s", 0.0, 1.0);
@@ -43,16 +43,12 @@ int run(const Config& c) {
   p.state_timeout_s = c.get_double("state_timeout_s", 0.001, 10.0);
   p.brake_decel_mps2 = c.get_double("brake_decel_mps2", 0.1, 20.0);
   p.max_speed_mps = c.get_double("max_speed_mps", 0.1, kMaxPlausibleSpeedMps);
-  p.max_steer_rad = c.get_double("max_steer_rad", 0.01, kMaxPlausibleSteerRad);
   p.resume_fresh_plans = static_cast<int>(c.get_int("resume_fresh_plans", 1, 1000));
-  const double rate_hz = c.get_double("rate_hz", 1.0, 1000.0);
-  hw::VescClientConfig v;
-  v.controller_id = static_cast<uint8_t>(c.get_int("vesc.controller_id", -1, 254) < 0
-                                             ? p.car
-                                             : c.get_int("vesc.controller_id", 0, 254));
-  v.speed_to_erpm_gain = c.get_double("vesc.speed_to_erpm_gain", -1e6, 1e6);
-  v.steering_angle_to_servo_gain = c.get_double("vesc.steering_angle_to_servo_gain", -100, 100);
-  v.steering_angle_to_servo_offset = c.get_double("vesc.steering_angle_to_servo_offset", -10, 10);
+  const double rate_hz = setup.scenario.rates.state_hz;  // the fallback tick's
+  hw::VescClientConfig v = vesc_client_config(setup, car);
+  if (c.get_int("vesc.controller_id", -1, 254) >= 0) {
+    v.controller_id = static_cast<uint8_t>(c.get_int("vesc.controller_id", 0, 254));
+  }
   const std::string uri = c.get_string("can");
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
 
@@ -152,8 +148,6 @@ int main(int argc, char** argv) {
   Config config(with_common_keys({
       {"car", "0", "which car (0 or 1)"},
       {"can", "udp://239.0.0.1:20000", "CAN bus URI: socketcan:IFACE, udp://GROUP:PORT, mem:NAME"},
-      {"rate_hz", "100", "tick rate when no state arrives (a tick per new own state otherwise)"},
-      {"wheelbase_m", "0.33", "pure pursuit wheelbase"},
       {"lookahead_s", "0.3", "pure pursuit target: the plan's point this far ahead in time"},
       {"min_lookahead_m", "0.3", "... and at least this far from the car"},
       {"speed_lead_s", "0.15",
@@ -162,13 +156,9 @@ int main(int argc, char** argv) {
       {"state_timeout_s", "0.1", "no own VehicleState for this long stops the car"},
       {"brake_decel_mps2", "2.5", "deceleration of the stop ramp"},
       {"max_speed_mps", "3.5", "speed command limit"},
-      {"max_steer_rad", "0.42", "steering command limit"},
       {"resume_fresh_plans", "10",
        "a latched watchdog stop resumes after this many consecutive fresh plans"},
-      {"vesc.controller_id", "-1", "the car's VESC CAN id (-1: the car number, as mpog-plant)"},
-      {"vesc.speed_to_erpm_gain", "4614", "ERPM per m/s (F1TENTH vesc.yaml)"},
-      {"vesc.steering_angle_to_servo_gain", "-1.2135", "servo per rad"},
-      {"vesc.steering_angle_to_servo_offset", "0.5304", "servo at 0 rad"},
+      {"vesc.controller_id", "-1", "the car's VESC CAN id (-1: the scenario's vesc_id)"},
   }));
   if (auto code = start_service(&config, argc, argv, "mpog-tracker",
                                 "Tracks the car's EgoPlan and drives its VESC over CAN.")) {

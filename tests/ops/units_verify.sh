@@ -18,6 +18,11 @@ for f in bin/mpog-ne-farm bin/mpog-planner bin/mpog-tracker bin/mpog-plant bin/m
          etc/mpog/tracker.conf share/mpog/mpog_qos.xml share/mpog/systemd/mpog-car@.target; do
   [[ -e "$tmp/prefix/$f" ]] || fail "cmake --install did not install $f"
 done
+# An installed executable finds the installed scenarios (not the source tree's).
+env -u MPOG_SCENARIO_DIR "$tmp/prefix/bin/mpog-sim" scenario merge2 >"$tmp/scenario.txt" 2>&1 ||
+  fail "the installed mpog-sim cannot load merge2: $(cat "$tmp/scenario.txt")"
+grep -q "($tmp/prefix/bin/../share/mpog/scenarios/merge2.toml)" "$tmp/scenario.txt" ||
+  fail "the installed mpog-sim did not read the installed merge2: $(head -1 "$tmp/scenario.txt")"
 "$src/deploy/install-units.sh" --prefix "$tmp/prefix" --root "$tmp/root" >"$tmp/units.log" 2>&1 \
   || fail "install-units.sh: $(cat "$tmp/units.log")"
 dir="$tmp/root/etc/systemd/system"

@@ -90,14 +90,15 @@ TEST(ScenarioMerge2Test, MatchesTodaysMerge) {
     EXPECT_LT(scenario.cars[k].start_s_m + scenario.jitter.start_s_m + 10.0 * 3.5,
               scenario.lanes[k].lane.length_m());
   }
-  // The cars: both 3 m before the merge point at 2 m/s.
+  // The cars: both 3.5 m before the merge point at 2 m/s (the stack needs 0.1-0.3 s, discovery and
+  // the first solves, to take control while the cars coast; the simulator starts the same).
   ASSERT_EQ(scenario.cars.size(), 2u);
   const char* strategies[2] = {"mpogames", "yield"};
   for (int k = 0; k < 2; ++k) {
     const ScenarioCar& car = scenario.cars[k];
     EXPECT_EQ(car.id, k);
     EXPECT_EQ(car.lane, k);
-    EXPECT_NEAR(car.start_s_m, reference.merge_s_m - 3.0, 1e-12);
+    EXPECT_NEAR(car.start_s_m, reference.merge_s_m - 3.5, 1e-12);
     EXPECT_EQ(car.start_n_m, 0.0);
     EXPECT_EQ(car.start_speed_mps, 2.0);
     EXPECT_EQ(car.target_speed_mps, 2.0);
@@ -214,8 +215,8 @@ std::string Merge2Toml() {
   const char* strategies[2] = {"mpogames", "yield"};
   for (int k = 0; k < 2; ++k) {
     out += "\n[[cars]]\nid = " + std::to_string(k) + "\nlane = \"" + names[k] +
-           "\"\nstart_s_m = " + Coordinate(merge_s - 3.0) +
-           "  # 3 m before the merge point\nstart_n_m = 0.0\nstart_speed_mps = 2.0\n"
+           "\"\nstart_s_m = " + Coordinate(merge_s - 3.5) +
+           "  # 3.5 m before the merge point\nstart_n_m = 0.0\nstart_speed_mps = 2.0\n"
            "target_speed_mps = 2.0\nvesc_id = " +
            std::to_string(k) + "\nstrategy = \"" + strategies[k] + "\"\n";
   }

@@ -1,0 +1,114 @@
+#include "common/merge_scenario.h"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+namespace mpog {
+
+namespace {
+
+bool is_dir(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+[[noreturn]] void fail(const Scenario& s, const std::string& key, const std::string& value,
+                       const std::string& reason) {
+  throw ScenarioError(s.source, 0, key, value, reason);
+}
+
+}  // namespace
+
+ScenarioLimits merge_scenario_limits() {
+  ScenarioLimits l;
+  l.max_cars = MergeDims::N;
+  for (int i = 0; i < num_strategies(); ++i) {
+    l.strategies.emplace_back(to_string(static_cast<Strategy>(i)));
+  }
+  return l;
+}
+
+MergeSetup merge_setup(const Scenario& s) {
+  if (s.lanes.size() != 2) {
+    fail(s, "lanes", std::to_string(s.lanes.size()), "the merge game takes exactly 2 lanes");
+  }
+  if (s.cars.size() != 2) {
+    fail(s, "cars", std::to_string(s.cars.size()), "the merge game takes exactly 2 cars");
+  }
+  if (s.conflicts.size() != 1) {
+    fail(s, "conflicts", std::to_string(s.conflicts.size()),
+         "the merge game takes exactly 1 conflict point (the merge)");
+  }
+  for (int k = 0; k < 2; ++k) {
+    if (s.cars[static_cast<std::size_t>(k)].lane != k) {
+      fail(s, "cars[" + std::to_string(k) + "].lane",
+           s.lanes[static_cast<std::size_t>(s.cars[static_cast<std::size_t>(k)].lane)].name,
+           "the merge game drives car k on lane k (car 0 on the first lane)");
+    }
+  }
+  const ScenarioConflict& c = s.conflicts[0];
+  double s_on[2] = {0, 0};
+  for (int j = 0; j < 2; ++j) s_on[c.lanes[j]] = c.s_m[j];
+  if (std::abs(s_on[0] - s_on[1]) > 0.01) {
+    std::ostringstream v;
+    v << s_on[0] << " and " << s_on[1];
+    fail(s, "conflicts[0]", v.str(),
+         "the merge game needs the merge point at the same arclength on both lanes (within 1 cm)");
+  }
+
+  MergeSetup m;
+  m.scenario = s;
+  m.beta = s.beta;
+  MergeParams& p = m.params;
+  p.scenario = MergeScenario{};
+  p.scenario.lanes[0] = s.lanes[0].lane;
+  p.scenario.lanes[1] = s.lanes[1].lane;
+  p.scenario.merge_s_m = 0.5 * (s_on[0] + s_on[1]);
+  p.game.horizon = s.horizon;
+  p.game.bicycle.dt_s = s.dt_s;
+  p.game.bicycle.wheelbase_m = s.vehicle.wheelbase_m;
+  for (int k = 0; k < 2; ++k) {
+    const ScenarioCar& car = s.cars[static_cast<std::size_t>(k)];
+    CarCostParams& cost = p.costs[static_cast<std::size_t>(k)];
+    cost.target_speed_mps = car.target_speed_mps;
+    cost.max_steer_rad = s.vehicle.max_steer_rad;
+    cost.accel_min_bound_mps2 = s.vehicle.accel_min_bound_mps2;
+    cost.accel_max_bound_mps2 = s.vehicle.accel_max_bound_mps2;
+    cost.steer_rate_bound_radps = s.vehicle.steer_rate_bound_radps;
+    const std::optional<Strategy> st = parse_strategy(car.strategy);
+    if (!st) fail(s, "cars[" + std::to_string(k) + "].strategy", car.strategy, "unknown strategy");
+    m.strategy[static_cast<std::size_t>(k)] = *st;
+  }
+  return m;
+}
+
+std::string scenario_dir() {
+  if (const char* env = std::getenv("MPOG_SCENARIO_DIR"); env != nullptr && *env != '\0') {
+    return env;
+  }
+  // An installed executable (<prefix>/bin) reads <prefix>/share/mpog/scenarios.
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
+  if (n > 0) {
+    std::string dir(exe, static_cast<std::size_t>(n));
+    dir = dir.substr(0, dir.find_last_of('/'));
+    const std::string installed = dir + "/../share/mpog/scenarios";
+    if (is_dir(installed)) return installed;
+  }
+  return MPOG_SOURCE_SCENARIO_DIR;
+}
+
+MergeSetup load_merge_setup(const std::string& name_or_path) {
+  return merge_setup(load_scenario(name_or_path, scenario_dir(), merge_scenario_limits()));
+}
+
+std::array<CarStart, 2> merge_starts(const MergeSetup& setup, uint64_t seed) {
+  const std::vector<CarStart> starts = jittered_starts(setup.scenario, seed);
+  return {starts[0], starts[1]};
+}
+
+}  // namespace mpog

@@ -1,0 +1,58 @@
+// A scenario file (common/scenario.h, docs/scenarios.md) as the two-car merge game takes it: the
+// lanes and the conflict point become the MergeScenario, horizon, dt and the vehicle constants the
+// game's parameters, each car's target speed and control bounds its costs; the cars' starts,
+// strategies and VESC ids, beta, the rates and the vehicle constants ride along for the
+// simulator, the plant and the services. Every entry point (mpog-sim, mpog-plant, the services,
+// deploy/launch.sh) loads its scenario through load_merge_setup, so one file drives them all.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+
+#include "common/merge.h"
+#include "common/planner.h"
+#include "common/scenario.h"
+
+namespace mpog {
+
+struct MergeSetup {
+  Scenario scenario;                   // as loaded
+  MergeParams params;                  // lanes, game and costs for MergeProblem
+  std::array<Strategy, 2> strategy{};  // each car's, from the file
+  double beta = 1.0;
+};
+
+// The merge game's limits for the loader: two cars, the known strategies.
+ScenarioLimits merge_scenario_limits();
+
+// Throws ScenarioError (naming the file and the offending key) for what the merge game cannot take:
+// not exactly two lanes, two cars and one conflict point, cars not on lanes 0 and 1 in order, or a
+// conflict point at different arclengths on the two lanes (more than 1 cm apart).
+MergeSetup merge_setup(const Scenario& scenario);
+
+// Where scenario NAMEs are found: $MPOG_SCENARIO_DIR if set; else, for an executable installed in
+// <prefix>/bin, <prefix>/share/mpog/scenarios; else the source tree's deploy/scenarios.
+std::string scenario_dir();
+
+// load_scenario(name_or_path, scenario_dir(), merge_scenario_limits()) then merge_setup().
+MergeSetup load_merge_setup(const std::string& name_or_path);
+
+// The default scenario of every entry point.
+inline constexpr const char* kDefaultScenario = "merge2";
+
+// A VESC's id and the vehicle's conversions into a VESC config: hw::VescClientConfig (the
+// tracker's) and sim::VescEmulatorConfig (the plant's) alike, so both ends use the file's numbers.
+template <typename VescConfig>
+void set_vesc(const ScenarioVehicle& v, int vesc_id, VescConfig* c) {
+  c->controller_id = static_cast<uint8_t>(vesc_id);
+  c->speed_to_erpm_gain = v.speed_to_erpm_gain;
+  c->speed_to_erpm_offset = v.speed_to_erpm_offset;
+  c->steering_angle_to_servo_gain = v.steering_angle_to_servo_gain;
+  c->steering_angle_to_servo_offset = v.steering_angle_to_servo_offset;
+}
+
+// Each car's start (lane = car), jittered by jittered_starts(seed) (seed 0: as written).
+std::array<CarStart, 2> merge_starts(const MergeSetup& setup, uint64_t seed);
+
+}  // namespace mpog
