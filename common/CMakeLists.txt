@@ -8,7 +8,11 @@ mpog_library(mpog_thread_pool SOURCES thread_pool.cc DEPS mpog_check Threads::Th
 mpog_library(mpog_merge SOURCES merge.cc merge_ilqr.cc merge_lq.cc DEPS mpog_game mpog_dynamics mpog_thread_pool)
 mpog_library(mpog_nlopt_ocp SOURCES nlopt_ocp.cc merge_nlopt.cc DEPS mpog_merge NLopt::nlopt)
 mpog_library(mpog_toy SOURCES toy_game.cc DEPS mpog_game)
-mpog_library(mpog_planner SOURCES planner.cc DEPS mpog_merge NLopt::nlopt)
+# The strategies (common/strategy.h): one file each in strategies/ (every file there is built),
+# listed once in strategies/registry.cc.
+file(GLOB MPOG_STRATEGY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/strategies/*.cc)
+mpog_library(mpog_strategy SOURCES ${MPOG_STRATEGY_SOURCES} DEPS mpog_merge)
+mpog_library(mpog_planner SOURCES planner.cc DEPS mpog_strategy mpog_merge NLopt::nlopt)
 # Scenario files (docs/scenarios.md): TOML through toml++ (Debian's libtomlplusplus-dev ships a
 # CMake config; its pkg-config file is the fallback).
 find_package(tomlplusplus 3 QUIET CONFIG)

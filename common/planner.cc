@@ -9,59 +9,6 @@
 
 namespace mpog {
 
-const char* to_string(Strategy s) {
-  switch (s) {
-    case Strategy::kMpogames:
-      return "mpogames";
-    case Strategy::kMl:
-      return "ml";
-    case Strategy::kNoInf:
-      return "noinf";
-    case Strategy::kYield:
-      return "yield";
-    case Strategy::kNoYield:
-      return "noyield";
-  }
-  return "unknown";
-}
-
-std::optional<Strategy> parse_strategy(const std::string& name) {
-  for (Strategy s : {Strategy::kMpogames, Strategy::kMl, Strategy::kNoInf, Strategy::kYield,
-                     Strategy::kNoYield}) {
-    if (name == to_string(s)) return s;
-  }
-  return std::nullopt;
-}
-
-int num_strategies() {
-  return 5;
-}
-
-const char* strategy_names() {
-  return "mpogames, ml, noinf, yield, noyield";
-}
-
-int strategy_num_modes(Strategy s) {
-  return (s == Strategy::kMpogames || s == Strategy::kMl) ? 2 : 1;
-}
-
-MergeModeKind strategy_mode_kind(Strategy s, int car, int z) {
-  const MergeModeKind mine = car == kEgo ? MergeModeKind::kCar0First : MergeModeKind::kCar1First;
-  const MergeModeKind theirs = car == kEgo ? MergeModeKind::kCar1First : MergeModeKind::kCar0First;
-  switch (s) {
-    case Strategy::kMpogames:
-    case Strategy::kMl:
-      return z == 0 ? MergeModeKind::kCar0First : MergeModeKind::kCar1First;
-    case Strategy::kNoInf:
-      return MergeModeKind::kNeutral;
-    case Strategy::kYield:
-      return theirs;
-    case Strategy::kNoYield:
-      return mine;
-  }
-  return MergeModeKind::kNeutral;
-}
-
 MergePlanner::MergePlanner(const MergeProblem* problem, const PlannerParams& params)
     : problem_(problem), params_(params) {
   MPOG_THROW_UNLESS(problem != nullptr, "the planner needs a merge problem");
@@ -71,7 +18,8 @@ MergePlanner::MergePlanner(const MergeProblem* problem, const PlannerParams& par
                     "naive_sigma_m must be > 0, got " << params.naive_sigma_m);
   MPOG_THROW_UNLESS(std::isfinite(params.stale_after_s) && params.stale_after_s > 0,
                     "stale_after_s must be > 0, got " << params.stale_after_s);
-  belief_.reset_uniform(strategy_num_modes(params.strategy));
+  strategy_ = &strategy(params.strategy);  // throws for an unknown id
+  belief_.reset_uniform(strategy_->num_modes());
 }
 
 CarControl MergePlanner::estimate_controls(const MergeState& x_prev, const MergeState& x, int car,
@@ -260,29 +208,19 @@ PlannerStep MergePlanner::act(int64_t t_ns) {
   tau = std::clamp(tau, 0, T - 1);
   out.tau = tau;
 
-  // Weights over the modes by strategy; invalid modes get none.
-  double w[ModeSet::kMaxModes] = {0.0, 0.0};
-  int taus[ModeSet::kMaxModes] = {tau, tau};
+  // The strategy weighs the modes from the belief; invalid modes get none.
   const int Z = modes_.num_modes;
-  int best = -1;
-  for (int z = 0; z < Z; ++z) {
-    if (!modes_.valid[z]) continue;
-    const double p = Z == 1 ? 1.0 : belief_.probability(z);
-    if (best < 0 || p > w[best]) best = z;
-    w[z] = p;
-  }
-  if (best < 0) {
+  std::array<double, ModeSet::kMaxModes> p{};
+  for (int z = 0; z < Z; ++z) p[z] = Z == 1 ? 1.0 : belief_.probability(z);
+  const ModeWeights mw = strategy_->weigh(p, modes_.valid, Z);
+  if (!mw.ok) {
     ++counters_.failed_policies;
     return out;
   }
-  if (params_.strategy != Strategy::kMpogames) {
-    for (int z = 0; z < Z; ++z) w[z] = (z == best) ? 1.0 : 0.0;
-  }
-  double total = 0.0;
-  for (int z = 0; z < Z; ++z) total += w[z];
-  for (int z = 0; z < Z; ++z) w[z] /= total;
-  const EgoPolicy<MergeDims> policy = qmdp_policy<MergeDims>(modes_.modes.data(), w, taus, Z, obs_,
-                                                             params_.car, modes_.modes[best]->beta);
+  const int best = mw.mode_used;
+  int taus[ModeSet::kMaxModes] = {tau, tau};
+  const EgoPolicy<MergeDims> policy = qmdp_policy<MergeDims>(
+      modes_.modes.data(), mw.weight.data(), taus, Z, obs_, params_.car, modes_.modes[best]->beta);
   if (!policy.ok) {
     ++counters_.failed_policies;
     return out;
@@ -294,6 +232,7 @@ PlannerStep MergePlanner::act(int64_t t_ns) {
     out.control[k] = std::clamp(policy.mean[k], lo[oc + k], hi[oc + k]);
   }
   out.mode_used = best;
+  out.weights = mw.weight;
   out.ok = true;
   return out;
 }

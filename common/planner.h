@@ -17,33 +17,14 @@
 #include "common/limits.h"
 #include "common/merge.h"
 #include "common/qmdp.h"
+#include "common/strategy.h"
 
 namespace mpog {
-
-// The strategies of the paper's Sections V and VI.
-enum class Strategy {
-  kMpogames,  // QMDP over the belief
-  kMl,        // the most likely mode's policy
-  kNoInf,     // a single NE from a neutral start, no inference
-  kYield,     // NoInf with the initialisation biased to yielding
-  kNoYield,   // NoInf with the initialisation biased to going first
-};
-const char* to_string(Strategy s);
-std::optional<Strategy> parse_strategy(const std::string& name);
-// "mpogames, ml, noinf, yield, noyield"
-const char* strategy_names();
-// How many strategies there are (Strategy values 0 .. num_strategies() - 1).
-int num_strategies();
 
 enum class Inference {
   kMaxEnt,  // likelihood of the estimated controls under each mode's MaxEnt policy (eq. 15)
   kNaive,   // Gaussian measurement model on each mode's predicted positions (Peters et al.)
 };
-
-// The modes a strategy solves for `car`: mpogames/ml both equilibria (index = who goes first,
-// car 0 first at 0), noinf one neutral mode, yield/noyield one biased mode.
-int strategy_num_modes(Strategy s);
-MergeModeKind strategy_mode_kind(Strategy s, int car, int z);
 
 struct PlannerParams {
   int car = kEgo;  // which car this planner drives (its ego)
@@ -68,7 +49,9 @@ struct PlannerStep {
   CarControl control = CarControl::Zero();  // [dzeta, a], clipped to the bounds
   std::array<double, ModeSet::kMaxModes> belief{};
   int mode_used = -1;  // ML / NoInf: the mode followed; MPOGames: the argmax
-  int tau = 0;         // time index into the modes
+  // The strategy's weights of the modes (MergeStrategy::weigh) the control was computed with.
+  std::array<double, ModeSet::kMaxModes> weights{};
+  int tau = 0;  // time index into the modes
 };
 
 // One control estimate of a car from two consecutive observed states (see estimate_controls).
@@ -152,6 +135,7 @@ class MergePlanner {
 
   const MergeProblem* problem_;
   PlannerParams params_;
+  const MergeStrategy* strategy_ = nullptr;
   ModeSet modes_;
   ModeBelief<ModeSet::kMaxModes> belief_;
   bool prior_set_ = false;

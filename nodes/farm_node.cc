@@ -18,13 +18,12 @@ void validate(const FarmParams& p) {
 namespace {
 MergeInitializer make_init(const MergeProblem* p, const FarmParams& f) {
   validate(f);
-  const Strategy s = f.strategy;
-  if (strategy_num_modes(s) == 2) {
+  const MergeStrategy& s = strategy(f.strategy);  // throws for an unknown id
+  if (s.num_modes() == 2) {
     return MergeInitializer(&p->scenario(), &p->game(), p->params(),
-                            {strategy_mode_kind(s, f.car, 0), strategy_mode_kind(s, f.car, 1)});
+                            {s.mode_kind(f.car, 0), s.mode_kind(f.car, 1)});
   }
-  return MergeInitializer(&p->scenario(), &p->game(), p->params(),
-                          {strategy_mode_kind(s, f.car, 0)});
+  return MergeInitializer(&p->scenario(), &p->game(), p->params(), {s.mode_kind(f.car, 0)});
 }
 ModeOptions mode_options(const FarmParams& f) {
   ModeOptions m;

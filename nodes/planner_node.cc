@@ -168,19 +168,10 @@ void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& ste
   const double dt = game.params().bicycle.dt_s;
   const MergeControl& lo = game.control_lower();
   const MergeControl& hi = game.control_upper();
-  // The strategy's weights (as MergePlanner::act): the belief over valid modes for mpogames, the
-  // followed mode alone otherwise.
-  double w[ModeSet::kMaxModes] = {0.0, 0.0};
+  // The weights the planner's control came from (the strategy's, MergePlanner::act), held over the
+  // rollout: the belief does not change within it.
+  const double* w = step.weights.data();
   const int Z = set_.num_modes;
-  double total = 0.0;
-  for (int z = 0; z < Z; ++z) {
-    if (!set_.valid[z]) continue;
-    w[z] = params_.strategy == Strategy::kMpogames
-               ? (Z == 1 ? 1.0 : planner_.belief().probability(z))
-               : (z == step.mode_used ? 1.0 : 0.0);
-    total += w[z];
-  }
-  for (int z = 0; z < Z; ++z) w[z] = total > 0 ? w[z] / total : 0.0;
   const LqGameSolution<MergeDims>& followed = *set_.modes[step.mode_used];
 
   MergeState x = x0;

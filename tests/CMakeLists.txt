@@ -115,6 +115,7 @@ set_tests_properties(hw_can_cli_unknown_scheme PROPERTIES
   PASS_REGULAR_EXPRESSION "unknown CAN bus URI scheme in 'can0'")
 # The decoders under seeded random input (the libFuzzer build is the "fuzz" preset).
 add_subdirectory(fuzz)
+mpog_test(strategy_test SOURCES unit/strategy_test.cc DEPS mpog_strategy)
 mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner mpog_alloc_counter)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
 # The real-time stack (services/): config, loop statistics, sd_notify, the services' exit codes;
