@@ -39,6 +39,8 @@ PlannerNode::PlannerNode(const MergeProblem* problem, const PlannerNodeParams& p
   plan_.dt_s = problem->game().params().bicycle.dt_s;
   plan_.num_points = params.plan_steps;
   plan_.mode_used = -1;
+  steer_max_[0] = problem->game().cost_params(params.car).max_steer_rad;
+  steer_max_[1] = problem->game().cost_params(1 - params.car).max_steer_rad;
   belief_.car_id = static_cast<uint8_t>(params.car);
 }
 
@@ -206,9 +208,13 @@ void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& ste
     CarState xn;
     game.bicycle(ego).integrate(x.segment<car::kStateDim>(oe), u_ego, dt, &xn);
     xn[car::kV] = std::max(0.0, xn[car::kV]);
+    // The servo saturates at the vehicle's steering limit (the game's limit is a soft cost): a
+    // rollout past it would be a plan no car can drive, and the tracker would drop it.
+    xn[car::kZeta] = std::clamp(xn[car::kZeta], -steer_max_[0], steer_max_[0]);
     CarState yn;
     game.bicycle(other).integrate(x.segment<car::kStateDim>(oo), u_other, dt, &yn);
     yn[car::kV] = std::max(0.0, yn[car::kV]);
+    yn[car::kZeta] = std::clamp(yn[car::kZeta], -steer_max_[1], steer_max_[1]);
     x.segment<car::kStateDim>(oe) = xn;
     x.segment<car::kStateDim>(oo) = yn;
   }
