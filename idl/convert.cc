@@ -152,7 +152,8 @@ static_assert(kEgoCMax == T + 1);
   X(watchdog_stops)            \
   X(last_stop_cause)           \
   X(resumes)                   \
-  X(plan_seq_regressions)
+  X(plan_seq_regressions)      \
+  X(skewed_samples)
 
 #define MPOG_TO_MSG(f) out->f(in.f);
 #define MPOG_FROM_MSG(f) out->f = in.f();

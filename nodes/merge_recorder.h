@@ -108,6 +108,7 @@ class MergeRecorder {
   std::array<int, 2> last_stop_cause_{-1, -1};
   std::array<uint32_t, 2> resumes_{};
   std::array<uint64_t, 2> plan_seq_regressions_{};
+  std::array<uint64_t, 2> skewed_samples_{};
   std::array<double, 2> tracker_last_s_{-1, -1};
   std::array<uint64_t, 2> stale_plan_ticks_{};
   std::vector<int64_t> latency_ns_;

@@ -67,7 +67,7 @@ class PlannerNode {
   std::array<VehicleState, 2> latest_;
   std::array<bool, 2> has_latest_{};
   std::array<double, 2> steer_max_{};  // the ego's and the other's steering limits (rollout)
-  int64_t joint_ns_ = 0;  // stamp of the last joint state handed to the planner
+  int64_t joint_ns_ = 0;               // stamp of the last joint state handed to the planner
   EgoPlan plan_;
   bool has_plan_ = false;
   Belief belief_;

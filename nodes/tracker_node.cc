@@ -28,6 +28,8 @@ void validate(const TrackerParams& p) {
   MPOG_THROW_UNLESS(p.max_steer_rad > 0, "max_steer_rad must be > 0, got " << p.max_steer_rad);
   MPOG_THROW_UNLESS(p.resume_fresh_plans >= 1 && p.resume_fresh_plans <= 1000,
                     "resume_fresh_plans must be in [1, 1000], got " << p.resume_fresh_plans);
+  MPOG_THROW_UNLESS(p.max_clock_skew_s >= 0 && p.max_clock_skew_s <= 1.0,
+                    "max_clock_skew_s must be in [0, 1], got " << p.max_clock_skew_s);
 }
 
 TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, const Clock* clock)
@@ -38,6 +40,26 @@ TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, cons
   status_.watchdog = kWatchdogNoPlan;
   status_.plan_age_ns = -1;
   status_.state_age_ns = -1;
+  max_skew_ns_ = static_cast<int64_t>(std::llround(params.max_clock_skew_s * 1e9));
+}
+
+int64_t TrackerNode::remote_age_ns(int64_t now_ns, int64_t rx_ns, int64_t stamp_ns) const {
+  return (now_ns - rx_ns) + std::max<int64_t>(0, (rx_ns - stamp_ns) - max_skew_ns_);
+}
+
+void TrackerNode::check_skew(const char* what, int64_t now_ns, int64_t stamp_ns) {
+  const int64_t ahead = stamp_ns - now_ns;
+  if (ahead <= max_skew_ns_) return;
+  ++skewed_samples_;
+  uint64_t suppressed = 0;
+  if (skew_log_.allow(now_ns, &suppressed)) {
+    spdlog::warn(
+        "a {} stamped {:.1f} ms ahead of this clock: its sender's clock is off by more than the "
+        "declared maximum skew ({:.1f} ms, max_clock_skew_s); staleness checks are not reliable "
+        "beyond it ({} such samples so far)",
+        what, static_cast<double>(ahead) * 1e-6, static_cast<double>(max_skew_ns_) * 1e-6,
+        skewed_samples_);
+  }
 }
 
 void TrackerNode::log_drop(const char* what, SampleCheck c, const char* why) {
@@ -60,6 +82,7 @@ bool TrackerNode::on_state(const VehicleState& s) {
   state_ = s;
   has_state_ = true;
   state_rx_ns_ = clock_->now_ns();
+  check_skew("VehicleState", state_rx_ns_, s.stamp_ns);
   state_used_ = false;
   return true;
 }
@@ -84,10 +107,13 @@ bool TrackerNode::on_plan(const EgoPlan& p) {
           p.seq, plan_.seq, params_.car, plan_seq_regressions_);
     }
   }
-  plan_ = p;  // within the reserved capacity: no allocation
+  plan_ = p;  // a fixed-capacity copy: no allocation
   has_plan_ = true;
+  const int64_t now = clock_->now_ns();
+  plan_rx_ns_ = now;
+  check_skew("EgoPlan", now, p.stamp_ns);
   // A fresh plan counts toward releasing a latched stop (a repeated or old one does not).
-  const double age_s = static_cast<double>(clock_->now_ns() - p.stamp_ns) * 1e-9;
+  const double age_s = static_cast<double>(remote_age_ns(now, now, p.stamp_ns)) * 1e-9;
   if (latched_ && newer && age_s <= params_.plan_timeout_s) ++fresh_plans_;
   return true;
 }
@@ -104,11 +130,16 @@ void TrackerNode::report(int64_t now, uint8_t wd, int64_t plan_age, int64_t stat
   status_.last_stop_cause = last_stop_cause_;
   status_.resumes = resumes_;
   status_.plan_seq_regressions = plan_seq_regressions_;
+  status_.skewed_samples = skewed_samples_;
 }
 
 PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {
   const auto& pts = plan_.points;
-  const double f = static_cast<double>(t_ns - plan_.start_stamp_ns) * 1e-9 / plan_.dt_s;
+  // Time since the plan's first point: its age (remote_age_ns) plus how much older its start is
+  // than its stamp (both of the planner's message).
+  const int64_t since_start =
+      remote_age_ns(t_ns, plan_rx_ns_, plan_.stamp_ns) + (plan_.stamp_ns - plan_.start_stamp_ns);
+  const double f = static_cast<double>(since_start) * 1e-9 / plan_.dt_s;
   const int last = plan_.num_points - 1;
   *beyond = f > last;
   if (f <= 0 || last == 0) return pts[0];
@@ -131,8 +162,8 @@ PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {
 void TrackerNode::tick() {
   const int64_t now = clock_->now_ns();
   vesc_->poll();
-  const int64_t plan_age = has_plan_ ? now - plan_.stamp_ns : -1;
-  const int64_t state_age = has_state_ ? now - state_.stamp_ns : -1;
+  const int64_t plan_age = has_plan_ ? remote_age_ns(now, plan_rx_ns_, plan_.stamp_ns) : -1;
+  const int64_t state_age = has_state_ ? remote_age_ns(now, state_rx_ns_, state_.stamp_ns) : -1;
   uint8_t wd = kWatchdogOk;
   if (!has_plan_) {
     wd = kWatchdogNoPlan;

@@ -1,13 +1,14 @@
 // The tracker of one car (mpog-tracker): follows the planner's EgoPlan with the car's own
 // VehicleState by pure pursuit (steering toward the plan's point lookahead_s ahead in time, at
 // least min_lookahead_m away) and the plan's speed, and sends speed and steering to the car's VESC
-// over CAN (hw/vesc_client.h). Watchdog: no plan, a plan older than plan_timeout_s, a plan that
-// asks to brake, or an own state older than state_timeout_s → the speed command ramps down to 0
-// at brake_decel_mps2 from the last measured speed (steering held), reported in TrackerStatus.
-// A stale-plan or no-state stop latches: the car stays stopped (kWatchdogLatched) until
-// resume_fresh_plans consecutive fresh plans have arrived with a fresh own state, and never simply
-// drives off on the first plan after a fault (a planner that was SIGSTOPped and continued, or
-// restarted). A plan that asks to brake is the planner's own decision and does not latch.
+// over CAN (hw/vesc_client.h). Ages of received samples: remote_age_ns() (their stamps are another
+// process's clock; docs/stack.md, "Time"). Watchdog: no plan, a plan older than plan_timeout_s, a
+// plan that asks to brake, or an own state older than state_timeout_s → the speed command ramps
+// down to 0 at brake_decel_mps2 from the last measured speed (steering held), reported in
+// TrackerStatus. A stale-plan or no-state stop latches: the car stays stopped (kWatchdogLatched)
+// until resume_fresh_plans consecutive fresh plans have arrived with a fresh own state, and never
+// simply drives off on the first plan after a fault (a planner that was SIGSTOPped and continued,
+// or restarted). A plan that asks to brake is the planner's own decision and does not latch.
 //
 // Received samples pass idl/convert.h's checks first: a bad one is counted, logged
 // (rate-limited) and dropped, and never reaches the motor; commands are checked finite again
@@ -38,6 +39,9 @@ struct TrackerParams {
   double max_speed_mps = 3.5;     // command limits (the VESC client clamps again in ERPM)
   double max_steer_rad = 0.42;
   int resume_fresh_plans = 10;  // latched stop: consecutive fresh plans before resuming (1..1000)
+  // The largest offset between this tracker's stamp clock and a sender's that its staleness
+  // decisions must tolerate (docs/stack.md, "Time"): 0..1 s.
+  double max_clock_skew_s = 0.05;
 };
 
 // Throws std::invalid_argument naming the bad parameter.
@@ -65,11 +69,23 @@ class TrackerNode {
   bool latched() const { return latched_; }
   // Receive time of the own state the last command was computed from (-1: none).
   int64_t last_state_receive_ns() const { return state_rx_ns_; }
+  // Samples stamped further ahead of this clock than the declared maximum skew (a sender's clock
+  // that is off by more than max_clock_skew_s): counted, warned about, still used.
+  uint64_t skewed_samples() const { return skewed_samples_; }
+
+  // The age at now of a sample from another process received at rx_ns with stamp stamp_ns: the
+  // time since receipt on this clock, plus whatever part of its age at receipt (rx - stamp: the
+  // transport's latency plus the clocks' offset) exceeds the declared maximum skew. With the
+  // clocks within the skew this never exceeds the true age, and a sample that was older than
+  // that at receipt counts as old as it must at least be.
+  int64_t remote_age_ns(int64_t now_ns, int64_t rx_ns, int64_t stamp_ns) const;
 
  private:
   // The plan's interpolated point at time t_ns (clamped to its span); *beyond: past its end.
   PlanPoint plan_at(int64_t t_ns, bool* beyond) const;
   void log_drop(const char* what, SampleCheck c, const char* why);
+  // Counts and warns (rate-limited) when a sample's stamp is ahead of now by more than the skew.
+  void check_skew(const char* what, int64_t now_ns, int64_t stamp_ns);
   // The status fields every tick sets, commanded or not: stamp, seq, watchdog, ages, counters.
   void report(int64_t now, uint8_t wd, int64_t plan_age, int64_t state_age);
 
@@ -82,6 +98,9 @@ class TrackerNode {
   bool state_used_ = true;
   EgoPlan plan_;
   bool has_plan_ = false;
+  int64_t plan_rx_ns_ = -1;
+  int64_t max_skew_ns_ = 0;
+  uint64_t skewed_samples_ = 0;
   TrackerStatus status_;
   double ramp_speed_mps_ = 0.0;
   bool ramping_ = false;
@@ -99,6 +118,7 @@ class TrackerNode {
   uint32_t seq_ = 0;
   runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
   runtime::RateLimiter seq_log_{std::chrono::seconds(1)};
+  runtime::RateLimiter skew_log_{std::chrono::seconds(1)};
 };
 
 }  // namespace mpog::nodes

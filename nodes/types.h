@@ -163,6 +163,7 @@ struct TrackerStatus {
   uint8_t last_stop_cause = 0;
   uint32_t resumes = 0;
   uint64_t plan_seq_regressions = 0;
+  uint64_t skewed_samples = 0;
   LoopReport loop;
 };
 

@@ -27,6 +27,27 @@ int64_t monotonic_ns() {
   return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
 }
 
+int64_t stamp_clock_offset_ns() {
+  static const int64_t offset = [] {
+    const char* v = std::getenv("MPOG_CLOCK_OFFSET_NS");
+    if (v == nullptr || *v == '\0') return int64_t{0};
+    char* end = nullptr;
+    errno = 0;
+    const long long x = std::strtoll(v, &end, 10);
+    if (errno != 0 || end == v || *end != '\0') {
+      throw ConfigError(std::string("MPOG_CLOCK_OFFSET_NS = '") + v + "': not an integer");
+    }
+    return static_cast<int64_t>(x);
+  }();
+  return offset;
+}
+
+int64_t stamp_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec + stamp_clock_offset_ns();
+}
+
 void setup_logging(const std::string& name, const std::string& level) {
   const spdlog::level::level_enum l = spdlog::level::from_str(level);
   // from_str maps anything unknown to "off": only accept "off" when it was asked for.

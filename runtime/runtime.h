@@ -11,12 +11,26 @@
 
 namespace mpog::runtime {
 
-// CLOCK_MONOTONIC in nanoseconds: the clock of every stamp_ns on this machine.
+// Two clocks (docs/stack.md, "Time"):
+// - CLOCK_MONOTONIC for what stays in one process: loop deadlines, statistics, receive times.
+// - The stamp clock for every stamp that crosses processes (the topics' stamp_ns fields): the
+//   declared clock domain is CLOCK_REALTIME (UTC, nanoseconds), the one clock that separate
+//   computers can agree on (chrony / PTP to within the declared maximum skew, max_clock_skew_s).
+//   MPOG_CLOCK_OFFSET_NS (an integer, default 0) shifts this process's stamp clock: a test's way
+//   to put two processes' clocks apart on one machine.
 int64_t monotonic_ns();
+int64_t stamp_ns();
+// The offset MPOG_CLOCK_OFFSET_NS gave (read once; a value that does not parse is an error).
+int64_t stamp_clock_offset_ns();
 
 class MonotonicClock final : public Clock {
  public:
   int64_t now_ns() const override { return monotonic_ns(); }
+};
+
+class StampClock final : public Clock {
+ public:
+  int64_t now_ns() const override { return stamp_ns(); }
 };
 
 // Sets spdlog's default logger to stderr with `name` in every line and `level` (trace, debug,

@@ -396,10 +396,12 @@ int run(const Options& o) {
   auto on_state = [&](int64_t now_ns) {
     notifier.watchdog(now_ns);
     const double t_s = static_cast<double>(now_ns - plant.start_ns()) * 1e-9;
+    // One stamp for every car's sample of this instant, on the stamp clock (docs/stack.md, "Time").
+    const int64_t stamp = runtime::stamp_ns();
     for (int i = 0; i < plant.num_cars(); ++i) {
       nodes::VehicleState out = plant.output(i);
       if (state_pub) {
-        out.stamp_ns = now_ns;
+        out.stamp_ns = stamp;
         out.seq = seq[static_cast<std::size_t>(i)]++;
         msg::to_msg(out, &sample);
         if (state_pub->publish(sample)) {

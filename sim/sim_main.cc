@@ -658,10 +658,11 @@ int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
   if (c.json) std::printf("]}\n");
   if (!c.json) {
     std::printf(
-        "\ntv: total variation of the ego's applied acceleration over the run [m/s^2];\n"
+        "\ntv: total variation of the ego's acceleration (VehicleState, 100 Hz) over the run "
+        "[m/s^2];\n"
         "tv_pass: up to 0.5 s after the first car passes the merge point; crossings: how often\n"
         "the ego's belief crosses 0.5; ambig_s: seconds with the belief in (0.25, 0.75);\n"
-        "jerk: the peak |da|/dt at the policy rate [m/s^3].\n");
+        "jerk: the peak |da|/dt between VehicleState samples [m/s^3].\n");
   }
   return 0;
 }

@@ -41,8 +41,8 @@ constexpr const char* kHelp =
     "      participant and QoS); printed W s (default 1) after the first endpoint is seen.\n"
     "echo: each sample as one JSON line. hz: per second, the arrival rate over the last N\n"
     "      inter-arrival times (default 100) and their min/max/std. delay: per second, now minus\n"
-    "      the samples' stamp_ns over the last N samples. Stamps are CLOCK_MONOTONIC of the\n"
-    "      publisher's host: run delay on the same machine.\n"
+    "      the samples' stamp_ns over the last N samples. Stamps are the stack's stamp clock\n"
+    "      (CLOCK_REALTIME): across hosts the figure includes their clocks' offset.\n"
     "Common options:\n"
     "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else 0)\n"
     "  --participant-profile P  participant profile of the QoS XML (default:\n"
@@ -312,7 +312,7 @@ int run_topic(const Options& o, const char* profile) {
           if (last_arrival >= 0) window.add(s_since(last_arrival, now));
           last_arrival = now;
         } else {
-          window.add(s_since(s.stamp_ns(), now));
+          window.add(s_since(s.stamp_ns(), stamp_ns()));  // the stamps' clock (docs/stack.md)
         }
         if (next_report < 0) next_report = now + kNsPerS;
       });

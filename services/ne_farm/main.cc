@@ -61,11 +61,12 @@ int run(const Config& c) {
     while (!shutdown_requested()) {
       if (loop.wait_next() < 0) continue;
       const int64_t now = monotonic_ns();
+      const int64_t stamp = stamp_ns();  // what crosses processes is on the stamp clock
       states.take([&](const msg::VehicleState& st) {
         from_msg(st, &state);
-        node.on_state(state, now);
+        node.on_state(state, stamp);
       });
-      if (node.tick(now, clock)) {
+      if (node.tick(stamp, clock)) {
         node.mutable_modes().loop = loop.stats().last();
         to_msg(node.modes(), &modes_msg);
         if (modes_pub.publish(modes_msg)) ++published;

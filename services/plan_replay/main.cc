@@ -70,8 +70,9 @@ int run(const Config& c) {
       if (have_state) {
         if (first_ns < 0) first_ns = now;
         if (static_cast<double>(now - first_ns) * 1e-9 > duration_s) break;
-        plan.stamp_ns(now);
-        plan.start_stamp_ns(now);
+        const int64_t stamp = stamp_ns();  // the stamp clock (docs/stack.md, "Time")
+        plan.stamp_ns(stamp);
+        plan.start_stamp_ns(stamp);
         plan.seq(seq++);
         for (int k = 0; k < steps; ++k) {
           const LanePoint p = lane.at(s0 + speed * dt * k);

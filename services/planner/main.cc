@@ -68,17 +68,18 @@ int run(const Config& c) {
     while (!shutdown_requested()) {
       if (loop.wait_next() < 0) continue;
       const int64_t now = monotonic_ns();
+      const int64_t stamp = stamp_ns();  // what crosses processes is on the stamp clock
       states.take([&](const msg::VehicleState& st) {
         from_msg(st, &state);
-        node.on_state(state, now);
+        node.on_state(state, stamp);
       });
       modes.take([&](const msg::GameModes& m) {
         // Only ours: the topic is keyed by car and every farm publishes on it.
         if (m.car_id() != p.car) return;
         from_msg(m, &modes_in);
-        node.on_modes(modes_in, now);
+        node.on_modes(modes_in, stamp);
       });
-      if (node.tick(now)) {
+      if (node.tick(stamp)) {
         node.mutable_plan().loop = loop.stats().last();
         node.mutable_belief().loop = loop.stats().last();
         to_msg(node.plan(), &plan_msg);

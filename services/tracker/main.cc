@@ -44,6 +44,7 @@ int run(const Config& c) {
   p.brake_decel_mps2 = c.get_double("brake_decel_mps2", 0.1, 20.0);
   p.max_speed_mps = c.get_double("max_speed_mps", 0.1, kMaxPlausibleSpeedMps);
   p.resume_fresh_plans = static_cast<int>(c.get_int("resume_fresh_plans", 1, 1000));
+  p.max_clock_skew_s = c.get_double("max_clock_skew_s", 0.0, 1.0);
   const double rate_hz = setup.scenario.rates.state_hz;  // the fallback tick's
   hw::VescClientConfig v = vesc_client_config(setup, car);
   if (c.get_int("vesc.controller_id", -1, 254) >= 0) {
@@ -52,7 +53,8 @@ int run(const Config& c) {
   const std::string uri = c.get_string("can");
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
 
-  MonotonicClock clock;
+  MonotonicClock clock;     // the VESC's feedback freshness: local
+  const StampClock stamps;  // the node's: stamps and ages of samples that cross processes
   std::unique_ptr<hw::CanBus> bus;
   try {
     bus = hw::open_can_bus(uri);
@@ -61,7 +63,7 @@ int run(const Config& c) {
   }
   bus->set_filters(hw::vesc_feedback_filters(v.controller_id));
   hw::VescClient vesc(bus.get(), v, &clock);
-  TrackerNode node(p, &vesc, &clock);
+  TrackerNode node(p, &vesc, &stamps);
 
   dds::ParticipantConfig pc;
   pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
@@ -158,6 +160,9 @@ int main(int argc, char** argv) {
       {"max_speed_mps", "3.5", "speed command limit"},
       {"resume_fresh_plans", "10",
        "a latched watchdog stop resumes after this many consecutive fresh plans"},
+      {"max_clock_skew_s", "0.05",
+       "the largest offset between this tracker's clock and a sender's that staleness checks "
+       "tolerate (samples stamped further ahead are counted and warned about)"},
       {"vesc.controller_id", "-1", "the car's VESC CAN id (-1: the scenario's vesc_id)"},
   }));
   if (auto code = start_service(&config, argc, argv, "mpog-tracker",

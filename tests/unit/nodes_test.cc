@@ -111,6 +111,65 @@ class TrackerTest : public ::testing::Test {
   double x_ = 0.0;
 };
 
+// Stamps come from other processes' clocks (docs/stack.md, "Time"). With the planner's clock off
+// by up to the declared maximum skew (50 ms) either way, a plan 180 ms old is still fresh and one
+// 210 ms old is stale (the limit is 200 ms); a plan that arrives more than the limit plus twice
+// the skew late (here 350 ms) is stale at once. A
+// plain now - stamp would call the first stale with the planner 50 ms behind. Past the declared
+// skew the samples are counted.
+TEST_F(TrackerTest, StalenessHoldsWithTheClocksOffsetWithinTheDeclaredSkew) {
+  ASSERT_DOUBLE_EQ(params_.max_clock_skew_s, 0.05);
+  ASSERT_DOUBLE_EQ(params_.plan_timeout_s, 0.2);
+  const int64_t latency = 2 * kMs;
+  for (const int64_t planner_offset : {-50 * kMs, 50 * kMs, 0 * kMs}) {
+    SetUp();  // a fresh tracker
+    FreshPlanTick();
+    // The planner's plan: stamped on its clock, received `latency` later on ours.
+    clock_.advance_ns(20 * kMs);
+    SendState(0.0);
+    MakePlan(1.0);
+    plan_.stamp_ns = clock_.now_ns() + planner_offset - latency;
+    plan_.start_stamp_ns = plan_.stamp_ns;
+    ASSERT_TRUE(node_->on_plan(plan_));
+    for (int k = 0; k < 18; ++k) {  // 180 ms with states but no new plan
+      clock_.advance_ns(10 * kMs);
+      SendState(0.0);
+      node_->tick();
+    }
+    EXPECT_EQ(node_->watchdog(), kWatchdogOk)
+        << "offset " << planner_offset / kMs << " ms: plan age " << node_->status().plan_age_ns;
+    for (int k = 0; k < 3; ++k) {  // 210 ms
+      clock_.advance_ns(10 * kMs);
+      SendState(0.0);
+      node_->tick();
+    }
+    EXPECT_EQ(node_->watchdog(), kWatchdogStalePlan) << "offset " << planner_offset / kMs;
+    EXPECT_EQ(node_->skewed_samples(), 0u);
+
+    // A plan delivered 350 ms after it was made is stale as it arrives.
+    SetUp();
+    FreshPlanTick();
+    clock_.advance_ns(20 * kMs);
+    SendState(0.0);
+    MakePlan(1.0);
+    plan_.stamp_ns = clock_.now_ns() + planner_offset - 350 * kMs;
+    plan_.start_stamp_ns = plan_.stamp_ns;
+    ASSERT_TRUE(node_->on_plan(plan_));
+    node_->tick();
+    EXPECT_EQ(node_->watchdog(), kWatchdogStalePlan) << "offset " << planner_offset / kMs;
+  }
+  // The planner's clock 80 ms ahead: beyond the declared skew, counted (and warned about).
+  SetUp();
+  FreshPlanTick();
+  clock_.advance_ns(20 * kMs);
+  MakePlan(1.0);
+  plan_.stamp_ns = clock_.now_ns() + 80 * kMs;
+  ASSERT_TRUE(node_->on_plan(plan_));
+  node_->tick();
+  EXPECT_EQ(node_->skewed_samples(), 1u);
+  EXPECT_EQ(node_->status().skewed_samples, 1u);
+}
+
 TEST_F(TrackerTest, NoPlanCommandsNothingThenTracksPlanSpeedAndSteersTowardIt) {
   SendState(0.0);
   node_->tick();

@@ -300,6 +300,7 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   s.last_stop_cause = c.next<uint8_t>();
   s.resumes = c.next<uint32_t>();
   s.plan_seq_regressions = c.next<uint64_t>();
+  s.skewed_samples = c.next<uint64_t>();
   s.loop = MakeLoop(&c);
   TrackerStatus sm;
   to_msg(s, &sm);
@@ -330,6 +331,7 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   EXPECT_EQ(t.last_stop_cause, s.last_stop_cause);
   EXPECT_EQ(t.resumes, s.resumes);
   EXPECT_EQ(t.plan_seq_regressions, s.plan_seq_regressions);
+  EXPECT_EQ(t.skewed_samples, s.skewed_samples);
   ExpectLoop(t.loop, s.loop);
 }
 

@@ -92,7 +92,7 @@ TEST(TrackerProcess, TracksDropsBadSamplesAndStopsOnStalePlans) {
     // 1 s: states at 100 Hz, plans at 50 Hz; every 10th state and every 5th plan is bad.
     int bad_states_sent = 0, bad_plans_sent = 0;
     for (int k = 0; k < 100; ++k) {
-      const int64_t now = monotonic_ns();
+      const int64_t now = stamp_ns();  // the stack's stamp clock
       s.stamp_ns(now);
       s.seq(++seq);
       s.speed_mps(1.0);
@@ -135,7 +135,7 @@ TEST(TrackerProcess, TracksDropsBadSamplesAndStopsOnStalePlans) {
     EXPECT_GE(st.bad_plans() + 3, static_cast<uint64_t>(bad_plans_sent));
     // The planner stops: states go on, the watchdog ramps the speed command down to 0.
     for (int k = 0; k < 150; ++k) {
-      s.stamp_ns(monotonic_ns());
+      s.stamp_ns(stamp_ns());
       s.seq(++seq);
       s.speed_mps(std::isfinite(last_erpm) ? last_erpm / 4614.0 : 0.0);
       states.publish(s);
@@ -152,6 +152,117 @@ TEST(TrackerProcess, TracksDropsBadSamplesAndStopsOnStalePlans) {
     exit_status = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
   }
   EXPECT_EQ(exit_status, 0);
+}
+
+// The tracker's stamp clock put off the test's (the plant's and the planner's) by
+// MPOG_CLOCK_OFFSET_NS: within the declared maximum skew (50 ms) either way it tracks the plans,
+// judges their age by their receipt (not shifted by the offset) and reports nothing skewed; 80 ms
+// behind (the test's stamps 80 ms in its future) it still tracks but counts every sample as skewed
+// (TrackerStatus.skewed_samples) and warns.
+struct SkewRun {
+  int rpm_commands = 0;
+  double last_erpm = NAN;
+  msg::TrackerStatus status;
+  bool got_status = false;
+  int exit_status = -1;
+};
+
+SkewRun RunWithTrackerOffset(int64_t offset_ns) {
+  SkewRun r;
+  const int domain = 1 + static_cast<int>((getpid() + offset_ns / 1000000 + 1000) % 200);
+  const std::string can =
+      "udp://239.0.0.1:" +
+      std::to_string(30000 + static_cast<int>((getpid() + 7 + offset_ns / 1000000 + 1000) % 20000));
+  auto vesc_bus = hw::open_can_bus(can);
+  const pid_t child = fork();
+  if (child < 0) return r;
+  if (child == 0) {
+    const std::string d = std::to_string(domain);
+    const std::string off = std::to_string(offset_ns);
+    setenv("MPOG_CLOCK_OFFSET_NS", off.c_str(), 1);
+    execl(MPOG_TRACKER, "mpog-tracker", "--car", "0", "--can", can.c_str(), "--dds.domain",
+          d.c_str(), "--log.level", "warn", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  dds::ParticipantConfig pc;
+  pc.domain_id = domain;
+  pc.name = "tracker-skew-test";
+  {
+    dds::Participant participant(pc);
+    dds::Publisher<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
+                                             dds::kStateProfile);
+    dds::Publisher<msg::EgoPlan> plans(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Subscriber<msg::TrackerStatus> status(participant, dds::kTrackerStatusTopic,
+                                               dds::kTelemetryProfile);
+    if (states.wait_for_matched(1, 10s) && plans.wait_for_matched(1, 10s)) {
+      msg::VehicleState s;
+      s.car_id(0);
+      s.lane_id(msg::kNoLane);
+      msg::EgoPlan plan;
+      plan.car_id(0);
+      plan.dt_s(0.05);
+      plan.points().resize(20);
+      for (int k = 0; k < 20; ++k) {
+        plan.points()[k].px_m(0.05 * k);
+        plan.points()[k].speed_mps(1.5);
+      }
+      uint32_t seq = 0;
+      for (int k = 0; k < 100; ++k) {  // 1 s: states at 100 Hz, plans at 50 Hz
+        const int64_t now = stamp_ns();
+        s.stamp_ns(now);
+        s.seq(++seq);
+        s.speed_mps(1.0);
+        states.publish(s);
+        if (k % 2 == 0) {
+          plan.stamp_ns(now);
+          plan.start_stamp_ns(now);
+          plan.seq(seq);
+          plans.publish(plan);
+        }
+        std::this_thread::sleep_for(10ms);
+        hw::CanFrame f;
+        while (vesc_bus->receive(&f, hw::CanBus::kNoWait) == hw::CanStatus::kOk) {
+          const auto c = hw::vesc::decode_command(f, 0);
+          if (c.ok() && c.value.kind == hw::vesc::CommandKind::kRpm) {
+            ++r.rpm_commands;
+            r.last_erpm = c.value.value;
+          }
+        }
+        status.take([&](const msg::TrackerStatus& t) {
+          r.status = t;
+          r.got_status = true;
+        });
+      }
+    }
+    kill(child, SIGTERM);
+    int wstatus = 0;
+    waitpid(child, &wstatus, 0);
+    r.exit_status = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1;
+  }
+  return r;
+}
+
+TEST(TrackerProcess, ClockOffsetWithinTheDeclaredSkewChangesNothing) {
+  for (const int64_t offset : {0LL, 50'000'000LL, -50'000'000LL}) {
+    const SkewRun r = RunWithTrackerOffset(offset);
+    ASSERT_TRUE(r.got_status) << "offset " << offset;
+    EXPECT_GT(r.rpm_commands, 50) << "offset " << offset;
+    EXPECT_NEAR(r.last_erpm, 1.5 * 4614.0, 1.0) << "offset " << offset;
+    // The plan's age as the tracker judges it: the time since receipt (plans every 20 ms), not
+    // shifted by the offset (a plain now - stamp would read >= 50 ms with the tracker ahead).
+    EXPECT_GE(r.status.plan_age_ns(), 0) << "offset " << offset;
+    EXPECT_LT(r.status.plan_age_ns(), 40'000'000) << "offset " << offset;
+    EXPECT_EQ(r.status.skewed_samples(), 0u) << "offset " << offset;
+    EXPECT_EQ(r.exit_status, 0);
+  }
+}
+
+TEST(TrackerProcess, ClockOffsetPastTheDeclaredSkewIsCounted) {
+  const SkewRun r = RunWithTrackerOffset(-80'000'000LL);  // the tracker 80 ms behind
+  ASSERT_TRUE(r.got_status);
+  EXPECT_GT(r.rpm_commands, 50);  // still tracked: the offset makes samples look younger
+  EXPECT_GT(r.status.skewed_samples(), 50u);
+  EXPECT_EQ(r.exit_status, 0);
 }
 
 }  // namespace
