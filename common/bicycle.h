@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 
 #include "common/lane.h"
+#include "common/vehicle.h"
 
 namespace mpog {
 
@@ -22,7 +23,7 @@ using CarInputJacobian = Eigen::Matrix<double, car::kStateDim, car::kControlDim>
 enum class Integrator { kEuler, kRk4 };
 
 struct BicycleParams {
-  double wheelbase_m = 0.33;
+  double wheelbase_m = vehicle::kWheelbaseM;
   double dt_s = 0.05;
   Integrator integrator = Integrator::kRk4;
   // 1 - n*kappa is kept above this so s' stays finite far off the centreline.

@@ -12,6 +12,7 @@
 #include "common/bicycle.h"
 #include "common/check.h"
 #include "common/potential_game.h"
+#include "common/vehicle.h"
 
 namespace mpog {
 
@@ -28,7 +29,7 @@ struct CarCostParams {
   double min_speed_mps = 0.0;  // soft speed limits
   double max_speed_mps = 3.0;
   double w_speed_limit = 100.0;
-  double max_steer_rad = 0.42;  // soft steering limit
+  double max_steer_rad = vehicle::kMaxSteerRad;  // soft steering limit
   double w_steer_limit = 100.0;
   double soft_steer_rate_radps = 3.0;  // soft control limits (inside the hard bounds below)
   double soft_accel_min_mps2 = -2.7;

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "common/lane.h"
+#include "common/vehicle.h"
 
 namespace mpog {
 
@@ -92,15 +93,15 @@ struct ScenarioJitter {
 };
 
 struct ScenarioVehicle {
-  double wheelbase_m = 0.33;    // BicycleParams::wheelbase_m
-  double max_steer_rad = 0.42;  // CarCostParams::max_steer_rad
-  double radius_m = 0.3;        // collision: centre distance below the sum of the radii
+  double wheelbase_m = vehicle::kWheelbaseM;     // BicycleParams::wheelbase_m
+  double max_steer_rad = vehicle::kMaxSteerRad;  // CarCostParams::max_steer_rad
+  double radius_m = vehicle::kRadiusM;  // collision: centre distance below the sum of the radii
   // VESC conversions (sim/vesc_emulator.h, services/tracker): erpm = gain * speed + offset,
   // servo = gain * angle + offset.
-  double speed_to_erpm_gain = 4614.0;
-  double speed_to_erpm_offset = 0.0;
-  double steering_angle_to_servo_gain = -1.2135;
-  double steering_angle_to_servo_offset = 0.5304;
+  double speed_to_erpm_gain = vehicle::kSpeedToErpmGain;
+  double speed_to_erpm_offset = vehicle::kSpeedToErpmOffset;
+  double steering_angle_to_servo_gain = vehicle::kSteeringAngleToServoGain;
+  double steering_angle_to_servo_offset = vehicle::kSteeringAngleToServoOffset;
   // Hard control bounds (CarCostParams).
   double accel_min_bound_mps2 = -3.0;
   double accel_max_bound_mps2 = 3.0;

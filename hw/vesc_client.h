@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "common/clock.h"
+#include "common/vehicle.h"
 #include "hw/can_bus.h"
 #include "hw/vesc.h"
 
@@ -25,11 +26,11 @@ struct VescClientConfig {
   uint8_t controller_id = 0;  // the VESC's CAN id (0..254; 255 is broadcast)
   uint8_t sender_id = 0;      // our id in the servo short buffer (no reply is requested)
   // erpm = speed_to_erpm_gain * speed_mps + speed_to_erpm_offset
-  double speed_to_erpm_gain = 4614.0;
-  double speed_to_erpm_offset = 0.0;
+  double speed_to_erpm_gain = vehicle::kSpeedToErpmGain;
+  double speed_to_erpm_offset = vehicle::kSpeedToErpmOffset;
   // servo = steering_angle_to_servo_gain * angle_rad + steering_angle_to_servo_offset
-  double steering_angle_to_servo_gain = -1.2135;
-  double steering_angle_to_servo_offset = 0.5304;
+  double steering_angle_to_servo_gain = vehicle::kSteeringAngleToServoGain;
+  double steering_angle_to_servo_offset = vehicle::kSteeringAngleToServoOffset;
   double servo_min = 0.15;
   double servo_max = 0.85;
   double erpm_min = -23250.0;

@@ -17,12 +17,13 @@
 #include <vector>
 
 #include "common/merge.h"
+#include "common/vehicle.h"
 #include "nodes/messages.h"
 
 namespace mpog::nodes {
 
 struct RecorderParams {
-  double car_radius_m = 0.3;
+  double car_radius_m = vehicle::kRadiusM;
   double freeze_speed_mps = 0.1;
   double merged_margin_m = 0.5;
   double stopped_speed_mps = 0.05;  // a car slower than this is stopped (watchdog checks)

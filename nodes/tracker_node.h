@@ -19,6 +19,7 @@
 #include <cstdint>
 
 #include "common/clock.h"
+#include "common/vehicle.h"
 #include "hw/vesc_client.h"
 #include "nodes/messages.h"
 #include "runtime/loop.h"
@@ -29,7 +30,7 @@ namespace mpog::nodes {
 struct TrackerParams {
   int car = 0;
   int num_cars = 2;
-  double wheelbase_m = 0.33;
+  double wheelbase_m = vehicle::kWheelbaseM;
   double lookahead_s = 0.3;       // pure pursuit target: the plan's point this far ahead
   double min_lookahead_m = 0.3;   // ... and at least this far from the car
   double speed_lead_s = 0.15;     // speed command: the plan's speed this far ahead (motor lag)
@@ -37,7 +38,7 @@ struct TrackerParams {
   double state_timeout_s = 0.1;   // no own state for this long: stop
   double brake_decel_mps2 = 2.5;  // deceleration of the stop ramp
   double max_speed_mps = 3.5;     // command limits (the VESC client clamps again in ERPM)
-  double max_steer_rad = 0.42;
+  double max_steer_rad = vehicle::kMaxSteerRad;
   int resume_fresh_plans = 10;  // latched stop: consecutive fresh plans before resuming (1..1000)
   // The largest offset between this tracker's stamp clock and a sender's that its staleness
   // decisions must tolerate (docs/stack.md, "Time"): 0..1 s.

@@ -18,6 +18,7 @@
 
 #include "common/bicycle.h"
 #include "common/lane.h"
+#include "common/vehicle.h"
 #include "nodes/types.h"
 #include "sim/vesc_emulator.h"
 
@@ -74,9 +75,9 @@ struct PlantCarConfig {
 struct PlantConfig {
   // The lanes and the merge point (a scenario file: common/merge_scenario.h; default today's).
   MergeScenario scenario = MergeScenario::make(MergeGeometry());
-  double wheelbase_m = 0.33;
+  double wheelbase_m = vehicle::kWheelbaseM;
   double rate_hz = 200.0;  // integration rate; >= kMinRateHz
-  double car_radius_m = 0.3;
+  double car_radius_m = vehicle::kRadiusM;
   std::vector<PlantCarConfig> cars;
 
   static constexpr double kMinRateHz = 200.0;

@@ -23,6 +23,7 @@
 #include <chrono>
 #include <cstdint>
 
+#include "common/vehicle.h"
 #include "hw/can_frame.h"
 #include "hw/vesc.h"
 
@@ -34,10 +35,10 @@ const char* to_string(TimeoutMode mode);
 struct VescEmulatorConfig {
   uint8_t controller_id = 0;  // 0..254
   // The F1TENTH conversions (f1tenth_system vesc.yaml), as hw::VescClientConfig.
-  double speed_to_erpm_gain = 4614.0;
-  double speed_to_erpm_offset = 0.0;
-  double steering_angle_to_servo_gain = -1.2135;
-  double steering_angle_to_servo_offset = 0.5304;
+  double speed_to_erpm_gain = vehicle::kSpeedToErpmGain;
+  double speed_to_erpm_offset = vehicle::kSpeedToErpmOffset;
+  double steering_angle_to_servo_gain = vehicle::kSteeringAngleToServoGain;
+  double steering_angle_to_servo_offset = vehicle::kSteeringAngleToServoOffset;
   double erpm_min = -23250.0;
   double erpm_max = 23250.0;
   double servo_min = 0.15;

@@ -31,19 +31,28 @@ namespace {
 
 using namespace std::chrono_literals;
 
+// mpog-tracker for car 0 on `can` and DDS domain `domain`, its stamp clock shifted by offset_ns
+// (MPOG_CLOCK_OFFSET_NS). The child's pid, or -1.
+pid_t SpawnTracker(int domain, const std::string& can, int64_t offset_ns) {
+  const pid_t child = fork();
+  if (child == 0) {
+    const std::string d = std::to_string(domain);
+    const std::string off = std::to_string(offset_ns);
+    setenv("MPOG_CLOCK_OFFSET_NS", off.c_str(), 1);
+    execl(MPOG_TRACKER, "mpog-tracker", "--car", "0", "--can", can.c_str(), "--dds.domain",
+          d.c_str(), "--log.level", "warn", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return child;
+}
+
 TEST(TrackerProcess, TracksDropsBadSamplesAndStopsOnStalePlans) {
   const int domain = 1 + static_cast<int>(getpid() % 200);
   const std::string can =
       "udp://239.0.0.1:" + std::to_string(30000 + static_cast<int>(getpid() % 20000));
   auto vesc_bus = hw::open_can_bus(can);
-  const pid_t child = fork();
+  const pid_t child = SpawnTracker(domain, can, 0);
   ASSERT_GE(child, 0);
-  if (child == 0) {
-    const std::string d = std::to_string(domain);
-    execl(MPOG_TRACKER, "mpog-tracker", "--car", "0", "--can", can.c_str(), "--dds.domain",
-          d.c_str(), "--log.level", "warn", static_cast<char*>(nullptr));
-    _exit(127);
-  }
   dds::ParticipantConfig pc;
   pc.domain_id = domain;
   pc.name = "tracker-process-test";
@@ -174,16 +183,8 @@ SkewRun RunWithTrackerOffset(int64_t offset_ns) {
       "udp://239.0.0.1:" +
       std::to_string(30000 + static_cast<int>((getpid() + 7 + offset_ns / 1000000 + 1000) % 20000));
   auto vesc_bus = hw::open_can_bus(can);
-  const pid_t child = fork();
+  const pid_t child = SpawnTracker(domain, can, offset_ns);
   if (child < 0) return r;
-  if (child == 0) {
-    const std::string d = std::to_string(domain);
-    const std::string off = std::to_string(offset_ns);
-    setenv("MPOG_CLOCK_OFFSET_NS", off.c_str(), 1);
-    execl(MPOG_TRACKER, "mpog-tracker", "--car", "0", "--can", can.c_str(), "--dds.domain",
-          d.c_str(), "--log.level", "warn", static_cast<char*>(nullptr));
-    _exit(127);
-  }
   dds::ParticipantConfig pc;
   pc.domain_id = domain;
   pc.name = "tracker-skew-test";

@@ -1,0 +1,19 @@
+// The 1/10-scale car's constants (F1TENTH chassis and its vesc.yaml): the one source of every
+// default that names them. A run's values come from its scenario file (common/scenario.h,
+// ScenarioVehicle, whose defaults are these), which the entry points pass down; the structs that
+// carry them (BicycleParams, CarCostParams, hw::VescClientConfig, sim::VescEmulatorConfig, the
+// tracker's and the plant's parameters) default to these too.
+#pragma once
+
+namespace mpog::vehicle {
+
+inline constexpr double kWheelbaseM = 0.33;
+inline constexpr double kMaxSteerRad = 0.42;  // the servo's limit
+inline constexpr double kRadiusM = 0.3;       // collision: centre distance below twice this
+// erpm = gain * speed + offset; servo = gain * angle + offset (vesc.yaml).
+inline constexpr double kSpeedToErpmGain = 4614.0;
+inline constexpr double kSpeedToErpmOffset = 0.0;
+inline constexpr double kSteeringAngleToServoGain = -1.2135;
+inline constexpr double kSteeringAngleToServoOffset = 0.5304;
+
+}  // namespace mpog::vehicle
