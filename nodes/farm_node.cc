@@ -54,7 +54,7 @@ void FarmNode::log_drop(int64_t now_ns, SampleCheck c) {
 }
 
 bool FarmNode::on_state(const VehicleState& s, int64_t now_ns) {
-  const SampleCheck c = check_vehicle_state(s, 2);
+  const SampleCheck c = check_vehicle_state(s, MergeDims::N);
   if (c != SampleCheck::kOk) {
     ++bad_states_;
     log_drop(now_ns, c);

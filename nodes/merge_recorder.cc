@@ -15,7 +15,7 @@ MergeRecorder::MergeRecorder(const MergeScenario* scenario, const RecorderParams
 }
 
 void MergeRecorder::on_state(const VehicleState& s) {
-  if (check_vehicle_state(s, 2) != SampleCheck::kOk) {
+  if (check_vehicle_state(s, MergeDims::N) != SampleCheck::kOk) {
     if (s.car_id < 2) ++bad_states_[s.car_id];
     return;
   }

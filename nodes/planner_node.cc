@@ -12,8 +12,8 @@ namespace mpog::nodes {
 
 void validate(const PlannerNodeParams& p) {
   MPOG_THROW_UNLESS(p.car == 0 || p.car == 1, "car must be 0 or 1, got " << p.car);
-  MPOG_THROW_UNLESS(p.plan_steps >= 2 && p.plan_steps <= 64,
-                    "plan_steps must be in [2, 64], got " << p.plan_steps);
+  MPOG_THROW_UNLESS(p.plan_steps >= 2 && p.plan_steps <= kMaxPlanPoints,
+                    "plan_steps must be in [2, " << kMaxPlanPoints << "], got " << p.plan_steps);
   MPOG_THROW_UNLESS(std::isfinite(p.stale_modes_s) && p.stale_modes_s > 0,
                     "stale_modes_s must be > 0, got " << p.stale_modes_s);
 }
@@ -53,7 +53,7 @@ void PlannerNode::log_drop(int64_t now_ns, const char* what, SampleCheck c, cons
 }
 
 bool PlannerNode::on_state(const VehicleState& s, int64_t now_ns) {
-  const SampleCheck c = check_vehicle_state(s, 2);
+  const SampleCheck c = check_vehicle_state(s, MergeDims::N);
   if (c != SampleCheck::kOk) {
     ++bad_states_;
     log_drop(now_ns, "VehicleState", c, "check_vehicle_state");

@@ -11,7 +11,7 @@ namespace mpog::nodes {
 
 void validate(const TrackerParams& p) {
   MPOG_THROW_UNLESS(p.num_cars >= 1 && p.num_cars <= kMaxCars,
-                    "num_cars must be in [1, 32], got " << p.num_cars);
+                    "num_cars must be in [1, " << kMaxCars << "], got " << p.num_cars);
   MPOG_THROW_UNLESS(p.car >= 0 && p.car < p.num_cars,
                     "car must be in [0, " << p.num_cars << "), got " << p.car);
   MPOG_THROW_UNLESS(p.wheelbase_m > 0, "wheelbase_m must be > 0, got " << p.wheelbase_m);

@@ -14,6 +14,7 @@
 #include "common/dds/participant.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
+#include "common/limits.h"
 #include "runtime/runtime.h"
 #include "services/monitor/topic_json.h"
 #include "services/monitor/window_stats.h"
@@ -114,7 +115,7 @@ Options parse(int argc, char** argv) {
     } else if (a == "--wait-s") {
       o.wait_s = parse_seconds(a, value());
     } else if (a == "--car") {
-      o.car = static_cast<int>(parse_long(a, value(), 0, 31));
+      o.car = static_cast<int>(parse_long(a, value(), 0, kMaxCars - 1));
     } else if (a == "--window") {
       o.window = static_cast<int>(parse_long(a, value(), 2, 100000));
     } else if (a == "--count") {

@@ -32,7 +32,7 @@ int run(const Config& c) {
   const double speed = c.get_double("speed_mps", 0.0, 3.5);
   const double rate_hz = c.get_double("rate_hz", 1.0, 200.0);
   const double duration_s = c.get_double("duration_s", 0.1, 3600.0);
-  const int steps = static_cast<int>(c.get_int("plan_steps", 2, 64));
+  const int steps = static_cast<int>(c.get_int("plan_steps", 2, kMaxPlanPoints));
   const double dt = 0.05;
   const MergeSetup setup = load_service_scenario(c);
   const Lane& lane = setup.params.scenario.lanes[car % 2];

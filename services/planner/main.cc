@@ -33,7 +33,7 @@ int run(const Config& c) {
   p.strategy = strategy_or_scenario(c, setup, car);
   p.inference = c.get_choice("inference", {"maxent", "naive"}) == "maxent" ? Inference::kMaxEnt
                                                                            : Inference::kNaive;
-  p.plan_steps = static_cast<int>(c.get_int("plan_steps", 2, 64));
+  p.plan_steps = static_cast<int>(c.get_int("plan_steps", 2, kMaxPlanPoints));
   p.stale_modes_s = c.get_double("stale_modes_s", 0.01, 60.0);
   const double rate_hz = setup.scenario.rates.planner_hz;
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
