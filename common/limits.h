@@ -13,6 +13,8 @@ inline constexpr int kMaxModes = 2;
 inline constexpr int kMaxPlanPoints = 64;
 // Steps of the game's horizon a GameModes sample can carry.
 inline constexpr int kMaxHorizonSteps = 80;
+// Lanes of one scenario.
+inline constexpr int kMaxLanes = 8;
 // Agents of one game (the merge's two cars); GameModes carries every agent's policy.
 inline constexpr int kMaxGameAgents = 2;
 

@@ -214,6 +214,15 @@ class Table {
     return static_cast<int>(v);
   }
 
+  bool boolean(std::string_view key, bool fallback) const {
+    const toml::node* node = find(key);
+    if (node == nullptr) return fallback;
+    if (!node->is_boolean()) {
+      fail_at(*node, key_path(key), "wrong type: expected true or false, got " + type_name(*node));
+    }
+    return node->as_boolean()->get();
+  }
+
   std::string string(std::string_view key, std::optional<std::string> fallback) const {
     const toml::node* node = find(key);
     if (node == nullptr) {
@@ -436,7 +445,7 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
   }
   const Table root(&source, &document, "");
   root.allow_only({"name", "description", "horizon", "dt_s", "beta", "rates", "jitter", "vehicle",
-                   "lanes", "conflicts", "cars"});
+                   "safety", "lanes", "conflicts", "cars"});
 
   Scenario scenario;
   scenario.source = source;
@@ -489,6 +498,17 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
         t->number_in("steer_rate_bound_radps", v.steer_rate_bound_radps, 0.0, 100.0, true);
   }
 
+  std::optional<Table> safety_table = root.table("safety");
+  if (safety_table) {
+    const Table& t = *safety_table;
+    t.allow_only({"enabled", "max_decel_mps2", "reaction_time_s", "margin_m"});
+    ScenarioSafety& f = scenario.safety;
+    f.enabled = t.boolean("enabled", f.enabled);
+    f.max_decel_mps2 = t.number_in("max_decel_mps2", f.max_decel_mps2, 0.0, 20.0, true);
+    f.reaction_time_s = t.number_in("reaction_time_s", f.reaction_time_s, 0.0, 2.0);
+    f.margin_m = t.number_in("margin_m", f.margin_m, 0.0, kMaxLengthM);
+  }
+
   // Lanes, unique names.
   for (const Table& t : root.tables("lanes", true)) {
     ScenarioLane lane = read_lane(t);
@@ -496,6 +516,14 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
       if (other.name == lane.name) t.fail("name", "duplicate lane name");
     }
     scenario.lanes.push_back(std::move(lane));
+  }
+  if (safety_table) {
+    for (const ScenarioLane& lane : scenario.lanes) {
+      if (scenario.safety.margin_m >= lane.lane.length_m()) {
+        safety_table->fail("margin_m", "larger than lane '" + lane.name + "' (" +
+                                           format_double(lane.lane.length_m()) + " m long)");
+      }
+    }
   }
 
   // Conflict points, unique names.

@@ -108,6 +108,16 @@ struct ScenarioVehicle {
   double steer_rate_bound_radps = 3.2;
 };
 
+// The tracker's safety layer (docs/stack.md, "Safety layer"): it brakes at max_decel_mps2 when the
+// distance to a car ahead in a shared or conflicting lane, less the braking distances at that
+// deceleration after reaction_time_s, drops below margin_m; it does not depend on the game.
+struct ScenarioSafety {
+  bool enabled = true;
+  double max_decel_mps2 = 2.5;   // (0, 20]
+  double reaction_time_s = 0.1;  // [0, 2]: the stack's delay from a state to the motor
+  double margin_m = 0.1;         // >= 0, shorter than every lane
+};
+
 struct Scenario {
   std::string name;
   std::string description;  // free text, optional
@@ -121,6 +131,7 @@ struct Scenario {
   ScenarioRates rates;
   ScenarioJitter jitter;
   ScenarioVehicle vehicle;
+  ScenarioSafety safety;
 };
 
 // Tolerance of the conflict check: each of a conflict's lanes must pass within this distance of

@@ -16,8 +16,13 @@ namespace mpog::nodes {
 FarmParams farm_params(const MergeSetup& setup, int car);
 // The car's strategy.
 PlannerNodeParams planner_params(const MergeSetup& setup, int car);
-// The vehicle's wheelbase and steering limit, the number of cars.
+// The vehicle's wheelbase and steering limit, the number of cars, the safety layer (the scenario's
+// [safety], the vehicle's radius, each lane's conflict point and where the lanes come within two
+// radii of each other).
 TrackerParams tracker_params(const MergeSetup& setup, int car);
+// Where the merge's lanes come within 2 radius_m of each other: the first progress p = s - merge_s
+// (<= 0) at which two cars at equal progress on the two lanes would touch.
+double merge_zone_start_m(const MergeScenario& scenario, double radius_m);
 // The car's VESC id and the vehicle's conversions.
 hw::VescClientConfig vesc_client_config(const MergeSetup& setup, int car);
 

@@ -30,6 +30,19 @@ void validate(const TrackerParams& p) {
                     "resume_fresh_plans must be in [1, 1000], got " << p.resume_fresh_plans);
   MPOG_THROW_UNLESS(p.max_clock_skew_s >= 0 && p.max_clock_skew_s <= 1.0,
                     "max_clock_skew_s must be in [0, 1], got " << p.max_clock_skew_s);
+  const SafetyParams& f = p.safety;
+  MPOG_THROW_UNLESS(std::isfinite(f.max_decel_mps2) && f.max_decel_mps2 > 0,
+                    "safety.max_decel_mps2 must be > 0, got " << f.max_decel_mps2);
+  MPOG_THROW_UNLESS(std::isfinite(f.reaction_time_s) && f.reaction_time_s >= 0,
+                    "safety.reaction_time_s must be >= 0, got " << f.reaction_time_s);
+  MPOG_THROW_UNLESS(std::isfinite(f.margin_m) && f.margin_m >= 0,
+                    "safety.margin_m must be >= 0, got " << f.margin_m);
+  MPOG_THROW_UNLESS(std::isfinite(f.radius_m) && f.radius_m > 0,
+                    "safety.radius_m must be > 0, got " << f.radius_m);
+  MPOG_THROW_UNLESS(f.other_state_timeout_s > 0,
+                    "safety.other_state_timeout_s must be > 0, got " << f.other_state_timeout_s);
+  MPOG_THROW_UNLESS(f.num_lanes >= 0 && f.num_lanes <= kMaxLanes,
+                    "safety.num_lanes must be in [0, " << kMaxLanes << "], got " << f.num_lanes);
 }
 
 TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, const Clock* clock)
@@ -41,6 +54,48 @@ TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, cons
   status_.plan_age_ns = -1;
   status_.state_age_ns = -1;
   max_skew_ns_ = static_cast<int64_t>(std::llround(params.max_clock_skew_s * 1e9));
+}
+
+double TrackerNode::safety_slack(int64_t now, double* gap_out) const {
+  const SafetyParams& f = params_.safety;
+  double worst = INFINITY;
+  *gap_out = -1.0;
+  if (!has_state_ || state_.lane_id >= f.num_lanes) return worst;
+  const int li = state_.lane_id;
+  const double pi = state_.s_m - f.conflict_s_m[static_cast<std::size_t>(li)];
+  const double vi = std::max(0.0, state_.speed_mps);
+  const double a2 = 2.0 * f.max_decel_mps2;
+  const double di = vi * f.reaction_time_s + vi * vi / a2;
+  for (int j = 0; j < params_.num_cars; ++j) {
+    if (j == params_.car) continue;
+    const Other& o = others_[static_cast<std::size_t>(j)];
+    if (o.rx_ns < 0 || o.s.lane_id >= f.num_lanes) continue;
+    if (static_cast<double>(remote_age_ns(now, o.rx_ns, o.s.stamp_ns)) * 1e-9 >
+        f.other_state_timeout_s) {
+      continue;
+    }
+    const int lj = o.s.lane_id;
+    const double pj = o.s.s_m - f.conflict_s_m[static_cast<std::size_t>(lj)];
+    if (pj < pi || (pj == pi && j > params_.car)) continue;  // not ahead
+    const double vj = std::max(0.0, o.s.speed_mps);
+    // A car ahead counts when it is on the same lane, past the conflict point (on the shared
+    // lane), or slow inside the zone where the lanes meet (an obstacle there); two cars still
+    // approaching the merge side by side are the game's to resolve. And only where this car
+    // could not stop before the zone.
+    const double zone = f.zone_start_m[static_cast<std::size_t>(li)];
+    const bool stopping =
+        o.stopping && static_cast<double>(now - o.status_rx_ns) * 1e-9 <= f.other_state_timeout_s;
+    const bool obstacle =
+        lj == li || pj >= 0.0 || stopping || (pj >= zone && vj < f.slow_speed_mps);
+    if (!obstacle || (lj != li && pi + di + f.margin_m < zone)) continue;
+    const double gap = pj - pi - 2.0 * f.radius_m;
+    const double slack = gap - (di - vj * vj / a2 + f.margin_m);
+    if (slack < worst) {
+      worst = slack;
+      *gap_out = gap;
+    }
+  }
+  return worst;
 }
 
 int64_t TrackerNode::remote_age_ns(int64_t now_ns, int64_t rx_ns, int64_t stamp_ns) const {
@@ -77,6 +132,11 @@ bool TrackerNode::on_state(const VehicleState& s) {
     log_drop("VehicleState", c, "check_vehicle_state");
     return false;
   }
+  Other& o = others_[s.car_id];
+  if (o.rx_ns < 0 || s.stamp_ns > o.s.stamp_ns) {  // every car's newest, for the safety layer
+    o.s = s;
+    o.rx_ns = clock_->now_ns();
+  }
   if (s.car_id != params_.car) return false;
   if (has_state_ && s.stamp_ns <= state_.stamp_ns) return false;  // old or repeated
   state_ = s;
@@ -84,6 +144,15 @@ bool TrackerNode::on_state(const VehicleState& s) {
   state_rx_ns_ = clock_->now_ns();
   check_skew("VehicleState", state_rx_ns_, s.stamp_ns);
   state_used_ = false;
+  return true;
+}
+
+bool TrackerNode::on_peer_status(const TrackerStatus& s) {
+  if (s.car_id == params_.car || s.car_id >= params_.num_cars) return false;
+  Other& o = others_[s.car_id];
+  o.stopping = s.watchdog == kWatchdogStalePlan || s.watchdog == kWatchdogNoState ||
+               s.watchdog == kWatchdogLatched || s.watchdog == kWatchdogPlanBrake;
+  o.status_rx_ns = clock_->now_ns();
   return true;
 }
 
@@ -131,6 +200,8 @@ void TrackerNode::report(int64_t now, uint8_t wd, int64_t plan_age, int64_t stat
   status_.resumes = resumes_;
   status_.plan_seq_regressions = plan_seq_regressions_;
   status_.skewed_samples = skewed_samples_;
+  status_.safety_override = safety_engaged_;
+  status_.safety_overrides = safety_overrides_;
 }
 
 PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {
@@ -225,6 +296,29 @@ void TrackerNode::tick() {
     const double alpha = std::atan2(ly, lx);
     steer_cmd = std::atan2(2.0 * params_.wheelbase_m * std::sin(alpha), ld);
     steer_cmd = std::clamp(steer_cmd, -params_.max_steer_rad, params_.max_steer_rad);
+    // The safety layer: independent of the plan, from every car's observed state.
+    if (params_.safety.enabled) {
+      double gap = -1.0;
+      const double slack = safety_slack(now, &gap);
+      status_.safety_gap_m = gap;
+      const double dt =
+          status_.stamp_ns > 0 ? static_cast<double>(now - status_.stamp_ns) * 1e-9 : 0.01;
+      if (!safety_engaged_ && slack < 0) {
+        safety_engaged_ = true;
+        ++safety_overrides_;
+        safety_ramp_mps_ = std::clamp(state_.speed_mps, 0.0, params_.max_speed_mps);
+        spdlog::warn("safety layer: braking for the car ahead (gap {:.2f} m, short by {:.2f} m)",
+                     gap, -slack);
+      } else if (safety_engaged_ && slack > SafetyParams::kReleaseHysteresisM) {
+        safety_engaged_ = false;
+        spdlog::info("safety layer: released (gap {:.2f} m)", gap);
+      }
+      if (safety_engaged_) {
+        safety_ramp_mps_ =
+            std::max(0.0, safety_ramp_mps_ - params_.safety.max_decel_mps2 * std::max(dt, 0.0));
+        speed_cmd = std::min(speed_cmd, safety_ramp_mps_);
+      }
+    }
   } else if (wd == kWatchdogNoPlan || (!has_state_ && !commanded_)) {
     // No plan has ever arrived, or no own state yet and nothing commanded so far (there is no
     // speed to ramp down from): command nothing. The motor stays released (a car at rest stays

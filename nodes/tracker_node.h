@@ -16,6 +16,7 @@
 // Allocation-free after construction.
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include "common/clock.h"
@@ -26,6 +27,33 @@
 #include "runtime/runtime.h"
 
 namespace mpog::nodes {
+
+// The safety layer (docs/stack.md, "Safety layer"): independent of the game, from the observed
+// states of every car. Each car's progress along its lane is p = s - conflict_s_m[lane] (the
+// conflict point at p = 0; past it the lanes are shared). A car j ahead of this car i (p_j > p_i)
+// counts when it is on the same lane, past the conflict point, being stopped by its own tracker
+// (its TrackerStatus says so: on_peer_status), or slower than slow_speed_mps inside the zone where
+// the lanes meet (p_j >= zone_start_m: two cars at equal progress there would touch); two moving
+// cars still approaching the merge are the game's to order. With the
+// braking distances at max_decel_mps2 (d_i after reaction_time_s: v_i t_r + v_i^2 / 2a; d_j =
+// v_j^2 / 2a, the car ahead braking as hard), the layer brakes when the gap p_j - p_i - 2 radius_m
+// is below d_i - d_j + margin_m and this car could not stop before the zone (p_i + d_i + margin_m
+// >= zone_start_m of its lane; always on the same lane). It releases once the gap exceeds that by
+// kReleaseHysteresisM. Braking: the speed command ramps down at max_decel_mps2 from the speed
+// measured when it engaged; steering keeps following the plan.
+struct SafetyParams {
+  bool enabled = true;
+  double max_decel_mps2 = 2.5;
+  double reaction_time_s = 0.1;
+  double margin_m = 0.1;
+  double radius_m = vehicle::kRadiusM;
+  double other_state_timeout_s = 1.0;  // another car's state older than this is not judged
+  double slow_speed_mps = 0.3;         // a car slower than this in the zone is an obstacle
+  int num_lanes = 0;                   // lanes with conflict data (lane_id < num_lanes)
+  std::array<double, kMaxLanes> conflict_s_m{};
+  std::array<double, kMaxLanes> zone_start_m{};
+  static constexpr double kReleaseHysteresisM = 0.05;
+};
 
 struct TrackerParams {
   int car = 0;
@@ -43,6 +71,7 @@ struct TrackerParams {
   // The largest offset between this tracker's stamp clock and a sender's that its staleness
   // decisions must tolerate (docs/stack.md, "Time"): 0..1 s.
   double max_clock_skew_s = 0.05;
+  SafetyParams safety;
 };
 
 // Throws std::invalid_argument naming the bad parameter.
@@ -55,6 +84,9 @@ class TrackerNode {
 
   // A received VehicleState (any car; only ours is used). False when dropped (bad or not ours).
   bool on_state(const VehicleState& s);
+  // Another car's TrackerStatus: a car whose own tracker is stopping it (a watchdog stop or a
+  // braking plan) counts as an obstacle for the safety layer wherever it is. False when ignored.
+  bool on_peer_status(const TrackerStatus& s);
   // A received EgoPlan. False when dropped.
   bool on_plan(const EgoPlan& p);
   // One control tick at the clock's now: watchdog, tracking, one speed and one steering command.
@@ -73,6 +105,9 @@ class TrackerNode {
   // Samples stamped further ahead of this clock than the declared maximum skew (a sender's clock
   // that is off by more than max_clock_skew_s): counted, warned about, still used.
   uint64_t skewed_samples() const { return skewed_samples_; }
+  // The safety layer overrides the plan (braking for a car ahead).
+  bool safety_override() const { return safety_engaged_; }
+  uint32_t safety_overrides() const { return safety_overrides_; }
 
   // The age at now of a sample from another process received at rx_ns with stamp stamp_ns: the
   // time since receipt on this clock, plus whatever part of its age at receipt (rx - stamp: the
@@ -85,6 +120,9 @@ class TrackerNode {
   // The plan's interpolated point at time t_ns (clamped to its span); *beyond: past its end.
   PlanPoint plan_at(int64_t t_ns, bool* beyond) const;
   void log_drop(const char* what, SampleCheck c, const char* why);
+  // The safety layer's judgement at now: the smallest slack (gap - need, m) over the cars ahead
+  // that matter, +inf when none; *gap the gap to that car (-1 when none).
+  double safety_slack(int64_t now, double* gap) const;
   // Counts and warns (rate-limited) when a sample's stamp is ahead of now by more than the skew.
   void check_skew(const char* what, int64_t now_ns, int64_t stamp_ns);
   // The status fields every tick sets, commanded or not: stamp, seq, watchdog, ages, counters.
@@ -100,6 +138,16 @@ class TrackerNode {
   EgoPlan plan_;
   bool has_plan_ = false;
   int64_t plan_rx_ns_ = -1;
+  struct Other {
+    VehicleState s;
+    int64_t rx_ns = -1;
+    bool stopping = false;  // its tracker reports a watchdog stop or a braking plan
+    int64_t status_rx_ns = -1;
+  };
+  std::array<Other, kMaxCars> others_{};  // every car's newest state (ours too)
+  bool safety_engaged_ = false;
+  double safety_ramp_mps_ = 0.0;
+  uint32_t safety_overrides_ = 0;
   int64_t max_skew_ns_ = 0;
   uint64_t skewed_samples_ = 0;
   TrackerStatus status_;

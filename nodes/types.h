@@ -164,6 +164,9 @@ struct TrackerStatus {
   uint32_t resumes = 0;
   uint64_t plan_seq_regressions = 0;
   uint64_t skewed_samples = 0;
+  bool safety_override = false;
+  uint32_t safety_overrides = 0;
+  double safety_gap_m = -1.0;
   LoopReport loop;
 };
 

@@ -48,6 +48,7 @@ void validate(const SimOptions& o) {
   MPOG_THROW_UNLESS(o.modes_latency_s >= 0,
                     "modes latency must be >= 0 s, got " << o.modes_latency_s);
   MPOG_THROW_UNLESS(o.threads >= 1, "threads must be >= 1, got " << o.threads);
+  MPOG_THROW_UNLESS(o.safety >= -1 && o.safety <= 1, "safety must be -1, 0 or 1, got " << o.safety);
   MPOG_THROW_UNLESS(std::isnan(o.beta) || (o.beta > 0 && std::isfinite(o.beta)),
                     "beta must be > 0 (or NaN: the scenario's), got " << o.beta);
   MPOG_THROW_UNLESS(o.perturb_amplitude_mps2 >= 0,
@@ -250,7 +251,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     pp.strategy = o.strategy[i];
     pp.inference = o.inference;
     c.planner = std::make_unique<nodes::PlannerNode>(&problem, pp);
-    const nodes::TrackerParams tp = nodes::tracker_params(setup, i);
+    nodes::TrackerParams tp = nodes::tracker_params(setup, i);
+    if (o.safety >= 0) tp.safety.enabled = o.safety == 1;
     c.tracker = std::make_unique<nodes::TrackerNode>(tp, c.vesc.get(), &clock);
   }
 
@@ -335,7 +337,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
       SimTick tick;
       for (int k = 0; k < 2; ++k) {
         CarStack& c = cars[static_cast<std::size_t>(k)];
-        if (c.planner->tick(t)) {
+        const bool dead = o.kill_planner_s[k] >= 0 && t >= t0 + to_ns(o.kill_planner_s[k]);
+        if (!dead && c.planner->tick(t)) {
           nodes::EgoPlan p = c.planner->plan();
           if (k == kOther && o.perturb != Perturbation::kNone) perturber.apply(&p);
           plans.publish(t, p);
@@ -356,7 +359,10 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
       if (o.record) r.trace.push_back(tick);
     }
     beliefs.deliver(t, [&](const nodes::Belief& b) { recorder.on_belief(b); });
-    statuses.deliver(t, [&](const nodes::TrackerStatus& s) { recorder.on_tracker_status(s); });
+    statuses.deliver(t, [&](const nodes::TrackerStatus& s) {
+      recorder.on_tracker_status(s);
+      for (CarStack& c : cars) c.tracker->on_peer_status(s);
+    });
   }
 
   const nodes::MergeOutcome out = recorder.outcome();
@@ -375,6 +381,7 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     r.degenerate_updates += c.planner->planner().counters().degenerate_updates;
     r.bounded_estimates += c.planner->planner().counters().bounded_estimates;
     r.watchdog_stops += c.tracker->status().watchdog_stops;
+    r.safety_overrides += c.tracker->status().safety_overrides;
   }
   r.ne_solve_ms_mean = r.ne_solves > 0 ? ne_ms_total / static_cast<double>(r.ne_solves) : 0.0;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -43,8 +43,14 @@ struct SimOptions {
   int threads = 1;                // the farms' thread pool (the result does not depend on it)
   double beta = NAN;              // the MaxEnt inverse temperature; NaN: the scenario's
   double freeze_speed_mps = 0.1;  // freeze: a car slower than this before its merge point
-  double merged_margin_m = 0.5;   // success: both cars this far past the merge point
-  bool record = true;             // keep the per-tick trace (CSV, plots, belief)
+  // Faults: car k's planner dies at kill_planner_s[k] (< 0: never): from then on it publishes
+  // nothing, and its tracker's watchdog stops the car where it is (as deploy/launch.sh --fault
+  // kill:planner:K:T over the stack, without the restart).
+  double kill_planner_s[2] = {-1.0, -1.0};
+  // The trackers' safety layer: -1 the scenario's ([safety] enabled), 0 off, 1 on.
+  int safety = -1;
+  double merged_margin_m = 0.5;  // success: both cars this far past the merge point
+  bool record = true;            // keep the per-tick trace (CSV, plots, belief)
 };
 
 // Throws std::invalid_argument naming the offending option.
@@ -77,6 +83,7 @@ struct SimResult {
   int64_t degenerate_updates = 0;
   int64_t bounded_estimates = 0;  // control estimates by bounded least squares (both cars)
   int64_t watchdog_stops = 0;     // both trackers' latched stops
+  int64_t safety_overrides = 0;   // both trackers' safety-layer engagements
   double wall_s = 0.0;            // wall time of the run
   std::vector<SimTick> trace;     // one per policy tick (when record)
 };

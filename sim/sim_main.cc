@@ -30,6 +30,7 @@ void print_help() {
       "                      [--perturb none|sine|noise] [--latency-ms L] [--seed N]\n"
       "                      [--inference maxent|naive] [--symmetric] [--json] [--csv FILE]\n"
       "                      [--plot DIR] [--perturb-amplitude A] [--perturb-frequency F]\n"
+      "                      [--kill-planner CAR:T] [--safety on|off]\n"
       "       mpog-sim matrix --trials N [--scenario NAME|PATH] [--seed S] [--jobs J] [--json]\n"
       "       mpog-sim study inference [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
       "                      [--jobs J] [--json]\n"
@@ -52,6 +53,8 @@ void print_help() {
       "  --perturb-amplitude A  the sine's amplitude / the noise's std in m/s^2 (default 1)\n"
       "  --perturb-frequency F  the sine's frequency in Hz (default 1)\n"
       "  --latency-ms L VehicleState and EgoPlan latency, each L ms\n"
+      "  --kill-planner CAR:T  car CAR's planner dies T s in: its tracker's watchdog stops it\n"
+      "  --safety on|off       the trackers' safety layer (default: the scenario's [safety])\n"
       "  --seed N       randomises the start around the symmetric one (default 1)\n"
       "  --symmetric    start exactly symmetric (no randomisation)\n"
       "  --csv FILE     the per-tick trace; --plot DIR writes trajectories, beliefs and\n"
@@ -185,7 +188,7 @@ void print_merge_json(const SimResult& r) {
       "\"other_accel_tv\":%.4f,\"ego_peak_jerk_mps3\":%.3f,\"other_peak_jerk_mps3\":%.3f,"
       "\"belief_final\":[%.6f,%.6f],\"ne_solves\":%lld,\"ne_solve_ms_mean\":%.3f,"
       "\"ne_iterations\":%lld,\"ne_recoveries\":%lld,\"degenerate_updates\":%lld,"
-      "\"bounded_estimates\":%lld}\n",
+      "\"bounded_estimates\":%lld,\"watchdog_stops\":%lld,\"safety_overrides\":%lld}\n",
       r.success ? "true" : "false", r.collision ? "true" : "false", r.freeze ? "true" : "false",
       r.min_dist_m, order,
       r.time_to_merge_s < 0 ? "null" : std::to_string(r.time_to_merge_s).c_str(), r.accel_tv[0],
@@ -194,7 +197,8 @@ void print_merge_json(const SimResult& r) {
       std::isfinite(r.belief_final[1]) ? r.belief_final[1] : -1.0,
       static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean,
       static_cast<long long>(r.ne_iterations), static_cast<long long>(r.ne_recoveries),
-      static_cast<long long>(r.degenerate_updates), static_cast<long long>(r.bounded_estimates));
+      static_cast<long long>(r.degenerate_updates), static_cast<long long>(r.bounded_estimates),
+      static_cast<long long>(r.watchdog_stops), static_cast<long long>(r.safety_overrides));
 }
 
 bool write_plots(const SimResult& r, const std::string& dir, const std::string& csv) {
@@ -287,6 +291,29 @@ int main_merge(int argc, char** argv) {
       if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
       o.scenario = next;
       ++i;
+    } else if (a == "--kill-planner") {
+      const std::string v = next != nullptr ? next : "";
+      ++i;
+      const std::size_t colon = v.find(':');
+      const std::string car = v.substr(0, colon);
+      if (colon == std::string::npos || (car != "0" && car != "1")) {
+        cli::usage_error(kProgram,
+                         "--kill-planner: expected CAR:T with CAR 0 or 1, got '" + v + "'");
+      }
+      const std::string t = v.substr(colon + 1);
+      const double ts = cli::parse_double(kProgram, a, t.c_str());
+      if (!(ts >= 0)) cli::usage_error(kProgram, "--kill-planner: T must be >= 0, got '" + t + "'");
+      o.kill_planner_s[car == "0" ? 0 : 1] = ts;
+    } else if (a == "--safety") {
+      const std::string v = next != nullptr ? next : "";
+      ++i;
+      if (v == "on") {
+        o.safety = 1;
+      } else if (v == "off") {
+        o.safety = 0;
+      } else {
+        cli::usage_error(kProgram, "--safety: expected on or off, got '" + v + "'");
+      }
     } else if (a == "--json") {
       json = true;
     } else if (a == "--csv") {

@@ -76,12 +76,16 @@ int run(const Config& c) {
     dds::Subscriber<msg::EgoPlan> plans(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
     dds::Publisher<msg::TrackerStatus> status_pub(participant, dds::kTrackerStatusTopic,
                                                   dds::kTelemetryProfile);
+    // The other cars' trackers: a car its own tracker is stopping is an obstacle for ours.
+    dds::Subscriber<msg::TrackerStatus> peers(participant, dds::kTrackerStatusTopic,
+                                              dds::kTelemetryProfile);
     const int64_t period_ns = static_cast<int64_t>(1e9 / rate_hz);
     const int64_t fallback_ns = period_ns * 3 / 2;
     LoopStatistics stats(period_ns, static_cast<int>(4 * rate_hz * report_s) + 16);
     LoopReport report;
     nodes::VehicleState state;  // the DDS edge's core copies, made once
     nodes::EgoPlan plan_in;
+    nodes::TrackerStatus peer_in;
     msg::TrackerStatus status_msg;
     apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
@@ -103,6 +107,11 @@ int run(const Config& c) {
       plans.take([&](const msg::EgoPlan& plan) {
         from_msg(plan, &plan_in);
         node.on_plan(plan_in);
+      });
+      peers.take([&](const msg::TrackerStatus& s) {
+        if (s.car_id() == p.car) return;  // our own, echoed by the keyed topic
+        from_msg(s, &peer_in);
+        node.on_peer_status(peer_in);
       });
       const int64_t t = monotonic_ns();
       if (!fresh && t < last_tick + fallback_ns) continue;

@@ -75,6 +75,31 @@ TEST(MergeSim, LatePlansTripTheTrackersWatchdog) {
   EXPECT_LT(late.trace.back().x[MergeDims::state_offset(0) + car::kV], 0.05);
 }
 
+// Issue "No collision under faults", the safety layer: the car going first (mpogames against
+// yield) loses its planner in or near the shared lane; its tracker's watchdog stops it there. With
+// the layer off the yielding car drives into it (the control run: this test can fail); with the
+// layer on it brakes behind it, at every kill time, and nominal merges never engage the layer.
+TEST(MergeSim, TheSafetyLayerKeepsAFollowerOffACarStoppedInTheSharedLane) {
+  for (const double kill_s : {0.6, 1.0, 1.5, 2.5}) {
+    SimOptions o = options(Strategy::kMpogames, Strategy::kYield, 3);
+    o.duration_s = 8.0;
+    o.kill_planner_s[0] = kill_s;
+    o.safety = 0;
+    const SimResult off = run_merge(o);
+    EXPECT_TRUE(off.collision) << "kill at " << kill_s << " s, layer off: min " << off.min_dist_m;
+    EXPECT_GE(off.watchdog_stops, 1);
+    o.safety = 1;
+    const SimResult on = run_merge(o);
+    EXPECT_FALSE(on.collision) << "kill at " << kill_s << " s, layer on: min " << on.min_dist_m;
+    EXPECT_GE(on.safety_overrides, 1) << "kill at " << kill_s;
+  }
+  SimOptions nominal = options(Strategy::kMpogames, Strategy::kMpogames, 4);
+  nominal.safety = 1;
+  const SimResult n = run_merge(nominal);
+  EXPECT_TRUE(n.success);
+  EXPECT_EQ(n.safety_overrides, 0);
+}
+
 TEST(MergeSim, BadOptionsNameTheValue) {
   SimOptions o;
   o.observation_latency_s = -0.01;

@@ -170,6 +170,88 @@ TEST_F(TrackerTest, StalenessHoldsWithTheClocksOffsetWithinTheDeclaredSkew) {
   EXPECT_EQ(node_->status().skewed_samples, 1u);
 }
 
+// The safety layer (SafetyParams), on states alone: car 1 stopped on the shared lane 1.2 m ahead
+// (gap 0.6 m between the edges): at 1.5 m/s the braking need is 0.15 + 0.45 + 0.1 = 0.7 m > 0.6,
+// so the speed command ramps down although the plan says 1.5 m/s; once car 1 drives off, it
+// releases. A car alongside, still approaching the merge, is the game's: no override. Off: none.
+class SafetyTest : public TrackerTest {
+ protected:
+  void SetUp() override {
+    params_.num_cars = 2;
+    params_.safety.num_lanes = 2;
+    params_.safety.conflict_s_m = {4.5, 4.5};
+    params_.safety.zone_start_m = {-2.1, -2.1};
+    TrackerTest::SetUp();
+  }
+  // Car 0 (ours) at s on lane 0 moving at v; car 1 at s1 on lane 1 at v1.
+  void States(double s0, double v0, double s1, double v1) {
+    clock_.advance_ns(10 * kMs);
+    VehicleState a;
+    a.car_id = 0;
+    a.stamp_ns = clock_.now_ns();
+    a.seq = ++seq_;
+    a.px_m = x_;
+    a.speed_mps = v0;
+    a.lane_id = 0;
+    a.s_m = s0;
+    node_->on_state(a);
+    VehicleState b = a;
+    b.car_id = 1;
+    b.lane_id = 1;
+    b.s_m = s1;
+    b.speed_mps = v1;
+    node_->on_state(b);
+  }
+  double SpeedCommand() {
+    MakePlan(1.5);
+    node_->on_plan(plan_);
+    node_->tick();
+    return node_->status().speed_cmd_mps;
+  }
+  uint32_t seq_ = 0;
+};
+
+TEST_F(SafetyTest, BrakesForAStoppedCarAheadAndReleasesWhenItLeaves) {
+  States(5.0, 1.5, 6.2, 0.0);  // both past the merge point (4.5), car 1 stopped 1.2 m ahead
+  double v = SpeedCommand();
+  EXPECT_TRUE(node_->safety_override());
+  EXPECT_EQ(node_->status().safety_overrides, 1u);
+  EXPECT_NEAR(node_->status().safety_gap_m, 0.6, 1e-9);
+  for (int k = 0; k < 20; ++k) {  // 0.2 s: the command falls at 2.5 m/s^2
+    States(5.0, 1.5, 6.2, 0.0);
+    const double next = SpeedCommand();
+    EXPECT_LE(next, v + 1e-12);
+    v = next;
+  }
+  EXPECT_LT(v, 1.5 - 2.5 * 0.15);
+  States(5.0, 1.5, 9.0, 2.0);  // car 1 drives off: 3.4 m of gap
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  EXPECT_FALSE(node_->safety_override());
+  EXPECT_EQ(node_->status().safety_overrides, 1u);
+}
+
+TEST_F(SafetyTest, CarsStillApproachingTheMergeAreTheGamesAndOffMeansOff) {
+  States(1.0, 2.0, 1.1, 2.0);  // side by side 3.5 m before the merge point, both moving
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  EXPECT_FALSE(node_->safety_override());
+  States(3.0, 2.0, 3.3, 2.0);  // inside the zone, both moving: still the game's
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  // Car 1's tracker says it is stopping it: from then on car 1 is an obstacle.
+  TrackerStatus peer;
+  peer.car_id = 1;
+  peer.watchdog = kWatchdogStalePlan;
+  ASSERT_TRUE(node_->on_peer_status(peer));
+  States(3.0, 2.0, 3.3, 2.0);
+  SpeedCommand();
+  EXPECT_TRUE(node_->safety_override());
+  // The layer off: a stopped car ahead on the shared lane changes nothing.
+  params_.safety.enabled = false;
+  SetUp();
+  States(5.0, 1.5, 6.2, 0.0);
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  EXPECT_FALSE(node_->safety_override());
+}
+
 TEST_F(TrackerTest, NoPlanCommandsNothingThenTracksPlanSpeedAndSteersTowardIt) {
   SendState(0.0);
   node_->tick();

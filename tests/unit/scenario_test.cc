@@ -395,7 +395,7 @@ TEST(ScenarioErrorTest, SyntaxError) {
 TEST(ScenarioErrorTest, UnknownKeys) {
   ExpectError({"horizon = 60", "horizon = 60\ncolour = \"red\"", "colour", "colour", "\"red\"",
                "unknown key (allowed here: name, description, horizon, dt_s, beta, rates, jitter, "
-               "vehicle, lanes, conflicts, cars)"});
+               "vehicle, safety, lanes, conflicts, cars)"});
   ExpectError({"strategy = \"yield\"", "strategy = \"yield\"\nspead = 2.0", "spead",
                "cars[1].spead", "2.0", "unknown key (allowed here: id, lane, start_s_m"});
   ExpectError({"width_m = 0.8", "width_m = 0.8\nwidht_m = 0.8", "widht_m", "lanes[0].widht_m",
@@ -471,6 +471,15 @@ TEST(ScenarioErrorTest, OutOfRange) {
   ExpectError({"beta = 1.0", "beta = 1.0\n[vehicle]\nspeed_to_erpm_gain = 0", "speed_to_erpm_gain",
                "vehicle.speed_to_erpm_gain", "0", "must not be 0"});
   ExpectError({"name = \"t\"", "name = \"\"", "name", "name", "\"\"", "must not be empty"});
+  // The safety layer's parameters (issue "No collision under faults").
+  ExpectError({"beta = 1.0", "beta = 1.0\n[safety]\nmax_decel_mps2 = -2.5", "max_decel_mps2",
+               "safety.max_decel_mps2", "-2.5", "out of range: must be in (0, 20]"});
+  ExpectError({"beta = 1.0", "beta = 1.0\n[safety]\nreaction_time_s = 5", "reaction_time_s",
+               "safety.reaction_time_s", "5", "out of range: must be in [0, 2]"});
+  ExpectError({"beta = 1.0", "beta = 1.0\n[safety]\nmargin_m = 50", "margin_m", "safety.margin_m",
+               "50", "larger than lane"});
+  ExpectError({"beta = 1.0", "beta = 1.0\n[safety]\nenabled = 1", "enabled", "safety.enabled",
+               "1", "wrong type: expected true or false"});
 }
 
 TEST(ScenarioErrorTest, MissingKeys) {

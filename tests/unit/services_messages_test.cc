@@ -301,6 +301,9 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   s.resumes = c.next<uint32_t>();
   s.plan_seq_regressions = c.next<uint64_t>();
   s.skewed_samples = c.next<uint64_t>();
+  s.safety_override = true;
+  s.safety_overrides = c.next<uint32_t>();
+  s.safety_gap_m = c.next<double>();
   s.loop = MakeLoop(&c);
   TrackerStatus sm;
   to_msg(s, &sm);
@@ -332,6 +335,9 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   EXPECT_EQ(t.resumes, s.resumes);
   EXPECT_EQ(t.plan_seq_regressions, s.plan_seq_regressions);
   EXPECT_EQ(t.skewed_samples, s.skewed_samples);
+  EXPECT_EQ(t.safety_override, s.safety_override);
+  EXPECT_EQ(t.safety_overrides, s.safety_overrides);
+  EXPECT_EQ(t.safety_gap_m, s.safety_gap_m);
   ExpectLoop(t.loop, s.loop);
 }
 
