@@ -79,9 +79,9 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out) const {
     if (pj < pi || (pj == pi && j > params_.car)) continue;  // not ahead
     const double vj = std::max(0.0, o.s.speed_mps);
     // A car ahead counts when it is on the same lane, past the conflict point (on the shared
-    // lane), or slow inside the zone where the lanes meet (an obstacle there); two cars still
-    // approaching the merge side by side are the game's to resolve. And only where this car
-    // could not stop before the zone.
+    // lane), being stopped by its own tracker, or slow inside the zone where the lanes meet (an
+    // obstacle there); two moving cars still approaching the merge are the game's to order. And
+    // only where this car could not stop before the zone.
     const double zone = f.zone_start_m[static_cast<std::size_t>(li)];
     const bool stopping =
         o.stopping && static_cast<double>(now - o.status_rx_ns) * 1e-9 <= f.other_state_timeout_s;
