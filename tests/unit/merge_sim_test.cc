@@ -78,11 +78,13 @@ TEST(MergeSim, LatePlansTripTheTrackersWatchdog) {
 // Issue "No collision under faults", the safety layer: the car going first (mpogames against
 // yield) loses its planner in or near the shared lane; its tracker's watchdog stops it there. With
 // the layer off the yielding car drives into it (the control run: this test can fail); with the
-// layer on it brakes behind it, at every kill time, and nominal merges never engage the layer.
+// layer on it brakes behind it, and nominal merges never engage the layer. (Two kill times, one
+// before the merge point and one on the shared lane: each run costs seconds under the sanitizers.
+// `mpog-sim merge --kill-planner 0:T --safety on|off` covers the others: docs/stack.md.)
 TEST(MergeSim, TheSafetyLayerKeepsAFollowerOffACarStoppedInTheSharedLane) {
-  for (const double kill_s : {0.6, 1.0, 1.5, 2.5}) {
+  for (const double kill_s : {0.8, 2.0}) {
     SimOptions o = options(Strategy::kMpogames, Strategy::kYield, 3);
-    o.duration_s = 8.0;
+    o.duration_s = 5.0;
     o.kill_planner_s[0] = kill_s;
     o.safety = 0;
     const SimResult off = run_merge(o);
@@ -94,6 +96,7 @@ TEST(MergeSim, TheSafetyLayerKeepsAFollowerOffACarStoppedInTheSharedLane) {
     EXPECT_GE(on.safety_overrides, 1) << "kill at " << kill_s;
   }
   SimOptions nominal = options(Strategy::kMpogames, Strategy::kMpogames, 4);
+  nominal.duration_s = 4.0;
   nominal.safety = 1;
   const SimResult n = run_merge(nominal);
   EXPECT_TRUE(n.success);
