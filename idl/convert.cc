@@ -153,9 +153,9 @@ static_assert(kEgoCMax == T + 1);
   X(last_stop_cause)           \
   X(resumes)                   \
   X(plan_seq_regressions)      \
-  X(skewed_samples)           \
-  X(safety_override)          \
-  X(safety_overrides)         \
+  X(skewed_samples)            \
+  X(safety_override)           \
+  X(safety_overrides)          \
   X(safety_gap_m)
 
 #define MPOG_TO_MSG(f) out->f(in.f);

@@ -478,8 +478,8 @@ TEST(ScenarioErrorTest, OutOfRange) {
                "safety.reaction_time_s", "5", "out of range: must be in [0, 2]"});
   ExpectError({"beta = 1.0", "beta = 1.0\n[safety]\nmargin_m = 50", "margin_m", "safety.margin_m",
                "50", "larger than lane"});
-  ExpectError({"beta = 1.0", "beta = 1.0\n[safety]\nenabled = 1", "enabled", "safety.enabled",
-               "1", "wrong type: expected true or false"});
+  ExpectError({"beta = 1.0", "beta = 1.0\n[safety]\nenabled = 1", "enabled", "safety.enabled", "1",
+               "wrong type: expected true or false"});
 }
 
 TEST(ScenarioErrorTest, MissingKeys) {
