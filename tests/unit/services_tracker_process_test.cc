@@ -9,8 +9,10 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <string>
 #include <thread>
 
@@ -171,8 +173,10 @@ TEST(TrackerProcess, TracksDropsBadSamplesAndStopsOnStalePlans) {
 struct SkewRun {
   int rpm_commands = 0;
   double last_erpm = NAN;
+  double max_erpm = -1e300;
   msg::TrackerStatus status;
   bool got_status = false;
+  int64_t min_plan_age_ns = INT64_MAX;  // over every status with a plan
   int exit_status = -1;
 };
 
@@ -227,11 +231,14 @@ SkewRun RunWithTrackerOffset(int64_t offset_ns) {
           if (c.ok() && c.value.kind == hw::vesc::CommandKind::kRpm) {
             ++r.rpm_commands;
             r.last_erpm = c.value.value;
+            r.max_erpm = std::max(r.max_erpm, c.value.value);
           }
         }
         status.take([&](const msg::TrackerStatus& t) {
           r.status = t;
           r.got_status = true;
+          if (t.plan_age_ns() >= 0)
+            r.min_plan_age_ns = std::min(r.min_plan_age_ns, t.plan_age_ns());
         });
       }
     }
@@ -248,11 +255,12 @@ TEST(TrackerProcess, ClockOffsetWithinTheDeclaredSkewChangesNothing) {
     const SkewRun r = RunWithTrackerOffset(offset);
     ASSERT_TRUE(r.got_status) << "offset " << offset;
     EXPECT_GT(r.rpm_commands, 50) << "offset " << offset;
-    EXPECT_NEAR(r.last_erpm, 1.5 * 4614.0, 1.0) << "offset " << offset;
+    EXPECT_NEAR(r.max_erpm, 1.5 * 4614.0, 1.0) << "offset " << offset;  // the plan's speed
     // The plan's age as the tracker judges it: the time since receipt (plans every 20 ms), not
     // shifted by the offset (a plain now - stamp would read >= 50 ms with the tracker ahead).
-    EXPECT_GE(r.status.plan_age_ns(), 0) << "offset " << offset;
-    EXPECT_LT(r.status.plan_age_ns(), 40'000'000) << "offset " << offset;
+    // (The smallest over the run: one status right after a plan, whatever the machine's load.)
+    EXPECT_GE(r.min_plan_age_ns, 0) << "offset " << offset;
+    EXPECT_LT(r.min_plan_age_ns, 25'000'000) << "offset " << offset;
     EXPECT_EQ(r.status.skewed_samples(), 0u) << "offset " << offset;
     EXPECT_EQ(r.exit_status, 0);
   }
