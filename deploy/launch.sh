@@ -299,10 +299,22 @@ for n in "${services[@]}"; do
   sup+="\"$n\":{\"exits\":[${exits[$n]}],\"watchdog_kills\":${wd_kills[$n]},\"restarts\":${restarts[$n]}},"
 done
 sup+="\"plant_died\":$([[ $plant_died -eq 1 ]] && echo true || echo false)}"
-python3 - "$logs/outcome.json" "$sup" <<'PY'
-import json, sys
-path, sup = sys.argv[1], json.loads(sys.argv[2])
+python3 - "$logs/outcome.json" "$sup" "$logs/plant.log" <<'PY'
+import json, re, sys
+path, sup, plant_log = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
 o = json.load(open(path))
+# VESC timeouts seen on the bus: the plant's emulated VESCs log each one (mpog-plant's events),
+# counted while the monitor recorded (after it the services are being stopped).
+timeouts = {}
+try:
+    for line in open(plant_log, errors="replace"):
+        m = re.search(r"t=([0-9.]+) s event timeout_engaged: car (\d+)", line)
+        if m and float(m.group(1)) <= (o.get("duration_s") or 0.0) + 0.1:
+            timeouts[int(m.group(2))] = timeouts.get(int(m.group(2)), 0) + 1
+except OSError:
+    pass
+for k, c in enumerate(o.get("cars", [])):
+    c["vesc_timeouts"] = timeouts.get(k, 0)
 o["supervision"] = sup
 incidents = list(o.get("incidents", []))
 for name, s in sup.items():
@@ -321,6 +333,14 @@ for k, c in enumerate(o.get("cars", [])):
     if c.get("plan_seq_regressions"):
         incidents.append(f"car {k}: {c['plan_seq_regressions']} plan(s) out of sequence "
                          "(a restarted planner or a second plan writer)")
+    if c.get("vesc_timeouts"):
+        incidents.append(f"car {k}: its VESC timed out {c['vesc_timeouts']}x (no motor command "
+                         "for the VESC's timeout: a silent tracker)")
+    if c.get("safety_overrides"):
+        incidents.append(f"car {k}: the safety layer braked {c['safety_overrides']}x")
+    if c.get("skewed_samples"):
+        incidents.append(f"car {k}: {c['skewed_samples']} sample(s) stamped beyond the declared "
+                         "clock skew")
     last, dur = c.get("last_tracker_status_s"), o.get("duration_s") or 0.0
     if last is None or last < dur - 0.5:
         incidents.append(f"car {k}: no TrackerStatus after {last} s (run {dur} s)")
