@@ -243,8 +243,10 @@ if(MPOG_SANITIZE)
   # A sanitized NE farm's solves take seconds (5 s seen with the other core busy), and a service
   # sends WATCHDOG=1 between loop ticks at most every half interval: launch.sh's sd_notify
   # watchdog (2 s, as the units) would restart it. 30 s there; Release keeps the units' 2 s.
-  set_tests_properties(stack_plant_death stack_tracker_kill stack_shm_clean_shm_loopback
-    stack_shm_clean_loopback PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
+  set_tests_properties(stack_plant_death stack_shm_clean_shm_loopback stack_shm_clean_loopback
+    PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
+  set_tests_properties(stack_tracker_kill
+    PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
 endif()
 # mpog-tracker as a process over DDS and the udp bus: tracking, bad samples never reaching the
 # motor, the watchdog, SIGTERM.

@@ -12,13 +12,15 @@ trap 'rm -rf "$logs"' EXIT
 "$here/../../deploy/launch.sh" --bin "$bin" --duration-s 6 --fault kill:tracker:0:1.5 \
   --restart no --logs "$logs" >"$logs/out.json" ||
   { echo "stack_tracker_kill: launch.sh failed" >&2; tail -n 20 "$logs"/*.log >&2; exit 1; }
-OUT="$logs/out.json" python3 - <<'PY'
+OUT="$logs/out.json" CHECK="${MPOG_STACK_CHECK:-outcome}" python3 - <<'PY'
 import json, os, sys
 o = json.loads(open(os.environ["OUT"]).read().strip().splitlines()[-1])
 fail = []
 if o["cars"][0]["vesc_timeouts"] < 1:
     fail.append(f"car 0's VESC timeouts {o['cars'][0]['vesc_timeouts']}, expected >= 1")
-if o["cars"][1]["vesc_timeouts"] != 0:
+# Under the sanitizers the other car's tracker can be starved past its VESC's timeout too
+# (tests/integration/stack_merge.sh): judged in the Release run only.
+if os.environ["CHECK"] != "health" and o["cars"][1]["vesc_timeouts"] != 0:
     fail.append(f"car 1's VESC timed out {o['cars'][1]['vesc_timeouts']}x")
 if not any("car 0: its VESC timed out" in i for i in o["incidents"]):
     fail.append("no VESC-timeout incident")
