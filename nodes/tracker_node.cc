@@ -258,14 +258,26 @@ void TrackerNode::tick() {
     }
     fresh_plans_ = 0;
   } else if (latched_ && wd == kWatchdogOk) {
-    if (fresh_plans_ >= params_.resume_fresh_plans) {
+    // The resume condition: a clear path (the safety layer sees no car ahead too close) and
+    // resume_fresh_plans consecutive fresh plans, or an explicit resume command.
+    double gap = -1.0;
+    const bool clear = !params_.safety.enabled || safety_slack(now, &gap) >= 0.0;
+    if (clear && (fresh_plans_ >= params_.resume_fresh_plans || resume_requested_)) {
       latched_ = false;
       ++resumes_;
-      spdlog::info("latched stop released after {} fresh plans", fresh_plans_);
+      if (resume_requested_) {
+        spdlog::info("latched stop released by a resume command ({} fresh plans)", fresh_plans_);
+      } else {
+        spdlog::info("latched stop released after {} fresh plans", fresh_plans_);
+      }
     } else {
+      if (resume_requested_) spdlog::warn("resume command refused: a car ahead is too close");
       wd = kWatchdogLatched;
     }
+  } else if (latched_ && resume_requested_) {
+    spdlog::warn("resume command refused: no fresh plan and own state");
   }
+  resume_requested_ = false;
 
   double speed_cmd = 0.0;
   double steer_cmd = steer_cmd_rad_;

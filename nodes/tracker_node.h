@@ -6,11 +6,13 @@
 // plan that asks to brake, or an own state older than state_timeout_s → the speed command ramps
 // down to 0 at brake_decel_mps2 from the last measured speed (steering held), reported in
 // TrackerStatus. A stale-plan or no-state stop latches: the car stays stopped (kWatchdogLatched)
-// until resume_fresh_plans consecutive fresh plans have arrived with a fresh own state, and never
-// simply drives off on the first plan after a fault (a planner that was SIGSTOPped and continued,
-// or restarted). A plan that asks to brake is the planner's own decision and does not latch.
+// until resume_fresh_plans consecutive fresh plans have arrived with a fresh own state and the
+// path is clear (the safety layer sees no car ahead too close), or an explicit resume command
+// (request_resume) finds a fresh plan, a fresh state and a clear path; it never simply drives off
+// on the first plan after a fault (a planner that was SIGSTOPped and continued, or restarted). A
+// plan that asks to brake is the planner's own decision and does not latch.
 //
-// Received samples pass idl/convert.h's checks first: a bad one is counted, logged
+// Received samples pass nodes/messages.h's checks first: a bad one is counted, logged
 // (rate-limited) and dropped, and never reaches the motor; commands are checked finite again
 // before they are sent. No DDS: the main wires topics; tests drive it with a mem: CAN bus.
 // Allocation-free after construction.
@@ -89,6 +91,11 @@ class TrackerNode {
   bool on_peer_status(const TrackerStatus& s);
   // A received EgoPlan. False when dropped.
   bool on_plan(const EgoPlan& p);
+  // The explicit resume command (mpog-tracker: SIGUSR1): at the next tick a latched stop is
+  // released if a fresh plan and a fresh own state are there and the path is clear, without
+  // waiting for resume_fresh_plans; otherwise it is refused (logged). One tick's worth: a refused
+  // command is not kept.
+  void request_resume() { resume_requested_ = true; }
   // One control tick at the clock's now: watchdog, tracking, one speed and one steering command.
   void tick();
   // Publishes-to-be: the status after the last tick (with the loop statistics given).
@@ -156,6 +163,7 @@ class TrackerNode {
   bool commanded_ = false;  // a command was ever sent
   double steer_cmd_rad_ = 0.0;
   bool latched_ = false;
+  bool resume_requested_ = false;
   int fresh_plans_ = 0;  // consecutive fresh plans while latched
   uint32_t watchdog_stops_ = 0;
   uint32_t resumes_ = 0;

@@ -1,7 +1,7 @@
 // The nodes' messages in core types: what the farm, the planner, the tracker and the merge
 // recorder take and return. Plain C++ (no DDS, no generated types): the services convert them to
 // and from the topic types at the DDS edge (idl/convert.h), the simulator hands them
-// from node to node in process (sim/stack_sim.h). Field for field the topics of idl/ (their
+// from node to node in process (sim/merge_sim.h). Field for field the topics of idl/ (their
 // comments say what each field means); the bounds are common/limits.h's.
 //
 // Fixed capacity where the topic has a bounded sequence (plan points, modes): copying a message

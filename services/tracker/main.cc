@@ -6,7 +6,9 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <exception>
 
@@ -25,6 +27,13 @@
 #include "services/common/service.h"
 
 namespace {
+
+// The explicit resume command: SIGUSR1 (systemctl kill -s SIGUSR1 mpog-tracker@K). The handler
+// only sets a flag; the loop hands it to the node.
+std::atomic<bool> g_resume{false};
+void on_resume_signal(int) {
+  g_resume.store(true);
+}
 
 using namespace mpog;
 using namespace mpog::nodes;
@@ -87,6 +96,7 @@ int run(const Config& c) {
     nodes::EgoPlan plan_in;
     nodes::TrackerStatus peer_in;
     msg::TrackerStatus status_msg;
+    std::signal(SIGUSR1, on_resume_signal);
     apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
     notifier.ready();
@@ -115,6 +125,10 @@ int run(const Config& c) {
       });
       const int64_t t = monotonic_ns();
       if (!fresh && t < last_tick + fallback_ns) continue;
+      if (g_resume.exchange(false)) {
+        spdlog::info("resume command (SIGUSR1)");
+        node.request_resume();
+      }
       node.tick();
       const hw::CanBusStats cs = bus->stats();
       nodes::TrackerStatus& st = node.mutable_status();

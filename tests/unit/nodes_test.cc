@@ -211,6 +211,44 @@ class SafetyTest : public TrackerTest {
   uint32_t seq_ = 0;
 };
 
+// The latch's resume condition includes a clear path, and an explicit resume command releases it
+// at once when a fresh plan, a fresh state and a clear path are there.
+TEST_F(SafetyTest, ALatchedStopResumesOnAClearPathOrACommand) {
+  auto latch = [&] {
+    States(5.0, 0.0, 20.0, 2.0);
+    SpeedCommand();                // commanded once
+    clock_.advance_ns(300 * kMs);  // no plan for 0.3 s: a stale-plan stop
+    States(5.0, 0.0, 20.0, 2.0);
+    node_->tick();
+    ASSERT_TRUE(node_->latched());
+  };
+  latch();
+  // A resume command with fresh plans and a clear path: released on the next tick.
+  States(5.0, 0.0, 20.0, 2.0);
+  node_->request_resume();
+  SpeedCommand();
+  EXPECT_FALSE(node_->latched());
+  EXPECT_EQ(node_->status().resumes, 1u);
+  EXPECT_EQ(node_->watchdog(), kWatchdogOk);
+  // Latched again, with car 1 stopped just ahead on the shared lane: neither the command nor
+  // many fresh plans release it while the path is not clear.
+  SetUp();
+  latch();
+  for (int k = 0; k < 30; ++k) {
+    States(5.0, 0.0, 5.65, 0.0);  // 0.05 m between the edges (the margin is 0.1 m)
+    if (k == 3) node_->request_resume();
+    SpeedCommand();
+  }
+  EXPECT_TRUE(node_->latched());
+  EXPECT_EQ(node_->watchdog(), kWatchdogLatched);
+  // Car 1 drives off: the fresh plans release it.
+  for (int k = 0; k < 12; ++k) {
+    States(5.0, 0.0, 12.0, 2.0);
+    SpeedCommand();
+  }
+  EXPECT_FALSE(node_->latched());
+}
+
 TEST_F(SafetyTest, BrakesForAStoppedCarAheadAndReleasesWhenItLeaves) {
   States(5.0, 1.5, 6.2, 0.0);  // both past the merge point (4.5), car 1 stopped 1.2 m ahead
   double v = SpeedCommand();
