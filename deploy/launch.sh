@@ -336,6 +336,8 @@ for k, c in enumerate(o.get("cars", [])):
     if c.get("vesc_timeouts"):
         incidents.append(f"car {k}: its VESC timed out {c['vesc_timeouts']}x (no motor command "
                          "for the VESC's timeout: a silent tracker)")
+    if c.get("foreign_plans"):
+        incidents.append(f"car {k}: {c['foreign_plans']} plan(s) from a second writer, dropped")
     if c.get("safety_overrides"):
         incidents.append(f"car {k}: the safety layer braked {c['safety_overrides']}x")
     if c.get("skewed_samples"):

@@ -156,7 +156,8 @@ static_assert(kEgoCMax == T + 1);
   X(skewed_samples)            \
   X(safety_override)           \
   X(safety_overrides)          \
-  X(safety_gap_m)
+  X(safety_gap_m)              \
+  X(foreign_plans)
 
 #define MPOG_TO_MSG(f) out->f(in.f);
 #define MPOG_FROM_MSG(f) out->f = in.f();

@@ -78,6 +78,7 @@ void MergeRecorder::on_tracker_status(const TrackerStatus& st) {
   plan_seq_regressions_[k] = std::max(plan_seq_regressions_[k], st.plan_seq_regressions);
   skewed_samples_[k] = std::max(skewed_samples_[k], st.skewed_samples);
   safety_overrides_[k] = std::max(safety_overrides_[k], st.safety_overrides);
+  foreign_plans_[k] = std::max(foreign_plans_[k], st.foreign_plans);
   if (t0_ns_ >= 0) tracker_last_s_[k] = static_cast<double>(st.stamp_ns - t0_ns_) * 1e-9;
   if (st.watchdog == kWatchdogStalePlan) ++stale_plan_ticks_[st.car_id];
   if (st.state_to_command_ns >= 0 && latency_ns_.size() < latency_ns_.capacity()) {
@@ -174,6 +175,7 @@ std::string MergeRecorder::json() const {
       << ",\"plan_seq_regressions\":" << plan_seq_regressions_[k]
       << ",\"skewed_samples\":" << skewed_samples_[k]
       << ",\"safety_overrides\":" << safety_overrides_[k]
+      << ",\"foreign_plans\":" << foreign_plans_[k]
       << ",\"last_tracker_status_s\":" << num(tracker_last_s_[k])
       << ",\"stale_plan_ticks\":" << stale_plan_ticks_[k] << "}";
   }

@@ -111,6 +111,7 @@ class MergeRecorder {
   std::array<uint64_t, 2> plan_seq_regressions_{};
   std::array<uint64_t, 2> skewed_samples_{};
   std::array<uint32_t, 2> safety_overrides_{};
+  std::array<uint64_t, 2> foreign_plans_{};
   std::array<double, 2> tracker_last_s_{-1, -1};
   std::array<uint64_t, 2> stale_plan_ticks_{};
   std::vector<int64_t> latency_ns_;

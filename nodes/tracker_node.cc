@@ -156,8 +156,29 @@ bool TrackerNode::on_peer_status(const TrackerStatus& s) {
   return true;
 }
 
-bool TrackerNode::on_plan(const EgoPlan& p) {
+bool TrackerNode::on_plan(const EgoPlan& p, const WriterId* writer) {
   if (p.car_id != params_.car) return false;  // another car's plan (one keyed topic for all)
+  if (writer != nullptr) {
+    const int64_t now = clock_->now_ns();
+    const bool current_active = has_writer_ && plan_rx_ns_ >= 0 &&
+                                static_cast<double>(now - plan_rx_ns_) * 1e-9 <= kWriterSwitchS;
+    if (current_active && *writer != writer_) {
+      ++foreign_plans_;
+      uint64_t suppressed = 0;
+      if (foreign_log_.allow(now, &suppressed)) {
+        spdlog::warn(
+            "a plan for car {} from a second writer while its planner writes: dropped ({} so far; "
+            "one planner per car)",
+            params_.car, foreign_plans_);
+      }
+      return false;
+    }
+    if (!has_writer_ || *writer != writer_) {
+      if (has_writer_) spdlog::info("car {}'s plans now come from a new writer", params_.car);
+      writer_ = *writer;
+      has_writer_ = true;
+    }
+  }
   const char* why = "";
   const SampleCheck c = check_plan(p, params_.car, &why);
   if (c != SampleCheck::kOk) {
@@ -202,6 +223,7 @@ void TrackerNode::report(int64_t now, uint8_t wd, int64_t plan_age, int64_t stat
   status_.skewed_samples = skewed_samples_;
   status_.safety_override = safety_engaged_;
   status_.safety_overrides = safety_overrides_;
+  status_.foreign_plans = foreign_plans_;
 }
 
 PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {

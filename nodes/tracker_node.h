@@ -89,8 +89,13 @@ class TrackerNode {
   // Another car's TrackerStatus: a car whose own tracker is stopping it (a watchdog stop or a
   // braking plan) counts as an obstacle for the safety layer wherever it is. False when ignored.
   bool on_peer_status(const TrackerStatus& s);
-  // A received EgoPlan. False when dropped.
-  bool on_plan(const EgoPlan& p);
+  // A received EgoPlan, with who wrote it when the edge knows (DDS writer GUID). One writer per
+  // car is followed: a plan from another writer while the current one wrote within
+  // kWriterSwitchS is foreign (counted in foreign_plans, logged, dropped); a writer that takes
+  // over after the current one fell silent (a restarted planner) becomes the current one. False
+  // when dropped.
+  bool on_plan(const EgoPlan& p, const WriterId* writer = nullptr);
+  static constexpr double kWriterSwitchS = 0.5;
   // The explicit resume command (mpog-tracker: SIGUSR1): at the next tick a latched stop is
   // released if a fresh plan and a fresh own state are there and the path is clear, without
   // waiting for resume_fresh_plans; otherwise it is refused (logged). One tick's worth: a refused
@@ -145,6 +150,10 @@ class TrackerNode {
   EgoPlan plan_;
   bool has_plan_ = false;
   int64_t plan_rx_ns_ = -1;
+  bool has_writer_ = false;
+  WriterId writer_{};
+  uint64_t foreign_plans_ = 0;
+  runtime::RateLimiter foreign_log_{std::chrono::seconds(1)};
   struct Other {
     VehicleState s;
     int64_t rx_ns = -1;

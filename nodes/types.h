@@ -136,6 +136,9 @@ inline constexpr uint8_t kWatchdogPlanBrake = 3;
 inline constexpr uint8_t kWatchdogNoState = 4;
 inline constexpr uint8_t kWatchdogLatched = 5;
 
+// Who wrote a sample (the DDS writer GUID at the edge; opaque to the nodes).
+using WriterId = std::array<uint8_t, 16>;
+
 // One tracker's status (topic mpog/tracker_status).
 struct TrackerStatus {
   uint8_t car_id = 0;
@@ -167,6 +170,7 @@ struct TrackerStatus {
   bool safety_override = false;
   uint32_t safety_overrides = 0;
   double safety_gap_m = -1.0;
+  uint64_t foreign_plans = 0;
   LoopReport loop;
 };
 

@@ -11,6 +11,7 @@
 //   });
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <string>
@@ -51,6 +52,10 @@ class Subscriber {
     if (any) *latest = sample_;
     return any;
   }
+
+  // The DDS writer GUID of the sample take() last passed on (valid during and after the call, until
+  // the next take): which process wrote it.
+  std::array<uint8_t, 16> last_writer() const { return core_.last_writer(); }
 
   // Blocks until a sample is available or `timeout` has passed: true in the first case. It may
   // return true with nothing to take (a sample that only announced an instance state change).

@@ -193,6 +193,14 @@ bool ReaderCore::take_next(void* sample) {
   return false;
 }
 
+std::array<uint8_t, 16> ReaderCore::last_writer() const {
+  std::array<uint8_t, 16> id{};
+  const auto& guid = impl_->info.sample_identity.writer_guid();
+  for (int i = 0; i < 12; ++i) id[static_cast<std::size_t>(i)] = guid.guidPrefix.value[i];
+  for (int i = 0; i < 4; ++i) id[static_cast<std::size_t>(12 + i)] = guid.entityId.value[i];
+  return id;
+}
+
 bool ReaderCore::wait(std::chrono::nanoseconds timeout) {
   // A sample that arrived before `seen` was read is in the history (unread count); one arriving
   // later changes `arrivals`. Either way no wake-up is lost.

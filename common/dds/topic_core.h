@@ -4,6 +4,7 @@
 // implementation.
 #pragma once
 
+#include <array>
 #include <chrono>
 #include <cstdint>
 #include <memory>
@@ -66,6 +67,8 @@ class ReaderCore {
   // Samples that only announce an instance state change (a writer gone, an instance disposed)
   // carry no data; they are taken and skipped.
   bool take_next(void* sample);
+  // The GUID of the writer of the sample take_next last returned (guid prefix, then entity id).
+  std::array<uint8_t, 16> last_writer() const;
   // Blocks until an unread sample is available or `timeout` has passed; true in the first case.
   bool wait(std::chrono::nanoseconds timeout);
   int matched_count() const;

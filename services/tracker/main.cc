@@ -116,7 +116,8 @@ int run(const Config& c) {
       });
       plans.take([&](const msg::EgoPlan& plan) {
         from_msg(plan, &plan_in);
-        node.on_plan(plan_in);
+        const WriterId writer = plans.last_writer();
+        node.on_plan(plan_in, &writer);
       });
       peers.take([&](const msg::TrackerStatus& s) {
         if (s.car_id() == p.car) return;  // our own, echoed by the keyed topic

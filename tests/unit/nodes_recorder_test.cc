@@ -91,11 +91,11 @@ TEST(MergeRecorder, AnEarlyEndAndWatchdogStopsAreReportedAndNeverASuccess) {
   std::string j = st.monitor.json();
   EXPECT_TRUE(Has(j, "\"success\":true")) << j;
   EXPECT_TRUE(Has(j, "\"ended\":null")) << j;
-  EXPECT_TRUE(
-      Has(j,
-          "\"last_watchdog\":5,\"watchdog_stops\":2,\"last_stop_cause\":4,"
-          "\"resumes\":1,\"plan_seq_regressions\":3,\"skewed_samples\":0,\"safety_overrides\":0,"
-          "\"last_tracker_status_s\":3"))
+  EXPECT_TRUE(Has(j,
+                  "\"last_watchdog\":5,\"watchdog_stops\":2,\"last_stop_cause\":4,"
+                  "\"resumes\":1,\"plan_seq_regressions\":3,\"skewed_samples\":0,\"safety_"
+                  "overrides\":0,\"foreign_plans\":0,"
+                  "\"last_tracker_status_s\":3"))
       << j;
   st.monitor.set_end_reason("state_silence");
   j = st.monitor.json();

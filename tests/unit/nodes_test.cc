@@ -290,6 +290,37 @@ TEST_F(SafetyTest, CarsStillApproachingTheMergeAreTheGamesAndOffMeansOff) {
   EXPECT_FALSE(node_->safety_override());
 }
 
+// One plan writer per car (issue "No collision under faults" §4): plans from a second writer
+// while the planner writes are counted and dropped (the car never follows them); after the
+// planner fell silent for kWriterSwitchS, a new writer (a restarted planner) takes over.
+TEST_F(TrackerTest, PlansFromASecondWriterAreDroppedUntilThePlannerFallsSilent) {
+  const WriterId planner{1, 2, 3};
+  const WriterId stray{9, 9, 9};
+  SendState(0.0);
+  MakePlan(1.0);
+  ASSERT_TRUE(node_->on_plan(plan_, &planner));
+  for (int k = 0; k < 10; ++k) {
+    clock_.advance_ns(20 * kMs);
+    SendState(1.0);
+    MakePlan(k % 2 == 0 ? 3.0 : 1.0);  // the stray one asks for 3 m/s
+    EXPECT_EQ(node_->on_plan(plan_, k % 2 == 0 ? &stray : &planner), k % 2 != 0);
+    node_->tick();
+    EXPECT_NEAR(node_->status().speed_cmd_mps, 1.0, 1e-9) << k;  // never the stray plan's
+  }
+  EXPECT_EQ(node_->status().foreign_plans, 5u);
+  // The planner falls silent for 0.6 s: the next writer is followed.
+  clock_.advance_ns(600 * kMs);
+  SendState(1.0);
+  MakePlan(2.0);
+  EXPECT_TRUE(node_->on_plan(plan_, &stray));
+  clock_.advance_ns(10 * kMs);
+  SendState(1.0);
+  MakePlan(2.0);
+  EXPECT_TRUE(node_->on_plan(plan_, &stray));
+  EXPECT_FALSE(node_->on_plan(plan_, &planner));  // now the old one is the stray
+  EXPECT_EQ(node_->status().foreign_plans, 5u);   // (reported at the next tick)
+}
+
 TEST_F(TrackerTest, NoPlanCommandsNothingThenTracksPlanSpeedAndSteersTowardIt) {
   SendState(0.0);
   node_->tick();

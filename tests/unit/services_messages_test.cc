@@ -304,6 +304,7 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   s.safety_override = true;
   s.safety_overrides = c.next<uint32_t>();
   s.safety_gap_m = c.next<double>();
+  s.foreign_plans = c.next<uint64_t>();
   s.loop = MakeLoop(&c);
   TrackerStatus sm;
   to_msg(s, &sm);
@@ -338,6 +339,7 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   EXPECT_EQ(t.safety_override, s.safety_override);
   EXPECT_EQ(t.safety_overrides, s.safety_overrides);
   EXPECT_EQ(t.safety_gap_m, s.safety_gap_m);
+  EXPECT_EQ(t.foreign_plans, s.foreign_plans);
   ExpectLoop(t.loop, s.loop);
 }
 
