@@ -9,6 +9,14 @@
 
 namespace mpog::nodes {
 
+namespace {
+// A speed command ramped down at decel over dt (never below 0): both stop ramps (the watchdog's,
+// the safety layer's).
+double ramp_down(double speed_mps, double decel_mps2, double dt_s) {
+  return std::max(0.0, speed_mps - decel_mps2 * dt_s);
+}
+}  // namespace
+
 void validate(const TrackerParams& p) {
   MPOG_THROW_UNLESS(p.num_cars >= 1 && p.num_cars <= kMaxCars,
                     "num_cars must be in [1, " << kMaxCars << "], got " << p.num_cars);
@@ -254,6 +262,10 @@ PlanPoint TrackerNode::plan_at(int64_t t_ns, bool* beyond) const {
 
 void TrackerNode::tick() {
   const int64_t now = clock_->now_ns();
+  // Time since the last tick (its status stamp): what the stop ramps decelerate over.
+  const double tick_dt_s = status_.stamp_ns > 0
+                               ? std::max(0.0, static_cast<double>(now - status_.stamp_ns) * 1e-9)
+                               : 0.01;
   vesc_->poll();
   const int64_t plan_age = has_plan_ ? remote_age_ns(now, plan_rx_ns_, plan_.stamp_ns) : -1;
   const int64_t state_age = has_state_ ? remote_age_ns(now, state_rx_ns_, state_.stamp_ns) : -1;
@@ -335,8 +347,6 @@ void TrackerNode::tick() {
       double gap = -1.0;
       const double slack = safety_slack(now, &gap);
       status_.safety_gap_m = gap;
-      const double dt =
-          status_.stamp_ns > 0 ? static_cast<double>(now - status_.stamp_ns) * 1e-9 : 0.01;
       if (!safety_engaged_ && slack < 0) {
         safety_engaged_ = true;
         ++safety_overrides_;
@@ -348,8 +358,7 @@ void TrackerNode::tick() {
         spdlog::info("safety layer: released (gap {:.2f} m)", gap);
       }
       if (safety_engaged_) {
-        safety_ramp_mps_ =
-            std::max(0.0, safety_ramp_mps_ - params_.safety.max_decel_mps2 * std::max(dt, 0.0));
+        safety_ramp_mps_ = ramp_down(safety_ramp_mps_, params_.safety.max_decel_mps2, tick_dt_s);
         speed_cmd = std::min(speed_cmd, safety_ramp_mps_);
       }
     }
@@ -369,9 +378,7 @@ void TrackerNode::tick() {
       const double v0 = has_state_ ? state_.speed_mps : status_.speed_cmd_mps;
       ramp_speed_mps_ = std::clamp(v0, 0.0, params_.max_speed_mps);
     }
-    const double dt =
-        status_.stamp_ns > 0 ? static_cast<double>(now - status_.stamp_ns) * 1e-9 : 0.01;
-    ramp_speed_mps_ = std::max(0.0, ramp_speed_mps_ - params_.brake_decel_mps2 * std::max(dt, 0.0));
+    ramp_speed_mps_ = ramp_down(ramp_speed_mps_, params_.brake_decel_mps2, tick_dt_s);
     speed_cmd = ramp_speed_mps_;
   }
 

@@ -22,6 +22,7 @@
 #include "nodes/planner_node.h"
 #include "nodes/setup.h"
 #include "nodes/tracker_node.h"
+#include "runtime/runtime.h"
 #include "sim/plant.h"
 #include "sim/plant_runner.h"
 
@@ -151,16 +152,6 @@ std::string unique_bus_name(int car) {
   return "mem:mpog-sim-" + std::to_string(counter.fetch_add(1)) + "-" + std::to_string(car);
 }
 
-// Steady time for the farms' solve statistics (solve_duration_ns): the one wall-clock figure.
-class SteadyClock final : public Clock {
- public:
-  int64_t now_ns() const override {
-    return std::chrono::duration_cast<std::chrono::nanoseconds>(
-               std::chrono::steady_clock::now().time_since_epoch())
-        .count();
-  }
-};
-
 // One car's stack: the three nodes, the tracker's end of the car's CAN bus and its VESC client.
 struct CarStack {
   std::unique_ptr<hw::CanBus> bus;
@@ -236,7 +227,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   // Per car the stack's nodes, as the services build them (their default parameters).
   ManualClock clock;
   clock.set_ns(t0);
-  const SteadyClock steady;
+  // Steady time for the farms' solve statistics (solve_duration_ns): the one wall-clock figure.
+  const runtime::MonotonicClock steady;
   ThreadPool pool(o.threads);
   for (int i = 0; i < 2; ++i) {
     CarStack& c = cars[static_cast<std::size_t>(i)];
