@@ -345,14 +345,21 @@ Lane Lane::from_curvature(double x0_m, double y0_m, double heading0_rad, double 
     rk4_step(h, kappas[k], k_mid, kappas[k + 1], &x, &y, &psi);
   }
 
+  return from_knots(length_m, width_m, h, std::move(xs), std::move(ys), std::move(psis),
+                    std::move(kappas));
+}
+
+Lane Lane::from_knots(double length_m, double width_m, double ds_m, std::vector<double> x,
+                      std::vector<double> y, std::vector<double> heading,
+                      std::vector<double> curvature) {
   Lane lane;
   lane.length_m_ = length_m;
   lane.width_m_ = width_m;
-  lane.ds_m_ = h;
-  lane.x_ = CubicSpline(0.0, h, std::move(xs));
-  lane.y_ = CubicSpline(0.0, h, std::move(ys));
-  lane.heading_ = CubicSpline(0.0, h, std::move(psis));
-  lane.curvature_ = CubicSpline(0.0, h, std::move(kappas));
+  lane.ds_m_ = ds_m;
+  lane.x_ = CubicSpline(0.0, ds_m, std::move(x));
+  lane.y_ = CubicSpline(0.0, ds_m, std::move(y));
+  lane.heading_ = CubicSpline(0.0, ds_m, std::move(heading));
+  lane.curvature_ = CubicSpline(0.0, ds_m, std::move(curvature));
   return lane;
 }
 
@@ -451,15 +458,8 @@ Lane Lane::from_points(const std::vector<Point>& points, double width_m, double 
     kkappa[k] = (dx * ddy - dy * ddx) / (speed * speed * speed);
   }
 
-  Lane lane;
-  lane.length_m_ = length;
-  lane.width_m_ = width_m;
-  lane.ds_m_ = h;
-  lane.x_ = CubicSpline(0.0, h, std::move(kx));
-  lane.y_ = CubicSpline(0.0, h, std::move(ky));
-  lane.heading_ = CubicSpline(0.0, h, std::move(kpsi));
-  lane.curvature_ = CubicSpline(0.0, h, std::move(kkappa));
-  return lane;
+  return from_knots(length, width_m, h, std::move(kx), std::move(ky), std::move(kpsi),
+                    std::move(kkappa));
 }
 
 LanePoint Lane::at(double s_m) const {

@@ -92,6 +92,11 @@ class Lane {
                      double s_hint_m = std::numeric_limits<double>::quiet_NaN()) const;
 
  private:
+  // The lane from its knots every ds_m from s = 0: both constructors end here.
+  static Lane from_knots(double length_m, double width_m, double ds_m, std::vector<double> x,
+                         std::vector<double> y, std::vector<double> heading,
+                         std::vector<double> curvature);
+
   double length_m_ = 0.0;
   double width_m_ = 0.0;
   double ds_m_ = 0.0;
