@@ -3,8 +3,19 @@
 // control effort, soft limits on speed, steering and controls, and the symmetric soft collision
 // cost on Cartesian positions. The collision cost is concave in the relative position where it is
 // active, which is what gives the merge its two local Nash equilibria (who passes first).
+//
+// Beyond the paper (docs/core.md, "A stopped car"): a car can be fixed (set_fixed): a non-player
+// whose trajectory is fixed (it brakes at fixed_decel_mps2 to a standstill, steering held,
+// whatever its controls), as the farm models a car its own stack has stopped. Between a fixed car
+// and any other, a symmetric relaxed log barrier, active only within barrier_band_m of the safe
+// distance, makes the safe distance a constraint, so that avoidance binds where the soft cost
+// alone does not (the soft cost's worth is bounded; a player's speed cost for stopping behind a
+// stopped car is not, and with only contact kept out the cheaper plan is to squeeze past off the
+// road). Between two players the paper's soft cost alone acts, as in the paper: the barrier
+// there stalls the equilibrium solves (measured: docs/core.md).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
@@ -45,17 +56,65 @@ struct CarCostParams {
 // The symmetric soft collision cost between two cars: with z = d_safe^2 - |p_i - p_j|^2,
 // c = w * h(z), h a smoothed hinge: 0 for z <= 0, z^2/(2 band) on (0, band), z - band/2 beyond.
 // Where z >= band the cost is w (d_safe^2 - d^2): quadratic and concave in the positions.
+//
+// The barrier (only between a fixed car and another, CarGame::set_fixed) makes the safe distance a
+// constraint: on g = |p_i - p_j|^2 - safe_distance_m^2, with g_a = (safe_distance_m +
+// barrier_band_m)^2 - safe_distance_m^2 and delta = barrier_relax * g_a,
+// b = mu (-ln(g / g_a) + g / g_a - 1) on [delta, g_a) (zero with zero slope at g_a, unbounded
+// toward the safe distance), 0 beyond g_a, and below delta the quadratic that continues b, b', b''
+// from delta (finite inside the safe distance, so an infeasible start still has a descent
+// direction). barrier_weight = 0 turns it off.
 struct CollisionParams {
   double safe_distance_m = 1.0;
   double weight = 4.0;
   double band_m2 = 0.1;
+  double barrier_band_m = 0.2;
+  double barrier_weight = 1.0;  // mu, per planner step
+  double barrier_relax = 0.01;
 };
+
+// The barrier of CollisionParams as a function of r2 = |p_i - p_j|^2: value, d/dr2, d2/dr2^2.
+inline double collision_barrier(const CollisionParams& c, double r2, double* d1, double* d2) {
+  *d1 = 0.0;
+  *d2 = 0.0;
+  if (c.barrier_weight <= 0.0) return 0.0;
+  const double dmin2 = c.safe_distance_m * c.safe_distance_m;
+  const double da = c.safe_distance_m + c.barrier_band_m;
+  const double ga = da * da - dmin2;
+  const double g = r2 - dmin2;
+  if (g >= ga) return 0.0;
+  const double mu = c.barrier_weight;
+  const double delta = c.barrier_relax * ga;
+  if (g >= delta) {
+    *d1 = mu * (-1.0 / g + 1.0 / ga);
+    *d2 = mu / (g * g);
+    return mu * (-std::log(g / ga) + g / ga - 1.0);
+  }
+  const double b0 = mu * (-std::log(delta / ga) + delta / ga - 1.0);
+  const double b1 = mu * (-1.0 / delta + 1.0 / ga);
+  const double b2 = mu / (delta * delta);
+  const double e = g - delta;
+  *d1 = b1 + b2 * e;
+  *d2 = b2;
+  return b0 + b1 * e + 0.5 * b2 * e * e;
+}
 
 struct CarGameParams {
   int horizon = 60;
   BicycleParams bicycle;
   CollisionParams collision;
+  // A fixed car's deceleration to its standstill (set_fixed).
+  double fixed_decel_mps2 = 2.5;
 };
+
+// The control of a fixed car (CarGame::set_fixed) at state x: steering held, braking at decel_mps2
+// until it stands (the last step's deceleration is v / dt, so it stops at v = 0 exactly).
+inline CarControl fixed_car_control(const CarState& x, double decel_mps2, double dt_s) {
+  CarControl u;
+  u[car::kDzeta] = 0.0;
+  u[car::kAccel] = -std::min(decel_mps2, std::max(0.0, x[car::kV]) / dt_s);
+  return u;
+}
 
 template <int kCars>
 using CarDims = GameDims<kCars, car::kStateDim, car::kControlDim>;
@@ -89,6 +148,18 @@ class CarGame final : public PotentialGame<CarDims<kCars>> {
 
   const Control& control_lower() const override { return lower_; }
   const Control& control_upper() const override { return upper_; }
+
+  // Fixes car k (a non-player: its controls have no effect, it brakes to a standstill, B's block
+  // is zero) or makes it a player again. Not thread-safe against a running solve: call between
+  // solves.
+  void set_fixed(int k, bool fixed) { fixed_[static_cast<std::size_t>(k)] = fixed; }
+  bool fixed(int k) const { return fixed_[static_cast<std::size_t>(k)]; }
+  // Bit k set: car k fixed.
+  unsigned fixed_mask() const {
+    unsigned m = 0;
+    for (int k = 0; k < kCars; ++k) m |= fixed_[static_cast<std::size_t>(k)] ? 1u << k : 0u;
+    return m;
+  }
 
  private:
   static void validate(const CarCostParams& p, int car) {
@@ -178,6 +249,7 @@ class CarGame final : public PotentialGame<CarDims<kCars>> {
   std::vector<Bicycle> bikes_;
   Control lower_ = Control::Zero();
   Control upper_ = Control::Zero();
+  std::array<bool, kCars> fixed_{};
 };
 
 template <int kCars>
@@ -192,6 +264,14 @@ CarGame<kCars>::CarGame(const CarGameParams& params, const std::array<const Lane
                     "collision weight must be >= 0, got " << c.weight);
   MPOG_THROW_UNLESS(std::isfinite(c.band_m2) && c.band_m2 > 0,
                     "collision band_m2 must be > 0, got " << c.band_m2);
+  MPOG_THROW_UNLESS(std::isfinite(c.barrier_weight) && c.barrier_weight >= 0,
+                    "collision barrier_weight must be >= 0, got " << c.barrier_weight);
+  MPOG_THROW_UNLESS(std::isfinite(c.barrier_band_m) && c.barrier_band_m > 0,
+                    "collision barrier_band_m must be > 0, got " << c.barrier_band_m);
+  MPOG_THROW_UNLESS(std::isfinite(c.barrier_relax) && c.barrier_relax > 0 && c.barrier_relax < 1,
+                    "collision barrier_relax must be in (0, 1), got " << c.barrier_relax);
+  MPOG_THROW_UNLESS(std::isfinite(params.fixed_decel_mps2) && params.fixed_decel_mps2 > 0,
+                    "fixed_decel_mps2 must be > 0, got " << params.fixed_decel_mps2);
   bikes_.reserve(kCars);
   for (int i = 0; i < kCars; ++i) {
     validate(costs[i], i);
@@ -214,8 +294,27 @@ void CarGame<kCars>::step(int /*t*/, const State& x, const Control& u, State* x_
   for (int i = 0; i < kCars; ++i) {
     const int ox = D::state_offset(i), ou = D::control_offset(i);
     const CarState xi = x.template segment<car::kStateDim>(ox);
-    const CarControl ui = u.template segment<car::kControlDim>(ou);
     CarState xn;
+    if (fixed_[static_cast<std::size_t>(i)]) {
+      // A non-player: its own braking control, whatever u says; B's block stays zero.
+      const double dt = params_.bicycle.dt_s;
+      const CarControl uf = fixed_car_control(xi, params_.fixed_decel_mps2, dt);
+      if (lin != nullptr) {
+        CarStateJacobian A;
+        CarInputJacobian B;
+        bikes_[i].step(xi, uf, &xn, &A, &B);
+        // Where the last step's deceleration is v / dt, the control depends on v.
+        if (xi[car::kV] > 0.0 && xi[car::kV] / dt < params_.fixed_decel_mps2) {
+          A.col(car::kV) -= B.col(car::kAccel) / dt;
+        }
+        lin->A.template block<car::kStateDim, car::kStateDim>(ox, ox) = A;
+      } else {
+        bikes_[i].step(xi, uf, &xn, nullptr, nullptr);
+      }
+      x_next->template segment<car::kStateDim>(ox) = xn;
+      continue;
+    }
+    const CarControl ui = u.template segment<car::kControlDim>(ou);
     if (lin != nullptr) {
       CarStateJacobian A;
       CarInputJacobian B;
@@ -257,38 +356,53 @@ double CarGame<kCars>::coupling(int i, int j, const State& x, bool /*terminal*/,
   const int oi = D::state_offset(i), oj = D::state_offset(j);
   const double dx = x[oi + car::kPx] - x[oj + car::kPx];
   const double dy = x[oi + car::kPy] - x[oj + car::kPy];
-  const double z = c.safe_distance_m * c.safe_distance_m - (dx * dx + dy * dy);
-  if (z <= 0.0) return 0.0;
-  double h, dh, ddh;
-  if (z < c.band_m2) {
-    h = z * z / (2.0 * c.band_m2);
-    dh = z / c.band_m2;
-    ddh = 1.0 / c.band_m2;
-  } else {
-    h = z - 0.5 * c.band_m2;
-    dh = 1.0;
-    ddh = 0.0;
+  const double r2 = dx * dx + dy * dy;
+  // Both terms as functions of r2 = |d|^2: value f, f' = df/dr2, f'' = d2f/dr2^2.
+  double f = 0.0, f1 = 0.0, f2 = 0.0;
+  const double z = c.safe_distance_m * c.safe_distance_m - r2;
+  if (z > 0.0) {
+    double h, dh, ddh;
+    if (z < c.band_m2) {
+      h = z * z / (2.0 * c.band_m2);
+      dh = z / c.band_m2;
+      ddh = 1.0 / c.band_m2;
+    } else {
+      h = z - 0.5 * c.band_m2;
+      dh = 1.0;
+      ddh = 0.0;
+    }
+    const double w = c.weight;
+    f = w * h;
+    f1 = -(w * dh);  // dz/dr2 = -1
+    f2 = w * ddh;
   }
-  const double w = c.weight;
+  // The barrier only where a fixed car is involved (see the header).
+  if (fixed_[static_cast<std::size_t>(i)] || fixed_[static_cast<std::size_t>(j)]) {
+    double b1 = 0.0, b2 = 0.0;
+    f += collision_barrier(c, r2, &b1, &b2);
+    f1 += b1;
+    f2 += b2;
+  }
+  if (f == 0.0 && f1 == 0.0) return 0.0;
   if (e != nullptr) {
-    // grad z = [-2 d; +2 d] over (p_i, p_j); Hessian of z = -2 [[I, -I], [-I, I]].
-    const double g[2] = {-2.0 * dx, -2.0 * dy};
+    // grad r2 = [2 d; -2 d] over (p_i, p_j); Hessian of r2 = 2 [[I, -I], [-I, I]].
+    const double g[2] = {2.0 * dx, 2.0 * dy};
     const int idx_i[2] = {oi + car::kPx, oi + car::kPy};
     const int idx_j[2] = {oj + car::kPx, oj + car::kPy};
     for (int a = 0; a < 2; ++a) {
-      e->q[idx_i[a]] += w * dh * g[a];
-      e->q[idx_j[a]] -= w * dh * g[a];
-      for (int b = 0; b < 2; ++b) {
-        const double gauss = w * ddh * g[a] * g[b];
-        const double curv = (a == b) ? -2.0 * w * dh : 0.0;
-        e->Q(idx_i[a], idx_i[b]) += gauss + curv;
-        e->Q(idx_j[a], idx_j[b]) += gauss + curv;
-        e->Q(idx_i[a], idx_j[b]) += -gauss - curv;
-        e->Q(idx_j[a], idx_i[b]) += -gauss - curv;
+      e->q[idx_i[a]] += f1 * g[a];
+      e->q[idx_j[a]] -= f1 * g[a];
+      for (int k = 0; k < 2; ++k) {
+        const double gauss = f2 * g[a] * g[k];
+        const double curv = (a == k) ? 2.0 * f1 : 0.0;
+        e->Q(idx_i[a], idx_i[k]) += gauss + curv;
+        e->Q(idx_j[a], idx_j[k]) += gauss + curv;
+        e->Q(idx_i[a], idx_j[k]) += -gauss - curv;
+        e->Q(idx_j[a], idx_i[k]) += -gauss - curv;
       }
     }
   }
-  return w * h;
+  return f;
 }
 
 }  // namespace mpog

@@ -54,7 +54,13 @@ void MergeInitializer::initialize(int z, const MergeState& x0,
       const double dzeta = (zeta_ref - x[ox + car::kZeta]) / kSteerTimeConstant_s;
       ut[ou + car::kDzeta] =
           std::clamp(dzeta, -cost.soft_steer_rate_radps, cost.soft_steer_rate_radps);
-      const double sign = first < 0 ? 0.0 : (i == first) ? 1.0 : -1.0;
+      // With a fixed car in the game every free car starts braking, whatever the mode: a start
+      // that holds its speed or accelerates runs into a car stopped ahead, and from there the
+      // solve finds the way around it off the road (the lane boundary is a soft cost).
+      const double sign = game_->fixed_mask() != 0 ? -1.0
+                          : first < 0              ? 0.0
+                          : (i == first)           ? 1.0
+                                                   : -1.0;
       ut[ou + car::kAccel] = t < active ? sign * params_.init_accel_mps2 : 0.0;
     }
     game_->step(t, x, ut, &x_next, nullptr);
@@ -81,6 +87,9 @@ int MergeInitializer::classify(const Trajectory<MergeDims>& trajectory) const {
 }
 
 bool MergeInitializer::matches(int z, const Trajectory<MergeDims>& trajectory) const {
+  // With a fixed car the order is not the players' to choose (a stopped car ahead stays ahead):
+  // every mode keeps whatever order its solve reaches.
+  if (game_->fixed_mask() != 0) return true;
   const MergeModeKind kind = kinds_[std::clamp(z, 0, num_kinds_ - 1)];
   return kind == MergeModeKind::kNeutral || merge_order(*scenario_, trajectory.x.back()) == kind;
 }

@@ -62,7 +62,9 @@ enum class MergeModeKind { kCar0First, kCar1First, kNeutral };
 
 class MergeInitializer final : public ModeInitializer<MergeDims> {
  public:
-  // Mode 0 = car 0 first (kEgoFirst), mode 1 = car 1 first (kOtherFirst).
+  // Mode 0 = car 0 first (kEgoFirst), mode 1 = car 1 first (kOtherFirst). With a fixed car in the
+  // game (CarGame::set_fixed) every mode starts with the free cars braking and keeps the order it
+  // reaches (matches() is true): the stopped car decides the order.
   MergeInitializer(const MergeScenario* scenario, const MergeGame* game, const MergeParams& params)
       : MergeInitializer(scenario, game, params,
                          {MergeModeKind::kCar0First, MergeModeKind::kCar1First}) {}
@@ -74,7 +76,8 @@ class MergeInitializer final : public ModeInitializer<MergeDims> {
   // The index of the mode whose kind matches the trajectory's merge order (who is further past
   // the merge point at the horizon's end), or -1 if none does (neutral modes never collapse).
   int classify(const Trajectory<MergeDims>& trajectory) const override;
-  // A neutral mode matches any order; a biased one only its own.
+  // A neutral mode matches any order; a biased one only its own; with a fixed car in the game
+  // (CarGame::set_fixed) every mode matches.
   bool matches(int z, const Trajectory<MergeDims>& trajectory) const override;
   MergeModeKind kind(int z) const { return kinds_[z]; }
   int num_kinds() const { return num_kinds_; }

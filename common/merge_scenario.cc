@@ -71,6 +71,8 @@ MergeSetup merge_setup(const Scenario& s) {
   p.game.horizon = s.horizon;
   p.game.bicycle.dt_s = s.dt_s;
   p.game.bicycle.wheelbase_m = s.vehicle.wheelbase_m;
+  // A car stopped by its stack brakes as the safety layer assumes.
+  p.game.fixed_decel_mps2 = s.safety.max_decel_mps2;
   for (int k = 0; k < 2; ++k) {
     const ScenarioCar& car = s.cars[static_cast<std::size_t>(k)];
     CarCostParams& cost = p.costs[static_cast<std::size_t>(k)];

@@ -111,7 +111,8 @@ static_assert(kEgoCMax == T + 1);
   X(control_dim)             \
   X(horizon_steps)           \
   X(dt_s)                    \
-  X(beta)
+  X(beta)                    \
+  X(fixed_agents)
 
 #define MPOG_BELIEF_FIELDS(X) \
   X(car_id)                   \

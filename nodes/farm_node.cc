@@ -13,17 +13,19 @@ void validate(const FarmParams& p) {
   MPOG_THROW_UNLESS(std::isfinite(p.beta) && p.beta > 0, "beta must be > 0, got " << p.beta);
   MPOG_THROW_UNLESS(std::isfinite(p.base_age_s) && p.base_age_s >= 0,
                     "base_age_s must be >= 0, got " << p.base_age_s);
+  MPOG_THROW_UNLESS(std::isfinite(p.status_timeout_s) && p.status_timeout_s > 0,
+                    "status_timeout_s must be > 0, got " << p.status_timeout_s);
 }
 
 namespace {
-MergeInitializer make_init(const MergeProblem* p, const FarmParams& f) {
+MergeInitializer make_init(const MergeProblem* p, const MergeGame* game, const FarmParams& f) {
   validate(f);
   const MergeStrategy& s = strategy(f.strategy);  // throws for an unknown id
   if (s.num_modes() == 2) {
-    return MergeInitializer(&p->scenario(), &p->game(), p->params(),
+    return MergeInitializer(&p->scenario(), game, p->params(),
                             {s.mode_kind(f.car, 0), s.mode_kind(f.car, 1)});
   }
-  return MergeInitializer(&p->scenario(), &p->game(), p->params(), {s.mode_kind(f.car, 0)});
+  return MergeInitializer(&p->scenario(), game, p->params(), {s.mode_kind(f.car, 0)});
 }
 ModeOptions mode_options(const FarmParams& f) {
   ModeOptions m;
@@ -36,8 +38,9 @@ ModeOptions mode_options(const FarmParams& f) {
 FarmNode::FarmNode(const MergeProblem* problem, const FarmParams& params, ThreadPool* pool)
     : problem_(problem),
       params_(params),
-      init_(make_init(problem, params)),
-      solver_(&problem->game(), &init_, mode_options(params), pool) {
+      game_(problem->game()),
+      init_(make_init(problem, &game_, params)),
+      solver_(&game_, &init_, mode_options(params), pool) {
   modes_.car_id = static_cast<uint8_t>(params.car);
   modes_.strategy = static_cast<uint8_t>(params.strategy);
   modes_.dt_s = problem->game().params().bicycle.dt_s;
@@ -78,8 +81,38 @@ bool FarmNode::on_state(const VehicleState& s, int64_t now_ns) {
   return true;
 }
 
+bool FarmNode::on_status(const TrackerStatus& s, int64_t now_ns) {
+  if (s.car_id == params_.car || s.car_id >= MergeDims::N) return false;
+  peer_stopping_[s.car_id] = stack_stopping(s);
+  status_rx_ns_[s.car_id] = now_ns;
+  return true;
+}
+
+void FarmNode::update_fixed(int64_t now_ns) {
+  bool changed = false;
+  for (int k = 0; k < MergeDims::N; ++k) {
+    if (k == params_.car) continue;
+    const int64_t rx = status_rx_ns_[static_cast<std::size_t>(k)];
+    const bool silent =
+        rx >= 0 && static_cast<double>(now_ns - rx) * 1e-9 > params_.status_timeout_s;
+    const bool fixed = params_.fix_stopped_cars &&
+                       (silent || (rx >= 0 && peer_stopping_[static_cast<std::size_t>(k)]));
+    if (fixed == game_.fixed(k)) continue;
+    game_.set_fixed(k, fixed);
+    changed = true;
+    if (fixed) {
+      spdlog::warn("car {} is {}: solved as a fixed obstacle braking to a standstill", k,
+                   silent ? "silent (no tracker status)" : "stopped by its own stack");
+    } else {
+      spdlog::info("car {} drives again: solved as a player", k);
+    }
+  }
+  if (changed) solver_.reset();  // a different game: the warm starts do not carry over
+}
+
 bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
   if (history_count_ == 0) return false;
+  update_fixed(now_ns);
   // The newest joint state at least base_age_s older than the newest one (or the oldest kept).
   const int64_t limit = last_joint_ns_ - static_cast<int64_t>(params_.base_age_s * 1e9);
   const Joint* base = nullptr;
@@ -91,8 +124,8 @@ bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
   }
   if (solved_once_ && base->t_ns <= base_ns_) return false;  // nothing newer to solve from
   MergeState x0 = base->x;
-  project_onto_lanes(problem_->game(), &x0);
-  const double dt_ns = problem_->game().params().bicycle.dt_s * 1e9;
+  project_onto_lanes(game_, &x0);
+  const double dt_ns = game_.params().bicycle.dt_s * 1e9;
   const int shift =
       solved_once_
           ? static_cast<int>(std::llround(static_cast<double>(base->t_ns - base_ns_) / dt_ns))
@@ -109,6 +142,7 @@ bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
   modes_.seq = ++seq_;
   modes_.base_stamp_ns = base_ns_;
   modes_.solve_duration_ns = t1 - t0;
+  modes_.fixed_agents = static_cast<uint8_t>(game_.fixed_mask());
   return true;
 }
 

@@ -4,6 +4,12 @@
 // and sim/merge_sim.cc do, so that the planner's belief update finds the policies it needs at the
 // state it updates from. Fills GameModes. No DDS, no clock (times passed in).
 // Allocation-free after construction (the solver's warm solves are).
+//
+// A car that its own stack is stopping (its TrackerStatus reports a watchdog stop or a braking
+// plan: stack_stopping()), or whose tracker has gone silent for status_timeout_s, is solved as a
+// fixed non-player (CarGame::set_fixed: it brakes to a standstill whatever it "would" do), not as
+// a player that will yield or pass; GameModes.fixed_agents says so. The farm owns its copy of the
+// game for that. A change of the fixed set restarts the modes cold.
 #pragma once
 
 #include <array>
@@ -22,6 +28,11 @@ struct FarmParams {
   Strategy strategy = Strategy::kMpogames;  // which modes to solve (strategy_mode_kind)
   double beta = 1.0;
   double base_age_s = 0.02;  // solve from the joint state this much older than the newest
+  // A car whose TrackerStatus is older than this (after a first one) is treated as stopped: its
+  // tracker is dead or cut off, and its VESC's timeout brakes it.
+  double status_timeout_s = 0.5;
+  // false: a stopped car stays a player (the paper's game; the tests' control runs).
+  bool fix_stopped_cars = true;
 };
 
 void validate(const FarmParams& p);
@@ -31,6 +42,8 @@ class FarmNode {
   FarmNode(const MergeProblem* problem, const FarmParams& params, ThreadPool* pool);
 
   bool on_state(const VehicleState& s, int64_t now_ns);
+  // Another car's TrackerStatus (our own car's is ignored: false).
+  bool on_status(const TrackerStatus& s, int64_t now_ns);
   // Solves when there is a joint state to solve from; true when modes() is to be published.
   // now_ns stamps the sample; solve_ns_clock measures the solve (may be the same clock).
   bool tick(int64_t now_ns, const Clock& clock);
@@ -38,6 +51,7 @@ class FarmNode {
   const GameModes& modes() const { return modes_; }
   GameModes& mutable_modes() { return modes_; }
   const MultiModeSolver<MergeDims>& solver() const { return solver_; }
+  const MergeGame& game() const { return game_; }
   uint64_t bad_states() const { return bad_states_; }
 
  private:
@@ -47,9 +61,11 @@ class FarmNode {
     MergeState x = MergeState::Zero();
   };
   void log_drop(int64_t now_ns, SampleCheck c);
+  void update_fixed(int64_t now_ns);
 
   const MergeProblem* problem_;
   FarmParams params_;
+  MergeGame game_;  // the problem's, with the fixed cars of this farm
   MergeInitializer init_;
   MultiModeSolver<MergeDims> solver_;
   std::array<VehicleState, 2> latest_;
@@ -63,6 +79,8 @@ class FarmNode {
   GameModes modes_;
   uint32_t seq_ = 0;
   uint64_t bad_states_ = 0;
+  std::array<bool, 2> peer_stopping_{};
+  std::array<int64_t, 2> status_rx_ns_{-1, -1};
   runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
 };
 

@@ -171,6 +171,10 @@ SampleCheck check_game_modes(const GameModes& m, const MergeGame& game, int ego,
     *why = "beta";
     return SampleCheck::kImpossible;
   }
+  if (m.fixed_agents >= (1u << kN) || (m.fixed_agents & (1u << ego)) != 0) {
+    *why = "fixed_agents (an unknown car, or the ego itself)";
+    return SampleCheck::kImpossible;
+  }
   if (m.num_modes < 1 || m.num_modes > kMaxModes) {
     *why = "modes (count)";
     return SampleCheck::kImpossible;

@@ -31,7 +31,10 @@ PlannerParams planner_params(const PlannerNodeParams& p) {
 }  // namespace
 
 PlannerNode::PlannerNode(const MergeProblem* problem, const PlannerNodeParams& params)
-    : problem_(problem), params_(params), planner_(problem, planner_params(params)) {
+    : problem_(problem),
+      params_(params),
+      game_(problem->game()),
+      planner_(problem, planner_params(params)) {
   const int T = problem->game().horizon();
   for (auto& b : buffers_) b = LqGameSolution<MergeDims>(T);
   plan_.car_id = static_cast<uint8_t>(params.car);
@@ -77,13 +80,14 @@ bool PlannerNode::on_modes(const GameModes& m, int64_t now_ns) {
   if (has_modes_ && m.base_stamp_ns <= modes_base_ns_) return false;
   // One buffer per mode, rebuilt in place: on_modes() and tick() run on one thread, so the
   // planner never sees a half-written mode.
+  for (int k = 0; k < MergeDims::N; ++k) game_.set_fixed(k, (m.fixed_agents >> k) & 1u);
   ModeSet set;
   set.num_modes = m.num_modes;
   for (int z = 0; z < set.num_modes; ++z) {
     LqGameSolution<MergeDims>* out = &buffers_[static_cast<std::size_t>(z)];
     const ModeSolution& ms = m.modes[static_cast<std::size_t>(z)];
     set.valid[z] = ms.valid;
-    if (ms.valid) to_lq_solution(ms, problem_->game(), params_.car, m.beta, out);
+    if (ms.valid) to_lq_solution(ms, game_, params_.car, m.beta, out);
     set.modes[z] = out;
   }
   set.base_ns = m.base_stamp_ns;
@@ -162,7 +166,7 @@ bool PlannerNode::tick(int64_t now_ns) {
 }
 
 void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& step) {
-  const MergeGame& game = problem_->game();
+  const MergeGame& game = game_;
   const int T = game.horizon();
   const int ego = params_.car, other = 1 - ego;
   const int oe = MergeDims::state_offset(ego), oo = MergeDims::state_offset(other);
@@ -199,9 +203,11 @@ void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& ste
     p.steer_rad = x[oe + car::kZeta];
     p.steer_rate_radps = u_ego[car::kDzeta];
     p.accel_mps2 = u_ego[car::kAccel];
-    // The other car at the followed mode's policy mean.
+    // The other car at the followed mode's policy mean (a fixed car: braking to its standstill).
     const MergeControl u_all = followed.policy_mean(tau, x);
-    CarControl u_other = u_all.segment<car::kControlDim>(co);
+    CarControl u_other = game.fixed(other) ? fixed_car_control(x.segment<car::kStateDim>(oo),
+                                                               game.params().fixed_decel_mps2, dt)
+                                           : CarControl(u_all.segment<car::kControlDim>(co));
     for (int j = 0; j < car::kControlDim; ++j) {
       u_other[j] = std::clamp(u_other[j], lo[co + j], hi[co + j]);
     }

@@ -8,6 +8,10 @@
 // kPlanStaleModes (same start stamp, so the tracker follows its tail); once the tail has run out
 // (or with no plan yet) the plan is a braking rollout flagged kPlanBrake.
 //
+// A car the modes were solved with as a fixed non-player (GameModes.fixed_agents) is one here too:
+// the planner's copy of the game rebuilds those modes' linearisations with it fixed, and the
+// rollout brakes it to a standstill as the game does.
+//
 // No DDS and no clock of its own (now_ns is passed in). Allocation-free after construction.
 #pragma once
 
@@ -59,6 +63,7 @@ class PlannerNode {
 
   const MergeProblem* problem_;
   PlannerNodeParams params_;
+  MergeGame game_;  // the problem's, with the modes' fixed cars
   MergePlanner planner_;
   std::array<LqGameSolution<MergeDims>, ModeSet::kMaxModes> buffers_;  // mode z's solution
   bool has_modes_ = false;

@@ -158,8 +158,7 @@ bool TrackerNode::on_state(const VehicleState& s) {
 bool TrackerNode::on_peer_status(const TrackerStatus& s) {
   if (s.car_id == params_.car || s.car_id >= params_.num_cars) return false;
   Other& o = others_[s.car_id];
-  o.stopping = s.watchdog == kWatchdogStalePlan || s.watchdog == kWatchdogNoState ||
-               s.watchdog == kWatchdogLatched || s.watchdog == kWatchdogPlanBrake;
+  o.stopping = stack_stopping(s);
   o.status_rx_ns = clock_->now_ns();
   return true;
 }

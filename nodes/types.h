@@ -106,6 +106,7 @@ struct GameModes {
   uint16_t horizon_steps = 0;
   double dt_s = 0.0;
   double beta = 0.0;
+  uint8_t fixed_agents = 0;  // bit k: car k solved as a fixed non-player (its stack stopped it)
   int num_modes = 0;  // <= kMaxModes in a valid sample
   std::array<ModeSolution, kMaxModes> modes{};
   LoopReport loop;
@@ -173,5 +174,13 @@ struct TrackerStatus {
   uint64_t foreign_plans = 0;
   LoopReport loop;
 };
+
+// Whether a car's own stack is stopping it, by its tracker's status: a watchdog stop (stale plan,
+// no state, latched) or a plan that asks to brake. The other cars' trackers (safety layer) and
+// farms (a fixed non-player) treat such a car as an obstacle that will not yield or pass.
+inline bool stack_stopping(const TrackerStatus& s) {
+  return s.watchdog == kWatchdogStalePlan || s.watchdog == kWatchdogNoState ||
+         s.watchdog == kWatchdogLatched || s.watchdog == kWatchdogPlanBrake;
+}
 
 }  // namespace mpog::nodes

@@ -238,6 +238,7 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     nodes::FarmParams fp = nodes::farm_params(setup, i);
     fp.strategy = o.strategy[i];
     fp.beta = beta;
+    fp.fix_stopped_cars = o.fix_stopped_cars;
     c.farm = std::make_unique<nodes::FarmNode>(&problem, fp, &pool);
     nodes::PlannerNodeParams pp = nodes::planner_params(setup, i);
     pp.strategy = o.strategy[i];
@@ -353,7 +354,10 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     beliefs.deliver(t, [&](const nodes::Belief& b) { recorder.on_belief(b); });
     statuses.deliver(t, [&](const nodes::TrackerStatus& s) {
       recorder.on_tracker_status(s);
-      for (CarStack& c : cars) c.tracker->on_peer_status(s);
+      for (CarStack& c : cars) {
+        c.tracker->on_peer_status(s);
+        c.farm->on_status(s, t);
+      }
     });
   }
 

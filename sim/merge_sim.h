@@ -49,6 +49,9 @@ struct SimOptions {
   double kill_planner_s[2] = {-1.0, -1.0};
   // The trackers' safety layer: -1 the scenario's ([safety] enabled), 0 off, 1 on.
   int safety = -1;
+  // The farms solve a car its own stack is stopping as a fixed obstacle (FarmParams::
+  // fix_stopped_cars): false makes it a player as in the paper (the control run of the tests).
+  bool fix_stopped_cars = true;
   double merged_margin_m = 0.5;  // success: both cars this far past the merge point
   bool record = true;            // keep the per-tick trace (CSV, plots, belief)
 };

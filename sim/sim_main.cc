@@ -30,7 +30,7 @@ void print_help() {
       "                      [--perturb none|sine|noise] [--latency-ms L] [--seed N]\n"
       "                      [--inference maxent|naive] [--symmetric] [--json] [--csv FILE]\n"
       "                      [--plot DIR] [--perturb-amplitude A] [--perturb-frequency F]\n"
-      "                      [--kill-planner CAR:T] [--safety on|off]\n"
+      "                      [--kill-planner CAR:T] [--safety on|off] [--fixed-obstacles on|off]\n"
       "       mpog-sim matrix --trials N [--scenario NAME|PATH] [--seed S] [--jobs J] [--json]\n"
       "       mpog-sim study inference [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
       "                      [--jobs J] [--json]\n"
@@ -55,6 +55,8 @@ void print_help() {
       "  --latency-ms L VehicleState and EgoPlan latency, each L ms\n"
       "  --kill-planner CAR:T  car CAR's planner dies T s in: its tracker's watchdog stops it\n"
       "  --safety on|off       the trackers' safety layer (default: the scenario's [safety])\n"
+      "  --fixed-obstacles on|off  the farms solve a car its stack is stopping as a fixed obstacle\n"
+      "                        (default on; off: a player, as in the paper)\n"
       "  --seed N       randomises the start around the symmetric one (default 1)\n"
       "  --symmetric    start exactly symmetric (no randomisation)\n"
       "  --csv FILE     the per-tick trace; --plot DIR writes trajectories, beliefs and\n"
@@ -314,6 +316,13 @@ int main_merge(int argc, char** argv) {
       } else {
         cli::usage_error(kProgram, "--safety: expected on or off, got '" + v + "'");
       }
+    } else if (a == "--fixed-obstacles") {
+      const std::string v = next != nullptr ? next : "";
+      ++i;
+      if (v != "on" && v != "off") {
+        cli::usage_error(kProgram, "--fixed-obstacles: expected on or off, got '" + v + "'");
+      }
+      o.fix_stopped_cars = v == "on";
     } else if (a == "--json") {
       json = true;
     } else if (a == "--csv") {

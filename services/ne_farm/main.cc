@@ -5,6 +5,7 @@
 #include <exception>
 
 #include "GameModesTopic.h"
+#include "TrackerStatusTopic.h"
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
@@ -47,9 +48,13 @@ int run(const Config& c) {
     dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                               dds::kStateProfile);
     dds::Publisher<msg::GameModes> modes_pub(participant, dds::kGameModesTopic, dds::kModesProfile);
+    // The other cars' trackers: a car its own stack is stopping is solved as a fixed obstacle.
+    dds::Subscriber<msg::TrackerStatus> peers(participant, dds::kTrackerStatusTopic,
+                                              dds::kTelemetryProfile);
     PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
     LoopReport report;
     nodes::VehicleState state;  // the DDS edge's core copies, made once
+    nodes::TrackerStatus peer_in;
     msg::GameModes modes_msg;
     apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
@@ -65,6 +70,10 @@ int run(const Config& c) {
       states.take([&](const msg::VehicleState& st) {
         from_msg(st, &state);
         node.on_state(state, stamp);
+      });
+      peers.take([&](const msg::TrackerStatus& st) {
+        from_msg(st, &peer_in);
+        node.on_status(peer_in, stamp);
       });
       if (node.tick(stamp, clock)) {
         node.mutable_modes().loop = loop.stats().last();

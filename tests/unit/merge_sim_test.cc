@@ -87,6 +87,7 @@ TEST(MergeSim, TheSafetyLayerKeepsAFollowerOffACarStoppedInTheSharedLane) {
     o.duration_s = 5.0;
     o.kill_planner_s[0] = kill_s;
     o.safety = 0;
+    o.fix_stopped_cars = false;  // neither the layer nor the game's fixed obstacle
     const SimResult off = run_merge(o);
     EXPECT_TRUE(off.collision) << "kill at " << kill_s << " s, layer off: min " << off.min_dist_m;
     EXPECT_GE(off.watchdog_stops, 1);
