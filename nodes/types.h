@@ -107,7 +107,7 @@ struct GameModes {
   double dt_s = 0.0;
   double beta = 0.0;
   uint8_t fixed_agents = 0;  // bit k: car k solved as a fixed non-player (its stack stopped it)
-  int num_modes = 0;  // <= kMaxModes in a valid sample
+  int num_modes = 0;         // <= kMaxModes in a valid sample
   std::array<ModeSolution, kMaxModes> modes{};
   LoopReport loop;
 };

@@ -30,6 +30,8 @@ int run(const Config& c) {
   FarmParams p = farm_params(setup, car);
   p.strategy = strategy_or_scenario(c, setup, car);
   if (c.get_double("base_age_s", -1.0, 1.0) >= 0) p.base_age_s = c.get_double("base_age_s", 0, 1);
+  p.fix_stopped_cars = c.get_bool("fix_stopped_cars");
+  p.status_timeout_s = c.get_double("status_timeout_s", 0.01, 10.0);
   const int threads = static_cast<int>(c.get_int("threads", 1, 16));
   const double rate_hz = setup.scenario.rates.farm_hz;
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
@@ -112,6 +114,11 @@ int main(int argc, char** argv) {
        "the car's strategy (decides which modes: mpogames/ml solve both); "
        "empty: the scenario's"},
       {"threads", "1", "thread-pool size for the modes' solves"},
+      {"fix_stopped_cars", FarmParams{}.fix_stopped_cars ? "true" : "false",
+       "solve a car its own stack is stopping (its TrackerStatus), or whose tracker is silent, as "
+       "a fixed obstacle braking to a standstill (false: a player, as in the paper)"},
+      {"status_timeout_s", fmt::format("{}", FarmParams{}.status_timeout_s),
+       "a car whose TrackerStatus is older than this (after a first one) counts as stopped"},
       {"base_age_s", "-1",
        "solve from the joint state this much older than the newest (-1: one planner period of "
        "the scenario)"},

@@ -662,5 +662,166 @@ TEST_F(CarGameTest, RejectsNonFiniteLimits) {
   }
 }
 
+// ---- A fixed car (a non-player its own stack has stopped) and the barrier against it ----------
+
+TEST_F(CarGameTest, AFixedCarBrakesToAStandstillWhateverItsControls) {
+  MergeGame fixed(game());
+  fixed.set_fixed(1, true);
+  EXPECT_EQ(fixed.fixed_mask(), 2u);
+  EXPECT_EQ(game().fixed_mask(), 0u);  // a copy: the original is untouched
+  const double dt = fixed.params().bicycle.dt_s;
+  const double decel = fixed.params().fixed_decel_mps2;
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> ctl(-2.5, 2.5);
+  State x;
+  Control u;
+  Sample(&rng, Regime::kFree, &x, &u);
+  x[D::state_offset(1) + car::kV] = 1.0;
+  const int o1 = D::state_offset(1);
+  double v_prev = x[o1 + car::kV];
+  for (int t = 0; t < 30; ++t) {
+    Control u1 = u, u2 = u;
+    for (int j = 0; j < car::kControlDim; ++j) {
+      u1[D::control_offset(1) + j] = ctl(rng);
+      u2[D::control_offset(1) + j] = ctl(rng);
+    }
+    State xn1, xn2;
+    Linearization<D> lin;
+    fixed.step(t, x, u1, &xn1, &lin);
+    fixed.step(t, x, u2, &xn2, nullptr);
+    // Its own controls do not matter; the free car's step is the bicycle's.
+    EXPECT_EQ(xn1, xn2) << "t " << t;
+    EXPECT_TRUE(
+        (lin.B.block<car::kStateDim, car::kControlDim>(o1, D::control_offset(1))).isZero(0));
+    const double v = xn1[o1 + car::kV];
+    EXPECT_NEAR(v, std::max(0.0, v_prev - decel * dt), 1e-12) << "t " << t;
+    EXPECT_EQ(xn1[o1 + car::kZeta], x[o1 + car::kZeta]);  // steering held
+    // The Jacobian of the discrete map against central differences (also where it stops).
+    for (int j = 0; j < D::NX; ++j) {
+      State xp = x, xm = x, yp, ym;
+      xp[j] += kFdStep;
+      xm[j] -= kFdStep;
+      fixed.step(t, xp, u1, &yp, nullptr);
+      fixed.step(t, xm, u1, &ym, nullptr);
+      const State col = (yp - ym) / (2.0 * kFdStep);
+      if (j == o1 + car::kV && std::abs(x[o1 + car::kV] - decel * dt) < 2 * kFdStep) continue;
+      if (j == o1 + car::kV && x[o1 + car::kV] < 2 * kFdStep) continue;  // the standstill kink
+      for (int i = 0; i < D::NX; ++i) {
+        EXPECT_NEAR(lin.A(i, j), col[i], 1e-6 * (1.0 + std::abs(col[i])))
+            << "t " << t << " A(" << i << ", " << j << ")";
+      }
+    }
+    v_prev = v;
+    x = xn1;
+  }
+  EXPECT_EQ(x[o1 + car::kV], 0.0);
+}
+
+// Places car 1 at `dist` from car 0 (as Sample does), away from every kink of the soft cost.
+State AtDistance(const State& x0, double dist, double angle) {
+  State x = x0;
+  x[D::state_offset(1) + car::kPx] = x[car::kPx] + dist * std::cos(angle);
+  x[D::state_offset(1) + car::kPy] = x[car::kPy] + dist * std::sin(angle);
+  return x;
+}
+
+TEST_F(CarGameTest, TheBarrierActsOnlyAgainstAFixedCarAndItsExpansionsMatchFiniteDifferences) {
+  MergeGame fixed(game());
+  fixed.set_fixed(1, true);
+  const CollisionParams& c = collision();
+  const double safe = c.safe_distance_m;
+  const double da = safe + c.barrier_band_m;
+  const double ga = da * da - safe * safe;
+  const double d_delta = std::sqrt(safe * safe + c.barrier_relax * ga);  // log part below it
+  std::mt19937 rng(22);
+  std::uniform_real_distribution<double> angle(-3.14, 3.14);
+  // Log part, relaxed part (inside the safe distance: the soft cost is active too, away from its
+  // band edge) and beyond the activation.
+  const std::array<std::pair<double, double>, 3> ranges = {
+      {{d_delta + 0.005, da - 0.005},
+       {0.2, std::sqrt(safe * safe - c.band_m2) - 0.02},
+       {da + 0.01, da + 0.5}}};
+  for (std::size_t r = 0; r < ranges.size(); ++r) {
+    std::uniform_real_distribution<double> dist(ranges[r].first, ranges[r].second);
+    for (int trial = 0; trial < 10; ++trial) {
+      State x;
+      Control u;
+      Sample(&rng, Regime::kFree, &x, &u);
+      x = AtDistance(x, dist(rng), angle(rng));
+      const double with = fixed.coupling(0, 1, x, false, nullptr);
+      const double without = game().coupling(0, 1, x, false, nullptr);
+      double b1 = 0, b2 = 0;
+      const double dx = x[car::kPx] - x[D::state_offset(1) + car::kPx];
+      const double dy = x[car::kPy] - x[D::state_offset(1) + car::kPy];
+      const double b = collision_barrier(c, dx * dx + dy * dy, &b1, &b2);
+      EXPECT_NEAR(with, without + b, 1e-12 * (1.0 + std::abs(with)));
+      EXPECT_EQ(fixed.coupling(1, 0, x, false, nullptr), with);  // symmetric
+      if (r < 2) {
+        EXPECT_GT(b, 0.0) << "range " << r;
+      } else {
+        EXPECT_EQ(b, 0.0);
+      }
+      const std::string what = "range " + std::to_string(r) + " trial " + std::to_string(trial);
+      ExpectExpansionMatchesFiniteDifferences(
+          [&](const State& y, const Control& v, CostExpansion<D>* e) {
+            return fixed.running_cost(0, 2, y, v, e);
+          },
+          x, u, false, what + " player 0");
+      ExpectExpansionMatchesFiniteDifferences(
+          [&](const State& y, const Control& v, CostExpansion<D>* e) {
+            return fixed.potential().running_cost(2, y, v, e);
+          },
+          x, u, false, what + " potential");
+    }
+  }
+}
+
+TEST_F(CarGameTest, TheBarrierIsSmoothAtItsJoinsAndGrowsTowardTheSafeDistance) {
+  const CollisionParams& c = collision();
+  const double safe2 = c.safe_distance_m * c.safe_distance_m;
+  const double da = c.safe_distance_m + c.barrier_band_m;
+  const double ga = da * da - safe2;
+  const double delta = c.barrier_relax * ga;
+  constexpr double kEps = 1e-9;
+  double b1l, b2l, b1r, b2r;
+  // Zero with zero slope at the activation.
+  const double at_a = collision_barrier(c, safe2 + ga - kEps, &b1l, &b2l);
+  EXPECT_NEAR(at_a, 0.0, 1e-12);
+  EXPECT_NEAR(b1l, 0.0, 1e-6);
+  EXPECT_EQ(collision_barrier(c, safe2 + ga + kEps, &b1r, &b2r), 0.0);
+  // Value, slope and curvature continuous where the quadratic takes over.
+  const double below = collision_barrier(c, safe2 + delta - kEps, &b1l, &b2l);
+  const double above = collision_barrier(c, safe2 + delta + kEps, &b1r, &b2r);
+  EXPECT_NEAR(below, above, 1e-6);
+  EXPECT_NEAR(b1l, b1r, 1e-6 * std::abs(b1r));
+  EXPECT_NEAR(b2l, b2r, 1e-6 * b2r);
+  // Strictly decreasing in r2 on the active part: it pushes the cars apart, ever harder.
+  double prev = std::numeric_limits<double>::infinity();
+  for (double r2 = 0.0; r2 < safe2 + ga; r2 += 0.01) {
+    double d1, d2;
+    const double v = collision_barrier(c, r2, &d1, &d2);
+    EXPECT_LT(v, prev) << "r2 " << r2;
+    EXPECT_LT(d1, 0.0) << "r2 " << r2;
+    prev = v;
+  }
+  // Off with a zero weight; bad parameters are refused.
+  CollisionParams off = c;
+  off.barrier_weight = 0.0;
+  double d1, d2;
+  EXPECT_EQ(collision_barrier(off, 0.5 * safe2, &d1, &d2), 0.0);
+  const MergeScenario& sc = problem_.scenario();
+  const std::array<const Lane*, 2> lanes = {&sc.lanes[0], &sc.lanes[1]};
+  const std::array<CarCostParams, 2> costs = {CarCostParams{}, CarCostParams{}};
+  CarGameParams gp;
+  gp.collision.barrier_relax = 1.0;
+  ExpectInvalidArgument([&] { MergeGame(gp, lanes, costs); }, "barrier_relax must be in (0, 1)");
+  gp = CarGameParams();
+  gp.collision.barrier_band_m = 0.0;
+  ExpectInvalidArgument([&] { MergeGame(gp, lanes, costs); }, "barrier_band_m must be > 0, got 0");
+  gp = CarGameParams();
+  gp.fixed_decel_mps2 = -1.0;
+  ExpectInvalidArgument([&] { MergeGame(gp, lanes, costs); }, "fixed_decel_mps2 must be > 0");
+}
+
 }  // namespace
 }  // namespace mpog

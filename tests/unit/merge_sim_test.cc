@@ -104,6 +104,32 @@ TEST(MergeSim, TheSafetyLayerKeepsAFollowerOffACarStoppedInTheSharedLane) {
   EXPECT_EQ(n.safety_overrides, 0);
 }
 
+// The game alone (issue 14 §2): car 0, 1.5 m ahead, loses its planner in the shared lane and its
+// watchdog stops it there; the follower's farm solves it as a fixed obstacle with the barrier, and
+// the follower stops behind it whatever its strategy, with the trackers' safety layer off. The
+// control run (the stopped car a player, as in the paper) collides: this test can fail.
+TEST(MergeSim, TheGameAloneStopsEveryStrategyBehindACarStoppedInTheSharedLane) {
+  MergeSetup setup = load_merge_setup(kDefaultScenario);
+  setup.scenario.cars[0].start_s_m += 1.5;
+  SimOptions o = options(Strategy::kMpogames, Strategy::kYield, 3);
+  o.duration_s = 4.0;
+  o.kill_planner_s[0] = 1.4;
+  o.safety = 0;
+  o.fix_stopped_cars = false;
+  const SimResult control = run_merge(o, setup);
+  EXPECT_TRUE(control.collision) << "min " << control.min_dist_m;
+  o.fix_stopped_cars = true;
+  for (const Strategy s : {Strategy::kYield, Strategy::kMpogames, Strategy::kMl, Strategy::kNoInf,
+                           Strategy::kNoYield}) {
+    o.strategy[1] = s;
+    const SimResult r = run_merge(o, setup);
+    EXPECT_FALSE(r.collision) << to_string(s) << ": min " << r.min_dist_m;
+    EXPECT_GE(r.min_dist_m, 0.9) << to_string(s);
+    EXPECT_GE(r.watchdog_stops, 1) << to_string(s);
+    EXPECT_EQ(r.safety_overrides, 0) << to_string(s);
+  }
+}
+
 TEST(MergeSim, BadOptionsNameTheValue) {
   SimOptions o;
   o.observation_latency_s = -0.01;

@@ -111,6 +111,15 @@ TEST(GameModesConvert, ChecksDropBadSamples) {
   bad = m;
   bad.beta = -1;
   EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kImpossible);
+  // A fixed car must be another car of the game: never the ego, never one it does not have.
+  for (const uint8_t fixed : {1, 4, 255}) {
+    bad = m;
+    bad.fixed_agents = fixed;
+    EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kImpossible) << int(fixed);
+  }
+  bad = m;
+  bad.fixed_agents = 2;
+  EXPECT_EQ(check_game_modes(bad, game, 0, &why), SampleCheck::kOk) << why;
   bad = m;
   bad.modes[1].valid = false;  // an invalid mode's numbers are not looked at
   bad.modes[1].gain_p[0] = NAN;

@@ -698,4 +698,95 @@ TEST_F(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
 }
 
 }  // namespace
+TEST_F(FarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAgain) {
+  // Car 1 stands in the shared lane 2 m past the merge point; car 0 approaches it.
+  const MergeScenario& sc = problem_.scenario();
+  x_.segment<car::kStateDim>(MergeDims::state_offset(1)) =
+      car_state_on_lane(sc.lanes[1], sc.merge_s_m + 2.0, 0.0, 0.0);
+  int64_t t = 1'000 * kMs;
+  Step(t, 0.0);
+  t += 20 * kMs;
+  Step(t, 0.02);
+  ASSERT_TRUE(farm_.tick(t, clock_));
+  EXPECT_EQ(farm_.modes().fixed_agents, 0);
+  TrackerStatus status;
+  status.car_id = 0;  // the farm's own car: not an obstacle to itself
+  status.watchdog = kWatchdogStalePlan;
+  EXPECT_FALSE(farm_.on_status(status, t));
+  status.car_id = 1;
+  for (const uint8_t wd : {kWatchdogOk, kWatchdogNoPlan}) {
+    status.watchdog = wd;
+    ASSERT_TRUE(farm_.on_status(status, t));
+    t += 100 * kMs;
+    Step(t, 0.1);
+    ASSERT_TRUE(farm_.tick(t, clock_));
+    EXPECT_EQ(farm_.modes().fixed_agents, 0) << "watchdog " << int(wd);
+  }
+  for (const uint8_t wd :
+       {kWatchdogStalePlan, kWatchdogNoState, kWatchdogLatched, kWatchdogPlanBrake, kWatchdogOk}) {
+    status.watchdog = wd;
+    ASSERT_TRUE(farm_.on_status(status, t));
+    t += 100 * kMs;
+    Step(t, 0.1);
+    ASSERT_TRUE(farm_.tick(t, clock_));
+    const GameModes& m = farm_.modes();
+    const bool stopping = wd != kWatchdogOk;
+    EXPECT_EQ(m.fixed_agents, stopping ? 2 : 0) << "watchdog " << int(wd);
+    EXPECT_EQ(farm_.game().fixed(1), stopping);
+    if (!stopping) continue;
+    // Every mode is usable; in each, car 1 brakes to a standstill and car 0 keeps the safe
+    // distance from it (the barrier) over the whole horizon.
+    ASSERT_TRUE(planner_.on_modes(m, t));
+    const int T = problem_.game().horizon();
+    for (int z = 0; z < m.num_modes; ++z) {
+      const ModeSolution& ms = m.modes[static_cast<std::size_t>(z)];
+      ASSERT_TRUE(ms.valid) << "watchdog " << int(wd) << " mode " << z;
+      double v_prev = 1e9, min_d = 1e9;
+      for (int k = 0; k <= T; ++k) {
+        const double* x = &ms.nominal_x[static_cast<std::size_t>(k * MergeDims::NX)];
+        const int o1 = MergeDims::state_offset(1);
+        EXPECT_LE(x[o1 + car::kV], v_prev + 1e-12);
+        v_prev = x[o1 + car::kV];
+        min_d = std::min(
+            min_d, std::hypot(x[car::kPx] - x[o1 + car::kPx], x[car::kPy] - x[o1 + car::kPy]));
+      }
+      EXPECT_EQ(v_prev, 0.0);
+      EXPECT_GE(min_d, 0.99 * problem_.game().params().collision.safe_distance_m) << "mode " << z;
+    }
+    ASSERT_TRUE(planner_.tick(t));
+    EXPECT_EQ(planner_.plan().flags, 0);
+  }
+  // A tracker that falls silent: its car is solved as stopped once status_timeout_s has passed.
+  status.watchdog = kWatchdogOk;
+  ASSERT_TRUE(farm_.on_status(status, t));
+  t += 400 * kMs;
+  Step(t, 0.4);
+  ASSERT_TRUE(farm_.tick(t, clock_));
+  EXPECT_EQ(farm_.modes().fixed_agents, 0);
+  t += 200 * kMs;
+  Step(t, 0.2);
+  ASSERT_TRUE(farm_.tick(t, clock_));
+  EXPECT_EQ(farm_.modes().fixed_agents, 2);
+}
+
+TEST_F(FarmPlannerTest, WithFixStoppedCarsOffAStoppedCarStaysAPlayer) {
+  FarmParams fp;
+  fp.fix_stopped_cars = false;
+  FarmNode farm(&problem_, fp, &pool_);
+  int64_t t = 1'000 * kMs;
+  to_vehicle_state(x_.segment<car::kStateDim>(0), 0, t, 1, &vs_);
+  farm.on_state(vs_, t);
+  to_vehicle_state(x_.segment<car::kStateDim>(MergeDims::state_offset(1)), 1, t, 1, &vs_);
+  farm.on_state(vs_, t);
+  TrackerStatus status;
+  status.car_id = 1;
+  status.watchdog = kWatchdogLatched;
+  ASSERT_TRUE(farm.on_status(status, t));
+  ASSERT_TRUE(farm.tick(t + 10 * kMs, clock_));
+  EXPECT_EQ(farm.modes().fixed_agents, 0);
+  FarmParams bad;
+  bad.status_timeout_s = 0.0;
+  EXPECT_THROW(validate(bad), std::invalid_argument);
+}
+
 }  // namespace mpog::nodes

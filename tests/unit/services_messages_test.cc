@@ -181,6 +181,7 @@ TEST(EdgeConvert, GameModesRoundTripAndModeCountCheck) {
   a.strategy = c.next<uint8_t>();
   a.dt_s = problem.game().params().bicycle.dt_s;
   a.beta = 1.0;
+  a.fixed_agents = 2;
   a.loop = MakeLoop(&c);
   GameModes m;
   to_msg(a, &m);
@@ -198,6 +199,7 @@ TEST(EdgeConvert, GameModesRoundTripAndModeCountCheck) {
   EXPECT_EQ(b.horizon_steps, a.horizon_steps);
   EXPECT_EQ(b.dt_s, a.dt_s);
   EXPECT_EQ(b.beta, a.beta);
+  EXPECT_EQ(b.fixed_agents, a.fixed_agents);
   ExpectLoop(b.loop, a.loop);
   ASSERT_EQ(b.num_modes, 2);
   for (std::size_t z = 0; z < 2; ++z) {
