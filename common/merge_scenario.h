@@ -7,6 +7,8 @@
 #pragma once
 
 #include <array>
+#include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <string>
 
@@ -50,6 +52,16 @@ void set_vesc(const ScenarioVehicle& v, int vesc_id, VescConfig* c) {
   c->speed_to_erpm_offset = v.speed_to_erpm_offset;
   c->steering_angle_to_servo_gain = v.steering_angle_to_servo_gain;
   c->steering_angle_to_servo_offset = v.steering_angle_to_servo_offset;
+}
+
+// The VESC's command timeout and what it does then (brake with the file's current, or coast when
+// that is 0), into an emulated VESC's config (sim::VescEmulatorConfig).
+template <typename VescEmulatorConfig>
+void set_vesc_timeout(const ScenarioVehicle& v, VescEmulatorConfig* c) {
+  using Mode = decltype(c->timeout_mode);
+  c->timeout = std::chrono::nanoseconds(std::llround(v.vesc_timeout_s * 1e9));
+  c->timeout_mode = v.vesc_timeout_brake_current_a > 0.0 ? Mode::kBrake : Mode::kCoast;
+  c->timeout_brake_current_a = v.vesc_timeout_brake_current_a;
 }
 
 // Each car's start (lane = car), jittered by jittered_starts(seed) (seed 0: as written).

@@ -475,7 +475,7 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
     t->allow_only({"wheelbase_m", "max_steer_rad", "radius_m", "speed_to_erpm_gain",
                    "speed_to_erpm_offset", "steering_angle_to_servo_gain",
                    "steering_angle_to_servo_offset", "accel_min_bound_mps2", "accel_max_bound_mps2",
-                   "steer_rate_bound_radps"});
+                   "steer_rate_bound_radps", "vesc_timeout_s", "vesc_timeout_brake_current_a"});
     ScenarioVehicle& v = scenario.vehicle;
     v.wheelbase_m = t->number_in("wheelbase_m", v.wheelbase_m, 0.0, kMaxLengthM, true);
     v.max_steer_rad = t->number_in("max_steer_rad", v.max_steer_rad, 0.0, 0.5 * kPi, true, true);
@@ -496,6 +496,9 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
         t->number_in("accel_max_bound_mps2", v.accel_max_bound_mps2, 0.0, 100.0, true);
     v.steer_rate_bound_radps =
         t->number_in("steer_rate_bound_radps", v.steer_rate_bound_radps, 0.0, 100.0, true);
+    v.vesc_timeout_s = t->number_in("vesc_timeout_s", v.vesc_timeout_s, 0.02, 10.0);
+    v.vesc_timeout_brake_current_a =
+        t->number_in("vesc_timeout_brake_current_a", v.vesc_timeout_brake_current_a, 0.0, 100.0);
   }
 
   std::optional<Table> safety_table = root.table("safety");

@@ -106,6 +106,10 @@ struct ScenarioVehicle {
   double accel_min_bound_mps2 = -3.0;
   double accel_max_bound_mps2 = 3.0;
   double steer_rate_bound_radps = 3.2;
+  // The VESC's command timeout and its brake current then (0: it coasts), configured on the
+  // VESC itself (VESC Tool: App Settings, General); the plant's emulated VESCs use them.
+  double vesc_timeout_s = vehicle::kVescTimeoutS;
+  double vesc_timeout_brake_current_a = vehicle::kVescTimeoutBrakeCurrentA;
 };
 
 // The tracker's safety layer (docs/stack.md, "Safety layer"): it brakes at max_decel_mps2 when the

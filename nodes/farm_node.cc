@@ -83,8 +83,7 @@ bool FarmNode::on_state(const VehicleState& s, int64_t now_ns) {
 
 bool FarmNode::on_status(const TrackerStatus& s, int64_t now_ns) {
   if (s.car_id == params_.car || s.car_id >= MergeDims::N) return false;
-  peer_stopping_[s.car_id] = stack_stopping(s);
-  status_rx_ns_[s.car_id] = now_ns;
+  peers_[s.car_id].on_status(s, now_ns);
   return true;
 }
 
@@ -92,11 +91,9 @@ void FarmNode::update_fixed(int64_t now_ns) {
   bool changed = false;
   for (int k = 0; k < MergeDims::N; ++k) {
     if (k == params_.car) continue;
-    const int64_t rx = status_rx_ns_[static_cast<std::size_t>(k)];
-    const bool silent =
-        rx >= 0 && static_cast<double>(now_ns - rx) * 1e-9 > params_.status_timeout_s;
-    const bool fixed = params_.fix_stopped_cars &&
-                       (silent || (rx >= 0 && peer_stopping_[static_cast<std::size_t>(k)]));
+    const PeerStop& peer = peers_[static_cast<std::size_t>(k)];
+    const bool silent = peer.silent(now_ns, params_.status_timeout_s);
+    const bool fixed = params_.fix_stopped_cars && peer.stopped(now_ns, params_.status_timeout_s);
     if (fixed == game_.fixed(k)) continue;
     game_.set_fixed(k, fixed);
     changed = true;

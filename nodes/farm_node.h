@@ -30,7 +30,7 @@ struct FarmParams {
   double base_age_s = 0.02;  // solve from the joint state this much older than the newest
   // A car whose TrackerStatus is older than this (after a first one) is treated as stopped: its
   // tracker is dead or cut off, and its VESC's timeout brakes it.
-  double status_timeout_s = 0.5;
+  double status_timeout_s = kPeerStatusTimeoutS;
   // false: a stopped car stays a player (the paper's game; the tests' control runs).
   bool fix_stopped_cars = true;
 };
@@ -79,8 +79,7 @@ class FarmNode {
   GameModes modes_;
   uint32_t seq_ = 0;
   uint64_t bad_states_ = 0;
-  std::array<bool, 2> peer_stopping_{};
-  std::array<int64_t, 2> status_rx_ns_{-1, -1};
+  std::array<PeerStop, 2> peers_{};
   runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
 };
 

@@ -91,8 +91,7 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out) const {
     // obstacle there); two moving cars still approaching the merge are the game's to order. And
     // only where this car could not stop before the zone.
     const double zone = f.zone_start_m[static_cast<std::size_t>(li)];
-    const bool stopping =
-        o.stopping && static_cast<double>(now - o.status_rx_ns) * 1e-9 <= f.other_state_timeout_s;
+    const bool stopping = o.stop.stopped(now, f.peer_status_timeout_s);
     const bool obstacle =
         lj == li || pj >= 0.0 || stopping || (pj >= zone && vj < f.slow_speed_mps);
     if (!obstacle || (lj != li && pi + di + f.margin_m < zone)) continue;
@@ -158,8 +157,7 @@ bool TrackerNode::on_state(const VehicleState& s) {
 bool TrackerNode::on_peer_status(const TrackerStatus& s) {
   if (s.car_id == params_.car || s.car_id >= params_.num_cars) return false;
   Other& o = others_[s.car_id];
-  o.stopping = stack_stopping(s);
-  o.status_rx_ns = clock_->now_ns();
+  o.stop.on_status(s, clock_->now_ns());
   return true;
 }
 

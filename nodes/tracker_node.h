@@ -34,7 +34,8 @@ namespace mpog::nodes {
 // states of every car. Each car's progress along its lane is p = s - conflict_s_m[lane] (the
 // conflict point at p = 0; past it the lanes are shared). A car j ahead of this car i (p_j > p_i)
 // counts when it is on the same lane, past the conflict point, being stopped by its own tracker
-// (its TrackerStatus says so: on_peer_status), or slower than slow_speed_mps inside the zone where
+// (its TrackerStatus says so, on_peer_status, or has gone silent for peer_status_timeout_s:
+// PeerStop), or slower than slow_speed_mps inside the zone where
 // the lanes meet (p_j >= zone_start_m: two cars at equal progress there would touch); two moving
 // cars still approaching the merge are the game's to order. With the
 // braking distances at max_decel_mps2 (d_i after reaction_time_s: v_i t_r + v_i^2 / 2a; d_j =
@@ -50,8 +51,10 @@ struct SafetyParams {
   double margin_m = 0.1;
   double radius_m = vehicle::kRadiusM;
   double other_state_timeout_s = 1.0;  // another car's state older than this is not judged
-  double slow_speed_mps = 0.3;         // a car slower than this in the zone is an obstacle
-  int num_lanes = 0;                   // lanes with conflict data (lane_id < num_lanes)
+  // Another car whose TrackerStatus has been silent this long (after a first) counts as stopping.
+  double peer_status_timeout_s = kPeerStatusTimeoutS;
+  double slow_speed_mps = 0.3;  // a car slower than this in the zone is an obstacle
+  int num_lanes = 0;            // lanes with conflict data (lane_id < num_lanes)
   std::array<double, kMaxLanes> conflict_s_m{};
   std::array<double, kMaxLanes> zone_start_m{};
   static constexpr double kReleaseHysteresisM = 0.05;
@@ -157,8 +160,7 @@ class TrackerNode {
   struct Other {
     VehicleState s;
     int64_t rx_ns = -1;
-    bool stopping = false;  // its tracker reports a watchdog stop or a braking plan
-    int64_t status_rx_ns = -1;
+    PeerStop stop;  // its tracker's status: stopping it, or silent
   };
   std::array<Other, kMaxCars> others_{};  // every car's newest state (ours too)
   bool safety_engaged_ = false;

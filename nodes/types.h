@@ -183,4 +183,25 @@ inline bool stack_stopping(const TrackerStatus& s) {
          s.watchdog == kWatchdogLatched || s.watchdog == kWatchdogPlanBrake;
 }
 
+// A tracker publishes its status at the state rate (100 Hz): one silent for this long (20
+// statuses) is dead or cut off, and its car's VESC brakes it (its timeout, common/vehicle.h).
+inline constexpr double kPeerStatusTimeoutS = 0.2;
+
+// What another car's TrackerStatus stream says of it: stopped by its own stack (the newest status
+// says so), or silent for longer than a timeout after a first status. Before any status: nothing.
+struct PeerStop {
+  bool stopping = false;
+  int64_t rx_ns = -1;  // when the newest status arrived
+  void on_status(const TrackerStatus& s, int64_t now_ns) {
+    stopping = stack_stopping(s);
+    rx_ns = now_ns;
+  }
+  bool silent(int64_t now_ns, double timeout_s) const {
+    return rx_ns >= 0 && static_cast<double>(now_ns - rx_ns) * 1e-9 > timeout_s;
+  }
+  bool stopped(int64_t now_ns, double timeout_s) const {
+    return rx_ns >= 0 && (stopping || silent(now_ns, timeout_s));
+  }
+};
+
 }  // namespace mpog::nodes

@@ -210,6 +210,7 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     car.start_speed_mps = start.speed_mps;
     car.has_vesc = true;
     set_vesc(vehicle, setup.scenario.cars[static_cast<std::size_t>(i)].vesc_id, &car.vesc);
+    set_vesc_timeout(vehicle, &car.vesc);
     pc.cars.push_back(car);
     const std::string uri = unique_bus_name(i);
     cars[static_cast<std::size_t>(i)].bus = hw::open_can_bus(uri);

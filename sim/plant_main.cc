@@ -74,9 +74,11 @@ constexpr const char* kHelp =
     "  --status-rate-hz R      VESC STATUS/STATUS_4/STATUS_5 rate, 0 = off (default 50)\n"
     "  --duration-s S          stop after S seconds (default 0: until SIGINT/SIGTERM)\n"
     "VESC model (docs/plant.md):\n"
-    "  --timeout-ms T          no motor command for T ms -> timeout (default 500)\n"
-    "  --timeout-mode M        coast | brake (default coast); steering holds either way\n"
-    "  --brake-current-a A     brake current of the brake mode (default 10)\n"
+    "  --timeout-ms T          no motor command for T ms -> timeout (default: the scenario's\n"
+    "                          [vehicle] vesc_timeout_s, 200 ms)\n"
+    "  --timeout-mode M        coast | brake (default: brake when the scenario's\n"
+    "                          vesc_timeout_brake_current_a > 0); steering holds either way\n"
+    "  --brake-current-a A     brake current of the brake mode (default: the scenario's, 10)\n"
     "  --speed-tau-ms T        motor speed first-order lag (default 150)\n"
     "  --servo-tau-ms T        servo first-order lag (default 50)\n"
     "Output:\n"
@@ -154,9 +156,9 @@ struct Options {
   double state_rate_hz = NAN;
   double status_rate_hz = 50.0;
   double duration_s = 0.0;
-  double timeout_ms = 500.0;
-  TimeoutMode timeout_mode = TimeoutMode::kCoast;
-  double brake_current_a = 10.0;
+  double timeout_ms = NAN;                  // NaN: the scenario's [vehicle] vesc_timeout_s
+  std::optional<TimeoutMode> timeout_mode;  // unset: brake when the scenario's current is > 0
+  double brake_current_a = NAN;             // NaN: the scenario's vesc_timeout_brake_current_a
   double speed_tau_ms = 150.0;
   double servo_tau_ms = 50.0;
   bool stats = false;
@@ -292,9 +294,12 @@ PlantConfig make_config(const Options& o, const MergeSetup& setup) {
     const auto id = o.vesc_id.find(i);
     if (id != o.vesc_id.end()) car.vesc.controller_id = static_cast<uint8_t>(id->second);
     car.vesc.status_rate_hz = o.status_rate_hz;
-    car.vesc.timeout = std::chrono::nanoseconds(std::llround(o.timeout_ms * 1e6));
-    car.vesc.timeout_mode = o.timeout_mode;
-    car.vesc.timeout_brake_current_a = o.brake_current_a;
+    set_vesc_timeout(setup.scenario.vehicle, &car.vesc);
+    if (!std::isnan(o.timeout_ms)) {
+      car.vesc.timeout = std::chrono::nanoseconds(std::llround(o.timeout_ms * 1e6));
+    }
+    if (!std::isnan(o.brake_current_a)) car.vesc.timeout_brake_current_a = o.brake_current_a;
+    if (o.timeout_mode) car.vesc.timeout_mode = *o.timeout_mode;
     car.vesc.speed_time_constant_s = o.speed_tau_ms * 1e-3;
     car.vesc.servo_time_constant_s = o.servo_tau_ms * 1e-3;
     const auto s = o.script.find(i);
@@ -379,9 +384,13 @@ int run(const Options& o) {
     }
   }
   spdlog::info("scenario {} ({}), seed {}", setup.scenario.name, setup.scenario.source, o.seed);
-  spdlog::info("running: dynamics {} Hz, state {} Hz{}, STATUS {} Hz, timeout {} ms ({})",
+  const VescEmulatorConfig& v0 = config.cars.front().vesc;
+  spdlog::info("running: dynamics {} Hz, state {} Hz{}, STATUS {} Hz, timeout {} ms ({}{})",
                config.rate_hz, state_rate_hz, o.dds ? " over DDS" : " (no DDS)", o.status_rate_hz,
-               o.timeout_ms, to_string(o.timeout_mode));
+               static_cast<double>(v0.timeout.count()) * 1e-6, to_string(v0.timeout_mode),
+               v0.timeout_mode == TimeoutMode::kBrake
+                   ? fmt::format(" {} A", v0.timeout_brake_current_a)
+                   : std::string());
 
   msg::VehicleState sample;  // created once: the generated constructor allocates
   std::vector<uint32_t> seq(static_cast<std::size_t>(plant.num_cars()), 0);

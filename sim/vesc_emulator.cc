@@ -131,8 +131,10 @@ VescEmulator::VescEmulator(const VescEmulatorConfig& config, double initial_spee
   servo_ = clamp(config.steering_angle_to_servo_offset, config.servo_min, config.servo_max);
   target_servo_ = servo_;
   target_erpm_ = erpm_;
-  // No command yet: what a timeout leaves.
-  mode_ = config.timeout_mode == TimeoutMode::kBrake && config.timeout_brake_current_a > 0.0
+  // No command yet: what a timeout leaves, except that a rolling start (the simulation's cars
+  // start moving) rolls released: the timeout's brake applies once a motor command has armed it.
+  mode_ = config.timeout_mode == TimeoutMode::kBrake && config.timeout_brake_current_a > 0.0 &&
+                  !(initial_speed_mps > 0.0)
               ? DriveMode::kBrake
               : DriveMode::kReleased;
   command_current_a_ = mode_ == DriveMode::kBrake ? config.timeout_brake_current_a : 0.0;

@@ -94,8 +94,9 @@ class VescEmulator {
  public:
   static constexpr int kMaxStatusFrames = 3;
 
-  // Throws std::invalid_argument (validate()). Starts released (no command yet, so timed out:
-  // timeout_mode applies) with the servo centred (angle 0), at `initial_speed_mps`.
+  // Throws std::invalid_argument (validate()). Starts timed out (no command yet: timeout_mode
+  // applies; a rolling start, initial_speed_mps > 0, rolls released until a first motor command
+  // arms the timeout) with the servo centred (angle 0), at `initial_speed_mps`.
   explicit VescEmulator(const VescEmulatorConfig& config, double initial_speed_mps = 0.0,
                         int64_t now_ns = 0);
 

@@ -282,6 +282,21 @@ TEST_F(SafetyTest, CarsStillApproachingTheMergeAreTheGamesAndOffMeansOff) {
   States(3.0, 2.0, 3.3, 2.0);
   SpeedCommand();
   EXPECT_TRUE(node_->safety_override());
+  // A tracker that says it drives, then falls silent: its car counts as stopping (its tracker is
+  // dead or cut off, and its VESC's timeout brakes it) once peer_status_timeout_s has passed.
+  SetUp();
+  peer.watchdog = kWatchdogOk;
+  ASSERT_TRUE(node_->on_peer_status(peer));
+  for (int k = 0; k < 15; ++k) {  // 0.15 s (10 ms per state)
+    States(3.0, 2.0, 3.3, 2.0);
+    SpeedCommand();
+    EXPECT_FALSE(node_->safety_override()) << k;
+  }
+  for (int k = 0; k < 6; ++k) {
+    States(3.0, 2.0, 3.3, 2.0);
+    SpeedCommand();
+  }
+  EXPECT_TRUE(node_->safety_override());
   // The layer off: a stopped car ahead on the shared lane changes nothing.
   params_.safety.enabled = false;
   SetUp();
@@ -759,12 +774,12 @@ TEST_F(FarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAg
   // A tracker that falls silent: its car is solved as stopped once status_timeout_s has passed.
   status.watchdog = kWatchdogOk;
   ASSERT_TRUE(farm_.on_status(status, t));
-  t += 400 * kMs;
-  Step(t, 0.4);
+  t += 150 * kMs;
+  Step(t, 0.15);
   ASSERT_TRUE(farm_.tick(t, clock_));
   EXPECT_EQ(farm_.modes().fixed_agents, 0);
-  t += 200 * kMs;
-  Step(t, 0.2);
+  t += 100 * kMs;
+  Step(t, 0.1);
   ASSERT_TRUE(farm_.tick(t, clock_));
   EXPECT_EQ(farm_.modes().fixed_agents, 2);
 }
