@@ -176,11 +176,14 @@ struct TrackerStatus {
 };
 
 // Whether a car's own stack is stopping it, by its tracker's status: a watchdog stop (stale plan,
-// no state, latched) or a plan that asks to brake. The other cars' trackers (safety layer) and
-// farms (a fixed non-player) treat such a car as an obstacle that will not yield or pass.
+// no state, latched), a plan that asks to brake, or a tracker that drives a plan but hears nothing
+// from its VESC (a CAN outage: its commands are not arriving either, and the VESC's timeout
+// brakes the car). The other cars' trackers (safety layer) and farms (a fixed non-player) treat
+// such a car as an obstacle that will not yield or pass.
 inline bool stack_stopping(const TrackerStatus& s) {
   return s.watchdog == kWatchdogStalePlan || s.watchdog == kWatchdogNoState ||
-         s.watchdog == kWatchdogLatched || s.watchdog == kWatchdogPlanBrake;
+         s.watchdog == kWatchdogLatched || s.watchdog == kWatchdogPlanBrake ||
+         (s.watchdog == kWatchdogOk && !s.vesc_status_fresh);
 }
 
 // A tracker publishes its status at the state rate (100 Hz): one silent for this long (20

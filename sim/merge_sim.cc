@@ -28,6 +28,36 @@
 
 namespace mpog {
 
+const char* to_string(FaultKind k) {
+  switch (k) {
+    case FaultKind::kNone:
+      return "none";
+    case FaultKind::kKillFarm:
+      return "kill_farm";
+    case FaultKind::kKillPlanner:
+      return "kill_planner";
+    case FaultKind::kKillTracker:
+      return "kill_tracker";
+    case FaultKind::kStopFarm:
+      return "stop_farm";
+    case FaultKind::kStopPlanner:
+      return "stop_planner";
+    case FaultKind::kCanOutage:
+      return "can_outage";
+    case FaultKind::kDdsBlackout:
+      return "dds_blackout";
+  }
+  return "unknown";
+}
+
+std::optional<FaultKind> parse_fault_kind(const std::string& name) {
+  for (int i = 0; i < kNumFaultKinds; ++i) {
+    const auto k = static_cast<FaultKind>(i);
+    if (name == to_string(k)) return k;
+  }
+  return std::nullopt;
+}
+
 const char* to_string(Perturbation p) {
   switch (p) {
     case Perturbation::kNone:
@@ -54,6 +84,13 @@ void validate(const SimOptions& o) {
                     "beta must be > 0 (or NaN: the scenario's), got " << o.beta);
   MPOG_THROW_UNLESS(o.perturb_amplitude_mps2 >= 0,
                     "perturbation amplitude must be >= 0, got " << o.perturb_amplitude_mps2);
+  MPOG_THROW_UNLESS(o.fault.car == 0 || o.fault.car == 1,
+                    "the fault's car must be 0 or 1, got " << o.fault.car);
+  MPOG_THROW_UNLESS(std::isfinite(o.fault.at_s) && o.fault.at_s >= 0,
+                    "the fault's time must be >= 0 s, got " << o.fault.at_s);
+  MPOG_THROW_UNLESS(std::isfinite(o.fault.duration_s) && o.fault.duration_s >= 0,
+                    "the fault's duration must be >= 0 s, got " << o.fault.duration_s);
+  MPOG_THROW_UNLESS(std::isfinite(o.restart_s), "restart_s must be finite, got " << o.restart_s);
 }
 
 namespace {
@@ -71,6 +108,9 @@ void validate_rates(const ScenarioRates& r) {
 }  // namespace
 
 namespace {
+
+constexpr double kStoppedSpeedMps = 0.05;  // the faulted car stands
+constexpr double kDrivingSpeedMps = 0.5;   // ... and drives again
 
 int64_t to_ns(double s) {
   return static_cast<int64_t>(std::llround(s * 1e9));
@@ -159,6 +199,9 @@ struct CarStack {
   std::unique_ptr<nodes::FarmNode> farm;
   std::unique_ptr<nodes::PlannerNode> planner;
   std::unique_ptr<nodes::TrackerNode> tracker;
+  nodes::FarmParams farm_params;  // what a restarted node is built with
+  nodes::PlannerNodeParams planner_params;
+  nodes::TrackerParams tracker_params;
   bool fresh_state = false;
   int64_t last_tick_ns = -1;
 };
@@ -241,13 +284,16 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     fp.beta = beta;
     fp.fix_stopped_cars = o.fix_stopped_cars;
     c.farm = std::make_unique<nodes::FarmNode>(&problem, fp, &pool);
+    c.farm_params = fp;
     nodes::PlannerNodeParams pp = nodes::planner_params(setup, i);
     pp.strategy = o.strategy[i];
     pp.inference = o.inference;
     c.planner = std::make_unique<nodes::PlannerNode>(&problem, pp);
+    c.planner_params = pp;
     nodes::TrackerParams tp = nodes::tracker_params(setup, i);
     if (o.safety >= 0) tp.safety.enabled = o.safety == 1;
     c.tracker = std::make_unique<nodes::TrackerNode>(tp, c.vesc.get(), &clock);
+    c.tracker_params = tp;
   }
 
   nodes::RecorderParams rp;
@@ -265,12 +311,63 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   std::array<uint32_t, 2> state_seq{};
   std::array<double, 2> last_zeta{};
 
+  // The fault (SimOptions::fault): which of the faulted car's services are down, and when.
+  const SimFault& fault = o.fault;
+  const int fk = fault.car;
+  const bool kill = fault.kind == FaultKind::kKillFarm || fault.kind == FaultKind::kKillPlanner ||
+                    fault.kind == FaultKind::kKillTracker;
+  const int64_t fault_at = t0 + to_ns(fault.at_s);
+  const int64_t fault_end = fault.kind == FaultKind::kNone ? INT64_MAX
+                            : kill ? (o.restart_s >= 0 ? fault_at + to_ns(o.restart_s) : INT64_MAX)
+                                   : fault_at + to_ns(fault.duration_s);
+  auto active = [&](FaultKind k, int64_t t) {
+    return fault.kind == k && t >= fault_at && t < fault_end;
+  };
+  auto farm_down = [&](int k, int64_t t) {
+    return k == fk && (active(FaultKind::kKillFarm, t) || active(FaultKind::kStopFarm, t));
+  };
+  auto planner_down = [&](int k, int64_t t) {
+    return k == fk && (active(FaultKind::kKillPlanner, t) || active(FaultKind::kStopPlanner, t));
+  };
+  auto tracker_down = [&](int k, int64_t t) {
+    return k == fk && active(FaultKind::kKillTracker, t);
+  };
+  auto cut_off = [&](int k, int64_t t) { return k == fk && active(FaultKind::kDdsBlackout, t); };
+  bool restarted = false;
+  int64_t lost = 0;
+  int64_t stopped_ns = 0;  // when the faulted car stopped
+  // A CAN outage: what is on the car's bus, either end, is lost.
+  auto drain = [&](hw::CanBus* bus) {
+    hw::CanFrame frame;
+    while (bus->receive(&frame, hw::CanBus::kNoWait) == hw::CanStatus::kOk) ++lost;
+  };
+  auto can_out = [&](int64_t t) { return active(FaultKind::kCanOutage, t); };
+  hw::CanBus* plant_end = runner.buses()[static_cast<std::size_t>(runner.bus_of(fk))].bus.get();
+
   SimResult r;
   double ne_ms_total = 0.0;
   if (o.record) r.trace.reserve(static_cast<size_t>((end_ns - t0) / policy_ns + 2));
 
   for (int64_t t = t0; t <= end_ns; t += plant_ns) {
     clock.set_ns(t);
+    // Supervision: a killed service starts again as a new process would.
+    if (kill && !restarted && t >= fault_end) {
+      restarted = true;
+      CarStack& c = cars[static_cast<std::size_t>(fk)];
+      if (fault.kind == FaultKind::kKillFarm) {
+        c.farm = std::make_unique<nodes::FarmNode>(&problem, c.farm_params, &pool);
+      } else if (fault.kind == FaultKind::kKillPlanner) {
+        c.planner = std::make_unique<nodes::PlannerNode>(&problem, c.planner_params);
+      } else {
+        drain(c.bus.get());  // a new process's socket sees none of what came before
+        c.tracker.reset();
+        c.vesc = std::make_unique<hw::VescClient>(c.bus.get(), nodes::vesc_client_config(setup, fk),
+                                                  &clock);
+        c.tracker = std::make_unique<nodes::TrackerNode>(c.tracker_params, c.vesc.get(), &clock);
+        c.last_tick_ns = -1;
+      }
+    }
+    if (can_out(t)) drain(plant_end);
     // The plant: commands on the buses applied, whole steps to t, the VESCs' STATUS frames.
     runner.pump(t, &plant_stats, nullptr);
     const int64_t since = t - t0;
@@ -284,23 +381,50 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     }
     states.deliver(t, [&](const nodes::VehicleState& s) {
       recorder.on_state(s);
-      for (CarStack& c : cars) {
-        c.farm->on_state(s, t);
-        c.planner->on_state(s, t);
-        if (c.tracker->on_state(s)) c.fresh_state = true;
+      for (int k = 0; k < 2; ++k) {
+        CarStack& c = cars[static_cast<std::size_t>(k)];
+        const bool off = cut_off(k, t);
+        if (off || farm_down(k, t)) {
+          ++lost;
+        } else {
+          c.farm->on_state(s, t);
+        }
+        if (off || planner_down(k, t)) {
+          ++lost;
+        } else {
+          c.planner->on_state(s, t);
+        }
+        if (off || tracker_down(k, t)) {
+          ++lost;
+        } else if (c.tracker->on_state(s)) {
+          c.fresh_state = true;
+        }
       }
     });
     plans.deliver(t, [&](const nodes::EgoPlan& p) {
       recorder.on_plan(p);
-      for (CarStack& c : cars) c.tracker->on_plan(p);
+      for (int k = 0; k < 2; ++k) {
+        if (tracker_down(k, t)) {
+          lost += p.car_id == k ? 1 : 0;
+          continue;
+        }
+        cars[static_cast<std::size_t>(k)].tracker->on_plan(p);
+      }
     });
     modes.deliver(t, [&](const nodes::GameModes& m) {
       recorder.on_modes(m);
-      cars[m.car_id].planner->on_modes(m, t);
+      if (planner_down(m.car_id, t)) {
+        ++lost;
+      } else {
+        cars[m.car_id].planner->on_modes(m, t);
+      }
     });
+    if (can_out(t)) drain(cars[static_cast<std::size_t>(fk)].bus.get());
     // The trackers: a tick per new own state, or the fallback tick (mpog-tracker's loop).
     bool commanded = false;
-    for (CarStack& c : cars) {
+    for (int k = 0; k < 2; ++k) {
+      CarStack& c = cars[static_cast<std::size_t>(k)];
+      if (tracker_down(k, t)) continue;
       if (!c.fresh_state && c.last_tick_ns >= 0 && t < c.last_tick_ns + tracker_fallback_ns) {
         continue;
       }
@@ -310,11 +434,15 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
       statuses.publish(t, c.tracker->status());
       commanded = true;
     }
-    if (commanded) runner.pump(t, &plant_stats, nullptr);  // the commands reach the VESCs now
+    if (commanded) {
+      if (can_out(t)) drain(plant_end);
+      runner.pump(t, &plant_stats, nullptr);  // the commands reach the VESCs now
+    }
     // The farms and the planners at their rates, from what they have received.
     if (since % ne_ns == 0) {
-      for (CarStack& c : cars) {
-        if (!c.farm->tick(t, steady)) continue;
+      for (int k = 0; k < 2; ++k) {
+        CarStack& c = cars[static_cast<std::size_t>(k)];
+        if (farm_down(k, t) || !c.farm->tick(t, steady)) continue;
         const nodes::GameModes& m = c.farm->modes();
         ++r.ne_solves;
         ne_ms_total += static_cast<double>(m.solve_duration_ns) * 1e-6;
@@ -331,7 +459,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
       SimTick tick;
       for (int k = 0; k < 2; ++k) {
         CarStack& c = cars[static_cast<std::size_t>(k)];
-        const bool dead = o.kill_planner_s[k] >= 0 && t >= t0 + to_ns(o.kill_planner_s[k]);
+        const bool dead = (o.kill_planner_s[k] >= 0 && t >= t0 + to_ns(o.kill_planner_s[k])) ||
+                          planner_down(k, t);
         if (!dead && c.planner->tick(t)) {
           nodes::EgoPlan p = c.planner->plan();
           if (k == kOther && o.perturb != Perturbation::kNone) perturber.apply(&p);
@@ -350,14 +479,41 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
         last_zeta[k] = x[car::kZeta];
       }
       tick.t_s = static_cast<double>(since) * 1e-9;
+      // The fault's effect on its car: when it stopped, when it drove on after the fault ended.
+      if (fault.kind != FaultKind::kNone && t >= fault_at) {
+        const double v = plant.state(fk)[car::kV];
+        if (!r.fault_stopped && v < kStoppedSpeedMps) {
+          r.fault_stopped = true;
+          r.fault_time_to_stop_s = static_cast<double>(t - fault_at) * 1e-9;
+          stopped_ns = t;
+        }
+        // Driving on: from the later of the fault's end and the stop.
+        if (r.fault_stopped && r.fault_time_to_recover_s < 0 && t >= fault_end &&
+            v > kDrivingSpeedMps) {
+          r.fault_time_to_recover_s =
+              static_cast<double>(t - std::max(fault_end, stopped_ns)) * 1e-9;
+        }
+      }
       if (o.record) r.trace.push_back(tick);
     }
     beliefs.deliver(t, [&](const nodes::Belief& b) { recorder.on_belief(b); });
     statuses.deliver(t, [&](const nodes::TrackerStatus& s) {
+      // A car cut off the network: its status reaches no one (the monitor is off its host too),
+      // and the others' do not reach it.
+      if (cut_off(s.car_id, t)) {
+        lost += 3;
+        return;
+      }
       recorder.on_tracker_status(s);
-      for (CarStack& c : cars) {
-        c.tracker->on_peer_status(s);
-        c.farm->on_status(s, t);
+      for (int k = 0; k < 2; ++k) {
+        CarStack& c = cars[static_cast<std::size_t>(k)];
+        if (k == s.car_id) continue;
+        if (cut_off(k, t)) {
+          lost += 2;
+          continue;
+        }
+        if (!tracker_down(k, t)) c.tracker->on_peer_status(s);
+        if (!farm_down(k, t)) c.farm->on_status(s, t);
       }
     });
   }
@@ -366,6 +522,7 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   r.success = out.success;
   r.collision = out.collision;
   r.freeze = out.freeze;
+  r.merged = recorder.both_merged();
   r.min_dist_m = out.min_dist_m;
   r.merge_order = out.merge_order;
   r.time_to_merge_s = out.time_to_merge_s;
@@ -379,6 +536,10 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     r.bounded_estimates += c.planner->planner().counters().bounded_estimates;
     r.watchdog_stops += c.tracker->status().watchdog_stops;
     r.safety_overrides += c.tracker->status().safety_overrides;
+  }
+  r.fault_samples_lost = lost;
+  if (fault.kind != FaultKind::kNone && !r.fault_stopped && end_ns >= fault_end) {
+    r.fault_time_to_recover_s = 0.0;  // it never stopped
   }
   r.ne_solve_ms_mean = r.ne_solves > 0 ? ne_ms_total / static_cast<double>(r.ne_solves) : 0.0;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
@@ -450,6 +611,92 @@ MatrixResult run_matrix(const MatrixOptions& options) {
     c.freeze /= trials;
   }
   return m;
+}
+
+namespace {
+// Nearest-rank percentile of a sorted sample (-1 when empty).
+double percentile(const std::vector<double>& sorted, double q) {
+  if (sorted.empty()) return -1.0;
+  const auto n = static_cast<double>(sorted.size());
+  const auto rank = static_cast<std::size_t>(std::max(0.0, std::ceil(q * n) - 1.0));
+  return sorted[std::min(rank, sorted.size() - 1)];
+}
+}  // namespace
+
+FaultCampaignResult run_faults(const FaultCampaignOptions& options) {
+  MPOG_THROW_UNLESS(options.trials >= 1, "trials must be >= 1, got " << options.trials);
+  MPOG_THROW_UNLESS(options.jobs >= 1, "jobs must be >= 1, got " << options.jobs);
+  MPOG_THROW_UNLESS(!options.kinds.empty() && !options.pairs.empty(),
+                    "the campaign needs at least one fault kind and one strategy pair");
+  for (const FaultKind k : options.kinds) {
+    MPOG_THROW_UNLESS(k != FaultKind::kNone, "a campaign's fault kinds must not include none");
+  }
+  MPOG_THROW_UNLESS(options.at_min_s >= 0 && options.at_max_s >= options.at_min_s,
+                    "fault times must satisfy 0 <= at_min_s <= at_max_s, got ["
+                        << options.at_min_s << ", " << options.at_max_s << "]");
+  MPOG_THROW_UNLESS(options.min_duration_s >= 0 && options.max_duration_s >= options.min_duration_s,
+                    "fault durations must satisfy 0 <= min <= max, got ["
+                        << options.min_duration_s << ", " << options.max_duration_s << "]");
+  validate(options.base);
+  const MergeSetup setup = load_merge_setup(options.base.scenario);
+  const int per_kind = static_cast<int>(options.pairs.size()) * 2 * options.trials;
+  const int n = static_cast<int>(options.kinds.size()) * per_kind;
+  FaultCampaignResult out;
+  out.trials.resize(static_cast<std::size_t>(n));
+  // One task per trial; each writes only its own slot, so the result does not depend on jobs.
+  auto task = [&](int i) {
+    const int kind = i / per_kind;
+    const int rest = i % per_kind;
+    const int pair = rest / (2 * options.trials);
+    const int car = (rest / options.trials) % 2;
+    FaultTrial& tr = out.trials[static_cast<std::size_t>(i)];
+    tr.kind = options.kinds[static_cast<std::size_t>(kind)];
+    tr.pair = options.pairs[static_cast<std::size_t>(pair)];
+    const uint64_t seed = options.seed * 1000003ULL + static_cast<uint64_t>(i);
+    std::mt19937_64 g(seed ^ 0x5eed'f417'0000'0001ULL);
+    std::uniform_real_distribution<double> at(options.at_min_s, options.at_max_s);
+    std::uniform_real_distribution<double> len(options.min_duration_s, options.max_duration_s);
+    tr.fault.kind = tr.kind;
+    tr.fault.car = car;
+    tr.fault.at_s = at(g);
+    tr.fault.duration_s = len(g);
+    SimOptions o = options.base;
+    o.strategy[0] = tr.pair[0];
+    o.strategy[1] = tr.pair[1];
+    o.seed = seed;
+    o.fault = tr.fault;
+    o.record = false;
+    tr.result = run_merge(o, setup);
+  };
+  ThreadPool pool(options.jobs);
+  pool.parallel_for(n, task);
+  for (const FaultKind k : options.kinds) {
+    FaultKindSummary sum;
+    sum.kind = k;
+    std::vector<double> stop, recover;
+    for (const FaultTrial& tr : out.trials) {
+      if (tr.kind != k) continue;
+      const SimResult& r = tr.result;
+      ++sum.trials;
+      sum.collisions += r.collision ? 1 : 0;
+      sum.recovered += !r.collision && r.merged ? 1 : 0;
+      sum.safe_stops += !r.collision && !r.merged ? 1 : 0;
+      sum.samples_lost += r.fault_samples_lost;
+      if (r.fault_stopped) {
+        ++sum.stopped;
+        stop.push_back(r.fault_time_to_stop_s);
+        if (r.fault_time_to_recover_s >= 0) recover.push_back(r.fault_time_to_recover_s);
+      }
+    }
+    std::sort(stop.begin(), stop.end());
+    std::sort(recover.begin(), recover.end());
+    sum.time_to_stop_p50_s = percentile(stop, 0.5);
+    sum.time_to_stop_p99_s = percentile(stop, 0.99);
+    sum.time_to_recover_p50_s = percentile(recover, 0.5);
+    sum.time_to_recover_p99_s = percentile(recover, 0.99);
+    out.kinds.push_back(sum);
+  }
+  return out;
 }
 
 }  // namespace mpog

@@ -8,7 +8,9 @@
 // per-topic latencies. Nothing here decides what a car does: that is the nodes' code.
 #pragma once
 
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +22,37 @@ namespace mpog {
 
 enum class Perturbation { kNone, kSine, kNoise };
 const char* to_string(Perturbation p);
+
+// One injected fault (issue "No collision under faults", docs/operations.md "Faults"): what the
+// fault campaign (run_faults, deploy/faults.sh over the stack) injects into one car's stack.
+//   kill_*: the service dies at at_s (kill -9): no ticks, nothing delivered; supervision restarts
+//     it restart_s later as a new process would start (a new node: no state, cold solves).
+//   stop_*: the service is paused for duration_s (SIGSTOP, then SIGCONT): no ticks, and what
+//     would have reached it meanwhile is lost; then it goes on with its state.
+//   can_outage: the car's CAN bus delivers nothing, either way, for duration_s.
+//   dds_blackout: the car's host is cut off the network for duration_s: no VehicleState reaches
+//     its services, its TrackerStatus reaches no one, the others' reach it not; on the host
+//     (farm -> planner -> tracker) samples still flow.
+enum class FaultKind {
+  kNone,
+  kKillFarm,
+  kKillPlanner,
+  kKillTracker,
+  kStopFarm,
+  kStopPlanner,
+  kCanOutage,
+  kDdsBlackout
+};
+inline constexpr int kNumFaultKinds = 8;
+const char* to_string(FaultKind k);
+std::optional<FaultKind> parse_fault_kind(const std::string& name);
+
+struct SimFault {
+  FaultKind kind = FaultKind::kNone;
+  int car = 0;
+  double at_s = 1.0;        // into the run
+  double duration_s = 0.0;  // stop_*, can_outage, dds_blackout
+};
 
 struct SimOptions {
   Strategy strategy[2] = {Strategy::kMpogames, Strategy::kMpogames};  // car 0 (ego), car 1
@@ -47,6 +80,8 @@ struct SimOptions {
   // nothing, and its tracker's watchdog stops the car where it is (as deploy/launch.sh --fault
   // kill:planner:K:T over the stack, without the restart).
   double kill_planner_s[2] = {-1.0, -1.0};
+  SimFault fault;          // one fault with supervision (above)
+  double restart_s = 1.0;  // a killed service restarts this long after (launch.sh --restart-sec)
   // The trackers' safety layer: -1 the scenario's ([safety] enabled), 0 off, 1 on.
   int safety = -1;
   // The farms solve a car its own stack is stopping as a fixed obstacle (FarmParams::
@@ -72,6 +107,7 @@ struct SimResult {
   bool success = false;
   bool collision = false;
   bool freeze = false;
+  bool merged = false;  // both cars merged_margin_m past the merge point at the end
   double min_dist_m = 0.0;
   int merge_order = 0;                // +1 car 0 (ego) first, -1 car 1 first, 0 undecided
   double time_to_merge_s = -1.0;      // when the second car passed the merge point (-1: never)
@@ -87,8 +123,16 @@ struct SimResult {
   int64_t bounded_estimates = 0;  // control estimates by bounded least squares (both cars)
   int64_t watchdog_stops = 0;     // both trackers' latched stops
   int64_t safety_overrides = 0;   // both trackers' safety-layer engagements
-  double wall_s = 0.0;            // wall time of the run
-  std::vector<SimTick> trace;     // one per policy tick (when record)
+  // The fault's effect on its car (SimOptions::fault): whether the car stopped (< 0.05 m/s) after
+  // the fault began and how long that took; how long after the fault ended (the restart, the end
+  // of the pause or outage) it drove on again (> 0.5 m/s; 0 when it never stopped, -1 when it did
+  // not drive on within the run); the samples and frames the fault lost.
+  bool fault_stopped = false;
+  double fault_time_to_stop_s = -1.0;
+  double fault_time_to_recover_s = -1.0;
+  int64_t fault_samples_lost = 0;
+  double wall_s = 0.0;         // wall time of the run
+  std::vector<SimTick> trace;  // one per policy tick (when record)
 };
 
 // Runs one merge of options.scenario. Deterministic for given options (the seed drives every random
@@ -131,5 +175,53 @@ struct MatrixResult {
 
 // Throws std::invalid_argument naming the bad value (trials < 1, jobs < 1, no strategies).
 MatrixResult run_matrix(const MatrixOptions& options);
+
+// The fault campaign in the simulator: every kind x pair x car for `trials` trials each, the fault
+// at a time uniform in [at_min_s, at_max_s] (the merge) and a duration uniform in [0.2, 2] s, both
+// from the trial's seed (seed * 1000003 + trial index); the starts randomised from it too.
+struct FaultCampaignOptions {
+  std::vector<FaultKind> kinds = {FaultKind::kKillFarm,    FaultKind::kKillPlanner,
+                                  FaultKind::kKillTracker, FaultKind::kStopFarm,
+                                  FaultKind::kStopPlanner, FaultKind::kCanOutage,
+                                  FaultKind::kDdsBlackout};
+  std::vector<std::array<Strategy, 2>> pairs = {{Strategy::kMpogames, Strategy::kYield},
+                                                {Strategy::kMpogames, Strategy::kMpogames},
+                                                {Strategy::kMl, Strategy::kMl}};
+  int trials = 10;  // per kind, pair and car
+  uint64_t seed = 1;
+  int jobs = 1;
+  double at_min_s = 0.5;
+  double at_max_s = 3.0;
+  double min_duration_s = 0.2;
+  double max_duration_s = 2.0;
+  SimOptions base;  // duration, restart, scenario...; strategies, seed, fault, record are set
+};
+
+struct FaultTrial {
+  FaultKind kind = FaultKind::kNone;
+  std::array<Strategy, 2> pair{};
+  SimFault fault;
+  SimResult result;  // without its trace
+};
+
+struct FaultKindSummary {
+  FaultKind kind = FaultKind::kNone;
+  int trials = 0;
+  int collisions = 0;
+  int recovered = 0;   // both cars merged by the end, despite the fault (stops on the way count)
+  int safe_stops = 0;  // no collision, not merged: a car stopped and stayed stopped
+  int stopped = 0;     // trials in which the faulted car came to a stop
+  double time_to_stop_p50_s = -1, time_to_stop_p99_s = -1;        // over the stopped
+  double time_to_recover_p50_s = -1, time_to_recover_p99_s = -1;  // over those that drove on
+  int64_t samples_lost = 0;
+};
+
+struct FaultCampaignResult {
+  std::vector<FaultTrial> trials;  // kind-major, then pair, car, trial
+  std::vector<FaultKindSummary> kinds;
+};
+
+// Throws std::invalid_argument naming the bad value.
+FaultCampaignResult run_faults(const FaultCampaignOptions& options);
 
 }  // namespace mpog

@@ -31,7 +31,10 @@ void print_help() {
       "                      [--inference maxent|naive] [--symmetric] [--json] [--csv FILE]\n"
       "                      [--plot DIR] [--perturb-amplitude A] [--perturb-frequency F]\n"
       "                      [--kill-planner CAR:T] [--safety on|off] [--fixed-obstacles on|off]\n"
+      "                      [--fault KIND:CAR:T[:D]] [--restart-s S]\n"
       "       mpog-sim matrix --trials N [--scenario NAME|PATH] [--seed S] [--jobs J] [--json]\n"
+      "       mpog-sim faults --trials N [--kinds K,..] [--scenario NAME|PATH] [--seed S]\n"
+      "                      [--jobs J] [--duration-s D] [--json]\n"
       "       mpog-sim study inference [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
       "                      [--jobs J] [--json]\n"
       "       mpog-sim study perturb [--scenario NAME|PATH] [--other S] [--perturb sine|noise]\n"
@@ -66,6 +69,17 @@ void print_help() {
       "         the success rates laid out like the paper's Table I\n"
       "  --jobs J       run the independent trials on J threads (default 1); the table does\n"
       "                 not depend on J\n"
+      "faults   the fault campaign (docs/operations.md, \"Faults\"): each fault kind hits either\n"
+      "         car of mpogames-yield, mpogames-mpogames and ml-ml, N trials each, at a random\n"
+      "         time in 0.5-3 s for 0.2-2 s (stops, outages, blackouts); killed services restart\n"
+      "         after 1 s. Per kind: collisions (must be 0), recovered merges, safe stops, time "
+      "to\n"
+      "         stop and to drive on (p50, p99), samples lost. Exit 3 when any trial collides.\n"
+      "  --kinds        some of kill_farm, kill_planner, kill_tracker, stop_farm, stop_planner,\n"
+      "                 can_outage, dds_blackout (default all)\n"
+      "  --duration-s D each run's length (default 10)\n"
+      "  (merge) --fault KIND:CAR:T[:D]  one such fault in a merge; --restart-s S the restart\n"
+      "                 delay of a killed service (default 1; < 0: never)\n"
       "study    the paper's findings over N seeds (medians; see docs/study.md)\n"
       "  inference      ego mpogames vs yield / noyield with MaxEnt and naive inference: the\n"
       "                 ego's belief in the true mode before, at and near the merge point\n"
@@ -191,7 +205,9 @@ void print_merge_json(const SimResult& r) {
       "\"other_accel_tv\":%.4f,\"ego_peak_jerk_mps3\":%.3f,\"other_peak_jerk_mps3\":%.3f,"
       "\"belief_final\":[%.6f,%.6f],\"ne_solves\":%lld,\"ne_solve_ms_mean\":%.3f,"
       "\"ne_iterations\":%lld,\"ne_recoveries\":%lld,\"degenerate_updates\":%lld,"
-      "\"bounded_estimates\":%lld,\"watchdog_stops\":%lld,\"safety_overrides\":%lld}\n",
+      "\"bounded_estimates\":%lld,\"watchdog_stops\":%lld,\"safety_overrides\":%lld,"
+      "\"fault\":{\"stopped\":%s,\"time_to_stop_s\":%.3f,\"time_to_recover_s\":%.3f,"
+      "\"samples_lost\":%lld}}\n",
       r.success ? "true" : "false", r.collision ? "true" : "false", r.freeze ? "true" : "false",
       r.min_dist_m, order,
       r.time_to_merge_s < 0 ? "null" : std::to_string(r.time_to_merge_s).c_str(), r.accel_tv[0],
@@ -201,7 +217,9 @@ void print_merge_json(const SimResult& r) {
       static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean,
       static_cast<long long>(r.ne_iterations), static_cast<long long>(r.ne_recoveries),
       static_cast<long long>(r.degenerate_updates), static_cast<long long>(r.bounded_estimates),
-      static_cast<long long>(r.watchdog_stops), static_cast<long long>(r.safety_overrides));
+      static_cast<long long>(r.watchdog_stops), static_cast<long long>(r.safety_overrides),
+      r.fault_stopped ? "true" : "false", r.fault_time_to_stop_s, r.fault_time_to_recover_s,
+      static_cast<long long>(r.fault_samples_lost));
 }
 
 bool write_plots(const SimResult& r, const std::string& dir, const std::string& csv) {
@@ -317,6 +335,31 @@ int main_merge(int argc, char** argv) {
       } else {
         cli::usage_error(kProgram, "--safety: expected on or off, got '" + v + "'");
       }
+    } else if (a == "--fault") {
+      const std::string v = next != nullptr ? next : "";
+      ++i;
+      std::vector<std::string> parts;
+      std::size_t from = 0;
+      for (std::size_t c = v.find(':');; c = v.find(':', from)) {
+        parts.push_back(v.substr(from, c == std::string::npos ? std::string::npos : c - from));
+        if (c == std::string::npos) break;
+        from = c + 1;
+      }
+      const auto kind = parts.empty() ? std::nullopt : parse_fault_kind(parts[0]);
+      if (!kind || *kind == FaultKind::kNone || parts.size() < 3 || parts.size() > 4 ||
+          (parts[1] != "0" && parts[1] != "1")) {
+        cli::usage_error(kProgram,
+                         "--fault: expected KIND:CAR:T[:D] (KIND kill_farm, ..., "
+                         "dds_blackout; CAR 0 or 1), got '" +
+                             v + "'");
+      }
+      o.fault.kind = *kind;
+      o.fault.car = parts[1] == "0" ? 0 : 1;
+      o.fault.at_s = cli::parse_double(kProgram, a, parts[2].c_str());
+      o.fault.duration_s = parts.size() == 4 ? cli::parse_double(kProgram, a, parts[3].c_str()) : 0;
+    } else if (a == "--restart-s") {
+      o.restart_s = cli::parse_double(kProgram, a, next);
+      ++i;
     } else if (a == "--fixed-obstacles") {
       const std::string v = next != nullptr ? next : "";
       ++i;
@@ -464,6 +507,121 @@ int main_matrix(int argc, char** argv) {
     }
   }
   return 0;
+}
+
+// ---- mpog-sim faults: the fault campaign ------------------------------------------------------
+
+int main_faults(int argc, char** argv) {
+  long trials = -1;
+  long seed = 1;
+  long jobs = 1;
+  bool json = false;
+  FaultCampaignOptions fo;
+  fo.base.duration_s = 10.0;
+  for (int i = 2; i < argc; ++i) {
+    const std::string a = argv[i];
+    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
+    if (a == "--trials") {
+      trials = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (trials < 1) cli::usage_error(kProgram, "--trials must be >= 1, got " + std::string(next));
+    } else if (a == "--seed") {
+      seed = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+    } else if (a == "--jobs") {
+      jobs = cli::parse_int(kProgram, a, next);
+      ++i;
+      if (jobs < 1 || jobs > 64)
+        cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
+    } else if (a == "--duration-s") {
+      fo.base.duration_s = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (!(fo.base.duration_s > 0))
+        cli::usage_error(kProgram, "--duration-s must be > 0, got " + std::string(next));
+    } else if (a == "--kinds") {
+      if (next == nullptr) cli::usage_error(kProgram, "--kinds needs a list");
+      fo.kinds.clear();
+      std::string list = next;
+      ++i;
+      std::size_t from = 0;
+      for (;;) {
+        const std::size_t c = list.find(',', from);
+        const std::string name = list.substr(from, c == std::string::npos ? c : c - from);
+        const auto k = parse_fault_kind(name);
+        if (!k || *k == FaultKind::kNone) {
+          cli::usage_error(kProgram, "--kinds: unknown fault kind '" + name + "'");
+        }
+        fo.kinds.push_back(*k);
+        if (c == std::string::npos) break;
+        from = c + 1;
+      }
+    } else if (a == "--scenario") {
+      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
+      fo.base.scenario = next;
+      ++i;
+    } else if (a == "--json") {
+      json = true;
+    } else if (a == "--help" || a == "-h") {
+      print_help();
+      return 0;
+    } else {
+      cli::usage_error(kProgram, "unknown option for 'faults': '" + a + "'");
+    }
+  }
+  if (trials < 1) cli::usage_error(kProgram, "faults needs --trials N (N >= 1)");
+  fo.trials = static_cast<int>(trials);
+  fo.seed = static_cast<uint64_t>(seed);
+  fo.jobs = static_cast<int>(jobs);
+  const FaultCampaignResult res = run_faults(fo);
+  int collisions = 0;
+  for (const FaultKindSummary& k : res.kinds) collisions += k.collisions;
+  if (json) {
+    std::string kinds, hits;
+    for (const FaultKindSummary& k : res.kinds) {
+      char buf[512];
+      std::snprintf(buf, sizeof buf,
+                    "%s{\"kind\":\"%s\",\"trials\":%d,\"collisions\":%d,\"recovered\":%d,"
+                    "\"safe_stops\":%d,\"stopped\":%d,\"time_to_stop_s\":{\"p50\":%.3f,"
+                    "\"p99\":%.3f},\"time_to_recover_s\":{\"p50\":%.3f,\"p99\":%.3f},"
+                    "\"samples_lost\":%lld}",
+                    kinds.empty() ? "" : ",", to_string(k.kind), k.trials, k.collisions,
+                    k.recovered, k.safe_stops, k.stopped, k.time_to_stop_p50_s,
+                    k.time_to_stop_p99_s, k.time_to_recover_p50_s, k.time_to_recover_p99_s,
+                    static_cast<long long>(k.samples_lost));
+      kinds += buf;
+    }
+    // Every colliding trial, to reproduce with mpog-sim merge --fault.
+    for (std::size_t i = 0; i < res.trials.size(); ++i) {
+      const FaultTrial& t = res.trials[i];
+      if (!t.result.collision) continue;
+      char buf[256];
+      std::snprintf(buf, sizeof buf,
+                    "%s{\"trial\":%zu,\"kind\":\"%s\",\"ego\":\"%s\",\"other\":\"%s\","
+                    "\"fault\":\"%s:%d:%.3f:%.3f\",\"min_dist_m\":%.3f}",
+                    hits.empty() ? "" : ",", i, to_string(t.kind), to_string(t.pair[0]),
+                    to_string(t.pair[1]), to_string(t.kind), t.fault.car, t.fault.at_s,
+                    t.fault.duration_s, t.result.min_dist_m);
+      hits += buf;
+    }
+    std::printf(
+        "{\"trials\":%zu,\"trials_per_cell\":%ld,\"seed\":%ld,\"duration_s\":%.3f,"
+        "\"collisions\":%d,\"kinds\":[%s],\"collided\":[%s]}\n",
+        res.trials.size(), trials, seed, fo.base.duration_s, collisions, kinds.c_str(),
+        hits.c_str());
+  } else {
+    std::printf("%zu trials (%ld per kind, pair and car), seed %ld, %.1f s runs\n\n",
+                res.trials.size(), trials, seed, fo.base.duration_s);
+    std::printf("%-13s %6s %10s %9s %10s %17s %17s %8s\n", "fault", "trials", "collisions",
+                "recovered", "safe stops", "stop p50/p99 s", "drive on p50/p99", "lost");
+    for (const FaultKindSummary& k : res.kinds) {
+      std::printf("%-13s %6d %10d %9d %10d %8.2f/%-8.2f %8.2f/%-8.2f %8lld\n", to_string(k.kind),
+                  k.trials, k.collisions, k.recovered, k.safe_stops, k.time_to_stop_p50_s,
+                  k.time_to_stop_p99_s, k.time_to_recover_p50_s, k.time_to_recover_p99_s,
+                  static_cast<long long>(k.samples_lost));
+    }
+  }
+  return collisions == 0 ? 0 : 3;
 }
 
 // ---- mpog-sim study: the paper's findings over many seeds -----------------------------------
@@ -872,6 +1030,7 @@ int main(int argc, char** argv) {
     if (command == "modes") return mpog::main_modes(argc, argv);
     if (command == "merge") return mpog::main_merge(argc, argv);
     if (command == "matrix") return mpog::main_matrix(argc, argv);
+    if (command == "faults") return mpog::main_faults(argc, argv);
     if (command == "study") return mpog::main_study(argc, argv);
     if (command == "scenario") return mpog::main_scenario(argc, argv);
   } catch (const mpog::ScenarioError& e) {

@@ -286,6 +286,7 @@ TEST_F(SafetyTest, CarsStillApproachingTheMergeAreTheGamesAndOffMeansOff) {
   // dead or cut off, and its VESC's timeout brakes it) once peer_status_timeout_s has passed.
   SetUp();
   peer.watchdog = kWatchdogOk;
+  peer.vesc_status_fresh = true;
   ASSERT_TRUE(node_->on_peer_status(peer));
   for (int k = 0; k < 15; ++k) {  // 0.15 s (10 ms per state)
     States(3.0, 2.0, 3.3, 2.0);
@@ -713,6 +714,8 @@ TEST_F(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
 }
 
 }  // namespace
+constexpr uint8_t kWatchdogNoVescOk = 200;  // the test's own marker (see below)
+
 TEST_F(FarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAgain) {
   // Car 1 stands in the shared lane 2 m past the merge point; car 0 approaches it.
   const MergeScenario& sc = problem_.scenario();
@@ -725,7 +728,8 @@ TEST_F(FarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAg
   ASSERT_TRUE(farm_.tick(t, clock_));
   EXPECT_EQ(farm_.modes().fixed_agents, 0);
   TrackerStatus status;
-  status.car_id = 0;  // the farm's own car: not an obstacle to itself
+  status.vesc_status_fresh = true;  // its VESC answers (else a driving car counts as stopping)
+  status.car_id = 0;                // the farm's own car: not an obstacle to itself
   status.watchdog = kWatchdogStalePlan;
   EXPECT_FALSE(farm_.on_status(status, t));
   status.car_id = 1;
@@ -737,15 +741,17 @@ TEST_F(FarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAg
     ASSERT_TRUE(farm_.tick(t, clock_));
     EXPECT_EQ(farm_.modes().fixed_agents, 0) << "watchdog " << int(wd);
   }
-  for (const uint8_t wd :
-       {kWatchdogStalePlan, kWatchdogNoState, kWatchdogLatched, kWatchdogPlanBrake, kWatchdogOk}) {
-    status.watchdog = wd;
+  for (const uint8_t wd : {kWatchdogStalePlan, kWatchdogNoState, kWatchdogLatched,
+                           kWatchdogPlanBrake, kWatchdogOk, kWatchdogNoVescOk, kWatchdogOk}) {
+    // kWatchdogNoVescOk: a tracker that drives a plan but hears nothing from its VESC.
+    status.watchdog = wd == kWatchdogNoVescOk ? kWatchdogOk : wd;
+    status.vesc_status_fresh = wd != kWatchdogNoVescOk;
     ASSERT_TRUE(farm_.on_status(status, t));
     t += 100 * kMs;
     Step(t, 0.1);
     ASSERT_TRUE(farm_.tick(t, clock_));
     const GameModes& m = farm_.modes();
-    const bool stopping = wd != kWatchdogOk;
+    const bool stopping = wd != kWatchdogOk;  // (kWatchdogNoVescOk included)
     EXPECT_EQ(m.fixed_agents, stopping ? 2 : 0) << "watchdog " << int(wd);
     EXPECT_EQ(farm_.game().fixed(1), stopping);
     if (!stopping) continue;
