@@ -479,6 +479,14 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
         last_zeta[k] = x[car::kZeta];
       }
       tick.t_s = static_cast<double>(since) * 1e-9;
+      if (r.first_collision_s < 0) {
+        const CarState& a = plant.state(0);
+        const CarState& b = plant.state(1);
+        if (std::hypot(a[car::kPx] - b[car::kPx], a[car::kPy] - b[car::kPy]) <
+            2.0 * vehicle.radius_m) {
+          r.first_collision_s = tick.t_s;
+        }
+      }
       // The fault's effect on its car: when it stopped, when it drove on after the fault ended.
       if (fault.kind != FaultKind::kNone && t >= fault_at) {
         const double v = plant.state(fk)[car::kV];
@@ -678,7 +686,10 @@ FaultCampaignResult run_faults(const FaultCampaignOptions& options) {
       if (tr.kind != k) continue;
       const SimResult& r = tr.result;
       ++sum.trials;
-      sum.collisions += r.collision ? 1 : 0;
+      const bool before =
+          r.collision && r.first_collision_s >= 0 && r.first_collision_s < tr.fault.at_s;
+      sum.collisions += r.collision && !before ? 1 : 0;
+      sum.collisions_before += before ? 1 : 0;
       sum.recovered += !r.collision && r.merged ? 1 : 0;
       sum.safe_stops += !r.collision && !r.merged ? 1 : 0;
       sum.samples_lost += r.fault_samples_lost;

@@ -127,6 +127,7 @@ struct SimResult {
   // the fault began and how long that took; how long after the fault ended (the restart, the end
   // of the pause or outage) it drove on again (> 0.5 m/s; 0 when it never stopped, -1 when it did
   // not drive on within the run); the samples and frames the fault lost.
+  double first_collision_s = -1.0;  // when the cars first touched (planner ticks; -1: never)
   bool fault_stopped = false;
   double fault_time_to_stop_s = -1.0;
   double fault_time_to_recover_s = -1.0;
@@ -207,7 +208,8 @@ struct FaultTrial {
 struct FaultKindSummary {
   FaultKind kind = FaultKind::kNone;
   int trials = 0;
-  int collisions = 0;
+  int collisions = 0;         // the cars touched at or after the fault's time
+  int collisions_before = 0;  // ... before it: not the fault's (the pair's own failure)
   int recovered = 0;   // both cars merged by the end, despite the fault (stops on the way count)
   int safe_stops = 0;  // no collision, not merged: a car stopped and stayed stopped
   int stopped = 0;     // trials in which the faulted car came to a stop

@@ -33,8 +33,9 @@ void print_help() {
       "                      [--kill-planner CAR:T] [--safety on|off] [--fixed-obstacles on|off]\n"
       "                      [--fault KIND:CAR:T[:D]] [--restart-s S]\n"
       "       mpog-sim matrix --trials N [--scenario NAME|PATH] [--seed S] [--jobs J] [--json]\n"
-      "       mpog-sim faults --trials N [--kinds K,..] [--scenario NAME|PATH] [--seed S]\n"
-      "                      [--jobs J] [--duration-s D] [--json]\n"
+      "       mpog-sim faults --trials N [--kinds K,..] [--pairs EGO-OTHER,..]\n"
+      "                      [--scenario NAME|PATH] [--seed S] [--jobs J] [--duration-s D] "
+      "[--json]\n"
       "       mpog-sim study inference [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
       "                      [--jobs J] [--json]\n"
       "       mpog-sim study perturb [--scenario NAME|PATH] [--other S] [--perturb sine|noise]\n"
@@ -77,6 +78,7 @@ void print_help() {
       "         stop and to drive on (p50, p99), samples lost. Exit 3 when any trial collides.\n"
       "  --kinds        some of kill_farm, kill_planner, kill_tracker, stop_farm, stop_planner,\n"
       "                 can_outage, dds_blackout (default all)\n"
+      "  --pairs        strategy pairs (default mpogames-yield,mpogames-mpogames,ml-ml)\n"
       "  --duration-s D each run's length (default 10)\n"
       "  (merge) --fault KIND:CAR:T[:D]  one such fault in a merge; --restart-s S the restart\n"
       "                 delay of a killed service (default 1; < 0: never)\n"
@@ -556,6 +558,28 @@ int main_faults(int argc, char** argv) {
         if (c == std::string::npos) break;
         from = c + 1;
       }
+    } else if (a == "--pairs") {
+      if (next == nullptr) cli::usage_error(kProgram, "--pairs needs a list of EGO-OTHER");
+      fo.pairs.clear();
+      const std::string list = next;
+      ++i;
+      std::size_t from = 0;
+      for (;;) {
+        const std::size_t c = list.find(',', from);
+        const std::string pair = list.substr(from, c == std::string::npos ? c : c - from);
+        const std::size_t dash = pair.find('-');
+        const auto ego =
+            dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(0, dash));
+        const auto other =
+            dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(dash + 1));
+        if (!ego || !other) {
+          cli::usage_error(kProgram, std::string("--pairs: expected EGO-OTHER strategies (") +
+                                         strategy_names() + "), got '" + pair + "'");
+        }
+        fo.pairs.push_back({*ego, *other});
+        if (c == std::string::npos) break;
+        from = c + 1;
+      }
     } else if (a == "--scenario") {
       if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
       fo.base.scenario = next;
@@ -574,19 +598,20 @@ int main_faults(int argc, char** argv) {
   fo.seed = static_cast<uint64_t>(seed);
   fo.jobs = static_cast<int>(jobs);
   const FaultCampaignResult res = run_faults(fo);
-  int collisions = 0;
+  int collisions = 0;  // the faults' (a pair's own collision before its fault is reported apart)
   for (const FaultKindSummary& k : res.kinds) collisions += k.collisions;
   if (json) {
     std::string kinds, hits;
     for (const FaultKindSummary& k : res.kinds) {
       char buf[512];
       std::snprintf(buf, sizeof buf,
-                    "%s{\"kind\":\"%s\",\"trials\":%d,\"collisions\":%d,\"recovered\":%d,"
+                    "%s{\"kind\":\"%s\",\"trials\":%d,\"collisions\":%d,"
+                    "\"collisions_before_fault\":%d,\"recovered\":%d,"
                     "\"safe_stops\":%d,\"stopped\":%d,\"time_to_stop_s\":{\"p50\":%.3f,"
                     "\"p99\":%.3f},\"time_to_recover_s\":{\"p50\":%.3f,\"p99\":%.3f},"
                     "\"samples_lost\":%lld}",
                     kinds.empty() ? "" : ",", to_string(k.kind), k.trials, k.collisions,
-                    k.recovered, k.safe_stops, k.stopped, k.time_to_stop_p50_s,
+                    k.collisions_before, k.recovered, k.safe_stops, k.stopped, k.time_to_stop_p50_s,
                     k.time_to_stop_p99_s, k.time_to_recover_p50_s, k.time_to_recover_p99_s,
                     static_cast<long long>(k.samples_lost));
       kinds += buf;
@@ -598,10 +623,12 @@ int main_faults(int argc, char** argv) {
       char buf[256];
       std::snprintf(buf, sizeof buf,
                     "%s{\"trial\":%zu,\"kind\":\"%s\",\"ego\":\"%s\",\"other\":\"%s\","
-                    "\"fault\":\"%s:%d:%.3f:%.3f\",\"min_dist_m\":%.3f}",
+                    "\"fault\":\"%s:%d:%.3f:%.3f\",\"seed\":%llu,\"min_dist_m\":%.3f,"
+                    "\"collision_s\":%.2f}",
                     hits.empty() ? "" : ",", i, to_string(t.kind), to_string(t.pair[0]),
                     to_string(t.pair[1]), to_string(t.kind), t.fault.car, t.fault.at_s,
-                    t.fault.duration_s, t.result.min_dist_m);
+                    t.fault.duration_s, static_cast<unsigned long long>(fo.seed * 1000003ULL + i),
+                    t.result.min_dist_m, t.result.first_collision_s);
       hits += buf;
     }
     std::printf(
@@ -612,13 +639,13 @@ int main_faults(int argc, char** argv) {
   } else {
     std::printf("%zu trials (%ld per kind, pair and car), seed %ld, %.1f s runs\n\n",
                 res.trials.size(), trials, seed, fo.base.duration_s);
-    std::printf("%-13s %6s %10s %9s %10s %17s %17s %8s\n", "fault", "trials", "collisions",
-                "recovered", "safe stops", "stop p50/p99 s", "drive on p50/p99", "lost");
+    std::printf("%-13s %6s %10s %7s %9s %10s %17s %17s %8s\n", "fault", "trials", "collisions",
+                "before", "recovered", "safe stops", "stop p50/p99 s", "drive on p50/p99", "lost");
     for (const FaultKindSummary& k : res.kinds) {
-      std::printf("%-13s %6d %10d %9d %10d %8.2f/%-8.2f %8.2f/%-8.2f %8lld\n", to_string(k.kind),
-                  k.trials, k.collisions, k.recovered, k.safe_stops, k.time_to_stop_p50_s,
-                  k.time_to_stop_p99_s, k.time_to_recover_p50_s, k.time_to_recover_p99_s,
-                  static_cast<long long>(k.samples_lost));
+      std::printf("%-13s %6d %10d %7d %9d %10d %8.2f/%-8.2f %8.2f/%-8.2f %8lld\n",
+                  to_string(k.kind), k.trials, k.collisions, k.collisions_before, k.recovered,
+                  k.safe_stops, k.time_to_stop_p50_s, k.time_to_stop_p99_s, k.time_to_recover_p50_s,
+                  k.time_to_recover_p99_s, static_cast<long long>(k.samples_lost));
     }
   }
   return collisions == 0 ? 0 : 3;

@@ -222,6 +222,19 @@ add_test(NAME stack_tracker_kill
 # One scenario file through mpog-sim and deploy/launch.sh: both succeed in the same order.
 add_test(NAME stack_sim_vs_stack
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/sim_vs_stack.sh ${CMAKE_BINARY_DIR}/bin merge2)
+# The fault campaign's smokes (docs/operations.md, "Faults"): every kind once on each car in the
+# simulator (exit 3 on a collision), and one trial of each kind through the stack (Release only:
+# a sanitized stack is not real-time, and a collision there would not say much).
+add_test(NAME sim_faults_smoke COMMAND $<TARGET_FILE:mpog-sim> faults --trials 1
+  --pairs mpogames-yield --duration-s 6)
+set_tests_properties(sim_faults_smoke PROPERTIES TIMEOUT 300)
+if(NOT MPOG_SANITIZE)
+  add_test(NAME stack_faults_smoke
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/faults.sh --bin ${CMAKE_BINARY_DIR}/bin
+      --trials 6 --duration-s 6)
+  set_tests_properties(stack_faults_smoke PROPERTIES TIMEOUT 300 RESOURCE_LOCK mpog_stack
+    LABELS stack)
+endif()
 # A scenario that does not load: every entry point exits 2 naming file, line, key and value.
 add_test(NAME scenario_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/scenario_cli.sh ${CMAKE_BINARY_DIR}/bin)
