@@ -18,10 +18,12 @@ inline constexpr double kSteeringAngleToServoOffset = 0.5304;
 // The VESC's command timeout (its app configuration: Timeout, Timeout Brake Current), chosen so
 // that a dead tracker stops the car rather than letting it coast: the tracker commands at the
 // state rate (100 Hz, a fallback tick after 15 ms), so 0.2 s is 13 missed ticks, never a hiccup;
-// then 8 A of braking (2.4 m/s^2 on the emulated motor, docs/plant.md: no harder than the 2.5
-// m/s^2 the other cars' safety layers assume of a car ahead) stops a car at 2 m/s within 1.1 s of
-// its last command, where the firmware's 0.5 s and coasting took 4.7 s.
+// then 5 A of braking: on the emulated motor (docs/plant.md) 1.5 m/s^2 on top of its drag (0.3
+// m/s^2 + v / 4 s), 2.35 m/s^2 at 2.2 m/s: no harder than the 2.5 m/s^2 that the other cars'
+// safety layers assume of a car ahead (8 A, 3.1 m/s^2, let a close follower graze it in the
+// fault campaign). A car at 2 m/s stands within about 1.1 s of its tracker's last command, where
+// the firmware's 0.5 s and coasting took 4.7 s.
 inline constexpr double kVescTimeoutS = 0.2;
-inline constexpr double kVescTimeoutBrakeCurrentA = 8.0;
+inline constexpr double kVescTimeoutBrakeCurrentA = 5.0;
 
 }  // namespace mpog::vehicle

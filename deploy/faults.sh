@@ -12,10 +12,12 @@
 #   car from i too, the fault's time uniform in [0.5, 3] s after the plant starts and a stop's
 #   length in [0.2, 2] s, the starts jittered by launch.sh --seed, all drawn from --seed (default
 #   1): the same command runs the same campaign.
-#   Per kind it reports collisions (must be 0), recovered merges (both cars merged), safe stops
-#   (no collision, not merged), the faulted car's time to stop after the fault and to drive on
-#   again after the fault ended (p50, p99; from the plant's trace), and the faulted car's tracker
-#   ticks on a stale plan. kill_plant ends a run by design: it counts as a safe stop when the
+#   Every run lasts --duration-s (default 8; it does not end when both have merged, so that a
+#   stopped car's driving on is seen). Per kind it reports collisions (must be 0), recovered
+#   merges (both cars passed the merge point), safe stops (no collision, not merged), the faulted
+#   car's time to stop after the fault and to drive on again after the later of the fault's end
+#   and its stop (p50, p99; from the plant's trace), and the faulted car's tracker ticks on a
+#   stale plan. kill_plant ends a run by design: it counts as a safe stop when the
 #   launcher returned non-zero naming the plant's death, and as a failure otherwise.
 # Exit: 0 when no trial collided and every trial ran as expected, 1 otherwise, 2 on usage.
 set -euo pipefail
@@ -30,7 +32,7 @@ duration=8
 json=0
 logs=""
 keep=0
-usage() { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --trials) trials=$2; shift 2 ;;
@@ -82,7 +84,8 @@ for ((i = 0; i < trials; ++i)); do
   mkdir -p "$tl"
   rc=0
   "$here/launch.sh" --bin "$bin" --ego "$ego" --other "$other" --seed $((seed * 1000 + i)) \
-    --duration-s "$duration" --fault "$fault" --restart-sec "$restart_sec" --logs "$tl" \
+    --duration-s "$duration" --end-after-merged-s "$duration" --fault "$fault" \
+    --restart-sec "$restart_sec" --logs "$tl" \
     >"$tl/out.json" 2>"$tl/launch.err" || rc=$?
   KIND=$kind CAR=$car AT=$at END=$end RC=$rc TL=$tl EGO=$ego OTHER=$other FAULT=$fault I=$i \
     python3 - >>"$results" <<'PY'
@@ -105,8 +108,11 @@ stop = drive = None
 try:
     with open(os.path.join(tl, "plant_trace.csv")) as f:
         for row in csv.DictReader(f):
-            if int(row["car_id"]) != car: continue
-            t, v = float(row["t_s"]), float(row["speed_mps"])
+            try:  # the plant's last line can be cut short (kill_plant)
+                if int(row["car_id"]) != car: continue
+                t, v = float(row["t_s"]), float(row["speed_mps"])
+            except (TypeError, ValueError):
+                continue
             if t < at: continue
             if stop is None and v < 0.05: stop = t
             if stop is not None and drive is None and t >= max(end, stop) and v > 0.5: drive = t
@@ -115,7 +121,7 @@ except OSError:
 if stop is not None:
     r["time_to_stop_s"] = round(stop - at, 3)
     if drive is not None: r["time_to_recover_s"] = round(drive - max(end, stop), 3)
-elif out is not None:
+elif out is not None and e["KIND"] != "kill_plant":
     r["time_to_recover_s"] = 0.0  # it never stopped
 if out is not None:
     r["collision"] = bool(out.get("collision"))

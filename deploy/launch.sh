@@ -270,6 +270,12 @@ for n in "${services[@]}"; do
   [[ -n ${pid[$n]} ]] || continue
   rc=0
   wait "${pid[$n]}" || rc=$?
+  # A service restarted just before the end can meet the SIGTERM before its handler exists (still
+  # loading its libraries): killed by the signal we sent, not a failure.
+  if [[ $rc -eq 143 && $(( ${EPOCHREALTIME/./} - ${started_at[$n]} )) -lt 2000000 ]]; then
+    echo "launch.sh: $n (restarted $(( (${EPOCHREALTIME/./} - ${started_at[$n]}) / 1000 )) ms before the end) stopped by SIGTERM during its start-up" >&2
+    rc=0
+  fi
   if [[ $rc -ne 0 ]]; then
     echo "launch.sh: $n exited with $rc at the end (log: $logs/$n.log)" >&2
     failed=1

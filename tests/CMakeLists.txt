@@ -219,6 +219,9 @@ add_test(NAME stack_plant_death
 # kill -9 of a tracker: its VESC's timeout on the bus and the tracker's exit reach the outcome.
 add_test(NAME stack_tracker_kill
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_tracker_kill.sh ${CMAKE_BINARY_DIR}/bin)
+# A second writer of car 0's plans during a merge: dropped, counted, reported.
+add_test(NAME stack_foreign_plan
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_foreign_plan.sh ${CMAKE_BINARY_DIR}/bin)
 # One scenario file through mpog-sim and deploy/launch.sh: both succeed in the same order.
 add_test(NAME stack_sim_vs_stack
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/sim_vs_stack.sh ${CMAKE_BINARY_DIR}/bin merge2)
@@ -246,7 +249,8 @@ foreach(profile IN ITEMS shm_loopback loopback)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})
 endforeach()
 set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames stack_planner_kill
-  stack_plant_death stack_tracker_kill stack_sim_vs_stack stack_shm_clean_shm_loopback stack_shm_clean_loopback
+  stack_plant_death stack_tracker_kill stack_foreign_plan stack_sim_vs_stack
+  stack_shm_clean_shm_loopback stack_shm_clean_loopback
   PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
 if(MPOG_SANITIZE)
   # Sanitized services are not real-time: the merge's outcome (and car 0 avoiding the stopped car
@@ -258,7 +262,7 @@ if(MPOG_SANITIZE)
   # watchdog (2 s, as the units) would restart it. 30 s there; Release keeps the units' 2 s.
   set_tests_properties(stack_plant_death stack_shm_clean_shm_loopback stack_shm_clean_loopback
     PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
-  set_tests_properties(stack_tracker_kill
+  set_tests_properties(stack_tracker_kill stack_foreign_plan
     PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
 endif()
 # mpog-tracker as a process over DDS and the udp bus: tracking, bad samples never reaching the

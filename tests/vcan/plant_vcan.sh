@@ -8,7 +8,7 @@
 #   00000817#00020C0199         PROCESS_SHORT_BUFFER: sender 0, mode 2, SET_SERVO_POS 0.409
 #                               (0.1 rad x -1.2135 + 0.5304)
 #   00000917#00001206000000B9   STATUS: 4614 ERPM, 0.0 A, duty 0.185 (steady at 1 m/s)
-#   00000917#....FFB0....       STATUS while the timeout brakes: -8.0 A (the scenario's
+#   00000917#....FFCE....       STATUS while the timeout brakes: -5.0 A (the scenario's
 #                               vesc_timeout_brake_current_a)
 #   00000917#0000000000000000   STATUS: stopped
 #   00001017#..., 00001B17#...  STATUS_4, STATUS_5
@@ -75,7 +75,7 @@ echo "candump: $(wc -l <"$out/candump.log") frames"
 [ "$(n '00000817#00020C0199')" -ge 100 ] || fail "candump: servo 00000817#00020C0199 missing"
 [ "$(n '00000317#0000')" -eq 1 ] || fail "candump: the malformed frame 00000317#0000 missing"
 [ "$(n '00000917#00001206000000B9')" -ge 5 ] || fail "candump: steady STATUS 00000917#00001206000000B9 missing"
-[ "$(n '00000917#[0-9A-F]{8}FFB0[0-9A-F]{4}')" -ge 1 ] || fail "candump: braking STATUS (-8 A) missing"
+[ "$(n '00000917#[0-9A-F]{8}FFCE[0-9A-F]{4}')" -ge 1 ] || fail "candump: braking STATUS (-5 A) missing"
 [ "$(n '00000917#0000000000000000')" -ge 5 ] || fail "candump: stopped STATUS missing"
 [ "$(n '00001017#[0-9A-F]{16}')" -ge 5 ] || fail "candump: STATUS_4 missing"
 [ "$(n '00001B17#[0-9A-F]{16}')" -ge 5 ] || fail "candump: STATUS_5 missing"
