@@ -422,6 +422,29 @@ int main_merge(int argc, char** argv) {
   return 0;
 }
 
+// The flags every batch of runs takes (matrix, faults): --trials N, --seed S, --jobs J. True when
+// `a` was one of them (its value consumed: *i advanced).
+bool parse_runs_flag(const std::string& a, const char* next, int* i, long* trials, long* seed,
+                     long* jobs) {
+  if (a == "--trials") {
+    *trials = cli::parse_int(kProgram, a, next);
+    ++*i;
+    if (*trials < 1) cli::usage_error(kProgram, "--trials must be >= 1, got " + std::string(next));
+  } else if (a == "--seed") {
+    *seed = cli::parse_int(kProgram, a, next);
+    ++*i;
+    if (*seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+  } else if (a == "--jobs") {
+    *jobs = cli::parse_int(kProgram, a, next);
+    ++*i;
+    if (*jobs < 1 || *jobs > 64)
+      cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
+  } else {
+    return false;
+  }
+  return true;
+}
+
 int main_matrix(int argc, char** argv) {
   long trials = -1;
   long seed = 1;
@@ -431,19 +454,8 @@ int main_matrix(int argc, char** argv) {
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (a == "--trials") {
-      trials = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (trials < 1) cli::usage_error(kProgram, "--trials must be >= 1, got " + std::string(next));
-    } else if (a == "--seed") {
-      seed = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
-    } else if (a == "--jobs") {
-      jobs = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (jobs < 1 || jobs > 64)
-        cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
+    if (parse_runs_flag(a, next, &i, &trials, &seed, &jobs)) {
+      continue;
     } else if (a == "--scenario") {
       if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
       scenario = next;
@@ -523,19 +535,8 @@ int main_faults(int argc, char** argv) {
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (a == "--trials") {
-      trials = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (trials < 1) cli::usage_error(kProgram, "--trials must be >= 1, got " + std::string(next));
-    } else if (a == "--seed") {
-      seed = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
-    } else if (a == "--jobs") {
-      jobs = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (jobs < 1 || jobs > 64)
-        cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
+    if (parse_runs_flag(a, next, &i, &trials, &seed, &jobs)) {
+      continue;
     } else if (a == "--duration-s") {
       fo.base.duration_s = cli::parse_double(kProgram, a, next);
       ++i;
