@@ -230,7 +230,7 @@ add_test(NAME stack_sim_vs_stack
 # a sanitized stack is not real-time, and a collision there would not say much).
 add_test(NAME sim_faults_smoke COMMAND $<TARGET_FILE:mpog-sim> faults --trials 1
   --pairs mpogames-yield --duration-s 6)
-set_tests_properties(sim_faults_smoke PROPERTIES TIMEOUT 300)
+set_tests_properties(sim_faults_smoke PROPERTIES TIMEOUT 600)  # 174 s sanitized, 2 cores busy
 if(NOT MPOG_SANITIZE)
   add_test(NAME stack_faults_smoke
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/faults.sh --bin ${CMAKE_BINARY_DIR}/bin
