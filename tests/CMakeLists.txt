@@ -203,6 +203,10 @@ mpog_sim_usage_test(sim_cli_negative_latency "--latency-ms must be >= 0, got -5"
                     merge --ego ml --other ml --latency-ms -5)
 mpog_sim_usage_test(sim_cli_zero_trials "--trials must be >= 1, got 0" matrix --trials 0)
 mpog_sim_usage_test(sim_cli_zero_jobs "--jobs must be in 1..64, got 0" matrix --trials 1 --jobs 0)
+mpog_sim_usage_test(sim_cli_bad_fault "--fault: expected KIND:CAR:T[:D]"
+                    merge --fault explode:0:1)
+mpog_sim_usage_test(sim_cli_bad_fault_kind "--kinds: unknown fault kind 'explode'"
+                    faults --trials 1 --kinds kill_farm,explode)
 mpog_sim_usage_test(sim_cli_unknown_inference "--inference: unknown value 'bayes'"
                     merge --ego ml --other ml --inference bayes)
 # The whole stack as processes (deploy/launch.sh over udp CAN and loopback DDS): merges, and the
