@@ -459,8 +459,7 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
       SimTick tick;
       for (int k = 0; k < 2; ++k) {
         CarStack& c = cars[static_cast<std::size_t>(k)];
-        const bool dead = (o.kill_planner_s[k] >= 0 && t >= t0 + to_ns(o.kill_planner_s[k])) ||
-                          planner_down(k, t);
+        const bool dead = planner_down(k, t);
         if (!dead && c.planner->tick(t)) {
           nodes::EgoPlan p = c.planner->plan();
           if (k == kOther && o.perturb != Perturbation::kNone) perturber.apply(&p);

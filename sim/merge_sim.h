@@ -76,12 +76,10 @@ struct SimOptions {
   int threads = 1;                // the farms' thread pool (the result does not depend on it)
   double beta = NAN;              // the MaxEnt inverse temperature; NaN: the scenario's
   double freeze_speed_mps = 0.1;  // freeze: a car slower than this before its merge point
-  // Faults: car k's planner dies at kill_planner_s[k] (< 0: never): from then on it publishes
-  // nothing, and its tracker's watchdog stops the car where it is (as deploy/launch.sh --fault
-  // kill:planner:K:T over the stack, without the restart).
-  double kill_planner_s[2] = {-1.0, -1.0};
-  SimFault fault;          // one fault with supervision (above)
-  double restart_s = 1.0;  // a killed service restarts this long after (launch.sh --restart-sec)
+  SimFault fault;  // one fault (above); kill_planner without a restart: --kill-planner CAR:T
+  // A killed service restarts this long after (launch.sh --restart-sec); < 0: never (launch.sh
+  // --restart no).
+  double restart_s = 1.0;
   // The trackers' safety layer: -1 the scenario's ([safety] enabled), 0 off, 1 on.
   int safety = -1;
   // The farms solve a car its own stack is stopping as a fixed obstacle (FarmParams::

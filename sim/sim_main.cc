@@ -326,7 +326,10 @@ int main_merge(int argc, char** argv) {
       const std::string t = v.substr(colon + 1);
       const double ts = cli::parse_double(kProgram, a, t.c_str());
       if (!(ts >= 0)) cli::usage_error(kProgram, "--kill-planner: T must be >= 0, got '" + t + "'");
-      o.kill_planner_s[car == "0" ? 0 : 1] = ts;
+      o.fault.kind = FaultKind::kKillPlanner;  // dies for good: its tracker stops the car
+      o.fault.car = car == "0" ? 0 : 1;
+      o.fault.at_s = ts;
+      o.restart_s = -1.0;
     } else if (a == "--safety") {
       const std::string v = next != nullptr ? next : "";
       ++i;

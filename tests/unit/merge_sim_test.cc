@@ -85,7 +85,8 @@ TEST(MergeSim, TheSafetyLayerKeepsAFollowerOffACarStoppedInTheSharedLane) {
   for (const double kill_s : {0.8, 2.0}) {
     SimOptions o = options(Strategy::kMpogames, Strategy::kYield, 3);
     o.duration_s = 5.0;
-    o.kill_planner_s[0] = kill_s;
+    o.fault = {FaultKind::kKillPlanner, 0, kill_s, 0.0};  // dies for good
+    o.restart_s = -1.0;
     o.safety = 0;
     o.fix_stopped_cars = false;  // neither the layer nor the game's fixed obstacle
     const SimResult off = run_merge(o);
@@ -113,7 +114,8 @@ TEST(MergeSim, TheGameAloneStopsEveryStrategyBehindACarStoppedInTheSharedLane) {
   setup.scenario.cars[0].start_s_m += 1.5;
   SimOptions o = options(Strategy::kMpogames, Strategy::kYield, 3);
   o.duration_s = 4.0;
-  o.kill_planner_s[0] = 1.4;
+  o.fault = {FaultKind::kKillPlanner, 0, 1.4, 0.0};  // dies for good
+  o.restart_s = -1.0;
   o.safety = 0;
   o.fix_stopped_cars = false;
   const SimResult control = run_merge(o, setup);
