@@ -6,6 +6,9 @@ mpog_library(mpog_dynamics SOURCES bicycle.cc DEPS mpog_geometry Eigen3::Eigen)
 mpog_library(mpog_game SOURCES solve_status.cc lq_status.cc DEPS mpog_check Eigen3::Eigen)
 mpog_library(mpog_thread_pool SOURCES thread_pool.cc DEPS mpog_check Threads::Threads)
 mpog_library(mpog_merge SOURCES merge.cc merge_ilqr.cc merge_lq.cc DEPS mpog_game mpog_dynamics mpog_thread_pool)
+# Games of N cars (common/car_problem.h): the modes as passing orders (orders.cc) and the problems
+# and solvers for 3 and 4 cars (2: mpog_merge's), split in two files that compile in parallel.
+mpog_library(mpog_cars SOURCES orders.cc car_problem.cc car_problem4.cc DEPS mpog_merge)
 mpog_library(mpog_nlopt_ocp SOURCES nlopt_ocp.cc merge_nlopt.cc DEPS mpog_merge NLopt::nlopt)
 mpog_library(mpog_toy SOURCES toy_game.cc DEPS mpog_game)
 # The strategies (common/strategy.h): one file each in strategies/ (every file there is built),

@@ -116,6 +116,22 @@ inline CarControl fixed_car_control(const CarState& x, double decel_mps2, double
   return u;
 }
 
+// The steering rate of the modes' initial rollouts (common/merge.h, common/car_problem.h): toward
+// the lane's steady-state angle atan(L kappa), corrected by the lateral and heading errors, within
+// the steering limit, reached with a 0.1 s time constant and within the soft steering-rate limit.
+inline double lane_keeping_steer_rate(const Bicycle& bike, const CarCostParams& cost,
+                                      const CarState& x) {
+  constexpr double kLateralGain = 1.0;  // rad per m
+  constexpr double kHeadingGain = 1.0;  // rad per rad
+  constexpr double kSteerTimeConstant_s = 0.1;
+  const double kappa = bike.lane().curvature(x[car::kS], nullptr);
+  double zeta_ref = std::atan(bike.params().wheelbase_m * kappa) - kLateralGain * x[car::kN] -
+                    kHeadingGain * x[car::kXi];
+  zeta_ref = std::clamp(zeta_ref, -cost.max_steer_rad, cost.max_steer_rad);
+  const double dzeta = (zeta_ref - x[car::kZeta]) / kSteerTimeConstant_s;
+  return std::clamp(dzeta, -cost.soft_steer_rate_radps, cost.soft_steer_rate_radps);
+}
+
 template <int kCars>
 using CarDims = GameDims<kCars, car::kStateDim, car::kControlDim>;
 

@@ -18,4 +18,12 @@ inline constexpr int kMaxLanes = 8;
 // Agents of one game (the merge's two cars); GameModes carries every agent's policy.
 inline constexpr int kMaxGameAgents = 2;
 
+// The game of N cars (common/car_problem.h, common/orders.h): the cars one game can have (its
+// players; CarGame<N> is compiled for N = 2..kMaxPlayers), the modes (passing orders) one game
+// enumerates, and the conflict points it orders the cars at. The stack's wire (GameModes, Belief)
+// still carries the two-car merge's kMaxGameAgents and kMaxModes until the nodes take N cars.
+inline constexpr int kMaxPlayers = 4;
+inline constexpr int kMaxOrderModes = 24;
+inline constexpr int kMaxConflicts = 4;
+
 }  // namespace mpog

@@ -29,10 +29,6 @@ MergeInitializer::MergeInitializer(const MergeScenario* scenario, const MergeGam
 
 void MergeInitializer::initialize(int z, const MergeState& x0,
                                   AlignedVector<MergeControl>* u) const {
-  // Lane keeping: steer toward atan(L kappa) corrected by the lateral and heading errors.
-  constexpr double kLateralGain = 1.0;  // rad per m
-  constexpr double kHeadingGain = 1.0;  // rad per rad
-  constexpr double kSteerTimeConstant_s = 0.1;
   const int T = static_cast<int>(u->size());
   const int active = static_cast<int>(params_.init_fraction * T);
   const MergeModeKind kind = kinds_[std::clamp(z, 0, num_kinds_ - 1)];
@@ -45,15 +41,8 @@ void MergeInitializer::initialize(int z, const MergeState& x0,
     MergeControl& ut = (*u)[t];
     for (int i = 0; i < 2; ++i) {
       const int ox = MergeDims::state_offset(i), ou = MergeDims::control_offset(i);
-      const Bicycle& bike = game_->bicycle(i);
-      const CarCostParams& cost = game_->cost_params(i);
-      const double kappa = bike.lane().curvature(x[ox + car::kS], nullptr);
-      double zeta_ref = std::atan(bike.params().wheelbase_m * kappa) -
-                        kLateralGain * x[ox + car::kN] - kHeadingGain * x[ox + car::kXi];
-      zeta_ref = std::clamp(zeta_ref, -cost.max_steer_rad, cost.max_steer_rad);
-      const double dzeta = (zeta_ref - x[ox + car::kZeta]) / kSteerTimeConstant_s;
-      ut[ou + car::kDzeta] =
-          std::clamp(dzeta, -cost.soft_steer_rate_radps, cost.soft_steer_rate_radps);
+      ut[ou + car::kDzeta] = lane_keeping_steer_rate(game_->bicycle(i), game_->cost_params(i),
+                                                     x.segment<car::kStateDim>(ox));
       // With a fixed car in the game every free car starts braking, whatever the mode: a start
       // that holds its speed or accelerates runs into a car stopped ahead, and from there the
       // solve finds the way around it off the road (the lane boundary is a soft cost).

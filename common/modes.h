@@ -35,6 +35,15 @@ class ModeInitializer {
     const int label = classify(trajectory);
     return label < 0 || label == z;
   }
+  // Whether a solved trajectory may stand as a mode at all (the car games: no two cars in
+  // contact along it). A mode that is not is reported invalid (ModeResult::admissible).
+  virtual bool admissible(const Trajectory<D>& /*trajectory*/) const { return true; }
+  // Whether two modes' solutions are one equilibrium reached from two starts (the car games: the
+  // cars' positions stay within a distance of each other); the later mode is then reported
+  // invalid as a duplicate of the earlier (ModeResult::duplicate_of).
+  virtual bool same_equilibrium(const Trajectory<D>& /*a*/, const Trajectory<D>& /*b*/) const {
+    return false;
+  }
 };
 
 struct ModeOptions {
@@ -61,6 +70,8 @@ struct ModeResult {
   bool recovered = false;  // a collapsed warm start was re-solved cold
   bool distinct = true;    // in its own basin (not a duplicate of another mode)
   int label = -1;          // classify() of the nominal
+  bool admissible = true;  // ModeInitializer::admissible() of the nominal
+  int duplicate_of = -1;   // the earlier mode this one's solution is the same equilibrium as
   bool valid = false;      // usable NE and a valid LQ game solution
   LqGameSolution<D> lq;    // nominal, policies, value functions
 };
@@ -140,6 +151,27 @@ MultiModeSolver<D>::MultiModeSolver(const PotentialGame<D>* game, const ModeInit
 template <class D>
 void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* clock) {
   pool_->parallel_for(num_modes(), [&](int z) { solve_mode(z, x0, shift_steps, clock); });
+  // After every mode is solved, in mode order (so the result does not depend on the threads): a
+  // mode whose solution is inadmissible, or the same equilibrium as an earlier valid mode's, is
+  // not a mode of its own.
+  for (int z = 0; z < num_modes(); ++z) {
+    ModeResult<D>& r = modes_[z]->result;
+    r.duplicate_of = -1;
+    if (!r.valid) continue;
+    r.admissible = init_->admissible(r.lq.nominal);
+    if (!r.admissible) {
+      r.valid = false;
+      continue;
+    }
+    for (int y = 0; y < z; ++y) {
+      const ModeResult<D>& earlier = modes_[y]->result;
+      if (earlier.valid && init_->same_equilibrium(earlier.lq.nominal, r.lq.nominal)) {
+        r.duplicate_of = y;
+        r.valid = false;
+        break;
+      }
+    }
+  }
 }
 
 template <class D>
@@ -148,6 +180,8 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
   ModeResult<D>& r = m.result;
   r.warm = m.has_previous && m.ilqr.has_solution();
   r.recovered = false;
+  r.admissible = true;
+  r.duplicate_of = -1;
   if (r.warm) {
     m.ilqr.warm_start_from_solution(shift_steps);
   } else {

@@ -43,6 +43,7 @@ mpog_test(toy_test SOURCES unit/toy_test.cc DEPS mpog_toy)
 mpog_test(lq_game_test SOURCES unit/lq_game_test.cc DEPS mpog_game)
 mpog_test(car_game_test SOURCES unit/car_game_test.cc DEPS mpog_merge)
 mpog_test(ilqr_test SOURCES unit/ilqr_test.cc DEPS mpog_merge)
+mpog_test(orders_test SOURCES unit/orders_test.cc DEPS mpog_cars)
 mpog_test(merge_modes_test SOURCES unit/merge_modes_test.cc DEPS mpog_merge mpog_alloc_counter)
 # mpog-toy end to end: the JSON has the MPOGames block; a bad beta is a usage error.
 add_test(NAME toy_cli_json COMMAND $<TARGET_FILE:mpog-toy> --json)

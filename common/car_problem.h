@@ -1,0 +1,150 @@
+// A game of N cars (issue 12, docs/core.md "Games of N cars"): each car on its own lane of a
+// scenario, the car game with every car's own cost (common/car_game.h), and its modes, one per
+// combination of passing orders at the conflict points (common/orders.h). Each mode's iLQR starts
+// from a rollout that realises its order with a time-gap speed profile; after solving, a mode
+// whose solution does not realise its order, brings two cars into contact, or is the same
+// equilibrium as an earlier mode's is reported invalid (MultiModeSolver), so the number of valid
+// modes varies from solve to solve while each mode keeps its index and its order key.
+//
+// CarProblem<N> is compiled for N = 2..kMaxPlayers (common/car_problem.cc).
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "common/car_game.h"
+#include "common/lane.h"
+#include "common/merge.h"
+#include "common/modes.h"
+#include "common/orders.h"
+#include "common/qmdp.h"
+#include "common/vehicle.h"
+
+namespace mpog {
+
+struct CarsParams {
+  std::vector<Lane> lanes;              // the scenario's lanes
+  std::vector<GameConflict> conflicts;  // the points where they meet
+  std::vector<GameCar> cars;            // each car's lane and the start its modes come from
+  CarGameParams game;
+  std::vector<CarCostParams> costs;  // one per car
+  // A mode whose solution brings two cars' centres closer than this is inadmissible (contact:
+  // twice the vehicle's radius).
+  double contact_distance_m = 2.0 * vehicle::kRadiusM;
+  // Two modes whose cars' positions stay within this of each other over the whole horizon are
+  // one equilibrium.
+  double same_equilibrium_m = 0.05;
+  // The time-gap start of a mode: at each conflict the cars arrive in the mode's order, each at
+  // the later of its own arrival (at its speed, at least init_min_speed_mps) and the previous
+  // car's arrival plus init_headway_s; each car holds the constant acceleration (within
+  // +-init_accel_max_mps2) that brings it there at that time, and its speed once past the point.
+  double init_headway_s = 0.6;
+  double init_accel_max_mps2 = 1.5;
+  double init_min_speed_mps = 0.5;
+};
+
+// The start of mode z: realises the order of its table entry, or (kNeutral) every car holds its
+// speed, the single-NE methods' start.
+inline constexpr int kNeutralOrder = -1;
+
+template <int N>
+class OrderInitializer final : public ModeInitializer<CarDims<N>> {
+ public:
+  using D = CarDims<N>;
+  using State = typename D::State;
+  using Control = typename D::Control;
+
+  // orders[z]: the table entry mode z starts in, or kNeutralOrder. Throws std::invalid_argument
+  // for an entry outside the table or more than kMaxOrderModes modes.
+  OrderInitializer(const ModeTable* table, const CarGame<N>* game, const CarsParams* params,
+                   std::vector<int> orders);
+
+  int num_modes() const { return static_cast<int>(orders_.size()); }
+  // The table entry of mode z (kNeutralOrder for a neutral start).
+  int order(int z) const { return orders_[static_cast<std::size_t>(z)]; }
+  const ModeTable& table() const { return *table_; }
+
+  void initialize(int z, const State& x0, AlignedVector<Control>* u) const override;
+  // The mode whose order the trajectory realises (ModeTable::classify), or -1.
+  int classify(const Trajectory<D>& trajectory) const override;
+  // A neutral mode matches any order, an ordered one only its own; with a fixed car in the game
+  // every mode matches (the stopped car decides the order).
+  bool matches(int z, const Trajectory<D>& trajectory) const override;
+  bool admissible(const Trajectory<D>& trajectory) const override;
+  bool same_equilibrium(const Trajectory<D>& a, const Trajectory<D>& b) const override;
+
+  // The table entry a trajectory realises (ModeTable::classify on the cars' arclengths).
+  int realised_order(const Trajectory<D>& trajectory) const;
+  // The smallest distance between two cars' centres along a trajectory.
+  static double min_separation(const Trajectory<D>& trajectory);
+
+ private:
+  const ModeTable* table_;
+  const CarGame<N>* game_;
+  const CarsParams* params_;
+  std::vector<int> orders_;
+};
+
+template <int N>
+class CarProblem {
+ public:
+  using D = CarDims<N>;
+  using State = typename D::State;
+
+  // Every mode of the table (ordered starts), or the table entries `orders` (kNeutralOrder for a
+  // neutral start). Throws std::invalid_argument naming the bad value (cars or costs not N, a
+  // car's lane out of range, the table's errors, a bad initialisation parameter).
+  explicit CarProblem(const CarsParams& params);
+  CarProblem(const CarsParams& params, std::vector<int> orders);
+  CarProblem(const CarProblem&) = delete;
+  CarProblem& operator=(const CarProblem&) = delete;
+
+  const CarsParams& params() const { return params_; }
+  const CarGame<N>& game() const { return game_; }
+  const ModeTable& table() const { return table_; }
+  const OrderInitializer<N>& initializer() const { return initializer_; }
+  int num_modes() const { return initializer_.num_modes(); }
+
+  // Each car on its lane's centreline at its enumeration start (CarsParams::cars), aligned with
+  // the lane, at speed v.
+  State start(double v_mps) const;
+
+ private:
+  static std::vector<int> all_orders(const ModeTable& table);
+  CarsParams params_;
+  ModeTable table_;
+  CarGame<N> game_;
+  OrderInitializer<N> initializer_;
+};
+
+// Each car of x re-projected onto its own lane (s, n, xi from px, py, theta), searching near its
+// own s in x.
+template <int N>
+void project_cars_onto_lanes(const CarGame<N>& game, typename CarDims<N>::State* x) {
+  for (int i = 0; i < N; ++i) {
+    const int o = CarDims<N>::state_offset(i);
+    CarState xi = x->template segment<car::kStateDim>(o);
+    game.bicycle(i).project_onto_lane(&xi, xi[car::kS]);
+    x->template segment<car::kStateDim>(o) = xi;
+  }
+}
+
+// The solvers for N = 3 and 4 cars are compiled once, in car_problem*.cc (N = 2: common/merge.h).
+#define MPOG_CAR_PROBLEM_EXTERN(n)                                              \
+  extern template class CarGame<n>;                                             \
+  extern template class OrderInitializer<n>;                                    \
+  extern template class CarProblem<n>;                                          \
+  extern template class IlqrSolver<CarDims<n>>;                                 \
+  extern template class MaxEntLqGame<CarDims<n>>;                               \
+  extern template class MultiModeSolver<CarDims<n>>;                            \
+  extern template EgoPolicy<CarDims<n>> qmdp_policy<CarDims<n>>(                \
+      const LqGameSolution<CarDims<n>>* const*, const double*, const int*, int, \
+      const CarDims<n>::State&, int, double);
+extern template class OrderInitializer<2>;
+extern template class CarProblem<2>;
+MPOG_CAR_PROBLEM_EXTERN(3)
+MPOG_CAR_PROBLEM_EXTERN(4)
+#undef MPOG_CAR_PROBLEM_EXTERN
+
+}  // namespace mpog
