@@ -40,6 +40,25 @@ double policy_log_likelihood(const LqGameSolution<D>& mode, int player, int tau,
   return -0.5 * Lr.squaredNorm() + 0.5 * logdet_precision - 0.5 * D::NUA * kLog2Pi;
 }
 
+// The evidence of every other player's controls for one mode: the sum over players j != ego (and
+// not in skip_mask, bit j) of policy_log_likelihood(mode, j, tau, x, u^j), u^j the block of
+// `controls` (the ego's own block is not read). Given the mode and the state, the players' MaxEnt
+// policies are independent Gaussians, so for N players the likelihood of the joint mode is the
+// product over the others (the paper's eq. 15 with more than one other agent). NaN when a term is.
+template <class D>
+double others_log_likelihood(const LqGameSolution<D>& mode, int ego, int tau,
+                             const typename D::State& x, const typename D::Control& controls,
+                             unsigned skip_mask = 0) {
+  double sum = 0.0;
+  for (int j = 0; j < D::N; ++j) {
+    if (j == ego || ((skip_mask >> j) & 1u) != 0) continue;
+    sum += policy_log_likelihood(
+        mode, j, tau, x,
+        typename D::PlayerControl(controls.template segment<D::NUA>(D::control_offset(j))));
+  }
+  return sum;
+}
+
 template <int kMaxModes>
 class ModeBelief {
  public:

@@ -73,6 +73,8 @@ class OrderInitializer final : public ModeInitializer<CarDims<N>> {
   bool matches(int z, const Trajectory<D>& trajectory) const override;
   bool admissible(const Trajectory<D>& trajectory) const override;
   bool same_equilibrium(const Trajectory<D>& a, const Trajectory<D>& b) const override;
+  // A solve that reaches another order's basin serves that order (MultiModeSolver swaps them).
+  bool relabels() const override { return true; }
 
   // The table entry a trajectory realises (ModeTable::classify on the cars' arclengths).
   int realised_order(const Trajectory<D>& trajectory) const;

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "common/check.h"
@@ -44,6 +45,10 @@ class ModeInitializer {
   virtual bool same_equilibrium(const Trajectory<D>& /*a*/, const Trajectory<D>& /*b*/) const {
     return false;
   }
+  // Whether a solve that lands in another mode's basin may serve that mode when that mode's own
+  // solve did not reach it (the modes are the basins, the starts only heuristics: the car games'
+  // passing orders). The solver then swaps the two modes' solvers, warm starts included.
+  virtual bool relabels() const { return false; }
 };
 
 struct ModeOptions {
@@ -66,14 +71,15 @@ template <class D>
 struct ModeResult {
   SolveReport report;  // the iLQR solve of the potential
   LqStatus lq_status = LqStatus::kInvalidInput;
-  bool warm = false;       // started from the previous solution
-  bool recovered = false;  // a collapsed warm start was re-solved cold
-  bool distinct = true;    // in its own basin (not a duplicate of another mode)
-  int label = -1;          // classify() of the nominal
-  bool admissible = true;  // ModeInitializer::admissible() of the nominal
-  int duplicate_of = -1;   // the earlier mode this one's solution is the same equilibrium as
-  bool valid = false;      // usable NE and a valid LQ game solution
-  LqGameSolution<D> lq;    // nominal, policies, value functions
+  bool warm = false;        // started from the previous solution
+  bool recovered = false;   // a collapsed warm start was re-solved cold
+  bool distinct = true;     // in its own basin (not a duplicate of another mode)
+  int label = -1;           // classify() of the nominal
+  bool admissible = true;   // ModeInitializer::admissible() of the nominal
+  int duplicate_of = -1;    // the earlier mode this one's solution is the same equilibrium as
+  bool relabelled = false;  // solved from another mode's start (ModeInitializer::relabels)
+  bool valid = false;       // usable NE and a valid LQ game solution
+  LqGameSolution<D> lq;     // nominal, policies, value functions
 };
 
 template <class D>
@@ -116,6 +122,15 @@ class MultiModeSolver {
     int next_cooldown = 0;  // the cooldown after the next failed retry
   };
 
+  // Whether mode z's current solution is a valid mode z (after a relabelling swap).
+  void judge(int z) {
+    Mode& m = *modes_[z];
+    ModeResult<D>& r = m.result;
+    r.distinct = usable(r.report.status) && init_->matches(z, m.ilqr.solution()) &&
+                 !(r.recovered && r.report.status != SolveStatus::kConverged);
+    r.valid = usable(r.report.status) && r.lq_status == LqStatus::kOk && r.distinct;
+  }
+
   void cold_start(int z, const State& x0, Mode* m) {
     init_->initialize(z, x0, &m->start);
     m->ilqr.set_initial_controls(m->start);
@@ -151,6 +166,24 @@ MultiModeSolver<D>::MultiModeSolver(const PotentialGame<D>* game, const ModeInit
 template <class D>
 void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* clock) {
   pool_->parallel_for(num_modes(), [&](int z) { solve_mode(z, x0, shift_steps, clock); });
+  if (init_->relabels()) {
+    // A solution that reached mode y's basin from mode z's start serves y when y's own did not:
+    // swap them (each swap gives one more mode its own solution, so this ends).
+    for (int z = 0; z < num_modes(); ++z) {
+      while (true) {
+        const ModeResult<D>& r = modes_[z]->result;
+        const int y = r.label;
+        if (r.distinct || y < 0 || y == z || !usable(r.report.status) ||
+            modes_[y]->result.distinct) {
+          break;
+        }
+        std::swap(modes_[z], modes_[y]);
+        modes_[y]->result.relabelled = true;
+        judge(y);
+        judge(z);
+      }
+    }
+  }
   // After every mode is solved, in mode order (so the result does not depend on the threads): a
   // mode whose solution is inadmissible, or the same equilibrium as an earlier valid mode's, is
   // not a mode of its own.
@@ -180,6 +213,7 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
   ModeResult<D>& r = m.result;
   r.warm = m.has_previous && m.ilqr.has_solution();
   r.recovered = false;
+  r.relabelled = false;
   r.admissible = true;
   r.duplicate_of = -1;
   if (r.warm) {

@@ -176,7 +176,9 @@ void MergePlanner::update_belief(const MergeState& x_prev, int64_t t_prev_ns, co
     }
     const LqGameSolution<MergeDims>& m = *modes_.modes[z];
     if (params_.inference == Inference::kMaxEnt) {
-      ll[z] = policy_log_likelihood(m, other, tau, x_prev, u_other_hat_);
+      MergeControl u_hat = MergeControl::Zero();
+      u_hat.segment<car::kControlDim>(oc) = u_other_hat_;
+      ll[z] = others_log_likelihood(m, params_.car, tau, x_prev, u_hat);
     } else {
       // Predicted position of the other car at t from the mode's nominal, linearly interpolated.
       const double dt_ns = problem_->game().params().bicycle.dt_s * 1e9;
