@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
+#include <string>
 
 namespace mpog {
 
@@ -51,8 +52,17 @@ MergeSetup merge_setup(const Scenario& s) {
     }
   }
   const ScenarioConflict& c = s.conflicts[0];
+  if (c.lanes.size() != 2) {
+    std::string names;
+    for (const std::string& name : c.lane_names) {
+      names += (names.empty() ? "\"" : ", \"") + name + "\"";
+    }
+    fail(s, "conflicts[0].lanes", "[" + names + "]",
+         "the merge game takes a conflict point of exactly 2 lanes (a merge), got " +
+             std::to_string(c.lanes.size()));
+  }
   double s_on[2] = {0, 0};
-  for (int j = 0; j < 2; ++j) s_on[c.lanes[j]] = c.s_m[j];
+  for (std::size_t j = 0; j < 2; ++j) s_on[c.lanes[j]] = c.s_m[j];
   if (std::abs(s_on[0] - s_on[1]) > 0.01) {
     std::ostringstream v;
     v << s_on[0] << " and " << s_on[1];

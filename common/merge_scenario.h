@@ -29,8 +29,9 @@ struct MergeSetup {
 ScenarioLimits merge_scenario_limits();
 
 // Throws ScenarioError (naming the file and the offending key) for what the merge game cannot take:
-// not exactly two lanes, two cars and one conflict point, cars not on lanes 0 and 1 in order, or a
-// conflict point at different arclengths on the two lanes (more than 1 cm apart).
+// not exactly two lanes, two cars and one conflict point of two lanes (a merge, not an
+// intersection box), cars not on lanes 0 and 1 in order, or a conflict point at different
+// arclengths on the two lanes (more than 1 cm apart).
 MergeSetup merge_setup(const Scenario& scenario);
 
 // Where scenario NAMEs are found: $MPOG_SCENARIO_DIR if set; else, for an executable installed in

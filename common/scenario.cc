@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "common/check.h"
+#include "common/limits.h"
 
 namespace mpog {
 namespace {
@@ -345,32 +346,41 @@ ScenarioConflict read_conflict(const Table& t, const std::vector<ScenarioLane>& 
   c.name = t.string("name", std::nullopt);
   const toml::node& names = t.required("lanes");
   const std::string names_path = t.key_path("lanes");
-  if (!names.is_array() || names.as_array()->size() != 2) {
-    t.fail_at(names, names_path, "expected two lane names [\"a\", \"b\"]");
+  if (!names.is_array() || names.as_array()->size() < 2 ||
+      names.as_array()->size() > static_cast<std::size_t>(kMaxLanes)) {
+    t.fail_at(names, names_path,
+              "expected 2.." + std::to_string(kMaxLanes) + " lane names [\"a\", \"b\", ...]");
   }
   c.x_m = t.number("x_m", std::nullopt);
   c.y_m = t.number("y_m", std::nullopt);
-  for (int k = 0; k < 2; ++k) {
-    const toml::node& node = *names.as_array()->get(static_cast<std::size_t>(k));
+  const toml::array& array = *names.as_array();
+  for (std::size_t k = 0; k < array.size(); ++k) {
+    const toml::node& node = *array.get(k);
     const std::string path = names_path + "[" + std::to_string(k) + "]";
-    c.lanes[k] = lane_index(t, lanes, node, path);
-    c.lane_names[k] = lanes[static_cast<std::size_t>(c.lanes[k])].name;
-    if (k == 1 && c.lanes[1] == c.lanes[0]) {
-      t.fail_at(node, path, "the two lanes of a conflict must differ");
+    const int index = lane_index(t, lanes, node, path);
+    const std::string& name = lanes[static_cast<std::size_t>(index)].name;
+    for (std::size_t j = 0; j < k; ++j) {
+      if (c.lanes[j] == index) {
+        t.fail_at(node, path,
+                  "lane named twice in one conflict (also " + names_path + "[" + std::to_string(j) +
+                      "])");
+      }
     }
     // The lane must pass within kConflictToleranceM of the point, inside its length.
-    const Lane& lane = lanes[static_cast<std::size_t>(c.lanes[k])].lane;
+    const Lane& lane = lanes[static_cast<std::size_t>(index)].lane;
     const double s = std::clamp(lane.project(c.x_m, c.y_m, 0.0).s_m, 0.0, lane.length_m());
     const LanePoint on = lane.at(s);
     const double distance = std::hypot(on.x_m - c.x_m, on.y_m - c.y_m);
     if (!(distance <= kConflictToleranceM)) {
       t.fail_at(node, path,
-                "lane \"" + c.lane_names[k] + "\" passes " + format_measure(distance) +
+                "lane \"" + name + "\" passes " + format_measure(distance) +
                     " m from the conflict point (" + format_double(c.x_m) + ", " +
                     format_double(c.y_m) + "); tolerance " + format_double(kConflictToleranceM) +
                     " m");
     }
-    c.s_m[k] = s;
+    c.lanes.push_back(index);
+    c.lane_names.push_back(name);
+    c.s_m.push_back(s);
   }
   return c;
 }

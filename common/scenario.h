@@ -1,10 +1,11 @@
 // Scenario files (docs/scenarios.md): a scenario's lanes (centreline points, fitted with
-// Lane::from_points), its conflict points, its cars and their starts, the game's horizon, step and
-// beta, the services' rates, the start jitter and the vehicle constants, read from TOML (toml++).
-// Every default lives here, once: today's compiled-in values (BicycleParams, CarCostParams, the
-// VESC gains of sim/vesc_emulator.h and services/tracker). Validation is complete at load time;
-// every error is a ScenarioError naming file, line, key and value. Game core only: no DDS, no
-// services, no planner (the known strategy names come in through ScenarioLimits).
+// Lane::from_points), its conflict points (merges and intersection boxes), its cars and their
+// starts, the game's horizon, step and beta, the services' rates, the start jitter and the vehicle
+// constants, read from TOML (toml++). Every default lives here, once: today's compiled-in values
+// (BicycleParams, CarCostParams, the VESC gains of sim/vesc_emulator.h and services/tracker).
+// Validation is complete at load time; every error is a ScenarioError naming file, line, key and
+// value. Game core only: no DDS, no services, no planner (the known strategy names come in through
+// ScenarioLimits).
 #pragma once
 
 #include <cstdint>
@@ -57,14 +58,16 @@ struct ScenarioLane {
   Lane lane;           // Lane::from_points(points, width_m, ds_m)
 };
 
-// A point where two lanes meet (a merge) or cross.
+// A point where 2..kMaxLanes (common/limits.h) distinct lanes meet: a merge (two lanes joining) or
+// an intersection box (three or more lanes passing one point; two lanes crossing are a conflict
+// too). The three vectors have one entry per lane, in the order the file lists them.
 struct ScenarioConflict {
   std::string name;
-  std::string lane_names[2];
-  int lanes[2] = {0, 0};  // indices into Scenario::lanes
-  double x_m = 0.0;       // as declared
+  std::vector<std::string> lane_names;
+  std::vector<int> lanes;  // indices into Scenario::lanes
+  double x_m = 0.0;        // as declared
   double y_m = 0.0;
-  double s_m[2] = {0.0, 0.0};  // arclength of the point on each lane (by projection)
+  std::vector<double> s_m;  // arclength of the point on each lane (by projection)
 };
 
 struct ScenarioCar {
@@ -138,8 +141,8 @@ struct Scenario {
   ScenarioSafety safety;
 };
 
-// Tolerance of the conflict check: each of a conflict's lanes must pass within this distance of
-// the declared point.
+// Tolerance of the conflict check: each of a conflict's lanes (2..kMaxLanes of them, each named
+// once) must pass within this distance of the declared point.
 inline constexpr double kConflictToleranceM = 0.05;
 
 // Parses and validates a scenario; `source` names it in errors (and Scenario::source). Throws

@@ -986,8 +986,11 @@ int main_scenario(int argc, char** argv) {
                 l.points.size(), l.lane.length_m(), l.width_m);
   }
   for (const ScenarioConflict& c : s.conflicts) {
-    std::printf("  conflict %s at (%.3f, %.3f): s %.3f m on %s, %.3f m on %s\n", c.name.c_str(),
-                c.x_m, c.y_m, c.s_m[0], c.lane_names[0].c_str(), c.s_m[1], c.lane_names[1].c_str());
+    std::printf("  conflict %s at (%.3f, %.3f): s", c.name.c_str(), c.x_m, c.y_m);
+    for (std::size_t k = 0; k < c.lanes.size(); ++k) {
+      std::printf("%s %.3f m on %s", k == 0 ? "" : ",", c.s_m[k], c.lane_names[k].c_str());
+    }
+    std::printf("\n");
   }
   for (const ScenarioCar& c : s.cars) {
     std::printf(

@@ -11,6 +11,7 @@
 #include <iterator>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/car_game.h"
@@ -77,6 +78,9 @@ TEST(ScenarioMerge2Test, MatchesTodaysMerge) {
   ASSERT_EQ(scenario.conflicts.size(), 1u);
   const ScenarioConflict& merge = scenario.conflicts[0];
   EXPECT_EQ(merge.name, "merge");
+  ASSERT_EQ(merge.lanes.size(), 2u);
+  ASSERT_EQ(merge.lane_names.size(), 2u);
+  ASSERT_EQ(merge.s_m.size(), 2u);
   EXPECT_EQ(merge.lane_names[0], "left");
   EXPECT_EQ(merge.lane_names[1], "right");
   EXPECT_EQ(merge.lanes[0], 0);
@@ -238,6 +242,333 @@ TEST(ScenarioMerge2Test, CommittedFileIsTheGeneratorsOutput) {
 }
 
 // ---------------------------------------------------------------------------------------------
+// deploy/scenarios/merge3.toml, merge4.toml, intersection3.toml: scenarios of the N-car games
+// (issue 12). They load with max_cars = 4; the two-car build's loader rejects them.
+//
+// Their generator (a one-off, kept to regenerate them):
+//   MPOG_SCENARIO_OUT_DIR=deploy/scenarios build/tests/scenario_test
+//     --gtest_also_run_disabled_tests --gtest_filter='*GenerateNCarScenarios*'
+// (one command line)
+
+ScenarioLimits NCarLimits() {
+  ScenarioLimits limits = MergeLimits();
+  limits.max_cars = 4;
+  return limits;
+}
+
+// A coordinate as written (Coordinate, to the micrometre) and read back.
+double Written(double v) {
+  return std::strtod(Coordinate(v).c_str(), nullptr);
+}
+
+// An arclength rounded to the millimetre.
+std::string Millimetre(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "%.3f", v);
+  return buffer;
+}
+
+struct GeneratedLane {
+  std::string name;
+  double width_m = 0.8;
+  double ds_m = 0.05;
+  std::vector<Lane::Point> points;  // as written
+};
+
+struct GeneratedCar {
+  int id = 0;
+  int lane = 0;           // index into the lanes
+  double before_m = 0.0;  // distance before the conflict point
+};
+
+// A scenario's text: the header comment, then name, description, horizon 60, dt 0.05, beta 1, the
+// lanes, one conflict at (0, 0) of every lane, and the cars (all mpogames at 2 m/s, VESC id = id),
+// each start_s the conflict point's arclength on its (fitted) lane less before_m, rounded to 1 mm.
+std::string NCarToml(const std::string& header, const std::string& name,
+                     const std::string& description, const std::vector<GeneratedLane>& lanes,
+                     const std::string& conflict, const std::vector<GeneratedCar>& cars) {
+  std::string out = header + "name = \"" + name + "\"\ndescription = \"" + description +
+                    "\"\nhorizon = 60\ndt_s = 0.05\nbeta = 1.0\n";
+  std::vector<double> conflict_s;
+  std::string conflict_lanes;
+  for (const GeneratedLane& l : lanes) {
+    out += "\n[[lanes]]\nname = \"" + l.name + "\"\nwidth_m = " + Coordinate(l.width_m) +
+           "\nds_m = " + Coordinate(l.ds_m) + "\npoints = [\n";
+    for (const Lane::Point& p : l.points) {
+      out += "  [" + Coordinate(p.x_m) + ", " + Coordinate(p.y_m) + "],\n";
+    }
+    out += "]\n";
+    conflict_s.push_back(Lane::from_points(l.points, l.width_m, l.ds_m).project(0.0, 0.0, 0.0).s_m);
+    conflict_lanes += (conflict_lanes.empty() ? "\"" : ", \"") + l.name + "\"";
+  }
+  out += "\n[[conflicts]]\nname = \"" + conflict + "\"\nlanes = [" + conflict_lanes +
+         "]\nx_m = 0.0\ny_m = 0.0\n";
+  for (const GeneratedCar& car : cars) {
+    const GeneratedLane& l = lanes[static_cast<std::size_t>(car.lane)];
+    out += "\n[[cars]]\nid = " + std::to_string(car.id) + "\nlane = \"" + l.name +
+           "\"\nstart_s_m = " +
+           Millimetre(conflict_s[static_cast<std::size_t>(car.lane)] - car.before_m) + "  # " +
+           Coordinate(car.before_m) + " m before the " + conflict +
+           " point\nstart_n_m = 0.0\nstart_speed_mps = 2.0\ntarget_speed_mps = 2.0\nvesc_id = " +
+           std::to_string(car.id) + "\nstrategy = \"mpogames\"\n";
+  }
+  return out;
+}
+
+// merge2's lanes (its generator's points, as written), each extended 2.5 m backwards, straight,
+// along its first segment's direction: ten points 0.25 m apart put before the first.
+std::vector<GeneratedLane> ExtendedMergeLanes() {
+  const Scenario merge2 = parse_scenario(Merge2Toml(), "merge2", MergeLimits());
+  std::vector<GeneratedLane> lanes;
+  for (const ScenarioLane& l : merge2.lanes) {
+    GeneratedLane g;
+    g.name = l.name;
+    g.width_m = l.width_m;
+    g.ds_m = l.ds_m;
+    const Lane::Point p0 = l.points[0];
+    const Lane::Point p1 = l.points[1];
+    const double length = std::hypot(p0.x_m - p1.x_m, p0.y_m - p1.y_m);
+    const double ux = (p0.x_m - p1.x_m) / length;
+    const double uy = (p0.y_m - p1.y_m) / length;
+    for (int k = 10; k >= 1; --k) {
+      const double d = 0.25 * k;
+      g.points.push_back({Written(p0.x_m + d * ux), Written(p0.y_m + d * uy)});
+    }
+    g.points.insert(g.points.end(), l.points.begin(), l.points.end());
+    lanes.push_back(std::move(g));
+  }
+  return lanes;
+}
+
+// The merge point's arclength on each extended lane (for the header).
+std::string ExtendedMergeS() {
+  std::string out;
+  for (const GeneratedLane& l : ExtendedMergeLanes()) {
+    const double s = Lane::from_points(l.points, l.width_m, l.ds_m).project(0.0, 0.0, 0.0).s_m;
+    char buffer[64];
+    std::snprintf(buffer, sizeof(buffer), "%s%.4f m on \"%s\"", out.empty() ? "" : ", ", s,
+                  l.name.c_str());
+    out += buffer;
+  }
+  return out;
+}
+
+std::string MergeNToml(int cars) {
+  const std::string n = std::to_string(cars);
+  const std::string header =
+      "# " + n +
+      " cars at the merge, for the N-car games of issue 12 (docs/scenarios.md): merge2's\n"
+      "# two lanes \"left\" and \"right\" (the same points), each extended 2.5 m backwards, "
+      "straight,\n"
+      "# along its first segment's direction (ten points 0.25 m apart put before its first), so\n"
+      "# that the merge point (0, 0) is at s = 7.0 m on both; the fitted lanes:\n"
+      "# " +
+      ExtendedMergeS() +
+      ".\n"
+      "# Cars 0 and 2 on \"left\" 3.0 and 4.5 m before the merge point, car 1 on \"right\" 3.5 m "
+      "before\n"
+      "# it" +
+      (cars == 4 ? std::string(", car 3 on \"right\" 5.0 m before it") : std::string()) +
+      "; all mpogames at 2 m/s.\n"
+      "# start_s is the merge point's s on the car's lane less that distance, rounded to 1 mm.\n"
+      "# Generated by tests/unit/scenario_test.cc (GenerateNCarScenarios) from merge2's points.\n"
+      "# Rates, jitter and vehicle: the defaults. The two-car merge game (load_merge_setup) does\n"
+      "# not take it:\n"
+      "# \"" +
+      n + " cars, but this build runs at most 2\".\n";
+  std::vector<GeneratedCar> list = {{0, 0, 3.0}, {1, 1, 3.5}, {2, 0, 4.5}};
+  if (cars == 4) list.push_back({3, 1, 5.0});
+  return NCarToml(header, "merge" + n, n + " cars merging into one lane, all mpogames",
+                  ExtendedMergeLanes(), "merge", list);
+}
+
+std::string Intersection3Toml() {
+  const double pi = 3.14159265358979323846;
+  const char* names[3] = {"a", "b", "c"};
+  std::vector<GeneratedLane> lanes;
+  for (int k = 0; k < 3; ++k) {
+    GeneratedLane l;
+    l.name = names[k];
+    const double heading = 2.0 * pi * k / 3.0;
+    for (int i = 0; i <= 54; ++i) {
+      const double t = -7.0 + 0.5 * i;
+      l.points.push_back({Written(t * std::cos(heading)), Written(t * std::sin(heading))});
+    }
+    lanes.push_back(std::move(l));
+  }
+  const std::string header =
+      "# Three cars at an intersection box, for the N-car games of issue 12 (docs/scenarios.md):\n"
+      "# three straight lanes \"a\", \"b\", \"c\" through the origin with driving headings 0, "
+      "2pi/3 and\n"
+      "# 4pi/3; lane k runs from 7.0 m before the origin to 20.0 m past it along its heading,\n"
+      "# points t * (cos, sin)(heading) for t = -7.0, -6.5, ..., 20.0 rounded to the "
+      "micrometre, so\n"
+      "# the box (0, 0) is at s = 7.0 m on each lane. One car per lane (car k on lane k), 3.5 m "
+      "before\n"
+      "# the box, all mpogames at 2 m/s. Generated by tests/unit/scenario_test.cc\n"
+      "# (GenerateNCarScenarios). Rates, jitter and vehicle: the defaults. The two-car merge "
+      "game\n"
+      "# (load_merge_setup) does not take it: \"3 cars, but this build runs at most 2\".\n";
+  return NCarToml(header, "intersection3", "three lanes crossing one point, all mpogames", lanes,
+                  "box", {{0, 0, 3.5}, {1, 1, 3.5}, {2, 2, 3.5}});
+}
+
+struct GeneratedFile {
+  std::string name;
+  std::string text;
+};
+
+std::vector<GeneratedFile> NCarScenarios() {
+  return {
+      {"merge3", MergeNToml(3)}, {"merge4", MergeNToml(4)}, {"intersection3", Intersection3Toml()}};
+}
+
+TEST(ScenarioNCarTest, DISABLED_GenerateNCarScenarios) {
+  const char* dir = std::getenv("MPOG_SCENARIO_OUT_DIR");
+  ASSERT_NE(dir, nullptr) << "set MPOG_SCENARIO_OUT_DIR to the directory to write to";
+  for (const GeneratedFile& f : NCarScenarios()) {
+    std::ofstream(std::string(dir) + "/" + f.name + ".toml") << f.text;
+  }
+}
+
+TEST(ScenarioNCarTest, CommittedFilesAreTheGeneratorsOutput) {
+  for (const GeneratedFile& f : NCarScenarios()) {
+    std::ifstream in(kScenarioDir + "/" + f.name + ".toml");
+    ASSERT_TRUE(in.good()) << f.name;
+    const std::string committed((std::istreambuf_iterator<char>(in)),
+                                std::istreambuf_iterator<char>());
+    EXPECT_EQ(committed, f.text) << f.name << ": regenerate it (GenerateNCarScenarios above)";
+  }
+}
+
+// Each car's distance before the scenario's one conflict point, on its own lane.
+double BeforeConflict(const Scenario& s, const ScenarioCar& car) {
+  const ScenarioConflict& c = s.conflicts[0];
+  for (std::size_t k = 0; k < c.lanes.size(); ++k) {
+    if (c.lanes[k] == car.lane) return c.s_m[k] - car.start_s_m;
+  }
+  ADD_FAILURE() << "car " << car.id << "'s lane is not in the conflict";
+  return 0.0;
+}
+
+TEST(ScenarioNCarTest, MergeThreeAndFourLoad) {
+  const double before[4] = {3.0, 3.5, 4.5, 5.0};
+  const int lane[4] = {0, 1, 0, 1};
+  const Scenario merge2 = load_scenario("merge2", kScenarioDir, MergeLimits());
+  for (const int n : {3, 4}) {
+    const std::string name = "merge" + std::to_string(n);
+    SCOPED_TRACE(name);
+    const Scenario s = load_scenario(name, kScenarioDir, NCarLimits());
+    EXPECT_EQ(s.name, name);
+    ASSERT_EQ(s.lanes.size(), 2u);
+    EXPECT_EQ(s.lanes[0].name, "left");
+    EXPECT_EQ(s.lanes[1].name, "right");
+    ASSERT_EQ(s.conflicts.size(), 1u);
+    const ScenarioConflict& c = s.conflicts[0];
+    EXPECT_EQ(c.name, "merge");
+    ASSERT_EQ(c.lanes.size(), 2u);
+    ASSERT_EQ(c.lane_names.size(), 2u);
+    ASSERT_EQ(c.s_m.size(), 2u);
+    EXPECT_EQ(c.lanes[0], 0);
+    EXPECT_EQ(c.lanes[1], 1);
+    EXPECT_EQ(c.lane_names[0], "left");
+    EXPECT_EQ(c.lane_names[1], "right");
+    EXPECT_EQ(c.x_m, 0.0);
+    EXPECT_EQ(c.y_m, 0.0);
+    // The merge point at s ~ 7.0 on both lanes, the same within 1 cm (what the merge game needs).
+    EXPECT_NEAR(c.s_m[0], 7.0, 0.01);
+    EXPECT_NEAR(c.s_m[1], 7.0, 0.01);
+    EXPECT_NEAR(c.s_m[0], c.s_m[1], 0.01);
+    std::printf("%s: merge point at s %.6f m on left, %.6f m on right\n", name.c_str(), c.s_m[0],
+                c.s_m[1]);
+    for (int k = 0; k < 2; ++k) {
+      // merge2's points, unchanged, after ten new ones 0.25 m apart on the straight approach.
+      const ScenarioLane& l = s.lanes[k];
+      const ScenarioLane& m = merge2.lanes[k];
+      ASSERT_EQ(l.points.size(), m.points.size() + 10);
+      for (std::size_t i = 0; i < m.points.size(); ++i) {
+        EXPECT_EQ(l.points[i + 10].x_m, m.points[i].x_m);
+        EXPECT_EQ(l.points[i + 10].y_m, m.points[i].y_m);
+      }
+      EXPECT_NEAR(l.lane.length_m(), m.lane.length_m() + 2.5, 1e-4);
+      EXPECT_NEAR(c.s_m[k], merge2.conflicts[0].s_m[k] + 2.5, 1e-4);
+      EXPECT_NEAR(l.lane.at(0.0).heading_rad, m.lane.at(0.0).heading_rad, 1e-4);
+    }
+    ASSERT_EQ(s.cars.size(), static_cast<std::size_t>(n));
+    for (int k = 0; k < n; ++k) {
+      const ScenarioCar& car = s.cars[k];
+      EXPECT_EQ(car.id, k);
+      EXPECT_EQ(car.lane, lane[k]);
+      EXPECT_NEAR(BeforeConflict(s, car), before[k], 0.01) << "car " << k;
+      EXPECT_EQ(car.start_n_m, 0.0);
+      EXPECT_EQ(car.start_speed_mps, 2.0);
+      EXPECT_EQ(car.target_speed_mps, 2.0);
+      EXPECT_EQ(car.vesc_id, k);
+      EXPECT_EQ(car.strategy, "mpogames");
+    }
+    EXPECT_EQ(s.horizon, 60);
+    EXPECT_EQ(s.dt_s, 0.05);
+    EXPECT_EQ(s.beta, 1.0);
+  }
+}
+
+TEST(ScenarioNCarTest, IntersectionThreeLoads) {
+  const Scenario s = load_scenario("intersection3", kScenarioDir, NCarLimits());
+  EXPECT_EQ(s.name, "intersection3");
+  ASSERT_EQ(s.lanes.size(), 3u);
+  const double pi = 3.14159265358979323846;
+  const char* names[3] = {"a", "b", "c"};
+  for (int k = 0; k < 3; ++k) {
+    const ScenarioLane& l = s.lanes[k];
+    EXPECT_EQ(l.name, names[k]);
+    EXPECT_EQ(l.width_m, 0.8);
+    EXPECT_EQ(l.ds_m, 0.05);
+    EXPECT_NEAR(l.lane.length_m(), 27.0, 1e-4);
+    EXPECT_NEAR(std::remainder(l.lane.at(10.0).heading_rad - 2.0 * pi * k / 3.0, 2.0 * pi), 0.0,
+                1e-5);
+  }
+  ASSERT_EQ(s.conflicts.size(), 1u);
+  const ScenarioConflict& box = s.conflicts[0];
+  EXPECT_EQ(box.name, "box");
+  ASSERT_EQ(box.lanes.size(), 3u);
+  ASSERT_EQ(box.lane_names.size(), 3u);
+  ASSERT_EQ(box.s_m.size(), 3u);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(box.lanes[k], k);
+    EXPECT_EQ(box.lane_names[k], names[k]);
+    EXPECT_NEAR(box.s_m[k], 7.0, 1e-3);
+  }
+  ASSERT_EQ(s.cars.size(), 3u);
+  for (int k = 0; k < 3; ++k) {
+    const ScenarioCar& car = s.cars[k];
+    EXPECT_EQ(car.id, k);
+    EXPECT_EQ(car.lane, k);
+    EXPECT_NEAR(BeforeConflict(s, car), 3.5, 0.01) << "car " << k;
+    EXPECT_EQ(car.start_speed_mps, 2.0);
+    EXPECT_EQ(car.target_speed_mps, 2.0);
+    EXPECT_EQ(car.vesc_id, k);
+    EXPECT_EQ(car.strategy, "mpogames");
+  }
+  EXPECT_EQ(s.horizon, 60);
+  EXPECT_EQ(s.dt_s, 0.05);
+  EXPECT_EQ(s.beta, 1.0);
+}
+
+TEST(ScenarioNCarTest, TheTwoCarBuildRejectsThem) {
+  // What load_merge_setup's limits (merge_scenario_limits: max_cars = MergeDims::N = 2) give.
+  const std::string counts[3][2] = {{"merge3", "3"}, {"merge4", "4"}, {"intersection3", "3"}};
+  for (const auto& [name, n] : counts) {
+    try {
+      load_scenario(name, kScenarioDir, MergeLimits());
+      ADD_FAILURE() << name << ": no error";
+    } catch (const ScenarioError& e) {
+      EXPECT_EQ(e.key(), "cars") << e.what();
+      EXPECT_EQ(e.reason(), n + " cars, but this build runs at most 2") << e.what();
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
 // Parsing and errors
 
 // A small valid scenario; each error case edits one spot of it.
@@ -341,7 +672,11 @@ TEST(ScenarioParseTest, BaseScenarioLoads) {
   EXPECT_EQ(s.source, "t.toml");
   ASSERT_EQ(s.lanes.size(), 2u);
   ASSERT_EQ(s.conflicts.size(), 1u);
+  ASSERT_EQ(s.conflicts[0].lanes.size(), 2u);
+  ASSERT_EQ(s.conflicts[0].s_m.size(), 2u);
+  EXPECT_EQ(s.conflicts[0].lanes[0], 0);
   EXPECT_EQ(s.conflicts[0].lanes[1], 1);
+  EXPECT_EQ(s.conflicts[0].lane_names[1], "b");
   EXPECT_NEAR(s.conflicts[0].s_m[0], s.lanes[0].lane.project(0.0, 0.0, 0.0).s_m, 1e-12);
   EXPECT_NEAR(s.lanes[0].lane.at(s.conflicts[0].s_m[0]).x_m, 0.0, 1e-9);
   ASSERT_EQ(s.cars.size(), 2u);
@@ -434,7 +769,7 @@ TEST(ScenarioErrorTest, WrongTypes) {
   ExpectError({"[-2.5, 0.5]", "[-2.5, 0.5, 1.0]", "0.5, 1.0", "lanes[0].points[1]",
                "[-2.5, 0.5, 1.0]", "expected a point [x, y]"});
   ExpectError({"lanes = [\"a\", \"b\"]", "lanes = [\"a\"]", "lanes = [\"a\"]", "conflicts[0].lanes",
-               "[\"a\"]", "expected two lane names"});
+               "[\"a\"]", "expected 2..8 lane names"});
 }
 
 TEST(ScenarioErrorTest, NonFiniteNumbers) {
@@ -520,7 +855,102 @@ TEST(ScenarioErrorTest, ConflictOffTheLanes) {
   ExpectError({"lanes = [\"a\", \"b\"]", "lanes = [\"a\", \"c\"]", "lanes = [",
                "conflicts[0].lanes[1]", "\"c\"", "unknown lane (lanes: a, b)"});
   ExpectError({"lanes = [\"a\", \"b\"]", "lanes = [\"a\", \"a\"]", "lanes = [",
-               "conflicts[0].lanes[1]", "\"a\"", "the two lanes of a conflict must differ"});
+               "conflicts[0].lanes[1]", "\"a\"",
+               "lane named twice in one conflict (also conflicts[0].lanes[0])"});
+}
+
+// kBase with a third lane "c" crossing the other two at the origin (northwards) and the conflict
+// of all three lanes, listed as `lanes` (e.g. "[\"a\", \"b\", \"c\"]").
+std::string ThreeLanes(const std::string& lanes, const std::string& c_points =
+                                                     "[[0.0, -5.0], [0.0, -2.5], [0.0, 0.0], [0.0, "
+                                                     "5.0]]") {
+  const std::string lane_c =
+      "[[lanes]]\nname = \"c\"\nwidth_m = 0.8\npoints = " + c_points + "\n\n[[conflicts]]";
+  return Replace(Edit("[[conflicts]]", lane_c), "lanes = [\"a\", \"b\"]", "lanes = " + lanes);
+}
+
+TEST(ScenarioParseTest, ThreeLaneConflict) {
+  // An intersection box: three lanes through one point, in the order written.
+  const Scenario s = parse_scenario(ThreeLanes("[\"a\", \"b\", \"c\"]"), "t.toml", MergeLimits());
+  ASSERT_EQ(s.lanes.size(), 3u);
+  ASSERT_EQ(s.conflicts.size(), 1u);
+  const ScenarioConflict& c = s.conflicts[0];
+  ASSERT_EQ(c.lanes.size(), 3u);
+  ASSERT_EQ(c.lane_names.size(), 3u);
+  ASSERT_EQ(c.s_m.size(), 3u);
+  const Scenario two = parse_scenario(kBase, "t.toml", MergeLimits());
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(c.lanes[k], k);
+    EXPECT_EQ(c.lane_names[k], std::string(1, static_cast<char>('a' + k)));
+    if (k < 2) {
+      EXPECT_EQ(c.s_m[k], two.conflicts[0].s_m[k]);  // as in the two-lane conflict
+    }
+  }
+  EXPECT_NEAR(c.s_m[2], 5.0, 1e-9);
+  // Any order; the vectors follow it.
+  const Scenario r = parse_scenario(ThreeLanes("[\"c\", \"a\", \"b\"]"), "t.toml", MergeLimits());
+  const ScenarioConflict& rc = r.conflicts[0];
+  ASSERT_EQ(rc.lanes.size(), 3u);
+  EXPECT_EQ(rc.lanes, (std::vector<int>{2, 0, 1}));
+  EXPECT_EQ(rc.lane_names, (std::vector<std::string>{"c", "a", "b"}));
+  EXPECT_EQ(rc.s_m, (std::vector<double>{c.s_m[2], c.s_m[0], c.s_m[1]}));
+  // Two lanes crossing (not joining) are a conflict too.
+  const Scenario x = parse_scenario(ThreeLanes("[\"a\", \"c\"]"), "t.toml", MergeLimits());
+  ASSERT_EQ(x.conflicts[0].lanes.size(), 2u);
+  EXPECT_EQ(x.conflicts[0].lanes[1], 2);
+}
+
+// A scenario of `n` straight lanes l0..l(n-1) through the origin (headings k pi / n) and one
+// conflict of them all; two cars.
+std::string RadialLanes(int n) {
+  const double pi = 3.14159265358979323846;
+  std::string out = "name = \"t\"\n";
+  std::string names;
+  for (int k = 0; k < n; ++k) {
+    const double c = std::cos(pi * k / n), s = std::sin(pi * k / n);
+    out += "\n[[lanes]]\nname = \"l" + std::to_string(k) + "\"\npoints = [[" +
+           Coordinate(-5.0 * c) + ", " + Coordinate(-5.0 * s) + "], [0.0, 0.0], [" +
+           Coordinate(5.0 * c) + ", " + Coordinate(5.0 * s) + "]]\n";
+    names += (k == 0 ? "\"l" : ", \"l") + std::to_string(k) + "\"";
+  }
+  out += "\n[[conflicts]]\nname = \"box\"\nlanes = [" + names + "]\nx_m = 0.0\ny_m = 0.0\n";
+  for (int k = 0; k < 2; ++k) {
+    out += "\n[[cars]]\nid = " + std::to_string(k) + "\nlane = \"l" + std::to_string(k) +
+           "\"\nstart_s_m = 1.0\nstart_speed_mps = 2.0\nvesc_id = " + std::to_string(k) +
+           "\nstrategy = \"mpogames\"\n";
+  }
+  return out;
+}
+
+TEST(ScenarioErrorTest, ConflictLaneCount) {
+  // 2..kMaxLanes (8) lanes.
+  const Scenario eight = parse_scenario(RadialLanes(8), "t.toml", MergeLimits());
+  ASSERT_EQ(eight.conflicts[0].lanes.size(), 8u);
+  for (int k = 0; k < 8; ++k) EXPECT_NEAR(eight.conflicts[0].s_m[k], 5.0, 1e-6);
+  const std::string nine =
+      "[\"l0\", \"l1\", \"l2\", \"l3\", \"l4\", \"l5\", \"l6\", \"l7\", \"l8\"]";
+  ExpectError(
+      {"", RadialLanes(9), "lanes = [", "conflicts[0].lanes", nine, "expected 2..8 lane names"});
+  ExpectError({"lanes = [\"a\", \"b\"]", "lanes = []", "lanes = []", "conflicts[0].lanes", "[]",
+               "expected 2..8 lane names"});
+  ExpectError({"lanes = [\"a\", \"b\"]", "lanes = \"a\"", "lanes = \"a\"", "conflicts[0].lanes",
+               "\"a\"", "expected 2..8 lane names"});
+  // Each element a lane name.
+  ExpectError({"lanes = [\"a\", \"b\"]", "lanes = [\"a\", 2]", "lanes = [", "conflicts[0].lanes[1]",
+               "2", "wrong type: expected a lane name, got an integer"});
+}
+
+TEST(ScenarioErrorTest, ThreeLaneConflictErrors) {
+  ExpectError({"", ThreeLanes("[\"a\", \"b\", \"a\"]"), "lanes = [", "conflicts[0].lanes[2]",
+               "\"a\"", "lane named twice in one conflict (also conflicts[0].lanes[0])"});
+  ExpectError({"", ThreeLanes("[\"a\", \"c\", \"c\"]"), "lanes = [", "conflicts[0].lanes[2]",
+               "\"c\"", "lane named twice in one conflict (also conflicts[0].lanes[1])"});
+  ExpectError({"", ThreeLanes("[\"a\", \"b\", \"d\"]"), "lanes = [", "conflicts[0].lanes[2]",
+               "\"d\"", "unknown lane (lanes: a, b, c)"});
+  // Lane "c" 1 m east of the point: the same per-lane check as two lanes have.
+  ExpectError({"", ThreeLanes("[\"a\", \"b\", \"c\"]", "[[1.0, -5.0], [1.0, 0.0], [1.0, 5.0]]"),
+               "lanes = [", "conflicts[0].lanes[2]", "\"c\"",
+               "lane \"c\" passes 1 m from the conflict point (0, 0); tolerance 0.05 m"});
 }
 
 TEST(ScenarioErrorTest, CarsOffTheirLanes) {
@@ -572,7 +1002,7 @@ TEST(ScenarioErrorTest, FilesThatDoNotLoad) {
     EXPECT_EQ(std::string(e.what()).rfind(kScenarioDir + "/merge9.toml: cannot read", 0), 0u)
         << e.what();
     EXPECT_NE(std::string(e.what()).find("No such file or directory (scenarios in " + kScenarioDir +
-                                         ": merge2"),
+                                         ": intersection3, merge2, merge3, merge4)"),
               std::string::npos)
         << e.what();
   }
