@@ -2,3 +2,5 @@
 mpog_executable(mpog-bench SOURCES solver_bench.cc DEPS mpog_planner mpog_nlopt_ocp benchmark::benchmark)
 # The merge study's speed targets: build/bin/mpog-sim-bench (see bench/sim_bench.cc).
 mpog_executable(mpog-sim-bench SOURCES sim_bench.cc DEPS mpog_sim benchmark::benchmark)
+# Games of N cars: build/bin/mpog-cars-bench (see bench/cars_bench.cc).
+mpog_executable(mpog-cars-bench SOURCES cars_bench.cc DEPS mpog_cars_setup benchmark::benchmark)

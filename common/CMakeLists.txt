@@ -29,3 +29,5 @@ mpog_library(mpog_scenario SOURCES scenario.cc DEPS mpog_geometry tomlplusplus::
 mpog_library(mpog_merge_scenario SOURCES merge_scenario.cc DEPS mpog_scenario mpog_planner)
 target_compile_definitions(mpog_merge_scenario PRIVATE
   MPOG_SOURCE_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/deploy/scenarios")
+# A scenario as a game of N cars takes it (common/car_setup.h).
+mpog_library(mpog_cars_setup SOURCES car_setup.cc DEPS mpog_merge_scenario mpog_cars)

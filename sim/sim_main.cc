@@ -17,6 +17,7 @@
 #include "runtime/runtime.h"
 #include "sim/cli.h"
 #include "sim/merge_sim.h"
+#include "sim/orders_cmd.h"
 
 namespace mpog {
 namespace {
@@ -42,6 +43,8 @@ void print_help() {
       "                      [--amplitudes A,..] [--frequencies F,..] [--seeds N] [--seed S]\n"
       "                      [--beta B] [--jobs J] [--json]\n"
       "       mpog-sim scenario [NAME|PATH]    load a scenario and print what it holds\n"
+      "       mpog-sim orders [--scenario NAME|PATH] [--seed S] [--threads N] [--json] [--svg F]\n"
+      "                      the passing orders (modes) of a game of 2 to 4 cars\n"
       "  S is one of: mpogames, ml, noinf, yield, noyield\n"
       "  --scenario     the scenario file (default merge2: deploy/scenarios/merge2.toml; a NAME\n"
       "                 of that folder or a PATH, docs/scenarios.md): lanes, the cars' starts and\n"
@@ -1067,6 +1070,7 @@ int main(int argc, char** argv) {
     if (command == "faults") return mpog::main_faults(argc, argv);
     if (command == "study") return mpog::main_study(argc, argv);
     if (command == "scenario") return mpog::main_scenario(argc, argv);
+    if (command == "orders") return mpog::main_orders(argc, argv);
   } catch (const mpog::ScenarioError& e) {
     std::fprintf(stderr, "mpog-sim: %s\n", e.what());
     return mpog::kScenarioErrorExitCode;

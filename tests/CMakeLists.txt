@@ -44,6 +44,7 @@ mpog_test(lq_game_test SOURCES unit/lq_game_test.cc DEPS mpog_game)
 mpog_test(car_game_test SOURCES unit/car_game_test.cc DEPS mpog_merge)
 mpog_test(ilqr_test SOURCES unit/ilqr_test.cc DEPS mpog_merge)
 mpog_test(orders_test SOURCES unit/orders_test.cc DEPS mpog_cars)
+mpog_test(cars_test SOURCES unit/cars_test.cc DEPS mpog_cars_setup mpog_alloc_counter)
 mpog_test(merge_modes_test SOURCES unit/merge_modes_test.cc DEPS mpog_merge mpog_alloc_counter)
 # mpog-toy end to end: the JSON has the MPOGames block; a bad beta is a usage error.
 add_test(NAME toy_cli_json COMMAND $<TARGET_FILE:mpog-toy> --json)
@@ -210,6 +211,18 @@ mpog_sim_usage_test(sim_cli_bad_fault_kind "--kinds: unknown fault kind 'explode
                     faults --trials 1 --kinds kill_farm,explode)
 mpog_sim_usage_test(sim_cli_unknown_inference "--inference: unknown value 'bayes'"
                     merge --ego ml --other ml --inference bayes)
+mpog_sim_usage_test(sim_cli_orders_bad_option "unknown option for 'orders': '--bogus'"
+                    orders --bogus)
+mpog_sim_usage_test(sim_cli_orders_five_cars "5 cars, but this build runs at most 4"
+                    orders --scenario ${CMAKE_CURRENT_SOURCE_DIR}/data/five_cars.toml)
+# mpog-sim orders on the N-car scenarios: every passing order and how many are valid.
+add_test(NAME sim_cli_orders_merge3 COMMAND $<TARGET_FILE:mpog-sim> orders --scenario merge3 --json)
+set_tests_properties(sim_cli_orders_merge3 PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"cars\":3,.*\"Z\":3,\"valid\":3,.*\"order\":\"merge:0<2<1\"")
+add_test(NAME sim_cli_orders_intersection3
+         COMMAND $<TARGET_FILE:mpog-sim> orders --scenario intersection3 --json)
+set_tests_properties(sim_cli_orders_intersection3 PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"Z\":6,\"valid\":6,")
 # The whole stack as processes (deploy/launch.sh over udp CAN and loopback DDS): merges, and the
 # tracker's watchdog stopping a car whose planner was killed. CPU-heavy: one at a time.
 add_test(NAME stack_merge_mpogames_vs_yield COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge.sh

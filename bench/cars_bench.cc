@@ -1,0 +1,147 @@
+// Games of N cars (issue 12): one warm NE tick, every mode of the scenario's table solved warm on
+// the thread pool (iLQR and the MaxEnt game pass each, the relabelling and the admissibility
+// checks), for N = 2, 3, 4 and horizons T = 30, 60, 120.
+//   build/bin/mpog-cars-bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+// reports medians. Each iteration first solves every mode cold from the scenario's start (not
+// timed), then times the farm's next tick: the state 2 steps (0.1 s, one 10 Hz farm period)
+// along mode 0's prediction, every mode warm-started from its solution shifted 2 steps.
+// Arguments: /T/threads. BM_GamePass*: the MaxEnt game pass alone, /T. Counters: Z (modes in the
+// table), valid (valid after the warm tick), it_max (the most iLQR iterations of any mode in the
+// warm tick).
+#include <benchmark/benchmark.h>
+
+#include <memory>
+#include <string>
+
+#include "common/car_problem.h"
+#include "common/car_setup.h"
+#include "common/merge_scenario.h"
+#include "common/thread_pool.h"
+
+namespace mpog {
+namespace {
+
+constexpr int kShift = 2;  // planner steps per farm tick (dt 0.05 s, 10 Hz)
+
+template <int N>
+void BM_WarmTick(benchmark::State& state, const std::string& scenario) {
+  CarsSetup setup = load_cars_setup(scenario);
+  setup.params.game.horizon = static_cast<int>(state.range(0));
+  const CarProblem<N> problem(setup.params);
+  ThreadPool pool(static_cast<int>(state.range(1)));
+  ModeOptions options;
+  options.num_modes = problem.num_modes();
+  MultiModeSolver<CarDims<N>> solver(&problem.game(), &problem.initializer(), options, &pool);
+  const typename CarDims<N>::State x0 = problem.start(2.0);
+  solver.solve(x0, 0);
+  const typename CarDims<N>::State x1 = solver.mode(0).lq.nominal.x[kShift];
+  int valid = 0, it_max = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    solver.reset();
+    solver.solve(x0, 0);
+    state.ResumeTiming();
+    solver.solve(x1, kShift);
+    benchmark::DoNotOptimize(solver.mode(0).lq.c[0][0]);
+  }
+  for (int z = 0; z < solver.num_modes(); ++z) {
+    valid += solver.mode(z).valid ? 1 : 0;
+    it_max = std::max(it_max, solver.mode(z).report.iterations);
+  }
+  state.counters["N"] = N;
+  state.counters["Z"] = solver.num_modes();
+  state.counters["valid"] = valid;
+  state.counters["it_max"] = it_max;
+}
+
+// The same tick on the two-car merge as the stack solves it today (common/merge.h, MergeProblem
+// with its own initialisation): the baseline of BM_WarmTickMerge2.
+void BM_WarmTickMergeProblem(benchmark::State& state) {
+  MergeSetup setup = load_merge_setup("merge2");
+  setup.params.game.horizon = static_cast<int>(state.range(0));
+  const MergeProblem problem(setup.params);
+  ThreadPool pool(static_cast<int>(state.range(1)));
+  MultiModeSolver<MergeDims> solver(&problem.game(), &problem.initializer(), ModeOptions(), &pool);
+  const std::array<CarStart, 2> starts = merge_starts(setup, 0);
+  MergeState x0;
+  for (int i = 0; i < 2; ++i) {
+    x0.segment<car::kStateDim>(MergeDims::state_offset(i)) = car_state_on_lane(
+        problem.scenario().lanes[i], starts[i].s_m, starts[i].n_m, starts[i].speed_mps);
+  }
+  solver.solve(x0, 0);
+  const MergeState x1 = solver.mode(0).lq.nominal.x[kShift];
+  for (auto _ : state) {
+    state.PauseTiming();
+    solver.reset();
+    solver.solve(x0, 0);
+    state.ResumeTiming();
+    solver.solve(x1, kShift);
+    benchmark::DoNotOptimize(solver.mode(0).lq.c[0][0]);
+  }
+  int it_max = 0;
+  for (int z = 0; z < 2; ++z) it_max = std::max(it_max, solver.mode(z).report.iterations);
+  state.counters["it_max"] = it_max;
+  state.counters["recovered"] = solver.mode(1).recovered ? 1 : 0;
+}
+
+// The MaxEnt game pass alone (every player's policy and value, MaxEntLqGame::solve) around mode
+// 0's converged nominal: its cost per step grows with the joint state's size, NX = 8 N, as NX^3.
+template <int N>
+void BM_GamePass(benchmark::State& state, const std::string& scenario) {
+  CarsSetup setup = load_cars_setup(scenario);
+  setup.params.game.horizon = static_cast<int>(state.range(0));
+  const CarProblem<N> problem(setup.params);
+  ThreadPool pool(1);
+  ModeOptions options;
+  options.num_modes = problem.num_modes();
+  MultiModeSolver<CarDims<N>> solver(&problem.game(), &problem.initializer(), options, &pool);
+  solver.solve(problem.start(2.0), 0);
+  const MaxEntLqGame<CarDims<N>> lq(&problem.game(), 1.0);
+  LqGameSolution<CarDims<N>> out(problem.game().horizon());
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(lq.solve(solver.mode(0).lq.nominal, &out));
+    benchmark::DoNotOptimize(out.c[0][0]);
+  }
+  state.counters["N"] = N;
+}
+void BM_GamePassMerge2(benchmark::State& s) {
+  BM_GamePass<2>(s, "merge2");
+}
+void BM_GamePassMerge3(benchmark::State& s) {
+  BM_GamePass<3>(s, "merge3");
+}
+void BM_GamePassMerge4(benchmark::State& s) {
+  BM_GamePass<4>(s, "merge4");
+}
+BENCHMARK(BM_GamePassMerge2)->Arg(30)->Arg(60)->Arg(120)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GamePassMerge3)->Arg(30)->Arg(60)->Arg(120)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_GamePassMerge4)->Arg(30)->Arg(60)->Arg(120)->Unit(benchmark::kMicrosecond);
+
+void Args(benchmark::internal::Benchmark* b) {
+  for (const int T : {30, 60, 120}) b->Args({T, 2});
+  b->Args({60, 1});
+  b->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(0.5);
+}
+
+void BM_WarmTickMerge2(benchmark::State& s) {
+  BM_WarmTick<2>(s, "merge2");
+}
+void BM_WarmTickMerge3(benchmark::State& s) {
+  BM_WarmTick<3>(s, "merge3");
+}
+void BM_WarmTickIntersection3(benchmark::State& s) {
+  BM_WarmTick<3>(s, "intersection3");
+}
+void BM_WarmTickMerge4(benchmark::State& s) {
+  BM_WarmTick<4>(s, "merge4");
+}
+BENCHMARK(BM_WarmTickMergeProblem)->Apply(Args);
+BENCHMARK(BM_WarmTickMerge2)->Apply(Args);
+BENCHMARK(BM_WarmTickMerge3)->Apply(Args);
+BENCHMARK(BM_WarmTickIntersection3)->Apply(Args);
+BENCHMARK(BM_WarmTickMerge4)->Apply(Args);
+
+}  // namespace
+}  // namespace mpog
+
+BENCHMARK_MAIN();

@@ -1,0 +1,403 @@
+// Games of N cars (common/car_problem.h) on the scenario files merge3 (2 + 1 cars), merge4
+// (2 + 2) and intersection3 (three approaches crossing one box): the enumeration counts, every
+// valid mode realising its order, the unilateral-deviation Nash check of every mode at N = 3, the
+// N-player game pass equal to the 2-player one with a third car far away, results bitwise
+// independent of the thread count, and warm solves that allocate nothing at N = 3.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "common/belief.h"
+#include "common/car_problem.h"
+#include "common/car_setup.h"
+#include "common/merge.h"
+#include "common/thread_pool.h"
+#include "tests/support/alloc_counter.h"
+
+namespace mpog {
+namespace {
+
+constexpr double kNashSlackRel = 1e-9;
+
+template <int N>
+struct Solved {
+  explicit Solved(const std::string& scenario, int threads = 2)
+      : setup(load_cars_setup(scenario)), problem(setup.params), pool(threads) {
+    solver = std::make_unique<MultiModeSolver<CarDims<N>>>(&problem.game(), &problem.initializer(),
+                                                           options(problem), &pool);
+  }
+  static ModeOptions options(const CarProblem<N>& p) {
+    ModeOptions o;
+    o.num_modes = p.num_modes();
+    return o;
+  }
+  typename CarDims<N>::State start() const { return problem.start(2.0); }
+  CarsSetup setup;
+  CarProblem<N> problem;
+  ThreadPool pool;
+  std::unique_ptr<MultiModeSolver<CarDims<N>>> solver;
+};
+
+template <int N>
+void PrintModes(const std::string& name, const Solved<N>& s) {
+  for (int z = 0; z < s.solver->num_modes(); ++z) {
+    const ModeResult<CarDims<N>>& m = s.solver->mode(z);
+    std::printf("[ info     ] %s mode %d %-16s %s it %d valid %d label %d dup %d min sep %.3f m\n",
+                name.c_str(), z, s.problem.table().key(z).c_str(), to_string(m.report.status),
+                m.report.iterations, m.valid ? 1 : 0, m.label, m.duplicate_of,
+                OrderInitializer<N>::min_separation(m.lq.nominal));
+  }
+}
+
+TEST(Cars, TheScenariosEnumerateTheirPassingOrders) {
+  EXPECT_EQ(CarProblem<3>(load_cars_setup("merge3").params).num_modes(), 3);
+  EXPECT_EQ(CarProblem<4>(load_cars_setup("merge4").params).num_modes(), 6);
+  EXPECT_EQ(CarProblem<3>(load_cars_setup("intersection3").params).num_modes(), 6);
+  EXPECT_EQ(CarProblem<2>(load_cars_setup("merge2").params).num_modes(), 2);
+}
+
+template <int N>
+void ExpectEveryValidModeRealisesItsOrder(const std::string& scenario, int min_valid) {
+  Solved<N> s(scenario);
+  s.solver->solve(s.start(), 0);
+  PrintModes(scenario, s);
+  int valid = 0;
+  for (int z = 0; z < s.solver->num_modes(); ++z) {
+    const ModeResult<CarDims<N>>& m = s.solver->mode(z);
+    if (!m.valid) continue;
+    ++valid;
+    EXPECT_EQ(m.report.status, SolveStatus::kConverged) << scenario << " mode " << z;
+    EXPECT_EQ(s.problem.initializer().realised_order(m.lq.nominal), z)
+        << scenario << " mode " << z << " (" << s.problem.table().key(z) << ")";
+    EXPECT_GE(OrderInitializer<N>::min_separation(m.lq.nominal),
+              s.problem.params().contact_distance_m);
+  }
+  EXPECT_GE(valid, min_valid) << scenario;
+}
+
+TEST(Cars, EveryValidModeRealisesItsOrderMerge3) {
+  ExpectEveryValidModeRealisesItsOrder<3>("merge3", 3);
+}
+TEST(Cars, EveryValidModeRealisesItsOrderMerge4) {
+  ExpectEveryValidModeRealisesItsOrder<4>("merge4", 4);
+}
+TEST(Cars, EveryValidModeRealisesItsOrderIntersection3) {
+  ExpectEveryValidModeRealisesItsOrder<3>("intersection3", 6);
+}
+
+// No unilateral deviation of a player's controls (dense, windowed or single-step, at several
+// scales, both signs, within the control bounds) lowers that player's own cost J^i, for every
+// valid mode of the three-car games.
+template <int N>
+void ExpectNash(const std::string& scenario) {
+  using D = CarDims<N>;
+  Solved<N> s(scenario);
+  s.solver->solve(s.start(), 0);
+  const CarGame<N>& game = s.problem.game();
+  const int T = game.horizon();
+  const typename D::Control& lo = game.control_lower();
+  const typename D::Control& hi = game.control_upper();
+  const double scales[] = {1e-3, 1e-2, 1e-1};
+  double worst_rel = std::numeric_limits<double>::infinity();
+  int checks = 0;
+  int modes = 0;
+  for (int z = 0; z < s.solver->num_modes(); ++z) {
+    if (!s.solver->mode(z).valid) continue;
+    ++modes;
+    const Trajectory<D>& nominal = s.solver->mode(z).lq.nominal;
+    for (int i = 0; i < N; ++i) {
+      const double J = player_cost(game, i, nominal);
+      std::mt19937 rng(static_cast<unsigned>(2000 + 10 * z + i));
+      std::normal_distribution<double> gauss(0.0, 1.0);
+      std::uniform_int_distribution<int> pick_t(0, T - 1);
+      const int oc = D::control_offset(i);
+      for (int dir = 0; dir < 12; ++dir) {
+        AlignedVector<typename D::Control> d(static_cast<std::size_t>(T), D::Control::Zero());
+        const int kind = dir % 3;
+        const int t0 = pick_t(rng);
+        for (int t = 0; t < T; ++t) {
+          const bool on =
+              kind == 0 || (kind == 1 && t >= t0 && t < t0 + 5) || (kind == 2 && t == t0);
+          if (!on) continue;
+          for (int k = 0; k < car::kControlDim; ++k) {
+            if (kind == 2 && k != dir % car::kControlDim) continue;
+            d[static_cast<std::size_t>(t)][oc + k] = gauss(rng);
+          }
+        }
+        double dmax = 0.0;
+        for (const auto& dt : d) dmax = std::max(dmax, dt.template lpNorm<Eigen::Infinity>());
+        ASSERT_GT(dmax, 0.0);
+        for (const double scale : scales) {
+          for (const double sign : {1.0, -1.0}) {
+            Trajectory<D> dev(T);
+            dev.x[0] = nominal.x[0];
+            for (int t = 0; t < T; ++t) {
+              const auto st = static_cast<std::size_t>(t);
+              dev.u[st] = nominal.u[st] + (sign * scale / dmax) * d[st];
+              dev.u[st] = dev.u[st].cwiseMax(lo).cwiseMin(hi);
+            }
+            rollout(game, &dev);
+            const double change = (player_cost(game, i, dev) - J) / std::abs(J);
+            EXPECT_GE(change, -kNashSlackRel) << scenario << " mode " << z << " player " << i
+                                              << " dir " << dir << " scale " << scale;
+            worst_rel = std::min(worst_rel, change);
+            ++checks;
+          }
+        }
+      }
+    }
+  }
+  EXPECT_EQ(modes, s.solver->num_modes()) << scenario << ": every mode valid from the start";
+  std::printf("[ info     ] %s: %d modes, worst relative change of J^i under %d deviations: %.3e\n",
+              scenario.c_str(), modes, checks, worst_rel);
+}
+
+TEST(Cars, NoUnilateralDeviationLowersAPlayersOwnCostMerge3) {
+  ExpectNash<3>("merge3");
+}
+TEST(Cars, NoUnilateralDeviationLowersAPlayersOwnCostIntersection3) {
+  ExpectNash<3>("intersection3");
+}
+
+// merge2 with a third car on a lane of its own 50 m away: the cars never interact (the collision
+// cost is zero beyond the safe distance), so the 3-player MaxEnt game pass around the 2-car
+// equilibrium (extended by the third car's own trajectory) gives the 2-player pass's policies
+// and values for cars 0 and 1, and nothing couples them to car 2.
+TEST(Cars, TheGamePassWithAFarDecoupledThirdCarEqualsTheTwoCarPass) {
+  const CarsSetup two = load_cars_setup("merge2");
+  CarsParams three = two.params;
+  three.lanes.push_back(Lane::from_points({{-5.0, 50.0}, {0.0, 50.0}, {30.0, 50.0}}, 0.8, 0.05));
+  three.cars.push_back(GameCar{2, 1.0});
+  three.costs.push_back(three.costs[0]);
+  CarProblem<2> p2(two.params);
+  CarProblem<3> p3(three);
+  ASSERT_EQ(p3.num_modes(), 2);
+  ThreadPool pool(1);
+  ModeOptions o;
+  MultiModeSolver<CarDims<2>> s2(&p2.game(), &p2.initializer(), o, &pool);
+  MultiModeSolver<CarDims<3>> s3(&p3.game(), &p3.initializer(), o, &pool);
+  s2.solve(p2.start(2.0), 0);
+  s3.solve(p3.start(2.0), 0);
+  for (int z = 0; z < 2; ++z) {
+    ASSERT_TRUE(s2.mode(z).valid && s3.mode(z).valid) << "mode " << z;
+    // The nominal: the 2-car equilibrium, car 2 on its own solved trajectory.
+    const Trajectory<CarDims<2>>& n2 = s2.mode(z).lq.nominal;
+    Trajectory<CarDims<3>> n3 = s3.mode(z).lq.nominal;
+    const int T = n2.horizon();
+    for (int t = 0; t <= T; ++t) n3.x[t].head<16>() = n2.x[t];
+    for (int t = 0; t < T; ++t) n3.u[t].head<4>() = n2.u[t];
+    MaxEntLqGame<CarDims<2>> lq2(&p2.game(), 1.0);
+    MaxEntLqGame<CarDims<3>> lq3(&p3.game(), 1.0);
+    LqGameSolution<CarDims<2>> a(T);
+    LqGameSolution<CarDims<3>> b(T);
+    ASSERT_EQ(lq2.solve(n2, &a), LqStatus::kOk);
+    ASSERT_EQ(lq3.solve(n3, &b), LqStatus::kOk);
+    double dp = 0, dalpha = 0, dcov = 0, dz = 0, dzeta = 0, dc = 0, cross = 0;
+    for (int t = 0; t < T; ++t) {
+      dp = std::max(dp, (b.P[t].template topLeftCorner<4, 16>() - a.P[t]).cwiseAbs().maxCoeff());
+      cross = std::max(cross, b.P[t].template topRightCorner<4, 8>().cwiseAbs().maxCoeff());
+      cross = std::max(cross, b.P[t].template bottomLeftCorner<2, 16>().cwiseAbs().maxCoeff());
+      dalpha = std::max(dalpha, (b.alpha[t].head<4>() - a.alpha[t]).cwiseAbs().maxCoeff());
+      dcov = std::max(
+          dcov,
+          (b.covariance[t].template topLeftCorner<4, 4>() - a.covariance[t]).cwiseAbs().maxCoeff());
+    }
+    for (int i = 0; i < 2; ++i) {
+      for (int t = 0; t <= T; ++t) {
+        const double scale = 1.0 + a.Z[i][t].cwiseAbs().maxCoeff();
+        dz = std::max(
+            dz,
+            (b.Z[i][t].template topLeftCorner<16, 16>() - a.Z[i][t]).cwiseAbs().maxCoeff() / scale);
+        cross = std::max(cross, b.Z[i][t].template topRightCorner<16, 8>().cwiseAbs().maxCoeff());
+        dzeta = std::max(dzeta, (b.zeta[i][t].head<16>() - a.zeta[i][t]).cwiseAbs().maxCoeff() /
+                                    (1.0 + a.zeta[i][t].cwiseAbs().maxCoeff()));
+        dc = std::max(dc, std::abs(b.c[i][t] - a.c[i][t]) / (1.0 + std::abs(a.c[i][t])));
+      }
+    }
+    std::printf(
+        "[ info     ] mode %d: |dP| %.1e |dalpha| %.1e |dcov| %.1e |dZ|rel %.1e "
+        "|dzeta|rel %.1e |dc|rel %.1e coupling to car 2 %.1e\n",
+        z, dp, dalpha, dcov, dz, dzeta, dc, cross);
+    EXPECT_LT(dp, 1e-9);
+    EXPECT_LT(dalpha, 1e-9);
+    EXPECT_LT(dcov, 1e-12);
+    EXPECT_LT(dz, 1e-10);
+    EXPECT_LT(dzeta, 1e-10);
+    EXPECT_LT(dc, 1e-10);
+    EXPECT_EQ(cross, 0.0);
+    // And the 3-car solve's own equilibrium for cars 0, 1 is the 2-car one (solver tolerance).
+    double dx = 0.0;
+    for (int t = 0; t <= T; ++t) {
+      dx = std::max(dx, (s3.mode(z).lq.nominal.x[t].head<16>() - n2.x[t]).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(dx, 1e-3) << "mode " << z;
+  }
+}
+
+template <int N>
+void ExpectBitwiseEqual(const MultiModeSolver<CarDims<N>>& a, const MultiModeSolver<CarDims<N>>& b,
+                        const std::string& what) {
+  ASSERT_EQ(a.num_modes(), b.num_modes());
+  for (int z = 0; z < a.num_modes(); ++z) {
+    const ModeResult<CarDims<N>>& x = a.mode(z);
+    const ModeResult<CarDims<N>>& y = b.mode(z);
+    EXPECT_EQ(x.valid, y.valid) << what << " mode " << z;
+    EXPECT_EQ(x.label, y.label) << what << " mode " << z;
+    EXPECT_EQ(x.relabelled, y.relabelled) << what << " mode " << z;
+    EXPECT_EQ(x.report.iterations, y.report.iterations) << what << " mode " << z;
+    int mismatches = 0;
+    const int T = x.lq.horizon;
+    for (int t = 0; t <= T; ++t) mismatches += x.lq.nominal.x[t] == y.lq.nominal.x[t] ? 0 : 1;
+    for (int t = 0; t < T; ++t) {
+      mismatches += x.lq.P[t] == y.lq.P[t] ? 0 : 1;
+      mismatches += x.lq.alpha[t] == y.lq.alpha[t] ? 0 : 1;
+      mismatches += x.lq.covariance[t] == y.lq.covariance[t] ? 0 : 1;
+    }
+    for (int i = 0; i < N; ++i) {
+      for (int t = 0; t <= T; ++t) {
+        mismatches += x.lq.Z[i][t] == y.lq.Z[i][t] ? 0 : 1;
+        mismatches += x.lq.c[i][t] == y.lq.c[i][t] ? 0 : 1;
+      }
+    }
+    EXPECT_EQ(mismatches, 0) << what << " mode " << z << ": results differ bitwise";
+  }
+}
+
+TEST(Cars, ResultsAreBitwiseIndependentOfTheThreadCount) {
+  Solved<3> one("intersection3", 1);
+  Solved<3> two("intersection3", 2);
+  one.solver->solve(one.start(), 0);
+  two.solver->solve(two.start(), 0);
+  ExpectBitwiseEqual<3>(*one.solver, *two.solver, "cold, 1 vs 2 threads");
+  for (int k = 0; k < 3; ++k) {
+    const CarDims<3>::State x = one.solver->mode(0).lq.nominal.x[2];
+    one.solver->solve(x, 2);
+    two.solver->solve(x, 2);
+    ExpectBitwiseEqual<3>(*one.solver, *two.solver, "warm " + std::to_string(k));
+  }
+}
+
+TEST(Cars, WarmSolvesOfThreeCarsAllocateNothing) {
+#if !MPOG_COUNT_ALLOCATIONS
+  GTEST_SKIP() << "allocation counting is disabled under AddressSanitizer";
+#else
+  for (const char* scenario : {"merge3", "intersection3"}) {
+    Solved<3> s(scenario, 2);
+    s.solver->solve(s.start(), 0);
+    CarDims<3>::State x = s.solver->mode(0).lq.nominal.x[2];
+    s.solver->solve(x, 2);
+    x = s.solver->mode(0).lq.nominal.x[2];
+    test::CountAllocations counter(test::AllocScope::kAllThreads);
+    s.solver->solve(x, 2);
+    counter.Stop();
+    EXPECT_EQ(counter.new_calls(), 0) << scenario << ": operator new during a warm solve";
+    EXPECT_EQ(counter.malloc_calls(), 0) << scenario << ": malloc during a warm solve";
+    int warm = 0;
+    for (int z = 0; z < s.solver->num_modes(); ++z) warm += s.solver->mode(z).warm ? 1 : 0;
+    EXPECT_EQ(warm, s.solver->num_modes()) << scenario;
+  }
+#endif
+}
+
+TEST(Cars, BadProblemsNameTheValue) {
+  CarsParams p = load_cars_setup("merge3").params;
+  EXPECT_THROW(CarProblem<2>{p}, std::invalid_argument);
+  try {
+    CarProblem<4> four(p);
+    ADD_FAILURE() << "4 cars from a 3-car scenario";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("a game of 4 cars got 3 cars"), std::string::npos)
+        << e.what();
+  }
+  p.init_headway_s = -1.0;
+  try {
+    CarProblem<3> bad(p);
+    ADD_FAILURE() << "negative headway";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("init_headway_s must be > 0, got -1"), std::string::npos)
+        << e.what();
+  }
+  const CarsParams q = load_cars_setup("merge3").params;
+  EXPECT_THROW((CarProblem<3>{q, {0, 7}}), std::invalid_argument);
+  EXPECT_NO_THROW((CarProblem<3>{q, {kNeutralOrder, 2}}));
+}
+
+// Car 0's belief over the intersection's six orders from the two other cars' controls: when
+// they play mode z*'s policy means along its nominal, the product of their likelihoods (summed
+// in log space, others_log_likelihood) makes z* the most likely mode within a few steps and
+// holds it there; the joint evidence is the sum of each other car's own.
+TEST(Cars, TheBeliefInfersTheJointModeFromEveryOtherCarsControls) {
+  using D = CarDims<3>;
+  Solved<3> s("intersection3");
+  s.solver->solve(s.start(), 0);
+  const int Z = s.solver->num_modes();
+  for (int truth = 0; truth < Z; ++truth) {
+    ASSERT_TRUE(s.solver->mode(truth).valid);
+    const LqGameSolution<D>& m = s.solver->mode(truth).lq;
+    ModeBelief<kMaxOrderModes> belief;
+    belief.reset_uniform(Z);
+    int first_right = -1;
+    for (int t = 0; t < 20; ++t) {
+      const D::State& x = m.nominal.x[t];
+      const D::Control u = m.policy_mean(t, x);
+      std::array<double, kMaxOrderModes> ll{};
+      for (int z = 0; z < Z; ++z) {
+        const LqGameSolution<D>& mz = s.solver->mode(z).lq;
+        ll[z] = others_log_likelihood(mz, 0, t, x, u);
+        const double single =
+            policy_log_likelihood(mz, 1, t, x, D::PlayerControl(u.segment<2>(2))) +
+            policy_log_likelihood(mz, 2, t, x, D::PlayerControl(u.segment<2>(4)));
+        EXPECT_NEAR(ll[z], single, 1e-12);
+        // The ego's own control is not evidence.
+        D::Control other_ego = u;
+        other_ego.segment<2>(0) += D::PlayerControl(1.0, -1.0);
+        EXPECT_EQ(others_log_likelihood(mz, 0, t, x, other_ego), ll[z]);
+      }
+      ASSERT_TRUE(belief.update(ll.data()));
+      int best = 0;
+      for (int z = 1; z < Z; ++z) {
+        if (belief.probability(z) > belief.probability(best)) best = z;
+      }
+      if (best == truth && first_right < 0) first_right = t;
+      if (best != truth) first_right = -1;
+    }
+    EXPECT_GE(first_right, 0) << "mode " << truth << " not inferred";
+    EXPECT_GT(belief.probability(truth), 0.9) << "mode " << truth;
+    std::printf("[ info     ] truth %d (%s): argmax from step %d on, final p %.4f\n", truth,
+                s.problem.table().key(truth).c_str(), first_right, belief.probability(truth));
+  }
+}
+
+// QMDP over the valid modes of a three-car game: with a one-hot belief the ego's control is that
+// mode's own policy mean; with a blend it is between them (each coordinate within the modes'
+// range, the blended Hessian's weighted mean of the Q-functions' minimisers).
+TEST(Cars, QmdpOverThreeCarModesIsEachModesPolicyWhenCertain) {
+  using D = CarDims<3>;
+  Solved<3> s("merge3");
+  s.solver->solve(s.start(), 0);
+  const int Z = s.solver->num_modes();
+  std::array<const LqGameSolution<D>*, kMaxOrderModes> modes{};
+  std::array<int, kMaxOrderModes> tau{};
+  for (int z = 0; z < Z; ++z) modes[z] = &s.solver->mode(z).lq;
+  const D::State x = s.start();
+  for (int ego = 0; ego < 3; ++ego) {
+    for (int z = 0; z < Z; ++z) {
+      std::array<double, kMaxOrderModes> b{};
+      b[z] = 1.0;
+      const EgoPolicy<D> p = qmdp_policy<D>(modes.data(), b.data(), tau.data(), Z, x, ego, 1.0);
+      ASSERT_TRUE(p.ok);
+      const D::PlayerControl expect =
+          modes[z]->policy_mean(0, x).segment<2>(D::control_offset(ego));
+      EXPECT_LT((p.mean - expect).cwiseAbs().maxCoeff(), 1e-9) << "ego " << ego << " mode " << z;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace mpog
