@@ -15,27 +15,6 @@ ScenarioLimits cars_scenario_limits() {
   return l;
 }
 
-CarGameParams scenario_game_params(const Scenario& s) {
-  CarGameParams g;
-  g.horizon = s.horizon;
-  g.bicycle.dt_s = s.dt_s;
-  g.bicycle.wheelbase_m = s.vehicle.wheelbase_m;
-  // A car stopped by its stack brakes as the safety layer assumes.
-  g.fixed_decel_mps2 = s.safety.max_decel_mps2;
-  return g;
-}
-
-CarCostParams scenario_car_cost(const Scenario& s, int k) {
-  const ScenarioCar& car = s.cars[static_cast<std::size_t>(k)];
-  CarCostParams cost;
-  cost.target_speed_mps = car.target_speed_mps;
-  cost.max_steer_rad = s.vehicle.max_steer_rad;
-  cost.accel_min_bound_mps2 = s.vehicle.accel_min_bound_mps2;
-  cost.accel_max_bound_mps2 = s.vehicle.accel_max_bound_mps2;
-  cost.steer_rate_bound_radps = s.vehicle.steer_rate_bound_radps;
-  return cost;
-}
-
 CarsSetup cars_setup(const Scenario& s) {
   auto fail = [&](const std::string& key, const std::string& value, const std::string& reason) {
     throw ScenarioError(s.source, 0, key, value, reason);

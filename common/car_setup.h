@@ -24,11 +24,6 @@ struct CarsSetup {
 // The limits for the loader: up to kMaxPlayers cars, the known strategies.
 ScenarioLimits cars_scenario_limits();
 
-// The game's parameters of a scenario (shared with the two-car merge's merge_setup).
-CarGameParams scenario_game_params(const Scenario& scenario);
-// Car k's cost from the scenario (its target speed, the vehicle's limits).
-CarCostParams scenario_car_cost(const Scenario& scenario, int car);
-
 // Throws ScenarioError (naming the file and the key) for what the game cannot take: no car, more
 // than kMaxPlayers, an unknown strategy, and the mode table's errors (ModeTable::enumerate: more
 // passing orders than kMaxOrderModes, more conflict points than kMaxConflicts).

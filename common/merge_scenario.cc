@@ -33,6 +33,27 @@ ScenarioLimits merge_scenario_limits() {
   return l;
 }
 
+CarGameParams scenario_game_params(const Scenario& s) {
+  CarGameParams g;
+  g.horizon = s.horizon;
+  g.bicycle.dt_s = s.dt_s;
+  g.bicycle.wheelbase_m = s.vehicle.wheelbase_m;
+  // A car stopped by its stack brakes as the safety layer assumes.
+  g.fixed_decel_mps2 = s.safety.max_decel_mps2;
+  return g;
+}
+
+CarCostParams scenario_car_cost(const Scenario& s, int k) {
+  const ScenarioCar& car = s.cars[static_cast<std::size_t>(k)];
+  CarCostParams cost;
+  cost.target_speed_mps = car.target_speed_mps;
+  cost.max_steer_rad = s.vehicle.max_steer_rad;
+  cost.accel_min_bound_mps2 = s.vehicle.accel_min_bound_mps2;
+  cost.accel_max_bound_mps2 = s.vehicle.accel_max_bound_mps2;
+  cost.steer_rate_bound_radps = s.vehicle.steer_rate_bound_radps;
+  return cost;
+}
+
 MergeSetup merge_setup(const Scenario& s) {
   if (s.lanes.size() != 2) {
     fail(s, "lanes", std::to_string(s.lanes.size()), "the merge game takes exactly 2 lanes");
@@ -78,19 +99,10 @@ MergeSetup merge_setup(const Scenario& s) {
   p.scenario.lanes[0] = s.lanes[0].lane;
   p.scenario.lanes[1] = s.lanes[1].lane;
   p.scenario.merge_s_m = 0.5 * (s_on[0] + s_on[1]);
-  p.game.horizon = s.horizon;
-  p.game.bicycle.dt_s = s.dt_s;
-  p.game.bicycle.wheelbase_m = s.vehicle.wheelbase_m;
-  // A car stopped by its stack brakes as the safety layer assumes.
-  p.game.fixed_decel_mps2 = s.safety.max_decel_mps2;
+  p.game = scenario_game_params(s);
   for (int k = 0; k < 2; ++k) {
     const ScenarioCar& car = s.cars[static_cast<std::size_t>(k)];
-    CarCostParams& cost = p.costs[static_cast<std::size_t>(k)];
-    cost.target_speed_mps = car.target_speed_mps;
-    cost.max_steer_rad = s.vehicle.max_steer_rad;
-    cost.accel_min_bound_mps2 = s.vehicle.accel_min_bound_mps2;
-    cost.accel_max_bound_mps2 = s.vehicle.accel_max_bound_mps2;
-    cost.steer_rate_bound_radps = s.vehicle.steer_rate_bound_radps;
+    p.costs[static_cast<std::size_t>(k)] = scenario_car_cost(s, k);
     const std::optional<Strategy> st = parse_strategy(car.strategy);
     if (!st) fail(s, "cars[" + std::to_string(k) + "].strategy", car.strategy, "unknown strategy");
     m.strategy[static_cast<std::size_t>(k)] = *st;

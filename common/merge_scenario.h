@@ -25,6 +25,12 @@ struct MergeSetup {
   double beta = 1.0;
 };
 
+// A scenario's game parameters (horizon, dt, wheelbase, a stopped car's deceleration) and car k's
+// cost (its target speed, the vehicle's limits): what the two-car merge (merge_setup) and the
+// games of N cars (common/car_setup.h) both take from the file.
+CarGameParams scenario_game_params(const Scenario& scenario);
+CarCostParams scenario_car_cost(const Scenario& scenario, int car);
+
 // The merge game's limits for the loader: two cars, the known strategies.
 ScenarioLimits merge_scenario_limits();
 
