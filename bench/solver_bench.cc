@@ -123,7 +123,7 @@ void BM_PolicyStep(benchmark::State& state) {
     set.modes[z] = &modes.mode(z).lq;
     set.valid[z] = modes.mode(z).valid;
   }
-  MergePlanner planner(&problem, PlannerParams{});
+  MergePlanner planner(&problem.game(), PlannerParams{});
   planner.set_modes(set);
   const Trajectory<MergeDims>& truth = modes.mode(kOtherFirst).lq.nominal;
   constexpr int64_t kTick_ns = 20'000'000;
@@ -138,7 +138,7 @@ void BM_PolicyStep(benchmark::State& state) {
       k = 0;
       t = 0;
       state.PauseTiming();
-      planner = MergePlanner(&problem, PlannerParams{});
+      planner = MergePlanner(&problem.game(), PlannerParams{});
       planner.set_modes(set);
       state.ResumeTiming();
     }

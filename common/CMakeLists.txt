@@ -14,8 +14,8 @@ mpog_library(mpog_toy SOURCES toy_game.cc DEPS mpog_game)
 # The strategies (common/strategy.h): one file each in strategies/ (every file there is built),
 # listed once in strategies/registry.cc.
 file(GLOB MPOG_STRATEGY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/strategies/*.cc)
-mpog_library(mpog_strategy SOURCES ${MPOG_STRATEGY_SOURCES} DEPS mpog_merge)
-mpog_library(mpog_planner SOURCES planner.cc DEPS mpog_strategy mpog_merge NLopt::nlopt)
+mpog_library(mpog_strategy SOURCES ${MPOG_STRATEGY_SOURCES} DEPS mpog_merge mpog_cars)
+mpog_library(mpog_planner SOURCES planner.cc planner_n.cc DEPS mpog_strategy mpog_cars NLopt::nlopt)
 # Scenario files (docs/scenarios.md): TOML through toml++ (Debian's libtomlplusplus-dev ships a
 # CMake config; its pkg-config file is the fallback).
 find_package(tomlplusplus 3 QUIET CONFIG)

@@ -421,4 +421,20 @@ double CarGame<kCars>::coupling(int i, int j, const State& x, bool /*terminal*/,
   return f;
 }
 
+// Re-projects each car of x onto its own lane (s, n, xi from px, py, theta), searching near the s
+// values of *s_hint (nullptr: near each car's own s in x; a NaN s: the whole lane). The one lane
+// projection of a joint state: the farm, the planner and the simulator all use it.
+template <int kCars>
+void project_onto_lanes(const CarGame<kCars>& game, typename CarDims<kCars>::State* x,
+                        const typename CarDims<kCars>::State* s_hint = nullptr) {
+  using D = CarDims<kCars>;
+  for (int i = 0; i < kCars; ++i) {
+    const int o = D::state_offset(i);
+    CarState xi = x->template segment<car::kStateDim>(o);
+    const double hint = s_hint != nullptr ? (*s_hint)[o + car::kS] : xi[car::kS];
+    game.bicycle(i).project_onto_lane(&xi, hint);
+    x->template segment<car::kStateDim>(o) = xi;
+  }
+}
+
 }  // namespace mpog

@@ -44,10 +44,6 @@ struct CarsParams {
   double init_min_speed_mps = 0.5;
 };
 
-// The start of mode z: realises the order of its table entry, or (kNeutral) every car holds its
-// speed, the single-NE methods' start.
-inline constexpr int kNeutralOrder = -1;
-
 template <int N>
 class OrderInitializer final : public ModeInitializer<CarDims<N>> {
  public:
@@ -113,24 +109,11 @@ class CarProblem {
   State start(double v_mps) const;
 
  private:
-  static std::vector<int> all_orders(const ModeTable& table);
   CarsParams params_;
   ModeTable table_;
   CarGame<N> game_;
   OrderInitializer<N> initializer_;
 };
-
-// Each car of x re-projected onto its own lane (s, n, xi from px, py, theta), searching near its
-// own s in x.
-template <int N>
-void project_cars_onto_lanes(const CarGame<N>& game, typename CarDims<N>::State* x) {
-  for (int i = 0; i < N; ++i) {
-    const int o = CarDims<N>::state_offset(i);
-    CarState xi = x->template segment<car::kStateDim>(o);
-    game.bicycle(i).project_onto_lane(&xi, xi[car::kS]);
-    x->template segment<car::kStateDim>(o) = xi;
-  }
-}
 
 // The solvers for N = 3 and 4 cars are compiled once, in car_problem*.cc (N = 2: common/merge.h).
 #define MPOG_CAR_PROBLEM_EXTERN(n)                                              \

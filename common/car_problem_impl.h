@@ -193,13 +193,6 @@ inline const CarsParams& checked(const CarsParams& p) {
 }  // namespace car_problem_detail
 
 template <int N>
-std::vector<int> CarProblem<N>::all_orders(const ModeTable& table) {
-  std::vector<int> orders;
-  for (int m = 0; m < table.num_modes(); ++m) orders.push_back(m);
-  return orders;
-}
-
-template <int N>
 CarProblem<N>::CarProblem(const CarsParams& params)
     : params_(car_problem_detail::checked(params)),
       table_(ModeTable::enumerate(params_.conflicts, params_.cars,

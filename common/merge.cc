@@ -94,16 +94,6 @@ MergeProblem::MergeProblem(const MergeParams& params)
                     "init_accel_mps2 must be >= 0, got " << params.init_accel_mps2);
 }
 
-void project_onto_lanes(const MergeGame& game, MergeState* x, const MergeState* s_hint) {
-  for (int i = 0; i < MergeDims::N; ++i) {
-    const int o = MergeDims::state_offset(i);
-    CarState xi = x->segment<car::kStateDim>(o);
-    const double hint = s_hint != nullptr ? (*s_hint)[o + car::kS] : xi[car::kS];
-    game.bicycle(i).project_onto_lane(&xi, hint);
-    x->segment<car::kStateDim>(o) = xi;
-  }
-}
-
 MergeState MergeProblem::symmetric_start(double distance_to_merge_m, double v_mps) const {
   MergeState x;
   for (int i = 0; i < 2; ++i) {

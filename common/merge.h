@@ -96,11 +96,6 @@ MergeModeKind merge_order(const MergeScenario& scenario, const MergeState& x_end
 // Merge order of a trajectory: +1 ego ahead, -1 other ahead (by progress past the merge point).
 double merge_lead_m(const MergeScenario& scenario, const MergeState& x);
 
-// Re-projects each car of x onto its own lane (s, n, xi from px, py, theta), searching near the s
-// values of *s_hint (nullptr: near each car's own s in x; a NaN s: the whole lane). The one lane
-// projection of a joint state: the farm, the planner and the simulator all use it.
-void project_onto_lanes(const MergeGame& game, MergeState* x, const MergeState* s_hint = nullptr);
-
 class MergeProblem {
  public:
   // Throws std::invalid_argument naming the bad value.

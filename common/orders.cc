@@ -45,6 +45,7 @@ ModeTable ModeTable::enumerate(const std::vector<GameConflict>& conflicts,
   }
   ModeTable table;
   table.num_cars_ = n;
+  for (const GameCar& car : cars) table.start_s_.push_back(car.s_m);
   std::vector<std::vector<Order>> per_conflict;
   std::size_t count = 1;
   for (const GameConflict& gc : conflicts) {
@@ -227,6 +228,49 @@ int ModeTable::rank(int z, int c, int car) const {
     if (mode(z).order[static_cast<std::size_t>(c)][static_cast<std::size_t>(r)] == car) return r;
   }
   return -1;
+}
+
+std::vector<int> all_orders(const ModeTable& table) {
+  std::vector<int> orders;
+  for (int z = 0; z < table.num_modes(); ++z) orders.push_back(z);
+  return orders;
+}
+
+int ModeTable::place_car(int car, bool first) const {
+  int best = -1;
+  long best_key[2] = {0, 0};
+  for (int z = 0; z < num_modes(); ++z) {
+    long places = 0, inversions = 0;
+    for (int c = 0; c < num_conflicts(); ++c) {
+      const ConflictCars& cc = conflict(c);
+      const int r = rank(z, c, car);
+      if (r >= 0) places += first ? r : -r;
+      // The others' inversions against their natural order (nearer the point first).
+      for (int a = 0; a < cc.num_cars; ++a) {
+        for (int b = a + 1; b < cc.num_cars; ++b) {
+          const int ka = mode(z).order[static_cast<std::size_t>(c)][static_cast<std::size_t>(a)];
+          const int kb = mode(z).order[static_cast<std::size_t>(c)][static_cast<std::size_t>(b)];
+          if (ka == car || kb == car) continue;
+          auto distance = [&](int k) {
+            for (int j = 0; j < cc.num_cars; ++j) {
+              if (cc.car[static_cast<std::size_t>(j)] == k) {
+                return cc.s_m[static_cast<std::size_t>(j)] - start_s_[static_cast<std::size_t>(k)];
+              }
+            }
+            return 0.0;
+          };
+          const double da = distance(ka), db = distance(kb);
+          if (da > db || (da == db && ka > kb)) ++inversions;
+        }
+      }
+    }
+    if (best < 0 || places < best_key[0] || (places == best_key[0] && inversions < best_key[1])) {
+      best = z;
+      best_key[0] = places;
+      best_key[1] = inversions;
+    }
+  }
+  return best;
 }
 
 }  // namespace mpog

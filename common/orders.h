@@ -54,6 +54,10 @@ struct PassingOrder {
   bool operator==(const PassingOrder& o) const { return order == o.order; }
 };
 
+// A mode that is no entry of the table: every car holds its speed from the start (the
+// single-NE methods' start, common/car_problem.h), whatever order that reaches.
+inline constexpr int kNeutralOrder = -1;
+
 class ModeTable {
  public:
   ModeTable() = default;
@@ -84,6 +88,11 @@ class ModeTable {
   std::string format(const PassingOrder& order) const;
   // Car `car`'s place (0 = first) at conflict c in mode z, or -1 when it does not pass c.
   int rank(int z, int c, int car) const;
+  // The mode in which `car` passes as early (first = true) or as late as its lane allows at every
+  // point it passes (the least, or greatest, sum of its places), the others in their natural
+  // order (by distance to each point at the start, then by car index) as far as that allows:
+  // the single mode of the strategies that go first (noyield) or yield (yield).
+  int place_car(int car, bool first) const;
 
   // The mode a trajectory realises, or -1 when its order is in no mode (a car overtook the car
   // ahead in its lane). `s_of(car, t)` is car's arclength at step t = 0..horizon. At each
@@ -141,10 +150,14 @@ class ModeTable {
 
  private:
   int num_cars_ = 0;
+  std::vector<double> start_s_;  // each car's arclength at the start
   std::vector<ConflictCars> conflicts_;
   std::vector<std::string> names_;
   std::vector<PassingOrder> modes_;
   std::vector<std::string> keys_;
 };
+
+// Every entry of the table, in order (the strategies and problems that solve every mode).
+std::vector<int> all_orders(const ModeTable& table);
 
 }  // namespace mpog

@@ -34,7 +34,7 @@ PlannerNode::PlannerNode(const MergeProblem* problem, const PlannerNodeParams& p
     : problem_(problem),
       params_(params),
       game_(problem->game()),
-      planner_(problem, planner_params(params)) {
+      planner_(&problem->game(), planner_params(params)) {
   const int T = problem->game().horizon();
   for (auto& b : buffers_) b = LqGameSolution<MergeDims>(T);
   plan_.car_id = static_cast<uint8_t>(params.car);
@@ -186,7 +186,8 @@ void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& ste
   for (std::size_t k = 0; k < static_cast<std::size_t>(plan_.num_points); ++k) {
     const int tau = std::min(tau0 + static_cast<int>(k), T - 1);
     if (k > 0) {
-      int taus[ModeSet::kMaxModes] = {tau, tau};
+      int taus[kMaxOrderModes];
+      std::fill(taus, taus + kMaxOrderModes, tau);
       const EgoPolicy<MergeDims> pol =
           qmdp_policy<MergeDims>(set_.modes.data(), w, taus, Z, x, ego, followed.beta);
       if (pol.ok) {

@@ -65,7 +65,7 @@ class PlannerNode {
   PlannerNodeParams params_;
   MergeGame game_;  // the problem's, with the modes' fixed cars
   MergePlanner planner_;
-  std::array<LqGameSolution<MergeDims>, ModeSet::kMaxModes> buffers_;  // mode z's solution
+  std::array<LqGameSolution<MergeDims>, kMaxModes> buffers_;  // mode z's solution (the wire's)
   bool has_modes_ = false;
   ModeSet set_;
   int64_t modes_base_ns_ = 0;

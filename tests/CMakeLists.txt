@@ -44,7 +44,7 @@ mpog_test(lq_game_test SOURCES unit/lq_game_test.cc DEPS mpog_game)
 mpog_test(car_game_test SOURCES unit/car_game_test.cc DEPS mpog_merge)
 mpog_test(ilqr_test SOURCES unit/ilqr_test.cc DEPS mpog_merge)
 mpog_test(orders_test SOURCES unit/orders_test.cc DEPS mpog_cars)
-mpog_test(cars_test SOURCES unit/cars_test.cc DEPS mpog_cars_setup mpog_alloc_counter)
+mpog_test(cars_test SOURCES unit/cars_test.cc DEPS mpog_cars_setup mpog_planner mpog_alloc_counter)
 mpog_test(merge_modes_test SOURCES unit/merge_modes_test.cc DEPS mpog_merge mpog_alloc_counter)
 # mpog-toy end to end: the JSON has the MPOGames block; a bad beta is a usage error.
 add_test(NAME toy_cli_json COMMAND $<TARGET_FILE:mpog-toy> --json)

@@ -13,8 +13,11 @@ class Mpogames final : public MergeStrategy {
   MergeModeKind mode_kind(int /*car*/, int z) const override {
     return z == 0 ? MergeModeKind::kCar0First : MergeModeKind::kCar1First;
   }
-  ModeWeights weigh(const std::array<double, kMaxModes>& p, const std::array<bool, kMaxModes>& v,
-                    int n) const override {
+  std::vector<int> orders(const ModeTable& table, int /*car*/) const override {
+    return all_orders(table);
+  }
+  ModeWeights weigh(const std::array<double, kMaxOrderModes>& p,
+                    const std::array<bool, kMaxOrderModes>& v, int n) const override {
     return belief_weights(p, v, n);
   }
 };

@@ -28,8 +28,19 @@ class SingleMode final : public MergeStrategy {
     }
     return MergeModeKind::kNeutral;
   }
-  ModeWeights weigh(const std::array<double, kMaxModes>& /*p*/,
-                    const std::array<bool, kMaxModes>& v, int n) const override {
+  std::vector<int> orders(const ModeTable& table, int car) const override {
+    switch (bias_) {
+      case Bias::kNeutral:
+        return {kNeutralOrder};
+      case Bias::kYield:
+        return {table.place_car(car, false)};
+      case Bias::kGoFirst:
+        return {table.place_car(car, true)};
+    }
+    return {kNeutralOrder};
+  }
+  ModeWeights weigh(const std::array<double, kMaxOrderModes>& /*p*/,
+                    const std::array<bool, kMaxOrderModes>& v, int n) const override {
     return one_hot(n >= 1 && v[0] ? 0 : -1);
   }
 

@@ -17,6 +17,7 @@
 #include "common/car_problem.h"
 #include "common/car_setup.h"
 #include "common/merge.h"
+#include "common/planner.h"
 #include "common/thread_pool.h"
 #include "tests/support/alloc_counter.h"
 
@@ -396,6 +397,48 @@ TEST(Cars, QmdpOverThreeCarModesIsEachModesPolicyWhenCertain) {
           modes[z]->policy_mean(0, x).segment<2>(D::control_offset(ego));
       EXPECT_LT((p.mean - expect).cwiseAbs().maxCoeff(), 1e-9) << "ego " << ego << " mode " << z;
     }
+  }
+}
+
+// The planner of a game of three cars (CarPlanner<3>): observing the intersection's cars along
+// one order's predicted trajectory (states only, every 0.05 s), car 0's planner estimates both
+// other cars' controls from the states, makes that order the most likely of the six, and its
+// control is then that mode's QMDP control.
+TEST(Cars, TheThreeCarPlannerInfersTheOrderTheOthersDrive) {
+  using D = CarDims<3>;
+  Solved<3> s("intersection3");
+  s.solver->solve(s.start(), 0);
+  const double dt = s.problem.game().params().bicycle.dt_s;
+  const int64_t dt_ns = static_cast<int64_t>(dt * 1e9);
+  for (const int truth : {0, 3, 5}) {
+    CarPlanner<3> planner(&s.problem.game(), PlannerParams{});
+    CarModeSet<3> set;
+    set.num_modes = s.solver->num_modes();
+    for (int z = 0; z < set.num_modes; ++z) {
+      set.modes[z] = &s.solver->mode(z).lq;
+      set.valid[z] = s.solver->mode(z).valid;
+    }
+    planner.set_modes(set);
+    const LqGameSolution<D>& m = s.solver->mode(truth).lq;
+    PlannerStep step;
+    for (int t = 0; t <= 20; ++t) {
+      planner.observe(t * dt_ns, m.nominal.x[t]);
+      step = planner.act(t * dt_ns);
+    }
+    ASSERT_TRUE(step.ok);
+    int best = 0;
+    for (int z = 1; z < set.num_modes; ++z) {
+      if (planner.belief().probability(z) > planner.belief().probability(best)) best = z;
+    }
+    EXPECT_EQ(best, truth) << s.problem.table().key(truth);
+    EXPECT_GT(planner.belief().probability(truth), 0.9) << s.problem.table().key(truth);
+    for (int k = 1; k < 3; ++k) {
+      const CarControl u = m.nominal.u[19].segment<2>(D::control_offset(k));
+      EXPECT_LT((planner.estimated_control(k) - u).cwiseAbs().maxCoeff(), 1e-6) << "car " << k;
+    }
+    EXPECT_EQ(planner.counters().belief_updates, 20);
+    std::printf("[ info     ] planner of car 0, cars driving %s: p %.4f after 1 s\n",
+                s.problem.table().key(truth).c_str(), planner.belief().probability(truth));
   }
 }
 

@@ -174,7 +174,7 @@ TEST(Planner, BoundedLeastSquaresWhereTheInversionLeavesTheBox) {
     }
   }
   // In the planner: the belief update uses the bounded estimate and counts it.
-  MergePlanner planner(&m.problem, PlannerParams{});
+  MergePlanner planner(&m.problem.game(), PlannerParams{});
   planner.set_modes(m.set());
   MergeState x1 = m.x0;
   x1.segment<8>(8) = cn;
@@ -195,7 +195,7 @@ TEST(Planner, PolicyTickAllocatesNothingOnTheExactPath) {
   GTEST_SKIP() << "allocation counting is disabled under AddressSanitizer";
 #else
   Modes m;
-  MergePlanner planner(&m.problem, PlannerParams{});
+  MergePlanner planner(&m.problem.game(), PlannerParams{});
   planner.set_modes(m.set());
   const Trajectory<MergeDims>& truth = m.solver.mode(kOtherFirst).lq.nominal;
   planner.observe(0, truth.x[0]);
@@ -261,7 +261,7 @@ TEST(Planner, QmdpOneHotIsThatModesPolicyAndBlendIsContinuous) {
 
 TEST(Planner, PriorFromValuesAndMlFollowsTheArgmax) {
   Modes m;
-  MergePlanner planner(&m.problem, PlannerParams{});
+  MergePlanner planner(&m.problem.game(), PlannerParams{});
   planner.set_modes(m.set());
   // The symmetric start: both modes have the same total value, so the prior is 50/50.
   EXPECT_NEAR(planner.belief().probability(0), 0.5, 1e-9);
@@ -277,7 +277,7 @@ TEST(Planner, InferenceFindsTheModeTheOtherCarPlays) {
   for (const Inference inf : {Inference::kMaxEnt, Inference::kNaive}) {
     PlannerParams p;
     p.inference = inf;
-    MergePlanner planner(&m.problem, p);
+    MergePlanner planner(&m.problem.game(), p);
     planner.set_modes(m.set());
     const Trajectory<MergeDims>& truth = m.solver.mode(kOtherFirst).lq.nominal;
     const int64_t dt_ns = 50'000'000;
@@ -291,7 +291,7 @@ TEST(Planner, InferenceFindsTheModeTheOtherCarPlays) {
 
 TEST(Planner, BadInputIsCountedAndDropped) {
   Modes m;
-  MergePlanner planner(&m.problem, PlannerParams{});
+  MergePlanner planner(&m.problem.game(), PlannerParams{});
   planner.set_modes(m.set());
   MergeState bad = m.x0;
   bad[3] = NAN;
@@ -300,7 +300,7 @@ TEST(Planner, BadInputIsCountedAndDropped) {
   EXPECT_FALSE(planner.act(0).ok);  // nothing observed yet
   PlannerParams p;
   p.car = 2;
-  EXPECT_THROW(MergePlanner(&m.problem, p), std::invalid_argument);
+  EXPECT_THROW(MergePlanner(&m.problem.game(), p), std::invalid_argument);
   EXPECT_FALSE(parse_strategy("bogus").has_value());
   EXPECT_EQ(*parse_strategy("noyield"), Strategy::kNoYield);
 }
