@@ -306,6 +306,39 @@ TEST(Cars, WarmSolvesOfThreeCarsAllocateNothing) {
 #endif
 }
 
+// The planner's tick at N = 3 (observe: both other cars' control estimates on the exact path and
+// the belief update over the six orders; act: QMDP) allocates nothing once constructed.
+TEST(Cars, ThreeCarPlannerTicksAllocateNothing) {
+#if !MPOG_COUNT_ALLOCATIONS
+  GTEST_SKIP() << "allocation counting is disabled under AddressSanitizer";
+#else
+  Solved<3> s("intersection3", 1);
+  s.solver->solve(s.start(), 0);
+  CarPlanner<3> planner(&s.problem.game(), PlannerParams{});
+  CarModeSet<3> set;
+  set.num_modes = s.solver->num_modes();
+  for (int z = 0; z < set.num_modes; ++z) {
+    set.modes[z] = &s.solver->mode(z).lq;
+    set.valid[z] = s.solver->mode(z).valid;
+  }
+  planner.set_modes(set);
+  const LqGameSolution<CarDims<3>>& m = s.solver->mode(2).lq;
+  const int64_t dt_ns = 50'000'000;
+  planner.observe(0, m.nominal.x[0]);
+  test::CountAllocations counter(test::AllocScope::kAllThreads);
+  PlannerStep step;
+  for (int t = 1; t <= 10; ++t) {
+    planner.observe(t * dt_ns, m.nominal.x[t]);
+    step = planner.act(t * dt_ns);
+  }
+  counter.Stop();
+  EXPECT_TRUE(step.ok);
+  EXPECT_EQ(planner.counters().bounded_estimates, 0) << "the exact path was meant";
+  EXPECT_EQ(counter.new_calls(), 0) << "operator new in a planner tick";
+  EXPECT_EQ(counter.malloc_calls(), 0) << "malloc in a planner tick";
+#endif
+}
+
 TEST(Cars, BadProblemsNameTheValue) {
   CarsParams p = load_cars_setup("merge3").params;
   EXPECT_THROW(CarProblem<2>{p}, std::invalid_argument);
