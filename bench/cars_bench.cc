@@ -5,9 +5,10 @@
 // reports medians. Each iteration first solves every mode cold from the scenario's start (not
 // timed), then times the farm's next tick: the state 2 steps (0.1 s, one 10 Hz farm period)
 // along mode 0's prediction, every mode warm-started from its solution shifted 2 steps.
-// Arguments: /T/threads. BM_GamePass*: the MaxEnt game pass alone, /T. Counters: Z (modes in the
-// table), valid (valid after the warm tick), it_max (the most iLQR iterations of any mode in the
-// warm tick).
+// Arguments: /T/threads/feedback (1: the problem's options, warm starts closed around the shifted
+// solution; 0: open loop, the shifted controls as they are). BM_GamePass*: the MaxEnt game pass
+// alone, /T. Counters: Z (modes in the table), valid (valid after the warm tick), it_max (the most
+// iLQR iterations of any mode in the warm tick).
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -29,27 +30,38 @@ void BM_WarmTick(benchmark::State& state, const std::string& scenario) {
   setup.params.game.horizon = static_cast<int>(state.range(0));
   const CarProblem<N> problem(setup.params);
   ThreadPool pool(static_cast<int>(state.range(1)));
-  ModeOptions options;
-  options.num_modes = problem.num_modes();
-  MultiModeSolver<CarDims<N>> solver(&problem.game(), &problem.initializer(), options, &pool);
+  ModeOptions options = problem.mode_options(1.0);
+  // feedback_warm_start = false: the open-loop warm start, for the comparison (range(2) = 0).
+  options.ilqr.feedback_warm_start = state.range(2) != 0;
   const typename CarDims<N>::State x0 = problem.start(2.0);
-  solver.solve(x0, 0);
-  const typename CarDims<N>::State x1 = solver.mode(0).lq.nominal.x[kShift];
+  // Every iteration on a fresh solver, so that nothing (a retry's cooldown) carries over.
+  auto fresh = [&] {
+    auto s = std::make_unique<MultiModeSolver<CarDims<N>>>(&problem.game(), &problem.initializer(),
+                                                           options, &pool);
+    s->solve(x0, 0);
+    return s;
+  };
+  std::unique_ptr<MultiModeSolver<CarDims<N>>> solver = fresh();
+  const typename CarDims<N>::State x1 = solver->mode(0).lq.nominal.x[kShift];
   int valid = 0, it_max = 0;
   for (auto _ : state) {
     state.PauseTiming();
-    solver.reset();
-    solver.solve(x0, 0);
+    solver = fresh();
     state.ResumeTiming();
-    solver.solve(x1, kShift);
-    benchmark::DoNotOptimize(solver.mode(0).lq.c[0][0]);
+    solver->solve(x1, kShift);
+    benchmark::DoNotOptimize(solver->mode(0).lq.c[0][0]);
   }
-  for (int z = 0; z < solver.num_modes(); ++z) {
-    valid += solver.mode(z).valid ? 1 : 0;
-    it_max = std::max(it_max, solver.mode(z).report.iterations);
+  int it_sum = 0, recovered = 0;
+  for (int z = 0; z < solver->num_modes(); ++z) {
+    valid += solver->mode(z).valid ? 1 : 0;
+    it_max = std::max(it_max, solver->mode(z).report.iterations);
+    it_sum += solver->mode(z).report.iterations;
+    recovered += solver->mode(z).recovered ? 1 : 0;
   }
+  state.counters["it_sum"] = it_sum;
+  state.counters["recovered"] = recovered;
   state.counters["N"] = N;
-  state.counters["Z"] = solver.num_modes();
+  state.counters["Z"] = solver->num_modes();
   state.counters["valid"] = valid;
   state.counters["it_max"] = it_max;
 }
@@ -61,27 +73,33 @@ void BM_WarmTickMergeProblem(benchmark::State& state) {
   setup.params.game.horizon = static_cast<int>(state.range(0));
   const MergeProblem problem(setup.params);
   ThreadPool pool(static_cast<int>(state.range(1)));
-  MultiModeSolver<MergeDims> solver(&problem.game(), &problem.initializer(), ModeOptions(), &pool);
+  ModeOptions options;  // the stack's
+  options.ilqr.feedback_warm_start = state.range(2) != 0;
   const std::array<CarStart, 2> starts = merge_starts(setup, 0);
   MergeState x0;
   for (int i = 0; i < 2; ++i) {
     x0.segment<car::kStateDim>(MergeDims::state_offset(i)) = car_state_on_lane(
         problem.scenario().lanes[i], starts[i].s_m, starts[i].n_m, starts[i].speed_mps);
   }
-  solver.solve(x0, 0);
-  const MergeState x1 = solver.mode(0).lq.nominal.x[kShift];
+  auto fresh = [&] {
+    auto s = std::make_unique<MultiModeSolver<MergeDims>>(&problem.game(), &problem.initializer(),
+                                                          options, &pool);
+    s->solve(x0, 0);
+    return s;
+  };
+  std::unique_ptr<MultiModeSolver<MergeDims>> solver = fresh();
+  const MergeState x1 = solver->mode(0).lq.nominal.x[kShift];
   for (auto _ : state) {
     state.PauseTiming();
-    solver.reset();
-    solver.solve(x0, 0);
+    solver = fresh();
     state.ResumeTiming();
-    solver.solve(x1, kShift);
-    benchmark::DoNotOptimize(solver.mode(0).lq.c[0][0]);
+    solver->solve(x1, kShift);
+    benchmark::DoNotOptimize(solver->mode(0).lq.c[0][0]);
   }
   int it_max = 0;
-  for (int z = 0; z < 2; ++z) it_max = std::max(it_max, solver.mode(z).report.iterations);
+  for (int z = 0; z < 2; ++z) it_max = std::max(it_max, solver->mode(z).report.iterations);
   state.counters["it_max"] = it_max;
-  state.counters["recovered"] = solver.mode(1).recovered ? 1 : 0;
+  state.counters["recovered"] = solver->mode(1).recovered ? 1 : 0;
 }
 
 // The MaxEnt game pass alone (every player's policy and value, MaxEntLqGame::solve) around mode
@@ -118,8 +136,9 @@ BENCHMARK(BM_GamePassMerge3)->Arg(30)->Arg(60)->Arg(120)->Unit(benchmark::kMicro
 BENCHMARK(BM_GamePassMerge4)->Arg(30)->Arg(60)->Arg(120)->Unit(benchmark::kMicrosecond);
 
 void Args(benchmark::internal::Benchmark* b) {
-  for (const int T : {30, 60, 120}) b->Args({T, 2});
-  b->Args({60, 1});
+  for (const int T : {30, 60, 120}) b->Args({T, 2, 1});
+  b->Args({60, 1, 1});
+  b->Args({60, 2, 0});
   b->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(0.5);
 }
 

@@ -108,6 +108,18 @@ class CarProblem {
   // the lane, at speed v.
   State start(double v_mps) const;
 
+  // The mode solver's options for this problem: every mode of the initializer, beta, and warm
+  // starts closed around the shifted solution (IlqrOptions::feedback_warm_start; measured in
+  // docs/core.md, "Games of N cars": a quarter to a half of the open-loop warm start's
+  // iterations).
+  ModeOptions mode_options(double beta) const {
+    ModeOptions o;
+    o.num_modes = num_modes();
+    o.beta = beta;
+    o.ilqr.feedback_warm_start = true;
+    return o;
+  }
+
  private:
   CarsParams params_;
   ModeTable table_;

@@ -48,6 +48,10 @@ struct IlqrOptions {
   double line_search_shrink = 0.5;
   double armijo = 1e-4;
   int64_t time_budget_ns = 0;  // 0: no time budget (needs a clock when set)
+  // A warm start (warm_start_from_solution) closes the loop around the shifted solution: from a
+  // state off its prediction the first rollout applies u_t = u_bar_t + K_t (x_t - x_bar_t), K the
+  // last backward pass's feedback gains, instead of the shifted controls open loop.
+  bool feedback_warm_start = false;
 };
 
 struct SolveReport {
@@ -83,13 +87,21 @@ class IlqrSolver {
       k_[t].setZero();  // the box QPs' starting points: nothing carries over from earlier solves
     }
     has_start_ = true;
+    feedback_start_ = false;
   }
-  // Warm start: the last good solution shifted `steps` forward (receding horizon).
+  // Warm start: the last good solution shifted `steps` forward (receding horizon); with
+  // IlqrOptions::feedback_warm_start also its states and feedback gains, for the first rollout.
   void warm_start_from_solution(int steps) {
     if (!has_solution_) return;
     for (int t = 0; t < horizon(); ++t) working_.u[t] = solution_.u[t];
     shift_trajectory(steps, &working_);
     has_start_ = true;
+    if (!options_.feedback_warm_start) return;
+    const int T = horizon();
+    const int n = std::clamp(steps, 0, T);
+    for (int t = 0; t <= T; ++t) warm_x_[t] = solution_.x[std::min(t + n, T)];
+    for (int t = 0; t < T; ++t) warm_K_[t] = K_[std::min(t + n, T - 1)];
+    feedback_start_ = true;
   }
   bool has_start() const { return has_start_; }
 
@@ -306,6 +318,11 @@ class IlqrSolver {
   AlignedVector<CostExpansion<D>> cost_, cost_candidate_;
   AlignedVector<typename D::GainMatrix> K_;
   AlignedVector<Control> k_;
+  // A feedback warm start (IlqrOptions::feedback_warm_start): the shifted solution's states and
+  // gains, used by the next solve's first rollout.
+  AlignedVector<State> warm_x_;
+  AlignedVector<typename D::GainMatrix> warm_K_;
+  bool feedback_start_ = false;
   double regularization_ = 0.0;
   bool has_solution_ = false;
   bool has_start_ = false;
@@ -359,6 +376,8 @@ IlqrSolver<D>::IlqrSolver(const Ocp<D>* ocp, const IlqrOptions& options)
   cost_candidate_.resize(T + 1);
   K_.resize(T, D::GainMatrix::Zero());
   k_.resize(T, Control::Zero());
+  warm_x_.resize(T + 1, State::Zero());
+  warm_K_.resize(T, D::GainMatrix::Zero());
 }
 
 template <class D>
@@ -382,6 +401,16 @@ SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock) {
   const Control& hi = ocp_->control_upper();
   for (int t = 0; t < horizon(); ++t) working_.u[t] = working_.u[t].cwiseMax(lo).cwiseMin(hi);
   working_.x[0] = x0;
+  if (feedback_start_) {
+    // The shifted solution's controls with its feedback around its states (see the option).
+    for (int t = 0; t < horizon(); ++t) {
+      Control u = working_.u[t];
+      u.noalias() += warm_K_[t] * (working_.x[t] - warm_x_[t]);
+      working_.u[t] = u.cwiseMax(lo).cwiseMin(hi);
+      ocp_->step(t, working_.x[t], working_.u[t], &working_.x[t + 1], nullptr);
+    }
+    feedback_start_ = false;
+  }
   // The start's rollout also linearises along it (the first backward pass needs it there).
   double J = rollout_cost(&working_);
   report.initial_cost = J;

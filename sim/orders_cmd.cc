@@ -54,9 +54,7 @@ std::vector<ModeRow> solve_orders(const CarsSetup& setup, const OrdersOptions& o
   using D = CarDims<N>;
   const CarProblem<N> problem(setup.params);
   ThreadPool pool(o.threads);
-  ModeOptions mo;
-  mo.num_modes = problem.num_modes();
-  mo.beta = setup.beta;
+  const ModeOptions mo = problem.mode_options(setup.beta);
   MultiModeSolver<D> solver(&problem.game(), &problem.initializer(), mo, &pool);
   const typename D::State x0 = joint_state<N>(car_starts(setup, o.seed));
   const auto t0 = std::chrono::steady_clock::now();

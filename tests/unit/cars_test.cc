@@ -33,12 +33,18 @@ struct Solved {
     solver = std::make_unique<MultiModeSolver<CarDims<N>>>(&problem.game(), &problem.initializer(),
                                                            options(problem), &pool);
   }
-  static ModeOptions options(const CarProblem<N>& p) {
-    ModeOptions o;
-    o.num_modes = p.num_modes();
-    return o;
-  }
+  static ModeOptions options(const CarProblem<N>& p) { return p.mode_options(1.0); }
   typename CarDims<N>::State start() const { return problem.start(2.0); }
+  // The solved modes as the planner takes them.
+  CarModeSet<N> mode_set() const {
+    CarModeSet<N> set;
+    set.num_modes = solver->num_modes();
+    for (int z = 0; z < set.num_modes; ++z) {
+      set.modes[static_cast<std::size_t>(z)] = &solver->mode(z).lq;
+      set.valid[static_cast<std::size_t>(z)] = solver->mode(z).valid;
+    }
+    return set;
+  }
   CarsSetup setup;
   CarProblem<N> problem;
   ThreadPool pool;
@@ -315,13 +321,7 @@ TEST(Cars, ThreeCarPlannerTicksAllocateNothing) {
   Solved<3> s("intersection3", 1);
   s.solver->solve(s.start(), 0);
   CarPlanner<3> planner(&s.problem.game(), PlannerParams{});
-  CarModeSet<3> set;
-  set.num_modes = s.solver->num_modes();
-  for (int z = 0; z < set.num_modes; ++z) {
-    set.modes[z] = &s.solver->mode(z).lq;
-    set.valid[z] = s.solver->mode(z).valid;
-  }
-  planner.set_modes(set);
+  planner.set_modes(s.mode_set());
   const LqGameSolution<CarDims<3>>& m = s.solver->mode(2).lq;
   const int64_t dt_ns = 50'000'000;
   planner.observe(0, m.nominal.x[0]);
@@ -445,12 +445,7 @@ TEST(Cars, TheThreeCarPlannerInfersTheOrderTheOthersDrive) {
   const int64_t dt_ns = static_cast<int64_t>(dt * 1e9);
   for (const int truth : {0, 3, 5}) {
     CarPlanner<3> planner(&s.problem.game(), PlannerParams{});
-    CarModeSet<3> set;
-    set.num_modes = s.solver->num_modes();
-    for (int z = 0; z < set.num_modes; ++z) {
-      set.modes[z] = &s.solver->mode(z).lq;
-      set.valid[z] = s.solver->mode(z).valid;
-    }
+    const CarModeSet<3> set = s.mode_set();
     planner.set_modes(set);
     const LqGameSolution<D>& m = s.solver->mode(truth).lq;
     PlannerStep step;
@@ -473,6 +468,44 @@ TEST(Cars, TheThreeCarPlannerInfersTheOrderTheOthersDrive) {
     std::printf("[ info     ] planner of car 0, cars driving %s: p %.4f after 1 s\n",
                 s.problem.table().key(truth).c_str(), planner.belief().probability(truth));
   }
+}
+
+// A warm start closed around the shifted solution (IlqrOptions::feedback_warm_start, the car
+// problems' option) from a state off most modes' predictions (0.1 s along mode 0's): every mode
+// stays valid, in fewer iterations than the open-loop warm start, at the same equilibria.
+TEST(Cars, FeedbackWarmStartsReconvergeFasterToTheSameEquilibria) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("merge3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(1);
+  ModeOptions open = problem.mode_options(1.0);
+  open.ilqr.feedback_warm_start = false;
+  const ModeOptions closed = problem.mode_options(1.0);
+  ASSERT_TRUE(closed.ilqr.feedback_warm_start);
+  MultiModeSolver<D> a(&problem.game(), &problem.initializer(), open, &pool);
+  MultiModeSolver<D> b(&problem.game(), &problem.initializer(), closed, &pool);
+  a.solve(problem.start(2.0), 0);
+  b.solve(problem.start(2.0), 0);
+  ExpectBitwiseEqual<3>(a, b, "cold: the option only acts on warm starts");
+  const D::State x1 = a.mode(0).lq.nominal.x[2];
+  a.solve(x1, 2);
+  b.solve(x1, 2);
+  int it_a = 0, it_b = 0;
+  for (int z = 0; z < b.num_modes(); ++z) {
+    it_a += a.mode(z).report.iterations;
+    it_b += b.mode(z).report.iterations;
+    EXPECT_TRUE(b.mode(z).valid) << "mode " << z;
+    EXPECT_TRUE(b.mode(z).warm) << "mode " << z;
+    EXPECT_FALSE(b.mode(z).recovered) << "mode " << z;
+    if (a.mode(z).valid && b.mode(z).valid) {
+      EXPECT_TRUE(
+          problem.initializer().same_equilibrium(a.mode(z).lq.nominal, b.mode(z).lq.nominal))
+          << "mode " << z;
+    }
+  }
+  std::printf("[ info     ] warm tick iterations over the modes: open loop %d, closed %d\n", it_a,
+              it_b);
+  EXPECT_LT(it_b, it_a);
 }
 
 }  // namespace
