@@ -104,6 +104,9 @@ class IlqrSolver {
     feedback_start_ = true;
   }
   bool has_start() const { return has_start_; }
+  // The next solve's regularisation starts from regularization_init, as a fresh solver's does
+  // (otherwise it starts from the last solve's).
+  void forget_regularization() { regularization_ = 0.0; }
 
   // Solves from x0, starting at the current start controls (zeros if none were set).
   // Never throws; allocation-free.

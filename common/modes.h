@@ -96,9 +96,15 @@ class MultiModeSolver {
   const PotentialGame<D>& game() const { return *game_; }
   double beta() const { return options_.beta; }
 
-  // Forget the warm starts: the next solve starts every mode cold.
+  // Forget the warm starts and everything learnt from past solves (the retries' cooldowns, the
+  // iLQR's regularisation): the next solve is a fresh solver's.
   void reset() {
-    for (auto& m : modes_) m->has_previous = false;
+    for (auto& m : modes_) {
+      m->has_previous = false;
+      m->cooldown = 0;
+      m->next_cooldown = options_.recovery_cooldown;
+      m->ilqr.forget_regularization();
+    }
   }
 
   // Solves every mode from x0. `shift_steps` is how many planner steps have passed since the last

@@ -314,6 +314,30 @@ TEST_F(MergeModesTest, ColdSolveAfterResetRepeatsAFreshCold) {
   ExpectBitwiseEqual(*used, *fresh, "cold after reset vs fresh");
 }
 
+// After a history of failed retries (their cooldowns and a raised regularisation), reset() makes
+// the solver a fresh one: the cold solve and the warm ones after it match a fresh solver's bit
+// for bit.
+TEST_F(MergeModesTest, ResetForgetsCooldownsAndRegularisation) {
+  ThreadPool pool(1);
+  auto used = MakeSolver(&pool);
+  const MergeScenario& sc = problem().scenario();
+  MergeState past;  // the ego clearly past the merge: "other first" fails and backs off
+  past.segment<car::kStateDim>(MergeDims::state_offset(kEgo)) =
+      car_state_on_lane(sc.lanes[kEgo], sc.merge_s_m + 1.0, 0.0, 2.0);
+  past.segment<car::kStateDim>(MergeDims::state_offset(kOther)) =
+      car_state_on_lane(sc.lanes[kOther], sc.merge_s_m - 2.0, 0.0, 2.0);
+  for (int k = 0; k < 3; ++k) used->solve(past, 0);
+  used->reset();
+  auto fresh = MakeSolver(&pool);
+  MergeState x = Start();
+  for (int k = 0; k < 4; ++k) {
+    used->solve(x, k == 0 ? 0 : 2);
+    fresh->solve(x, k == 0 ? 0 : 2);
+    ExpectBitwiseEqual(*used, *fresh, "solve " + std::to_string(k) + " after reset vs fresh");
+    x = fresh->mode(kEgoFirst).lq.nominal.x[2];  // off mode 1's: its warm starts collapse
+  }
+}
+
 TEST_F(MergeModesTest, WarmStartConvergesQuicklyAndStaysInItsMode) {
   ThreadPool pool(2);
   auto solver = MakeSolver(&pool);
