@@ -508,5 +508,37 @@ TEST(Cars, FeedbackWarmStartsReconvergeFasterToTheSameEquilibria) {
   EXPECT_LT(it_b, it_a);
 }
 
+// What a planner could rebuild from a mode's nominal alone: the game pass around a solved mode's
+// nominal, run again on a copy of the game (as a planner holds), gives the farm's policies and
+// values bit for bit (the same deterministic code on the same inputs). The wire for N cars can
+// then carry the nominals only (docs/design.md, "Games of N cars").
+TEST(Cars, TheGamePassAroundAModesNominalRepeatsBitForBitOnACopyOfTheGame) {
+  using D = CarDims<3>;
+  Solved<3> s("intersection3");
+  s.solver->solve(s.start(), 0);
+  const CarGame<3> copy = s.problem.game();
+  const MaxEntLqGame<D> lq(&copy, 1.0);
+  for (int z = 0; z < s.solver->num_modes(); ++z) {
+    const LqGameSolution<D>& farm = s.solver->mode(z).lq;
+    LqGameSolution<D> again(farm.horizon);
+    ASSERT_EQ(lq.solve(farm.nominal, &again), LqStatus::kOk);
+    int mismatches = 0;
+    for (int t = 0; t < farm.horizon; ++t) {
+      mismatches += farm.P[t] == again.P[t] ? 0 : 1;
+      mismatches += farm.alpha[t] == again.alpha[t] ? 0 : 1;
+      mismatches += farm.H[t] == again.H[t] ? 0 : 1;
+      mismatches += farm.lin[t].A == again.lin[t].A ? 0 : 1;
+    }
+    for (int i = 0; i < 3; ++i) {
+      for (int t = 0; t <= farm.horizon; ++t) {
+        mismatches += farm.Z[i][t] == again.Z[i][t] ? 0 : 1;
+        mismatches += farm.zeta[i][t] == again.zeta[i][t] ? 0 : 1;
+        mismatches += farm.c[i][t] == again.c[i][t] ? 0 : 1;
+      }
+    }
+    EXPECT_EQ(mismatches, 0) << "mode " << z;
+  }
+}
+
 }  // namespace
 }  // namespace mpog
