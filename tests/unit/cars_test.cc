@@ -20,6 +20,7 @@
 #include "common/planner.h"
 #include "common/thread_pool.h"
 #include "tests/support/alloc_counter.h"
+#include "tests/support/nash_check.h"
 
 namespace mpog {
 namespace {
@@ -103,62 +104,19 @@ TEST(Cars, EveryValidModeRealisesItsOrderIntersection3) {
 // valid mode of the three-car games.
 template <int N>
 void ExpectNash(const std::string& scenario) {
-  using D = CarDims<N>;
   Solved<N> s(scenario);
   s.solver->solve(s.start(), 0);
-  const CarGame<N>& game = s.problem.game();
-  const int T = game.horizon();
-  const typename D::Control& lo = game.control_lower();
-  const typename D::Control& hi = game.control_upper();
-  const double scales[] = {1e-3, 1e-2, 1e-1};
   double worst_rel = std::numeric_limits<double>::infinity();
   int checks = 0;
   int modes = 0;
   for (int z = 0; z < s.solver->num_modes(); ++z) {
     if (!s.solver->mode(z).valid) continue;
     ++modes;
-    const Trajectory<D>& nominal = s.solver->mode(z).lq.nominal;
-    for (int i = 0; i < N; ++i) {
-      const double J = player_cost(game, i, nominal);
-      std::mt19937 rng(static_cast<unsigned>(2000 + 10 * z + i));
-      std::normal_distribution<double> gauss(0.0, 1.0);
-      std::uniform_int_distribution<int> pick_t(0, T - 1);
-      const int oc = D::control_offset(i);
-      for (int dir = 0; dir < 12; ++dir) {
-        AlignedVector<typename D::Control> d(static_cast<std::size_t>(T), D::Control::Zero());
-        const int kind = dir % 3;
-        const int t0 = pick_t(rng);
-        for (int t = 0; t < T; ++t) {
-          const bool on =
-              kind == 0 || (kind == 1 && t >= t0 && t < t0 + 5) || (kind == 2 && t == t0);
-          if (!on) continue;
-          for (int k = 0; k < car::kControlDim; ++k) {
-            if (kind == 2 && k != dir % car::kControlDim) continue;
-            d[static_cast<std::size_t>(t)][oc + k] = gauss(rng);
-          }
-        }
-        double dmax = 0.0;
-        for (const auto& dt : d) dmax = std::max(dmax, dt.template lpNorm<Eigen::Infinity>());
-        ASSERT_GT(dmax, 0.0);
-        for (const double scale : scales) {
-          for (const double sign : {1.0, -1.0}) {
-            Trajectory<D> dev(T);
-            dev.x[0] = nominal.x[0];
-            for (int t = 0; t < T; ++t) {
-              const auto st = static_cast<std::size_t>(t);
-              dev.u[st] = nominal.u[st] + (sign * scale / dmax) * d[st];
-              dev.u[st] = dev.u[st].cwiseMax(lo).cwiseMin(hi);
-            }
-            rollout(game, &dev);
-            const double change = (player_cost(game, i, dev) - J) / std::abs(J);
-            EXPECT_GE(change, -kNashSlackRel) << scenario << " mode " << z << " player " << i
-                                              << " dir " << dir << " scale " << scale;
-            worst_rel = std::min(worst_rel, change);
-            ++checks;
-          }
-        }
-      }
-    }
+    const test::NashCheck c = test::ExpectNoUnilateralDeviationLowersOwnCost<CarDims<N>>(
+        s.problem.game(), s.solver->mode(z).lq.nominal, 2000 + 10 * z, 12, {1e-3, 1e-2, 1e-1},
+        kNashSlackRel, scenario + " mode " + std::to_string(z));
+    worst_rel = std::min(worst_rel, c.worst_rel);
+    checks += c.checks;
   }
   EXPECT_EQ(modes, s.solver->num_modes()) << scenario << ": every mode valid from the start";
   std::printf("[ info     ] %s: %d modes, worst relative change of J^i under %d deviations: %.3e\n",

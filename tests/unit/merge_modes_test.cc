@@ -23,6 +23,7 @@
 #include "common/potential_game.h"
 #include "common/thread_pool.h"
 #include "tests/support/alloc_counter.h"
+#include "tests/support/nash_check.h"
 
 // ---------------------------------------------------------------------------------------------
 // Allocation counting (tests/support/alloc_counter.h): every global operator new / delete variant
@@ -168,60 +169,15 @@ TEST_F(MergeModesTest, NoUnilateralDeviationLowersAPlayersOwnCost) {
   ThreadPool pool(2);
   auto solver = MakeSolver(&pool);
   solver->solve(Start(), 0);
-  const int T = game().horizon();
-  const MergeControl& lo = game().control_lower();
-  const MergeControl& hi = game().control_upper();
-  const double scales[] = {1e-3, 3e-3, 1e-2, 3e-2, 1e-1};
   double worst_rel = std::numeric_limits<double>::infinity();
   int checks = 0;
   for (int z = 0; z < 2; ++z) {
     ASSERT_TRUE(solver->mode(z).valid);
-    const Trajectory<D>& nominal = solver->mode(z).lq.nominal;
-    for (int i = 0; i < 2; ++i) {
-      const double J = player_cost(game(), i, nominal);
-      std::mt19937 rng(1000 + 10 * z + i);
-      std::normal_distribution<double> gauss(0.0, 1.0);
-      std::uniform_int_distribution<int> pick_t(0, T - 1);
-      const int oc = D::control_offset(i);
-      for (int dir = 0; dir < 24; ++dir) {
-        // Directions: dense over the horizon, a window of a few steps, or one coordinate of one
-        // step; normalised to unit max-norm.
-        AlignedVector<MergeControl> d(T, MergeControl::Zero());
-        const int kind = dir % 3;
-        const int t0 = pick_t(rng);
-        for (int t = 0; t < T; ++t) {
-          const bool on =
-              kind == 0 || (kind == 1 && t >= t0 && t < t0 + 5) || (kind == 2 && t == t0);
-          if (!on) continue;
-          for (int k = 0; k < car::kControlDim; ++k) {
-            if (kind == 2 && k != dir % car::kControlDim) continue;
-            d[t][oc + k] = gauss(rng);
-          }
-        }
-        double dmax = 0.0;
-        for (int t = 0; t < T; ++t) dmax = std::max(dmax, d[t].lpNorm<Eigen::Infinity>());
-        ASSERT_GT(dmax, 0.0);
-        for (const double scale : scales) {
-          for (const double sign : {1.0, -1.0}) {
-            Trajectory<D> dev(T);
-            dev.x[0] = nominal.x[0];
-            for (int t = 0; t < T; ++t) {
-              dev.u[t] = nominal.u[t] + (sign * scale / dmax) * d[t];
-              dev.u[t] = dev.u[t].cwiseMax(lo).cwiseMin(hi);  // respect the control bounds
-              // The other player's controls stay exactly the nominal ones.
-              ASSERT_EQ(dev.u[t].segment<car::kControlDim>(D::control_offset(1 - i)),
-                        nominal.u[t].segment<car::kControlDim>(D::control_offset(1 - i)));
-            }
-            rollout(game(), &dev);
-            const double change = (player_cost(game(), i, dev) - J) / std::abs(J);
-            EXPECT_GE(change, -kNashSlackRel) << "mode " << z << " player " << i << " dir " << dir
-                                              << " scale " << scale << " sign " << sign;
-            worst_rel = std::min(worst_rel, change);
-            ++checks;
-          }
-        }
-      }
-    }
+    const test::NashCheck c = test::ExpectNoUnilateralDeviationLowersOwnCost<D>(
+        game(), solver->mode(z).lq.nominal, 1000 + 10 * z, 24, {1e-3, 3e-3, 1e-2, 3e-2, 1e-1},
+        kNashSlackRel, "mode " + std::to_string(z));
+    worst_rel = std::min(worst_rel, c.worst_rel);
+    checks += c.checks;
   }
   EXPECT_EQ(checks, 2 * 2 * 24 * 5 * 2);
   std::printf("[ info     ] worst relative change of J^i under %d unilateral deviations: %.3e\n",
