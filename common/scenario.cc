@@ -522,8 +522,13 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
     f.margin_m = t.number_in("margin_m", f.margin_m, 0.0, kMaxLengthM);
   }
 
-  // Lanes, unique names.
-  for (const Table& t : root.tables("lanes", true)) {
+  // Lanes: at most kMaxLanes, unique names.
+  const std::vector<Table> lanes = root.tables("lanes", true);
+  if (lanes.size() > static_cast<std::size_t>(kMaxLanes)) {
+    root.fail("lanes", std::to_string(lanes.size()) + " lanes, but a scenario has at most " +
+                           std::to_string(kMaxLanes));
+  }
+  for (const Table& t : lanes) {
     ScenarioLane lane = read_lane(t);
     for (const ScenarioLane& other : scenario.lanes) {
       if (other.name == lane.name) t.fail("name", "duplicate lane name");

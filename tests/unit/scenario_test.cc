@@ -927,10 +927,10 @@ TEST(ScenarioErrorTest, ConflictLaneCount) {
   const Scenario eight = parse_scenario(RadialLanes(8), "t.toml", MergeLimits());
   ASSERT_EQ(eight.conflicts[0].lanes.size(), 8u);
   for (int k = 0; k < 8; ++k) EXPECT_NEAR(eight.conflicts[0].s_m[k], 5.0, 1e-6);
-  const std::string nine =
-      "[\"l0\", \"l1\", \"l2\", \"l3\", \"l4\", \"l5\", \"l6\", \"l7\", \"l8\"]";
-  ExpectError(
-      {"", RadialLanes(9), "lanes = [", "conflicts[0].lanes", nine, "expected 2..8 lane names"});
+  // Nine lanes are one more than a scenario may have (so a conflict never names more than 8).
+  ExpectError({"", RadialLanes(9), "[[lanes]]", "lanes",
+               "[{...}, {...}, {...}, {...}, {...}, {...}, {...}, {...}, {.....",
+               "9 lanes, but a scenario has at most 8"});
   ExpectError({"lanes = [\"a\", \"b\"]", "lanes = []", "lanes = []", "conflicts[0].lanes", "[]",
                "expected 2..8 lane names"});
   ExpectError({"lanes = [\"a\", \"b\"]", "lanes = \"a\"", "lanes = \"a\"", "conflicts[0].lanes",
@@ -989,6 +989,22 @@ TEST(ScenarioErrorTest, TooManyCars) {
   ErrorCase c{"beta", "beta",           "[[cars]]",
               "cars", "[{...}, {...}]", "2 cars, but this build runs at most 1"};
   c.max_cars = 1;
+  ExpectError(c);
+}
+
+TEST(ScenarioErrorTest, TooManyLanes) {
+  // kBase's two lanes and seven more: one more than kMaxLanes.
+  std::string extra;
+  for (int k = 0; k < 7; ++k) {
+    extra += "[[lanes]]\nname = \"x" + std::to_string(k) +
+             "\"\nwidth_m = 0.8\npoints = [[-5.0, 3.0], [0.0, 3.0], [5.0, 3.0]]\n\n";
+  }
+  ErrorCase c{"[[conflicts]]",
+              extra + "[[conflicts]]",
+              "[[lanes]]",
+              "lanes",
+              "[{...}, {...}, {...}, {...}, {...}, {...}, {...}, {...}, {.....",
+              "9 lanes, but a scenario has at most 8"};
   ExpectError(c);
 }
 
