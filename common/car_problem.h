@@ -91,9 +91,9 @@ class CarProblem {
   using State = typename D::State;
 
   // Every mode of the table (ordered starts), or the table entries `orders` (kNeutralOrder for a
-  // neutral start). Throws std::invalid_argument naming the bad value (cars or costs not N, a
-  // car's lane out of range, the table's errors, a bad initialisation parameter).
-  explicit CarProblem(const CarsParams& params);
+  // neutral start; empty: every mode). Throws std::invalid_argument naming the bad value (cars or
+  // costs not N, a car's lane out of range, the table's errors, a bad initialisation parameter).
+  explicit CarProblem(const CarsParams& params) : CarProblem(params, {}) {}
   CarProblem(const CarsParams& params, std::vector<int> orders);
   CarProblem(const CarProblem&) = delete;
   CarProblem& operator=(const CarProblem&) = delete;

@@ -193,22 +193,14 @@ inline const CarsParams& checked(const CarsParams& p) {
 }  // namespace car_problem_detail
 
 template <int N>
-CarProblem<N>::CarProblem(const CarsParams& params)
-    : params_(car_problem_detail::checked(params)),
-      table_(ModeTable::enumerate(params_.conflicts, params_.cars,
-                                  static_cast<int>(params_.lanes.size()))),
-      game_(params_.game, car_problem_detail::car_lanes<N>(params_),
-            car_problem_detail::car_costs<N>(params_)),
-      initializer_(&table_, &game_, &params_, all_orders(table_)) {}
-
-template <int N>
 CarProblem<N>::CarProblem(const CarsParams& params, std::vector<int> orders)
     : params_(car_problem_detail::checked(params)),
       table_(ModeTable::enumerate(params_.conflicts, params_.cars,
                                   static_cast<int>(params_.lanes.size()))),
       game_(params_.game, car_problem_detail::car_lanes<N>(params_),
             car_problem_detail::car_costs<N>(params_)),
-      initializer_(&table_, &game_, &params_, std::move(orders)) {}
+      initializer_(&table_, &game_, &params_,
+                   orders.empty() ? all_orders(table_) : std::move(orders)) {}
 
 template <int N>
 typename CarProblem<N>::State CarProblem<N>::start(double v_mps) const {

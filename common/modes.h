@@ -128,12 +128,19 @@ class MultiModeSolver {
     int next_cooldown = 0;  // the cooldown after the next failed retry
   };
 
+  // Whether mode z's current solution is in mode z's own basin. A cold re-solve that used up its
+  // iteration budget found no equilibrium in that basin from this state (still descending, e.g.
+  // towards the other mode): no mode.
+  bool own_basin(int z) const {
+    const Mode& m = *modes_[z];
+    const ModeResult<D>& r = m.result;
+    return usable(r.report.status) && init_->matches(z, m.ilqr.solution()) &&
+           !(r.recovered && r.report.status != SolveStatus::kConverged);
+  }
   // Whether mode z's current solution is a valid mode z (after a relabelling swap).
   void judge(int z) {
-    Mode& m = *modes_[z];
-    ModeResult<D>& r = m.result;
-    r.distinct = usable(r.report.status) && init_->matches(z, m.ilqr.solution()) &&
-                 !(r.recovered && r.report.status != SolveStatus::kConverged);
+    ModeResult<D>& r = modes_[z]->result;
+    r.distinct = own_basin(z);
     r.valid = usable(r.report.status) && r.lq_status == LqStatus::kOk && r.distinct;
   }
 
@@ -239,10 +246,7 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
   } else if (m.cooldown > 0) {
     --m.cooldown;
   }
-  r.distinct = usable(r.report.status) && init_->matches(z, m.ilqr.solution());
-  // A cold re-solve that used up its iteration budget found no equilibrium in that basin from
-  // this state (still descending, e.g. towards the other mode): no mode, and the cooldown.
-  if (r.recovered && r.report.status != SolveStatus::kConverged) r.distinct = false;
+  r.distinct = own_basin(z);  // a failed cold re-solve then starts the cooldown below
   if (r.recovered && !r.distinct) {
     m.cooldown = m.next_cooldown;
     m.next_cooldown = std::min(2 * m.next_cooldown, options_.recovery_cooldown_max);

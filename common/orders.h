@@ -50,8 +50,6 @@ struct ConflictCars {
 struct PassingOrder {
   // order[c][r]: the car passing conflict c r-th (r < the conflict's num_cars).
   std::array<std::array<int8_t, kMaxPlayers>, kMaxConflicts> order{};
-
-  bool operator==(const PassingOrder& o) const { return order == o.order; }
 };
 
 // A mode that is no entry of the table: every car holds its speed from the start (the

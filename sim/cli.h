@@ -35,4 +35,15 @@ inline long parse_int(const char* program, const std::string& flag, const char* 
   return v;
 }
 
+// An integer in [lo, hi] or a usage error "FLAG must be in LO..HI, got TEXT".
+inline int parse_int_in(const char* program, const std::string& flag, const char* text, long lo,
+                        long hi) {
+  const long v = parse_int(program, flag, text);
+  if (v < lo || v > hi) {
+    usage_error(program, flag + " must be in " + std::to_string(lo) + ".." + std::to_string(hi) +
+                             ", got " + std::string(text));
+  }
+  return static_cast<int>(v);
+}
+
 }  // namespace mpog::cli

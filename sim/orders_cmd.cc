@@ -285,11 +285,8 @@ int main_orders(int argc, char** argv) {
       if (s < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
       o.seed = static_cast<uint64_t>(s);
     } else if (a == "--threads") {
-      const long t = cli::parse_int(kProgram, a, next);
+      o.threads = cli::parse_int_in(kProgram, a, next, 1, 64);
       ++i;
-      if (t < 1 || t > 64)
-        cli::usage_error(kProgram, "--threads must be in 1..64, got " + std::string(next));
-      o.threads = static_cast<int>(t);
     } else if (a == "--svg") {
       if (next == nullptr) cli::usage_error(kProgram, "--svg needs a file name");
       o.svg = next;

@@ -441,10 +441,8 @@ bool parse_runs_flag(const std::string& a, const char* next, int* i, long* trial
     ++*i;
     if (*seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
   } else if (a == "--jobs") {
-    *jobs = cli::parse_int(kProgram, a, next);
+    *jobs = cli::parse_int_in(kProgram, a, next, 1, 64);
     ++*i;
-    if (*jobs < 1 || *jobs > 64)
-      cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
   } else {
     return false;
   }
@@ -920,11 +918,8 @@ int main_study(int argc, char** argv) {
       ++i;
       if (c.seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
     } else if (a == "--jobs") {
-      const long j = cli::parse_int(kProgram, a, next);
+      c.jobs = cli::parse_int_in(kProgram, a, next, 1, 64);
       ++i;
-      if (j < 1 || j > 64)
-        cli::usage_error(kProgram, "--jobs must be in 1..64, got " + std::string(next));
-      c.jobs = static_cast<int>(j);
     } else if (a == "--json") {
       c.json = true;
     } else if (a == "--scenario") {
@@ -1036,11 +1031,8 @@ int main_modes(int argc, char** argv) {
       ++i;
       if (!(o.beta > 0)) cli::usage_error(kProgram, "--beta must be > 0, got " + std::string(next));
     } else if (a == "--threads") {
-      const long t = cli::parse_int(kProgram, a, next);
+      o.threads = cli::parse_int_in(kProgram, a, next, 1, 64);
       ++i;
-      if (t < 1 || t > 64)
-        cli::usage_error(kProgram, "--threads must be in 1..64, got " + std::string(next));
-      o.threads = static_cast<int>(t);
     } else if (a == "--help" || a == "-h") {
       print_help();
       return 0;
