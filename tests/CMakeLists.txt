@@ -84,7 +84,10 @@ if(MPOG_VCAN_TESTS)
     add_test(NAME ${name} COMMAND ${MPOG_VCAN_DIR}/run-in-guest.sh --build-dir ${CMAKE_BINARY_DIR}
       --setup-vcan ${ARG_VCAN} --timeout ${ARG_TIMEOUT} --boot-timeout 90 -- ${ARG_COMMAND})
     math(EXPR ctest_timeout "${ARG_TIMEOUT} + 2 * 90 + 30")
-    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED vcan_kernel RESOURCE_LOCK vcan
+    # A TCG guest takes a whole core: never beside the stack's real-time tests (mpog_stack),
+    # whose merges it starved once (stack_planner_kill grazed at 0.56 m with a guest running).
+    set_tests_properties(${name} PROPERTIES FIXTURES_REQUIRED vcan_kernel
+      RESOURCE_LOCK "vcan;mpog_stack"
       TIMEOUT ${ctest_timeout} LABELS vcan)
   endfunction()
   # candump sees exactly the frame cansend put on vcan0 (and not a non-matching one); vcan0 is vcan.
