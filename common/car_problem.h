@@ -52,7 +52,7 @@ class OrderInitializer final : public ModeInitializer<CarDims<N>> {
   using Control = typename D::Control;
 
   // orders[z]: the table entry mode z starts in, or kNeutralOrder. Throws std::invalid_argument
-  // for an entry outside the table or more than kMaxOrderModes modes.
+  // for an entry outside the table or more than kMaxModes modes.
   OrderInitializer(const ModeTable* table, const CarGame<N>* game, const CarsParams* params,
                    std::vector<int> orders);
 

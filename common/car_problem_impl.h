@@ -17,8 +17,8 @@ OrderInitializer<N>::OrderInitializer(const ModeTable* table, const CarGame<N>* 
     : table_(table), game_(game), params_(params), orders_(std::move(orders)) {
   MPOG_THROW_UNLESS(table != nullptr && game != nullptr && params != nullptr,
                     "the order initializer needs a table, a game and parameters");
-  MPOG_THROW_UNLESS(!orders_.empty() && orders_.size() <= static_cast<std::size_t>(kMaxOrderModes),
-                    orders_.size() << " modes: a game has 1 to " << kMaxOrderModes);
+  MPOG_THROW_UNLESS(!orders_.empty() && orders_.size() <= static_cast<std::size_t>(kMaxModes),
+                    orders_.size() << " modes: a game has 1 to " << kMaxModes);
   for (int m : orders_) {
     MPOG_THROW_UNLESS(
         m == kNeutralOrder || (m >= 0 && m < table->num_modes()),

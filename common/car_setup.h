@@ -26,7 +26,7 @@ ScenarioLimits cars_scenario_limits();
 
 // Throws ScenarioError (naming the file and the key) for what the game cannot take: no car, more
 // than kMaxPlayers, an unknown strategy, and the mode table's errors (ModeTable::enumerate: more
-// passing orders than kMaxOrderModes, more conflict points than kMaxConflicts).
+// passing orders than kMaxModes, more conflict points than kMaxConflicts).
 CarsSetup cars_setup(const Scenario& scenario);
 
 // load_scenario(name_or_path, scenario_dir(), cars_scenario_limits()) then cars_setup().

@@ -7,23 +7,19 @@ namespace mpog {
 
 // Cars a run can have: the keyed topics' car_id range and the plant's car table.
 inline constexpr int kMaxCars = 32;
-// Modes (local Nash equilibria) one farm solves for its car.
-inline constexpr int kMaxModes = 2;
 // Points of one EgoPlan (the planner's plan_steps <= this).
 inline constexpr int kMaxPlanPoints = 64;
 // Steps of the game's horizon a GameModes sample can carry.
 inline constexpr int kMaxHorizonSteps = 80;
 // Lanes of one scenario.
 inline constexpr int kMaxLanes = 8;
-// Agents of one game (the merge's two cars); GameModes carries every agent's policy.
-inline constexpr int kMaxGameAgents = 2;
 
 // The game of N cars (common/car_problem.h, common/orders.h): the cars one game can have (its
-// players; CarGame<N> is compiled for N = 2..kMaxPlayers), the modes (passing orders) one game
-// enumerates, and the conflict points it orders the cars at. The stack's wire (GameModes, Belief)
-// still carries the two-car merge's kMaxGameAgents and kMaxModes until the nodes take N cars.
+// players; CarGame<N>, the farm and the planner are compiled for N = 2..kMaxPlayers), the modes
+// (passing orders) one game enumerates and one farm solves (GameModes and Belief carry up to
+// this many), and the conflict points it orders the cars at.
 inline constexpr int kMaxPlayers = 4;
-inline constexpr int kMaxOrderModes = 24;
+inline constexpr int kMaxModes = 24;
 inline constexpr int kMaxConflicts = 4;
 
 }  // namespace mpog

@@ -37,7 +37,8 @@ class ModeInitializer {
     return label < 0 || label == z;
   }
   // Whether a solved trajectory may stand as a mode at all (the car games: no two cars in
-  // contact along it). A mode that is not is reported invalid (ModeResult::admissible).
+  // contact along it). A mode that is not is reported invalid (ModeResult::admissible), unless
+  // no valid mode is admissible (MultiModeSolver::solve).
   virtual bool admissible(const Trajectory<D>& /*trajectory*/) const { return true; }
   // Whether two modes' solutions are one equilibrium reached from two starts (the car games: the
   // cars' positions stay within a distance of each other); the later mode is then reported
@@ -199,13 +200,22 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
   }
   // After every mode is solved, in mode order (so the result does not depend on the threads): a
   // mode whose solution is inadmissible, or the same equilibrium as an earlier valid mode's, is
-  // not a mode of its own.
+  // not a mode of its own. When no valid mode is admissible, contact is what every equilibrium
+  // found from this state predicts (the cars are already too close for any order to part them):
+  // they all stay valid, flagged inadmissible, rather than leave the planner nothing to act on at
+  // the moment it matters most (their collision costs push the cars apart as far as they can).
+  bool any_admissible = false;
   for (int z = 0; z < num_modes(); ++z) {
     ModeResult<D>& r = modes_[z]->result;
     r.duplicate_of = -1;
     if (!r.valid) continue;
     r.admissible = init_->admissible(r.lq.nominal);
-    if (!r.admissible) {
+    any_admissible = any_admissible || r.admissible;
+  }
+  for (int z = 0; z < num_modes(); ++z) {
+    ModeResult<D>& r = modes_[z]->result;
+    if (!r.valid) continue;
+    if (!r.admissible && any_admissible) {
       r.valid = false;
       continue;
     }

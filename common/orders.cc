@@ -102,10 +102,10 @@ ModeTable ModeTable::enumerate(const std::vector<GameConflict>& conflicts,
     std::vector<Order> orders;
     interleave(&queues, &heads, &prefix, length, cc.num_cars, &orders);
     count *= orders.size();
-    MPOG_THROW_UNLESS(count <= static_cast<std::size_t>(kMaxOrderModes),
+    MPOG_THROW_UNLESS(count <= static_cast<std::size_t>(kMaxModes),
                       "the cars' passing orders at the conflict points make "
                           << count << (count == orders.size() ? "" : " or more")
-                          << " modes; this build solves at most " << kMaxOrderModes
+                          << " modes; this build solves at most " << kMaxModes
                           << " (the modes cannot be enumerated)");
     table.conflicts_.push_back(cc);
     table.names_.push_back(gc.name);

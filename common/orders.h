@@ -64,7 +64,7 @@ class ModeTable {
   // the value for: no car or more than kMaxPlayers cars, more than kMaxConflicts conflicts, a
   // car's or a conflict's lane outside [0, num_lanes), a conflict with fewer than 2 lanes, a lane
   // named twice or lanes and s_m of different lengths, a non-finite arclength, and more orders
-  // than kMaxOrderModes (the modes cannot all be solved).
+  // than kMaxModes (the modes cannot all be solved).
   static ModeTable enumerate(const std::vector<GameConflict>& conflicts,
                              const std::vector<GameCar>& cars, int num_lanes);
 

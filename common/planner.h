@@ -40,7 +40,7 @@ struct PlannerParams {
 // One set of mode solutions and the time of the state they were solved from.
 template <int N>
 struct CarModeSet {
-  static constexpr int kMaxModes = kMaxOrderModes;
+  static constexpr int kMaxModes = mpog::kMaxModes;
   int num_modes = 0;
   std::array<const LqGameSolution<CarDims<N>>*, kMaxModes> modes{};
   std::array<bool, kMaxModes> valid{};
@@ -52,10 +52,10 @@ struct PlannerStep {
   bool ok = false;                          // a control was computed from valid modes
   bool stale = false;                       // the modes are older than stale_after_s
   CarControl control = CarControl::Zero();  // [dzeta, a], clipped to the bounds
-  std::array<double, kMaxOrderModes> belief{};
+  std::array<double, kMaxModes> belief{};
   int mode_used = -1;  // ML / NoInf: the mode followed; MPOGames: the argmax
   // The strategy's weights of the modes (MergeStrategy::weigh) the control was computed with.
-  std::array<double, kMaxOrderModes> weights{};
+  std::array<double, kMaxModes> weights{};
   int tau = 0;  // time index into the modes
 };
 
@@ -113,7 +113,7 @@ class CarPlanner {
 
   const PlannerParams& params() const { return params_; }
   const PlannerCounters& counters() const { return counters_; }
-  const ModeBelief<kMaxOrderModes>& belief() const { return belief_; }
+  const ModeBelief<kMaxModes>& belief() const { return belief_; }
 
   // New modes from the NE solver. The first complete valid set also sets the prior belief from
   // the modes' values (b_0 ∝ exp(-beta sum_i V^i)); later sets keep the belief (modes keep their
@@ -181,7 +181,7 @@ class CarPlanner {
   PlannerParams params_;
   const MergeStrategy* strategy_ = nullptr;
   Modes modes_;
-  ModeBelief<kMaxOrderModes> belief_;
+  ModeBelief<kMaxModes> belief_;
   bool prior_set_ = false;
   bool has_obs_ = false;
   State obs_ = State::Zero();

@@ -40,12 +40,12 @@ void CarPlanner<N>::set_modes(const Modes& modes) {
     prior_set_ = false;
   }
   if (prior_set_ || modes.num_modes < 2) return;
-  double sums[kMaxOrderModes] = {};
+  double sums[kMaxModes] = {};
   for (int z = 0; z < modes.num_modes; ++z) {
     if (!modes.valid[z]) return;  // wait for a complete set for the prior
     sums[z] = value_sum(*modes.modes[z], 0, modes.modes[z]->nominal.x[0]);
   }
-  double prior[kMaxOrderModes];
+  double prior[kMaxModes];
   prior_from_values(sums, modes.num_modes, modes.modes[0]->beta, prior);
   belief_.reset(prior, modes.num_modes);
   prior_set_ = true;
@@ -88,7 +88,7 @@ void CarPlanner<N>::update_belief(const State& x_prev, int64_t t_prev_ns, const 
   const int tau = time_index(t_prev_ns);
   const int T = game_->horizon();
   if (tau < 0 || tau >= T) return;  // no policy for that time: stale or future modes
-  double ll[kMaxOrderModes];
+  double ll[kMaxModes];
   for (int z = 0; z < modes_.num_modes; ++z) {
     if (!modes_.valid[z]) {
       ll[z] = NAN;
@@ -136,7 +136,7 @@ PlannerStep CarPlanner<N>::act(int64_t t_ns) {
 
   // The strategy weighs the modes from the belief; invalid modes get none.
   const int Z = modes_.num_modes;
-  std::array<double, kMaxOrderModes> p{};
+  std::array<double, kMaxModes> p{};
   for (int z = 0; z < Z; ++z) p[z] = Z == 1 ? 1.0 : belief_.probability(z);
   const ModeWeights mw = strategy_->weigh(p, modes_.valid, Z);
   if (!mw.ok) {
@@ -144,8 +144,8 @@ PlannerStep CarPlanner<N>::act(int64_t t_ns) {
     return out;
   }
   const int best = mw.mode_used;
-  int taus[kMaxOrderModes];
-  std::fill(taus, taus + kMaxOrderModes, tau);
+  int taus[kMaxModes];
+  std::fill(taus, taus + kMaxModes, tau);
   const EgoPolicy<D> policy = qmdp_policy<D>(modes_.modes.data(), mw.weight.data(), taus, Z, obs_,
                                              params_.car, modes_.modes[best]->beta);
   if (!policy.ok) {

@@ -32,9 +32,9 @@ enum class Strategy : uint8_t {
 
 // How the planner weighs the modes this tick.
 struct ModeWeights {
-  bool ok = false;                              // some mode is valid
-  std::array<double, kMaxOrderModes> weight{};  // >= 0, sum 1 over the valid modes
-  int mode_used = -1;                           // the mode followed (the argmax for a blend)
+  bool ok = false;                         // some mode is valid
+  std::array<double, kMaxModes> weight{};  // >= 0, sum 1 over the valid modes
+  int mode_used = -1;                      // the mode followed (the argmax for a blend)
 };
 
 class MergeStrategy {
@@ -47,12 +47,12 @@ class MergeStrategy {
   virtual MergeModeKind mode_kind(int car, int z) const = 0;
   // The modes the car's farm solves in a game of N cars (common/car_problem.h): entries of the
   // game's table of passing orders, or kNeutralOrder for a start in which every car holds its
-  // speed; 1..kMaxOrderModes of them.
+  // speed; 1..kMaxModes of them.
   virtual std::vector<int> orders(const ModeTable& table, int car) const = 0;
   // The weights from the belief (probability[z] of mode z, 1 for a single mode) over the valid
   // modes. Invalid modes get none; ok is false when no mode is valid.
-  virtual ModeWeights weigh(const std::array<double, kMaxOrderModes>& probability,
-                            const std::array<bool, kMaxOrderModes>& valid, int num_modes) const = 0;
+  virtual ModeWeights weigh(const std::array<double, kMaxModes>& probability,
+                            const std::array<bool, kMaxModes>& valid, int num_modes) const = 0;
 };
 
 // The registry (common/strategies/registry.cc).
@@ -70,10 +70,10 @@ MergeModeKind strategy_mode_kind(Strategy s, int car, int z);
 
 // Building blocks for strategies: the argmax of the valid modes' probabilities (-1: none valid);
 // the weights of a blend over the valid modes by their probabilities; one-hot weights on a mode.
-int most_likely_valid(const std::array<double, kMaxOrderModes>& probability,
-                      const std::array<bool, kMaxOrderModes>& valid, int num_modes);
-ModeWeights belief_weights(const std::array<double, kMaxOrderModes>& probability,
-                           const std::array<bool, kMaxOrderModes>& valid, int num_modes);
+int most_likely_valid(const std::array<double, kMaxModes>& probability,
+                      const std::array<bool, kMaxModes>& valid, int num_modes);
+ModeWeights belief_weights(const std::array<double, kMaxModes>& probability,
+                           const std::array<bool, kMaxModes>& valid, int num_modes);
 ModeWeights one_hot(int mode);
 
 }  // namespace mpog

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <tuple>
+#include <type_traits>
+#include <utility>
 
-#include "common/merge.h"
+#include "common/bicycle.h"
 
 namespace mpog::msg {
 
@@ -22,19 +25,23 @@ static_assert(kWatchdogPlanBrake == nodes::kWatchdogPlanBrake);
 static_assert(kWatchdogNoState == nodes::kWatchdogNoState);
 static_assert(kWatchdogLatched == nodes::kWatchdogLatched);
 namespace {
-using D = MergeDims;
+// GameModes' nominals: (T+1) x NX and T x NU for kMaxPlayers cars of 8 states and 2 controls.
 constexpr std::size_t T = mpog::kMaxHorizonSteps;
-constexpr std::size_t NX = D::NX, NU = D::NU, NUA = D::NUA, N = D::N;
+constexpr std::size_t NX = mpog::kMaxPlayers * car::kStateDim;
+constexpr std::size_t NU = mpog::kMaxPlayers * car::kControlDim;
+// The length of the array an accessor returns (std::array<T, n>&).
+template <typename Ref>
+constexpr std::size_t kLength = std::tuple_size<std::decay_t<Ref>>::value;
+using B = const Belief&;
 }  // namespace
-static_assert(N <= mpog::kMaxGameAgents);
 static_assert(kNominalXMax == (T + 1) * NX);
 static_assert(kNominalUMax == T * NU);
-static_assert(kGainPMax == T * NU * NX);
-static_assert(kAlphaMax == T * NU);
-static_assert(kHBlocksMax == T * N * NUA * NUA);
-static_assert(kEgoZMax == (T + 1) * NX * (NX + 1) / 2);
-static_assert(kEgoZetaMax == (T + 1) * NX);
-static_assert(kEgoCMax == T + 1);
+// Belief's arrays have literal lengths (idl/Belief.idl says why): kMaxModes and kMaxPlayers.
+static_assert(kLength<decltype(std::declval<B>().probability())> == mpog::kMaxModes);
+static_assert(kLength<decltype(std::declval<B>().order())> == mpog::kMaxModes);
+static_assert(kLength<decltype(std::declval<B>().estimated_steer_rate_radps())> ==
+              mpog::kMaxPlayers);
+static_assert(kLength<decltype(std::declval<B>().estimated_accel_mps2())> == mpog::kMaxPlayers);
 
 // Field lists: X(name) per field of both types, converted by the same name.
 #define MPOG_LOOP_FIELDS(X) \
@@ -85,19 +92,13 @@ static_assert(kEgoCMax == T + 1);
   X(valid)                  \
   X(lq_status)              \
   X(solve_status)           \
+  X(order)                  \
   X(label)                  \
   X(warm)                   \
   X(recovered)              \
   X(iterations)             \
   X(nominal_x)              \
-  X(nominal_u)              \
-  X(gain_p)                 \
-  X(alpha)                  \
-  X(h_blocks)               \
-  X(ego_z)                  \
-  X(ego_zeta)               \
-  X(ego_c)                  \
-  X(initial_values)
+  X(nominal_u)
 
 #define MPOG_MODES_FIELDS(X) \
   X(car_id)                  \
@@ -114,18 +115,20 @@ static_assert(kEgoCMax == T + 1);
   X(beta)                    \
   X(fixed_agents)
 
-#define MPOG_BELIEF_FIELDS(X) \
-  X(car_id)                   \
-  X(stamp_ns)                 \
-  X(seq)                      \
-  X(observation_stamp_ns)     \
-  X(modes_base_stamp_ns)      \
-  X(num_modes)                \
-  X(probability)              \
-  X(other_steer_rate_radps)   \
-  X(other_accel_mps2)         \
-  X(belief_updates)           \
-  X(degenerate_updates)       \
+#define MPOG_BELIEF_FIELDS(X)   \
+  X(car_id)                     \
+  X(stamp_ns)                   \
+  X(seq)                        \
+  X(observation_stamp_ns)       \
+  X(modes_base_stamp_ns)        \
+  X(num_modes)                  \
+  X(probability)                \
+  X(order)                      \
+  X(num_agents)                 \
+  X(estimated_steer_rate_radps) \
+  X(estimated_accel_mps2)       \
+  X(belief_updates)             \
+  X(degenerate_updates)         \
   X(invalid_observations)
 
 #define MPOG_TRACKER_FIELDS(X) \

@@ -2,14 +2,18 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "common/check.h"
 
 namespace mpog::nodes {
 
-void validate(const FarmParams& p) {
-  MPOG_THROW_UNLESS(p.car == 0 || p.car == 1, "car must be 0 or 1, got " << p.car);
+void validate(const FarmParams& p, int num_cars) {
+  MPOG_THROW_UNLESS(p.car >= 0 && p.car < num_cars,
+                    "car must be in [0, " << num_cars - 1 << "], got " << p.car);
   MPOG_THROW_UNLESS(std::isfinite(p.beta) && p.beta > 0, "beta must be > 0, got " << p.beta);
   MPOG_THROW_UNLESS(std::isfinite(p.base_age_s) && p.base_age_s >= 0,
                     "base_age_s must be >= 0, got " << p.base_age_s);
@@ -18,37 +22,37 @@ void validate(const FarmParams& p) {
 }
 
 namespace {
-MergeInitializer make_init(const MergeProblem* p, const MergeGame* game, const FarmParams& f) {
-  validate(f);
-  const MergeStrategy& s = strategy(f.strategy);  // throws for an unknown id
-  if (s.num_modes() == 2) {
-    return MergeInitializer(&p->scenario(), game, p->params(),
-                            {s.mode_kind(f.car, 0), s.mode_kind(f.car, 1)});
-  }
-  return MergeInitializer(&p->scenario(), game, p->params(), {s.mode_kind(f.car, 0)});
-}
-ModeOptions mode_options(const FarmParams& f) {
-  ModeOptions m;
-  m.num_modes = strategy_num_modes(f.strategy);
-  m.beta = f.beta;
-  return m;
+// The passing orders the car's strategy solves (throws for an unknown strategy id).
+std::vector<int> farm_orders(const ModeTable& table, int num_cars, const FarmParams& f) {
+  validate(f, num_cars);
+  return strategy(f.strategy).orders(table, f.car);
 }
 }  // namespace
 
-FarmNode::FarmNode(const MergeProblem* problem, const FarmParams& params, ThreadPool* pool)
+template <int N>
+FarmNode<N>::FarmNode(const CarProblem<N>* problem, const FarmParams& params, ThreadPool* pool)
     : problem_(problem),
       params_(params),
       game_(problem->game()),
-      init_(make_init(problem, &game_, params)),
-      solver_(&game_, &init_, mode_options(params), pool) {
+      init_(&problem->table(), &game_, &problem->params(),
+            farm_orders(problem->table(), N, params)),
+      solver_(
+          &game_, &init_,
+          [&] {
+            ModeOptions o = problem->mode_options(params.beta);
+            o.num_modes = init_.num_modes();
+            return o;
+          }(),
+          pool) {
   modes_.car_id = static_cast<uint8_t>(params.car);
   modes_.strategy = static_cast<uint8_t>(params.strategy);
   modes_.dt_s = problem->game().params().bicycle.dt_s;
   modes_.beta = params.beta;
-  size_game_modes(solver_.num_modes(), problem->game().horizon(), &modes_);
+  size_game_modes(solver_.num_modes(), N, problem->game().horizon(), &modes_);
 }
 
-void FarmNode::log_drop(int64_t now_ns, SampleCheck c) {
+template <int N>
+void FarmNode<N>::log_drop(int64_t now_ns, SampleCheck c) {
   uint64_t suppressed = 0;
   if (drop_log_.allow(now_ns, &suppressed)) {
     spdlog::warn("dropped a VehicleState sample: {}; {} more dropped since the last message",
@@ -56,8 +60,9 @@ void FarmNode::log_drop(int64_t now_ns, SampleCheck c) {
   }
 }
 
-bool FarmNode::on_state(const VehicleState& s, int64_t now_ns) {
-  const SampleCheck c = check_vehicle_state(s, MergeDims::N);
+template <int N>
+bool FarmNode<N>::on_state(const VehicleState& s, int64_t now_ns) {
+  const SampleCheck c = check_vehicle_state(s, N);
   if (c != SampleCheck::kOk) {
     ++bad_states_;
     log_drop(now_ns, c);
@@ -67,13 +72,18 @@ bool FarmNode::on_state(const VehicleState& s, int64_t now_ns) {
   if (has_latest_[k] && s.stamp_ns <= latest_[k].stamp_ns) return false;
   latest_[k] = s;
   has_latest_[k] = true;
-  if (!has_latest_[0] || !has_latest_[1]) return true;
-  const int64_t t = std::min(latest_[0].stamp_ns, latest_[1].stamp_ns);
+  // The joint state is stamped by its oldest car's sample.
+  int64_t t = INT64_MAX;
+  for (int i = 0; i < N; ++i) {
+    if (!has_latest_[static_cast<std::size_t>(i)]) return true;
+    t = std::min(t, latest_[static_cast<std::size_t>(i)].stamp_ns);
+  }
   if (t <= last_joint_ns_) return true;
   Joint& j = history_[static_cast<std::size_t>(history_next_)];
   j.t_ns = t;
-  for (int i = 0; i < 2; ++i) {
-    j.x.segment<car::kStateDim>(MergeDims::state_offset(i)) = to_car_state(latest_[i]);
+  for (int i = 0; i < N; ++i) {
+    j.x.template segment<car::kStateDim>(D::state_offset(i)) =
+        to_car_state(latest_[static_cast<std::size_t>(i)]);
   }
   history_next_ = (history_next_ + 1) % kHistory;
   history_count_ = std::min(history_count_ + 1, kHistory);
@@ -81,15 +91,17 @@ bool FarmNode::on_state(const VehicleState& s, int64_t now_ns) {
   return true;
 }
 
-bool FarmNode::on_status(const TrackerStatus& s, int64_t now_ns) {
-  if (s.car_id == params_.car || s.car_id >= MergeDims::N) return false;
+template <int N>
+bool FarmNode<N>::on_status(const TrackerStatus& s, int64_t now_ns) {
+  if (s.car_id == params_.car || s.car_id >= N) return false;
   peers_[s.car_id].on_status(s, now_ns);
   return true;
 }
 
-void FarmNode::update_fixed(int64_t now_ns) {
+template <int N>
+void FarmNode<N>::update_fixed(int64_t now_ns) {
   bool changed = false;
-  for (int k = 0; k < MergeDims::N; ++k) {
+  for (int k = 0; k < N; ++k) {
     if (k == params_.car) continue;
     const PeerStop& peer = peers_[static_cast<std::size_t>(k)];
     const bool silent = peer.silent(now_ns, params_.status_timeout_s);
@@ -107,7 +119,8 @@ void FarmNode::update_fixed(int64_t now_ns) {
   if (changed) solver_.reset();  // a different game: the warm starts do not carry over
 }
 
-bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
+template <int N>
+bool FarmNode<N>::tick(int64_t now_ns, const Clock& clock) {
   if (history_count_ == 0) return false;
   update_fixed(now_ns);
   // The newest joint state at least base_age_s older than the newest one (or the oldest kept).
@@ -120,7 +133,7 @@ bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
     if (j.t_ns <= limit) break;
   }
   if (solved_once_ && base->t_ns <= base_ns_) return false;  // nothing newer to solve from
-  MergeState x0 = base->x;
+  State x0 = base->x;
   project_onto_lanes(game_, &x0);
   const double dt_ns = game_.params().bicycle.dt_s * 1e9;
   const int shift =
@@ -133,7 +146,8 @@ bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
   solved_once_ = true;
   base_ns_ = base->t_ns;
   for (int z = 0; z < solver_.num_modes(); ++z) {
-    to_mode_solution(solver_.mode(z), params_.car, &modes_.modes[static_cast<std::size_t>(z)]);
+    to_mode_solution<N>(solver_.mode(z), init_.order(z),
+                        &modes_.modes[static_cast<std::size_t>(z)]);
   }
   modes_.stamp_ns = now_ns;
   modes_.seq = ++seq_;
@@ -142,5 +156,9 @@ bool FarmNode::tick(int64_t now_ns, const Clock& clock) {
   modes_.fixed_agents = static_cast<uint8_t>(game_.fixed_mask());
   return true;
 }
+
+template class FarmNode<2>;
+template class FarmNode<3>;
+template class FarmNode<4>;
 
 }  // namespace mpog::nodes

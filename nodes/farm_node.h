@@ -1,9 +1,11 @@
-// The NE farm of one car (mpog-ne-farm): keeps a short history of joint states (both cars'
-// newest VehicleState), and at each tick solves the car's Z modes (MultiModeSolver on its thread
-// pool, warm-started) from the joint state one planner period older than the newest, as the paper
-// and sim/merge_sim.cc do, so that the planner's belief update finds the policies it needs at the
-// state it updates from. Fills GameModes. No DDS, no clock (times passed in).
-// Allocation-free after construction (the solver's warm solves are).
+// The NE farm of one car (mpog-ne-farm) in a game of N cars (common/car_problem.h): keeps a short
+// history of joint states (every car's newest VehicleState), and at each tick solves the car's Z
+// modes (the passing orders its strategy solves: MergeStrategy::orders; MultiModeSolver on its
+// thread pool, warm-started) from the joint state one planner period older than the newest, as
+// the paper and sim/merge_sim.cc do, so that the planner's belief update finds the policies it
+// needs at the state it updates from. Fills GameModes. No DDS, no clock (times passed in).
+// Allocation-free after construction (the solver's warm solves are). FarmNode<N> is compiled for
+// N = 2..kMaxPlayers (farm_node.cc).
 //
 // A car that its own stack is stopping (its TrackerStatus reports a watchdog stop or a braking
 // plan: stack_stopping()), or whose tracker has gone silent for status_timeout_s, is solved as a
@@ -15,7 +17,7 @@
 #include <array>
 #include <cstdint>
 
-#include "common/merge.h"
+#include "common/car_problem.h"
 #include "common/planner.h"
 #include "common/thread_pool.h"
 #include "nodes/messages.h"
@@ -35,11 +37,16 @@ struct FarmParams {
   bool fix_stopped_cars = true;
 };
 
-void validate(const FarmParams& p);
+// Throws std::invalid_argument naming the bad value (car outside [0, num_cars), ...).
+void validate(const FarmParams& p, int num_cars);
 
+template <int N>
 class FarmNode {
  public:
-  FarmNode(const MergeProblem* problem, const FarmParams& params, ThreadPool* pool);
+  using D = CarDims<N>;
+  using State = typename D::State;
+
+  FarmNode(const CarProblem<N>* problem, const FarmParams& params, ThreadPool* pool);
 
   bool on_state(const VehicleState& s, int64_t now_ns);
   // Another car's TrackerStatus (our own car's is ignored: false).
@@ -50,26 +57,27 @@ class FarmNode {
 
   const GameModes& modes() const { return modes_; }
   GameModes& mutable_modes() { return modes_; }
-  const MultiModeSolver<MergeDims>& solver() const { return solver_; }
-  const MergeGame& game() const { return game_; }
+  const MultiModeSolver<D>& solver() const { return solver_; }
+  const CarGame<N>& game() const { return game_; }
+  const OrderInitializer<N>& initializer() const { return init_; }
   uint64_t bad_states() const { return bad_states_; }
 
  private:
   static constexpr int kHistory = 32;
   struct Joint {
     int64_t t_ns = 0;
-    MergeState x = MergeState::Zero();
+    State x = State::Zero();
   };
   void log_drop(int64_t now_ns, SampleCheck c);
   void update_fixed(int64_t now_ns);
 
-  const MergeProblem* problem_;
+  const CarProblem<N>* problem_;
   FarmParams params_;
-  MergeGame game_;  // the problem's, with the fixed cars of this farm
-  MergeInitializer init_;
-  MultiModeSolver<MergeDims> solver_;
-  std::array<VehicleState, 2> latest_;
-  std::array<bool, 2> has_latest_{};
+  CarGame<N> game_;  // the problem's, with the fixed cars of this farm
+  OrderInitializer<N> init_;
+  MultiModeSolver<D> solver_;
+  std::array<VehicleState, N> latest_;
+  std::array<bool, N> has_latest_{};
   std::array<Joint, kHistory> history_{};
   int history_count_ = 0;
   int history_next_ = 0;
@@ -79,8 +87,12 @@ class FarmNode {
   GameModes modes_;
   uint32_t seq_ = 0;
   uint64_t bad_states_ = 0;
-  std::array<PeerStop, 2> peers_{};
+  std::array<PeerStop, N> peers_{};
   runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
 };
+
+extern template class FarmNode<2>;
+extern template class FarmNode<3>;
+extern template class FarmNode<4>;
 
 }  // namespace mpog::nodes

@@ -9,13 +9,6 @@ namespace mpog::nodes {
 
 namespace {
 
-using D = MergeDims;
-constexpr int kNx = D::NX;
-constexpr int kNu = D::NU;
-constexpr int kNua = D::NUA;
-constexpr int kN = D::N;
-constexpr int kZUpper = kNx * (kNx + 1) / 2;
-
 bool finite(const std::vector<double>& v) {
   for (double d : v) {
     if (!std::isfinite(d)) return false;
@@ -86,72 +79,50 @@ void to_vehicle_state(const CarState& x, int car, int64_t stamp_ns, uint32_t seq
   out->xi_rad = x[car::kXi];
 }
 
-void size_game_modes(int num_modes, int horizon, GameModes* out) {
-  const std::size_t T = static_cast<std::size_t>(horizon);
+void size_game_modes(int num_modes, int num_agents, int horizon, GameModes* out) {
   MPOG_THROW_UNLESS(num_modes >= 1 && num_modes <= kMaxModes,
                     "num_modes must be in [1, " << kMaxModes << "], got " << num_modes);
+  MPOG_THROW_UNLESS(num_agents >= 2 && num_agents <= kMaxPlayers,
+                    "num_agents must be in [2, " << kMaxPlayers << "], got " << num_agents);
   MPOG_THROW_UNLESS(horizon >= 1 && horizon <= kMaxHorizonSteps,
                     "horizon must be in [1, " << kMaxHorizonSteps << "], got " << horizon);
+  const std::size_t T = static_cast<std::size_t>(horizon);
+  const int nx = num_agents * car::kStateDim, nu = num_agents * car::kControlDim;
   out->num_modes = num_modes;
   for (int z = 0; z < num_modes; ++z) {
     ModeSolution& m = out->modes[static_cast<std::size_t>(z)];
-    fit(&m.nominal_x, (T + 1) * kNx);
-    fit(&m.nominal_u, T * kNu);
-    fit(&m.gain_p, T * kNu * kNx);
-    fit(&m.alpha, T * kNu);
-    fit(&m.h_blocks, T * kN * kNua * kNua);
-    fit(&m.ego_z, (T + 1) * kZUpper);
-    fit(&m.ego_zeta, (T + 1) * kNx);
-    fit(&m.ego_c, T + 1);
+    fit(&m.nominal_x, (T + 1) * static_cast<std::size_t>(nx));
+    fit(&m.nominal_u, T * static_cast<std::size_t>(nu));
   }
-  out->num_agents = kN;
-  out->state_dim = kNx;
-  out->control_dim = kNu;
+  out->num_agents = static_cast<uint8_t>(num_agents);
+  out->state_dim = static_cast<uint8_t>(nx);
+  out->control_dim = static_cast<uint8_t>(nu);
   out->horizon_steps = static_cast<uint16_t>(horizon);
 }
 
-void to_mode_solution(const ModeResult<MergeDims>& r, int ego, ModeSolution* out) {
+template <int N>
+void to_mode_solution(const ModeResult<CarDims<N>>& r, int order, ModeSolution* out) {
+  using D = CarDims<N>;
   const LqGameSolution<D>& s = r.lq;
   const int T = s.horizon;
   out->valid = r.valid;
   out->lq_status = static_cast<uint8_t>(r.lq_status);
   out->solve_status = static_cast<uint8_t>(r.report.status);
+  out->order = static_cast<int8_t>(order);
   out->label = static_cast<int8_t>(r.label);
   out->warm = r.warm;
   out->recovered = r.recovered;
   out->iterations = static_cast<uint32_t>(r.report.iterations);
   double* x = out->nominal_x.data();
   double* u = out->nominal_u.data();
-  double* p = out->gain_p.data();
-  double* a = out->alpha.data();
-  double* h = out->h_blocks.data();
-  double* z = out->ego_z.data();
-  double* zeta = out->ego_zeta.data();
-  double* c = out->ego_c.data();
-  for (int t = 0; t <= T; ++t) {
-    Eigen::Map<D::State>(x + t * kNx) = s.nominal.x[t];
-    Eigen::Map<D::State>(zeta + t * kNx) = s.zeta[ego][t];
-    c[t] = s.c[ego][t];
-    const D::StateMatrix& Z = s.Z[ego][t];
-    double* zt = z + t * kZUpper;
-    for (int col = 0; col < kNx; ++col) {
-      for (int row = 0; row <= col; ++row) *zt++ = Z(row, col);
-    }
-  }
-  for (int t = 0; t < T; ++t) {
-    Eigen::Map<D::Control>(u + t * kNu) = s.nominal.u[t];
-    Eigen::Map<D::GainMatrix>(p + t * kNu * kNx) = s.P[t];
-    Eigen::Map<D::Control>(a + t * kNu) = s.alpha[t];
-    for (int i = 0; i < kN; ++i) {
-      const int o = D::control_offset(i);
-      Eigen::Map<D::PlayerControlMatrix>(h + (t * kN + i) * kNua * kNua) =
-          s.H[t].block<kNua, kNua>(o, o);
-    }
-  }
-  for (int i = 0; i < kN; ++i) out->initial_values[i] = s.value(i, 0, s.nominal.x[0]);
+  for (int t = 0; t <= T; ++t) Eigen::Map<typename D::State>(x + t * D::NX) = s.nominal.x[t];
+  for (int t = 0; t < T; ++t) Eigen::Map<typename D::Control>(u + t * D::NU) = s.nominal.u[t];
 }
 
-SampleCheck check_game_modes(const GameModes& m, const MergeGame& game, int ego, const char** why) {
+template <int N>
+SampleCheck check_game_modes(const GameModes& m, const CarGame<N>& game, int ego,
+                             const char** why) {
+  using D = CarDims<N>;
   const char* dummy = nullptr;
   if (why == nullptr) why = &dummy;
   if (m.car_id != ego) {
@@ -159,7 +130,7 @@ SampleCheck check_game_modes(const GameModes& m, const MergeGame& game, int ego,
     return SampleCheck::kUnknownCar;
   }
   const std::size_t T = static_cast<std::size_t>(game.horizon());
-  if (m.num_agents != kN || m.state_dim != kNx || m.control_dim != kNu || m.horizon_steps != T) {
+  if (m.num_agents != N || m.state_dim != D::NX || m.control_dim != D::NU || m.horizon_steps != T) {
     *why = "dimensions (num_agents, state_dim, control_dim, horizon_steps)";
     return SampleCheck::kImpossible;
   }
@@ -171,7 +142,7 @@ SampleCheck check_game_modes(const GameModes& m, const MergeGame& game, int ego,
     *why = "beta";
     return SampleCheck::kImpossible;
   }
-  if (m.fixed_agents >= (1u << kN) || (m.fixed_agents & (1u << ego)) != 0) {
+  if (m.fixed_agents >= (1u << N) || (m.fixed_agents & (1u << ego)) != 0) {
     *why = "fixed_agents (an unknown car, or the ego itself)";
     return SampleCheck::kImpossible;
   }
@@ -181,17 +152,12 @@ SampleCheck check_game_modes(const GameModes& m, const MergeGame& game, int ego,
   }
   for (int z = 0; z < m.num_modes; ++z) {
     const ModeSolution& s = m.modes[static_cast<std::size_t>(z)];
-    if (s.nominal_x.size() != (T + 1) * kNx || s.nominal_u.size() != T * kNu ||
-        s.gain_p.size() != T * kNu * kNx || s.alpha.size() != T * kNu ||
-        s.h_blocks.size() != T * kN * kNua * kNua || s.ego_z.size() != (T + 1) * kZUpper ||
-        s.ego_zeta.size() != (T + 1) * kNx || s.ego_c.size() != T + 1) {
+    if (s.nominal_x.size() != (T + 1) * D::NX || s.nominal_u.size() != T * D::NU) {
       *why = "mode sequence sizes";
       return SampleCheck::kImpossible;
     }
     if (!s.valid) continue;  // an invalid mode is carried as such; its numbers are not used
-    if (!finite(s.nominal_x) || !finite(s.nominal_u) || !finite(s.gain_p) || !finite(s.alpha) ||
-        !finite(s.h_blocks) || !finite(s.ego_z) || !finite(s.ego_zeta) || !finite(s.ego_c) ||
-        !std::isfinite(s.initial_values[0]) || !std::isfinite(s.initial_values[1])) {
+    if (!finite(s.nominal_x) || !finite(s.nominal_u)) {
       *why = "a mode's numbers";
       return SampleCheck::kNonFinite;
     }
@@ -200,61 +166,32 @@ SampleCheck check_game_modes(const GameModes& m, const MergeGame& game, int ego,
   return SampleCheck::kOk;
 }
 
-void to_lq_solution(const ModeSolution& m, const MergeGame& game, int ego, double beta,
-                    LqGameSolution<MergeDims>* out) {
+template <int N>
+LqStatus to_lq_solution(const ModeSolution& m, const CarGame<N>& game, double beta,
+                        LqGameSolution<CarDims<N>>* out) {
+  using D = CarDims<N>;
   const int T = out->horizon;
-  out->beta = beta;
   const double* x = m.nominal_x.data();
   const double* u = m.nominal_u.data();
-  const double* p = m.gain_p.data();
-  const double* a = m.alpha.data();
-  const double* h = m.h_blocks.data();
-  const double* z = m.ego_z.data();
-  const double* zeta = m.ego_zeta.data();
-  const double* c = m.ego_c.data();
-  for (int t = 0; t <= T; ++t) {
-    out->nominal.x[t] = Eigen::Map<const D::State>(x + t * kNx);
-    for (int i = 0; i < kN; ++i) {
-      out->Z[i][t].setZero();
-      out->zeta[i][t].setZero();
-      out->c[i][t] = 0.0;
-    }
-    out->zeta[ego][t] = Eigen::Map<const D::State>(zeta + t * kNx);
-    out->c[ego][t] = c[t];
-    D::StateMatrix& Z = out->Z[ego][t];
-    const double* zt = z + t * kZUpper;
-    for (int col = 0; col < kNx; ++col) {
-      for (int row = 0; row <= col; ++row) {
-        Z(row, col) = *zt;
-        Z(col, row) = *zt;
-        ++zt;
-      }
-    }
-  }
-  // Every agent's value at the nominal's start is its c at t = 0 (dx = 0 there).
-  for (int i = 0; i < kN; ++i) {
-    if (i != ego) out->c[i][0] = m.initial_values[i];
-  }
-  D::State scratch;
-  for (int t = 0; t < T; ++t) {
-    out->nominal.u[t] = Eigen::Map<const D::Control>(u + t * kNu);
-    out->P[t] = Eigen::Map<const D::GainMatrix>(p + t * kNu * kNx);
-    out->alpha[t] = Eigen::Map<const D::Control>(a + t * kNu);
-    out->H[t].setZero();
-    out->covariance[t].setZero();
-    for (int i = 0; i < kN; ++i) {
-      const int o = D::control_offset(i);
-      const Eigen::Map<const D::PlayerControlMatrix> Hi(h + (t * kN + i) * kNua * kNua);
-      out->H[t].block<kNua, kNua>(o, o) = Hi;
-      out->covariance[t].block<kNua, kNua>(o, o) = (beta * Hi).inverse();
-    }
-    game.step(t, out->nominal.x[t], out->nominal.u[t], &scratch, &out->lin[t]);
-    for (int i = 0; i < kN; ++i) {
-      game.running_cost(i, t, out->nominal.x[t], out->nominal.u[t], &out->cost[i][t]);
-    }
-  }
-  for (int i = 0; i < kN; ++i) game.terminal_cost(i, out->nominal.x[T], &out->cost[i][T]);
+  for (int t = 0; t <= T; ++t)
+    out->nominal.x[t] = Eigen::Map<const typename D::State>(x + t * D::NX);
+  for (int t = 0; t < T; ++t)
+    out->nominal.u[t] = Eigen::Map<const typename D::Control>(u + t * D::NU);
+  // The pass reads the nominal before it writes its own copy of it: `out->nominal` may be both.
+  const MaxEntLqGame<D> lq(&game, beta);
+  return lq.solve(out->nominal, out);
 }
+
+#define MPOG_NODES_MESSAGES(n)                                                          \
+  template void to_mode_solution<n>(const ModeResult<CarDims<n>>&, int, ModeSolution*); \
+  template SampleCheck check_game_modes<n>(const GameModes&, const CarGame<n>&, int,    \
+                                           const char**);                               \
+  template LqStatus to_lq_solution<n>(const ModeSolution&, const CarGame<n>&, double,   \
+                                      LqGameSolution<CarDims<n>>*);
+MPOG_NODES_MESSAGES(2)
+MPOG_NODES_MESSAGES(3)
+MPOG_NODES_MESSAGES(4)
+#undef MPOG_NODES_MESSAGES
 
 SampleCheck check_plan(const EgoPlan& p, int car, const char** why) {
   const char* dummy = nullptr;

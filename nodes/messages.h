@@ -3,12 +3,13 @@
 // services and in the simulator (tests/unit/nodes_messages_test.cc).
 //
 // A GameModes' sequences are sized once (size_game_modes, the only allocating call); the fill
-// functions below then write into that storage and allocate nothing.
+// functions below then write into that storage and allocate nothing. The game-dependent ones are
+// templates on the number of cars N, compiled for N = 2..kMaxPlayers in messages.cc.
 #pragma once
 
 #include <cstdint>
 
-#include "common/merge.h"
+#include "common/car_problem.h"
 #include "nodes/types.h"
 
 namespace mpog::nodes {
@@ -33,20 +34,26 @@ CarState to_car_state(const VehicleState& s);
 void to_vehicle_state(const CarState& x, int car, int64_t stamp_ns, uint32_t seq,
                       VehicleState* out);
 
-// Sizes every sequence of `out` for `num_modes` modes of horizon T (the only allocating call).
-void size_game_modes(int num_modes, int horizon, GameModes* out);
-// One mode of `ego`'s game into a sized ModeSolution. Allocation-free.
-void to_mode_solution(const ModeResult<MergeDims>& mode, int ego, ModeSolution* out);
-// Checks a received GameModes for `ego`: sizes against the game, finite values, dt and beta.
-// Returns kOk or why it must be dropped; *why names the field.
-SampleCheck check_game_modes(const GameModes& m, const MergeGame& game, int ego, const char** why);
-// Rebuilds the LqGameSolution the planner needs from a checked mode: nominal, policies (P,
-// alpha, H; covariance from H), the ego's value function; the dynamics linearisation and the
-// ego's cost expansion are recomputed from the nominal with `game` (the same code that produced
-// them). The other agents' value functions are not carried: zero. `out` sized for the horizon.
-// Allocation-free.
-void to_lq_solution(const ModeSolution& m, const MergeGame& game, int ego, double beta,
-                    LqGameSolution<MergeDims>* out);
+// Sizes every sequence of `out` for `num_modes` modes of a game of `num_agents` cars and horizon
+// T (the only allocating call); sets the dimensions. Throws std::invalid_argument out of bounds.
+void size_game_modes(int num_modes, int num_agents, int horizon, GameModes* out);
+// One solved mode into a sized ModeSolution: its statuses, `order` (its passing order: the
+// table entry, or kNeutralOrder) and its nominal. Allocation-free.
+template <int N>
+void to_mode_solution(const ModeResult<CarDims<N>>& mode, int order, ModeSolution* out);
+// Checks a received GameModes for `ego` of a game of N cars: sizes against the game, finite
+// nominals of the valid modes, dt, beta, the fixed cars. Returns kOk or why it must be dropped;
+// *why names the field.
+template <int N>
+SampleCheck check_game_modes(const GameModes& m, const CarGame<N>& game, int ego, const char** why);
+// Rebuilds a checked mode's LqGameSolution: its nominal from the message, then the MaxEnt LQ
+// game pass around it with `game` (the farm's game with the same fixed cars) and `beta`. The pass
+// is the farm's own code on the same inputs, so every agent's policy and value function repeats
+// the farm's bit for bit (tests/unit/nodes_messages_test.cc). `out` sized for the horizon.
+// Allocation-free; returns the pass's status.
+template <int N>
+LqStatus to_lq_solution(const ModeSolution& m, const CarGame<N>& game, double beta,
+                        LqGameSolution<CarDims<N>>* out);
 
 // Checks a received plan for `car`: car id, point count, finite points, sizes, dt.
 SampleCheck check_plan(const EgoPlan& p, int car, const char** why);

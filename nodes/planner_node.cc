@@ -4,14 +4,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 #include "common/check.h"
 #include "common/qmdp.h"
 
 namespace mpog::nodes {
 
-void validate(const PlannerNodeParams& p) {
-  MPOG_THROW_UNLESS(p.car == 0 || p.car == 1, "car must be 0 or 1, got " << p.car);
+void validate(const PlannerNodeParams& p, int num_cars) {
+  MPOG_THROW_UNLESS(p.car >= 0 && p.car < num_cars,
+                    "car must be in [0, " << num_cars - 1 << "], got " << p.car);
   MPOG_THROW_UNLESS(p.plan_steps >= 2 && p.plan_steps <= kMaxPlanPoints,
                     "plan_steps must be in [2, " << kMaxPlanPoints << "], got " << p.plan_steps);
   MPOG_THROW_UNLESS(std::isfinite(p.stale_modes_s) && p.stale_modes_s > 0,
@@ -19,8 +21,8 @@ void validate(const PlannerNodeParams& p) {
 }
 
 namespace {
-PlannerParams planner_params(const PlannerNodeParams& p) {
-  validate(p);
+PlannerParams planner_params(const PlannerNodeParams& p, int num_cars) {
+  validate(p, num_cars);
   PlannerParams q;
   q.car = p.car;
   q.strategy = p.strategy;
@@ -30,24 +32,33 @@ PlannerParams planner_params(const PlannerNodeParams& p) {
 }
 }  // namespace
 
-PlannerNode::PlannerNode(const MergeProblem* problem, const PlannerNodeParams& params)
+template <int N>
+PlannerNode<N>::PlannerNode(const CarProblem<N>* problem, const PlannerNodeParams& params)
     : problem_(problem),
       params_(params),
       game_(problem->game()),
-      planner_(&problem->game(), planner_params(params)) {
+      planner_(&problem->game(), planner_params(params, N)),
+      orders_(strategy(params.strategy).orders(problem->table(), params.car)) {
   const int T = problem->game().horizon();
-  for (auto& b : buffers_) b = LqGameSolution<MergeDims>(T);
+  buffers_.reserve(orders_.size());
+  for (std::size_t z = 0; z < orders_.size(); ++z) buffers_.emplace_back(T);
   plan_.car_id = static_cast<uint8_t>(params.car);
   plan_.strategy = static_cast<uint8_t>(params.strategy);
   plan_.dt_s = problem->game().params().bicycle.dt_s;
   plan_.num_points = params.plan_steps;
   plan_.mode_used = -1;
-  steer_max_[0] = problem->game().cost_params(params.car).max_steer_rad;
-  steer_max_[1] = problem->game().cost_params(1 - params.car).max_steer_rad;
+  for (int k = 0; k < N; ++k) {
+    steer_max_[static_cast<std::size_t>(k)] = problem->game().cost_params(k).max_steer_rad;
+  }
   belief_.car_id = static_cast<uint8_t>(params.car);
+  belief_.num_agents = static_cast<uint8_t>(N);
+  for (std::size_t z = 0; z < orders_.size(); ++z) {
+    belief_.order[z] = static_cast<int8_t>(orders_[z]);
+  }
 }
 
-void PlannerNode::log_drop(int64_t now_ns, const char* what, SampleCheck c, const char* why) {
+template <int N>
+void PlannerNode<N>::log_drop(int64_t now_ns, const char* what, SampleCheck c, const char* why) {
   uint64_t suppressed = 0;
   if (drop_log_.allow(now_ns, &suppressed)) {
     spdlog::warn("dropped a {} sample: {} ({}); {} more dropped since the last message", what,
@@ -55,23 +66,37 @@ void PlannerNode::log_drop(int64_t now_ns, const char* what, SampleCheck c, cons
   }
 }
 
-bool PlannerNode::on_state(const VehicleState& s, int64_t now_ns) {
-  const SampleCheck c = check_vehicle_state(s, MergeDims::N);
+template <int N>
+bool PlannerNode<N>::on_state(const VehicleState& s, int64_t now_ns) {
+  const SampleCheck c = check_vehicle_state(s, N);
   if (c != SampleCheck::kOk) {
     ++bad_states_;
     log_drop(now_ns, "VehicleState", c, "check_vehicle_state");
     return false;
   }
-  const int k = s.car_id;
+  const std::size_t k = s.car_id;
   if (has_latest_[k] && s.stamp_ns <= latest_[k].stamp_ns) return false;
   latest_[k] = s;
   has_latest_[k] = true;
   return true;
 }
 
-bool PlannerNode::on_modes(const GameModes& m, int64_t now_ns) {
+template <int N>
+bool PlannerNode<N>::on_modes(const GameModes& m, int64_t now_ns) {
   const char* why = "";
-  const SampleCheck c = check_game_modes(m, problem_->game(), params_.car, &why);
+  SampleCheck c = check_game_modes<N>(m, problem_->game(), params_.car, &why);
+  if (c == SampleCheck::kOk) {
+    // The modes this car's strategy solves, each its own passing order (their index is their
+    // meaning to the belief).
+    bool same = m.num_modes == static_cast<int>(orders_.size());
+    for (int z = 0; same && z < m.num_modes; ++z) {
+      same = m.modes[static_cast<std::size_t>(z)].order == orders_[static_cast<std::size_t>(z)];
+    }
+    if (!same) {
+      c = SampleCheck::kImpossible;
+      why = "modes (not the passing orders this car's strategy solves)";
+    }
+  }
   if (c != SampleCheck::kOk) {
     ++bad_modes_;
     log_drop(now_ns, "GameModes", c, why);
@@ -80,15 +105,19 @@ bool PlannerNode::on_modes(const GameModes& m, int64_t now_ns) {
   if (has_modes_ && m.base_stamp_ns <= modes_base_ns_) return false;
   // One buffer per mode, rebuilt in place: on_modes() and tick() run on one thread, so the
   // planner never sees a half-written mode.
-  for (int k = 0; k < MergeDims::N; ++k) game_.set_fixed(k, (m.fixed_agents >> k) & 1u);
-  ModeSet set;
+  for (int k = 0; k < N; ++k) game_.set_fixed(k, (m.fixed_agents >> k) & 1u);
+  CarModeSet<N> set;
   set.num_modes = m.num_modes;
   for (int z = 0; z < set.num_modes; ++z) {
-    LqGameSolution<MergeDims>* out = &buffers_[static_cast<std::size_t>(z)];
+    LqGameSolution<D>* out = &buffers_[static_cast<std::size_t>(z)];
     const ModeSolution& ms = m.modes[static_cast<std::size_t>(z)];
-    set.valid[z] = ms.valid;
-    if (ms.valid) to_lq_solution(ms, game_, params_.car, m.beta, out);
-    set.modes[z] = out;
+    bool valid = ms.valid;
+    if (valid && to_lq_solution<N>(ms, game_, m.beta, out) != LqStatus::kOk) {
+      ++failed_passes_;
+      valid = false;
+    }
+    set.valid[static_cast<std::size_t>(z)] = valid;
+    set.modes[static_cast<std::size_t>(z)] = out;
   }
   set.base_ns = m.base_stamp_ns;
   planner_.set_modes(set);
@@ -100,14 +129,21 @@ bool PlannerNode::on_modes(const GameModes& m, int64_t now_ns) {
   return true;
 }
 
-bool PlannerNode::tick(int64_t now_ns) {
-  // The newest joint observation: both cars, stamped by the older of the two.
-  if (has_latest_[0] && has_latest_[1]) {
-    const int64_t t = std::min(latest_[0].stamp_ns, latest_[1].stamp_ns);
+template <int N>
+bool PlannerNode<N>::tick(int64_t now_ns) {
+  // The newest joint observation: every car, stamped by the oldest of their samples.
+  bool joint = true;
+  int64_t t = INT64_MAX;
+  for (int i = 0; i < N; ++i) {
+    joint = joint && has_latest_[static_cast<std::size_t>(i)];
+    if (joint) t = std::min(t, latest_[static_cast<std::size_t>(i)].stamp_ns);
+  }
+  if (joint) {
     if (t > joint_ns_) {
-      MergeState x;
-      for (int i = 0; i < 2; ++i) {
-        x.segment<car::kStateDim>(MergeDims::state_offset(i)) = to_car_state(latest_[i]);
+      State x;
+      for (int i = 0; i < N; ++i) {
+        x.template segment<car::kStateDim>(D::state_offset(i)) =
+            to_car_state(latest_[static_cast<std::size_t>(i)]);
       }
       planner_.observe(t, x);  // projects onto the lanes (or drops a non-finite state)
       joint_ns_ = t;
@@ -117,7 +153,7 @@ bool PlannerNode::tick(int64_t now_ns) {
   // plan and commands nothing (rather than braking on a plan made of nothing).
   if (!planner_.has_observation() || !has_modes_) return false;
   // The rollout starts from the lane-projected state the planner uses.
-  const MergeState& observed = planner_.observation();
+  const State& observed = planner_.observation();
   const int64_t observed_ns = planner_.observation_ns();
 
   const PlannerStep step = planner_.act(observed_ns);
@@ -155,9 +191,14 @@ bool PlannerNode::tick(int64_t now_ns) {
   belief_.observation_stamp_ns = observed_ns;
   const auto& b = planner_.belief();
   belief_.num_modes = static_cast<uint8_t>(b.num_modes());
-  for (int z = 0; z < 2; ++z) belief_.probability[z] = z < b.num_modes() ? b.probability(z) : 0;
-  belief_.other_steer_rate_radps = planner_.estimated_other_control()[car::kDzeta];
-  belief_.other_accel_mps2 = planner_.estimated_other_control()[car::kAccel];
+  for (int z = 0; z < kMaxModes; ++z) {
+    belief_.probability[static_cast<std::size_t>(z)] = z < b.num_modes() ? b.probability(z) : 0;
+  }
+  for (int k = 0; k < N; ++k) {
+    const CarControl u = k == params_.car ? CarControl::Zero() : planner_.estimated_control(k);
+    belief_.estimated_steer_rate_radps[static_cast<std::size_t>(k)] = u[car::kDzeta];
+    belief_.estimated_accel_mps2[static_cast<std::size_t>(k)] = u[car::kAccel];
+  }
   const PlannerCounters& c = planner_.counters();
   belief_.belief_updates = static_cast<uint64_t>(c.belief_updates);
   belief_.degenerate_updates = static_cast<uint64_t>(c.degenerate_updates);
@@ -165,31 +206,31 @@ bool PlannerNode::tick(int64_t now_ns) {
   return true;
 }
 
-void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& step) {
-  const MergeGame& game = game_;
+template <int N>
+void PlannerNode<N>::rollout(const State& x0, int tau0, const PlannerStep& step) {
+  const CarGame<N>& game = game_;
   const int T = game.horizon();
-  const int ego = params_.car, other = 1 - ego;
-  const int oe = MergeDims::state_offset(ego), oo = MergeDims::state_offset(other);
-  const int ce = MergeDims::control_offset(ego), co = MergeDims::control_offset(other);
+  const int ego = params_.car;
+  const int oe = D::state_offset(ego);
+  const int ce = D::control_offset(ego);
   const double dt = game.params().bicycle.dt_s;
-  const MergeControl& lo = game.control_lower();
-  const MergeControl& hi = game.control_upper();
-  // The weights the planner's control came from (the strategy's, MergePlanner::act), held over the
+  const Control& lo = game.control_lower();
+  const Control& hi = game.control_upper();
+  // The weights the planner's control came from (the strategy's, CarPlanner::act), held over the
   // rollout: the belief does not change within it.
   const double* w = step.weights.data();
   const int Z = set_.num_modes;
-  const LqGameSolution<MergeDims>& followed = *set_.modes[step.mode_used];
+  const LqGameSolution<D>& followed = *set_.modes[static_cast<std::size_t>(step.mode_used)];
 
-  MergeState x = x0;
+  State x = x0;
   CarControl u_ego = step.control;
   auto& pts = plan_.points;
   for (std::size_t k = 0; k < static_cast<std::size_t>(plan_.num_points); ++k) {
     const int tau = std::min(tau0 + static_cast<int>(k), T - 1);
     if (k > 0) {
-      int taus[kMaxOrderModes];
-      std::fill(taus, taus + kMaxOrderModes, tau);
-      const EgoPolicy<MergeDims> pol =
-          qmdp_policy<MergeDims>(set_.modes.data(), w, taus, Z, x, ego, followed.beta);
+      int taus[kMaxModes];
+      std::fill(taus, taus + kMaxModes, tau);
+      const EgoPolicy<D> pol = qmdp_policy<D>(set_.modes.data(), w, taus, Z, x, ego, followed.beta);
       if (pol.ok) {
         for (int j = 0; j < car::kControlDim; ++j) {
           u_ego[j] = std::clamp(pol.mean[j], lo[ce + j], hi[ce + j]);
@@ -204,38 +245,41 @@ void PlannerNode::rollout(const MergeState& x0, int tau0, const PlannerStep& ste
     p.steer_rad = x[oe + car::kZeta];
     p.steer_rate_radps = u_ego[car::kDzeta];
     p.accel_mps2 = u_ego[car::kAccel];
-    // The other car at the followed mode's policy mean (a fixed car: braking to its standstill).
-    const MergeControl u_all = followed.policy_mean(tau, x);
-    CarControl u_other = game.fixed(other) ? fixed_car_control(x.segment<car::kStateDim>(oo),
-                                                               game.params().fixed_decel_mps2, dt)
-                                           : CarControl(u_all.segment<car::kControlDim>(co));
-    for (int j = 0; j < car::kControlDim; ++j) {
-      u_other[j] = std::clamp(u_other[j], lo[co + j], hi[co + j]);
+    // Every other car at the followed mode's policy mean (a fixed car: braking to its standstill).
+    const Control u_all = followed.policy_mean(tau, x);
+    State xn = x;
+    for (int i = 0; i < N; ++i) {
+      const int oi = D::state_offset(i), ci = D::control_offset(i);
+      CarControl u = u_ego;
+      if (i != ego) {
+        u = game.fixed(i) ? fixed_car_control(x.template segment<car::kStateDim>(oi),
+                                              game.params().fixed_decel_mps2, dt)
+                          : CarControl(u_all.template segment<car::kControlDim>(ci));
+        for (int j = 0; j < car::kControlDim; ++j) u[j] = std::clamp(u[j], lo[ci + j], hi[ci + j]);
+      }
+      CarState yn;
+      game.bicycle(i).integrate(x.template segment<car::kStateDim>(oi), u, dt, &yn);
+      yn[car::kV] = std::max(0.0, yn[car::kV]);
+      // The servo saturates at the vehicle's steering limit (the game's limit is a soft cost): a
+      // rollout past it would be a plan no car can drive, and the tracker would drop it.
+      const double steer_max = steer_max_[static_cast<std::size_t>(i)];
+      yn[car::kZeta] = std::clamp(yn[car::kZeta], -steer_max, steer_max);
+      xn.template segment<car::kStateDim>(oi) = yn;
     }
-    CarState xn;
-    game.bicycle(ego).integrate(x.segment<car::kStateDim>(oe), u_ego, dt, &xn);
-    xn[car::kV] = std::max(0.0, xn[car::kV]);
-    // The servo saturates at the vehicle's steering limit (the game's limit is a soft cost): a
-    // rollout past it would be a plan no car can drive, and the tracker would drop it.
-    xn[car::kZeta] = std::clamp(xn[car::kZeta], -steer_max_[0], steer_max_[0]);
-    CarState yn;
-    game.bicycle(other).integrate(x.segment<car::kStateDim>(oo), u_other, dt, &yn);
-    yn[car::kV] = std::max(0.0, yn[car::kV]);
-    yn[car::kZeta] = std::clamp(yn[car::kZeta], -steer_max_[1], steer_max_[1]);
-    x.segment<car::kStateDim>(oe) = xn;
-    x.segment<car::kStateDim>(oo) = yn;
+    x = xn;
   }
 }
 
-void PlannerNode::brake_rollout(const MergeState& x0) {
-  const MergeGame& game = problem_->game();
+template <int N>
+void PlannerNode<N>::brake_rollout(const State& x0) {
+  const CarGame<N>& game = problem_->game();
   const int ego = params_.car;
-  const int oe = MergeDims::state_offset(ego);
+  const int oe = D::state_offset(ego);
   const double dt = game.params().bicycle.dt_s;
   CarControl u;
   u[car::kDzeta] = 0.0;
   u[car::kAccel] = game.cost_params(ego).accel_min_bound_mps2;
-  CarState x = x0.segment<car::kStateDim>(oe);
+  CarState x = x0.template segment<car::kStateDim>(oe);
   for (int k = 0; k < plan_.num_points; ++k) {
     PlanPoint& p = plan_.points[static_cast<std::size_t>(k)];
     p.px_m = x[car::kPx];
@@ -251,5 +295,9 @@ void PlannerNode::brake_rollout(const MergeState& x0) {
     x = xn;
   }
 }
+
+template class PlannerNode<2>;
+template class PlannerNode<3>;
+template class PlannerNode<4>;
 
 }  // namespace mpog::nodes

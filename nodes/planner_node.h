@@ -1,8 +1,13 @@
-// The planner of one car (mpog-planner): keeps the newest VehicleState of both cars and the newest
-// GameModes for its car, and at each tick observes the newest joint state (belief update with the
-// modes' policies), runs the strategy with MergePlanner, and builds the EgoPlan: plan_steps points
-// at the game's dt from the observed state, rolled out with the strategy's control at each step
-// (the other car at the followed mode's policy mean). Also fills Belief.
+// The planner of one car (mpog-planner) in a game of N cars: keeps the newest VehicleState of every
+// car and the newest GameModes for its car (each valid mode's policies and values rebuilt by the
+// MaxEnt LQ game pass around its nominal: to_lq_solution), and at each tick observes the newest
+// joint state (belief update with the modes' policies of the other cars), runs the strategy with
+// CarPlanner<N>, and builds the EgoPlan: plan_steps points at the game's dt from the observed
+// state, rolled out with the strategy's control at each step (every other car at the followed
+// mode's policy mean). Also fills Belief. PlannerNode<N> is compiled for N = 2..kMaxPlayers.
+//
+// GameModes are checked against the modes this car's strategy solves (their count and each
+// mode's passing order): modes of another strategy or scenario are dropped.
 //
 // Stale modes (older than stale_modes_s, or none valid): the last plan is re-published with
 // kPlanStaleModes (same start stamp, so the tracker follows its tail); once the tail has run out
@@ -17,8 +22,9 @@
 
 #include <array>
 #include <cstdint>
+#include <vector>
 
-#include "common/merge.h"
+#include "common/car_problem.h"
 #include "common/planner.h"
 #include "nodes/messages.h"
 #include "runtime/runtime.h"
@@ -33,15 +39,22 @@ struct PlannerNodeParams {
   double stale_modes_s = 0.5;  // GameModes older than this (from their base state) are stale
 };
 
-void validate(const PlannerNodeParams& p);
+// Throws std::invalid_argument naming the bad value (car outside [0, num_cars), ...).
+void validate(const PlannerNodeParams& p, int num_cars);
 
+template <int N>
 class PlannerNode {
  public:
-  PlannerNode(const MergeProblem* problem, const PlannerNodeParams& params);
+  using D = CarDims<N>;
+  using State = typename D::State;
+  using Control = typename D::Control;
 
-  // False when dropped (bad sample, car outside the merge, not newer).
+  PlannerNode(const CarProblem<N>* problem, const PlannerNodeParams& params);
+
+  // False when dropped (bad sample, car outside the game, not newer).
   bool on_state(const VehicleState& s, int64_t now_ns);
-  // False when dropped (bad, not ours, older than the modes in use).
+  // False when dropped (bad, not ours, not this strategy's modes, older than the modes in use).
+  // Runs the LQ game pass of every valid mode (allocation-free).
   bool on_modes(const GameModes& m, int64_t now_ns);
   // One planner tick; returns true when plan() and belief() are to be published (from the first
   // GameModes and joint observation on).
@@ -51,27 +64,34 @@ class PlannerNode {
   EgoPlan& mutable_plan() { return plan_; }
   const Belief& belief() const { return belief_; }
   Belief& mutable_belief() { return belief_; }
-  const MergePlanner& planner() const { return planner_; }
+  const CarPlanner<N>& planner() const { return planner_; }
+  // Mode z's solution as rebuilt from the last GameModes (valid only where that mode was).
+  const LqGameSolution<D>& mode_solution(int z) const {
+    return buffers_[static_cast<std::size_t>(z)];
+  }
   uint64_t bad_states() const { return bad_states_; }
   uint64_t bad_modes() const { return bad_modes_; }
   uint64_t modes_received() const { return modes_received_; }
+  // Valid modes whose LQ game pass failed here (used as invalid).
+  uint64_t failed_passes() const { return failed_passes_; }
 
  private:
-  void rollout(const MergeState& x0, int tau0, const PlannerStep& step);
-  void brake_rollout(const MergeState& x0);
+  void rollout(const State& x0, int tau0, const PlannerStep& step);
+  void brake_rollout(const State& x0);
   void log_drop(int64_t now_ns, const char* what, SampleCheck c, const char* why);
 
-  const MergeProblem* problem_;
+  const CarProblem<N>* problem_;
   PlannerNodeParams params_;
-  MergeGame game_;  // the problem's, with the modes' fixed cars
-  MergePlanner planner_;
-  std::array<LqGameSolution<MergeDims>, kMaxModes> buffers_;  // mode z's solution (the wire's)
+  CarGame<N> game_;  // the problem's, with the modes' fixed cars
+  CarPlanner<N> planner_;
+  std::vector<int> orders_;                 // the passing order of each mode the strategy solves
+  std::vector<LqGameSolution<D>> buffers_;  // mode z's solution, one per mode
   bool has_modes_ = false;
-  ModeSet set_;
+  CarModeSet<N> set_;
   int64_t modes_base_ns_ = 0;
-  std::array<VehicleState, 2> latest_;
-  std::array<bool, 2> has_latest_{};
-  std::array<double, 2> steer_max_{};  // the ego's and the other's steering limits (rollout)
+  std::array<VehicleState, N> latest_;
+  std::array<bool, N> has_latest_{};
+  std::array<double, N> steer_max_{};  // each car's steering limit (rollout)
   int64_t joint_ns_ = 0;               // stamp of the last joint state handed to the planner
   EgoPlan plan_;
   bool has_plan_ = false;
@@ -81,7 +101,12 @@ class PlannerNode {
   uint64_t bad_states_ = 0;
   uint64_t bad_modes_ = 0;
   uint64_t modes_received_ = 0;
+  uint64_t failed_passes_ = 0;
   runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
 };
+
+extern template class PlannerNode<2>;
+extern template class PlannerNode<3>;
+extern template class PlannerNode<4>;
 
 }  // namespace mpog::nodes

@@ -4,7 +4,7 @@
 
 namespace mpog::nodes {
 
-FarmParams farm_params(const MergeSetup& setup, int car) {
+FarmParams farm_params(const CarsSetup& setup, int car) {
   FarmParams p;
   p.car = car;
   p.strategy = setup.strategy[static_cast<std::size_t>(car)];
@@ -13,7 +13,7 @@ FarmParams farm_params(const MergeSetup& setup, int car) {
   return p;
 }
 
-PlannerNodeParams planner_params(const MergeSetup& setup, int car) {
+PlannerNodeParams planner_params(const CarsSetup& setup, int car) {
   PlannerNodeParams p;
   p.car = car;
   p.strategy = setup.strategy[static_cast<std::size_t>(car)];

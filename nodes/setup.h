@@ -4,6 +4,7 @@
 // lookahead, timeouts, ...); the simulator runs these as they are.
 #pragma once
 
+#include "common/car_setup.h"
 #include "common/merge_scenario.h"
 #include "hw/vesc_client.h"
 #include "nodes/farm_node.h"
@@ -13,9 +14,9 @@
 namespace mpog::nodes {
 
 // The car's strategy and beta; solves from the joint state one planner period old.
-FarmParams farm_params(const MergeSetup& setup, int car);
+FarmParams farm_params(const CarsSetup& setup, int car);
 // The car's strategy.
-PlannerNodeParams planner_params(const MergeSetup& setup, int car);
+PlannerNodeParams planner_params(const CarsSetup& setup, int car);
 // The vehicle's wheelbase and steering limit, the number of cars, the safety layer (the scenario's
 // [safety], the vehicle's radius, each lane's conflict point and where the lanes come within two
 // radii of each other).

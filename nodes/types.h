@@ -71,25 +71,22 @@ struct EgoPlan {
   LoopReport loop;
 };
 
-// One mode of a car's game (topic mpog/game_modes, ModeSolution): the same flattened arrays as
-// the topic (column-major matrices, time-major), sized by size_game_modes().
+// One mode of a car's game (topic mpog/game_modes, ModeSolution): which passing order it is, how
+// its solve went, and its joint nominal trajectory (column-major, time-major), sized by
+// size_game_modes(). The policies and values along the nominal are not carried: the planner
+// re-runs the MaxEnt LQ game pass around the nominal with its copy of the game, which repeats the
+// farm's bit for bit (nodes/messages.h, to_lq_solution).
 struct ModeSolution {
   bool valid = false;
   uint8_t lq_status = 0;
   uint8_t solve_status = 0;
-  int8_t label = -1;
+  int8_t order = -1;  // the entry of the game's table of passing orders (-1: a neutral start)
+  int8_t label = -1;  // the order the nominal realises, as a mode index (-1: none of the modes)
   bool warm = false;
   bool recovered = false;
   uint32_t iterations = 0;
   std::vector<double> nominal_x;  // (T+1) x NX
   std::vector<double> nominal_u;  // T x NU
-  std::vector<double> gain_p;     // T x (NU x NX)
-  std::vector<double> alpha;      // T x NU
-  std::vector<double> h_blocks;   // T x N x (NUA x NUA)
-  std::vector<double> ego_z;      // (T+1) x upper triangle of NX x NX
-  std::vector<double> ego_zeta;   // (T+1) x NX
-  std::vector<double> ego_c;      // T+1
-  std::array<double, kMaxGameAgents> initial_values{};
 };
 
 // The farm's solved modes for one ego car.
@@ -120,9 +117,12 @@ struct Belief {
   int64_t observation_stamp_ns = 0;
   int64_t modes_base_stamp_ns = 0;
   uint8_t num_modes = 0;
-  std::array<double, kMaxModes> probability{};
-  double other_steer_rate_radps = 0.0;
-  double other_accel_mps2 = 0.0;
+  std::array<double, kMaxModes> probability{};  // mode z of the car's GameModes
+  std::array<int8_t, kMaxModes> order{};        // mode z's passing order (ModeSolution::order)
+  uint8_t num_agents = 0;
+  // Every car's controls as the planner estimated them at its last update (the ego's own: 0).
+  std::array<double, kMaxPlayers> estimated_steer_rate_radps{};
+  std::array<double, kMaxPlayers> estimated_accel_mps2{};
   uint64_t belief_updates = 0;
   uint64_t degenerate_updates = 0;
   uint64_t invalid_observations = 0;

@@ -196,8 +196,8 @@ std::string unique_bus_name(int car) {
 struct CarStack {
   std::unique_ptr<hw::CanBus> bus;
   std::unique_ptr<hw::VescClient> vesc;
-  std::unique_ptr<nodes::FarmNode> farm;
-  std::unique_ptr<nodes::PlannerNode> planner;
+  std::unique_ptr<nodes::FarmNode<2>> farm;
+  std::unique_ptr<nodes::PlannerNode<2>> planner;
   std::unique_ptr<nodes::TrackerNode> tracker;
   nodes::FarmParams farm_params;  // what a restarted node is built with
   nodes::PlannerNodeParams planner_params;
@@ -221,8 +221,11 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   const MergeParams& params = setup.params;
   const double beta = std::isnan(o.beta) ? setup.beta : o.beta;
   const auto wall0 = std::chrono::steady_clock::now();
-  MergeProblem problem(params);
-  const MergeScenario& scenario = problem.scenario();
+  // The stack's game of the scenario's two cars (the farms' and the planners'), as the services
+  // build it.
+  const CarsSetup cars_game = cars_setup(setup.scenario);
+  const CarProblem<2> problem(cars_game.params);
+  const MergeScenario& scenario = params.scenario;
   std::mt19937_64 rng(o.seed);  // the perturbation's noise
   const std::array<CarStart, 2> starts = merge_starts(setup, o.randomize ? o.seed : 0);
 
@@ -279,16 +282,16 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     const hw::VescClientConfig vc = nodes::vesc_client_config(setup, i);
     c.bus->set_filters(hw::vesc_feedback_filters(vc.controller_id));
     c.vesc = std::make_unique<hw::VescClient>(c.bus.get(), vc, &clock);
-    nodes::FarmParams fp = nodes::farm_params(setup, i);
+    nodes::FarmParams fp = nodes::farm_params(cars_game, i);
     fp.strategy = o.strategy[i];
     fp.beta = beta;
     fp.fix_stopped_cars = o.fix_stopped_cars;
-    c.farm = std::make_unique<nodes::FarmNode>(&problem, fp, &pool);
+    c.farm = std::make_unique<nodes::FarmNode<2>>(&problem, fp, &pool);
     c.farm_params = fp;
-    nodes::PlannerNodeParams pp = nodes::planner_params(setup, i);
+    nodes::PlannerNodeParams pp = nodes::planner_params(cars_game, i);
     pp.strategy = o.strategy[i];
     pp.inference = o.inference;
-    c.planner = std::make_unique<nodes::PlannerNode>(&problem, pp);
+    c.planner = std::make_unique<nodes::PlannerNode<2>>(&problem, pp);
     c.planner_params = pp;
     nodes::TrackerParams tp = nodes::tracker_params(setup, i);
     if (o.safety >= 0) tp.safety.enabled = o.safety == 1;
@@ -355,9 +358,9 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
       restarted = true;
       CarStack& c = cars[static_cast<std::size_t>(fk)];
       if (fault.kind == FaultKind::kKillFarm) {
-        c.farm = std::make_unique<nodes::FarmNode>(&problem, c.farm_params, &pool);
+        c.farm = std::make_unique<nodes::FarmNode<2>>(&problem, c.farm_params, &pool);
       } else if (fault.kind == FaultKind::kKillPlanner) {
-        c.planner = std::make_unique<nodes::PlannerNode>(&problem, c.planner_params);
+        c.planner = std::make_unique<nodes::PlannerNode<2>>(&problem, c.planner_params);
       } else {
         drain(c.bus.get());  // a new process's socket sees none of what came before
         c.tracker.reset();

@@ -137,9 +137,9 @@ mpog_test(services_messages_test SOURCES unit/services_messages_test.cc
 # The nodes (nodes/): their messages and checks, the farm, planner and tracker, the merge recorder.
 # None of them (nor their tests) links Fast DDS or Fast CDR: the configure step checks it.
 mpog_test(nodes_messages_test SOURCES unit/nodes_messages_test.cc
-  DEPS mpog_node_types mpog_planner mpog_alloc_counter PREFIX nodes_messages_test.)
+  DEPS mpog_node_types mpog_planner mpog_cars_setup mpog_alloc_counter PREFIX nodes_messages_test.)
 mpog_test(nodes_test SOURCES unit/nodes_test.cc
-  DEPS mpog_tracker_node mpog_farm_node mpog_planner_node mpog_alloc_counter PREFIX nodes_test.)
+  DEPS mpog_tracker_node mpog_farm_node mpog_planner_node mpog_cars_setup mpog_alloc_counter PREFIX nodes_test.)
 mpog_test(nodes_recorder_test SOURCES unit/nodes_recorder_test.cc DEPS mpog_merge_recorder
   PREFIX nodes_recorder_test.)
 mpog_forbid_link_deps(TARGETS nodes_messages_test nodes_test nodes_recorder_test

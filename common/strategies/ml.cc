@@ -16,8 +16,8 @@ class MostLikely final : public MergeStrategy {
   std::vector<int> orders(const ModeTable& table, int /*car*/) const override {
     return all_orders(table);
   }
-  ModeWeights weigh(const std::array<double, kMaxOrderModes>& p,
-                    const std::array<bool, kMaxOrderModes>& v, int n) const override {
+  ModeWeights weigh(const std::array<double, kMaxModes>& p, const std::array<bool, kMaxModes>& v,
+                    int n) const override {
     return one_hot(most_likely_valid(p, v, n));
   }
 };

@@ -79,8 +79,8 @@ MergeModeKind strategy_mode_kind(Strategy s, int car, int z) {
   return strategy(s).mode_kind(car, z);
 }
 
-int most_likely_valid(const std::array<double, kMaxOrderModes>& probability,
-                      const std::array<bool, kMaxOrderModes>& valid, int num_modes) {
+int most_likely_valid(const std::array<double, kMaxModes>& probability,
+                      const std::array<bool, kMaxModes>& valid, int num_modes) {
   int best = -1;
   for (int z = 0; z < num_modes; ++z) {
     const auto k = static_cast<std::size_t>(z);
@@ -91,8 +91,8 @@ int most_likely_valid(const std::array<double, kMaxOrderModes>& probability,
   return best;
 }
 
-ModeWeights belief_weights(const std::array<double, kMaxOrderModes>& probability,
-                           const std::array<bool, kMaxOrderModes>& valid, int num_modes) {
+ModeWeights belief_weights(const std::array<double, kMaxModes>& probability,
+                           const std::array<bool, kMaxModes>& valid, int num_modes) {
   ModeWeights w;
   w.mode_used = most_likely_valid(probability, valid, num_modes);
   if (w.mode_used < 0) return w;

@@ -39,8 +39,8 @@ class SingleMode final : public MergeStrategy {
     }
     return {kNeutralOrder};
   }
-  ModeWeights weigh(const std::array<double, kMaxOrderModes>& /*p*/,
-                    const std::array<bool, kMaxOrderModes>& v, int n) const override {
+  ModeWeights weigh(const std::array<double, kMaxModes>& /*p*/,
+                    const std::array<bool, kMaxModes>& v, int n) const override {
     return one_hot(n >= 1 && v[0] ? 0 : -1);
   }
 

@@ -39,12 +39,35 @@ MergeSetup load_service_scenario(const Config& config) {
   }
 }
 
-Strategy strategy_or_scenario(const Config& config, const MergeSetup& setup, int car) {
+CarsSetup load_service_cars(const Config& config) {
+  const std::string name = config.get_string("scenario");
+  try {
+    return load_cars_setup(name);
+  } catch (const ScenarioError& e) {
+    config.fail("scenario", e.what());
+  }
+}
+
+int service_car(const Config& config, int num_cars) {
+  return static_cast<int>(config.get_int("car", 0, num_cars - 1));
+}
+
+namespace {
+Strategy strategy_or(const Config& config, Strategy scenario_strategy) {
   const std::string name = config.get_string("strategy");
-  if (name.empty()) return setup.strategy[static_cast<std::size_t>(car)];
+  if (name.empty()) return scenario_strategy;
   const std::optional<Strategy> s = parse_strategy(name);
   if (!s) config.fail("strategy", std::string("not one of ") + strategy_names());
   return *s;
+}
+}  // namespace
+
+Strategy strategy_or_scenario(const Config& config, const MergeSetup& setup, int car) {
+  return strategy_or(config, setup.strategy[static_cast<std::size_t>(car)]);
+}
+
+Strategy strategy_or_scenario(const Config& config, const CarsSetup& setup, int car) {
+  return strategy_or(config, setup.strategy[static_cast<std::size_t>(car)]);
 }
 
 std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more) {

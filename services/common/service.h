@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "common/car_setup.h"
 #include "common/merge_scenario.h"
 #include "runtime/config.h"
 
@@ -22,8 +23,13 @@ std::vector<ConfigKey> common_keys();
 // The scenario named by the `scenario` key, loaded (a file that does not load is a ConfigError
 // naming the key, the file, its line, key and value: exit code 2).
 MergeSetup load_service_scenario(const Config& config);
+// The same scenario as a game of N cars (the farm's and the planner's; common/car_setup.h).
+CarsSetup load_service_cars(const Config& config);
+// The `car` key, checked against the scenario's cars (a ConfigError naming the range).
+int service_car(const Config& config, int num_cars);
 // The `strategy` key's strategy, or the scenario's for `car` when the key is empty.
 Strategy strategy_or_scenario(const Config& config, const MergeSetup& setup, int car);
+Strategy strategy_or_scenario(const Config& config, const CarsSetup& setup, int car);
 
 // Appends `more` to the common keys.
 std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more);

@@ -1,7 +1,7 @@
 // The stack's topic types as one-line JSON objects (mpog-monitor echo): every field by its IDL
-// name, nested structs as objects, sequences as arrays. GameModes' large per-mode matrices
-// (nominal_x, gain_p, ego_z, ...) are summarised by their lengths (`<field>_len`); every other
-// field is printed. Doubles with 10 significant digits; non-finite values as null. No DDS.
+// name, nested structs as objects, sequences and arrays as arrays. GameModes' per-mode nominals
+// (nominal_x, nominal_u) are summarised by their lengths (`<field>_len`); every other field is
+// printed. Doubles with 10 significant digits; non-finite values as null. No DDS.
 #pragma once
 
 #include <string>

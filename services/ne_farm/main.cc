@@ -24,9 +24,9 @@ using namespace mpog::nodes;
 using namespace mpog::runtime;
 using namespace mpog::services;
 
-int run(const Config& c) {
-  const MergeSetup setup = load_service_scenario(c);
-  const int car = static_cast<int>(c.get_int("car", 0, 1));
+template <int N>
+int run_cars(const Config& c, const CarsSetup& setup) {
+  const int car = service_car(c, N);
   FarmParams p = farm_params(setup, car);
   p.strategy = strategy_or_scenario(c, setup, car);
   if (c.get_double("base_age_s", -1.0, 1.0) >= 0) p.base_age_s = c.get_double("base_age_s", 0, 1);
@@ -36,9 +36,9 @@ int run(const Config& c) {
   const double rate_hz = setup.scenario.rates.farm_hz;
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
 
-  MergeProblem problem(setup.params);
+  const CarProblem<N> problem(setup.params);
   ThreadPool pool(threads);
-  FarmNode node(&problem, p, &pool);
+  FarmNode<N> node(&problem, p, &pool);
   MonotonicClock clock;
 
   dds::ParticipantConfig pc;
@@ -105,13 +105,29 @@ int run(const Config& c) {
   return 0;
 }
 
+// The scenario's number of cars picks the game's (compiled for 2..kMaxPlayers).
+int run(const Config& c) {
+  const CarsSetup setup = load_service_cars(c);
+  switch (setup.params.cars.size()) {
+    case 2:
+      return run_cars<2>(c, setup);
+    case 3:
+      return run_cars<3>(c, setup);
+    case 4:
+      return run_cars<4>(c, setup);
+    default:
+      c.fail("scenario", std::to_string(setup.params.cars.size()) + " cars: a game has 2 to " +
+                             std::to_string(kMaxPlayers));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   Config config(with_common_keys({
-      {"car", "0", "which car's game (0 or 1)"},
+      {"car", "0", "which car's game (0 to the scenario's cars - 1)"},
       {"strategy", "",
-       "the car's strategy (decides which modes: mpogames/ml solve both); "
+       "the car's strategy (decides which modes: mpogames/ml solve every passing order); "
        "empty: the scenario's"},
       {"threads", "1", "thread-pool size for the modes' solves"},
       {"fix_stopped_cars", FarmParams{}.fix_stopped_cars ? "true" : "false",

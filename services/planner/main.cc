@@ -1,6 +1,7 @@
 // mpog-planner --car K --strategy S: belief update and the strategy at 50 Hz from VehicleState and
 // the car's GameModes; publishes EgoPlan and Belief (nodes/planner_node.h).
 // docs/stack.md.
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <exception>
@@ -26,9 +27,9 @@ using namespace mpog::nodes;
 using namespace mpog::runtime;
 using namespace mpog::services;
 
-int run(const Config& c) {
-  const MergeSetup setup = load_service_scenario(c);
-  const int car = static_cast<int>(c.get_int("car", 0, 1));
+template <int N>
+int run_cars(const Config& c, const CarsSetup& setup) {
+  const int car = service_car(c, N);
   PlannerNodeParams p = planner_params(setup, car);
   p.strategy = strategy_or_scenario(c, setup, car);
   p.inference = c.get_choice("inference", {"maxent", "naive"}) == "maxent" ? Inference::kMaxEnt
@@ -38,8 +39,8 @@ int run(const Config& c) {
   const double rate_hz = setup.scenario.rates.planner_hz;
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
 
-  MergeProblem problem(setup.params);
-  PlannerNode node(&problem, p);
+  const CarProblem<N> problem(setup.params);
+  PlannerNode<N> node(&problem, p);
 
   dds::ParticipantConfig pc;
   pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
@@ -100,10 +101,11 @@ int run(const Config& c) {
         const auto& b = node.belief();
         spdlog::info(
             "loop {:.1f} Hz, misses {}/{}, compute p50 {:.3f} ms p99 {:.3f} ms max {:.3f} ms; "
-            "modes {}, belief [{:.3f}, {:.3f}], bad states {}, bad modes {}",
+            "modes {}, belief [{:.3f}], bad states {}, bad modes {}, failed LQ passes {}",
             report.rate_hz, report.deadline_misses, report.ticks, report.compute_p50_s * 1e3,
             report.compute_p99_s * 1e3, report.compute_max_s * 1e3, node.modes_received(),
-            b.probability[0], b.probability[1], node.bad_states(), node.bad_modes());
+            fmt::join(b.probability.begin(), b.probability.begin() + b.num_modes, ", "),
+            node.bad_states(), node.bad_modes(), node.failed_passes());
       }
     }
     notifier.stopping();
@@ -113,11 +115,27 @@ int run(const Config& c) {
   return 0;
 }
 
+// The scenario's number of cars picks the game's (compiled for 2..kMaxPlayers).
+int run(const Config& c) {
+  const CarsSetup setup = load_service_cars(c);
+  switch (setup.params.cars.size()) {
+    case 2:
+      return run_cars<2>(c, setup);
+    case 3:
+      return run_cars<3>(c, setup);
+    case 4:
+      return run_cars<4>(c, setup);
+    default:
+      c.fail("scenario", std::to_string(setup.params.cars.size()) + " cars: a game has 2 to " +
+                             std::to_string(kMaxPlayers));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   Config config(with_common_keys({
-      {"car", "0", "which car (0 or 1)"},
+      {"car", "0", "which car (0 to the scenario's cars - 1)"},
       {"strategy", "", "mpogames, ml, noinf, yield or noyield; empty: the scenario's"},
       {"inference", "maxent", "maxent (the modes' MaxEnt policies) or naive (positions)"},
       {"plan_steps", "20", "EgoPlan points at the game's dt (0.05 s): 20 = 1 s"},

@@ -332,13 +332,13 @@ TEST(Cars, TheBeliefInfersTheJointModeFromEveryOtherCarsControls) {
   for (int truth = 0; truth < Z; ++truth) {
     ASSERT_TRUE(s.solver->mode(truth).valid);
     const LqGameSolution<D>& m = s.solver->mode(truth).lq;
-    ModeBelief<kMaxOrderModes> belief;
+    ModeBelief<kMaxModes> belief;
     belief.reset_uniform(Z);
     int first_right = -1;
     for (int t = 0; t < 20; ++t) {
       const D::State& x = m.nominal.x[t];
       const D::Control u = m.policy_mean(t, x);
-      std::array<double, kMaxOrderModes> ll{};
+      std::array<double, kMaxModes> ll{};
       for (int z = 0; z < Z; ++z) {
         const LqGameSolution<D>& mz = s.solver->mode(z).lq;
         ll[z] = others_log_likelihood(mz, 0, t, x, u);
@@ -374,13 +374,13 @@ TEST(Cars, QmdpOverThreeCarModesIsEachModesPolicyWhenCertain) {
   Solved<3> s("merge3");
   s.solver->solve(s.start(), 0);
   const int Z = s.solver->num_modes();
-  std::array<const LqGameSolution<D>*, kMaxOrderModes> modes{};
-  std::array<int, kMaxOrderModes> tau{};
+  std::array<const LqGameSolution<D>*, kMaxModes> modes{};
+  std::array<int, kMaxModes> tau{};
   for (int z = 0; z < Z; ++z) modes[z] = &s.solver->mode(z).lq;
   const D::State x = s.start();
   for (int ego = 0; ego < 3; ++ego) {
     for (int z = 0; z < Z; ++z) {
-      std::array<double, kMaxOrderModes> b{};
+      std::array<double, kMaxModes> b{};
       b[z] = 1.0;
       const EgoPolicy<D> p = qmdp_policy<D>(modes.data(), b.data(), tau.data(), Z, x, ego, 1.0);
       ASSERT_TRUE(p.ok);

@@ -5,11 +5,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
+#include "common/car_setup.h"
 #include "common/clock.h"
 #include "hw/can_bus.h"
 #include "hw/vesc.h"
@@ -566,19 +569,36 @@ TEST_F(TrackerTest, WarmTickDoesNotAllocate) {
   EXPECT_EQ(count.count(), 0);
 }
 
-// The NE farm and the planner in one process, times injected: a straight run of both cars at
-// constant speed from the symmetric start.
+// The NE farm and the planner of car 0 in one process, times injected, in a game of N cars (the
+// scenario's): car 0 drives its plan's first control, every other car holds its speed, from the
+// scenario's start at 2 m/s.
+template <int N>
+const char* ScenarioOf();
+template <>
+const char* ScenarioOf<2>() {
+  return "merge2";
+}
+template <>
+const char* ScenarioOf<3>() {
+  return "merge3";
+}
+
+template <class NCars>
 class FarmPlannerTest : public ::testing::Test {
  protected:
+  static constexpr int N = NCars::value;
+  using D = CarDims<N>;
   FarmPlannerTest()
-      : farm_(&problem_, FarmParams{}, &pool_), planner_(&problem_, PlannerNodeParams{}) {
-    x_ = problem_.symmetric_start(3.0, 2.0);
+      : setup_(load_cars_setup(ScenarioOf<N>())),
+        problem_(setup_.params),
+        farm_(&problem_, FarmParams{}, &pool_),
+        planner_(&problem_, PlannerNodeParams{}) {
+    x_ = problem_.start(2.0);
   }
-  // Advances the cars by dt (car 0 with its plan's first control, car 1 holding its speed) and
-  // hands both nodes the states stamped t_ns.
+  // Advances the cars by dt and hands both nodes the states stamped t_ns.
   void Step(int64_t t_ns, double dt_s) {
-    for (int i = 0; i < 2; ++i) {
-      const int o = MergeDims::state_offset(i);
+    for (int i = 0; i < N; ++i) {
+      const int o = D::state_offset(i);
       if (dt_s > 0) {
         CarControl u = CarControl::Zero();
         if (i == 0 && planner_.plan().num_points > 0 && planner_.plan().flags == 0) {
@@ -586,65 +606,82 @@ class FarmPlannerTest : public ::testing::Test {
           u[car::kAccel] = planner_.plan().points[0].accel_mps2;
         }
         CarState xn;
-        problem_.game().bicycle(i).integrate(x_.segment<car::kStateDim>(o), u, dt_s, &xn);
+        problem_.game().bicycle(i).integrate(x_.template segment<car::kStateDim>(o), u, dt_s, &xn);
         xn[car::kV] = std::max(0.0, xn[car::kV]);
-        x_.segment<car::kStateDim>(o) = xn;
+        x_.template segment<car::kStateDim>(o) = xn;
       }
-      to_vehicle_state(x_.segment<car::kStateDim>(o), i, t_ns, seq_++, &vs_);
+      to_vehicle_state(x_.template segment<car::kStateDim>(o), i, t_ns, seq_++, &vs_);
       farm_.on_state(vs_, t_ns);
       planner_.on_state(vs_, t_ns);
     }
   }
 
-  MergeProblem problem_;
+  CarsSetup setup_;
+  CarProblem<N> problem_;
   ThreadPool pool_{1};
-  FarmNode farm_;
-  PlannerNode planner_;
-  MergeState x_;
+  FarmNode<N> farm_;
+  PlannerNode<N> planner_;
+  typename D::State x_;
   VehicleState vs_;
   uint32_t seq_ = 1;
   ManualClock clock_;
 };
 
-TEST_F(FarmPlannerTest, FreshPlansThenTheStaleTailThenBraking) {
+using CarCounts = ::testing::Types<std::integral_constant<int, 2>, std::integral_constant<int, 3>>;
+TYPED_TEST_SUITE(FarmPlannerTest, CarCounts);
+
+TYPED_TEST(FarmPlannerTest, FreshPlansThenTheStaleTailThenBraking) {
+  constexpr int kCars = TestFixture::N;
+  auto& farm = this->farm_;
+  auto& planner = this->planner_;
   int64_t t = 1'000 * kMs;
-  Step(t, 0.0);
-  EXPECT_FALSE(planner_.tick(t));  // no modes yet: nothing to publish
+  this->Step(t, 0.0);
+  EXPECT_FALSE(planner.tick(t));  // no modes yet: nothing to publish
   int64_t last_fresh_start = -1;
+  const int num_modes = farm.solver().num_modes();
+  EXPECT_EQ(num_modes, this->problem_.table().num_modes());  // mpogames: every passing order
   // 1 s with modes every 100 ms and planner ticks every 20 ms.
   for (int k = 1; k <= 50; ++k) {
     t += 20 * kMs;
-    Step(t, 0.02);
+    this->Step(t, 0.02);
     if (k % 5 == 1) {
-      ASSERT_TRUE(farm_.tick(t, clock_));
-      EXPECT_LT(farm_.modes().base_stamp_ns, t);  // from an older state
-      ASSERT_TRUE(planner_.on_modes(farm_.modes(), t));
+      ASSERT_TRUE(farm.tick(t, this->clock_));
+      EXPECT_LT(farm.modes().base_stamp_ns, t);  // from an older state
+      EXPECT_EQ(farm.modes().num_agents, kCars);
+      ASSERT_TRUE(planner.on_modes(farm.modes(), t));
+      EXPECT_EQ(planner.failed_passes(), 0u);
     }
-    ASSERT_TRUE(planner_.tick(t));
-    const EgoPlan& p = planner_.plan();
+    ASSERT_TRUE(planner.tick(t));
+    const EgoPlan& p = planner.plan();
     ASSERT_EQ(p.flags, 0) << "k=" << k;
     EXPECT_EQ(p.start_stamp_ns, t);
     EXPECT_EQ(p.num_points, 20);
-    EXPECT_NEAR(p.points[0].px_m, x_[car::kPx], 1e-9);
+    EXPECT_NEAR(p.points[0].px_m, this->x_[car::kPx], 1e-9);
     for (int j = 0; j < p.num_points; ++j) {
       const PlanPoint& q = p.points[static_cast<std::size_t>(j)];
       EXPECT_TRUE(std::isfinite(q.px_m) && std::isfinite(q.speed_mps));
       EXPECT_GE(q.speed_mps, 0.0);
       EXPECT_LE(q.speed_mps, 3.5);
     }
-    const auto& b = planner_.belief();
-    EXPECT_EQ(b.num_modes, 2);
-    EXPECT_NEAR(b.probability[0] + b.probability[1], 1.0, 1e-12);
+    const Belief& b = planner.belief();
+    EXPECT_EQ(b.num_modes, num_modes);
+    EXPECT_EQ(b.num_agents, kCars);
+    double sum = 0;
+    for (int z = 0; z < b.num_modes; ++z) {
+      sum += b.probability[static_cast<std::size_t>(z)];
+      EXPECT_EQ(b.order[static_cast<std::size_t>(z)], farm.initializer().order(z));
+    }
+    EXPECT_NEAR(sum, 1.0, 1e-12);
     last_fresh_start = p.start_stamp_ns;
   }
-  EXPECT_GT(planner_.belief().belief_updates, 40u);
+  EXPECT_GT(planner.belief().belief_updates, 40u);
   // The farm stops: the planner follows the last plan's tail (same start), flagged, then brakes.
   bool saw_tail = false, saw_brake = false;
   for (int k = 1; k <= 75; ++k) {
     t += 20 * kMs;
-    Step(t, 0.02);
-    ASSERT_TRUE(planner_.tick(t));
-    const EgoPlan& p = planner_.plan();
+    this->Step(t, 0.02);
+    ASSERT_TRUE(planner.tick(t));
+    const EgoPlan& p = planner.plan();
     const double since_s = static_cast<double>(t - last_fresh_start) * 1e-9;
     if (p.flags == 0) {
       EXPECT_LE(since_s, 0.5 + 0.15) << "fresh plans from stale modes";
@@ -669,44 +706,64 @@ TEST_F(FarmPlannerTest, FreshPlansThenTheStaleTailThenBraking) {
   EXPECT_TRUE(saw_brake);
 }
 
-TEST_F(FarmPlannerTest, BadModesAreDroppedAndWarmPlannerTicksDoNotAllocate) {
+TYPED_TEST(FarmPlannerTest, BadModesAreDroppedAndWarmPlannerTicksDoNotAllocate) {
+  auto& farm = this->farm_;
+  auto& planner = this->planner_;
   int64_t t = 1'000 * kMs;
-  Step(t, 0.0);
+  this->Step(t, 0.0);
   t += 20 * kMs;
-  Step(t, 0.02);
-  ASSERT_TRUE(farm_.tick(t, clock_));
-  GameModes bad = farm_.modes();
+  this->Step(t, 0.02);
+  ASSERT_TRUE(farm.tick(t, this->clock_));
+  GameModes bad = farm.modes();
   bad.modes[0].nominal_x[3] = kNaN;
-  EXPECT_FALSE(planner_.on_modes(bad, t));
-  EXPECT_EQ(planner_.bad_modes(), 1u);
-  ASSERT_TRUE(planner_.on_modes(farm_.modes(), t));
-  ASSERT_TRUE(planner_.tick(t));
+  bad.modes[0].valid = true;
+  EXPECT_FALSE(planner.on_modes(bad, t));
+  EXPECT_EQ(planner.bad_modes(), 1u);
+  // Modes of another strategy (one neutral mode: noinf's) are not this planner's.
+  GameModes other = farm.modes();
+  other.num_modes = 1;
+  other.modes[0].order = static_cast<int8_t>(kNeutralOrder);
+  EXPECT_FALSE(planner.on_modes(other, t));
+  other = farm.modes();
+  std::swap(other.modes[0], other.modes[1]);  // the orders out of place
+  EXPECT_FALSE(planner.on_modes(other, t));
+  EXPECT_EQ(planner.bad_modes(), 3u);
+  ASSERT_TRUE(planner.on_modes(farm.modes(), t));
+  ASSERT_TRUE(planner.tick(t));
   if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
+  // Then a new set of modes (the LQ game pass of each) and a bad one.
+  GameModes next = farm.modes();
+  next.base_stamp_ns += 20 * kMs;
+  const uint64_t received = planner.modes_received();
   test::CountAllocations count;
   for (int k = 0; k < 10; ++k) {
     t += 20 * kMs;
-    Step(t, 0.02);
-    planner_.tick(t);
+    this->Step(t, 0.02);
+    planner.tick(t);
   }
-  planner_.on_modes(bad, t);
+  EXPECT_TRUE(planner.on_modes(next, t));
+  planner.on_modes(bad, t);
+  planner.tick(t);
+  EXPECT_EQ(planner.modes_received(), received + 1);
   EXPECT_EQ(count.count(), 0);
 }
 
-TEST_F(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
+TYPED_TEST(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
   if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
+  auto& farm = this->farm_;
   int64_t t = 1'000 * kMs;
   for (int k = 0; k < 12; ++k) {  // warm: cold solves, then warm ones
     t += 20 * kMs;
-    Step(t, 0.02);
-    if (k % 5 == 1) farm_.tick(t, clock_);
+    this->Step(t, 0.02);
+    if (k % 5 == 1) farm.tick(t, this->clock_);
   }
   long allocations = 0;
   for (int k = 0; k < 10; ++k) {
     t += 20 * kMs;
-    Step(t, 0.02);
+    this->Step(t, 0.02);
     if (k % 5 == 1) {
       test::CountAllocations count;
-      ASSERT_TRUE(farm_.tick(t, clock_));
+      ASSERT_TRUE(farm.tick(t, this->clock_));
       allocations += count.count();
     }
   }
@@ -716,11 +773,17 @@ TEST_F(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
 }  // namespace
 constexpr uint8_t kWatchdogNoVescOk = 200;  // the test's own marker (see below)
 
-TEST_F(FarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAgain) {
+using TwoCarFarmPlannerTest = FarmPlannerTest<std::integral_constant<int, 2>>;
+
+TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAgain) {
   // Car 1 stands in the shared lane 2 m past the merge point; car 0 approaches it.
-  const MergeScenario& sc = problem_.scenario();
-  x_.segment<car::kStateDim>(MergeDims::state_offset(1)) =
-      car_state_on_lane(sc.lanes[1], sc.merge_s_m + 2.0, 0.0, 0.0);
+  const CarsParams& cp = problem_.params();
+  const GameConflict& merge = cp.conflicts[0];
+  const int lane1 = cp.cars[1].lane;
+  const std::size_t at = static_cast<std::size_t>(
+      std::find(merge.lanes.begin(), merge.lanes.end(), lane1) - merge.lanes.begin());
+  x_.segment<car::kStateDim>(D::state_offset(1)) =
+      car_state_on_lane(cp.lanes[static_cast<std::size_t>(lane1)], merge.s_m[at] + 2.0, 0.0, 0.0);
   int64_t t = 1'000 * kMs;
   Step(t, 0.0);
   t += 20 * kMs;
@@ -755,17 +818,22 @@ TEST_F(FarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAg
     EXPECT_EQ(m.fixed_agents, stopping ? 2 : 0) << "watchdog " << int(wd);
     EXPECT_EQ(farm_.game().fixed(1), stopping);
     if (!stopping) continue;
-    // Every mode is usable; in each, car 1 brakes to a standstill and car 0 keeps the safe
-    // distance from it (the barrier) over the whole horizon.
+    // With a fixed car every start reaches the one equilibrium that car leaves (the first mode;
+    // the others are its duplicates); in it, car 1 brakes to a standstill and car 0 keeps the
+    // safe distance from it (the barrier) over the whole horizon.
     ASSERT_TRUE(planner_.on_modes(m, t));
     const int T = problem_.game().horizon();
+    ASSERT_TRUE(m.modes[0].valid) << "watchdog " << int(wd);
     for (int z = 0; z < m.num_modes; ++z) {
       const ModeSolution& ms = m.modes[static_cast<std::size_t>(z)];
-      ASSERT_TRUE(ms.valid) << "watchdog " << int(wd) << " mode " << z;
+      if (!ms.valid) {
+        EXPECT_EQ(farm_.solver().mode(z).duplicate_of, 0) << "watchdog " << int(wd);
+        continue;
+      }
       double v_prev = 1e9, min_d = 1e9;
       for (int k = 0; k <= T; ++k) {
-        const double* x = &ms.nominal_x[static_cast<std::size_t>(k * MergeDims::NX)];
-        const int o1 = MergeDims::state_offset(1);
+        const double* x = &ms.nominal_x[static_cast<std::size_t>(k * D::NX)];
+        const int o1 = D::state_offset(1);
         EXPECT_LE(x[o1 + car::kV], v_prev + 1e-12);
         v_prev = x[o1 + car::kV];
         min_d = std::min(
@@ -790,14 +858,14 @@ TEST_F(FarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDrivesAg
   EXPECT_EQ(farm_.modes().fixed_agents, 2);
 }
 
-TEST_F(FarmPlannerTest, WithFixStoppedCarsOffAStoppedCarStaysAPlayer) {
+TEST_F(TwoCarFarmPlannerTest, WithFixStoppedCarsOffAStoppedCarStaysAPlayer) {
   FarmParams fp;
   fp.fix_stopped_cars = false;
-  FarmNode farm(&problem_, fp, &pool_);
+  FarmNode<2> farm(&problem_, fp, &pool_);
   int64_t t = 1'000 * kMs;
   to_vehicle_state(x_.segment<car::kStateDim>(0), 0, t, 1, &vs_);
   farm.on_state(vs_, t);
-  to_vehicle_state(x_.segment<car::kStateDim>(MergeDims::state_offset(1)), 1, t, 1, &vs_);
+  to_vehicle_state(x_.segment<car::kStateDim>(D::state_offset(1)), 1, t, 1, &vs_);
   farm.on_state(vs_, t);
   TrackerStatus status;
   status.car_id = 1;
@@ -807,7 +875,13 @@ TEST_F(FarmPlannerTest, WithFixStoppedCarsOffAStoppedCarStaysAPlayer) {
   EXPECT_EQ(farm.modes().fixed_agents, 0);
   FarmParams bad;
   bad.status_timeout_s = 0.0;
-  EXPECT_THROW(validate(bad), std::invalid_argument);
+  EXPECT_THROW(validate(bad, 2), std::invalid_argument);
+  bad = FarmParams{};
+  bad.car = 2;  // a car the game does not have
+  EXPECT_THROW(FarmNode<2>(&problem_, bad, &pool_), std::invalid_argument);
+  PlannerNodeParams pbad;
+  pbad.car = 2;
+  EXPECT_THROW(PlannerNode<2>(&problem_, pbad), std::invalid_argument);
 }
 
 }  // namespace mpog::nodes

@@ -171,8 +171,20 @@ TEST(EdgeConvert, GameModesRoundTripAndModeCountCheck) {
   solver.solve(problem.symmetric_start(3.0, 2.0), 0);
   Counter c;
   nodes::GameModes a;
-  nodes::size_game_modes(2, problem.game().horizon(), &a);
-  for (int z = 0; z < 2; ++z) nodes::to_mode_solution(solver.mode(z), 0, &a.modes[z]);
+  nodes::size_game_modes(2, 2, problem.game().horizon(), &a);
+  for (std::size_t z = 0; z < 2; ++z) {
+    nodes::ModeSolution* s = &a.modes[z];
+    nodes::to_mode_solution(solver.mode(static_cast<int>(z)), c.next<int8_t>(), s);
+    ASSERT_TRUE(s->valid);
+    // The solve's report as distinct values too (the check reads none of them): a cold solve's
+    // statuses and flags are the defaults, which a field left out would also give.
+    s->lq_status = c.next<uint8_t>();
+    s->solve_status = c.next<uint8_t>();
+    s->label = c.next<int8_t>();
+    s->warm = true;
+    s->recovered = true;
+    s->iterations = c.next<uint32_t>();
+  }
   a.car_id = 0;
   a.stamp_ns = c.next<int64_t>();
   a.seq = c.next<uint32_t>();
@@ -208,30 +220,25 @@ TEST(EdgeConvert, GameModesRoundTripAndModeCountCheck) {
     EXPECT_EQ(y.valid, x.valid);
     EXPECT_EQ(y.lq_status, x.lq_status);
     EXPECT_EQ(y.solve_status, x.solve_status);
+    EXPECT_EQ(y.order, x.order);
     EXPECT_EQ(y.label, x.label);
     EXPECT_EQ(y.warm, x.warm);
     EXPECT_EQ(y.recovered, x.recovered);
     EXPECT_EQ(y.iterations, x.iterations);
     EXPECT_EQ(y.nominal_x, x.nominal_x);
     EXPECT_EQ(y.nominal_u, x.nominal_u);
-    EXPECT_EQ(y.gain_p, x.gain_p);
-    EXPECT_EQ(y.alpha, x.alpha);
-    EXPECT_EQ(y.h_blocks, x.h_blocks);
-    EXPECT_EQ(y.ego_z, x.ego_z);
-    EXPECT_EQ(y.ego_zeta, x.ego_zeta);
-    EXPECT_EQ(y.ego_c, x.ego_c);
-    EXPECT_EQ(y.initial_values, x.initial_values);
   }
   const char* why = "";
   EXPECT_EQ(nodes::check_game_modes(b, problem.game(), 0, &why), nodes::SampleCheck::kOk) << why;
-  // Three modes from the wire: kept as a count, rejected.
-  m.modes().push_back(m.modes().back());
+  // More modes than kMaxModes from the wire: kept as a count, rejected.
+  const ModeSolution extra = m.modes().back();
+  m.modes().resize(mpog::kMaxModes + 1, extra);
   from_msg(m, &b);
-  EXPECT_EQ(b.num_modes, 3);
+  EXPECT_EQ(b.num_modes, mpog::kMaxModes + 1);
   EXPECT_EQ(nodes::check_game_modes(b, problem.game(), 0, &why), nodes::SampleCheck::kImpossible);
 
   if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
-  m.modes().pop_back();
+  m.modes().resize(2);
   from_msg(m, &b);
   to_msg(b, &m);
   test::CountAllocations count;
@@ -251,9 +258,11 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   a.observation_stamp_ns = c.next<int64_t>();
   a.modes_base_stamp_ns = c.next<int64_t>();
   a.num_modes = c.next<uint8_t>();
-  a.probability = {c.next<double>(), c.next<double>()};
-  a.other_steer_rate_radps = c.next<double>();
-  a.other_accel_mps2 = c.next<double>();
+  for (double& p : a.probability) p = c.next<double>();
+  for (int8_t& o : a.order) o = c.next<int8_t>();
+  a.num_agents = c.next<uint8_t>();
+  for (double& u : a.estimated_steer_rate_radps) u = c.next<double>();
+  for (double& u : a.estimated_accel_mps2) u = c.next<double>();
   a.belief_updates = c.next<uint64_t>();
   a.degenerate_updates = c.next<uint64_t>();
   a.invalid_observations = c.next<uint64_t>();
@@ -269,8 +278,10 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   EXPECT_EQ(b.modes_base_stamp_ns, a.modes_base_stamp_ns);
   EXPECT_EQ(b.num_modes, a.num_modes);
   EXPECT_EQ(b.probability, a.probability);
-  EXPECT_EQ(b.other_steer_rate_radps, a.other_steer_rate_radps);
-  EXPECT_EQ(b.other_accel_mps2, a.other_accel_mps2);
+  EXPECT_EQ(b.order, a.order);
+  EXPECT_EQ(b.num_agents, a.num_agents);
+  EXPECT_EQ(b.estimated_steer_rate_radps, a.estimated_steer_rate_radps);
+  EXPECT_EQ(b.estimated_accel_mps2, a.estimated_accel_mps2);
   EXPECT_EQ(b.belief_updates, a.belief_updates);
   EXPECT_EQ(b.degenerate_updates, a.degenerate_updates);
   EXPECT_EQ(b.invalid_observations, a.invalid_observations);

@@ -48,10 +48,10 @@ TEST(Strategy, ModesSolvedPerStrategyAndCar) {
 }
 
 TEST(Strategy, WeightsBlendFollowOrFail) {
-  const std::array<double, kMaxOrderModes> p = {0.3, 0.7};
-  const std::array<bool, kMaxOrderModes> both = {true, true};
-  const std::array<bool, kMaxOrderModes> first = {true, false};
-  const std::array<bool, kMaxOrderModes> none = {false, false};
+  const std::array<double, kMaxModes> p = {0.3, 0.7};
+  const std::array<bool, kMaxModes> both = {true, true};
+  const std::array<bool, kMaxModes> first = {true, false};
+  const std::array<bool, kMaxModes> none = {false, false};
   ModeWeights w = strategy(Strategy::kMpogames).weigh(p, both, 2);
   ASSERT_TRUE(w.ok);
   EXPECT_DOUBLE_EQ(w.weight[0], 0.3);
