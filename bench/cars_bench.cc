@@ -75,7 +75,7 @@ void BM_WarmTickMergeProblem(benchmark::State& state) {
   ThreadPool pool(static_cast<int>(state.range(1)));
   ModeOptions options;  // the stack's
   options.ilqr.feedback_warm_start = state.range(2) != 0;
-  const std::array<CarStart, 2> starts = merge_starts(setup, 0);
+  const std::vector<CarStart> starts = merge_starts(setup, 0);
   MergeState x0;
   for (int i = 0; i < 2; ++i) {
     x0.segment<car::kStateDim>(MergeDims::state_offset(i)) = car_state_on_lane(

@@ -26,7 +26,7 @@ bool is_dir(const std::string& path) {
 
 ScenarioLimits merge_scenario_limits() {
   ScenarioLimits l;
-  l.max_cars = MergeDims::N;
+  l.max_cars = kMaxPlayers;
   for (int i = 0; i < num_strategies(); ++i) {
     l.strategies.emplace_back(to_string(static_cast<Strategy>(i)));
   }
@@ -58,8 +58,8 @@ MergeSetup merge_setup(const Scenario& s) {
   if (s.lanes.size() != 2) {
     fail(s, "lanes", std::to_string(s.lanes.size()), "the merge game takes exactly 2 lanes");
   }
-  if (s.cars.size() != 2) {
-    fail(s, "cars", std::to_string(s.cars.size()), "the merge game takes exactly 2 cars");
+  if (s.cars.size() < 2) {
+    fail(s, "cars", std::to_string(s.cars.size()), "a merge takes at least 2 cars");
   }
   if (s.conflicts.size() != 1) {
     fail(s, "conflicts", std::to_string(s.conflicts.size()),
@@ -69,7 +69,7 @@ MergeSetup merge_setup(const Scenario& s) {
     if (s.cars[static_cast<std::size_t>(k)].lane != k) {
       fail(s, "cars[" + std::to_string(k) + "].lane",
            s.lanes[static_cast<std::size_t>(s.cars[static_cast<std::size_t>(k)].lane)].name,
-           "the merge game drives car k on lane k (car 0 on the first lane)");
+           "the merge drives cars 0 and 1 on lanes 0 and 1 (car 0 on the first lane)");
     }
   }
   const ScenarioConflict& c = s.conflicts[0];
@@ -100,12 +100,12 @@ MergeSetup merge_setup(const Scenario& s) {
   p.scenario.lanes[1] = s.lanes[1].lane;
   p.scenario.merge_s_m = 0.5 * (s_on[0] + s_on[1]);
   p.game = scenario_game_params(s);
-  for (int k = 0; k < 2; ++k) {
-    const ScenarioCar& car = s.cars[static_cast<std::size_t>(k)];
-    p.costs[static_cast<std::size_t>(k)] = scenario_car_cost(s, k);
+  for (int k = 0; k < 2; ++k) p.costs[static_cast<std::size_t>(k)] = scenario_car_cost(s, k);
+  for (std::size_t k = 0; k < s.cars.size(); ++k) {
+    const ScenarioCar& car = s.cars[k];
     const std::optional<Strategy> st = parse_strategy(car.strategy);
     if (!st) fail(s, "cars[" + std::to_string(k) + "].strategy", car.strategy, "unknown strategy");
-    m.strategy[static_cast<std::size_t>(k)] = *st;
+    m.strategy.push_back(*st);
   }
   return m;
 }
@@ -130,9 +130,8 @@ MergeSetup load_merge_setup(const std::string& name_or_path) {
   return merge_setup(load_scenario(name_or_path, scenario_dir(), merge_scenario_limits()));
 }
 
-std::array<CarStart, 2> merge_starts(const MergeSetup& setup, uint64_t seed) {
-  const std::vector<CarStart> starts = jittered_starts(setup.scenario, seed);
-  return {starts[0], starts[1]};
+std::vector<CarStart> merge_starts(const MergeSetup& setup, uint64_t seed) {
+  return jittered_starts(setup.scenario, seed);
 }
 
 }  // namespace mpog

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "common/merge.h"
 #include "common/planner.h"
@@ -18,11 +19,19 @@
 
 namespace mpog {
 
+// A merge road: two lanes meeting at one merge point, with 2 to kMaxPlayers cars on them (each on
+// either lane, in the file's order). What the plant, the trackers' safety layer, the recorder and
+// the simulator take; the farms and the planners play the same file as a game of N cars
+// (common/car_setup.h).
 struct MergeSetup {
-  Scenario scenario;                   // as loaded
-  MergeParams params;                  // lanes, game and costs for MergeProblem
-  std::array<Strategy, 2> strategy{};  // each car's, from the file
+  Scenario scenario;  // as loaded
+  // The lanes and the merge point (params.scenario), the game's parameters, and cars 0 and 1's
+  // costs: the paper's two-car problem (MergeProblem) on these lanes, which the core's solver
+  // tests and benchmarks run.
+  MergeParams params;
+  std::vector<Strategy> strategy;  // each car's, from the file
   double beta = 1.0;
+  int num_cars() const { return static_cast<int>(strategy.size()); }
 };
 
 // A scenario's game parameters (horizon, dt, wheelbase, a stopped car's deceleration) and car k's
@@ -31,13 +40,13 @@ struct MergeSetup {
 CarGameParams scenario_game_params(const Scenario& scenario);
 CarCostParams scenario_car_cost(const Scenario& scenario, int car);
 
-// The merge game's limits for the loader: two cars, the known strategies.
+// The merge road's limits for the loader: up to kMaxPlayers cars, the known strategies.
 ScenarioLimits merge_scenario_limits();
 
-// Throws ScenarioError (naming the file and the offending key) for what the merge game cannot take:
-// not exactly two lanes, two cars and one conflict point of two lanes (a merge, not an
-// intersection box), cars not on lanes 0 and 1 in order, or a conflict point at different
-// arclengths on the two lanes (more than 1 cm apart).
+// Throws ScenarioError (naming the file and the offending key) for what a merge road cannot take:
+// not exactly two lanes and one conflict point of two lanes (a merge, not an intersection box),
+// fewer than 2 cars, cars 0 and 1 not on lanes 0 and 1 (the two-car problem's), or a conflict
+// point at different arclengths on the two lanes (more than 1 cm apart).
 MergeSetup merge_setup(const Scenario& scenario);
 
 // Where scenario NAMEs are found: $MPOG_SCENARIO_DIR if set; else, for an executable installed in
@@ -71,7 +80,8 @@ void set_vesc_timeout(const ScenarioVehicle& v, VescEmulatorConfig* c) {
   c->timeout_brake_current_a = v.vesc_timeout_brake_current_a;
 }
 
-// Each car's start (lane = car), jittered by jittered_starts(seed) (seed 0: as written).
-std::array<CarStart, 2> merge_starts(const MergeSetup& setup, uint64_t seed);
+// Each car's start (its lane, s, n, speed), jittered by jittered_starts(seed) (seed 0: as
+// written).
+std::vector<CarStart> merge_starts(const MergeSetup& setup, uint64_t seed);
 
 }  // namespace mpog

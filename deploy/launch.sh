@@ -1,24 +1,29 @@
 #!/usr/bin/env bash
-# Runs one merge on this machine the way the vehicle runs it: mpog-plant (both cars' dynamics,
-# their VESCs on a CAN bus, VehicleState over DDS) and per car the three services (mpog-ne-farm,
-# mpog-planner, mpog-tracker), plus mpog-monitor, which records the merge from the topics. Stops
-# everything with SIGTERM and prints the monitor's JSON: mpog-sim merge --json's fields (success,
-# collision, freeze, min_dist_m, merge_order, time_to_merge_s, ego_accel_tv, other_accel_tv,
-# belief_final), then per car and the stack's statistics. docs/stack.md.
+# Runs one merge on this machine the way the vehicle runs it: mpog-plant (every car's dynamics,
+# their VESCs on a CAN bus, VehicleState over DDS) and per car of the scenario the three services
+# (mpog-ne-farm, mpog-planner, mpog-tracker), plus mpog-monitor, which records the merge from the
+# topics. Stops everything with SIGTERM and prints the monitor's JSON: mpog-sim merge --json's
+# fields (success, collision, freeze, min_dist_m, merge_order, time_to_merge_s, ego_accel_tv,
+# other_accel_tv, belief_final), then per car and the stack's statistics. docs/stack.md.
 #
-#   deploy/launch.sh [--scenario NAME|PATH] [--seed N] [--ego S] [--other S] [--duration-s D]
-#                    [--can URI] [--bin DIR] [--logs DIR] [--fault F]... [--kill-planner CAR:T]
-#                    [--restart on-failure|no] [--restart-sec S] [--watchdog-sec S]
-#                    [--end-after-merged-s T] [--start-distance-m D] [--start-speed-mps V]
+#   deploy/launch.sh [--scenario NAME|PATH] [--seed N] [--ego S] [--other S] [--strategy CAR:S]...
+#                    [--duration-s D] [--can URI] [--bin DIR] [--logs DIR] [--fault F]...
+#                    [--kill-planner CAR:T] [--restart on-failure|no] [--restart-sec S]
+#                    [--watchdog-sec S] [--end-after-merged-s T] [--start-distance-m D]
+#                    [--start-speed-mps V]
 #   --scenario: the scenario file every process loads (default merge2, deploy/scenarios/;
-#   docs/scenarios.md): lanes, the cars' starts, strategies and VESC ids, rates, the vehicle.
+#   docs/scenarios.md): lanes, the cars (2 to 4: merge2, merge3, merge4), their starts,
+#   strategies and VESC ids, rates, the vehicle. The number of cars is the scenario's (as
+#   mpog-plant --print-cars reads it): one ne-farm, planner and tracker per car.
 #   --seed N: the starts jittered by the scenario's amplitudes (default 0: as written).
-#   S: mpogames | ml | noinf | yield | noyield (default: the scenario's; merge2 mpogames, yield)
+#   S: mpogames | ml | noinf | yield | noyield (default: the scenario's; merge2 mpogames, yield).
+#   --ego S is --strategy 0:S, --other S is --strategy 1:S; the last one given for a car wins.
 #   --start-distance-m, --start-speed-mps: every car's start instead of the scenario's.
 #   --can URI: the cars' CAN bus (default udp://239.0.0.1:PORT with a per-run port; socketcan:vcan0
 #   where the kernel has vcan).
 #   --fault F, T s after the plant starts: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
-#   or tracker), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP for D s, then SIGCONT).
+#   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
+#   for D s, then SIGCONT).
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
 # Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
 # WATCHDOG_USEC; one that exits non-zero, or after its READY=1 stops sending WATCHDOG=1 for
@@ -37,8 +42,7 @@ root=$(cd "$here/.." && pwd)
 bin="$root/build/bin"
 scenario=merge2
 seed=0
-ego=""
-other=""
+declare -A strategy_of  # car -> strategy given by --ego, --other or --strategy
 duration=12
 can=""
 logs=""
@@ -51,13 +55,17 @@ restart_sec=1
 watchdog_sec=${MPOG_WATCHDOG_SEC:-2}  # the units' WatchdogSec=2; sanitized builds need longer
 faults=()
 
-usage() { sed -n '2,33p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { awk 'NR > 1 { if (!/^#/) exit; sub(/^# ?/, ""); print }' "$0"; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --scenario) scenario=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
-    --ego) ego=$2; shift 2 ;;
-    --other) other=$2; shift 2 ;;
+    --ego) strategy_of[0]=$2; shift 2 ;;
+    --other) strategy_of[1]=$2; shift 2 ;;
+    --strategy)
+      [[ $2 =~ ^(0|[1-9][0-9]?):.*$ ]] ||
+        { echo "launch.sh: --strategy '$2' is not CAR:STRATEGY" >&2; usage >&2; exit 2; }
+      strategy_of[${2%%:*}]=${2#*:}; shift 2 ;;
     --duration-s) duration=$2; shift 2 ;;
     --can) can=$2; shift 2 ;;
     --bin) bin=$2; shift 2 ;;
@@ -74,7 +82,7 @@ while [[ $# -gt 0 ]]; do
     *) echo "launch.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
   esac
 done
-for s in "$ego" "$other"; do
+for s in ${strategy_of[@]+"${strategy_of[@]}"}; do
   case "$s" in ""|mpogames|ml|noinf|yield|noyield) ;;
     *) echo "launch.sh: strategy '$s' is not one of mpogames, ml, noinf, yield, noyield" >&2; exit 2 ;;
   esac
@@ -93,27 +101,45 @@ for f in ${faults[@]+"${faults[@]}"}; do
   case "$fkind:$fsvc" in
     kill:plant) is_num "${fa:-}" && [[ -z ${fb:-} ]] && ok=1 ;;
     kill:ne_farm|kill:planner|kill:tracker)
-      [[ ${fa:-} =~ ^[01]$ ]] && is_num "${fb:-}" && [[ -z ${fc:-} ]] && ok=1 ;;
+      [[ ${fa:-} =~ ^(0|[1-9][0-9]?)$ ]] && is_num "${fb:-}" && [[ -z ${fc:-} ]] && ok=1 ;;
     stop:ne_farm|stop:planner|stop:tracker)
-      [[ ${fa:-} =~ ^[01]$ ]] && is_num "${fb:-}" && is_num "${fc:-}" && ok=1 ;;
+      [[ ${fa:-} =~ ^(0|[1-9][0-9]?)$ ]] && is_num "${fb:-}" && is_num "${fc:-}" && ok=1 ;;
   esac
   [[ $ok -eq 1 ]] || { echo "launch.sh: bad --fault '$f' (kill:SERVICE:CAR:T, kill:plant:T or stop:SERVICE:CAR:T:D)" >&2; exit 2; }
 done
-for b in mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor mpog-sim; do
+for b in mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor; do
   [[ -x "$bin/$b" ]] || { echo "launch.sh: $bin/$b not built (cmake --build build)" >&2; exit 1; }
 done
-# The scenario loads (as every process will load it), or the run does not start: exit 2.
-"$bin/mpog-sim" scenario "$scenario" >/dev/null || exit 2
+# The scenario loads (as every process will load it), or the run does not start: exit 2. Its cars
+# as the plant will run them (mpog-plant --print-cars: one JSON line): how many there are.
+cars_json=$("$bin/mpog-plant" --print-cars --scenario "$scenario" --seed "$seed") || exit 2
+read -r num_cars < <(python3 -c 'import json, sys; print(json.loads(sys.argv[1])["num_cars"])' \
+  "$cars_json") ||
+  { echo "launch.sh: cannot read mpog-plant --print-cars: $cars_json" >&2; exit 1; }
+[[ $num_cars =~ ^[0-9]+$ && $num_cars -ge 2 ]] ||
+  { echo "launch.sh: mpog-plant --print-cars gave $num_cars cars" >&2; exit 1; }
+for k in ${strategy_of[@]+"${!strategy_of[@]}"}; do
+  (( k < num_cars )) || { echo "launch.sh: --strategy/--ego/--other for car $k: the scenario has $num_cars cars (0 to $((num_cars - 1)))" >&2; exit 2; }
+done
+for f in ${faults[@]+"${faults[@]}"}; do
+  IFS=: read -r fkind fsvc fa _ <<<"$f"
+  [[ $fsvc == plant ]] || (( fa < num_cars )) ||
+    { echo "launch.sh: bad --fault '$f': car $fa, but the scenario has $num_cars cars (0 to $((num_cars - 1)))" >&2; exit 2; }
+done
 export MPOG_DDS_DOMAIN=${MPOG_DDS_DOMAIN:-$(( $$ % 200 + 10 ))}
 [[ -n "$can" ]] || can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"
 if [[ -z "$logs" ]]; then logs=$(mktemp -d /tmp/mpog-launch.XXXXXX); fi
 mkdir -p "$logs"
 cfg="$here/config"
 
-services=(ne_farm_0 planner_0 tracker_0 ne_farm_1 planner_1 tracker_1)
+services=()
+strategy=()  # per car: the strategy option of its farm and planner (empty: the scenario's)
+for (( k = 0; k < num_cars; k++ )); do
+  services+=("ne_farm_$k" "planner_$k" "tracker_$k")
+  strategy+=("${strategy_of[$k]:-}")
+done
 notify="$logs/notify"
 mkdir -p "$notify"
-strategy=("$ego" "$other")
 
 declare -A pid restarts exits wd_kills restart_at started_at injected fault_at fault_kind fault_len
 monitor_pid=""
@@ -158,9 +184,10 @@ for n in "${services[@]}"; do
 done
 sleep 1.5  # discovery (announcements every 250 ms) and the first cold solves' set-up
 plant_start=()
+for (( k = 0; k < num_cars; k++ )); do plant_start+=(--car "$k:$can"); done  # one bus, the VESC ids
 [[ -n $start_distance ]] && plant_start+=(--start-distance-m "$start_distance")
 [[ -n $start_speed ]] && plant_start+=(--start-speed-mps "$start_speed")
-"$bin/mpog-plant" --car "0:$can" --car "1:$can" --scenario "$scenario" --seed "$seed" \
+"$bin/mpog-plant" --scenario "$scenario" --seed "$seed" \
   ${plant_start[@]+"${plant_start[@]}"} --duration-s "$(awk -v d="$duration" 'BEGIN { print d + 2 }')" --stats \
   --trace "$logs/plant_trace.csv" >"$logs/plant.log" 2>&1 &
 plant_pid=$!
@@ -184,7 +211,7 @@ for f in ${faults[@]+"${faults[@]}"}; do
   fault_len[$n]=${fc:-0}
 done
 
-# Supervision until the monitor ends the run (duration, both merged, or its own limits). Integer
+# Supervision until the monitor ends the run (duration, every car merged, or its own limits). Integer
 # microseconds from $EPOCHREALTIME: the loop forks only for the keep-alive files' times.
 plant_died=0
 tick=0
@@ -305,9 +332,9 @@ for n in "${services[@]}"; do
   sup+="\"$n\":{\"exits\":[${exits[$n]}],\"watchdog_kills\":${wd_kills[$n]},\"restarts\":${restarts[$n]}},"
 done
 sup+="\"plant_died\":$([[ $plant_died -eq 1 ]] && echo true || echo false)}"
-python3 - "$logs/outcome.json" "$sup" "$logs/plant.log" <<'PY'
+python3 - "$logs/outcome.json" "$sup" "$logs/plant.log" "$num_cars" <<'PY'
 import json, re, sys
-path, sup, plant_log = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3]
+path, sup, plant_log, num_cars = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 o = json.load(open(path))
 # VESC timeouts seen on the bus: the plant's emulated VESCs log each one (mpog-plant's events),
 # counted while the monitor recorded (after it the services are being stopped).
@@ -330,6 +357,9 @@ for name, s in sup.items():
     if s["watchdog_kills"]: incidents.append(f"{name} stopped answering its watchdog")
     if s["restarts"]: incidents.append(f"{name} restarted {s['restarts']}x")
 if sup["plant_died"]: incidents.append("the plant died")
+# Every car of the scenario ran a stack: one the outcome does not hold was not recorded.
+for k in range(len(o.get("cars", [])), num_cars):
+    incidents.append(f"car {k}: not in the outcome ({len(o.get('cars', []))} of {num_cars} cars)")
 causes = {2: "stale plan", 4: "no fresh state"}
 for k, c in enumerate(o.get("cars", [])):
     if c.get("watchdog_stops"):

@@ -5,18 +5,36 @@
 #include <cstdio>
 #include <sstream>
 
+#include "common/check.h"
 #include "runtime/loop.h"
 
 namespace mpog::nodes {
 
 MergeRecorder::MergeRecorder(const MergeScenario* scenario, const RecorderParams& params)
     : scenario_(scenario), params_(params) {
+  MPOG_THROW_UNLESS(params.num_cars >= 2 && params.num_cars <= kMaxPlayers,
+                    "num_cars must be in [2, " << kMaxPlayers << "], got " << params.num_cars);
+  belief_final_.fill(NAN);
   latency_ns_.reserve(1 << 16);
 }
 
+bool MergeRecorder::all_seen() const {
+  for (int i = 0; i < params_.num_cars; ++i) {
+    if (!has_[i]) return false;
+  }
+  return true;
+}
+
+bool MergeRecorder::passed_before(int i, int j) const {
+  if (pass_s_[i] < 0 || pass_s_[j] < 0) return false;
+  if (pass_s_[i] != pass_s_[j]) return pass_s_[i] < pass_s_[j];
+  return pass_excess_m_[i] > pass_excess_m_[j];
+}
+
 void MergeRecorder::on_state(const VehicleState& s) {
-  if (check_vehicle_state(s, MergeDims::N) != SampleCheck::kOk) {
-    if (s.car_id < 2) ++bad_states_[s.car_id];
+  const int n = params_.num_cars;
+  if (check_vehicle_state(s, n) != SampleCheck::kOk) {
+    if (s.car_id < n) ++bad_states_[s.car_id];
     return;
   }
   const int k = s.car_id;
@@ -24,16 +42,32 @@ void MergeRecorder::on_state(const VehicleState& s) {
   latest_[k] = s;
   has_[k] = true;
   ++samples_[k];
-  if (!has_[0] || !has_[1]) return;
-  if (t0_ns_ < 0) t0_ns_ = std::min(latest_[0].stamp_ns, latest_[1].stamp_ns);
+  const bool joint_start = t0_ns_ < 0;
+  if (joint_start) {
+    if (!all_seen()) return;
+    t0_ns_ = latest_[0].stamp_ns;
+    for (int i = 1; i < n; ++i) t0_ns_ = std::min(t0_ns_, latest_[i].stamp_ns);
+  }
   last_ns_ = std::max(last_ns_, s.stamp_ns);
   const double t_s = static_cast<double>(s.stamp_ns - t0_ns_) * 1e-9;
-  const double d = std::hypot(latest_[0].px_m - latest_[1].px_m, latest_[0].py_m - latest_[1].py_m);
-  min_dist_m_ = std::min(min_dist_m_, d);
-  if (d < 2.0 * params_.car_radius_m) collision_ = true;
-  const double sk = s.s_m;
-  if (pass_s_[k] < 0 && sk >= scenario_->merge_s_m) pass_s_[k] = t_s;
-  if (sk < scenario_->merge_s_m && s.speed_mps < params_.freeze_speed_mps) freeze_ = true;
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      const double d =
+          std::hypot(latest_[i].px_m - latest_[j].px_m, latest_[i].py_m - latest_[j].py_m);
+      min_dist_m_ = std::min(min_dist_m_, d);
+      if (d < 2.0 * params_.car_radius_m) collision_ = true;
+    }
+  }
+  // A car crosses at its first sample at or past the merge point; at the joint start every car
+  // already past it crosses then (pass_order puts the one further past first).
+  const double merge_s = scenario_->merge_s_m;
+  for (int i = 0; i < n; ++i) {
+    if ((i == k || joint_start) && pass_s_[i] < 0 && latest_[i].s_m >= merge_s) {
+      pass_s_[i] = t_s;
+      pass_excess_m_[i] = latest_[i].s_m - merge_s;
+    }
+  }
+  if (s.s_m < merge_s && s.speed_mps < params_.freeze_speed_mps) freeze_ = true;
   if (has_accel_[k]) {
     const double da = std::abs(s.accel_mps2 - last_accel_[k]);
     accel_tv_[k] += da;
@@ -52,23 +86,26 @@ void MergeRecorder::on_state(const VehicleState& s) {
 }
 
 void MergeRecorder::on_belief(const Belief& b) {
-  if (b.car_id != 0) return;  // the ego's belief, as mpog-sim reports it
-  for (int z = 0; z < 2; ++z) belief_final_[z] = z < b.num_modes ? b.probability[z] : NAN;
+  if (b.car_id != 0) return;                  // the ego's belief, as mpog-sim reports it
+  if (b.stamp_ns < belief_stamp_ns_) return;  // older than the newest one
+  belief_stamp_ns_ = b.stamp_ns;
+  belief_modes_ = std::min<int>(b.num_modes, kMaxModes);
+  for (int z = 0; z < kMaxModes; ++z) belief_final_[z] = z < belief_modes_ ? b.probability[z] : NAN;
 }
 
 void MergeRecorder::on_plan(const EgoPlan& p) {
-  if (p.car_id >= 2) return;
+  if (p.car_id >= params_.num_cars) return;
   planner_[p.car_id].update(p.loop);
   if (t0_ns_ >= 0) last_plan_s_[p.car_id] = static_cast<double>(p.stamp_ns - t0_ns_) * 1e-9;
 }
 
 void MergeRecorder::on_modes(const GameModes& m) {
-  if (m.car_id >= 2) return;
+  if (m.car_id >= params_.num_cars) return;
   farm_[m.car_id].update(m.loop);
 }
 
 void MergeRecorder::on_tracker_status(const TrackerStatus& st) {
-  if (st.car_id >= 2) return;
+  if (st.car_id >= params_.num_cars) return;
   tracker_[st.car_id].update(st.loop);
   const int k = st.car_id;
   last_watchdog_[k] = st.watchdog;
@@ -86,9 +123,9 @@ void MergeRecorder::on_tracker_status(const TrackerStatus& st) {
   }
 }
 
-bool MergeRecorder::both_merged() const {
-  if (!has_[0] || !has_[1]) return false;
-  for (int i = 0; i < 2; ++i) {
+bool MergeRecorder::all_merged() const {
+  if (!all_seen()) return false;
+  for (int i = 0; i < params_.num_cars; ++i) {
     if (latest_[i].s_m < scenario_->merge_s_m + params_.merged_margin_m) return false;
   }
   return true;
@@ -123,21 +160,31 @@ void loop_json(std::ostringstream& o, const ServiceStats& s) {
 }  // namespace
 
 MergeOutcome MergeRecorder::outcome() const {
+  const int n = params_.num_cars;
   MergeOutcome r;
+  r.num_cars = n;
   r.collision = collision_;
   r.freeze = freeze_;
-  r.success = both_merged() && !collision_ && !freeze_ && end_reason_ == nullptr;
-  r.min_dist_m = has_[0] && has_[1] ? min_dist_m_ : NAN;
-  if (pass_s_[0] >= 0 || pass_s_[1] >= 0) {
-    const double p0 = pass_s_[0] < 0 ? INFINITY : pass_s_[0];
-    const double p1 = pass_s_[1] < 0 ? INFINITY : pass_s_[1];
-    r.merge_order = p0 < p1 ? 1 : (p1 < p0 ? -1 : 0);
+  r.success = all_merged() && !collision_ && !freeze_ && end_reason_ == nullptr;
+  r.min_dist_m = t0_ns_ >= 0 ? min_dist_m_ : NAN;
+  for (int i = 0; i < n; ++i) {
+    if (pass_s_[i] >= 0) r.pass_order.push_back(i);
   }
-  r.time_to_merge_s =
-      (pass_s_[0] >= 0 && pass_s_[1] >= 0) ? std::max(pass_s_[0], pass_s_[1]) : -1.0;
+  // By crossing time, then the one further past first (stable: by id when both are equal).
+  std::stable_sort(r.pass_order.begin(), r.pass_order.end(),
+                   [this](int i, int j) { return passed_before(i, j); });
+  if (pass_s_[0] >= 0 || pass_s_[1] >= 0) {
+    if (pass_s_[1] < 0 || passed_before(0, 1)) {
+      r.merge_order = 1;
+    } else if (pass_s_[0] < 0 || passed_before(1, 0)) {
+      r.merge_order = -1;
+    }
+  }
+  if (static_cast<int>(r.pass_order.size()) == n) r.time_to_merge_s = pass_s_[r.pass_order.back()];
   r.accel_tv = accel_tv_;
   r.peak_jerk_mps3 = peak_jerk_;
   r.belief_final = belief_final_;
+  r.belief_modes = belief_modes_;
   r.duration_s = elapsed_s();
   return r;
 }
@@ -152,15 +199,18 @@ std::string MergeRecorder::json() const {
     << (r.merge_order == 1 ? "\"ego_first\"" : (r.merge_order == -1 ? "\"other_first\"" : "null"))
     << ",\"time_to_merge_s\":" << num(r.time_to_merge_s)
     << ",\"ego_accel_tv\":" << num(r.accel_tv[0]) << ",\"other_accel_tv\":" << num(r.accel_tv[1])
-    << ",\"belief_final\":[" << num(r.belief_final[0]) << "," << num(r.belief_final[1]) << "]";
-  o << ",\"duration_s\":" << num(r.duration_s) << ",\"ended\":";
+    << ",\"belief_final\":[";
+  for (int z = 0; z < r.belief_modes; ++z) o << (z ? "," : "") << num(r.belief_final[z]);
+  o << "],\"duration_s\":" << num(r.duration_s) << ",\"ended\":";
   if (end_reason_ != nullptr) {
     o << "\"" << end_reason_ << "\"";
   } else {
     o << "null";
   }
-  o << ",\"cars\":[";
-  for (int k = 0; k < 2; ++k) {
+  o << ",\"num_cars\":" << r.num_cars << ",\"pass_order\":[";
+  for (std::size_t i = 0; i < r.pass_order.size(); ++i) o << (i ? "," : "") << r.pass_order[i];
+  o << "],\"cars\":[";
+  for (int k = 0; k < r.num_cars; ++k) {
     o << (k ? "," : "") << "{\"samples\":" << samples_[k] << ",\"bad_states\":" << bad_states_[k]
       << ",\"final_s_m\":" << num(has_[k] ? latest_[k].s_m : NAN)
       << ",\"final_speed_mps\":" << num(has_[k] ? latest_[k].speed_mps : NAN)
@@ -177,7 +227,14 @@ std::string MergeRecorder::json() const {
       << ",\"safety_overrides\":" << safety_overrides_[k]
       << ",\"foreign_plans\":" << foreign_plans_[k]
       << ",\"last_tracker_status_s\":" << num(tracker_last_s_[k])
-      << ",\"stale_plan_ticks\":" << stale_plan_ticks_[k] << "}";
+      << ",\"stale_plan_ticks\":" << stale_plan_ticks_[k] << ",\"lane_id\":";
+    if (has_[k] && latest_[k].lane_id != kNoLane) {
+      o << static_cast<int>(latest_[k].lane_id);
+    } else {
+      o << "null";
+    }
+    o << ",\"accel_tv\":" << num(r.accel_tv[k])
+      << ",\"peak_jerk_mps3\":" << num(r.peak_jerk_mps3[k]) << "}";
   }
   o << "],\"stack\":{";
   std::vector<int64_t> lat = latency_ns_;
@@ -193,10 +250,10 @@ std::string MergeRecorder::json() const {
   }
   o << "}";
   const char* names[3] = {"ne_farm", "planner", "tracker"};
-  const std::array<ServiceStats, 2>* all[3] = {&farm_, &planner_, &tracker_};
+  const PerCar<ServiceStats>* all[3] = {&farm_, &planner_, &tracker_};
   for (int n = 0; n < 3; ++n) {
     o << ",\"" << names[n] << "\":[";
-    for (int k = 0; k < 2; ++k) {
+    for (int k = 0; k < r.num_cars; ++k) {
       if (k) o << ",";
       loop_json(o, (*all[n])[k]);
     }

@@ -1,12 +1,15 @@
-// The merge's outcome from the VehicleState stream (mpog-monitor, the launcher's recorder), with
-// sim/merge_sim.cc's definitions: collision = centre distance below twice car_radius_m; freeze =
-// a car slower than freeze_speed_mps before the merge point (after the first joint sample);
-// merge_order "ego_first" (car 0) / "other_first" / null by who crossed the merge point first;
-// time_to_merge_s = when the second car crossed it (from the first joint sample); success = both
-// cars merged_margin_m past the merge point at the end, no collision, no freeze. The accelerations'
-// total variation is over the plant's published accel_mps2 (the applied control) at the state
-// rate. Also the stack's statistics: every service's last LoopStats and the tracker's
-// state-to-command latency. No DDS.
+// The merge's outcome from the VehicleState stream (mpog-monitor, the launcher's recorder) for 2 to
+// kMaxPlayers cars on a merge road, with sim/merge_sim.cc's definitions. The joint start is the
+// first sample with a state of every car; then: collision = the centre distance of any pair below
+// twice car_radius_m; min_dist_m = over every pair; freeze = a car slower than freeze_speed_mps
+// before the merge point; a car crosses the merge point at the first of its samples at or past
+// it (a car already past it at the joint start crosses then); pass_order = the cars in the order
+// they crossed (crossings at the same time: the one further past first); merge_order "ego_first"
+// (car 0 crossed before car 1) / "other_first" / null; time_to_merge_s = when the last car
+// crossed it (from the joint start); success = every car merged_margin_m past the merge point at
+// the end, no collision, no freeze. The accelerations' total variation is over the plant's
+// published accel_mps2 (the applied control) at the state rate. Also the stack's statistics:
+// every service's last LoopStats and the tracker's state-to-command latency. No DDS.
 #pragma once
 
 #include <algorithm>
@@ -16,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "common/limits.h"
 #include "common/merge.h"
 #include "common/vehicle.h"
 #include "nodes/messages.h"
@@ -23,6 +27,7 @@
 namespace mpog::nodes {
 
 struct RecorderParams {
+  int num_cars = 2;  // 2..kMaxPlayers: states of car_id >= num_cars are ignored
   double car_radius_m = vehicle::kRadiusM;
   double freeze_speed_mps = 0.1;
   double merged_margin_m = 0.5;
@@ -44,22 +49,31 @@ struct ServiceStats {
   }
 };
 
-// The outcome's headline fields (json() prints them first).
+// The outcome's headline fields (json() prints them first). Per-car arrays: entries of car_id <
+// num_cars.
 struct MergeOutcome {
   bool success = false;
   bool collision = false;
   bool freeze = false;
-  double min_dist_m = NAN;        // NaN before the first joint sample
-  int merge_order = 0;            // +1 car 0 first, -1 car 1 first, 0 undecided
-  double time_to_merge_s = -1.0;  // -1: the second car never passed the merge point
-  std::array<double, 2> accel_tv{};
-  std::array<double, 2> peak_jerk_mps3{};  // largest |change of accel_mps2| / dt between samples
-  std::array<double, 2> belief_final{NAN, NAN};  // car 0's belief (as mpog-sim reports it)
+  double min_dist_m = NAN;        // over every pair; NaN before the first joint sample
+  int merge_order = 0;            // +1 car 0 crossed before car 1, -1 car 1 first, 0 undecided
+  double time_to_merge_s = -1.0;  // when the last car crossed; -1: some car never did
+  int num_cars = 0;
+  std::vector<int> pass_order;  // the car ids in the order they crossed the merge point
+  std::array<double, kMaxPlayers> accel_tv{};
+  // Largest |change of accel_mps2| / dt between samples.
+  std::array<double, kMaxPlayers> peak_jerk_mps3{};
+  // Car 0's newest Belief (as mpog-sim reports it): probability[z] of its modes z < belief_modes,
+  // NaN beyond (and before any Belief, belief_modes = 0).
+  std::array<double, kMaxModes> belief_final{};
+  int belief_modes = 0;
   double duration_s = 0.0;
+  MergeOutcome() { belief_final.fill(NAN); }
 };
 
 class MergeRecorder {
  public:
+  // Throws std::invalid_argument for params.num_cars outside [2, kMaxPlayers].
   MergeRecorder(const MergeScenario* scenario, const RecorderParams& params);
 
   void on_state(const VehicleState& s);
@@ -68,52 +82,70 @@ class MergeRecorder {
   void on_modes(const GameModes& m);
   void on_tracker_status(const TrackerStatus& s);
 
-  // Both cars merged_margin_m past the merge point (the run can end).
-  bool both_merged() const;
+  // Every car merged_margin_m past the merge point (the run can end).
+  bool all_merged() const;
+  int num_cars() const { return params_.num_cars; }
   double elapsed_s() const;  // since the first joint sample
   bool started() const { return t0_ns_ >= 0; }
-  // Why the recording ended when it was not the run's own end (duration or both merged):
+  // Why the recording ended when it was not the run's own end (duration or all merged):
   // "start_timeout", "state_silence", "wall_timeout". In the JSON as "ended" (null otherwise); a
   // run with an end reason is never a success.
   void set_end_reason(const char* reason) { end_reason_ = reason; }
   MergeOutcome outcome() const;
-  // One JSON object: the mpog-sim merge --json fields, then "stack" (statistics) and "cars".
+  // One JSON object: the mpog-sim merge --json fields, "ended", "num_cars", "pass_order", then
+  // "cars" (one entry per car) and "stack" (statistics, per service one entry per car).
   std::string json() const;
 
  private:
+  template <typename T>
+  using PerCar = std::array<T, kMaxPlayers>;
+  template <typename T>
+  static PerCar<T> filled(T v) {
+    PerCar<T> a;
+    a.fill(v);
+    return a;
+  }
+
+  bool all_seen() const;                   // a state of every car
+  bool passed_before(int i, int j) const;  // both crossed, i first (see pass_order)
+
   const MergeScenario* scenario_;
   RecorderParams params_;
-  std::array<VehicleState, 2> latest_;
-  std::array<bool, 2> has_{};
+  PerCar<VehicleState> latest_;
+  PerCar<bool> has_{};
   int64_t t0_ns_ = -1;
   int64_t last_ns_ = -1;
   double min_dist_m_ = 1e300;
   bool collision_ = false;
   bool freeze_ = false;
-  std::array<double, 2> pass_s_{-1, -1};
-  std::array<double, 2> accel_tv_{0, 0};
-  std::array<double, 2> peak_jerk_{0, 0};
-  std::array<int64_t, 2> last_accel_ns_{0, 0};
-  std::array<double, 2> last_accel_{0, 0};
-  std::array<bool, 2> has_accel_{};
-  std::array<double, 2> max_speed_{0, 0};
+  // When each car crossed the merge point (-1: not yet) and how far past it was then.
+  PerCar<double> pass_s_ = filled(-1.0);
+  PerCar<double> pass_excess_m_{};
+  PerCar<double> accel_tv_{};
+  PerCar<double> peak_jerk_{};
+  PerCar<int64_t> last_accel_ns_{};
+  PerCar<double> last_accel_{};
+  PerCar<bool> has_accel_{};
+  PerCar<double> max_speed_{};
   // Each car's last plan time and since when it is stopped (-1: moving at the end).
-  std::array<double, 2> last_plan_s_{-1, -1};
-  std::array<double, 2> stopped_since_s_{-1, -1};
-  std::array<double, 2> belief_final_{NAN, NAN};
-  std::array<uint64_t, 2> bad_states_{};
-  std::array<uint64_t, 2> samples_{};
-  std::array<ServiceStats, 2> farm_, planner_, tracker_;
-  std::array<int, 2> last_watchdog_{-1, -1};
-  std::array<uint32_t, 2> watchdog_stops_{};
-  std::array<int, 2> last_stop_cause_{-1, -1};
-  std::array<uint32_t, 2> resumes_{};
-  std::array<uint64_t, 2> plan_seq_regressions_{};
-  std::array<uint64_t, 2> skewed_samples_{};
-  std::array<uint32_t, 2> safety_overrides_{};
-  std::array<uint64_t, 2> foreign_plans_{};
-  std::array<double, 2> tracker_last_s_{-1, -1};
-  std::array<uint64_t, 2> stale_plan_ticks_{};
+  PerCar<double> last_plan_s_ = filled(-1.0);
+  PerCar<double> stopped_since_s_ = filled(-1.0);
+  std::array<double, kMaxModes> belief_final_{};  // NaN-filled by the constructor
+  int belief_modes_ = 0;
+  int64_t belief_stamp_ns_ = -1;
+  PerCar<uint64_t> bad_states_{};
+  PerCar<uint64_t> samples_{};
+  PerCar<ServiceStats> farm_, planner_, tracker_;
+  PerCar<int> last_watchdog_ = filled(-1);
+  PerCar<uint32_t> watchdog_stops_{};
+  PerCar<int> last_stop_cause_ = filled(-1);
+  PerCar<uint32_t> resumes_{};
+  PerCar<uint64_t> plan_seq_regressions_{};
+  PerCar<uint64_t> skewed_samples_{};
+  PerCar<uint32_t> safety_overrides_{};
+  PerCar<uint64_t> foreign_plans_{};
+  PerCar<double> tracker_last_s_ = filled(-1.0);
+  PerCar<uint64_t> stale_plan_ticks_{};
   std::vector<int64_t> latency_ns_;
   const char* end_reason_ = nullptr;
 };

@@ -84,8 +84,9 @@ void validate(const SimOptions& o) {
                     "beta must be > 0 (or NaN: the scenario's), got " << o.beta);
   MPOG_THROW_UNLESS(o.perturb_amplitude_mps2 >= 0,
                     "perturbation amplitude must be >= 0, got " << o.perturb_amplitude_mps2);
-  MPOG_THROW_UNLESS(o.fault.car == 0 || o.fault.car == 1,
-                    "the fault's car must be 0 or 1, got " << o.fault.car);
+  MPOG_THROW_UNLESS(o.fault.car >= 0 && o.fault.car < kMaxPlayers, "the fault's car must be in [0, "
+                                                                       << kMaxPlayers - 1
+                                                                       << "], got " << o.fault.car);
   MPOG_THROW_UNLESS(std::isfinite(o.fault.at_s) && o.fault.at_s >= 0,
                     "the fault's time must be >= 0 s, got " << o.fault.at_s);
   MPOG_THROW_UNLESS(std::isfinite(o.fault.duration_s) && o.fault.duration_s >= 0,
@@ -193,11 +194,12 @@ std::string unique_bus_name(int car) {
 }
 
 // One car's stack: the three nodes, the tracker's end of the car's CAN bus and its VESC client.
+template <int N>
 struct CarStack {
   std::unique_ptr<hw::CanBus> bus;
   std::unique_ptr<hw::VescClient> vesc;
-  std::unique_ptr<nodes::FarmNode<2>> farm;
-  std::unique_ptr<nodes::PlannerNode<2>> planner;
+  std::unique_ptr<nodes::FarmNode<N>> farm;
+  std::unique_ptr<nodes::PlannerNode<N>> planner;
   std::unique_ptr<nodes::TrackerNode> tracker;
   nodes::FarmParams farm_params;  // what a restarted node is built with
   nodes::PlannerNodeParams planner_params;
@@ -206,28 +208,24 @@ struct CarStack {
   int64_t last_tick_ns = -1;
 };
 
-}  // namespace
-
-SimResult run_merge(const SimOptions& o) {
-  validate(o);
-  return run_merge(o, load_merge_setup(o.scenario));
-}
-
-SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
-  validate(o);
+// One merge of N cars (run_merge picks N from the scenario).
+template <int N>
+SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   const ScenarioRates& rates = setup.scenario.rates;
   validate_rates(rates);
+  MPOG_THROW_UNLESS(o.fault.car < N,
+                    "the fault's car must be in [0, " << N - 1 << "], got " << o.fault.car);
   const ScenarioVehicle& vehicle = setup.scenario.vehicle;
   const MergeParams& params = setup.params;
   const double beta = std::isnan(o.beta) ? setup.beta : o.beta;
   const auto wall0 = std::chrono::steady_clock::now();
-  // The stack's game of the scenario's two cars (the farms' and the planners'), as the services
-  // build it.
+  // The stack's game of the scenario's cars (the farms' and the planners'), as the services build
+  // it.
   const CarsSetup cars_game = cars_setup(setup.scenario);
-  const CarProblem<2> problem(cars_game.params);
+  const CarProblem<N> problem(cars_game.params);
   const MergeScenario& scenario = params.scenario;
   std::mt19937_64 rng(o.seed);  // the perturbation's noise
-  const std::array<CarStart, 2> starts = merge_starts(setup, o.randomize ? o.seed : 0);
+  const std::vector<CarStart> starts = merge_starts(setup, o.randomize ? o.seed : 0);
 
   const int64_t plant_ns = to_ns(1.0 / rates.plant_hz);
   const int64_t state_ns = to_ns(1.0 / rates.state_hz);
@@ -245,8 +243,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   pc.rate_hz = rates.plant_hz;
   pc.car_radius_m = vehicle.radius_m;
   std::vector<sim::PlantBus> plant_buses;
-  std::array<CarStack, 2> cars;
-  for (int i = 0; i < 2; ++i) {
+  std::array<CarStack<N>, N> cars;
+  for (int i = 0; i < N; ++i) {
     const CarStart& start = starts[static_cast<std::size_t>(i)];
     sim::PlantCarConfig car;
     car.car_id = static_cast<uint8_t>(i);
@@ -277,8 +275,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   // Steady time for the farms' solve statistics (solve_duration_ns): the one wall-clock figure.
   const runtime::MonotonicClock steady;
   ThreadPool pool(o.threads);
-  for (int i = 0; i < 2; ++i) {
-    CarStack& c = cars[static_cast<std::size_t>(i)];
+  for (int i = 0; i < N; ++i) {
+    CarStack<N>& c = cars[static_cast<std::size_t>(i)];
     const hw::VescClientConfig vc = nodes::vesc_client_config(setup, i);
     c.bus->set_filters(hw::vesc_feedback_filters(vc.controller_id));
     c.vesc = std::make_unique<hw::VescClient>(c.bus.get(), vc, &clock);
@@ -286,12 +284,12 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     fp.strategy = o.strategy[i];
     fp.beta = beta;
     fp.fix_stopped_cars = o.fix_stopped_cars;
-    c.farm = std::make_unique<nodes::FarmNode<2>>(&problem, fp, &pool);
+    c.farm = std::make_unique<nodes::FarmNode<N>>(&problem, fp, &pool);
     c.farm_params = fp;
     nodes::PlannerNodeParams pp = nodes::planner_params(cars_game, i);
     pp.strategy = o.strategy[i];
     pp.inference = o.inference;
-    c.planner = std::make_unique<nodes::PlannerNode<2>>(&problem, pp);
+    c.planner = std::make_unique<nodes::PlannerNode<N>>(&problem, pp);
     c.planner_params = pp;
     nodes::TrackerParams tp = nodes::tracker_params(setup, i);
     if (o.safety >= 0) tp.safety.enabled = o.safety == 1;
@@ -303,6 +301,7 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   rp.car_radius_m = vehicle.radius_m;
   rp.freeze_speed_mps = o.freeze_speed_mps;
   rp.merged_margin_m = o.merged_margin_m;
+  rp.num_cars = N;
   nodes::MergeRecorder recorder(&scenario, rp);
 
   Topic<nodes::VehicleState> states(to_ns(o.observation_latency_s));
@@ -311,8 +310,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   Topic<nodes::Belief> beliefs(0);
   Topic<nodes::TrackerStatus> statuses(0);
   Perturber perturber(o, &rng, t0, policy_ns);
-  std::array<uint32_t, 2> state_seq{};
-  std::array<double, 2> last_zeta{};
+  std::array<uint32_t, N> state_seq{};
+  std::array<double, N> last_zeta{};
 
   // The fault (SimOptions::fault): which of the faulted car's services are down, and when.
   const SimFault& fault = o.fault;
@@ -356,11 +355,11 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     // Supervision: a killed service starts again as a new process would.
     if (kill && !restarted && t >= fault_end) {
       restarted = true;
-      CarStack& c = cars[static_cast<std::size_t>(fk)];
+      CarStack<N>& c = cars[static_cast<std::size_t>(fk)];
       if (fault.kind == FaultKind::kKillFarm) {
-        c.farm = std::make_unique<nodes::FarmNode<2>>(&problem, c.farm_params, &pool);
+        c.farm = std::make_unique<nodes::FarmNode<N>>(&problem, c.farm_params, &pool);
       } else if (fault.kind == FaultKind::kKillPlanner) {
-        c.planner = std::make_unique<nodes::PlannerNode<2>>(&problem, c.planner_params);
+        c.planner = std::make_unique<nodes::PlannerNode<N>>(&problem, c.planner_params);
       } else {
         drain(c.bus.get());  // a new process's socket sees none of what came before
         c.tracker.reset();
@@ -375,7 +374,7 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     runner.pump(t, &plant_stats, nullptr);
     const int64_t since = t - t0;
     if (since % state_ns == 0) {
-      for (int i = 0; i < 2; ++i) {
+      for (int i = 0; i < N; ++i) {
         nodes::VehicleState s = plant.output(i);
         s.stamp_ns = t;
         s.seq = state_seq[static_cast<std::size_t>(i)]++;
@@ -384,8 +383,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     }
     states.deliver(t, [&](const nodes::VehicleState& s) {
       recorder.on_state(s);
-      for (int k = 0; k < 2; ++k) {
-        CarStack& c = cars[static_cast<std::size_t>(k)];
+      for (int k = 0; k < N; ++k) {
+        CarStack<N>& c = cars[static_cast<std::size_t>(k)];
         const bool off = cut_off(k, t);
         if (off || farm_down(k, t)) {
           ++lost;
@@ -406,7 +405,7 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     });
     plans.deliver(t, [&](const nodes::EgoPlan& p) {
       recorder.on_plan(p);
-      for (int k = 0; k < 2; ++k) {
+      for (int k = 0; k < N; ++k) {
         if (tracker_down(k, t)) {
           lost += p.car_id == k ? 1 : 0;
           continue;
@@ -425,8 +424,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     if (can_out(t)) drain(cars[static_cast<std::size_t>(fk)].bus.get());
     // The trackers: a tick per new own state, or the fallback tick (mpog-tracker's loop).
     bool commanded = false;
-    for (int k = 0; k < 2; ++k) {
-      CarStack& c = cars[static_cast<std::size_t>(k)];
+    for (int k = 0; k < N; ++k) {
+      CarStack<N>& c = cars[static_cast<std::size_t>(k)];
       if (tracker_down(k, t)) continue;
       if (!c.fresh_state && c.last_tick_ns >= 0 && t < c.last_tick_ns + tracker_fallback_ns) {
         continue;
@@ -443,8 +442,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     }
     // The farms and the planners at their rates, from what they have received.
     if (since % ne_ns == 0) {
-      for (int k = 0; k < 2; ++k) {
-        CarStack& c = cars[static_cast<std::size_t>(k)];
+      for (int k = 0; k < N; ++k) {
+        CarStack<N>& c = cars[static_cast<std::size_t>(k)];
         if (farm_down(k, t) || !c.farm->tick(t, steady)) continue;
         const nodes::GameModes& m = c.farm->modes();
         ++r.ne_solves;
@@ -460,8 +459,9 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
     }
     if (since % policy_ns == 0) {
       SimTick tick;
-      for (int k = 0; k < 2; ++k) {
-        CarStack& c = cars[static_cast<std::size_t>(k)];
+      for (int k = 0; k < N; ++k) {
+        const std::size_t ks = static_cast<std::size_t>(k);
+        CarStack<N>& c = cars[ks];
         const bool dead = planner_down(k, t);
         if (!dead && c.planner->tick(t)) {
           nodes::EgoPlan p = c.planner->plan();
@@ -470,23 +470,34 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
           beliefs.publish(t, c.planner->belief());
         }
         const auto& b = c.planner->planner().belief();
-        tick.belief_car0_first[k] = b.num_modes() == 2 ? b.probability(0) : NAN;
-        tick.estimated_other_accel_mps2[k] =
-            c.planner->planner().estimated_other_control()[car::kAccel];
+        if (k < 2) {
+          tick.belief_car0_first[ks] = b.num_modes() >= 2 ? b.probability(0) : NAN;
+          tick.estimated_other_accel_mps2[ks] =
+              c.planner->planner().estimated_control(1 - k)[car::kAccel];
+        }
+        if (k == 0) {
+          tick.belief_modes = b.num_modes();
+          for (int z = 0; z < b.num_modes(); ++z) {
+            tick.ego_belief[static_cast<std::size_t>(z)] = b.probability(z);
+          }
+        }
         const CarState& x = plant.state(k);
-        tick.x.segment<car::kStateDim>(MergeDims::state_offset(k)) = x;
-        tick.accel_mps2[k] = plant.output(k).accel_mps2;
-        tick.steer_rate_radps[k] =
-            r.trace.empty() ? 0.0 : (x[car::kZeta] - last_zeta[k]) * rates.planner_hz;
-        last_zeta[k] = x[car::kZeta];
+        tick.x.segment<car::kStateDim>(CarDims<N>::state_offset(k)) = x;
+        tick.accel_mps2[ks] = plant.output(k).accel_mps2;
+        tick.steer_rate_radps[ks] =
+            r.trace.empty() ? 0.0 : (x[car::kZeta] - last_zeta[ks]) * rates.planner_hz;
+        last_zeta[ks] = x[car::kZeta];
       }
       tick.t_s = static_cast<double>(since) * 1e-9;
-      if (r.first_collision_s < 0) {
-        const CarState& a = plant.state(0);
-        const CarState& b = plant.state(1);
-        if (std::hypot(a[car::kPx] - b[car::kPx], a[car::kPy] - b[car::kPy]) <
-            2.0 * vehicle.radius_m) {
-          r.first_collision_s = tick.t_s;
+      for (int a = 0; a < N && r.first_collision_s < 0; ++a) {
+        for (int b = a + 1; b < N; ++b) {
+          const CarState& xa = plant.state(a);
+          const CarState& xb = plant.state(b);
+          if (std::hypot(xa[car::kPx] - xb[car::kPx], xa[car::kPy] - xb[car::kPy]) <
+              2.0 * vehicle.radius_m) {
+            r.first_collision_s = tick.t_s;
+            break;
+          }
         }
       }
       // The fault's effect on its car: when it stopped, when it drove on after the fault ended.
@@ -515,8 +526,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
         return;
       }
       recorder.on_tracker_status(s);
-      for (int k = 0; k < 2; ++k) {
-        CarStack& c = cars[static_cast<std::size_t>(k)];
+      for (int k = 0; k < N; ++k) {
+        CarStack<N>& c = cars[static_cast<std::size_t>(k)];
         if (k == s.car_id) continue;
         if (cut_off(k, t)) {
           lost += 2;
@@ -532,16 +543,19 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   r.success = out.success;
   r.collision = out.collision;
   r.freeze = out.freeze;
-  r.merged = recorder.both_merged();
+  r.merged = recorder.all_merged();
+  r.num_cars = N;
   r.min_dist_m = out.min_dist_m;
   r.merge_order = out.merge_order;
+  r.pass_order = out.pass_order;
   r.time_to_merge_s = out.time_to_merge_s;
-  for (int k = 0; k < 2; ++k) {
-    r.accel_tv[k] = out.accel_tv[static_cast<std::size_t>(k)];
-    r.peak_jerk_mps3[k] = out.peak_jerk_mps3[static_cast<std::size_t>(k)];
-    r.belief_final[k] = out.belief_final[static_cast<std::size_t>(k)];
+  for (int k = 0; k < N; ++k) {
+    r.accel_tv[static_cast<std::size_t>(k)] = out.accel_tv[static_cast<std::size_t>(k)];
+    r.peak_jerk_mps3[static_cast<std::size_t>(k)] = out.peak_jerk_mps3[static_cast<std::size_t>(k)];
   }
-  for (const CarStack& c : cars) {
+  r.belief_modes = out.belief_modes;
+  r.belief_final = out.belief_final;
+  for (const CarStack<N>& c : cars) {
     r.degenerate_updates += c.planner->planner().counters().degenerate_updates;
     r.bounded_estimates += c.planner->planner().counters().bounded_estimates;
     r.watchdog_stops += c.tracker->status().watchdog_stops;
@@ -556,28 +570,75 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   return r;
 }
 
+}  // namespace
+
+SimResult run_merge(const SimOptions& o) {
+  validate(o);
+  return run_merge(o, load_merge_setup(o.scenario));
+}
+
+SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
+  validate(o);
+  switch (setup.num_cars()) {
+    case 2:
+      return run_cars<2>(o, setup);
+    case 3:
+      return run_cars<3>(o, setup);
+    case 4:
+      return run_cars<4>(o, setup);
+    default:
+      break;
+  }
+  MPOG_THROW_UNLESS(
+      false, "a merge of " << setup.num_cars() << " cars: the simulator runs 2 to " << kMaxPlayers);
+  return {};
+}
+
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) {
     if (error != nullptr) *error = "cannot write " + path;
     return false;
   }
+  // Cars 2.. of a scenario of more (their state and acceleration), and the ego's belief over its
+  // modes, after the two-car columns.
+  int modes = 0;
+  for (const SimTick& k : result.trace) modes = std::max(modes, k.belief_modes);
   std::fprintf(f,
                "t_s,ego_px_m,ego_py_m,ego_v_mps,ego_theta_rad,ego_s_m,ego_n_m,other_px_m,"
                "other_py_m,other_v_mps,other_theta_rad,other_s_m,other_n_m,ego_accel_mps2,"
                "other_accel_mps2,ego_steer_rate_radps,other_steer_rate_radps,"
-               "ego_belief_ego_first,other_belief_ego_first,ego_est_other_accel_mps2\n");
+               "ego_belief_ego_first,other_belief_ego_first,ego_est_other_accel_mps2");
+  for (int c = 2; c < result.num_cars; ++c) {
+    std::fprintf(f,
+                 ",car%d_px_m,car%d_py_m,car%d_v_mps,car%d_theta_rad,car%d_s_m,car%d_n_m,"
+                 "car%d_accel_mps2",
+                 c, c, c, c, c, c, c);
+  }
+  for (int z = 0; z < modes; ++z) std::fprintf(f, ",ego_belief_mode%d", z);
+  std::fprintf(f, "\n");
   for (const SimTick& k : result.trace) {
-    const int a = MergeDims::state_offset(0), b = MergeDims::state_offset(1);
+    const int a = 0, b = car::kStateDim;
     std::fprintf(f,
                  "%.4f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,"
-                 "%.5f,%.5f,%.6f,%.6f,%.5f\n",
+                 "%.5f,%.5f,%.6f,%.6f,%.5f",
                  k.t_s, k.x[a + car::kPx], k.x[a + car::kPy], k.x[a + car::kV],
                  k.x[a + car::kTheta], k.x[a + car::kS], k.x[a + car::kN], k.x[b + car::kPx],
                  k.x[b + car::kPy], k.x[b + car::kV], k.x[b + car::kTheta], k.x[b + car::kS],
                  k.x[b + car::kN], k.accel_mps2[0], k.accel_mps2[1], k.steer_rate_radps[0],
                  k.steer_rate_radps[1], k.belief_car0_first[0], k.belief_car0_first[1],
                  k.estimated_other_accel_mps2[0]);
+    for (int c = 2; c < result.num_cars; ++c) {
+      const int o = c * car::kStateDim;
+      std::fprintf(f, ",%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f", k.x[o + car::kPx], k.x[o + car::kPy],
+                   k.x[o + car::kV], k.x[o + car::kTheta], k.x[o + car::kS], k.x[o + car::kN],
+                   k.accel_mps2[static_cast<std::size_t>(c)]);
+    }
+    for (int z = 0; z < modes; ++z) {
+      std::fprintf(f, ",%.6f",
+                   z < k.belief_modes ? k.ego_belief[static_cast<std::size_t>(z)] : NAN);
+    }
+    std::fprintf(f, "\n");
   }
   std::fclose(f);
   return true;

@@ -55,7 +55,10 @@ struct SimFault {
 };
 
 struct SimOptions {
-  Strategy strategy[2] = {Strategy::kMpogames, Strategy::kMpogames};  // car 0 (ego), car 1
+  // Each car's strategy: car 0 (the ego), car 1 (the other), and the further cars of a scenario
+  // of more (merge3, merge4). Cars past the scenario's count are not read.
+  std::array<Strategy, kMaxPlayers> strategy = {Strategy::kMpogames, Strategy::kMpogames,
+                                                Strategy::kMpogames, Strategy::kMpogames};
   Inference inference = Inference::kMaxEnt;
   // Car 1's (the non-ego's) acceleration perturbed: its EgoPlans reach its tracker with a(t) added
   // to their accelerations and its integral (from the plan's start) to their speeds and positions,
@@ -85,47 +88,63 @@ struct SimOptions {
   // The farms solve a car its own stack is stopping as a fixed obstacle (FarmParams::
   // fix_stopped_cars): false makes it a player as in the paper (the control run of the tests).
   bool fix_stopped_cars = true;
-  double merged_margin_m = 0.5;  // success: both cars this far past the merge point
+  double merged_margin_m = 0.5;  // success: every car this far past the merge point
   bool record = true;            // keep the per-tick trace (CSV, plots, belief)
 };
 
 // Throws std::invalid_argument naming the offending option.
 void validate(const SimOptions& options);
 
+// Every car's state, car k's at CarDims<N>::state_offset(k) = 8 k, whatever the run's N.
+using SimJointState = CarDims<kMaxPlayers>::State;
+
 struct SimTick {  // one per planner tick
   double t_s = 0.0;
-  MergeState x = MergeState::Zero();     // true state (the plant's)
-  double accel_mps2[2] = {0, 0};         // the plant's (what VehicleState carries)
-  double steer_rate_radps[2] = {0, 0};   // the steering angle's change since the last tick
-  double belief_car0_first[2] = {0, 0};  // each car's belief that car 0 goes first (mpogames/ml)
-  double estimated_other_accel_mps2[2] = {0, 0};
+  SimJointState x = SimJointState::Zero();             // true state (the plant's), every car
+  std::array<double, kMaxPlayers> accel_mps2{};        // the plant's (what VehicleState carries)
+  std::array<double, kMaxPlayers> steer_rate_radps{};  // the steering angle's change since then
+  // Each of cars 0 and 1's belief in its mode 0 (two cars: that car 0 goes first; mpogames/ml;
+  // NaN for a single mode).
+  std::array<double, 2> belief_car0_first{};
+  // Car 0's (the ego's) belief over its modes (belief_modes of them; GameModes' mode order).
+  std::array<double, kMaxModes> ego_belief{};
+  int belief_modes = 0;
+  // Car 0's estimate of car 1's acceleration, car 1's of car 0's.
+  std::array<double, 2> estimated_other_accel_mps2{};
 };
 
 struct SimResult {
   bool success = false;
   bool collision = false;
   bool freeze = false;
-  bool merged = false;  // both cars merged_margin_m past the merge point at the end
-  double min_dist_m = 0.0;
-  int merge_order = 0;                // +1 car 0 (ego) first, -1 car 1 first, 0 undecided
-  double time_to_merge_s = -1.0;      // when the second car passed the merge point (-1: never)
-  double accel_tv[2] = {0, 0};        // total variation of each car's acceleration (VehicleState)
-  double peak_jerk_mps3[2] = {0, 0};  // largest |change of acceleration| / dt between samples
-  double belief_final[2] = {0, 0};    // the ego's final belief over (car 0 first, car 1 first)
-  double ne_solve_ms_mean = 0.0;      // wall time of a farm's solve (the one non-simulated figure)
+  bool merged = false;  // every car merged_margin_m past the merge point at the end
+  int num_cars = 2;
+  double min_dist_m = 0.0;        // over every pair of cars
+  int merge_order = 0;            // +1 car 0 (ego) passed before car 1, -1 car 1 first, 0 undecided
+  std::vector<int> pass_order;    // the cars in the order they passed the merge point
+  double time_to_merge_s = -1.0;  // when the last car passed the merge point (-1: never)
+  // Each car's total variation of its acceleration (VehicleState) and largest |change of
+  // acceleration| / dt between samples.
+  std::array<double, kMaxPlayers> accel_tv{};
+  std::array<double, kMaxPlayers> peak_jerk_mps3{};
+  // The ego's (car 0's) final belief over its modes (belief_modes of them; two cars: car 0
+  // first, car 1 first).
+  std::array<double, kMaxModes> belief_final{};
+  int belief_modes = 0;
+  double ne_solve_ms_mean = 0.0;  // wall time of a farm's solve (the one non-simulated figure)
   int64_t ne_solves = 0;
   int64_t ne_iterations = 0;  // iLQR iterations over every mode solve
   int64_t ne_recoveries = 0;  // warm starts that collapsed into another mode (re-solved cold)
   int64_t invalid_modes = 0;
   int64_t degenerate_updates = 0;
-  int64_t bounded_estimates = 0;  // control estimates by bounded least squares (both cars)
-  int64_t watchdog_stops = 0;     // both trackers' latched stops
-  int64_t safety_overrides = 0;   // both trackers' safety-layer engagements
+  int64_t bounded_estimates = 0;  // control estimates by bounded least squares (every car)
+  int64_t watchdog_stops = 0;     // every tracker's latched stops
+  int64_t safety_overrides = 0;   // every tracker's safety-layer engagements
   // The fault's effect on its car (SimOptions::fault): whether the car stopped (< 0.05 m/s) after
   // the fault began and how long that took; how long after the fault ended (the restart, the end
   // of the pause or outage) it drove on again (> 0.5 m/s; 0 when it never stopped, -1 when it did
   // not drive on within the run); the samples and frames the fault lost.
-  double first_collision_s = -1.0;  // when the cars first touched (planner ticks; -1: never)
+  double first_collision_s = -1.0;  // when two cars first touched (planner ticks; -1: never)
   bool fault_stopped = false;
   double fault_time_to_stop_s = -1.0;
   double fault_time_to_recover_s = -1.0;
@@ -134,9 +153,10 @@ struct SimResult {
   std::vector<SimTick> trace;  // one per policy tick (when record)
 };
 
-// Runs one merge of options.scenario. Deterministic for given options (the seed drives every random
-// choice). Throws std::invalid_argument (options, rates that are no whole number of plant steps)
-// or ScenarioError (the scenario).
+// Runs one merge of options.scenario: its 2 to kMaxPlayers cars on the merge road, each car's
+// nodes playing the scenario's game of N cars (CarProblem<N>). Deterministic for given options (the
+// seed drives every random choice). Throws std::invalid_argument (options, rates that are no whole
+// number of plant steps) or ScenarioError (the scenario).
 SimResult run_merge(const SimOptions& options);
 // The same with the scenario already loaded (options.scenario is not read).
 SimResult run_merge(const SimOptions& options, const MergeSetup& setup);

@@ -59,7 +59,7 @@ constexpr const char* kHelp =
     "                          scenarios.md): lanes, the cars' lanes, starts and VESC ids, the\n"
     "                          rates and the vehicle (wheelbase, radius, VESC conversions)\n"
     "  --seed N                the starts jittered by the scenario's amplitudes (default 0: none)\n"
-    "  --cars N                the scenario's cars 0..N-1 (default 2)\n"
+    "  --cars N                the scenario's cars 0..N-1 (default: every car of the scenario)\n"
     "  --car CAR:URI           car CAR's VESC is on bus URI: socketcan:IFACE | udp://GROUP:PORT |\n"
     "                          mem:NAME (repeatable; cars may share a bus with distinct ids)\n"
     "  --vesc-id CAR:ID        that VESC's controller id, 0..254 (default: the scenario's)\n"
@@ -68,6 +68,9 @@ constexpr const char* kHelp =
     "  --start-distance-m D    every car starts D m before the merge point (default: the\n"
     "                          scenario's starts)\n"
     "  --start-speed-mps V     ... at speed V (default: the scenario's)\n"
+    "  --print-cars            print the cars this command line would run as one JSON line\n"
+    "                          (scenario, num_cars, per car: lane, start, VESC id, strategy, bus)\n"
+    "                          and exit 0, opening no bus and no DDS (deploy/launch.sh asks it)\n"
     "Timing:\n"
     "  --rate-hz R             dynamics integration rate, >= 200 (default: the scenario's, 200)\n"
     "  --state-rate-hz R       VehicleState publish rate (default: the scenario's, 100)\n"
@@ -146,7 +149,7 @@ std::pair<int, std::string> parse_car_arg(const std::string& flag, const char* t
 struct Options {
   std::string scenario = kDefaultScenario;
   uint64_t seed = 0;  // jittered starts (0: as the scenario writes them)
-  int cars = 2;
+  int cars = 0;       // 0: every car of the scenario
   std::map<int, std::string> bus_uri;
   std::map<int, int> vesc_id;
   std::map<int, SpeedProfile> script;
@@ -165,6 +168,7 @@ struct Options {
   std::string trace;
   bool dds = true;
   bool status_on_command = false;
+  bool print_cars = false;
   std::string log_level = "info";
 };
 
@@ -183,7 +187,7 @@ Options parse_options(int argc, char** argv) {
     } else if (a == "--seed") {
       o.seed = static_cast<uint64_t>(parse_long(a, value(), 0, 1L << 62));
     } else if (a == "--cars") {
-      o.cars = static_cast<int>(parse_long(a, value(), 1, 2));
+      o.cars = static_cast<int>(parse_long(a, value(), 1, PlantConfig::kMaxCars));
     } else if (a == "--car") {
       const auto [car, uri] = parse_car_arg(a, value());
       if (o.bus_uri.count(car) != 0) {
@@ -239,6 +243,8 @@ Options parse_options(int argc, char** argv) {
       o.dds = false;
     } else if (a == "--status-on-command") {
       o.status_on_command = true;
+    } else if (a == "--print-cars") {
+      o.print_cars = true;
     } else if (a == "--log-level") {
       o.log_level = value();
       if (spdlog::level::from_str(o.log_level) == spdlog::level::off && o.log_level != "off") {
@@ -249,10 +255,6 @@ Options parse_options(int argc, char** argv) {
     }
   }
   for (const auto& [car, uri] : o.bus_uri) {
-    if (car >= o.cars) {
-      throw UsageError("--car " + std::to_string(car) + ": there are only " +
-                       std::to_string(o.cars) + " cars (--cars)");
-    }
     if (o.script.count(car) != 0) {
       throw UsageError("car " + std::to_string(car) + " has both a bus (--car) and a script");
     }
@@ -263,13 +265,33 @@ Options parse_options(int argc, char** argv) {
                        std::to_string(car) + " has no bus (--car)");
     }
   }
-  for (const auto& [car, profile] : o.script) {
-    if (car >= o.cars) {
-      throw UsageError("script for car " + std::to_string(car) + ": there are only " +
-                       std::to_string(o.cars) + " cars (--cars)");
+  return o;
+}
+
+// The number of cars the plant runs: --cars, or every car of the scenario; the cars named by
+// --car and --script/--profile checked against it.
+int num_plant_cars(const Options& o, const MergeSetup& setup) {
+  const int scenario_cars = setup.num_cars();
+  if (o.cars > scenario_cars) {
+    throw UsageError("--cars " + std::to_string(o.cars) + ": the scenario " + setup.scenario.name +
+                     " has " + std::to_string(scenario_cars) + " cars");
+  }
+  const int n = o.cars > 0 ? o.cars : scenario_cars;
+  const std::string which =
+      o.cars > 0 ? " (--cars)" : " (the scenario " + setup.scenario.name + "'s)";
+  for (const auto& [car, uri] : o.bus_uri) {
+    if (car >= n) {
+      throw UsageError("--car " + std::to_string(car) + ": there are only " + std::to_string(n) +
+                       " cars" + which);
     }
   }
-  return o;
+  for (const auto& [car, profile] : o.script) {
+    if (car >= n) {
+      throw UsageError("script for car " + std::to_string(car) + ": there are only " +
+                       std::to_string(n) + " cars" + which);
+    }
+  }
+  return n;
 }
 
 PlantConfig make_config(const Options& o, const MergeSetup& setup) {
@@ -279,8 +301,9 @@ PlantConfig make_config(const Options& o, const MergeSetup& setup) {
   c.wheelbase_m = setup.scenario.vehicle.wheelbase_m;
   c.car_radius_m = setup.scenario.vehicle.radius_m;
   const double merge_s = c.scenario.merge_s_m;
-  const std::array<CarStart, 2> starts = merge_starts(setup, o.seed);
-  for (int i = 0; i < o.cars; ++i) {
+  const std::vector<CarStart> starts = merge_starts(setup, o.seed);
+  const int n = num_plant_cars(o, setup);
+  for (int i = 0; i < n; ++i) {
     const CarStart& start = starts[static_cast<std::size_t>(i)];
     PlantCarConfig car;
     car.car_id = static_cast<uint8_t>(i);
@@ -309,6 +332,48 @@ PlantConfig make_config(const Options& o, const MergeSetup& setup) {
   return c;
 }
 
+std::string json_string(const std::string& text) {
+  std::string out = "\"";
+  for (const char ch : text) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (u < 0x20) {
+      out += fmt::format("\\u{:04x}", static_cast<unsigned>(u));
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+// --print-cars: the cars `config` runs, as one JSON line on stdout.
+void print_cars(const Options& o, const MergeSetup& setup, const PlantConfig& config) {
+  const Scenario& sc = setup.scenario;
+  std::string j = fmt::format(
+      "{{\"scenario\":{},\"source\":{},\"scenario_cars\":{},\"seed\":{},\"num_cars\":{},"
+      "\"merge_s_m\":{},\"cars\":[",
+      json_string(sc.name), json_string(sc.source), setup.num_cars(), o.seed, config.cars.size(),
+      config.scenario.merge_s_m);
+  for (std::size_t i = 0; i < config.cars.size(); ++i) {
+    const PlantCarConfig& car = config.cars[i];
+    const auto bus = o.bus_uri.find(static_cast<int>(i));
+    j += fmt::format(
+        "{}{{\"car\":{},\"lane\":{},\"lane_name\":{},\"start_s_m\":{},\"start_n_m\":{},"
+        "\"start_speed_mps\":{},\"vesc_id\":{},\"strategy\":{},\"bus\":{}}}",
+        i == 0 ? "" : ",", static_cast<int>(car.car_id), car.lane,
+        json_string(sc.lanes[static_cast<std::size_t>(car.lane)].name), car.start_s_m,
+        car.start_n_m, car.start_speed_mps, static_cast<int>(car.vesc.controller_id),
+        json_string(to_string(setup.strategy[i])),
+        bus != o.bus_uri.end() ? json_string(bus->second)
+                               : std::string(car.script.empty() ? "null" : "\"script\""));
+  }
+  j += "]}\n";
+  std::fputs(j.c_str(), stdout);
+  std::fflush(stdout);
+}
+
 // Logs the growth of a counter at most once per `period`.
 struct RateLimitedCounter {
   uint64_t reported = 0;
@@ -328,6 +393,10 @@ int run(const Options& o) {
   const MergeSetup setup = load_merge_setup(o.scenario);
   const PlantConfig config = make_config(o, setup);
   validate(config);  // std::invalid_argument -> usage error
+  if (o.print_cars) {
+    print_cars(o, setup, config);
+    return kExitOk;
+  }
 
   // Buses, one per distinct URI (cars may share one).
   std::vector<PlantBus> buses;
@@ -373,13 +442,18 @@ int run(const Options& o) {
   ro.status_on_command = o.status_on_command;
   PlantRunner runner(&plant, std::move(buses), ro);
 
+  auto lane_name = [&](int lane) {
+    return setup.scenario.lanes[static_cast<std::size_t>(lane)].name;
+  };
   for (int i = 0; i < plant.num_cars(); ++i) {
     const int b = runner.bus_of(i);
     if (b >= 0) {
-      spdlog::info("car {}: lane {}, VESC id {} on {}", i, config.cars[i].lane,
-                   config.cars[i].vesc.controller_id, runner.buses()[b].bus->uri());
+      spdlog::info("car {}: lane {} ({}), VESC id {} on {}", i, config.cars[i].lane,
+                   lane_name(config.cars[i].lane), config.cars[i].vesc.controller_id,
+                   runner.buses()[b].bus->uri());
     } else {
-      spdlog::info("car {}: lane {}, {}", i, config.cars[i].lane,
+      spdlog::info("car {}: lane {} ({}), {}", i, config.cars[i].lane,
+                   lane_name(config.cars[i].lane),
                    config.cars[i].script.empty() ? "no bus, holds its start speed" : "scripted");
     }
   }

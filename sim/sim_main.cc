@@ -12,8 +12,10 @@
 #include <string>
 #include <vector>
 
+#include "common/car_setup.h"
 #include "common/merge.h"
 #include "common/qmdp.h"
+#include "common/strategy.h"
 #include "runtime/runtime.h"
 #include "sim/cli.h"
 #include "sim/merge_sim.h"
@@ -27,7 +29,7 @@ constexpr const char* kProgram = "mpog-sim";
 void print_help() {
   std::printf(
       "usage: mpog-sim modes [--distance M] [--speed V] [--beta B] [--threads N] [--json]\n"
-      "       mpog-sim merge [--scenario NAME|PATH] [--ego S] [--other S]\n"
+      "       mpog-sim merge [--scenario NAME|PATH] [--ego S] [--other S] [--strategy CAR:S]..\n"
       "                      [--perturb none|sine|noise] [--latency-ms L] [--seed N]\n"
       "                      [--inference maxent|naive] [--symmetric] [--json] [--csv FILE]\n"
       "                      [--plot DIR] [--perturb-amplitude A] [--perturb-frequency F]\n"
@@ -42,6 +44,8 @@ void print_help() {
       "       mpog-sim study perturb [--scenario NAME|PATH] [--other S] [--perturb sine|noise]\n"
       "                      [--amplitudes A,..] [--frequencies F,..] [--seeds N] [--seed S]\n"
       "                      [--beta B] [--jobs J] [--json]\n"
+      "       mpog-sim study cars [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
+      "                      [--jobs J] [--json]   (default scenario merge3)\n"
       "       mpog-sim scenario [NAME|PATH]    load a scenario and print what it holds\n"
       "       mpog-sim orders [--scenario NAME|PATH] [--seed S] [--threads N] [--json] [--svg F]\n"
       "                      the passing orders (modes) of a game of 2 to 4 cars\n"
@@ -51,7 +55,8 @@ void print_help() {
       "                 strategies, horizon, dt, beta, the stack's rates, the vehicle\n"
       "\n"
       "merge    one closed-loop merge on the stack's own nodes (farm, planner, tracker; the\n"
-      "         plant with its emulated VESCs); --ego/--other default to the scenario's.\n"
+      "         plant with its emulated VESCs) of the scenario's 2 to 4 cars; --ego (car 0),\n"
+      "         --other (car 1), --strategy CAR:S (any car) default to the scenario's.\n"
       "         Each car runs its own strategy, NE solves (farm 10 Hz), belief (planner\n"
       "         50 Hz) and tracker (per state, 100 Hz); the dynamics at 200 Hz.\n"
       "  --perturb      perturb the other car's acceleration (its plans, as its tracker drives\n"
@@ -91,6 +96,9 @@ void print_help() {
       "  perturb        ego ml and mpogames vs a perturbed other car (default mpogames, sine,\n"
       "                 amplitudes 0,0.5,1,2 m/s^2 at 1 Hz): acceleration total variation,\n"
       "                 belief crossings of 0.5, time ambiguous, peak jerk\n"
+      "  cars           a merge of N cars (merge3, merge4): every car mpogames, then each car in\n"
+      "                 turn ml, noinf, yield, noyield among mpogames cars: success, collision\n"
+      "                 and freeze rates, closest approach, passing orders\n"
       "\n"
       "modes    solve the merge's two local Nash equilibria (mode 0: ego first, mode 1: other\n"
       "         first) from the symmetric start, with the MaxEnt LQ game around each.\n"
@@ -200,7 +208,33 @@ Strategy parse_strategy_or_exit(const std::string& flag, const char* text) {
   return *s;
 }
 
+// A JSON array of n numbers in format `fmt` (a non-finite one as -1).
+std::string fmt_double(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.3f", v);
+  return buf;
+}
+
+std::string json_list(const double* v, int n, const char* fmt) {
+  std::string out = "[";
+  char buf[64];
+  for (int i = 0; i < n; ++i) {
+    std::snprintf(buf, sizeof(buf), fmt, std::isfinite(v[i]) ? v[i] : -1.0);
+    out += (i == 0 ? "" : ",") + std::string(buf);
+  }
+  return out + "]";
+}
+
 void print_merge_json(const SimResult& r) {
+  // The ego's belief over its modes (two entries, -1, for a single-mode ego as before).
+  const std::string belief = r.belief_modes >= 2
+                                 ? json_list(r.belief_final.data(), r.belief_modes, "%.6f")
+                                 : std::string("[-1.000000,-1.000000]");
+  std::string pass = "[";
+  for (std::size_t i = 0; i < r.pass_order.size(); ++i) {
+    pass += (i == 0 ? "" : ",") + std::to_string(r.pass_order[i]);
+  }
+  pass += "]";
   const char* order = r.merge_order > 0   ? "\"ego_first\""
                       : r.merge_order < 0 ? "\"other_first\""
                                           : "null";
@@ -208,26 +242,41 @@ void print_merge_json(const SimResult& r) {
       "{\"success\":%s,\"collision\":%s,\"freeze\":%s,\"min_dist_m\":%.4f,"
       "\"merge_order\":%s,\"time_to_merge_s\":%s,\"ego_accel_tv\":%.4f,"
       "\"other_accel_tv\":%.4f,\"ego_peak_jerk_mps3\":%.3f,\"other_peak_jerk_mps3\":%.3f,"
-      "\"belief_final\":[%.6f,%.6f],\"ne_solves\":%lld,\"ne_solve_ms_mean\":%.3f,"
+      "\"belief_final\":%s,\"ne_solves\":%lld,\"ne_solve_ms_mean\":%.3f,"
       "\"ne_iterations\":%lld,\"ne_recoveries\":%lld,\"degenerate_updates\":%lld,"
       "\"bounded_estimates\":%lld,\"watchdog_stops\":%lld,\"safety_overrides\":%lld,"
       "\"fault\":{\"stopped\":%s,\"time_to_stop_s\":%.3f,\"time_to_recover_s\":%.3f,"
-      "\"samples_lost\":%lld}}\n",
+      "\"samples_lost\":%lld},\"num_cars\":%d,\"pass_order\":%s,\"accel_tv\":%s,"
+      "\"peak_jerk_mps3\":%s}\n",
       r.success ? "true" : "false", r.collision ? "true" : "false", r.freeze ? "true" : "false",
       r.min_dist_m, order,
       r.time_to_merge_s < 0 ? "null" : std::to_string(r.time_to_merge_s).c_str(), r.accel_tv[0],
-      r.accel_tv[1], r.peak_jerk_mps3[0], r.peak_jerk_mps3[1],
-      std::isfinite(r.belief_final[0]) ? r.belief_final[0] : -1.0,
-      std::isfinite(r.belief_final[1]) ? r.belief_final[1] : -1.0,
+      r.accel_tv[1], r.peak_jerk_mps3[0], r.peak_jerk_mps3[1], belief.c_str(),
       static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean,
       static_cast<long long>(r.ne_iterations), static_cast<long long>(r.ne_recoveries),
       static_cast<long long>(r.degenerate_updates), static_cast<long long>(r.bounded_estimates),
       static_cast<long long>(r.watchdog_stops), static_cast<long long>(r.safety_overrides),
       r.fault_stopped ? "true" : "false", r.fault_time_to_stop_s, r.fault_time_to_recover_s,
-      static_cast<long long>(r.fault_samples_lost));
+      static_cast<long long>(r.fault_samples_lost), r.num_cars, pass.c_str(),
+      json_list(r.accel_tv.data(), r.num_cars, "%.4f").c_str(),
+      json_list(r.peak_jerk_mps3.data(), r.num_cars, "%.3f").c_str());
 }
 
-bool write_plots(const SimResult& r, const std::string& dir, const std::string& csv) {
+// The order key of each of car 0's modes (its strategy's passing orders of the scenario's
+// table: "merge:0<2<1"; "neutral" for a neutral start), for the belief plot's legend.
+std::vector<std::string> ego_mode_keys(const MergeSetup& setup, Strategy ego) {
+  const CarsSetup cs = cars_setup(setup.scenario);
+  const ModeTable table = ModeTable::enumerate(cs.params.conflicts, cs.params.cars,
+                                               static_cast<int>(cs.params.lanes.size()));
+  std::vector<std::string> keys;
+  for (const int m : strategy(ego).orders(table, 0)) {
+    keys.push_back(m == kNeutralOrder ? "neutral" : table.key(m));
+  }
+  return keys;
+}
+
+bool write_plots(const SimResult& r, const std::string& dir, const std::string& csv,
+                 const std::vector<std::string>& mode_keys) {
   const std::string script = dir + "/plot.gp";
   std::FILE* f = std::fopen(script.c_str(), "w");
   if (f == nullptr) return false;
@@ -248,27 +297,67 @@ bool write_plots(const SimResult& r, const std::string& dir, const std::string& 
                "lw 2 lc rgb '#a29120' title 'ego', '' every ::1 using 1:15 with lines lw 2 lc rgb "
                "'#f5494e' title 'other'\n",
                dir.c_str(), csv.c_str(), dir.c_str(), csv.c_str(), dir.c_str(), csv.c_str());
+  // Cars 2.. (merge3, merge4) and car 0's belief over its modes (write_trace_csv's columns).
+  int modes = 0;
+  for (const SimTick& k : r.trace) modes = std::max(modes, k.belief_modes);
+  if (r.num_cars > 2) {
+    std::fprintf(f,
+                 "set output '%s/trajectories_all.png'\nset size ratio -1\nset autoscale y\n"
+                 "set title 'Trajectories of every car'\nset xlabel 'x [m]'\nset ylabel 'y [m]'\n"
+                 "plot '%s' every ::1 using 2:3 with lines lw 2 title 'car 0', '' every ::1 "
+                 "using 8:9 with lines lw 2 title 'car 1'",
+                 dir.c_str(), csv.c_str());
+    for (int c = 2; c < r.num_cars; ++c) {
+      const int col = 21 + 7 * (c - 2);
+      std::fprintf(f, ", '' every ::1 using %d:%d with lines lw 2 title 'car %d'", col, col + 1, c);
+    }
+    std::fprintf(f, "\nset size noratio\n");
+  }
+  if (modes > 0) {
+    std::fprintf(f,
+                 "set output '%s/belief_modes.png'\nset title \"Car 0's belief over its modes\"\n"
+                 "set xlabel 't [s]'\nset ylabel 'P(mode)'\nset yrange [-0.05:1.05]\nplot ",
+                 dir.c_str());
+    const int first = 21 + 7 * std::max(0, r.num_cars - 2);
+    for (int z = 0; z < modes; ++z) {
+      const std::string title = static_cast<std::size_t>(z) < mode_keys.size()
+                                    ? mode_keys[static_cast<std::size_t>(z)]
+                                    : "mode " + std::to_string(z);
+      std::fprintf(f, "%s'%s' every ::1 using 1:%d with lines lw 2 title '%s'", z == 0 ? "" : ", ",
+                   csv.c_str(), first + z, title.c_str());
+    }
+    std::fprintf(f, "\n");
+  }
   std::fclose(f);
-  (void)r;
   const std::string cmd = "gnuplot '" + script + "'";
   return std::system(cmd.c_str()) == 0;
 }
 
 int main_merge(int argc, char** argv) {
   SimOptions o;
-  bool have_ego = false, have_other = false, json = false;
+  bool json = false;
   std::string csv, plot_dir;
+  std::vector<std::pair<int, Strategy>> car_strategies;  // --ego, --other, --strategy, in order
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
     if (a == "--ego") {
-      o.strategy[0] = parse_strategy_or_exit(a, next);
-      have_ego = true;
+      car_strategies.emplace_back(0, parse_strategy_or_exit(a, next));
       ++i;
     } else if (a == "--other") {
-      o.strategy[1] = parse_strategy_or_exit(a, next);
-      have_other = true;
+      car_strategies.emplace_back(1, parse_strategy_or_exit(a, next));
       ++i;
+    } else if (a == "--strategy") {
+      const std::string v = next != nullptr ? next : "";
+      ++i;
+      const std::size_t colon = v.find(':');
+      if (colon == std::string::npos) {
+        cli::usage_error(kProgram, "--strategy: expected CAR:NAME, got '" + v + "'");
+      }
+      const std::string car = v.substr(0, colon);
+      const int k =
+          static_cast<int>(cli::parse_int_in(kProgram, a, car.c_str(), 0, kMaxPlayers - 1));
+      car_strategies.emplace_back(k, parse_strategy_or_exit(a, v.c_str() + colon + 1));
     } else if (a == "--perturb") {
       const std::string v = next != nullptr ? next : "";
       ++i;
@@ -322,15 +411,16 @@ int main_merge(int argc, char** argv) {
       ++i;
       const std::size_t colon = v.find(':');
       const std::string car = v.substr(0, colon);
-      if (colon == std::string::npos || (car != "0" && car != "1")) {
-        cli::usage_error(kProgram,
-                         "--kill-planner: expected CAR:T with CAR 0 or 1, got '" + v + "'");
+      if (colon == std::string::npos || car.size() != 1 || car[0] < '0' ||
+          car[0] >= '0' + kMaxPlayers) {
+        cli::usage_error(kProgram, "--kill-planner: expected CAR:T with CAR 0 to " +
+                                       std::to_string(kMaxPlayers - 1) + ", got '" + v + "'");
       }
       const std::string t = v.substr(colon + 1);
       const double ts = cli::parse_double(kProgram, a, t.c_str());
       if (!(ts >= 0)) cli::usage_error(kProgram, "--kill-planner: T must be >= 0, got '" + t + "'");
       o.fault.kind = FaultKind::kKillPlanner;  // dies for good: its tracker stops the car
-      o.fault.car = car == "0" ? 0 : 1;
+      o.fault.car = car[0] - '0';
       o.fault.at_s = ts;
       o.restart_s = -1.0;
     } else if (a == "--safety") {
@@ -354,15 +444,16 @@ int main_merge(int argc, char** argv) {
         from = c + 1;
       }
       const auto kind = parts.empty() ? std::nullopt : parse_fault_kind(parts[0]);
-      if (!kind || *kind == FaultKind::kNone || parts.size() < 3 || parts.size() > 4 ||
-          (parts[1] != "0" && parts[1] != "1")) {
+      const bool car_ok = parts.size() >= 2 && parts[1].size() == 1 && parts[1][0] >= '0' &&
+                          parts[1][0] < '0' + kMaxPlayers;
+      if (!kind || *kind == FaultKind::kNone || parts.size() < 3 || parts.size() > 4 || !car_ok) {
         cli::usage_error(kProgram,
                          "--fault: expected KIND:CAR:T[:D] (KIND kill_farm, ..., "
-                         "dds_blackout; CAR 0 or 1), got '" +
-                             v + "'");
+                         "dds_blackout; CAR 0 to " +
+                             std::to_string(kMaxPlayers - 1) + "), got '" + v + "'");
       }
       o.fault.kind = *kind;
-      o.fault.car = parts[1] == "0" ? 0 : 1;
+      o.fault.car = parts[1][0] - '0';
       o.fault.at_s = cli::parse_double(kProgram, a, parts[2].c_str());
       o.fault.duration_s = parts.size() == 4 ? cli::parse_double(kProgram, a, parts[3].c_str()) : 0;
     } else if (a == "--restart-s") {
@@ -393,8 +484,22 @@ int main_merge(int argc, char** argv) {
     }
   }
   const MergeSetup setup = load_merge_setup(o.scenario);
-  if (!have_ego) o.strategy[0] = setup.strategy[0];
-  if (!have_other) o.strategy[1] = setup.strategy[1];
+  for (const auto& [car, st] : car_strategies) {
+    if (car >= setup.num_cars()) {
+      cli::usage_error(kProgram, "--strategy: car " + std::to_string(car) +
+                                     ", but the scenario has " + std::to_string(setup.num_cars()) +
+                                     " cars");
+    }
+  }
+  if (o.fault.kind != FaultKind::kNone && o.fault.car >= setup.num_cars()) {
+    cli::usage_error(kProgram, "the fault's car " + std::to_string(o.fault.car) +
+                                   ", but the scenario has " + std::to_string(setup.num_cars()) +
+                                   " cars");
+  }
+  for (int k = 0; k < setup.num_cars(); ++k) {
+    o.strategy[static_cast<std::size_t>(k)] = setup.strategy[static_cast<std::size_t>(k)];
+  }
+  for (const auto& [car, st] : car_strategies) o.strategy[static_cast<std::size_t>(car)] = st;
   const SimResult r = run_merge(o, setup);
   if (!plot_dir.empty() && csv.empty()) csv = plot_dir + "/merge.csv";
   if (!csv.empty()) {
@@ -404,12 +509,32 @@ int main_merge(int argc, char** argv) {
       return 1;
     }
   }
-  if (!plot_dir.empty() && !write_plots(r, plot_dir, csv)) {
+  if (!plot_dir.empty() && !write_plots(r, plot_dir, csv, ego_mode_keys(setup, o.strategy[0]))) {
     std::fprintf(stderr, "mpog-sim: gnuplot failed writing plots to %s\n", plot_dir.c_str());
     return 1;
   }
   if (json) {
     print_merge_json(r);
+  } else if (r.num_cars > 2) {
+    std::string strategies, pass, belief;
+    for (int k = 0; k < r.num_cars; ++k) {
+      strategies += (k == 0 ? "" : ", ") + std::to_string(k) + " " +
+                    to_string(o.strategy[static_cast<std::size_t>(k)]);
+    }
+    for (std::size_t i = 0; i < r.pass_order.size(); ++i) {
+      pass += (i == 0 ? "" : "<") + std::to_string(r.pass_order[i]);
+    }
+    for (int z = 0; z < r.belief_modes; ++z) {
+      belief += (z == 0 ? "" : " ") + fmt_double(r.belief_final[static_cast<std::size_t>(z)]);
+    }
+    std::printf(
+        "%d cars (%s): %s  (collision %s, freeze %s, min distance %.3f m, passing order %s,"
+        " all merged at %.2f s)\n  car 0's final belief over its modes: %s; %lld NE solves, "
+        "%.3f ms mean\n",
+        r.num_cars, strategies.c_str(), r.success ? "SUCCESS" : "FAILURE",
+        r.collision ? "yes" : "no", r.freeze ? "yes" : "no", r.min_dist_m,
+        pass.empty() ? "none" : pass.c_str(), r.time_to_merge_s, belief.c_str(),
+        static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean);
   } else {
     std::printf(
         "ego %s vs other %s: %s  (collision %s, freeze %s, min distance %.3f m, order %s,"
@@ -894,13 +1019,117 @@ int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
   return 0;
 }
 
+// A game of N cars (issue "Games of N cars", docs/study.md): every car mpogames, then one car in
+// turn ml, noinf, yield or noyield among mpogames cars, over the seeds' randomised starts.
+int run_study_cars(const StudyCommon& c) {
+  const int n_cars = c.setup.num_cars();
+  struct Row {
+    int car = -1;  // -1: every car mpogames
+    Strategy strategy = Strategy::kMpogames;
+  };
+  std::vector<Row> rows = {Row{}};
+  for (int k = 0; k < n_cars; ++k) {
+    for (const Strategy s :
+         {Strategy::kMl, Strategy::kNoInf, Strategy::kYield, Strategy::kNoYield}) {
+      rows.push_back(Row{k, s});
+    }
+  }
+  std::vector<SimOptions> runs;
+  for (const Row& row : rows) {
+    for (int n = 0; n < c.seeds; ++n) {
+      SimOptions o;
+      o.scenario = c.scenario;
+      o.strategy.fill(Strategy::kMpogames);
+      if (row.car >= 0) o.strategy[static_cast<std::size_t>(row.car)] = row.strategy;
+      o.beta = c.beta;
+      o.seed = static_cast<uint64_t>(c.seed) * 1000003ULL + static_cast<uint64_t>(n);
+      o.record = false;
+      runs.push_back(o);
+    }
+  }
+  const std::vector<SimResult> res = run_all(runs, c.setup, c.jobs);
+  if (c.json) {
+    std::printf("{\"scenario\":\"%s\",\"cars\":%d,\"seeds\":%d,\"seed\":%ld,\"rows\":[",
+                c.setup.scenario.name.c_str(), n_cars, c.seeds, c.seed);
+  } else {
+    std::printf(
+        "%s: %d cars, every car mpogames but the one named, %d seeds (randomised starts)\n\n"
+        "%-4s %-9s %7s %9s %6s %9s %10s  %s\n",
+        c.setup.scenario.name.c_str(), n_cars, c.seeds, "car", "strategy", "success", "collision",
+        "freeze", "min_d_m", "t_merge_s", "passing orders (count)");
+  }
+  std::size_t i = 0;
+  for (std::size_t ri = 0; ri < rows.size(); ++ri) {
+    const Row& row = rows[ri];
+    double success = 0, collision = 0, freeze = 0;
+    std::vector<double> min_d, t_merge;
+    std::vector<std::pair<std::string, int>> orders;  // in order of first appearance
+    for (int n = 0; n < c.seeds; ++n, ++i) {
+      const SimResult& r = res[i];
+      success += r.success ? 1.0 / c.seeds : 0.0;
+      collision += r.collision ? 1.0 / c.seeds : 0.0;
+      freeze += r.freeze ? 1.0 / c.seeds : 0.0;
+      min_d.push_back(r.min_dist_m);
+      if (r.time_to_merge_s >= 0) t_merge.push_back(r.time_to_merge_s);
+      std::string key;
+      for (std::size_t j = 0; j < r.pass_order.size(); ++j) {
+        key += (j == 0 ? "" : "<") + std::to_string(r.pass_order[j]);
+      }
+      if (key.empty()) key = "none";
+      auto it =
+          std::find_if(orders.begin(), orders.end(), [&](const auto& e) { return e.first == key; });
+      if (it == orders.end()) {
+        orders.emplace_back(key, 1);
+      } else {
+        ++it->second;
+      }
+    }
+    std::string order_text;
+    for (const auto& [key, count] : orders) {
+      order_text += (order_text.empty() ? "" : ", ") + key + " (" + std::to_string(count) + ")";
+    }
+    const std::string car = row.car < 0 ? "all" : std::to_string(row.car);
+    const char* name = to_string(row.strategy);
+    if (c.json) {
+      std::printf(
+          "%s{\"car\":%d,\"strategy\":\"%s\",\"success\":%.4g,\"collision\":%.4g,"
+          "\"freeze\":%.4g,\"min_dist_m_median\":%.4f,\"time_to_merge_s_median\":%.4g,"
+          "\"passing_orders\":{",
+          ri == 0 ? "" : ",", row.car, name, success, collision, freeze, median(min_d),
+          t_merge.empty() ? -1.0 : median(t_merge));
+      for (std::size_t j = 0; j < orders.size(); ++j) {
+        std::printf("%s\"%s\":%d", j == 0 ? "" : ",", orders[j].first.c_str(), orders[j].second);
+      }
+      std::printf("}}");
+    } else {
+      std::printf("%-4s %-9s %7.2f %9.2f %6.2f %9.3f %10.2f  %s\n", car.c_str(), name, success,
+                  collision, freeze, median(min_d), t_merge.empty() ? -1.0 : median(t_merge),
+                  order_text.c_str());
+    }
+  }
+  if (c.json) {
+    std::printf("]}\n");
+  } else {
+    std::printf(
+        "\nsuccess: every car past the merge point by the margin, no contact, no freeze;"
+        "\nmin_d_m: the median over seeds of the closest approach of any two cars;"
+        "\nt_merge_s: the median time at which the last car passed the merge point;\n"
+        "passing orders: the cars in the order they passed it, and in how many runs.\n");
+  }
+  return 0;
+}
+
 int main_study(int argc, char** argv) {
-  if (argc < 3) cli::usage_error(kProgram, "study needs an experiment: inference or perturb");
+  if (argc < 3) {
+    cli::usage_error(kProgram, "study needs an experiment: inference, perturb or cars");
+  }
   const std::string what = argv[2];
-  if (what != "inference" && what != "perturb") {
-    cli::usage_error(kProgram, "study: unknown experiment '" + what + "' (inference, perturb)");
+  if (what != "inference" && what != "perturb" && what != "cars") {
+    cli::usage_error(kProgram,
+                     "study: unknown experiment '" + what + "' (inference, perturb, cars)");
   }
   StudyCommon c;
+  if (what == "cars") c.scenario = "merge3";
   Strategy other = Strategy::kMpogames;
   Perturbation kind = Perturbation::kSine;
   std::vector<double> amplitudes = {0.0, 0.5, 1.0, 2.0};
@@ -957,6 +1186,11 @@ int main_study(int argc, char** argv) {
   }
   c.setup = load_merge_setup(c.scenario);
   if (std::isnan(c.beta)) c.beta = c.setup.beta;
+  if (what == "cars") return run_study_cars(c);
+  if (c.setup.num_cars() != 2) {
+    cli::usage_error(kProgram, "study " + what + " takes a scenario of two cars, " + c.scenario +
+                                   " has " + std::to_string(c.setup.num_cars()));
+  }
   return what == "inference" ? run_study_inference(c)
                              : run_study_perturb(c, other, kind, amplitudes, freqs);
 }

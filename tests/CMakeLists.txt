@@ -286,6 +286,15 @@ if(MPOG_SANITIZE)
   set_tests_properties(stack_tracker_kill stack_foreign_plan
     PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
 endif()
+# Three cars on the merge road through the stack (merge3: cars 0 and 2 on the left lane, car 1 on
+# the right, all mpogames): every car's farm, planner and tracker ran, no collision, num_cars 3.
+add_test(NAME stack_merge3_smoke
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_merge_cars.sh ${CMAKE_BINARY_DIR}/bin merge3 3 6)
+set_tests_properties(stack_merge3_smoke PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
+if(MPOG_SANITIZE)
+  set_tests_properties(stack_merge3_smoke
+    PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
+endif()
 # mpog-tracker as a process over DDS and the udp bus: tracking, bad samples never reaching the
 # motor, the watchdog, SIGTERM.
 mpog_test(services_tracker_process_test SOURCES unit/services_tracker_process_test.cc

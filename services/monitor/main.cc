@@ -1,9 +1,10 @@
 // mpog-monitor: records a merge from the topics (VehicleState, Belief, EgoPlan, GameModes,
 // TrackerStatus) and prints its outcome as one JSON object with mpog-sim merge --json's fields,
-// plus the stack's statistics (nodes/merge_recorder.h). Ends after duration_s from the
-// first joint state, end_after_merged_s after both cars merged, or on SIGINT/SIGTERM. That is
-// `mpog-monitor merge [--key value ...]`, also without the word (the launcher's invocation).
-// `mpog-monitor list | echo | hz | delay` watch the topics live (services/monitor/inspect.h).
+// plus the stack's statistics (nodes/merge_recorder.h), for the scenario's 2 to kMaxPlayers cars.
+// Ends after duration_s from the first joint state (a state of every car), end_after_merged_s
+// after every car merged, or on SIGINT/SIGTERM. That is `mpog-monitor merge [--key value ...]`,
+// also without the word (the launcher's invocation). `mpog-monitor list | echo | hz | delay`
+// watch the topics live (services/monitor/inspect.h).
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -34,6 +35,7 @@ using namespace mpog::services;
 int run(const Config& c) {
   const MergeSetup setup = load_service_scenario(c);
   RecorderParams p;
+  p.num_cars = setup.num_cars();
   p.car_radius_m = setup.scenario.vehicle.radius_m;
   p.freeze_speed_mps = c.get_double("freeze_speed_mps", 0.0, 10.0);
   p.merged_margin_m = c.get_double("merged_margin_m", 0.0, 100.0);
@@ -113,7 +115,7 @@ int run(const Config& c) {
       }
       if (!monitor.started()) {
         if (static_cast<double>(now - begin) * 1e-9 > start_timeout_s) {
-          spdlog::error("no VehicleState of both cars within {} s", start_timeout_s);
+          spdlog::error("no VehicleState of every car within {} s", start_timeout_s);
           monitor.set_end_reason("start_timeout");
           rc = 1;
           break;
@@ -121,7 +123,7 @@ int run(const Config& c) {
         continue;
       }
       if (monitor.elapsed_s() >= duration_s) break;
-      if (monitor.both_merged()) {
+      if (monitor.all_merged()) {
         if (merged_at < 0) merged_at = now;
         if (static_cast<double>(now - merged_at) * 1e-9 >= after_merged_s) break;
       }
@@ -156,8 +158,8 @@ int main(int argc, char** argv) {
   }
   Config config(with_common_keys({
       {"duration_s", "12", "stop this long after the first joint state"},
-      {"end_after_merged_s", "0.5", "stop this long after both cars merged"},
-      {"start_timeout_s", "30", "fail (exit 1) when no state of both cars arrives by then"},
+      {"end_after_merged_s", "0.5", "stop this long after every car merged"},
+      {"start_timeout_s", "30", "fail (exit 1) when no state of every car arrives by then"},
       {"state_silence_s", "2", "fail (exit 1) when the states stop this long after the start"},
       {"wall_timeout_s", "0",
        "fail (exit 1) after this much wall time whatever the samples do (0: start_timeout_s + "

@@ -28,14 +28,16 @@ using namespace mpog::runtime;
 using namespace mpog::services;
 
 int run(const Config& c) {
-  const int car = static_cast<int>(c.get_int("car", 0, 1));
+  const MergeSetup setup = load_service_scenario(c);
+  const int car = service_car(c, setup.num_cars());
   const double speed = c.get_double("speed_mps", 0.0, 3.5);
   const double rate_hz = c.get_double("rate_hz", 1.0, 200.0);
   const double duration_s = c.get_double("duration_s", 0.1, 3600.0);
   const int steps = static_cast<int>(c.get_int("plan_steps", 2, kMaxPlanPoints));
   const double dt = 0.05;
-  const MergeSetup setup = load_service_scenario(c);
-  const Lane& lane = setup.params.scenario.lanes[car % 2];
+  // The car's own lane, as the scenario puts it (a merge road's cars are on either lane).
+  const int lane_id = setup.scenario.cars[static_cast<std::size_t>(car)].lane;
+  const Lane& lane = setup.params.scenario.lanes[static_cast<std::size_t>(lane_id)];
 
   dds::ParticipantConfig pc;
   pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
@@ -56,8 +58,9 @@ int run(const Config& c) {
     double s0 = 0.0;
     int64_t first_ns = -1;
     uint32_t seq = 0;
-    spdlog::info("car {}: constant {} m/s along lane {}, {} Hz, for {} s (not a planner)", car,
-                 speed, car % 2, rate_hz, duration_s);
+    spdlog::info("car {}: constant {} m/s along lane {} ({}), {} Hz, for {} s (not a planner)", car,
+                 speed, lane_id, setup.scenario.lanes[static_cast<std::size_t>(lane_id)].name,
+                 rate_hz, duration_s);
     while (!shutdown_requested()) {
       if (loop.wait_next() < 0) continue;
       const int64_t now = monotonic_ns();
@@ -99,7 +102,7 @@ int run(const Config& c) {
 
 int main(int argc, char** argv) {
   Config config(with_common_keys({
-      {"car", "0", "which car (0 or 1)"},
+      {"car", "0", "which car (0 to the scenario's cars - 1)"},
       {"speed_mps", "1.0", "the constant speed of the reference, 0..3.5"},
       {"rate_hz", "20", "publication rate"},
       {"duration_s", "10", "publish this long after the car's first state, then exit 0"},

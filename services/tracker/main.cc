@@ -42,7 +42,7 @@ using namespace mpog::services;
 
 int run(const Config& c) {
   const MergeSetup setup = load_service_scenario(c);
-  const int car = static_cast<int>(c.get_int("car", 0, 1));
+  const int car = service_car(c, setup.num_cars());
   // The vehicle (wheelbase, steering limit, VESC id and conversions) is the scenario's.
   TrackerParams p = tracker_params(setup, car);
   p.lookahead_s = c.get_double("lookahead_s", 0.01, 5.0);
@@ -172,7 +172,7 @@ int run(const Config& c) {
 
 int main(int argc, char** argv) {
   Config config(with_common_keys({
-      {"car", "0", "which car (0 or 1)"},
+      {"car", "0", "which car (0 to the scenario's cars - 1)"},
       {"can", "udp://239.0.0.1:20000", "CAN bus URI: socketcan:IFACE, udp://GROUP:PORT, mem:NAME"},
       {"lookahead_s", "0.3", "pure pursuit target: the plan's point this far ahead in time"},
       {"min_lookahead_m", "0.3", "... and at least this far from the car"},

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <string>
+
 namespace mpog {
 namespace {
 
@@ -129,6 +132,71 @@ TEST(MergeSim, TheGameAloneStopsEveryStrategyBehindACarStoppedInTheSharedLane) {
     EXPECT_GE(r.min_dist_m, 0.9) << to_string(s);
     EXPECT_GE(r.watchdog_stops, 1) << to_string(s);
     EXPECT_EQ(r.safety_overrides, 0) << to_string(s);
+  }
+}
+
+// Three cars (merge3: cars 0 and 2 on the left lane, car 1 on the right), each car's nodes
+// playing the game of three: every car passes the merge point with no contact, car 2 after car
+// 0 (its lane's order), and every farm solves the scenario's three passing orders.
+TEST(MergeSim, ThreeMpogamesCarsMergeWithoutContactInTheirLanesOrder) {
+  for (const uint64_t seed : {1, 2, 3}) {
+    SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames, seed);
+    o.scenario = "merge3";
+    o.strategy[2] = Strategy::kMpogames;
+    o.duration_s = 5.0;  // every car has passed by 2.5 s
+    const SimResult r = run_merge(o);
+    EXPECT_EQ(r.num_cars, 3);
+    EXPECT_TRUE(r.success) << "seed " << seed << " min " << r.min_dist_m;
+    EXPECT_FALSE(r.collision) << "seed " << seed;
+    ASSERT_EQ(r.pass_order.size(), 3u) << "seed " << seed;
+    const auto at = [&](int car) {
+      return std::find(r.pass_order.begin(), r.pass_order.end(), car) - r.pass_order.begin();
+    };
+    EXPECT_LT(at(0), at(2)) << "seed " << seed;  // car 2 never passes car 0 in their lane
+    EXPECT_EQ(r.belief_modes, 3) << "seed " << seed;
+    double sum = 0;
+    for (int z = 0; z < r.belief_modes; ++z) sum += r.belief_final[static_cast<std::size_t>(z)];
+    EXPECT_NEAR(sum, 1.0, 1e-9);
+    EXPECT_GT(r.ne_solves, 0);
+  }
+}
+
+// The yielding third car: it lets both others pass first.
+TEST(MergeSim, AYieldingThirdCarGoesLast) {
+  SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames, 4);
+  o.scenario = "merge3";
+  o.strategy[2] = Strategy::kYield;
+  o.duration_s = 5.0;
+  const SimResult r = run_merge(o);
+  EXPECT_FALSE(r.collision) << "min " << r.min_dist_m;
+  ASSERT_EQ(r.pass_order.size(), 3u);
+  EXPECT_EQ(r.pass_order.back(), 2);
+}
+
+TEST(MergeSim, ThreeCarsAreBitIdenticalWhateverTheFarmsThreadCount) {
+  SimOptions one = options(Strategy::kMpogames, Strategy::kMl, 6);
+  one.scenario = "merge3";
+  one.duration_s = 3.0;
+  SimOptions two = one;
+  two.threads = 2;
+  const SimResult a = run_merge(one);
+  const SimResult b = run_merge(two);
+  ASSERT_EQ(a.trace.size(), b.trace.size());
+  for (size_t k = 0; k < a.trace.size(); ++k) {
+    ASSERT_EQ(a.trace[k].x, b.trace[k].x) << "tick " << k;
+    ASSERT_EQ(a.trace[k].ego_belief, b.trace[k].ego_belief) << "tick " << k;
+  }
+  EXPECT_EQ(a.ne_iterations, b.ne_iterations);
+}
+
+TEST(MergeSim, AFaultOnACarTheScenarioDoesNotHaveIsRefused) {
+  SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames);
+  o.fault = {FaultKind::kKillPlanner, 2, 1.0, 0.0};
+  try {
+    run_merge(o);  // merge2: cars 0 and 1
+    FAIL() << "a fault on car 2 of two accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("got 2"), std::string::npos) << e.what();
   }
 }
 
