@@ -63,4 +63,15 @@ CarsSetup load_cars_setup(const std::string& name_or_path) {
   return cars_setup(load_scenario(name_or_path, scenario_dir(), cars_scenario_limits()));
 }
 
+ModeTable mode_table(const CarsParams& params) {
+  return ModeTable::enumerate(params.conflicts, params.cars, static_cast<int>(params.lanes.size()));
+}
+
+std::vector<std::string> order_keys(const CarsParams& params) {
+  const ModeTable table = mode_table(params);
+  std::vector<std::string> keys;
+  for (int z = 0; z < table.num_modes(); ++z) keys.push_back(table.key(z));
+  return keys;
+}
+
 }  // namespace mpog

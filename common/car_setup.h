@@ -32,6 +32,11 @@ CarsSetup cars_setup(const Scenario& scenario);
 // load_scenario(name_or_path, scenario_dir(), cars_scenario_limits()) then cars_setup().
 CarsSetup load_cars_setup(const std::string& name_or_path);
 
+// The game's table of passing orders (ModeTable::enumerate of the setup's conflicts and cars) and
+// every entry's key ("merge:0<2<1"), by entry: what names a mode to a user.
+ModeTable mode_table(const CarsParams& params);
+std::vector<std::string> order_keys(const CarsParams& params);
+
 // Each car's start state on its lane (s, n, speed from jittered_starts(scenario, seed); seed 0:
 // as written), aligned with the lane.
 std::vector<CarState> car_starts(const CarsSetup& setup, uint64_t seed);

@@ -21,7 +21,7 @@ CarPlanner<N>::CarPlanner(const CarGame<N>* game, const PlannerParams& params)
   MPOG_THROW_UNLESS(std::isfinite(params.stale_after_s) && params.stale_after_s > 0,
                     "stale_after_s must be > 0, got " << params.stale_after_s);
   strategy_ = &strategy(params.strategy);  // throws for an unknown id
-  belief_.reset_uniform(strategy_->num_modes());
+  belief_.reset_uniform(1);  // until the first modes: their number is the game's (set_modes)
 }
 
 template <int N>

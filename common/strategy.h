@@ -42,12 +42,10 @@ class MergeStrategy {
   virtual ~MergeStrategy() = default;
   virtual const char* name() const = 0;
   virtual const char* summary() const = 0;
-  // The modes the car's farm solves (1..kMaxModes), each by how it is initialised.
-  virtual int num_modes() const = 0;
-  virtual MergeModeKind mode_kind(int car, int z) const = 0;
-  // The modes the car's farm solves in a game of N cars (common/car_problem.h): entries of the
+  // The modes the car's farm solves in its game of N cars (common/car_problem.h): entries of the
   // game's table of passing orders, or kNeutralOrder for a start in which every car holds its
-  // speed; 1..kMaxModes of them.
+  // speed; 1..kMaxModes of them. Mode z of the farm (and of the planner's belief) is entry z of
+  // this list.
   virtual std::vector<int> orders(const ModeTable& table, int car) const = 0;
   // The weights from the belief (probability[z] of mode z, 1 for a single mode) over the valid
   // modes. Invalid modes get none; ok is false when no mode is valid.
@@ -63,10 +61,6 @@ const char* to_string(Strategy s);
 std::optional<Strategy> parse_strategy(const std::string& name);
 // "mpogames, ml, noinf, yield, noyield": every registered name, in order.
 const char* strategy_names();
-
-// Shorthands for strategy(s).num_modes() and strategy(s).mode_kind(car, z).
-int strategy_num_modes(Strategy s);
-MergeModeKind strategy_mode_kind(Strategy s, int car, int z);
 
 // Building blocks for strategies: the argmax of the valid modes' probabilities (-1: none valid);
 // the weights of a blend over the valid modes by their probabilities; one-hot weights on a mode.

@@ -27,7 +27,7 @@ namespace mpog::nodes {
 
 struct FarmParams {
   int car = 0;
-  Strategy strategy = Strategy::kMpogames;  // which modes to solve (strategy_mode_kind)
+  Strategy strategy = Strategy::kMpogames;  // which modes to solve (MergeStrategy::orders)
   double beta = 1.0;
   double base_age_s = 0.02;  // solve from the joint state this much older than the newest
   // A car whose TrackerStatus is older than this (after a first one) is treated as stopped: its

@@ -91,6 +91,7 @@ void MergeRecorder::on_belief(const Belief& b) {
   belief_stamp_ns_ = b.stamp_ns;
   belief_modes_ = std::min<int>(b.num_modes, kMaxModes);
   for (int z = 0; z < kMaxModes; ++z) belief_final_[z] = z < belief_modes_ ? b.probability[z] : NAN;
+  belief_order_ = b.order;
 }
 
 void MergeRecorder::on_plan(const EgoPlan& p) {
@@ -209,6 +210,20 @@ std::string MergeRecorder::json() const {
   }
   o << ",\"num_cars\":" << r.num_cars << ",\"pass_order\":[";
   for (std::size_t i = 0; i < r.pass_order.size(); ++i) o << (i ? "," : "") << r.pass_order[i];
+  // Car 0's modes (Z of them, as its last Belief has them) by their passing orders.
+  o << "],\"num_modes\":" << r.belief_modes << ",\"mode_orders\":[";
+  for (int z = 0; z < r.belief_modes; ++z) {
+    const int entry = belief_order_[static_cast<std::size_t>(z)];
+    o << (z ? "," : "") << "\"";
+    if (entry < 0) {
+      o << "neutral";
+    } else if (static_cast<std::size_t>(entry) < params_.order_keys.size()) {
+      o << params_.order_keys[static_cast<std::size_t>(entry)];
+    } else {
+      o << entry;
+    }
+    o << "\"";
+  }
   o << "],\"cars\":[";
   for (int k = 0; k < r.num_cars; ++k) {
     o << (k ? "," : "") << "{\"samples\":" << samples_[k] << ",\"bad_states\":" << bad_states_[k]

@@ -32,6 +32,9 @@ struct RecorderParams {
   double freeze_speed_mps = 0.1;
   double merged_margin_m = 0.5;
   double stopped_speed_mps = 0.05;  // a car slower than this is stopped (watchdog checks)
+  // The scenario's passing orders by table entry ("merge:0<2<1", ModeTable::key), to name car 0's
+  // modes in the JSON ("mode_orders"); empty: by entry number.
+  std::vector<std::string> order_keys;
 };
 
 struct ServiceStats {
@@ -132,6 +135,7 @@ class MergeRecorder {
   PerCar<double> stopped_since_s_ = filled(-1.0);
   std::array<double, kMaxModes> belief_final_{};  // NaN-filled by the constructor
   int belief_modes_ = 0;
+  std::array<int8_t, kMaxModes> belief_order_{};  // each mode's passing order (Belief::order)
   int64_t belief_stamp_ns_ = -1;
   PerCar<uint64_t> bad_states_{};
   PerCar<uint64_t> samples_{};

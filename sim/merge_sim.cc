@@ -302,6 +302,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   rp.freeze_speed_mps = o.freeze_speed_mps;
   rp.merged_margin_m = o.merged_margin_m;
   rp.num_cars = N;
+  rp.order_keys = order_keys(cars_game.params);
   nodes::MergeRecorder recorder(&scenario, rp);
 
   Topic<nodes::VehicleState> states(to_ns(o.observation_latency_s));
@@ -555,6 +556,10 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   }
   r.belief_modes = out.belief_modes;
   r.belief_final = out.belief_final;
+  const nodes::GameModes& ego_modes = cars[0].farm->modes();
+  for (int z = 0; z < ego_modes.num_modes; ++z) {
+    r.valid_modes_final += ego_modes.modes[static_cast<std::size_t>(z)].valid ? 1 : 0;
+  }
   for (const CarStack<N>& c : cars) {
     r.degenerate_updates += c.planner->planner().counters().degenerate_updates;
     r.bounded_estimates += c.planner->planner().counters().bounded_estimates;

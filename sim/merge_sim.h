@@ -131,6 +131,8 @@ struct SimResult {
   // first, car 1 first).
   std::array<double, kMaxModes> belief_final{};
   int belief_modes = 0;
+  // Car 0's farm's last solve: how many of its modes were valid (Z varies from solve to solve).
+  int valid_modes_final = 0;
   double ne_solve_ms_mean = 0.0;  // wall time of a farm's solve (the one non-simulated figure)
   int64_t ne_solves = 0;
   int64_t ne_iterations = 0;  // iLQR iterations over every mode solve

@@ -225,7 +225,7 @@ std::string json_list(const double* v, int n, const char* fmt) {
   return out + "]";
 }
 
-void print_merge_json(const SimResult& r) {
+void print_merge_json(const SimResult& r, const std::vector<std::string>& mode_keys) {
   // The ego's belief over its modes (two entries, -1, for a single-mode ego as before).
   const std::string belief = r.belief_modes >= 2
                                  ? json_list(r.belief_final.data(), r.belief_modes, "%.6f")
@@ -235,6 +235,11 @@ void print_merge_json(const SimResult& r) {
     pass += (i == 0 ? "" : ",") + std::to_string(r.pass_order[i]);
   }
   pass += "]";
+  std::string keys = "[";
+  for (std::size_t i = 0; i < mode_keys.size(); ++i) {
+    keys += (i == 0 ? "\"" : ",\"") + mode_keys[i] + "\"";
+  }
+  keys += "]";
   const char* order = r.merge_order > 0   ? "\"ego_first\""
                       : r.merge_order < 0 ? "\"other_first\""
                                           : "null";
@@ -247,7 +252,7 @@ void print_merge_json(const SimResult& r) {
       "\"bounded_estimates\":%lld,\"watchdog_stops\":%lld,\"safety_overrides\":%lld,"
       "\"fault\":{\"stopped\":%s,\"time_to_stop_s\":%.3f,\"time_to_recover_s\":%.3f,"
       "\"samples_lost\":%lld},\"num_cars\":%d,\"pass_order\":%s,\"accel_tv\":%s,"
-      "\"peak_jerk_mps3\":%s}\n",
+      "\"peak_jerk_mps3\":%s,\"num_modes\":%d,\"valid_modes_final\":%d,\"mode_orders\":%s}\n",
       r.success ? "true" : "false", r.collision ? "true" : "false", r.freeze ? "true" : "false",
       r.min_dist_m, order,
       r.time_to_merge_s < 0 ? "null" : std::to_string(r.time_to_merge_s).c_str(), r.accel_tv[0],
@@ -259,15 +264,14 @@ void print_merge_json(const SimResult& r) {
       r.fault_stopped ? "true" : "false", r.fault_time_to_stop_s, r.fault_time_to_recover_s,
       static_cast<long long>(r.fault_samples_lost), r.num_cars, pass.c_str(),
       json_list(r.accel_tv.data(), r.num_cars, "%.4f").c_str(),
-      json_list(r.peak_jerk_mps3.data(), r.num_cars, "%.3f").c_str());
+      json_list(r.peak_jerk_mps3.data(), r.num_cars, "%.3f").c_str(),
+      static_cast<int>(mode_keys.size()), r.valid_modes_final, keys.c_str());
 }
 
 // The order key of each of car 0's modes (its strategy's passing orders of the scenario's
 // table: "merge:0<2<1"; "neutral" for a neutral start), for the belief plot's legend.
 std::vector<std::string> ego_mode_keys(const MergeSetup& setup, Strategy ego) {
-  const CarsSetup cs = cars_setup(setup.scenario);
-  const ModeTable table = ModeTable::enumerate(cs.params.conflicts, cs.params.cars,
-                                               static_cast<int>(cs.params.lanes.size()));
+  const ModeTable table = mode_table(cars_setup(setup.scenario).params);
   std::vector<std::string> keys;
   for (const int m : strategy(ego).orders(table, 0)) {
     keys.push_back(m == kNeutralOrder ? "neutral" : table.key(m));
@@ -514,7 +518,7 @@ int main_merge(int argc, char** argv) {
     return 1;
   }
   if (json) {
-    print_merge_json(r);
+    print_merge_json(r, ego_mode_keys(setup, o.strategy[0]));
   } else if (r.num_cars > 2) {
     std::string strategies, pass, belief;
     for (int k = 0; k < r.num_cars; ++k) {
@@ -524,17 +528,22 @@ int main_merge(int argc, char** argv) {
     for (std::size_t i = 0; i < r.pass_order.size(); ++i) {
       pass += (i == 0 ? "" : "<") + std::to_string(r.pass_order[i]);
     }
+    const std::vector<std::string> keys = ego_mode_keys(setup, o.strategy[0]);
     for (int z = 0; z < r.belief_modes; ++z) {
-      belief += (z == 0 ? "" : " ") + fmt_double(r.belief_final[static_cast<std::size_t>(z)]);
+      const std::string key = static_cast<std::size_t>(z) < keys.size()
+                                  ? keys[static_cast<std::size_t>(z)]
+                                  : "mode " + std::to_string(z);
+      belief += (z == 0 ? "" : ", ") + key + " " +
+                fmt_double(r.belief_final[static_cast<std::size_t>(z)]);
     }
     std::printf(
         "%d cars (%s): %s  (collision %s, freeze %s, min distance %.3f m, passing order %s,"
-        " all merged at %.2f s)\n  car 0's final belief over its modes: %s; %lld NE solves, "
-        "%.3f ms mean\n",
+        " all merged at %.2f s)\n  car 0's final belief over its modes: %s (%d of %zu valid at "
+        "the last solve); %lld NE solves, %.3f ms mean\n",
         r.num_cars, strategies.c_str(), r.success ? "SUCCESS" : "FAILURE",
         r.collision ? "yes" : "no", r.freeze ? "yes" : "no", r.min_dist_m,
         pass.empty() ? "none" : pass.c_str(), r.time_to_merge_s, belief.c_str(),
-        static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean);
+        r.valid_modes_final, keys.size(), static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean);
   } else {
     std::printf(
         "ego %s vs other %s: %s  (collision %s, freeze %s, min distance %.3f m, order %s,"

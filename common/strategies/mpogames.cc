@@ -9,10 +9,6 @@ class Mpogames final : public MergeStrategy {
  public:
   const char* name() const override { return "mpogames"; }
   const char* summary() const override { return "QMDP over the belief in both equilibria"; }
-  int num_modes() const override { return 2; }
-  MergeModeKind mode_kind(int /*car*/, int z) const override {
-    return z == 0 ? MergeModeKind::kCar0First : MergeModeKind::kCar1First;
-  }
   std::vector<int> orders(const ModeTable& table, int /*car*/) const override {
     return all_orders(table);
   }

@@ -71,14 +71,6 @@ const char* strategy_names() {
   return registry().names.c_str();
 }
 
-int strategy_num_modes(Strategy s) {
-  return strategy(s).num_modes();
-}
-
-MergeModeKind strategy_mode_kind(Strategy s, int car, int z) {
-  return strategy(s).mode_kind(car, z);
-}
-
 int most_likely_valid(const std::array<double, kMaxModes>& probability,
                       const std::array<bool, kMaxModes>& valid, int num_modes) {
   int best = -1;

@@ -14,20 +14,6 @@ class SingleMode final : public MergeStrategy {
       : name_(name), summary_(summary), bias_(bias) {}
   const char* name() const override { return name_; }
   const char* summary() const override { return summary_; }
-  int num_modes() const override { return 1; }
-  MergeModeKind mode_kind(int car, int /*z*/) const override {
-    const MergeModeKind mine = car == 0 ? MergeModeKind::kCar0First : MergeModeKind::kCar1First;
-    const MergeModeKind theirs = car == 0 ? MergeModeKind::kCar1First : MergeModeKind::kCar0First;
-    switch (bias_) {
-      case Bias::kNeutral:
-        return MergeModeKind::kNeutral;
-      case Bias::kYield:
-        return theirs;
-      case Bias::kGoFirst:
-        return mine;
-    }
-    return MergeModeKind::kNeutral;
-  }
   std::vector<int> orders(const ModeTable& table, int car) const override {
     switch (bias_) {
       case Bias::kNeutral:

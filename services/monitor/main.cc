@@ -36,6 +36,7 @@ int run(const Config& c) {
   const MergeSetup setup = load_service_scenario(c);
   RecorderParams p;
   p.num_cars = setup.num_cars();
+  p.order_keys = order_keys(cars_setup(setup.scenario).params);
   p.car_radius_m = setup.scenario.vehicle.radius_m;
   p.freeze_speed_mps = c.get_double("freeze_speed_mps", 0.0, 10.0);
   p.merged_margin_m = c.get_double("merged_margin_m", 0.0, 100.0);

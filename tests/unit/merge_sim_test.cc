@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 namespace mpog {
@@ -58,7 +59,9 @@ TEST(MergeSim, BitIdenticalWhateverTheFarmsThreadCount) {
   ASSERT_EQ(a.trace.size(), b.trace.size());
   for (size_t k = 0; k < a.trace.size(); ++k) {
     ASSERT_EQ(a.trace[k].x, b.trace[k].x) << "tick " << k;
-    ASSERT_EQ(a.trace[k].belief_car0_first[0], b.trace[k].belief_car0_first[0]) << "tick " << k;
+    // (NaN before the first modes: a belief over no modes yet)
+    const double pa = a.trace[k].belief_car0_first[0], pb = b.trace[k].belief_car0_first[0];
+    ASSERT_TRUE(pa == pb || (std::isnan(pa) && std::isnan(pb))) << "tick " << k;
   }
   EXPECT_EQ(a.ne_iterations, b.ne_iterations);
   EXPECT_EQ(a.accel_tv[0], b.accel_tv[0]);

@@ -142,7 +142,9 @@ TEST(MergeRecorder, ThreeCarsPassOrderAndTheLastCarsTime) {
   EXPECT_NEAR(r.min_dist_m, 1.2, 1e-9);
   const std::string j = st.monitor.json();
   EXPECT_TRUE(Has(j, "\"merge_order\":\"ego_first\",\"time_to_merge_s\":2.1,")) << j;
-  EXPECT_TRUE(Has(j, "\"num_cars\":3,\"pass_order\":[0,2,1],\"cars\":[{")) << j;
+  EXPECT_TRUE(Has(
+      j, "\"num_cars\":3,\"pass_order\":[0,2,1],\"num_modes\":0,\"mode_orders\":[],\"cars\":[{"))
+      << j;
   EXPECT_TRUE(Has(j, "\"passed_merge_s\":1.6,")) << j;
   EXPECT_TRUE(Has(j, "\"lane_id\":0,\"accel_tv\":0,")) << j;
   EXPECT_TRUE(Has(j, "\"ne_farm\":[null,null,null],\"planner\":[null,null,null]")) << j;
@@ -277,6 +279,30 @@ TEST(MergeRecorder, TheFinalBeliefIsCar0sNewestOverItsModes) {
   EXPECT_EQ(r.belief_final[1], 0.5);
   EXPECT_TRUE(std::isnan(r.belief_final[3]));
   EXPECT_TRUE(Has(st.monitor.json(), "\"belief_final\":[0.25,0.5,0.25],")) << st.monitor.json();
+}
+
+TEST(MergeRecorder, TheJsonNamesCar0sModesByTheirPassingOrders) {
+  MergeProblem problem;
+  RecorderParams p = Cars(3);
+  p.order_keys = {"merge:0<2<1", "merge:0<1<2", "merge:1<0<2"};
+  MergeRecorder monitor(&problem.scenario(), p);
+  Belief b;
+  b.car_id = 0;
+  b.stamp_ns = 1'000'000'000;
+  b.num_modes = 3;
+  b.probability[0] = 0.25;
+  b.probability[1] = 0.75;
+  b.order[0] = 2;
+  b.order[1] = -1;  // a neutral start
+  b.order[2] = 7;   // an entry the keys do not have: its number
+  monitor.on_belief(b);
+  const std::string j = monitor.json();
+  EXPECT_TRUE(Has(j, "\"num_modes\":3,\"mode_orders\":[\"merge:1<0<2\",\"neutral\",\"7\"]")) << j;
+  b.car_id = 1;  // another car's belief does not change car 0's
+  b.order[0] = 0;
+  b.stamp_ns += 1;
+  monitor.on_belief(b);
+  EXPECT_TRUE(Has(monitor.json(), "\"mode_orders\":[\"merge:1<0<2\",")) << monitor.json();
 }
 
 }  // namespace

@@ -31,22 +31,6 @@ TEST(Strategy, RegistryNamesTheBuiltInsAtTheirIds) {
   EXPECT_THROW(strategy(static_cast<Strategy>(num_strategies())), std::invalid_argument);
 }
 
-TEST(Strategy, ModesSolvedPerStrategyAndCar) {
-  for (const Strategy s : {Strategy::kMpogames, Strategy::kMl}) {
-    ASSERT_EQ(strategy_num_modes(s), 2);
-    for (int car : {0, 1}) {
-      EXPECT_EQ(strategy_mode_kind(s, car, 0), MergeModeKind::kCar0First);
-      EXPECT_EQ(strategy_mode_kind(s, car, 1), MergeModeKind::kCar1First);
-    }
-  }
-  EXPECT_EQ(strategy_num_modes(Strategy::kNoInf), 1);
-  EXPECT_EQ(strategy_mode_kind(Strategy::kNoInf, 0, 0), MergeModeKind::kNeutral);
-  EXPECT_EQ(strategy_mode_kind(Strategy::kYield, 0, 0), MergeModeKind::kCar1First);
-  EXPECT_EQ(strategy_mode_kind(Strategy::kYield, 1, 0), MergeModeKind::kCar0First);
-  EXPECT_EQ(strategy_mode_kind(Strategy::kNoYield, 0, 0), MergeModeKind::kCar0First);
-  EXPECT_EQ(strategy_mode_kind(Strategy::kNoYield, 1, 0), MergeModeKind::kCar1First);
-}
-
 TEST(Strategy, WeightsBlendFollowOrFail) {
   const std::array<double, kMaxModes> p = {0.3, 0.7};
   const std::array<bool, kMaxModes> both = {true, true};
@@ -107,11 +91,18 @@ TEST(Strategy, OrdersOfAGameOfNCars) {
                                              {{0, 3.5}, {1, 3.5}, {2, 3.5}}, 3);
   EXPECT_EQ(box.key(strategy(Strategy::kYield).orders(box, 0).at(0)), "box:1<2<0");
   EXPECT_EQ(box.key(strategy(Strategy::kNoYield).orders(box, 2).at(0)), "box:2<0<1");
-  // The two-car merge: yield is the other car first, as its mode kind says.
+  // The two-car merge (the paper's): mpogames and ml solve both orders (mode 0: car 0 first),
+  // yield is the other car first and noyield its own car first, for either car.
   const ModeTable two =
       ModeTable::enumerate({GameConflict{"merge", {0, 1}, {7.0, 7.0}}}, {{0, 4.0}, {1, 4.0}}, 2);
+  ASSERT_EQ(two.key(0), "merge:0<1");
+  for (const Strategy s : {Strategy::kMpogames, Strategy::kMl}) {
+    for (int car : {0, 1}) EXPECT_EQ(strategy(s).orders(two, car), (std::vector<int>{0, 1}));
+  }
   EXPECT_EQ(strategy(Strategy::kYield).orders(two, 0), (std::vector<int>{1}));
+  EXPECT_EQ(strategy(Strategy::kYield).orders(two, 1), (std::vector<int>{0}));
   EXPECT_EQ(strategy(Strategy::kNoYield).orders(two, 0), (std::vector<int>{0}));
+  EXPECT_EQ(strategy(Strategy::kNoYield).orders(two, 1), (std::vector<int>{1}));
 }
 
 }  // namespace
