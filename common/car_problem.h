@@ -11,6 +11,9 @@
 
 #include <array>
 #include <cmath>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
 #include <vector>
 
 #include "common/car_game.h"
@@ -126,6 +129,26 @@ class CarProblem {
   CarGame<N> game_;
   OrderInitializer<N> initializer_;
 };
+
+// Calls f(std::integral_constant<int, N>()) for N = num_cars, one of the compiled games (2 to
+// kMaxPlayers cars), and returns what it returns: how an entry point that reads N from a scenario
+// picks its templates. Throws std::invalid_argument naming num_cars for any other count.
+template <class F>
+auto with_num_cars(int num_cars, F&& f) {
+  static_assert(kMaxPlayers == 4, "with_num_cars: one case per compiled N");
+  switch (num_cars) {
+    case 2:
+      return f(std::integral_constant<int, 2>());
+    case 3:
+      return f(std::integral_constant<int, 3>());
+    case 4:
+      return f(std::integral_constant<int, 4>());
+    default:
+      break;
+  }
+  throw std::invalid_argument(std::to_string(num_cars) + " cars: a game has 2 to " +
+                              std::to_string(kMaxPlayers));
+}
 
 // The solvers for N = 3 and 4 cars are compiled once, in car_problem*.cc (N = 2: common/merge.h).
 #define MPOG_CAR_PROBLEM_EXTERN(n)                                              \

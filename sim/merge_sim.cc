@@ -584,19 +584,8 @@ SimResult run_merge(const SimOptions& o) {
 
 SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   validate(o);
-  switch (setup.num_cars()) {
-    case 2:
-      return run_cars<2>(o, setup);
-    case 3:
-      return run_cars<3>(o, setup);
-    case 4:
-      return run_cars<4>(o, setup);
-    default:
-      break;
-  }
-  MPOG_THROW_UNLESS(
-      false, "a merge of " << setup.num_cars() << " cars: the simulator runs 2 to " << kMaxPlayers);
-  return {};
+  return with_num_cars(setup.num_cars(),
+                       [&](auto cars) { return run_cars<decltype(cars)::value>(o, setup); });
 }
 
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error) {

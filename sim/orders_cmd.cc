@@ -299,18 +299,12 @@ int main_orders(int argc, char** argv) {
     }
   }
   const CarsSetup setup = load_cars_setup(o.scenario);
-  switch (setup.scenario.cars.size()) {
-    case 2:
-      return run<2>(setup, o);
-    case 3:
-      return run<3>(setup, o);
-    case 4:
-      return run<4>(setup, o);
-    default:
-      break;
+  const int n = static_cast<int>(setup.scenario.cars.size());
+  if (n < 2) {
+    cli::usage_error(kProgram, "'orders' plays 2 to " + std::to_string(kMaxPlayers) + " cars; " +
+                                   o.scenario + " has " + std::to_string(n));
   }
-  cli::usage_error(kProgram, "'orders' plays 2 to 4 cars; " + o.scenario + " has " +
-                                 std::to_string(setup.scenario.cars.size()));
+  return with_num_cars(n, [&](auto cars) { return run<decltype(cars)::value>(setup, o); });
 }
 
 }  // namespace mpog

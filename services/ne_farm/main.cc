@@ -108,17 +108,8 @@ int run_cars(const Config& c, const CarsSetup& setup) {
 // The scenario's number of cars picks the game's (compiled for 2..kMaxPlayers).
 int run(const Config& c) {
   const CarsSetup setup = load_service_cars(c);
-  switch (setup.params.cars.size()) {
-    case 2:
-      return run_cars<2>(c, setup);
-    case 3:
-      return run_cars<3>(c, setup);
-    case 4:
-      return run_cars<4>(c, setup);
-    default:
-      c.fail("scenario", std::to_string(setup.params.cars.size()) + " cars: a game has 2 to " +
-                             std::to_string(kMaxPlayers));
-  }
+  return with_num_cars(static_cast<int>(setup.params.cars.size()),
+                       [&](auto cars) { return run_cars<decltype(cars)::value>(c, setup); });
 }
 
 }  // namespace
