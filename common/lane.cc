@@ -660,4 +660,11 @@ MergeScenario MergeScenario::make(const MergeGeometry& geometry) {
   return scenario;
 }
 
+Road Road::of(const MergeScenario& merge) {
+  Road r;
+  r.lanes = {merge.lanes[0], merge.lanes[1]};
+  r.conflict_s_m = {merge.merge_s_m, merge.merge_s_m};
+  return r;
+}
+
 }  // namespace mpog

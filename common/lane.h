@@ -126,4 +126,14 @@ struct MergeScenario {
   static MergeScenario make(const MergeGeometry& geometry);
 };
 
+// A road of lanes meeting at one conflict point: a merge (two lanes joining into one) or an
+// intersection box (lanes crossing). Every lane, and the conflict point's arclength on each; what
+// the plant, the recorder and the trackers' safety layer drive on.
+struct Road {
+  std::vector<Lane> lanes;
+  std::vector<double> conflict_s_m;  // one per lane
+  // The merge's two lanes, the merge point on both.
+  static Road of(const MergeScenario& merge);
+};
+
 }  // namespace mpog

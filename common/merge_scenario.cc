@@ -55,15 +55,15 @@ CarCostParams scenario_car_cost(const Scenario& s, int k) {
 }
 
 MergeSetup merge_setup(const Scenario& s) {
-  if (s.lanes.size() != 2) {
-    fail(s, "lanes", std::to_string(s.lanes.size()), "the merge game takes exactly 2 lanes");
+  if (s.lanes.size() < 2) {
+    fail(s, "lanes", std::to_string(s.lanes.size()), "a road takes at least 2 lanes");
   }
   if (s.cars.size() < 2) {
-    fail(s, "cars", std::to_string(s.cars.size()), "a merge takes at least 2 cars");
+    fail(s, "cars", std::to_string(s.cars.size()), "a road takes at least 2 cars");
   }
   if (s.conflicts.size() != 1) {
     fail(s, "conflicts", std::to_string(s.conflicts.size()),
-         "the merge game takes exactly 1 conflict point (the merge)");
+         "a road takes exactly 1 conflict point (a merge or an intersection box)");
   }
   for (int k = 0; k < 2; ++k) {
     if (s.cars[static_cast<std::size_t>(k)].lane != k) {
@@ -73,22 +73,24 @@ MergeSetup merge_setup(const Scenario& s) {
     }
   }
   const ScenarioConflict& c = s.conflicts[0];
-  if (c.lanes.size() != 2) {
+  if (c.lanes.size() != s.lanes.size()) {
     std::string names;
     for (const std::string& name : c.lane_names) {
       names += (names.empty() ? "\"" : ", \"") + name + "\"";
     }
     fail(s, "conflicts[0].lanes", "[" + names + "]",
-         "the merge game takes a conflict point of exactly 2 lanes (a merge), got " +
-             std::to_string(c.lanes.size()));
+         "a road's conflict point takes every one of its " + std::to_string(s.lanes.size()) +
+             " lanes, got " + std::to_string(c.lanes.size()));
   }
-  double s_on[2] = {0, 0};
-  for (std::size_t j = 0; j < 2; ++j) s_on[c.lanes[j]] = c.s_m[j];
+  std::vector<double> s_on(s.lanes.size(), 0.0);
+  for (std::size_t j = 0; j < c.lanes.size(); ++j)
+    s_on[static_cast<std::size_t>(c.lanes[j])] = c.s_m[j];
   if (std::abs(s_on[0] - s_on[1]) > 0.01) {
     std::ostringstream v;
     v << s_on[0] << " and " << s_on[1];
     fail(s, "conflicts[0]", v.str(),
-         "the merge game needs the merge point at the same arclength on both lanes (within 1 cm)");
+         "a road needs its conflict point at the same arclength on lanes 0 and 1 (within 1 cm: "
+         "the two-car problem's merge point)");
   }
 
   MergeSetup m;
@@ -99,6 +101,8 @@ MergeSetup merge_setup(const Scenario& s) {
   p.scenario.lanes[0] = s.lanes[0].lane;
   p.scenario.lanes[1] = s.lanes[1].lane;
   p.scenario.merge_s_m = 0.5 * (s_on[0] + s_on[1]);
+  for (const ScenarioLane& lane : s.lanes) m.road.lanes.push_back(lane.lane);
+  m.road.conflict_s_m = s_on;
   p.game = scenario_game_params(s);
   for (int k = 0; k < 2; ++k) p.costs[static_cast<std::size_t>(k)] = scenario_car_cost(s, k);
   for (std::size_t k = 0; k < s.cars.size(); ++k) {

@@ -19,12 +19,13 @@
 
 namespace mpog {
 
-// A merge road: two lanes meeting at one merge point, with 2 to kMaxPlayers cars on them (each on
-// either lane, in the file's order). What the plant, the trackers' safety layer, the recorder and
-// the simulator take; the farms and the planners play the same file as a game of N cars
-// (common/car_setup.h).
+// A road: lanes meeting at one conflict point (two lanes merging; an intersection box of more
+// lanes crossing), with 2 to kMaxPlayers cars on them (each on its lane, in the file's order).
+// What the plant, the trackers' safety layer, the recorder and the simulator take; the farms and
+// the planners play the same file as a game of N cars (common/car_setup.h).
 struct MergeSetup {
   Scenario scenario;  // as loaded
+  Road road;          // every lane and the conflict point's arclength on each
   // The lanes and the merge point (params.scenario), the game's parameters, and cars 0 and 1's
   // costs: the paper's two-car problem (MergeProblem) on these lanes, which the core's solver
   // tests and benchmarks run.
@@ -43,10 +44,10 @@ CarCostParams scenario_car_cost(const Scenario& scenario, int car);
 // The merge road's limits for the loader: up to kMaxPlayers cars, the known strategies.
 ScenarioLimits merge_scenario_limits();
 
-// Throws ScenarioError (naming the file and the offending key) for what a merge road cannot take:
-// not exactly two lanes and one conflict point of two lanes (a merge, not an intersection box),
-// fewer than 2 cars, cars 0 and 1 not on lanes 0 and 1 (the two-car problem's), or a conflict
-// point at different arclengths on the two lanes (more than 1 cm apart).
+// Throws ScenarioError (naming the file and the offending key) for what a road cannot take: fewer
+// than two lanes or cars, not exactly one conflict point, a conflict point that not every lane
+// passes, cars 0 and 1 not on lanes 0 and 1, or a conflict point at different arclengths on
+// lanes 0 and 1 (more than 1 cm apart: the two-car problem's merge point).
 MergeSetup merge_setup(const Scenario& scenario);
 
 // Where scenario NAMEs are found: $MPOG_SCENARIO_DIR if set; else, for an executable installed in

@@ -4,18 +4,30 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <utility>
 
 #include "common/check.h"
 #include "runtime/loop.h"
 
 namespace mpog::nodes {
 
-MergeRecorder::MergeRecorder(const MergeScenario* scenario, const RecorderParams& params)
-    : scenario_(scenario), params_(params) {
+MergeRecorder::MergeRecorder(Road road, const RecorderParams& params)
+    : road_(std::move(road)), params_(params) {
+  MPOG_THROW_UNLESS(!road_.lanes.empty() && road_.conflict_s_m.size() == road_.lanes.size(),
+                    "the recorder's road needs one conflict arclength per lane, got "
+                        << road_.conflict_s_m.size() << " for " << road_.lanes.size() << " lanes");
   MPOG_THROW_UNLESS(params.num_cars >= 2 && params.num_cars <= kMaxPlayers,
                     "num_cars must be in [2, " << kMaxPlayers << "], got " << params.num_cars);
   belief_final_.fill(NAN);
   latency_ns_.reserve(1 << 16);
+}
+
+double MergeRecorder::conflict_s(int k) const {
+  const int lane = latest_[static_cast<std::size_t>(k)].lane_id;
+  // A state without a lane (kNoLane) or of a lane this road does not have: the first lane's.
+  return road_.conflict_s_m[lane < static_cast<int>(road_.conflict_s_m.size())
+                                ? static_cast<std::size_t>(lane)
+                                : 0];
 }
 
 bool MergeRecorder::all_seen() const {
@@ -60,14 +72,14 @@ void MergeRecorder::on_state(const VehicleState& s) {
   }
   // A car crosses at its first sample at or past the merge point; at the joint start every car
   // already past it crosses then (pass_order puts the one further past first).
-  const double merge_s = scenario_->merge_s_m;
   for (int i = 0; i < n; ++i) {
-    if ((i == k || joint_start) && pass_s_[i] < 0 && latest_[i].s_m >= merge_s) {
+    const double conflict = conflict_s(i);
+    if ((i == k || joint_start) && pass_s_[i] < 0 && latest_[i].s_m >= conflict) {
       pass_s_[i] = t_s;
-      pass_excess_m_[i] = latest_[i].s_m - merge_s;
+      pass_excess_m_[i] = latest_[i].s_m - conflict;
     }
   }
-  if (s.s_m < merge_s && s.speed_mps < params_.freeze_speed_mps) freeze_ = true;
+  if (s.s_m < conflict_s(k) && s.speed_mps < params_.freeze_speed_mps) freeze_ = true;
   if (has_accel_[k]) {
     const double da = std::abs(s.accel_mps2 - last_accel_[k]);
     accel_tv_[k] += da;
@@ -127,7 +139,7 @@ void MergeRecorder::on_tracker_status(const TrackerStatus& st) {
 bool MergeRecorder::all_merged() const {
   if (!all_seen()) return false;
   for (int i = 0; i < params_.num_cars; ++i) {
-    if (latest_[i].s_m < scenario_->merge_s_m + params_.merged_margin_m) return false;
+    if (latest_[i].s_m < conflict_s(i) + params_.merged_margin_m) return false;
   }
   return true;
 }

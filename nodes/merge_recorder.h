@@ -77,7 +77,11 @@ struct MergeOutcome {
 class MergeRecorder {
  public:
   // Throws std::invalid_argument for params.num_cars outside [2, kMaxPlayers].
-  MergeRecorder(const MergeScenario* scenario, const RecorderParams& params);
+  // The road's lanes and conflict point (a car has passed it once its s is past its lane's
+  // conflict arclength; its lane is its VehicleState's lane_id).
+  MergeRecorder(Road road, const RecorderParams& params);
+  MergeRecorder(const MergeScenario* merge, const RecorderParams& params)
+      : MergeRecorder(Road::of(*merge), params) {}
 
   void on_state(const VehicleState& s);
   void on_belief(const Belief& b);
@@ -112,7 +116,9 @@ class MergeRecorder {
   bool all_seen() const;                   // a state of every car
   bool passed_before(int i, int j) const;  // both crossed, i first (see pass_order)
 
-  const MergeScenario* scenario_;
+  Road road_;
+  // The conflict point's arclength on the lane of car k's newest state.
+  double conflict_s(int k) const;
   RecorderParams params_;
   PerCar<VehicleState> latest_;
   PerCar<bool> has_{};

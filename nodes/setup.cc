@@ -1,6 +1,8 @@
 #include "nodes/setup.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace mpog::nodes {
 
@@ -33,26 +35,53 @@ TrackerParams tracker_params(const MergeSetup& setup, int car) {
   f.reaction_time_s = s.reaction_time_s;
   f.margin_m = s.margin_m;
   f.radius_m = setup.scenario.vehicle.radius_m;
-  const MergeScenario& m = setup.params.scenario;
-  f.num_lanes = 2;
-  const double zone = merge_zone_start_m(m, f.radius_m);
-  for (int l = 0; l < 2; ++l) {
-    f.conflict_s_m[static_cast<std::size_t>(l)] = m.merge_s_m;
-    f.zone_start_m[static_cast<std::size_t>(l)] = zone;
+  const Road& road = setup.road;
+  const int n = static_cast<int>(road.lanes.size());
+  f.num_lanes = n;
+  for (int l = 0; l < n; ++l) {
+    const std::size_t ls = static_cast<std::size_t>(l);
+    f.conflict_s_m[ls] = road.conflict_s_m[ls];
+    f.zone_start_m[ls] = 0.0;
+    f.zone_end_m[ls] = 0.0;
+    for (int o = 0; o < n; ++o) {
+      if (o == l) continue;
+      const LaneZone z = lane_zone(road, l, o, f.radius_m);
+      f.zone_start_m[ls] = std::min(f.zone_start_m[ls], z.start_m);
+      f.zone_end_m[ls] = std::max(f.zone_end_m[ls], z.end_m);
+    }
   }
   return p;
 }
 
-double merge_zone_start_m(const MergeScenario& m, double radius_m) {
-  // From the start of the lanes toward the merge point, the first progress (s - merge_s) at which
-  // two cars at equal progress on the two lanes would be closer than two radii.
+LaneZone lane_zone(const Road& road, int a, int b, double radius_m) {
+  // Two cars at equal progress p (s - conflict_s) on lanes a and b: from the start of the lanes
+  // toward the conflict point, the first p at which they would be closer than two radii; past
+  // it, the first p from which they stay apart (scanned to the shorter lane's end: infinity when
+  // they are still within two radii there, as on a merge's shared lane).
+  const Lane& la = road.lanes[static_cast<std::size_t>(a)];
+  const Lane& lb = road.lanes[static_cast<std::size_t>(b)];
+  const double ca = road.conflict_s_m[static_cast<std::size_t>(a)];
+  const double cb = road.conflict_s_m[static_cast<std::size_t>(b)];
   const double step = 0.01;
-  for (double p = -m.merge_s_m; p < 0.0; p += step) {
-    const LanePoint a = m.lanes[0].at(m.merge_s_m + p);
-    const LanePoint b = m.lanes[1].at(m.merge_s_m + p);
-    if (std::hypot(a.x_m - b.x_m, a.y_m - b.y_m) < 2.0 * radius_m) return p;
+  auto close = [&](double p) {
+    const LanePoint pa = la.at(ca + p);
+    const LanePoint pb = lb.at(cb + p);
+    return std::hypot(pa.x_m - pb.x_m, pa.y_m - pb.y_m) < 2.0 * radius_m;
+  };
+  LaneZone z;
+  for (double p = -std::min(ca, cb); p < 0.0; p += step) {
+    if (close(p)) {
+      z.start_m = p;
+      break;
+    }
   }
-  return 0.0;
+  const double last = std::min(la.length_m() - ca, lb.length_m() - cb);
+  z.end_m = 0.0;
+  for (double p = 0.0; p <= last; p += step) {
+    if (close(p)) z.end_m = p + step;
+  }
+  if (close(last)) z.end_m = std::numeric_limits<double>::infinity();
+  return z;
 }
 
 hw::VescClientConfig vesc_client_config(const MergeSetup& setup, int car) {

@@ -18,12 +18,18 @@ FarmParams farm_params(const CarsSetup& setup, int car);
 // The car's strategy.
 PlannerNodeParams planner_params(const CarsSetup& setup, int car);
 // The vehicle's wheelbase and steering limit, the number of cars, the safety layer (the scenario's
-// [safety], the vehicle's radius, each lane's conflict point and where the lanes come within two
-// radii of each other).
+// [safety], the vehicle's radius, each lane's conflict point and where it comes within two radii
+// of another lane and parts from them again: lane_zone).
 TrackerParams tracker_params(const MergeSetup& setup, int car);
-// Where the merge's lanes come within 2 radius_m of each other: the first progress p = s - merge_s
-// (<= 0) at which two cars at equal progress on the two lanes would touch.
-double merge_zone_start_m(const MergeScenario& scenario, double radius_m);
+// Where two lanes of a road come within 2 radius_m of each other at equal progress p = s -
+// conflict_s: start_m, the first p (<= 0) at which two cars there would touch, and end_m, the
+// first p (>= 0) from which they stay apart again (infinity when the lanes stay together: a
+// merge's shared lane).
+struct LaneZone {
+  double start_m = 0.0;
+  double end_m = 0.0;
+};
+LaneZone lane_zone(const Road& road, int a, int b, double radius_m);
 // The car's VESC id and the vehicle's conversions.
 hw::VescClientConfig vesc_client_config(const MergeSetup& setup, int car);
 

@@ -85,6 +85,10 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out) const {
     const int lj = o.s.lane_id;
     const double pj = o.s.s_m - f.conflict_s_m[static_cast<std::size_t>(lj)];
     if (pj < pi || (pj == pi && j > params_.car)) continue;  // not ahead
+    if (lj != li && (pj >= f.zone_end_m[static_cast<std::size_t>(lj)] ||
+                     pi >= f.zone_end_m[static_cast<std::size_t>(li)])) {
+      continue;  // their lanes have parted (past an intersection box)
+    }
     const double vj = std::max(0.0, o.s.speed_mps);
     // A car ahead counts when it is on the same lane, past the conflict point (on the shared
     // lane), being stopped by its own tracker, or slow inside the zone where the lanes meet (an

@@ -20,6 +20,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 
 #include "common/clock.h"
 #include "common/vehicle.h"
@@ -36,7 +37,8 @@ namespace mpog::nodes {
 // counts when it is on the same lane, past the conflict point, being stopped by its own tracker
 // (its TrackerStatus says so, on_peer_status, or has gone silent for peer_status_timeout_s:
 // PeerStop), or slower than slow_speed_mps inside the zone where
-// the lanes meet (p_j >= zone_start_m: two cars at equal progress there would touch); two moving
+// the lanes meet (zone_start_m <= p_j: two cars at equal progress there would touch; until
+// zone_end_m where crossing lanes part again); two moving
 // cars still approaching the merge are the game's to order. With the
 // braking distances at max_decel_mps2 (d_i after reaction_time_s: v_i t_r + v_i^2 / 2a; d_j =
 // v_j^2 / 2a, the car ahead braking as hard), the layer brakes when the gap p_j - p_i - 2 radius_m
@@ -57,7 +59,19 @@ struct SafetyParams {
   int num_lanes = 0;            // lanes with conflict data (lane_id < num_lanes)
   std::array<double, kMaxLanes> conflict_s_m{};
   std::array<double, kMaxLanes> zone_start_m{};
+  // Where the lane has parted from every other again (the first progress p >= 0 from which no
+  // other lane comes within two radii at equal progress: past an intersection box); infinity
+  // where the lanes stay shared (after a merge). A car on another lane past its zone's end, or
+  // this car past its own, is no obstacle: their paths have parted.
+  std::array<double, kMaxLanes> zone_end_m = infinities();
   static constexpr double kReleaseHysteresisM = 0.05;
+
+ private:
+  static constexpr std::array<double, kMaxLanes> infinities() {
+    std::array<double, kMaxLanes> a{};
+    for (double& v : a) v = std::numeric_limits<double>::infinity();
+    return a;
+  }
 };
 
 struct TrackerParams {

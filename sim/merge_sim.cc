@@ -216,14 +216,12 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   MPOG_THROW_UNLESS(o.fault.car < N,
                     "the fault's car must be in [0, " << N - 1 << "], got " << o.fault.car);
   const ScenarioVehicle& vehicle = setup.scenario.vehicle;
-  const MergeParams& params = setup.params;
   const double beta = std::isnan(o.beta) ? setup.beta : o.beta;
   const auto wall0 = std::chrono::steady_clock::now();
   // The stack's game of the scenario's cars (the farms' and the planners'), as the services build
   // it.
   const CarsSetup cars_game = cars_setup(setup.scenario);
   const CarProblem<N> problem(cars_game.params);
-  const MergeScenario& scenario = params.scenario;
   std::mt19937_64 rng(o.seed);  // the perturbation's noise
   const std::vector<CarStart> starts = merge_starts(setup, o.randomize ? o.seed : 0);
 
@@ -238,7 +236,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
 
   // The plant: both cars on their lanes, each with an emulated VESC on its own mem: bus.
   sim::PlantConfig pc;
-  pc.scenario = params.scenario;
+  pc.road = setup.road;
   pc.wheelbase_m = vehicle.wheelbase_m;
   pc.rate_hz = rates.plant_hz;
   pc.car_radius_m = vehicle.radius_m;
@@ -303,7 +301,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   rp.merged_margin_m = o.merged_margin_m;
   rp.num_cars = N;
   rp.order_keys = order_keys(cars_game.params);
-  nodes::MergeRecorder recorder(&scenario, rp);
+  nodes::MergeRecorder recorder(setup.road, rp);
 
   Topic<nodes::VehicleState> states(to_ns(o.observation_latency_s));
   Topic<nodes::GameModes> modes(to_ns(o.modes_latency_s));

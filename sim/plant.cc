@@ -131,6 +131,10 @@ void validate(const PlantConfig& c) {
                     "car_radius_m must be >= 0, got " << c.car_radius_m);
   MPOG_THROW_UNLESS(std::isfinite(c.wheelbase_m) && c.wheelbase_m > 0.0,
                     "wheelbase_m must be > 0, got " << c.wheelbase_m);
+  MPOG_THROW_UNLESS(!c.road.lanes.empty() && c.road.conflict_s_m.size() == c.road.lanes.size(),
+                    "the road needs lanes and one conflict arclength per lane, got "
+                        << c.road.lanes.size() << " lanes and " << c.road.conflict_s_m.size()
+                        << " arclengths");
   MPOG_THROW_UNLESS(!c.cars.empty(), "the plant needs at least one car");
   MPOG_THROW_UNLESS(static_cast<int>(c.cars.size()) <= PlantConfig::kMaxCars,
                     "at most " << PlantConfig::kMaxCars << " cars, got " << c.cars.size());
@@ -139,9 +143,9 @@ void validate(const PlantConfig& c) {
     MPOG_THROW_UNLESS(car.car_id < PlantConfig::kMaxCars,
                       "car_id must be 0.." << PlantConfig::kMaxCars - 1 << ", got "
                                            << static_cast<int>(car.car_id));
-    MPOG_THROW_UNLESS(car.lane == 0 || car.lane == 1, "car " << static_cast<int>(car.car_id)
-                                                             << ": lane must be 0 or 1, got "
-                                                             << car.lane);
+    MPOG_THROW_UNLESS(car.lane >= 0 && car.lane < static_cast<int>(c.road.lanes.size()),
+                      "car " << static_cast<int>(car.car_id) << ": lane must be in [0, "
+                             << c.road.lanes.size() << "), got " << car.lane);
     MPOG_THROW_UNLESS(std::isfinite(car.start_s_m) && std::isfinite(car.start_n_m) &&
                           std::isfinite(car.start_speed_mps),
                       "car " << static_cast<int>(car.car_id) << ": start s=" << car.start_s_m
@@ -164,7 +168,6 @@ void validate(const PlantConfig& c) {
 Plant::Plant(const PlantConfig& config, int64_t start_ns)
     : config_(config), start_ns_(start_ns), t_ns_(start_ns) {
   validate(config);
-  scenario_ = config.scenario;
   step_ns_ = static_cast<int64_t>(std::llround(1e9 / config.rate_hz));
   dt_s_ = static_cast<double>(step_ns_) * 1e-9;
   BicycleParams bp;
@@ -174,11 +177,12 @@ Plant::Plant(const PlantConfig& config, int64_t start_ns)
   for (std::size_t i = 0; i < cars_.size(); ++i) {
     Car& car = cars_[i];
     car.config = config.cars[i];
-    const Lane& lane = scenario_.lanes[car.config.lane];
+    const Lane& lane = config_.road.lanes[static_cast<std::size_t>(car.config.lane)];
     car.bicycle = std::make_unique<Bicycle>(bp, &lane);
     car.x = car_state_on_lane(lane, car.config.start_s_m, car.config.start_n_m,
                               car.config.start_speed_mps);
-    car.passed_merge = car.config.start_s_m >= scenario_.merge_s_m;
+    car.passed_merge = car.config.start_s_m >=
+                       config_.road.conflict_s_m[static_cast<std::size_t>(car.config.lane)];
     if (car.config.has_vesc) {
       car.vesc =
           std::make_unique<VescEmulator>(car.config.vesc, car.config.start_speed_mps, start_ns);
@@ -242,7 +246,8 @@ void Plant::step() {
     next[car::kZeta] = zeta_target;
     car.x = next;
     car.accel_mps2 = u[car::kAccel];
-    if (!car.passed_merge && car.x[car::kS] >= scenario_.merge_s_m) {
+    if (!car.passed_merge &&
+        car.x[car::kS] >= config_.road.conflict_s_m[static_cast<std::size_t>(car.config.lane)]) {
       car.passed_merge = true;
       push(PlantEvent{PlantEventKind::kPassedMerge, t_next, i, -1, car.x[car::kV]});
     }

@@ -56,7 +56,7 @@ class SpeedProfile {
 
 struct PlantCarConfig {
   uint8_t car_id = 0;  // the VehicleState key
-  int lane = 0;        // lane of the scenario (merge: 0 or 1)
+  int lane = 0;        // lane of the road
   double start_s_m = 1.5;
   double start_n_m = 0.0;
   double start_speed_mps = 0.0;
@@ -73,8 +73,9 @@ struct PlantCarConfig {
 };
 
 struct PlantConfig {
-  // The lanes and the merge point (a scenario file: common/merge_scenario.h; default today's).
-  MergeScenario scenario = MergeScenario::make(MergeGeometry());
+  // The lanes and their conflict point (a scenario file: MergeSetup::road; default the
+  // compiled-in merge's).
+  Road road = Road::of(MergeScenario::make(MergeGeometry()));
   double wheelbase_m = vehicle::kWheelbaseM;
   double rate_hz = 200.0;  // integration rate; >= kMinRateHz
   double car_radius_m = vehicle::kRadiusM;
@@ -91,7 +92,7 @@ void validate(const PlantConfig& config);
 enum class PlantEventKind : uint8_t {
   kTimeoutEngaged,    // car's VESC: no motor command for the timeout
   kTimeoutCleared,    // car's VESC: a motor command after a timeout (or the first command)
-  kPassedMerge,       // car's s crossed the merge point (value: speed, m/s)
+  kPassedMerge,       // car's s crossed its lane's conflict point (value: speed, m/s)
   kCollision,         // car and other closer than the sum of radii (value: centre distance, m)
   kCollisionCleared,  // ... and apart again
 };
@@ -129,7 +130,7 @@ class Plant {
   int64_t step_ns() const { return step_ns_; }
   uint64_t steps() const { return steps_; }
   const PlantConfig& config() const { return config_; }
-  const MergeScenario& scenario() const { return scenario_; }
+  const Road& road() const { return config_.road; }
   // Null for a scripted car.
   VescEmulator* vesc(int car) { return cars_[car].vesc.get(); }
   const VescEmulator* vesc(int car) const { return cars_[car].vesc.get(); }
@@ -158,7 +159,6 @@ class Plant {
   void check_collisions();
 
   PlantConfig config_;
-  MergeScenario scenario_;
   std::vector<Car> cars_;
   int64_t start_ns_ = 0;
   int64_t t_ns_ = 0;

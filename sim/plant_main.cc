@@ -296,11 +296,10 @@ int num_plant_cars(const Options& o, const MergeSetup& setup) {
 
 PlantConfig make_config(const Options& o, const MergeSetup& setup) {
   PlantConfig c;
-  c.scenario = setup.params.scenario;
+  c.road = setup.road;
   c.rate_hz = std::isnan(o.rate_hz) ? setup.scenario.rates.plant_hz : o.rate_hz;
   c.wheelbase_m = setup.scenario.vehicle.wheelbase_m;
   c.car_radius_m = setup.scenario.vehicle.radius_m;
-  const double merge_s = c.scenario.merge_s_m;
   const std::vector<CarStart> starts = merge_starts(setup, o.seed);
   const int n = num_plant_cars(o, setup);
   for (int i = 0; i < n; ++i) {
@@ -308,7 +307,8 @@ PlantConfig make_config(const Options& o, const MergeSetup& setup) {
     PlantCarConfig car;
     car.car_id = static_cast<uint8_t>(i);
     car.lane = start.lane;
-    car.start_s_m = std::isnan(o.start_distance_m) ? start.s_m : merge_s - o.start_distance_m;
+    const double conflict_s = c.road.conflict_s_m[static_cast<std::size_t>(start.lane)];
+    car.start_s_m = std::isnan(o.start_distance_m) ? start.s_m : conflict_s - o.start_distance_m;
     car.start_n_m = std::isnan(o.start_distance_m) ? start.n_m : 0.0;
     car.start_speed_mps = std::isnan(o.start_speed_mps) ? start.speed_mps : o.start_speed_mps;
     car.has_vesc = o.bus_uri.count(i) != 0;
@@ -355,7 +355,7 @@ void print_cars(const Options& o, const MergeSetup& setup, const PlantConfig& co
       "{{\"scenario\":{},\"source\":{},\"scenario_cars\":{},\"seed\":{},\"num_cars\":{},"
       "\"merge_s_m\":{},\"cars\":[",
       json_string(sc.name), json_string(sc.source), setup.num_cars(), o.seed, config.cars.size(),
-      config.scenario.merge_s_m);
+      config.road.conflict_s_m[0]);
   for (std::size_t i = 0; i < config.cars.size(); ++i) {
     const PlantCarConfig& car = config.cars[i];
     const auto bus = o.bus_uri.find(static_cast<int>(i));

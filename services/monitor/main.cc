@@ -48,7 +48,7 @@ int run(const Config& c) {
   if (wall_timeout_s == 0.0) wall_timeout_s = start_timeout_s + duration_s + 10.0;
   const std::string out_path = c.get_string("out");
 
-  MergeRecorder monitor(&setup.params.scenario, p);
+  MergeRecorder monitor(setup.road, p);
   dds::ParticipantConfig pc;
   pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
   pc.participant_profile = c.get_string("dds.participant_profile");

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <string>
 
+#include "nodes/setup.h"
+
 namespace mpog {
 namespace {
 
@@ -190,6 +192,46 @@ TEST(MergeSim, ThreeCarsAreBitIdenticalWhateverTheFarmsThreadCount) {
     ASSERT_EQ(a.trace[k].ego_belief, b.trace[k].ego_belief) << "tick " << k;
   }
   EXPECT_EQ(a.ne_iterations, b.ne_iterations);
+}
+
+// The road's zones, as the trackers' safety layer gets them: merge2's lanes meet before the
+// merge point and stay together after it (no end); intersection3's straight lanes at 120 degrees
+// come within two radii (0.6 m) of each other only within 0.6 / (2 sin 60°) = 0.346 m of the box
+// centre, at equal progress.
+TEST(MergeSim, LaneZonesOfAMergeAndOfAnIntersection) {
+  const MergeSetup merge = load_merge_setup("merge2");
+  const nodes::LaneZone m = nodes::lane_zone(merge.road, 0, 1, 0.3);
+  EXPECT_LT(m.start_m, -0.5);
+  EXPECT_TRUE(std::isinf(m.end_m));
+  const MergeSetup box = load_merge_setup("intersection3");
+  ASSERT_EQ(box.road.lanes.size(), 3u);
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) {
+      if (a == b) continue;
+      const nodes::LaneZone z = nodes::lane_zone(box.road, a, b, 0.3);
+      EXPECT_NEAR(z.start_m, -0.346, 0.015) << a << " " << b;
+      EXPECT_NEAR(z.end_m, 0.346, 0.015) << a << " " << b;
+    }
+  }
+  const nodes::TrackerParams tp = nodes::tracker_params(box, 0);
+  EXPECT_EQ(tp.safety.num_lanes, 3);
+  EXPECT_NEAR(tp.safety.zone_end_m[2], 0.346, 0.015);
+}
+
+// Three cars crossing one box (intersection3: approaches at 0, 120 and 240 degrees, each car
+// 3.5 m before the centre): all mpogames, every car crosses with no contact.
+TEST(MergeSim, ThreeMpogamesCarsCrossAnIntersectionWithoutContact) {
+  for (const uint64_t seed : {1, 2}) {
+    SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames, seed);
+    o.scenario = "intersection3";
+    o.strategy[2] = Strategy::kMpogames;
+    o.duration_s = 4.0;  // every car is past the box by 2.5 s
+    const SimResult r = run_merge(o);
+    EXPECT_TRUE(r.success) << "seed " << seed << " min " << r.min_dist_m;
+    EXPECT_FALSE(r.collision) << "seed " << seed;
+    EXPECT_EQ(r.pass_order.size(), 3u) << "seed " << seed;
+    EXPECT_EQ(r.belief_modes, 6) << "seed " << seed;
+  }
 }
 
 TEST(MergeSim, AFaultOnACarTheScenarioDoesNotHaveIsRefused) {

@@ -271,6 +271,25 @@ TEST_F(SafetyTest, BrakesForAStoppedCarAheadAndReleasesWhenItLeaves) {
   EXPECT_EQ(node_->status().safety_overrides, 1u);
 }
 
+// Crossing lanes (an intersection box): a car past the box on another lane has left this car's
+// path once its lane has parted from ours (zone_end_m), even when it is stopped just ahead in
+// progress; inside the box it is still an obstacle.
+TEST_F(SafetyTest, ACarPastTheBoxOnAnotherLaneIsNoObstacleOnceTheLanesHaveParted) {
+  params_.safety.zone_start_m = {-0.35, -0.35};
+  params_.safety.zone_end_m = {0.35, 0.35};
+  TrackerTest::SetUp();
+  States(4.4, 1.5, 4.7, 0.0);  // car 1 stopped inside the box (p = 0.2), car 0 0.1 m before it
+  SpeedCommand();
+  EXPECT_TRUE(node_->safety_override());
+  SetUp();
+  params_.safety.zone_start_m = {-0.35, -0.35};
+  params_.safety.zone_end_m = {0.35, 0.35};
+  TrackerTest::SetUp();
+  States(4.4, 1.5, 5.2, 0.0);  // car 1 stopped past the box on its own lane (p = 0.7)
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  EXPECT_FALSE(node_->safety_override());
+}
+
 TEST_F(SafetyTest, CarsStillApproachingTheMergeAreTheGamesAndOffMeansOff) {
   States(1.0, 2.0, 1.1, 2.0);  // side by side 3.5 m before the merge point, both moving
   EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);

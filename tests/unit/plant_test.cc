@@ -484,7 +484,7 @@ TEST(Plant, SymmetricCarsCollideAtTheMergeAndEventsSayWhen) {
   EXPECT_EQ(passes, 2);
   // Oracle: the lanes are mirror images in y, so the centre distance is 2 |y| of lane 0's
   // centreline (the cars keep to it): contact where y(s) first drops below the radius 0.3 m.
-  const Lane& lane = plant.scenario().lanes[0];
+  const Lane& lane = plant.road().lanes[0];
   double s_contact = 1.5;
   while (lane.at(s_contact).y_m >= 0.3) s_contact += 1e-4;
   EXPECT_NEAR(first_collision_s, s_contact - 1.5, 0.02);
