@@ -555,7 +555,7 @@ TEST(ScenarioNCarTest, IntersectionThreeLoads) {
 }
 
 TEST(ScenarioNCarTest, TheTwoCarBuildRejectsThem) {
-  // What load_merge_setup's limits (merge_scenario_limits: max_cars = MergeDims::N = 2) give.
+  // What a loader limited to two cars (a two-car build's limits) gives.
   const std::string counts[3][2] = {{"merge3", "3"}, {"merge4", "4"}, {"intersection3", "3"}};
   for (const auto& [name, n] : counts) {
     try {
