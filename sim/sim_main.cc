@@ -1235,10 +1235,11 @@ int main_scenario(int argc, char** argv) {
   }
   for (const ScenarioCar& c : s.cars) {
     std::printf(
-        "  car %d on %s: s %.3f m (%.3f m before the merge), n %.3f m, %.2f m/s (target "
-        "%.2f), VESC %d, %s\n",
+        "  car %d on %s: s %.3f m (%.3f m before the conflict point), n %.3f m, %.2f m/s "
+        "(target %.2f), VESC %d, %s\n",
         c.id, s.lanes[static_cast<std::size_t>(c.lane)].name.c_str(), c.start_s_m,
-        m.params.scenario.merge_s_m - c.start_s_m, c.start_n_m, c.start_speed_mps,
+        m.road.conflict_s_m[static_cast<std::size_t>(c.lane)] - c.start_s_m, c.start_n_m,
+        c.start_speed_mps,
         c.target_speed_mps, c.vesc_id, c.strategy.c_str());
   }
   std::printf(

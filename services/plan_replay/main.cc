@@ -35,9 +35,9 @@ int run(const Config& c) {
   const double duration_s = c.get_double("duration_s", 0.1, 3600.0);
   const int steps = static_cast<int>(c.get_int("plan_steps", 2, kMaxPlanPoints));
   const double dt = 0.05;
-  // The car's own lane, as the scenario puts it (a merge road's cars are on either lane).
+  // The car's own lane of the road, as the scenario puts it.
   const int lane_id = setup.scenario.cars[static_cast<std::size_t>(car)].lane;
-  const Lane& lane = setup.params.scenario.lanes[static_cast<std::size_t>(lane_id)];
+  const Lane& lane = setup.road.lanes[static_cast<std::size_t>(lane_id)];
 
   dds::ParticipantConfig pc;
   pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
