@@ -1239,8 +1239,7 @@ int main_scenario(int argc, char** argv) {
         "(target %.2f), VESC %d, %s\n",
         c.id, s.lanes[static_cast<std::size_t>(c.lane)].name.c_str(), c.start_s_m,
         m.road.conflict_s_m[static_cast<std::size_t>(c.lane)] - c.start_s_m, c.start_n_m,
-        c.start_speed_mps,
-        c.target_speed_mps, c.vesc_id, c.strategy.c_str());
+        c.start_speed_mps, c.target_speed_mps, c.vesc_id, c.strategy.c_str());
   }
   std::printf(
       "  game: horizon %d x %.3f s, beta %g; rates: plant %g Hz, state %g Hz, planner %g Hz, "

@@ -30,22 +30,25 @@ std::vector<ConfigKey> common_keys() {
   };
 }
 
-MergeSetup load_service_scenario(const Config& config) {
-  const std::string name = config.get_string("scenario");
+namespace {
+// The `scenario` key's file through `load` (a file that does not load: a ConfigError naming the
+// key).
+template <typename Setup>
+Setup load_scenario_key(const Config& config, Setup (*load)(const std::string&)) {
   try {
-    return load_merge_setup(name);
+    return load(config.get_string("scenario"));
   } catch (const ScenarioError& e) {
     config.fail("scenario", e.what());
   }
 }
+}  // namespace
+
+MergeSetup load_service_scenario(const Config& config) {
+  return load_scenario_key(config, &load_merge_setup);
+}
 
 CarsSetup load_service_cars(const Config& config) {
-  const std::string name = config.get_string("scenario");
-  try {
-    return load_cars_setup(name);
-  } catch (const ScenarioError& e) {
-    config.fail("scenario", e.what());
-  }
+  return load_scenario_key(config, &load_cars_setup);
 }
 
 int service_car(const Config& config, int num_cars) {
