@@ -60,7 +60,8 @@ struct ModeOptions {
   bool recover_collapsed_modes = true;
   // When that cold start lands there too, the mode does not exist from this state (e.g. one car
   // is already clearly ahead): it is reported invalid, and the next `recovery_cooldown` solves
-  // skip the cold retry (their warm solve is still checked).
+  // skip the cold retry (their warm solve is still checked). A first (cold) solve that lands
+  // outside its basin starts the same cooldown.
   int recovery_cooldown = 5;
   // Each further consecutive failed cold retry doubles the cooldown, up to this many solves (a
   // mode that has ceased to exist, e.g. after the merge, is rarely retried); a successful
@@ -193,6 +194,9 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
         }
         std::swap(modes_[z], modes_[y]);
         modes_[y]->result.relabelled = true;
+        // y exists from this state: no cooldown carries over from the solve that found it.
+        modes_[y]->cooldown = 0;
+        modes_[y]->next_cooldown = options_.recovery_cooldown;
         judge(y);
         judge(z);
       }
@@ -256,8 +260,11 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
   } else if (m.cooldown > 0) {
     --m.cooldown;
   }
-  r.distinct = own_basin(z);  // a failed cold re-solve then starts the cooldown below
-  if (r.recovered && !r.distinct) {
+  r.distinct = own_basin(z);
+  // A cold solve that does not reach its own basin (a failed retry, or the first solve of an
+  // order that does not exist from this state) starts the cooldown: the warm solves after it
+  // skip the retry, which would start from the same kind of start.
+  if ((r.recovered || !r.warm) && !r.distinct) {
     m.cooldown = m.next_cooldown;
     m.next_cooldown = std::min(2 * m.next_cooldown, options_.recovery_cooldown_max);
   } else if (r.distinct) {

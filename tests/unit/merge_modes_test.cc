@@ -379,9 +379,10 @@ TEST_F(MergeModesTest, WarmSolveAndLqPassAllocateNothing) {
 #endif
 }
 
-// Past the merge with the ego clearly ahead, "other first" does not exist: its warm solves collapse
-// and its cold retries fail. Each consecutive failed retry doubles the cooldown (5, 10, 20, ...),
-// and the mode is never reported valid.
+// Past the merge with the ego clearly ahead, "other first" does not exist: its first (cold) solve
+// lands in the other basin, its warm solves collapse and its cold retries fail. The failed first
+// solve starts the cooldown as a failed retry does, each consecutive failed retry doubles it (5,
+// 10, 20, ...), and the mode is never reported valid.
 TEST_F(MergeModesTest, FailedColdRetriesBackOff) {
   ThreadPool pool(1);
   ModeOptions options;
@@ -402,9 +403,9 @@ TEST_F(MergeModesTest, FailedColdRetriesBackOff) {
     EXPECT_FALSE(m.valid) << "solve " << k;
     EXPECT_TRUE(solver->mode(kEgoFirst).valid) << "solve " << k;
   }
-  // Solve 0 is cold; 1 is the first warm solve (collapsed: retry), then 5, 10, 20, 20 solves of
-  // cooldown between retries.
-  EXPECT_EQ(retries, (std::vector<int>{1, 7, 18, 39}));
+  // Solve 0 is cold and fails: 5 solves of cooldown (1..5), the first retry at 6, then 10, 20, 20
+  // solves of cooldown between retries.
+  EXPECT_EQ(retries, (std::vector<int>{6, 17, 38, 59}));
 }
 
 TEST_F(MergeModesTest, NonFiniteStartIsRejectedAndKeepsThePreviousSolutions) {
