@@ -10,14 +10,17 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <csignal>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
 
 #include "runtime/config.h"
+#include "runtime/log_format.h"
 
 namespace mpog::runtime {
 
@@ -55,8 +58,10 @@ void setup_logging(const std::string& name, const std::string& level) {
     throw ConfigError("config key 'log.level' = '" + level +
                       "': not one of trace, debug, info, warn, error, critical, off");
   }
+  spdlog::drop(name);  // a second call (tests) replaces the logger
   auto logger = spdlog::stderr_logger_mt(name);
-  logger->set_pattern("[%H:%M:%S.%e] [%n] [%l] %v");
+  // Under systemd (stderr is the journal's stream): syslog priority prefixes, no timestamp.
+  logger->set_formatter(make_log_formatter(journal_stream_is(STDERR_FILENO)));
   logger->set_level(l);
   logger->flush_on(spdlog::level::warn);
   spdlog::set_default_logger(logger);
@@ -103,15 +108,39 @@ SystemdNotifier::~SystemdNotifier() {
 }
 
 bool SystemdNotifier::send(const std::string& state) {
+  return send(state.data(), state.size());
+}
+
+bool SystemdNotifier::send(const char* state, std::size_t size) {
   if (fd_ < 0) return false;
   sockaddr_un addr{};
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, path_.data(), path_.size());
   if (addr.sun_path[0] == '@') addr.sun_path[0] = '\0';  // abstract namespace
   const socklen_t len = static_cast<socklen_t>(offsetof(sockaddr_un, sun_path) + path_.size());
-  const ssize_t n = sendto(fd_, state.data(), state.size(), MSG_NOSIGNAL,
-                           reinterpret_cast<const sockaddr*>(&addr), len);
-  return n == static_cast<ssize_t>(state.size());
+  const ssize_t n =
+      sendto(fd_, state, size, MSG_NOSIGNAL, reinterpret_cast<const sockaddr*>(&addr), len);
+  return n == static_cast<ssize_t>(size);
+}
+
+std::size_t format_loop_status(const LoopReport& r, char* buf, std::size_t size) {
+  if (size == 0) return 0;
+  const double target_hz = r.period_s > 0 ? 1.0 / r.period_s : 0.0;
+  const int n = std::snprintf(
+      buf, size,
+      "STATUS=loop %.1f Hz (target %.1f Hz), deadline misses %llu of %llu ticks, compute p99 "
+      "%.3f ms",
+      r.rate_hz, target_hz, static_cast<unsigned long long>(r.deadline_misses),
+      static_cast<unsigned long long>(r.ticks), r.compute_p99_s * 1e3);
+  if (n < 0) return 0;
+  return std::min(static_cast<std::size_t>(n), size - 1);
+}
+
+bool SystemdNotifier::loop_status(const LoopReport& report) {
+  if (fd_ < 0) return false;
+  char buf[kLoopStatusSize];
+  const std::size_t n = format_loop_status(report, buf, sizeof(buf));
+  return send(buf, n);
 }
 
 void SystemdNotifier::watchdog(int64_t now_ns) {

@@ -4,10 +4,12 @@
 #pragma once
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
 #include "common/clock.h"
+#include "runtime/loop.h"
 
 namespace mpog::runtime {
 
@@ -34,7 +36,9 @@ class StampClock final : public Clock {
 };
 
 // Sets spdlog's default logger to stderr with `name` in every line and `level` (trace, debug,
-// info, warn, error, critical, off). Throws ConfigError for an unknown level.
+// info, warn, error, critical, off). Throws ConfigError for an unknown level. Under systemd
+// (JOURNAL_STREAM names stderr) the lines carry syslog priority prefixes and no timestamp of their
+// own (runtime/log_format.h). A second call with the same name replaces the logger.
 void setup_logging(const std::string& name, const std::string& level);
 
 // Installs SIGINT and SIGTERM handlers that set a flag (and nothing else). Idempotent.
@@ -46,7 +50,8 @@ void request_shutdown();
 // systemd's notify protocol (sd_notify(3)) over a plain AF_UNIX datagram socket: inactive unless
 // NOTIFY_SOCKET is set (a path, or '@' for the abstract namespace). WATCHDOG_USEC (with
 // WATCHDOG_PID absent or ours) sets the keep-alive interval; watchdog() sends WATCHDOG=1 at most
-// every half interval.
+// every half interval. loop_status() sends STATUS= with a loop's figures (systemctl status shows
+// the last one).
 class SystemdNotifier {
  public:
   SystemdNotifier();  // reads the environment
@@ -56,11 +61,15 @@ class SystemdNotifier {
 
   bool enabled() const { return fd_ >= 0; }
   bool send(const std::string& state);  // false when disabled or the send failed
+  bool send(const char* state, std::size_t size);
   bool ready() { return send("READY=1"); }
   bool stopping() { return send("STOPPING=1"); }
   // Call every loop tick: sends WATCHDOG=1 when due (no-op without WATCHDOG_USEC).
   void watchdog(int64_t now_ns);
   int64_t watchdog_interval_ns() const { return watchdog_ns_; }
+  // STATUS= with the report's rate, deadline misses and compute p99 (format_loop_status); call it
+  // with each LoopStatistics::report. No allocation. False when disabled or the send failed.
+  bool loop_status(const LoopReport& report);
 
  private:
   int fd_ = -1;
@@ -68,6 +77,12 @@ class SystemdNotifier {
   int64_t watchdog_ns_ = 0;
   int64_t last_watchdog_ns_ = 0;
 };
+
+// The STATUS= line of a loop report, e.g. "STATUS=loop 49.8 Hz (target 50.0 Hz), deadline misses 3
+// of 1234 ticks, compute p99 1.234 ms" (rate and p99 over the report's window, misses and ticks
+// since the start), into buf (NUL-terminated, cut to size - 1). Returns its length.
+constexpr std::size_t kLoopStatusSize = 160;
+std::size_t format_loop_status(const LoopReport& report, char* buf, std::size_t size);
 
 // Real-time scheduling of the calling thread only (pthread_setschedparam on pthread_self()), so a
 // service raises its loop thread and DDS's threads keep their policy. Call it after the DDS

@@ -3,6 +3,7 @@
 // every car's VehicleState over DDS like a motion-capture system. See --help and docs/plant.md.
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
@@ -24,6 +25,7 @@
 #include "common/dds/topics.h"
 #include "common/merge_scenario.h"
 #include "idl/convert.h"
+#include "runtime/log_format.h"
 #include "runtime/runtime.h"
 #include "sim/plant.h"
 #include "sim/plant_runner.h"
@@ -387,6 +389,11 @@ struct RateLimitedCounter {
 
 int run(const Options& o) {
   spdlog::set_level(spdlog::level::from_str(o.log_level));
+  // Under systemd (mpog-plant@.service: stdout, where spdlog's default logger writes, is the
+  // journal's stream): syslog priority prefixes and no timestamp, as the services' (log_format.h).
+  if (runtime::journal_stream_is(STDOUT_FILENO)) {
+    spdlog::default_logger()->set_formatter(runtime::make_log_formatter(true));
+  }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 

@@ -311,7 +311,7 @@ set_tests_properties(services_plan_replay_bad_speed PROPERTIES
 # (NOTIFY_SOCKET at a test socket, WATCHDOG_USEC): READY=1, WATCHDOG=1 every half interval.
 mpog_test(services_notify_test SOURCES unit/services_notify_test.cc)
 target_compile_definitions(services_notify_test PRIVATE MPOG_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-add_dependencies(services_notify_test mpog-tracker mpog-plant)
+add_dependencies(services_notify_test mpog-tracker mpog-planner mpog-plant)
 # mpog-monitor list/echo/hz/delay against a running mpog-plant, and its bad-input errors.
 add_test(NAME ops_monitor_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/monitor_cli.sh
   ${CMAKE_BINARY_DIR}/bin)
@@ -321,6 +321,9 @@ set_tests_properties(ops_monitor_cli PROPERTIES TIMEOUT 120)
 add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_verify.sh
   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(ops_units_verify PROPERTIES TIMEOUT 120)
+# Log lines for journald: syslog priority prefixes under systemd (JOURNAL_STREAM), unchanged
+# otherwise; the STATUS= text of a loop report.
+mpog_test(ops_journald_test SOURCES unit/ops_journald_test.cc DEPS mpog_runtime)
 mpog_test(dds_discovery_test SOURCES unit/dds_discovery_test.cc DEPS mpog_dds mpog_idl)
 mpog_test(ops_monitor_unit_test SOURCES unit/ops_monitor_unit_test.cc
   DEPS mpog_topic_json mpog_runtime)

@@ -89,6 +89,7 @@ int run_cars(const Config& c, const CarsSetup& setup) {
       notifier.watchdog(now);
       if (now >= next_report) {
         loop.stats().report(now, &report);
+        notifier.loop_status(report);  // STATUS=: systemctl status
         next_report = now + static_cast<int64_t>(report_s * 1e9);
         spdlog::info(
             "loop {:.1f} Hz, misses {}/{}, solve p50 {:.3f} ms p99 {:.3f} ms max {:.3f} ms; "

@@ -97,6 +97,7 @@ int run_cars(const Config& c, const CarsSetup& setup) {
       notifier.watchdog(now);
       if (now >= next_report) {
         loop.stats().report(now, &report);
+        notifier.loop_status(report);  // STATUS=: systemctl status
         next_report = now + static_cast<int64_t>(report_s * 1e9);
         const auto& b = node.belief();
         spdlog::info(

@@ -150,6 +150,7 @@ int run(const Config& c) {
       }
       if (end >= next_report) {
         stats.report(end, &report);
+        notifier.loop_status(report);  // STATUS=: systemctl status
         next_report = end + static_cast<int64_t>(report_s * 1e9);
         spdlog::info(
             "loop {:.1f} Hz, misses {}/{}, compute p50 {:.3f} ms p99 {:.3f} ms max {:.3f} ms; "

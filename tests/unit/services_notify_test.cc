@@ -2,8 +2,10 @@
 // bus, DDS on loopback) and mpog-plant (--no-dds), started with NOTIFY_SOCKET pointing at this
 // test's AF_UNIX datagram socket and WATCHDOG_USEC set, as systemd starts a Type=notify unit with
 // WatchdogSec=. Each must send READY=1, then WATCHDOG=1 about every half WATCHDOG_USEC, and
-// STOPPING=1 on SIGTERM (exit 0). Timing is asserted loosely: this is a behaviour test. Also:
-// --rt_priority raises the tracker's loop thread only (Fast DDS's threads keep SCHED_OTHER).
+// STOPPING=1 on SIGTERM (exit 0). Timing is asserted loosely: this is a behaviour test. The
+// services also send STATUS= with their loop's rate and deadline misses at each statistics report
+// (what systemctl status shows). Also: --rt_priority raises the tracker's loop thread only (Fast
+// DDS's threads keep SCHED_OTHER).
 #include <dirent.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -18,6 +20,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <regex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -125,10 +128,11 @@ void expect_notify_protocol(const std::vector<std::string>& args, double half_in
   EXPECT_EQ(messages.back().text, "STOPPING=1");
   std::vector<double> times;
   for (const Message& m : messages) {
-    if (m.text == "WATCHDOG=1")
+    if (m.text == "WATCHDOG=1") {
       times.push_back(m.t_s);
-    else
+    } else if (m.text.rfind("STATUS=", 0) != 0) {  // STATUS=: expect_loop_status
       EXPECT_TRUE(m.text == "READY=1" || m.text == "STOPPING=1") << m.text;
+    }
   }
   const double ready_s = messages.front().t_s;
   // From READY to SIGTERM a keep-alive every half interval: count and spacing within a factor.
@@ -158,6 +162,62 @@ TEST(SystemdNotify, TrackerSendsReadyThenWatchdogAtHalfTheInterval) {
 TEST(SystemdNotify, PlantWithoutDdsSendsReadyThenWatchdog) {
   expect_notify_protocol(
       {std::string(MPOG_BIN_DIR) + "/mpog-plant", "--no-dds", "--log-level", "warn"}, 0.15, 2.5);
+}
+
+// STATUS= from a service's loop: at every statistics report (--loop.report_period_s), the rate
+// over the window against the target, deadline misses and ticks so far, compute p99.
+void expect_loop_status(const std::vector<std::string>& args, double target_hz) {
+  NotifySocket sock;
+  const std::string notify = "NOTIFY_SOCKET=" + sock.path();
+  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
+  const Clock::time_point start = Clock::now();
+  std::vector<std::string> with_period = args;
+  with_period.insert(with_period.end(), {"--loop.report_period_s", "0.25", "--log.level", "warn"});
+  const pid_t pid = spawn(with_period, {notify, "WATCHDOG_USEC=1000000", domain});
+  ASSERT_GT(pid, 0);
+  std::vector<Message> messages;
+  sock.collect(start, start + std::chrono::milliseconds(2500), &messages, false);
+  kill(pid, SIGTERM);
+  sock.collect(start, Clock::now() + std::chrono::seconds(5), &messages, true);
+  EXPECT_EQ(wait_exit(pid), 0) << args[0];
+  const std::regex status(
+      R"(STATUS=loop ([0-9.]+) Hz \(target ([0-9.]+) Hz\), deadline misses (\d+) of (\d+) ticks, )"
+      R"(compute p99 ([0-9.]+) ms)");
+  std::vector<const Message*> statuses;
+  double ready_s = -1;
+  for (const Message& m : messages) {
+    if (m.text == "READY=1" && ready_s < 0) ready_s = m.t_s;
+    if (m.text.rfind("STATUS=", 0) == 0) statuses.push_back(&m);
+  }
+  ASSERT_GE(ready_s, 0) << args[0] << ": no READY=1";
+  // About one per 0.25 s from READY to SIGTERM (at least 3 of the window's).
+  ASSERT_GE(statuses.size(), 3u) << args[0] << ": STATUS= messages after READY at " << ready_s;
+  unsigned long long last_ticks = 0;
+  for (const Message* m : statuses) {
+    EXPECT_GT(m->t_s, ready_s) << m->text;
+    std::smatch g;
+    ASSERT_TRUE(std::regex_match(m->text, g, status)) << m->text;
+    const double rate = std::stod(g[1]);
+    const unsigned long long misses = std::stoull(g[3]);
+    const unsigned long long ticks = std::stoull(g[4]);
+    EXPECT_NEAR(std::stod(g[2]), target_hz, 0.05) << m->text;
+    EXPECT_GT(rate, 0.2 * target_hz) << m->text;
+    EXPECT_LT(rate, 1.2 * target_hz) << m->text;
+    EXPECT_LE(misses, ticks) << m->text;
+    EXPECT_GT(ticks, last_ticks) << m->text;  // totals since the start grow
+    last_ticks = ticks;
+  }
+}
+
+TEST(SystemdNotify, TrackerSendsLoopStatus) {
+  // merge2's tracker rate: 100 Hz (per state; without states its fallback timer at 1.5 periods).
+  expect_loop_status(
+      {std::string(MPOG_BIN_DIR) + "/mpog-tracker", "--car", "0", "--can", "mem:status-test"},
+      100.0);
+}
+
+TEST(SystemdNotify, PlannerSendsLoopStatus) {
+  expect_loop_status({std::string(MPOG_BIN_DIR) + "/mpog-planner", "--car", "0"}, 50.0);
 }
 
 TEST(SystemdNotify, NoWatchdogForAnotherPid) {
