@@ -177,22 +177,34 @@ if(MPOG_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
 
-# Install: cmake --install build --prefix P puts the services and tools in P/bin, their configs in
-# P/etc/mpog (/etc/mpog for the prefix /usr), the QoS profiles, the scenarios and the systemd units (templates for
-# /opt/mpog) in P/share/mpog. deploy/install-units.sh then installs the units with P's paths.
-# docs/operations.md.
+# Install: cmake --install build --prefix P puts every tool in P/bin (the benchmarks stay in the
+# build tree), the configs and the example env file in <sysconfdir>/mpog (/etc/mpog for the prefix
+# /usr, P/etc/mpog otherwise: cmake/mpog_install_dirs.cmake), and the QoS profiles, the scenarios
+# and the systemd units in P/share/mpog. The units are generated from deploy/systemd/*.in with the
+# installed paths: here for CMAKE_INSTALL_PREFIX (build/systemd/, to read), and again by the
+# install step for the prefix it installs to (cmake/mpog_install_step.cmake), so --prefix P at
+# install time gives units for P. deploy/install-units.sh then copies them into
+# /etc/systemd/system. docs/operations.md, "Install".
 include(GNUInstallDirs)
-install(TARGETS mpog-ne-farm mpog-planner mpog-tracker mpog-monitor mpog-plant mpog-sim
-        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-file(GLOB MPOG_CONFIG_FILES ${PROJECT_SOURCE_DIR}/deploy/config/*.conf)
-install(FILES ${MPOG_CONFIG_FILES} DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/mpog)
+include(cmake/mpog_install_dirs.cmake)
+set(MPOG_INSTALLED_TOOLS mpog-ne-farm mpog-planner mpog-tracker mpog-monitor mpog-plant mpog-sim
+    mpog-toy mpog-can mpog-vesc-drive mpog-plan-replay)
+install(TARGETS ${MPOG_INSTALLED_TOOLS} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES deploy/dds/mpog_qos.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog)
 install(DIRECTORY deploy/scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog/scenarios
         FILES_MATCHING PATTERN "*.toml")
-file(GLOB MPOG_UNIT_FILES ${PROJECT_SOURCE_DIR}/deploy/systemd/*.service
-     ${PROJECT_SOURCE_DIR}/deploy/systemd/*.target ${PROJECT_SOURCE_DIR}/deploy/systemd/*.example)
-install(FILES ${MPOG_UNIT_FILES} DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog/systemd)
 install(PROGRAMS deploy/install-units.sh DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog/systemd)
+mpog_install_dirs("${CMAKE_INSTALL_PREFIX}" "${CMAKE_INSTALL_BINDIR}" "${CMAKE_INSTALL_SYSCONFDIR}"
+                  "${CMAKE_INSTALL_DATADIR}")
+mpog_configure_units(${PROJECT_SOURCE_DIR}/deploy/systemd ${CMAKE_BINARY_DIR}/systemd)
+install(CODE "
+set(MPOG_SOURCE_DIR \"${PROJECT_SOURCE_DIR}\")
+set(MPOG_BINARY_DIR \"${CMAKE_BINARY_DIR}\")
+set(MPOG_REL_BINDIR \"${CMAKE_INSTALL_BINDIR}\")
+set(MPOG_REL_SYSCONFDIR \"${CMAKE_INSTALL_SYSCONFDIR}\")
+set(MPOG_REL_DATADIR \"${CMAKE_INSTALL_DATADIR}\")
+include(\"${PROJECT_SOURCE_DIR}/cmake/mpog_install_step.cmake\")
+")
 
 # The layering rules recorded by mpog_forbid_link_deps, checked once every target exists.
 mpog_check_forbidden_link_deps()

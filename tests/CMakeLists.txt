@@ -320,7 +320,13 @@ set_tests_properties(ops_monitor_cli PROPERTIES TIMEOUT 120)
 # systemd-analyze verify without a single line of output.
 add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_verify.sh
   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-set_tests_properties(ops_units_verify PROPERTIES TIMEOUT 120)
+# cmake --install into a temporary root (DESTDIR, prefix /usr) and a temporary prefix: the layout,
+# the units' paths, and the installed mpog-ne-farm started as its unit starts it.
+add_test(NAME ops_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/install.sh
+  ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(ops_install ops_units_verify PROPERTIES TIMEOUT 120)
+# Both install from this build tree (its install_manifest.txt): one at a time.
+set_tests_properties(ops_install ops_units_verify PROPERTIES RESOURCE_LOCK mpog_install)
 # Log lines for journald: syslog priority prefixes under systemd (JOURNAL_STREAM), unchanged
 # otherwise; the STATUS= text of a loop report.
 mpog_test(ops_journald_test SOURCES unit/ops_journald_test.cc DEPS mpog_runtime)

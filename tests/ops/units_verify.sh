@@ -3,7 +3,8 @@
 # into a temporary root with that prefix, then systemd-analyze verify on every unit (the templates
 # as instance 0). systemd-analyze exits 0 on many mistakes when systemd is not PID 1 (unknown keys,
 # bad values), so ANY line of output fails the test. A unit with a planted unknown key checks that
-# such a line does appear. Also: ExecStart points into the prefix, the env example is installed.
+# such a line does appear. Also: ExecStart points into the prefix, the env example is installed
+# next to the configs. (The whole install layout, and a service started from it: ops_install.)
 #   tests/ops/units_verify.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 build=$1
@@ -15,7 +16,8 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 
 cmake --install "$build" --prefix "$tmp/prefix" >"$tmp/install.log" 2>&1 || fail "cmake --install: $(cat "$tmp/install.log")"
 for f in bin/mpog-ne-farm bin/mpog-planner bin/mpog-tracker bin/mpog-plant bin/mpog-monitor \
-         etc/mpog/tracker.conf share/mpog/mpog_qos.xml share/mpog/systemd/mpog-car@.target; do
+         etc/mpog/tracker.conf etc/mpog/car.env.example share/mpog/mpog_qos.xml \
+         share/mpog/systemd/mpog-car@.target share/mpog/systemd/mpog-tracker@.service; do
   [[ -e "$tmp/prefix/$f" ]] || fail "cmake --install did not install $f"
 done
 # An installed executable finds the installed scenarios (not the source tree's).
@@ -26,9 +28,8 @@ grep -q "($tmp/prefix/bin/../share/mpog/scenarios/merge2.toml)" "$tmp/scenario.t
 "$src/deploy/install-units.sh" --prefix "$tmp/prefix" --root "$tmp/root" >"$tmp/units.log" 2>&1 \
   || fail "install-units.sh: $(cat "$tmp/units.log")"
 dir="$tmp/root/etc/systemd/system"
-[[ -f "$tmp/root/etc/mpog/car.env.example" ]] || fail "no env example installed"
 grep -q "^ExecStart=$tmp/prefix/bin/mpog-tracker --config $tmp/prefix/etc/mpog/tracker.conf " \
-  "$dir/mpog-tracker@.service" || fail "ExecStart not rewritten: $(grep ExecStart "$dir/mpog-tracker@.service")"
+  "$dir/mpog-tracker@.service" || fail "ExecStart not for the prefix: $(grep ExecStart "$dir/mpog-tracker@.service")"
 ! grep -q /opt/mpog/ "$dir"/*.service || fail "a /opt/mpog path is left: $(grep -n /opt/mpog/ "$dir"/*.service)"
 
 verify() {  # unit file path: prints systemd-analyze's output, returns 1 on any output or failure
