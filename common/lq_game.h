@@ -11,6 +11,7 @@
 #include <cmath>
 #include <vector>
 
+#include "common/block_ops.h"
 #include "common/check.h"
 #include "common/game.h"
 
@@ -93,6 +94,12 @@ class MaxEntLqGame {
   }
   double beta() const { return beta_; }
   const Game<D>& game() const { return *game_; }
+  // Whether a step whose dynamics are decoupled (A, B block diagonal over the players) and whose
+  // players' control Hessians are block diagonal takes the structured pass, which multiplies
+  // only the nonzero blocks (on by default; both passes compute the same quantities, see
+  // docs/core.md). Off: every step takes the dense pass.
+  void set_exploit_structure(bool on) { exploit_structure_ = on; }
+  bool exploit_structure() const { return exploit_structure_; }
 
   // Fills `out` (sized for the game's horizon) around the nominal. `deterministic` skips the
   // MaxEnt constants (the plain feedback-Nash game, as iLQGames uses it). Allocation-free.
@@ -102,12 +109,70 @@ class MaxEntLqGame {
  private:
   static constexpr double kPi = 3.14159265358979323846;
   static constexpr double kSingularRcond = 1e-13;
+  // Whether every coefficient is finite: a sum is non-finite exactly when some term is (NaN and
+  // infinities propagate; only a sum of finite terms beyond 1e308 would be a false alarm), and it
+  // vectorises, where allFinite() compares coefficient by coefficient.
+  template <class M>
+  static bool all_finite(const Eigen::MatrixBase<M>& m) {
+    return std::isfinite(m.sum());
+  }
   static bool finite(const CostExpansion<D>& e) {
-    return std::isfinite(e.value) && e.q.allFinite() && e.Q.allFinite() && e.r.allFinite() &&
-           e.R.allFinite();
+    return std::isfinite(e.value + e.q.sum() + e.Q.sum() + e.r.sum() + e.R.sum());
+  }
+  // Solves S [P alpha] = [Y_P Y_alpha] by Gaussian elimination with partial pivoting on the
+  // row-major augmented matrix [Y_P Y_alpha I] (fixed sizes: no blocking, no packing), which also
+  // gives S^-1 and so the exact reciprocal condition number 1 / (|S|_1 |S^-1|_1). False when S is
+  // singular to kSingularRcond.
+  static bool solve_stacked(const CM& S, const GM& YP, const Control& Ya, GM* P, Control* alpha) {
+    constexpr int kCols = D::NX + 1 + D::NU;
+    Eigen::Matrix<double, D::NU, D::NU, Eigen::RowMajor> L = S;
+    Eigen::Matrix<double, D::NU, kCols, Eigen::RowMajor> M;
+    M.template leftCols<D::NX>() = YP;
+    M.col(D::NX) = Ya;
+    M.template rightCols<D::NU>().setIdentity();
+    for (int k = 0; k < D::NU; ++k) {
+      int p = k;
+      for (int r = k + 1; r < D::NU; ++r) {
+        if (std::abs(L(r, k)) > std::abs(L(p, k))) p = r;
+      }
+      if (!(L(p, k) != 0.0)) return false;
+      if (p != k) {
+        L.row(k).swap(L.row(p));
+        M.row(k).swap(M.row(p));
+      }
+      for (int r = k + 1; r < D::NU; ++r) {
+        const double f = L(r, k) / L(k, k);
+        if (f == 0.0) continue;
+        for (int c = k + 1; c < D::NU; ++c) L(r, c) -= f * L(k, c);
+        M.row(r) -= f * M.row(k);
+      }
+    }
+    for (int k = D::NU - 1; k >= 0; --k) {
+      for (int c = k + 1; c < D::NU; ++c) M.row(k) -= L(k, c) * M.row(c);
+      M.row(k) /= L(k, k);
+    }
+    const double norm_s = S.cwiseAbs().colwise().sum().maxCoeff();
+    const double norm_inv = M.template rightCols<D::NU>().cwiseAbs().colwise().sum().maxCoeff();
+    if (!(1.0 / (norm_s * norm_inv) > kSingularRcond)) return false;
+    *P = M.template leftCols<D::NX>();
+    *alpha = M.col(D::NX);
+    return true;
+  }
+  // True when every player's R^i has zero blocks off the players' diagonal.
+  static bool block_diagonal(const CM& R) {
+    for (int j = 0; j < D::N; ++j) {
+      for (int k = 0; k < D::N; ++k) {
+        if (j != k && !R.template block<D::NUA, D::NUA>(D::control_offset(j), D::control_offset(k))
+                           .isZero(0.0)) {
+          return false;
+        }
+      }
+    }
+    return true;
   }
   const Game<D>* game_;
   double beta_;
+  bool exploit_structure_ = true;
 };
 
 template <class D>
@@ -134,11 +199,16 @@ LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>*
     game_->step(t, nominal.x[t], nominal.u[t], &scratch, &out->lin[t]);
     const SM& A = out->lin[t].A;
     const IM& B = out->lin[t].B;
-    if (!A.allFinite() || !B.allFinite()) return LqStatus::kNonFinite;
+    if (!all_finite(A) || !all_finite(B)) return LqStatus::kNonFinite;
     for (int i = 0; i < D::N; ++i) {
       game_->running_cost(i, t, nominal.x[t], nominal.u[t], &out->cost[i][t]);
       if (!finite(out->cost[i][t])) return LqStatus::kNonFinite;
     }
+    // The structured pass: decoupled dynamics (B^i = B's column block i is nonzero only in
+    // player i's rows) and block-diagonal control Hessians. It forms the same quantities as the
+    // dense one, multiplying only the nonzero blocks.
+    bool blocks = exploit_structure_ && blockdiag::is_decoupled<D>(A, B);
+    for (int i = 0; blocks && i < D::N; ++i) blocks = block_diagonal(out->cost[i][t].R);
     // Stacked system S [P] = [Y_P], S [alpha] = [Y_alpha]; row block i uses player i's value.
     CM S;
     GM YP;
@@ -147,29 +217,43 @@ LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>*
       const int oi = D::control_offset(i);
       const SM& Zi = out->Z[i][t + 1];
       const State& zi = out->zeta[i][t + 1];
-      const auto Bi = B.template middleCols<D::NUA>(oi);
-      const Eigen::Matrix<double, D::NUA, D::NX> Bit = Bi.transpose();
       Eigen::Matrix<double, D::NUA, D::NX> BiZ;
-      BiZ.noalias() = Bit.lazyProduct(Zi);
-      S.template middleRows<D::NUA>(oi).noalias() = BiZ.lazyProduct(B);
+      if (blocks) {
+        // B^i' Z^i = B^ii' (player i's rows of Z^i); then its products with A and B by blocks.
+        const int si = D::state_offset(i);
+        const Eigen::Matrix<double, D::NUA, D::NXA> Biit =
+            B.template block<D::NXA, D::NUA>(si, oi).transpose();
+        BiZ.noalias() = Biit.lazyProduct(Zi.template middleRows<D::NXA>(si));
+        auto S_rows = S.template middleRows<D::NUA>(oi);
+        blockdiag::mul_B<D>(BiZ, B, S_rows);
+        auto YP_rows = YP.template middleRows<D::NUA>(oi);
+        blockdiag::mul_A<D>(BiZ, A, YP_rows);
+        Ya.template segment<D::NUA>(oi).noalias() = Biit * zi.template segment<D::NXA>(si);
+      } else {
+        const auto Bi = B.template middleCols<D::NUA>(oi);
+        const Eigen::Matrix<double, D::NUA, D::NX> Bit = Bi.transpose();
+        BiZ.noalias() = Bit.lazyProduct(Zi);
+        S.template middleRows<D::NUA>(oi).noalias() = BiZ.lazyProduct(B);
+        YP.template middleRows<D::NUA>(oi).noalias() = BiZ.lazyProduct(A);
+        Ya.template segment<D::NUA>(oi).noalias() = Bi.transpose() * zi;
+      }
       S.template block<D::NUA, D::NUA>(oi, oi) +=
           out->cost[i][t].R.template block<D::NUA, D::NUA>(oi, oi);
-      YP.template middleRows<D::NUA>(oi).noalias() = BiZ.lazyProduct(A);
-      Ya.template segment<D::NUA>(oi).noalias() = Bi.transpose() * zi;
       Ya.template segment<D::NUA>(oi) += out->cost[i][t].r.template segment<D::NUA>(oi);
-    }
-    Eigen::PartialPivLU<CM> lu(S);
-    if (!(lu.rcond() > kSingularRcond)) {
-      return LqStatus::kSingular;
     }
     GM& P = out->P[t];
     Control& alpha = out->alpha[t];
-    P.noalias() = lu.solve(YP);
-    alpha.noalias() = lu.solve(Ya);
+    if (!solve_stacked(S, YP, Ya, &P, &alpha)) return LqStatus::kSingular;
 
-    SM F = A;
-    F.noalias() -= B.lazyProduct(P);
-    const SM Ft = F.transpose();  // column-major left operand for the lazy products below
+    // The closed loop F = A - B P (the dense pass forms it; the structured one applies A and
+    // B P by blocks instead).
+    SM F, Ft;
+    if (!blocks) {
+      F = A;
+      F.noalias() -= B.lazyProduct(P);
+      Ft = F.transpose();  // column-major left operand for the lazy products below
+    }
+    const typename D::InputMatrix Pt = P.transpose();
     State d;
     d.noalias() = -B * alpha;
 
@@ -204,21 +288,85 @@ LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>*
       State zd = zn;
       zd.noalias() += Zn * d;
       State& zeta = out->zeta[i][t];
-      zeta.noalias() = Ft * zd;
-      zeta += e.q;
       Control Ra = e.R * alpha - e.r;  // R^i is block-diagonal over players (separable costs)
-      zeta.noalias() += P.transpose() * Ra;
-      // Z <- F'Z F + Q + sum_j P^j' R^ij P^j
-      SM ZF;
-      ZF.noalias() = Zn.lazyProduct(F);
       SM& Z = out->Z[i][t];
-      Z.noalias() = Ft.lazyProduct(ZF);
-      Z += e.Q;
-      GM RP;
-      RP.noalias() = e.R.lazyProduct(P);
-      const typename D::InputMatrix Pt = P.transpose();
-      Z.noalias() += Pt.lazyProduct(RP);
-      Z = 0.5 * (Z + Z.transpose()).eval();
+      if (blocks) {
+        // F'zd = A'zd - P'(B'zd).
+        blockdiag::mul_At<D>(A, zd, zeta);
+        Control Bzd;
+        blockdiag::mul_Bt<D>(B, zd, Bzd);
+        Ra -= Bzd;
+        zeta += e.q;
+        zeta.noalias() += Pt * Ra;
+        // Z F = Z A - (Z B) P, and F'(Z F) = A'(Z F) - P'(B'(Z F)).
+        SM ZF;
+        blockdiag::mul_A<D>(Zn, A, ZF);
+        IM ZB;
+        blockdiag::mul_B<D>(Zn, B, ZB);
+        ZF.noalias() -= ZB.lazyProduct(P);
+        GM BZF;
+        blockdiag::mul_Bt<D>(B, ZF, BZF);
+        // Z is symmetric: the blocks on and above the diagonal, A^II' (Z F)_IJ - (P_I)'(B'Z F)_J,
+        // then the mirror.
+        for (int I = 0; I < D::N; ++I) {
+          const int sI = D::state_offset(I);
+          const Eigen::Matrix<double, D::NXA, D::NXA> AIt =
+              A.template block<D::NXA, D::NXA>(sI, sI).transpose();
+          const Eigen::Matrix<double, D::NXA, D::NU> PIt =
+              P.template middleCols<D::NXA>(sI).transpose();
+          for (int J = I; J < D::N; ++J) {
+            const int sJ = D::state_offset(J);
+            auto ZIJ = Z.template block<D::NXA, D::NXA>(sI, sJ);
+            ZIJ.noalias() = AIt.lazyProduct(ZF.template block<D::NXA, D::NXA>(sI, sJ));
+            ZIJ.noalias() -= PIt.lazyProduct(BZF.template middleCols<D::NXA>(sJ));
+          }
+        }
+        Z += e.Q;
+        // + sum_j P^j' R^ij P^j over the nonzero blocks R^ij (player i's own, for a cost that
+        // depends on its own controls only).
+        for (int j = 0; j < D::N; ++j) {
+          const int oj = D::control_offset(j);
+          const PM Rij = e.R.template block<D::NUA, D::NUA>(oj, oj);
+          if (Rij.isZero(0.0)) continue;
+          Eigen::Matrix<double, D::NUA, D::NX> RPj;
+          RPj.noalias() = Rij * P.template middleRows<D::NUA>(oj);
+          const Eigen::Matrix<double, D::NX, D::NUA> Pjt =
+              P.template middleRows<D::NUA>(oj).transpose();
+          for (int I = 0; I < D::N; ++I) {
+            const int sI = D::state_offset(I);
+            for (int J = I; J < D::N; ++J) {
+              const int sJ = D::state_offset(J);
+              Z.template block<D::NXA, D::NXA>(sI, sJ).noalias() +=
+                  Pjt.template middleRows<D::NXA>(sI).lazyProduct(
+                      RPj.template middleCols<D::NXA>(sJ));
+            }
+          }
+        }
+        // The mirror, and the diagonal blocks made exactly symmetric.
+        for (int I = 0; I < D::N; ++I) {
+          const int sI = D::state_offset(I);
+          auto ZII = Z.template block<D::NXA, D::NXA>(sI, sI);
+          ZII = 0.5 * (ZII + ZII.transpose()).eval();
+          for (int J = I + 1; J < D::N; ++J) {
+            const int sJ = D::state_offset(J);
+            Z.template block<D::NXA, D::NXA>(sJ, sI) =
+                Z.template block<D::NXA, D::NXA>(sI, sJ).transpose();
+          }
+        }
+      } else {
+        zeta.noalias() = Ft * zd;
+        zeta += e.q;
+        zeta.noalias() += P.transpose() * Ra;
+        // Z <- F'Z F + Q + sum_j P^j' R^ij P^j
+        SM ZF;
+        ZF.noalias() = Zn.lazyProduct(F);
+        Z.noalias() = Ft.lazyProduct(ZF);
+        Z += e.Q;
+        GM RP;
+        RP.noalias() = e.R.lazyProduct(P);
+        Z.noalias() += Pt.lazyProduct(RP);
+        Z = 0.5 * (Z + Z.transpose()).eval();
+      }
       // Constant: nominal cost, the deterministic terms at dx = 0, and the MaxEnt terms.
       double c = out->c[i][t + 1] + e.value;
       c += 0.5 * alpha.dot(e.R * alpha) - e.r.dot(alpha);
@@ -229,9 +377,15 @@ LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>*
         for (int j = 0; j < D::N; ++j) {
           if (j == i) continue;
           const int oj = D::control_offset(j);
-          const auto Bj = B.template middleCols<D::NUA>(oj);
           PM Hij;
-          Hij.noalias() = Bj.transpose() * Zn * Bj;
+          if (blocks) {
+            const int sj = D::state_offset(j);
+            const auto Bjj = B.template block<D::NXA, D::NUA>(sj, oj);
+            Hij.noalias() = Bjj.transpose() * Zn.template block<D::NXA, D::NXA>(sj, sj) * Bjj;
+          } else {
+            const auto Bj = B.template middleCols<D::NUA>(oj);
+            Hij.noalias() = Bj.transpose() * Zn * Bj;
+          }
           Hij += e.R.template block<D::NUA, D::NUA>(oj, oj);
           c += 0.5 * (Hij * Sigma.template block<D::NUA, D::NUA>(oj, oj)).trace();
         }

@@ -134,6 +134,70 @@ TEST(Cars, NoUnilateralDeviationLowersAPlayersOwnCostIntersection3) {
 // cost is zero beyond the safe distance), so the 3-player MaxEnt game pass around the 2-car
 // equilibrium (extended by the third car's own trajectory) gives the 2-player pass's policies
 // and values for cars 0 and 1, and nothing couples them to car 2.
+// The structured game pass (decoupled dynamics: only the nonzero blocks of A, B and the players'
+// R^i are multiplied) computes what the dense pass computes, around every valid mode's nominal,
+// also with a fixed car (its B block zero). Relative to each quantity's scale; rounding only.
+template <int N>
+void ExpectStructuredPassEqualsDense(const std::string& scenario, int fixed_car) {
+  Solved<N> s(scenario, 1);
+  s.solver->solve(s.start(), 0);
+  CarGame<N> game = s.problem.game();  // a copy: fixing a car does not touch the solver's
+  if (fixed_car >= 0) game.set_fixed(fixed_car, true);
+  MaxEntLqGame<CarDims<N>> structured(&game, 1.0);
+  MaxEntLqGame<CarDims<N>> dense(&game, 1.0);
+  dense.set_exploit_structure(false);
+  ASSERT_TRUE(structured.exploit_structure());
+  const int T = game.horizon();
+  LqGameSolution<CarDims<N>> a(T), b(T);
+  int compared = 0;
+  for (int z = 0; z < s.solver->num_modes(); ++z) {
+    if (!s.solver->mode(z).valid) continue;
+    const Trajectory<CarDims<N>>& nominal = s.solver->mode(z).lq.nominal;
+    ASSERT_EQ(structured.solve(nominal, &a), dense.solve(nominal, &b)) << "mode " << z;
+    auto rel = [](const auto& x, const auto& y) {
+      return (x - y).cwiseAbs().maxCoeff() / (1.0 + y.cwiseAbs().maxCoeff());
+    };
+    double dp = 0, dalpha = 0, dh = 0, dcov = 0, dz = 0, dzeta = 0, dc = 0;
+    for (int t = 0; t < T; ++t) {
+      dp = std::max(dp, rel(a.P[t], b.P[t]));
+      dalpha = std::max(dalpha, rel(a.alpha[t], b.alpha[t]));
+      dh = std::max(dh, rel(a.H[t], b.H[t]));
+      dcov = std::max(dcov, rel(a.covariance[t], b.covariance[t]));
+    }
+    for (int i = 0; i < N; ++i) {
+      for (int t = 0; t <= T; ++t) {
+        dz = std::max(dz, rel(a.Z[i][t], b.Z[i][t]));
+        dzeta = std::max(dzeta, rel(a.zeta[i][t], b.zeta[i][t]));
+        dc = std::max(dc, std::abs(a.c[i][t] - b.c[i][t]) / (1.0 + std::abs(b.c[i][t])));
+      }
+    }
+    std::printf(
+        "[ info     ] %s fixed %d mode %d: structured vs dense |dP| %.1e |dalpha| %.1e |dH| %.1e "
+        "|dcov| %.1e |dZ| %.1e |dzeta| %.1e |dc| %.1e (relative)\n",
+        scenario.c_str(), fixed_car, z, dp, dalpha, dh, dcov, dz, dzeta, dc);
+    // Measured: ~1e-14 without a fixed car; up to ~6e-10 with one, whose braking dynamics the
+    // free cars' nominal was not solved for (a badly conditioned pass amplifies the rounding).
+    // A wrong or missing block differs by O(1e-2) or more.
+    EXPECT_LT(dp, 1e-8) << "mode " << z;
+    EXPECT_LT(dalpha, 1e-8) << "mode " << z;
+    EXPECT_LT(dh, 1e-8) << "mode " << z;
+    EXPECT_LT(dcov, 1e-8) << "mode " << z;
+    EXPECT_LT(dz, 1e-8) << "mode " << z;
+    EXPECT_LT(dzeta, 1e-8) << "mode " << z;
+    EXPECT_LT(dc, 1e-8) << "mode " << z;
+    ++compared;
+  }
+  EXPECT_GE(compared, 2) << scenario;
+}
+
+TEST(Cars, TheStructuredGamePassEqualsTheDensePass) {
+  ExpectStructuredPassEqualsDense<2>("merge2", -1);
+  ExpectStructuredPassEqualsDense<3>("merge3", -1);
+  ExpectStructuredPassEqualsDense<3>("intersection3", -1);
+  ExpectStructuredPassEqualsDense<4>("merge4", -1);
+  ExpectStructuredPassEqualsDense<3>("merge3", 2);
+}
+
 TEST(Cars, TheGamePassWithAFarDecoupledThirdCarEqualsTheTwoCarPass) {
   const CarsSetup two = load_cars_setup("merge2");
   CarsParams three = two.params;
