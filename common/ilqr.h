@@ -163,9 +163,11 @@ class IlqrSolver {
     SM Vxx = cost_[horizon()].Q;
     *dV1 = 0.0;
     *dV2 = 0.0;
-    SM VxxA, Qxx;
-    IM VxxB, Kt, Quxt;
-    GM Qux, W;
+    SM VxxA;
+    IM VxxB;
+    GM Qux;
+    Eigen::Matrix<double, 2 * D::NU, D::NX> GG, HH;
+    Eigen::Matrix<double, D::NX, 2 * D::NU> Gt;
     CM Quu, Quu_reg;
     State Qx;
     Control Qu;
@@ -180,21 +182,6 @@ class IlqrSolver {
       Qx += l.q;
       blockdiag::mul_Bt<D>(B, Vx, Qu);
       Qu += l.r;
-      // Qxx = A'Vxx A + Q is symmetric: the blocks on and above the diagonal, then the mirror.
-      for (int i = 0; i < D::N; ++i) {
-        const int oi = D::state_offset(i);
-        const XXBlock Ait = A.template block<D::NXA, D::NXA>(oi, oi).transpose();
-        for (int j = i; j < D::N; ++j) {
-          const int oj = D::state_offset(j);
-          Qxx.template block<D::NXA, D::NXA>(oi, oj).noalias() =
-              Ait.lazyProduct(VxxA.template block<D::NXA, D::NXA>(oi, oj));
-          if (j > i) {
-            Qxx.template block<D::NXA, D::NXA>(oj, oi) =
-                Qxx.template block<D::NXA, D::NXA>(oi, oj).transpose();
-          }
-        }
-      }
-      Qxx += l.Q;
       blockdiag::mul_Bt<D>(B, VxxB, Quu);
       Quu += l.R;
       blockdiag::mul_Bt<D>(B, VxxA, Qux);
@@ -213,24 +200,40 @@ class IlqrSolver {
       const Control Quu_k = Quu * k;
       *dV1 += k.dot(Qu);
       *dV2 += 0.5 * k.dot(Quu_k);
-      // Value update with the unregularised Q (Tassa et al. 2012, eq. 11). K' and Qux' are
-      // stored column-major so the products below stream contiguous columns.
-      Kt = K.transpose();
-      Quxt = Qux.transpose();
+      // Value update with the unregularised Q (Tassa et al. 2012, eq. 11):
+      //   Vx  = Qx + K'(Quu k + Qu) + Qux' k,
+      //   Vxx = Qxx + K'Quu K + K'Qux + Qux'K = A'Vxx A + Q + G'H,
+      // with G = [K; Qux] and H = [Quu K + Qux; K] (2 NU x NX). Vxx is symmetric: the blocks on
+      // and above the diagonal (A^II' (Vxx A)_IJ + Q_IJ + G_I'H_J), then the mirror.
+      GG.template topRows<D::NU>() = K;
+      GG.template bottomRows<D::NU>() = Qux;
+      HH.template topRows<D::NU>().noalias() = Quu.lazyProduct(K);
+      HH.template topRows<D::NU>() += Qux;
+      HH.template bottomRows<D::NU>() = K;
+      Gt = GG.transpose();  // column-major left operand: the products stream contiguous columns
       Vx = Qx;
-      Vx.noalias() += Kt * (Quu_k + Qu);
-      Vx.noalias() += Quxt * k;
-      W.noalias() = Quu.lazyProduct(K);
-      W += Qux;  // K'Quu K + K'Qux = K'(Quu K + Qux)
-      Vxx = Qxx;
-      Vxx.noalias() += Kt.lazyProduct(W);
-      Vxx.noalias() += Quxt.lazyProduct(K);
-      // Vxx <- (Vxx + Vxx')/2 in place (the diagonal is unchanged by it).
-      for (int c = 0; c < D::NX; ++c) {
-        for (int r = c + 1; r < D::NX; ++r) {
-          const double v = 0.5 * (Vxx(r, c) + Vxx(c, r));
-          Vxx(r, c) = v;
-          Vxx(c, r) = v;
+      Vx.noalias() += Gt.template leftCols<D::NU>() * (Quu_k + Qu);
+      Vx.noalias() += Gt.template rightCols<D::NU>() * k;
+      for (int i = 0; i < D::N; ++i) {
+        const int oi = D::state_offset(i);
+        const XXBlock Ait = A.template block<D::NXA, D::NXA>(oi, oi).transpose();
+        for (int j = i; j < D::N; ++j) {
+          const int oj = D::state_offset(j);
+          auto Vij = Vxx.template block<D::NXA, D::NXA>(oi, oj);
+          Vij.noalias() = Ait.lazyProduct(VxxA.template block<D::NXA, D::NXA>(oi, oj));
+          Vij += l.Q.template block<D::NXA, D::NXA>(oi, oj);
+          Vij.noalias() +=
+              Gt.template middleRows<D::NXA>(oi).lazyProduct(HH.template middleCols<D::NXA>(oj));
+        }
+      }
+      for (int i = 0; i < D::N; ++i) {
+        const int oi = D::state_offset(i);
+        auto Vii = Vxx.template block<D::NXA, D::NXA>(oi, oi);
+        Vii = 0.5 * (Vii + Vii.transpose()).eval();
+        for (int j = i + 1; j < D::N; ++j) {
+          const int oj = D::state_offset(j);
+          Vxx.template block<D::NXA, D::NXA>(oj, oi) =
+              Vxx.template block<D::NXA, D::NXA>(oi, oj).transpose();
         }
       }
     }
