@@ -117,9 +117,17 @@ class IlqrSolver {
   bool has_solution() const { return has_solution_; }
   // Feedback gains of the last backward pass (u = u_bar + k + K dx).
   const AlignedVector<typename D::GainMatrix>& feedback_gains() const { return K_; }
+  // The dynamics Jacobians along the last good solution when the solve that found it ended with
+  // them current (nearly always: the accepted full step's rollout computes them), else null. They
+  // are what Dynamics::step returns at the solution's states and controls, so the game pass can
+  // take them instead of recomputing them.
+  const AlignedVector<Linearization<D>>* solution_linearization() const {
+    return lin_matches_solution_ ? &lin_ : nullptr;
+  }
 
  private:
-  SolveReport finish(const SolveReport& report, bool good) {
+  SolveReport finish(const SolveReport& report, bool good, bool lin_current = false) {
+    lin_matches_solution_ = good && lin_current;
     if (good) {
       for (int t = 0; t <= horizon(); ++t) solution_.x[t] = working_.x[t];
       for (int t = 0; t < horizon(); ++t) solution_.u[t] = working_.u[t];
@@ -329,6 +337,7 @@ class IlqrSolver {
   AlignedVector<State> warm_x_;
   AlignedVector<typename D::GainMatrix> warm_K_;
   bool feedback_start_ = false;
+  bool lin_matches_solution_ = false;  // lin_ is along solution_ (solution_linearization)
   double regularization_ = 0.0;
   bool has_solution_ = false;
   bool has_start_ = false;
@@ -498,7 +507,7 @@ SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock) {
   report.cost = J;
   report.regularization = mu;
   regularization_ = mu;
-  return finish(report, true);
+  return finish(report, true, !need_linearize);
 }
 
 }  // namespace mpog

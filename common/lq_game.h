@@ -102,9 +102,11 @@ class MaxEntLqGame {
   bool exploit_structure() const { return exploit_structure_; }
 
   // Fills `out` (sized for the game's horizon) around the nominal. `deterministic` skips the
-  // MaxEnt constants (the plain feedback-Nash game, as iLQGames uses it). Allocation-free.
-  LqStatus solve(const Trajectory<D>& nominal, LqGameSolution<D>* out,
-                 bool deterministic = false) const;
+  // MaxEnt constants (the plain feedback-Nash game, as iLQGames uses it). `lin`, when given (T
+  // steps), is the dynamics' linearisation along the nominal (what Dynamics::step returns there,
+  // e.g. IlqrSolver::solution_linearization): taken instead of recomputed. Allocation-free.
+  LqStatus solve(const Trajectory<D>& nominal, LqGameSolution<D>* out, bool deterministic = false,
+                 const AlignedVector<Linearization<D>>* lin = nullptr) const;
 
  private:
   static constexpr double kPi = 3.14159265358979323846;
@@ -177,9 +179,11 @@ class MaxEntLqGame {
 
 template <class D>
 LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>* out,
-                                bool deterministic) const {
+                                bool deterministic,
+                                const AlignedVector<Linearization<D>>* lin) const {
   const int T = game_->horizon();
   if (nominal.horizon() != T || out->horizon != T) return LqStatus::kInvalidInput;
+  if (lin != nullptr && static_cast<int>(lin->size()) != T) return LqStatus::kInvalidInput;
   out->beta = beta_;
   for (int t = 0; t <= T; ++t) out->nominal.x[t] = nominal.x[t];
   for (int t = 0; t < T; ++t) out->nominal.u[t] = nominal.u[t];
@@ -196,7 +200,11 @@ LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>*
   LqStatus status = LqStatus::kOk;
   State scratch;
   for (int t = T - 1; t >= 0; --t) {
-    game_->step(t, nominal.x[t], nominal.u[t], &scratch, &out->lin[t]);
+    if (lin != nullptr) {
+      out->lin[t] = (*lin)[t];
+    } else {
+      game_->step(t, nominal.x[t], nominal.u[t], &scratch, &out->lin[t]);
+    }
     const SM& A = out->lin[t].A;
     const IM& B = out->lin[t].B;
     if (!all_finite(A) || !all_finite(B)) return LqStatus::kNonFinite;

@@ -276,7 +276,8 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
     m.has_previous = m.ilqr.has_solution();
     return;
   }
-  r.lq_status = lq_.solve(m.ilqr.solution(), &r.lq);
+  // The game pass takes the iLQR's Jacobians along the solution (the same values) when current.
+  r.lq_status = lq_.solve(m.ilqr.solution(), &r.lq, false, m.ilqr.solution_linearization());
   r.valid = r.lq_status == LqStatus::kOk && r.distinct;
   m.has_previous = true;
 }

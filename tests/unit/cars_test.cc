@@ -190,6 +190,46 @@ void ExpectStructuredPassEqualsDense(const std::string& scenario, int fixed_car)
   EXPECT_GE(compared, 2) << scenario;
 }
 
+// The iLQR hands the game pass its Jacobians along the solution: they are what the dynamics give
+// at the solution's states and controls, bit for bit, and the pass that takes them equals the pass
+// that recomputes them. A solve that failed leaves none.
+TEST(Cars, TheIlqrsJacobiansAlongTheSolutionAreTheDynamicsThere) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("merge3");
+  const CarProblem<3> problem(setup.params);
+  const D::State x0 = problem.start(2.0);
+  const int T = problem.game().horizon();
+  AlignedVector<D::Control> u(static_cast<std::size_t>(T));
+  problem.initializer().initialize(0, x0, &u);
+  IlqrSolver<D> ilqr(&problem.game().potential(), problem.mode_options(1.0).ilqr);
+  ilqr.set_initial_controls(u);
+  ASSERT_TRUE(usable(ilqr.solve(x0).status));
+  const AlignedVector<Linearization<D>>* lin = ilqr.solution_linearization();
+  ASSERT_NE(lin, nullptr);
+  const Trajectory<D>& sol = ilqr.solution();
+  for (int t = 0; t < T; ++t) {
+    D::State next;
+    Linearization<D> fresh;
+    problem.game().step(t, sol.x[t], sol.u[t], &next, &fresh);
+    ASSERT_TRUE(fresh.A == (*lin)[t].A && fresh.B == (*lin)[t].B) << "t " << t;
+  }
+  const MaxEntLqGame<D> lq(&problem.game(), 1.0);
+  LqGameSolution<D> a(T), b(T);
+  ASSERT_EQ(lq.solve(sol, &a, false, lin), LqStatus::kOk);
+  ASSERT_EQ(lq.solve(sol, &b), LqStatus::kOk);
+  for (int t = 0; t < T; ++t) {
+    EXPECT_TRUE(a.P[t] == b.P[t] && a.alpha[t] == b.alpha[t]) << "t " << t;
+  }
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(a.c[i][0], b.c[i][0]);
+  // A linearisation of the wrong length is refused.
+  const AlignedVector<Linearization<D>> short_lin(static_cast<std::size_t>(T - 1));
+  EXPECT_EQ(lq.solve(sol, &a, false, &short_lin), LqStatus::kInvalidInput);
+  D::State bad = x0;
+  bad[0] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(ilqr.solve(bad).status, SolveStatus::kInvalidInput);
+  EXPECT_EQ(ilqr.solution_linearization(), nullptr);
+}
+
 TEST(Cars, TheStructuredGamePassEqualsTheDensePass) {
   ExpectStructuredPassEqualsDense<2>("merge2", -1);
   ExpectStructuredPassEqualsDense<3>("merge3", -1);
