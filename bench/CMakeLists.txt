@@ -1,5 +1,6 @@
 # Google Benchmark suite: build/bin/mpog-bench (see README "Benchmarks").
-mpog_executable(mpog-bench SOURCES solver_bench.cc DEPS mpog_planner mpog_nlopt_ocp benchmark::benchmark)
+# roofline_bench.cc: the roofline's kernels (BM_Kernel_*, issue 17).
+mpog_executable(mpog-bench SOURCES solver_bench.cc roofline_bench.cc DEPS mpog_planner mpog_nlopt_ocp benchmark::benchmark)
 # The merge study's speed targets: build/bin/mpog-sim-bench (see bench/sim_bench.cc).
 mpog_executable(mpog-sim-bench SOURCES sim_bench.cc DEPS mpog_sim benchmark::benchmark)
 # Games of N cars: build/bin/mpog-cars-bench (see bench/cars_bench.cc).

@@ -7,13 +7,15 @@
 // along mode 0's prediction, every mode warm-started from its solution shifted 2 steps.
 // Arguments: /T/threads/feedback (1: the problem's options, warm starts closed around the shifted
 // solution; 0: open loop, the shifted controls as they are). BM_GamePass*: the MaxEnt game pass
-// alone, /T. Counters: Z (modes in the table), valid (valid after the warm tick), it_max (the most
-// iLQR iterations of any mode in the warm tick).
+// alone, /T, with GFLOPs (its products per CPU second, bench/flops.h). Counters: Z (modes in the
+// table), valid (valid after the warm tick), it_max (the most iLQR iterations of any mode in the
+// warm tick).
 #include <benchmark/benchmark.h>
 
 #include <memory>
 #include <string>
 
+#include "bench/game_pass_flops.h"
 #include "common/car_problem.h"
 #include "common/car_setup.h"
 #include "common/merge_scenario.h"
@@ -121,6 +123,7 @@ void BM_GamePass(benchmark::State& state, const std::string& scenario) {
     benchmark::DoNotOptimize(out.c[0][0]);
   }
   state.counters["N"] = N;
+  report_game_pass_flops(state, out);  // bench/flops.h, docs/core.md "Roofline"
 }
 void BM_GamePassMerge2(benchmark::State& s) {
   BM_GamePass<2>(s, "merge2");

@@ -3,6 +3,7 @@
 // reports medians. Every case solves the same problem from the same symmetric start.
 #include <benchmark/benchmark.h>
 
+#include "bench/game_pass_flops.h"
 #include "common/merge.h"
 #include "common/merge_nlopt.h"
 #include "common/planner.h"
@@ -26,9 +27,16 @@ struct Fixture {
   }
 };
 
-void report(benchmark::State& state, const SolveReport& r) {
+// GFLOPs_bwd: the backward passes' products alone (bench/flops.h, every control free) per CPU
+// second of the whole solve (rollouts, line search and cost expansions not counted).
+void report(benchmark::State& state, const SolveReport& r, int horizon) {
   state.counters["iterations"] = r.iterations;
   state.counters["converged"] = r.status == SolveStatus::kConverged ? 1 : 0;
+  const flops::Dims d{MergeDims::N, MergeDims::NXA, MergeDims::NUA, horizon};
+  state.counters["GFLOPs_bwd"] = benchmark::Counter(
+      1e-9 * static_cast<double>(r.backward_passes * flops::ilqr_backward_pass(d)) *
+          static_cast<double>(state.iterations()),
+      benchmark::Counter::kIsRate);
 }
 
 // iLQR from the mode's heuristic initialisation.
@@ -39,7 +47,7 @@ void BM_ColdSolve(benchmark::State& state) {
     r = f.solve_cold();
     benchmark::DoNotOptimize(r.cost);
   }
-  report(state, r);
+  report(state, r, f.problem.game().horizon());
 }
 BENCHMARK(BM_ColdSolve)->Arg(kEgoFirst)->Arg(kOtherFirst)->Unit(benchmark::kMillisecond);
 
@@ -58,11 +66,12 @@ void BM_WarmResolve(benchmark::State& state) {
     r = f.ilqr.solve(x1);
     benchmark::DoNotOptimize(r.cost);
   }
-  report(state, r);
+  report(state, r, f.problem.game().horizon());
 }
 BENCHMARK(BM_WarmResolve)->Arg(kEgoFirst)->Arg(kOtherFirst)->Unit(benchmark::kMicrosecond);
 
-// The MaxEnt LQ feedback game backward pass alone, around the converged nominal.
+// The MaxEnt LQ feedback game backward pass alone (with its linearisation and quadratisation),
+// around the converged nominal. GFLOPs: the pass's products (bench/flops.h) per CPU second.
 void BM_BackwardPass(benchmark::State& state) {
   Fixture f(kEgoFirst);
   f.solve_cold();
@@ -73,6 +82,7 @@ void BM_BackwardPass(benchmark::State& state) {
     benchmark::DoNotOptimize(s);
     benchmark::DoNotOptimize(out.c[0][0]);
   }
+  report_game_pass_flops(state, out);  // bench/flops.h, docs/core.md "Roofline"
 }
 BENCHMARK(BM_BackwardPass)->Unit(benchmark::kMicrosecond);
 
