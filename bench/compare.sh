@@ -16,7 +16,9 @@ usage() {
 old=$1
 new=$2
 shift 2
-filter='.'
+# Default: everything but mpog-bench's BM_Kernel_* (the roofline's kernels measure the machine,
+# not the solver).
+filter='-BM_Kernel'
 rounds=5
 cpu=0
 min_time=''
