@@ -57,6 +57,22 @@ void mul_Bt(const typename D::InputMatrix& B, const Eigen::MatrixBase<M>& m,
   }
 }
 
+// Makes M (NX x NX) symmetric from its NXA x NXA blocks on and above the diagonal: each diagonal
+// block (B + B')/2, each block below the diagonal the transpose of its mirror image.
+template <class D>
+void mirror_upper_blocks(typename D::StateMatrix& m) {
+  for (int i = 0; i < D::N; ++i) {
+    const int oi = D::state_offset(i);
+    auto mii = m.template block<D::NXA, D::NXA>(oi, oi);
+    mii = 0.5 * (mii + mii.transpose()).eval();
+    for (int j = i + 1; j < D::N; ++j) {
+      const int oj = D::state_offset(j);
+      m.template block<D::NXA, D::NXA>(oj, oi) =
+          m.template block<D::NXA, D::NXA>(oi, oj).transpose();
+    }
+  }
+}
+
 // True when A and B have the block-diagonal structure the functions above assume.
 template <class D>
 bool is_decoupled(const typename D::StateMatrix& A, const typename D::InputMatrix& B) {

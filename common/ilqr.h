@@ -234,16 +234,7 @@ class IlqrSolver {
               Gt.template middleRows<D::NXA>(oi).lazyProduct(HH.template middleCols<D::NXA>(oj));
         }
       }
-      for (int i = 0; i < D::N; ++i) {
-        const int oi = D::state_offset(i);
-        auto Vii = Vxx.template block<D::NXA, D::NXA>(oi, oi);
-        Vii = 0.5 * (Vii + Vii.transpose()).eval();
-        for (int j = i + 1; j < D::N; ++j) {
-          const int oj = D::state_offset(j);
-          Vxx.template block<D::NXA, D::NXA>(oj, oi) =
-              Vxx.template block<D::NXA, D::NXA>(oi, oj).transpose();
-        }
-      }
+      blockdiag::mirror_upper_blocks<D>(Vxx);
     }
     return true;
   }

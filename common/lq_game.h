@@ -351,16 +351,7 @@ LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>*
           }
         }
         // The mirror, and the diagonal blocks made exactly symmetric.
-        for (int I = 0; I < D::N; ++I) {
-          const int sI = D::state_offset(I);
-          auto ZII = Z.template block<D::NXA, D::NXA>(sI, sI);
-          ZII = 0.5 * (ZII + ZII.transpose()).eval();
-          for (int J = I + 1; J < D::N; ++J) {
-            const int sJ = D::state_offset(J);
-            Z.template block<D::NXA, D::NXA>(sJ, sI) =
-                Z.template block<D::NXA, D::NXA>(sI, sJ).transpose();
-          }
-        }
+        blockdiag::mirror_upper_blocks<D>(Z);
       } else {
         zeta.noalias() = Ft * zd;
         zeta += e.q;
