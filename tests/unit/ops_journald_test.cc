@@ -9,10 +9,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -117,6 +117,21 @@ TEST(Journald, SyslogPriorities) {
   EXPECT_EQ(syslog_priority(spdlog::level::trace), 7);
 }
 
+// Whether s starts with spdlog's "[HH:MM:SS.mmm] " (digits where the pattern has d). Checked by
+// hand: std::regex trips GCC 12's -Wmaybe-uninitialized under the sanitizer preset's -O1.
+bool has_clock_prefix(const std::string& s) {
+  static const std::string kPattern = "[dd:dd:dd.ddd] ";
+  if (s.size() < kPattern.size()) return false;
+  for (std::size_t i = 0; i < kPattern.size(); ++i) {
+    const char c = s[i];
+    if (kPattern[i] == 'd' ? !std::isdigit(static_cast<unsigned char>(c)) : c != kPattern[i]) {
+      return false;
+    }
+  }
+  return true;
+}
+constexpr std::size_t kClockPrefix = 15;
+
 TEST(Journald, FormatterPrefixesAndDropsTheTimestamp) {
   EXPECT_EQ(format(true, spdlog::level::err, "boom"), "<3>[error] boom\n");
   EXPECT_EQ(format(true, spdlog::level::info, "up"), "<6>[info] up\n");
@@ -124,8 +139,7 @@ TEST(Journald, FormatterPrefixesAndDropsTheTimestamp) {
   EXPECT_EQ(format(true, spdlog::level::warn, "first\nsecond\nthird"),
             "<4>[warning] first\n<4>second\n<4>third\n");
   const std::string plain = format(false, spdlog::level::err, "boom");
-  EXPECT_TRUE(std::regex_match(plain, std::regex(R"(\[\d\d:\d\d:\d\d\.\d{3}\] \[mpog-test\] )"
-                                                 R"(\[error\] boom\n)")))
+  EXPECT_TRUE(has_clock_prefix(plain) && plain.substr(kClockPrefix) == "[mpog-test] [error] boom\n")
       << plain;
 }
 
@@ -169,10 +183,12 @@ TEST(Journald, SetupLoggingOutsideSystemdIsUnchanged) {
     ASSERT_EQ(lines.size(), 5u) << mode;
     const std::vector<std::string> levels = {"debug", "info", "warning", "error", "critical"};
     for (std::size_t i = 0; i < lines.size(); ++i) {
-      EXPECT_TRUE(std::regex_match(
-          lines[i], std::regex(R"(\[\d\d:\d\d:\d\d\.\d{3}\] \[mpog-journald-test\] \[)" +
-                               levels[i] + R"(\] .* line)")))
-          << mode << ": " << lines[i];
+      const std::string head = "[mpog-journald-test] [" + levels[i] + "] ";
+      const std::string& l = lines[i];
+      EXPECT_TRUE(has_clock_prefix(l) && l.compare(kClockPrefix, head.size(), head) == 0 &&
+                  l.size() >= kClockPrefix + head.size() + 5 &&
+                  l.compare(l.size() - 5, 5, " line") == 0)
+          << mode << ": " << l;
       EXPECT_NE(lines[i].rfind('<', 0), 0u) << mode << ": " << lines[i];
     }
   }

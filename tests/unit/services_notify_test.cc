@@ -18,9 +18,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <regex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -180,9 +180,6 @@ void expect_loop_status(const std::vector<std::string>& args, double target_hz) 
   kill(pid, SIGTERM);
   sock.collect(start, Clock::now() + std::chrono::seconds(5), &messages, true);
   EXPECT_EQ(wait_exit(pid), 0) << args[0];
-  const std::regex status(
-      R"(STATUS=loop ([0-9.]+) Hz \(target ([0-9.]+) Hz\), deadline misses (\d+) of (\d+) ticks, )"
-      R"(compute p99 ([0-9.]+) ms)");
   std::vector<const Message*> statuses;
   double ready_s = -1;
   for (const Message& m : messages) {
@@ -195,12 +192,20 @@ void expect_loop_status(const std::vector<std::string>& args, double target_hz) 
   unsigned long long last_ticks = 0;
   for (const Message* m : statuses) {
     EXPECT_GT(m->t_s, ready_s) << m->text;
-    std::smatch g;
-    ASSERT_TRUE(std::regex_match(m->text, g, status)) << m->text;
-    const double rate = std::stod(g[1]);
-    const unsigned long long misses = std::stoull(g[3]);
-    const unsigned long long ticks = std::stoull(g[4]);
-    EXPECT_NEAR(std::stod(g[2]), target_hz, 0.05) << m->text;
+    // "STATUS=loop R Hz (target T Hz), deadline misses M of K ticks, compute p99 P ms", whole
+    // (parsed by sscanf: std::regex trips GCC 12's -Wmaybe-uninitialized under the sanitizer
+    // preset's -O1).
+    double rate = 0, target = 0, p99 = 0;
+    unsigned long long misses = 0, ticks = 0;
+    int consumed = -1;
+    const int fields = std::sscanf(
+        m->text.c_str(),
+        "STATUS=loop %lf Hz (target %lf Hz), deadline misses %llu of %llu ticks, compute p99 "
+        "%lf ms%n",
+        &rate, &target, &misses, &ticks, &p99, &consumed);
+    ASSERT_TRUE(fields == 5 && consumed == static_cast<int>(m->text.size())) << m->text;
+    EXPECT_GE(p99, 0.0) << m->text;
+    EXPECT_NEAR(target, target_hz, 0.05) << m->text;
     EXPECT_GT(rate, 0.2 * target_hz) << m->text;
     EXPECT_LT(rate, 1.2 * target_hz) << m->text;
     EXPECT_LE(misses, ticks) << m->text;
