@@ -93,7 +93,7 @@ constexpr const char* kHelp =
     "  --status-on-command     also answer each motor command at once with one STATUS frame\n"
     "                          (a measurement aid: mpog-vesc-drive --rtt; a real VESC does not)\n"
     "  --log-level L           trace | debug | info | warn | error (default info)\n"
-    "DDS: domain from MPOG_DDS_DOMAIN (default 0), participant profile from\n"
+    "DDS: domain from MPOG_DDS_DOMAIN (default @DOMAIN@), participant profile from\n"
     "MPOG_DDS_PARTICIPANT_PROFILE (default loopback). Exit codes: 0 done, 1 runtime failure (a "
     "bus\n"
     "or DDS could not be opened), 2 usage error.\n";
@@ -636,7 +636,7 @@ int run(const Options& o) {
 int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::printf("%s", mpog::sim::kHelp);
+      std::fputs(mpog::dds::with_default_domain(mpog::sim::kHelp).c_str(), stdout);
       return mpog::sim::kExitOk;
     }
   }

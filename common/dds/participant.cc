@@ -61,7 +61,7 @@ int resolve_domain_id(int configured) {
                                           << kMaxDomainId << "] or -1 (from MPOG_DDS_DOMAIN), got "
                                           << configured);
   const char* value = std::getenv("MPOG_DDS_DOMAIN");
-  if (value == nullptr || value[0] == '\0') return 0;
+  if (value == nullptr || value[0] == '\0') return kDefaultDomainId;
   errno = 0;
   char* end = nullptr;
   const long id = std::strtol(value, &end, 10);

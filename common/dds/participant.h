@@ -3,7 +3,7 @@
 // (publisher.h, subscriber.h) are created on it. No Fast DDS type appears here: the Fast DDS
 // entities live behind a pointer to an implementation in participant.cc.
 //
-//   mpog::dds::Participant participant;                 // domain from MPOG_DDS_DOMAIN, else 0
+//   mpog::dds::Participant participant;  // domain from MPOG_DDS_DOMAIN, else kDefaultDomainId
 //   mpog::dds::Publisher<mpog::msg::VehicleState> pub(participant, mpog::dds::kVehicleStateTopic,
 //                                                     mpog::dds::kStateProfile);
 #pragma once
@@ -24,8 +24,30 @@ class ReaderCore;
 // Largest domain id the default RTPS port mapping allows (7400 + 250 * id + offsets < 65536).
 inline constexpr int kMaxDomainId = 232;
 
+namespace internal {
+constexpr int parse_decimal(const char* s, int value = 0) {
+  return *s == '\0' ? value : parse_decimal(s + 1, 10 * value + (*s - '0'));
+}
+}  // namespace internal
+// The domain when neither the config nor MPOG_DDS_DOMAIN names one: not 0, ROS 2's default, so
+// that a ROS 2 graph on the same network does not meet ours by accident (docs/operations.md,
+// "Next to ROS 2"); above the ranges the tests and deploy/launch.sh pick per run (10..209). One
+// source: the text (for the help texts), the number parsed from it.
+inline constexpr char kDefaultDomainIdText[] = "220";
+inline constexpr int kDefaultDomainId = internal::parse_decimal(kDefaultDomainIdText);
+static_assert(kDefaultDomainId > 0 && kDefaultDomainId <= kMaxDomainId);
+// A help text with its "@DOMAIN@" replaced by kDefaultDomainIdText (every occurrence).
+inline std::string with_default_domain(std::string text) {
+  const std::string key = "@DOMAIN@";
+  for (std::size_t at = text.find(key); at != std::string::npos; at = text.find(key, at)) {
+    text.replace(at, key.size(), kDefaultDomainIdText);
+  }
+  return text;
+}
+
 struct ParticipantConfig {
-  // DDS domain in [0, kMaxDomainId]; -1: the environment variable MPOG_DDS_DOMAIN, else 0.
+  // DDS domain in [0, kMaxDomainId]; -1: the environment variable MPOG_DDS_DOMAIN, else
+  // kDefaultDomainId.
   int domain_id = -1;
   // QoS profiles XML; empty: the environment variable MPOG_DDS_PROFILES_FILE, else the source
   // tree's deploy/dds/mpog_qos.xml (compiled in).

@@ -6,6 +6,7 @@
 #include <exception>
 #include <stdexcept>
 
+#include "common/dds/participant.h"
 #include "runtime/runtime.h"
 
 namespace mpog::services {
@@ -20,7 +21,9 @@ std::vector<ConfigKey> common_keys() {
       {"log.level", "info", "trace, debug, info, warn, error, critical or off"},
       {"loop.report_period_s", "1.0",
        "how often the loop statistics are logged and refreshed in the published samples"},
-      {"dds.domain", "-1", "DDS domain 0..232 (-1: MPOG_DDS_DOMAIN, else 0)"},
+      {"dds.domain", "-1",
+       std::string("DDS domain 0..232 (-1: MPOG_DDS_DOMAIN, else ") + dds::kDefaultDomainIdText +
+           ")"},
       {"dds.participant_profile", "",
        "participant profile of deploy/dds/mpog_qos.xml (empty: MPOG_DDS_PARTICIPANT_PROFILE, "
        "else loopback)"},

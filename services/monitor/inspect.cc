@@ -45,7 +45,7 @@ constexpr const char* kHelp =
     "      the samples' stamp_ns over the last N samples. Stamps are the stack's stamp clock\n"
     "      (CLOCK_REALTIME): across hosts the figure includes their clocks' offset.\n"
     "Common options:\n"
-    "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else 0)\n"
+    "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else @DOMAIN@)\n"
     "  --participant-profile P  participant profile of the QoS XML (default:\n"
     "                           MPOG_DDS_PARTICIPANT_PROFILE, else loopback)\n"
     "  --timeout-s T            give up (exit 1) when nothing is discovered / no sample arrives\n"
@@ -377,7 +377,7 @@ bool is_inspect_command(const char* name) {
 int run_inspect(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::fputs(kHelp, stdout);
+      std::fputs(dds::with_default_domain(kHelp).c_str(), stdout);
       return kExitOk;
     }
   }

@@ -82,7 +82,7 @@ TEST(DdsConfig, ProfilesAreAppliedAsDocumented) {
   }
 }
 
-TEST(DdsConfig, DomainComesFromTheConfigThenTheEnvironmentThenZero) {
+TEST(DdsConfig, DomainComesFromTheConfigThenTheEnvironmentThenTheDefault) {
   {
     const std::string domain = std::to_string(test::TestDomain());
     ScopedEnv env("MPOG_DDS_DOMAIN", domain.c_str());
@@ -93,10 +93,14 @@ TEST(DdsConfig, DomainComesFromTheConfigThenTheEnvironmentThenZero) {
     Participant explicit_id(config);
     EXPECT_EQ(explicit_id.domain_id(), 0);
   }
-  // Unset: domain 0 (this participant has no endpoints and lives for a moment).
+  // Unset: the project's default, not ROS 2's 0 (this participant has no endpoints and lives for
+  // a moment).
   unsetenv("MPOG_DDS_DOMAIN");
   Participant fallback(ParticipantConfig{});
-  EXPECT_EQ(fallback.domain_id(), 0);
+  EXPECT_EQ(fallback.domain_id(), kDefaultDomainId);
+  EXPECT_NE(fallback.domain_id(), 0);
+  EXPECT_EQ(kDefaultDomainId, 220);
+  EXPECT_EQ(with_default_domain("a @DOMAIN@ b @DOMAIN@"), "a 220 b 220");
 }
 
 TEST(DdsConfig, BadDomainIdIsNamed) {
