@@ -76,6 +76,8 @@ struct PlannerCounters {
   int64_t invalid_observations = 0;  // non-finite observed state: dropped
   int64_t failed_policies = 0;       // no valid mode / indefinite blend
   int64_t bounded_estimates = 0;     // control estimates by bounded least squares (NLopt)
+  // Observations with every other car's motion set aside (set_no_evidence): belief kept.
+  int64_t no_evidence_updates = 0;
 };
 
 // Estimate of a car's controls from two consecutive observed states dt_s apart: the speed and the
@@ -124,6 +126,14 @@ class CarPlanner {
   // second one on) the other cars' controls are estimated from the previous observation and the
   // belief is updated with the policies at the previous observation. Bad samples are dropped.
   void observe(int64_t t_ns, const State& x);
+
+  // Cars whose motion is no evidence of the mode (bit k: car k; the ego's bit is ignored): their
+  // own stack is not driving them by their policy (no plan yet, a watchdog stop, a braking plan,
+  // the safety layer), so the belief update leaves their controls out of the likelihood product.
+  // With every other car set aside an observation updates nothing (no_evidence_updates). Holds
+  // until changed; 0 (every car counts) at construction.
+  void set_no_evidence(unsigned mask) { no_evidence_ = mask & ~(1u << params_.car); }
+  unsigned no_evidence() const { return no_evidence_; }
 
   // The car's control at time t_ns from the latest observation.
   PlannerStep act(int64_t t_ns);
@@ -188,6 +198,7 @@ class CarPlanner {
   int64_t obs_ns_ = 0;
   Control u_hat_ = Control::Zero();
   std::array<ControlEstimate, N> estimates_{};
+  unsigned no_evidence_ = 0;
   PlannerCounters counters_;
 };
 

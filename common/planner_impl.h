@@ -88,6 +88,11 @@ void CarPlanner<N>::update_belief(const State& x_prev, int64_t t_prev_ns, const 
   const int tau = time_index(t_prev_ns);
   const int T = game_->horizon();
   if (tau < 0 || tau >= T) return;  // no policy for that time: stale or future modes
+  const unsigned others = ((1u << N) - 1u) & ~(1u << params_.car);
+  if ((others & ~no_evidence_) == 0) {  // no other car's motion is evidence now
+    ++counters_.no_evidence_updates;
+    return;
+  }
   double ll[kMaxModes];
   for (int z = 0; z < modes_.num_modes; ++z) {
     if (!modes_.valid[z]) {
@@ -96,7 +101,7 @@ void CarPlanner<N>::update_belief(const State& x_prev, int64_t t_prev_ns, const 
     }
     const LqGameSolution<D>& m = *modes_.modes[z];
     if (params_.inference == Inference::kMaxEnt) {
-      ll[z] = others_log_likelihood(m, params_.car, tau, x_prev, u_hat_);
+      ll[z] = others_log_likelihood(m, params_.car, tau, x_prev, u_hat_, no_evidence_);
     } else {
       // Each other car's predicted position at t from the mode's nominal, linearly interpolated.
       const double dt_ns = game_->params().bicycle.dt_s * 1e9;
@@ -107,7 +112,7 @@ void CarPlanner<N>::update_belief(const State& x_prev, int64_t t_prev_ns, const 
       const double s2 = params_.naive_sigma_m * params_.naive_sigma_m;
       ll[z] = 0.0;
       for (int j = 0; j < N; ++j) {
-        if (j == params_.car) continue;
+        if (j == params_.car || ((no_evidence_ >> j) & 1u) != 0) continue;
         const int oo = D::state_offset(j);
         const double ex = x[oo + car::kPx] - pred[oo + car::kPx];
         const double ey = x[oo + car::kPy] - pred[oo + car::kPy];

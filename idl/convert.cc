@@ -129,6 +129,7 @@ static_assert(kLength<decltype(std::declval<B>().estimated_accel_mps2())> == mpo
   X(estimated_accel_mps2)       \
   X(belief_updates)             \
   X(degenerate_updates)         \
+  X(no_evidence_updates)        \
   X(invalid_observations)
 
 #define MPOG_TRACKER_FIELDS(X) \

@@ -82,6 +82,15 @@ bool PlannerNode<N>::on_state(const VehicleState& s, int64_t now_ns) {
 }
 
 template <int N>
+bool PlannerNode<N>::on_status(const TrackerStatus& s, int64_t now_ns) {
+  if (s.car_id >= N || s.car_id == params_.car) return false;
+  PeerStop& d = drive_[s.car_id];
+  d.on_status(s, now_ns);
+  d.stopping = !driven_by_plan(s);
+  return true;
+}
+
+template <int N>
 bool PlannerNode<N>::on_modes(const GameModes& m, int64_t now_ns) {
   const char* why = "";
   SampleCheck c = check_game_modes<N>(m, problem_->game(), params_.car, &why);
@@ -145,6 +154,13 @@ bool PlannerNode<N>::tick(int64_t now_ns) {
         x.template segment<car::kStateDim>(D::state_offset(i)) =
             to_car_state(latest_[static_cast<std::size_t>(i)]);
       }
+      unsigned no_evidence = 0;
+      for (int i = 0; i < N; ++i) {
+        if (drive_[static_cast<std::size_t>(i)].stopped(now_ns, kPeerStatusTimeoutS)) {
+          no_evidence |= 1u << i;
+        }
+      }
+      planner_.set_no_evidence(no_evidence);
       planner_.observe(t, x);  // projects onto the lanes (or drops a non-finite state)
       joint_ns_ = t;
     }
@@ -202,6 +218,7 @@ bool PlannerNode<N>::tick(int64_t now_ns) {
   const PlannerCounters& c = planner_.counters();
   belief_.belief_updates = static_cast<uint64_t>(c.belief_updates);
   belief_.degenerate_updates = static_cast<uint64_t>(c.degenerate_updates);
+  belief_.no_evidence_updates = static_cast<uint64_t>(c.no_evidence_updates);
   belief_.invalid_observations = static_cast<uint64_t>(c.invalid_observations) + bad_states_;
   return true;
 }

@@ -13,6 +13,12 @@
 // kPlanStaleModes (same start stamp, so the tracker follows its tail); once the tail has run out
 // (or with no plan yet) the plan is a braking rollout flagged kPlanBrake.
 //
+// Evidence: the belief update leaves out a car whose newest TrackerStatus says its stack is not
+// driving it by its plan (driven_by_plan: no plan yet, a stop, a braking plan, an outage, the
+// safety layer), or whose tracker has gone silent for kPeerStatusTimeoutS after a first status.
+// Such motion (a VESC's timeout braking a car at the start, a watchdog stop) is no game policy,
+// and taken as evidence it reads as "that car yields". A car never heard from counts.
+//
 // A car the modes were solved with as a fixed non-player (GameModes.fixed_agents) is one here too:
 // the planner's copy of the game rebuilds those modes' linearisations with it fixed, and the
 // rollout brakes it to a standstill as the game does.
@@ -56,6 +62,8 @@ class PlannerNode {
   // False when dropped (bad, not ours, not this strategy's modes, older than the modes in use).
   // Runs the LQ game pass of every valid mode (allocation-free).
   bool on_modes(const GameModes& m, int64_t now_ns);
+  // Another car's TrackerStatus (our own car's is ignored: false): whether its motion is evidence.
+  bool on_status(const TrackerStatus& s, int64_t now_ns);
   // One planner tick; returns true when plan() and belief() are to be published (from the first
   // GameModes and joint observation on).
   bool tick(int64_t now_ns);
@@ -91,6 +99,7 @@ class PlannerNode {
   int64_t modes_base_ns_ = 0;
   std::array<VehicleState, N> latest_;
   std::array<bool, N> has_latest_{};
+  std::array<PeerStop, N> drive_{};    // stopping: not driven by its plan (driven_by_plan)
   std::array<double, N> steer_max_{};  // each car's steering limit (rollout)
   int64_t joint_ns_ = 0;               // stamp of the last joint state handed to the planner
   EgoPlan plan_;

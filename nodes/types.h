@@ -125,6 +125,7 @@ struct Belief {
   std::array<double, kMaxPlayers> estimated_accel_mps2{};
   uint64_t belief_updates = 0;
   uint64_t degenerate_updates = 0;
+  uint64_t no_evidence_updates = 0;  // observations with no other car's motion as evidence
   uint64_t invalid_observations = 0;
   LoopReport loop;
 };
@@ -176,14 +177,26 @@ struct TrackerStatus {
 };
 
 // Whether a car's own stack is stopping it, by its tracker's status: a watchdog stop (stale plan,
-// no state, latched), a plan that asks to brake, or a tracker that drives a plan but hears nothing
-// from its VESC (a CAN outage: its commands are not arriving either, and the VESC's timeout
-// brakes the car). The other cars' trackers (safety layer) and farms (a fixed non-player) treat
-// such a car as an obstacle that will not yield or pass.
+// no state once it has commanded, latched), a plan that asks to brake, or a tracker that drives a
+// plan but hears nothing from its VESC (a CAN outage: its commands are not arriving either, and the
+// VESC's timeout brakes the car). The other cars' trackers (safety layer) and farms (a fixed
+// non-player) treat such a car as an obstacle that will not yield or pass.
 inline bool stack_stopping(const TrackerStatus& s) {
-  return s.watchdog == kWatchdogStalePlan || s.watchdog == kWatchdogNoState ||
+  // No own state before the first command is the start-up (DDS has not matched the state's writer
+  // yet), as no plan yet is: the tracker commands nothing, the car is as before any plan.
+  return s.watchdog == kWatchdogStalePlan ||
+         (s.watchdog == kWatchdogNoState && s.commands_sent > 0) ||
          s.watchdog == kWatchdogLatched || s.watchdog == kWatchdogPlanBrake ||
          (s.watchdog == kWatchdogOk && !s.vesc_status_fresh);
+}
+
+// Whether a car's motion is its planner's plan as its tracker drives it: a plan and a fresh own
+// state (watchdog ok), its VESC answering, and the safety layer not overriding the plan. Else (no
+// plan yet, a watchdog stop, a braking plan, a CAN outage, the layer braking) the car moves as no
+// game policy says: the other cars' planners take its motion as no evidence of the mode
+// (PlannerNode::on_status).
+inline bool driven_by_plan(const TrackerStatus& s) {
+  return s.watchdog == kWatchdogOk && s.vesc_status_fresh && !s.safety_override;
 }
 
 // A tracker publishes its status at the state rate (100 Hz): one silent for this long (20

@@ -534,6 +534,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
         }
         if (!tracker_down(k, t)) c.tracker->on_peer_status(s);
         if (!farm_down(k, t)) c.farm->on_status(s, t);
+        if (!planner_down(k, t)) c.planner->on_status(s, t);
       }
     });
   }

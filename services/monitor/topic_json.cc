@@ -182,6 +182,7 @@ std::string to_json(const msg::Belief& b) {
       .numbers("estimated_accel_mps2", b.estimated_accel_mps2())
       .add("belief_updates", b.belief_updates())
       .add("degenerate_updates", b.degenerate_updates())
+      .add("no_evidence_updates", b.no_evidence_updates())
       .add("invalid_observations", b.invalid_observations())
       .raw("loop", to_json(b.loop()))
       .str();

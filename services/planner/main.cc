@@ -9,6 +9,7 @@
 #include "BeliefTopic.h"
 #include "EgoPlanTopic.h"
 #include "GameModesTopic.h"
+#include "TrackerStatusTopic.h"
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
@@ -51,12 +52,16 @@ int run_cars(const Config& c, const CarsSetup& setup) {
     dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                               dds::kStateProfile);
     dds::Subscriber<msg::GameModes> modes(participant, dds::kGameModesTopic, dds::kModesProfile);
+    // The trackers' statuses: a car its stack is not driving by its plan is no evidence.
+    dds::Subscriber<msg::TrackerStatus> statuses(participant, dds::kTrackerStatusTopic,
+                                                 dds::kTelemetryProfile);
     dds::Publisher<msg::EgoPlan> plan_pub(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
     dds::Publisher<msg::Belief> belief_pub(participant, dds::kBeliefTopic, dds::kTelemetryProfile);
     PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
     LoopReport report;
     nodes::VehicleState state;  // the DDS edge's core copies, made once
     nodes::GameModes modes_in;
+    nodes::TrackerStatus status_in;
     msg::EgoPlan plan_msg;
     msg::Belief belief_msg;
     apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
@@ -80,6 +85,11 @@ int run_cars(const Config& c, const CarsSetup& setup) {
         from_msg(m, &modes_in);
         node.on_modes(modes_in, stamp);
       });
+      statuses.take([&](const msg::TrackerStatus& s) {
+        if (s.car_id() == p.car) return;  // our own tracker's
+        from_msg(s, &status_in);
+        node.on_status(status_in, stamp);
+      });
       if (node.tick(stamp)) {
         node.mutable_plan().loop = loop.stats().last();
         node.mutable_belief().loop = loop.stats().last();
@@ -102,11 +112,12 @@ int run_cars(const Config& c, const CarsSetup& setup) {
         const auto& b = node.belief();
         spdlog::info(
             "loop {:.1f} Hz, misses {}/{}, compute p50 {:.3f} ms p99 {:.3f} ms max {:.3f} ms; "
-            "modes {}, belief [{:.3f}], bad states {}, bad modes {}, failed LQ passes {}",
+            "modes {}, belief [{:.3f}], bad states {}, bad modes {}, failed LQ passes {}, "
+            "no-evidence updates {}",
             report.rate_hz, report.deadline_misses, report.ticks, report.compute_p50_s * 1e3,
             report.compute_p99_s * 1e3, report.compute_max_s * 1e3, node.modes_received(),
             fmt::join(b.probability.begin(), b.probability.begin() + b.num_modes, ", "),
-            node.bad_states(), node.bad_modes(), node.failed_passes());
+            node.bad_states(), node.bad_modes(), node.failed_passes(), b.no_evidence_updates);
       }
     }
     notifier.stopping();

@@ -632,6 +632,7 @@ class FarmPlannerTest : public ::testing::Test {
       to_vehicle_state(x_.template segment<car::kStateDim>(o), i, t_ns, seq_++, &vs_);
       farm_.on_state(vs_, t_ns);
       planner_.on_state(vs_, t_ns);
+      for (PlannerNode<N>* p : also_) p->on_state(vs_, t_ns);
     }
   }
 
@@ -640,6 +641,7 @@ class FarmPlannerTest : public ::testing::Test {
   ThreadPool pool_{1};
   FarmNode<N> farm_;
   PlannerNode<N> planner_;
+  std::vector<PlannerNode<N>*> also_;  // more planners fed the same states
   typename D::State x_;
   VehicleState vs_;
   uint32_t seq_ = 1;
@@ -723,6 +725,109 @@ TYPED_TEST(FarmPlannerTest, FreshPlansThenTheStaleTailThenBraking) {
   }
   EXPECT_TRUE(saw_tail);
   EXPECT_TRUE(saw_brake);
+}
+
+// A car whose own stack is not driving it by its plan (no plan yet, a stop, the safety layer: its
+// TrackerStatus, driven_by_plan) or whose tracker has gone silent is no evidence of the mode: with
+// every other car so, the belief stays as it was to the last bit; with its statuses saying it is
+// driven again, its motion moves the belief again. A planner hearing no status counts every car.
+TYPED_TEST(FarmPlannerTest, ACarItsStackIsNotDrivingByItsPlanIsNoEvidence) {
+  constexpr int kCars = TestFixture::N;
+  auto& farm = this->farm_;
+  auto& hears_none = this->planner_;
+  PlannerNode<kCars> hears(&this->problem_, PlannerNodeParams{});
+  this->also_.push_back(&hears);
+  const int Z = farm.solver().num_modes();
+  auto log_belief = [&](const PlannerNode<kCars>& p) {
+    std::vector<double> l;
+    for (int z = 0; z < Z; ++z) l.push_back(p.planner().belief().log_probability(z));
+    return l;
+  };
+  TrackerStatus st;
+  auto statuses = [&](int64_t t, uint8_t watchdog, bool vesc_fresh, bool safety, int only = -1) {
+    for (int k = 1; k < kCars; ++k) {
+      st.car_id = static_cast<uint8_t>(k);
+      const bool this_one = only < 0 || k == only;
+      st.watchdog = this_one ? watchdog : kWatchdogOk;
+      st.vesc_status_fresh = this_one ? vesc_fresh : true;
+      st.safety_override = this_one && safety;
+      EXPECT_TRUE(hears.on_status(st, t));
+    }
+  };
+  int64_t t = 1'000 * kMs;
+  this->Step(t, 0.0);
+  t += 20 * kMs;
+  this->Step(t, 0.02);
+  ASSERT_TRUE(farm.tick(t, this->clock_));
+  ASSERT_TRUE(hears.on_modes(farm.modes(), t));
+  ASSERT_TRUE(hears_none.on_modes(farm.modes(), t));
+  statuses(t, kWatchdogNoPlan, false, false);
+  ASSERT_TRUE(hears.tick(t));
+  ASSERT_TRUE(hears_none.tick(t));
+  const std::vector<double> prior = log_belief(hears);
+  ASSERT_EQ(prior, log_belief(hears_none));
+  // The others have no plan yet (their VESCs' timeouts brake them), then a watchdog stop, then
+  // driven but braked by the safety layer, then a CAN outage (no VESC status): no evidence.
+  const std::array<std::array<int, 3>, 4> not_driven = {{{kWatchdogNoPlan, 0, 0},
+                                                         {kWatchdogStalePlan, 1, 0},
+                                                         {kWatchdogOk, 1, 1},
+                                                         {kWatchdogOk, 0, 0}}};
+  for (const auto& nd : not_driven) {
+    for (int k = 0; k < 5; ++k) {
+      t += 20 * kMs;
+      this->Step(t, 0.02);
+      statuses(t, static_cast<uint8_t>(nd[0]), nd[1] != 0, nd[2] != 0);
+      ASSERT_TRUE(hears.tick(t));
+      ASSERT_TRUE(hears_none.tick(t));
+    }
+  }
+  EXPECT_EQ(log_belief(hears), prior);
+  EXPECT_EQ(hears.belief().belief_updates, 0u);
+  EXPECT_EQ(hears.belief().no_evidence_updates, 20u);
+  EXPECT_EQ(hears_none.belief().no_evidence_updates, 0u);
+  EXPECT_EQ(hears_none.belief().belief_updates, 20u);
+  EXPECT_NE(log_belief(hears_none), prior);
+  // Driven by their plans: their motion is evidence again.
+  for (int k = 0; k < 5; ++k) {
+    t += 20 * kMs;
+    this->Step(t, 0.02);
+    statuses(t, kWatchdogOk, true, false);
+    ASSERT_TRUE(hears.tick(t));
+  }
+  EXPECT_EQ(hears.belief().belief_updates, 5u);
+  EXPECT_NE(log_belief(hears), prior);
+  // Their trackers fall silent: still evidence within kPeerStatusTimeoutS (0.2 s), none after.
+  const std::vector<double> before = log_belief(hears);
+  uint64_t updates = hears.belief().belief_updates;
+  for (int k = 0; k < 15; ++k) {  // 0.3 s
+    t += 20 * kMs;
+    this->Step(t, 0.02);
+    ASSERT_TRUE(hears.tick(t));
+    if (k == 4) {
+      EXPECT_EQ(hears.belief().belief_updates, updates + 5);  // 0.1 s: still heard
+    }
+  }
+  updates = hears.belief().belief_updates;
+  const uint64_t none = hears.belief().no_evidence_updates;
+  EXPECT_GE(none, 20u + 5u);
+  for (int k = 0; k < 5; ++k) {
+    t += 20 * kMs;
+    this->Step(t, 0.02);
+    ASSERT_TRUE(hears.tick(t));
+  }
+  EXPECT_EQ(hears.belief().belief_updates, updates);
+  EXPECT_EQ(hears.belief().no_evidence_updates, none + 5);
+  if (kCars == 2) return;
+  // Three cars: car 1 not driven, car 2 driven: car 2's motion alone is evidence.
+  for (int k = 0; k < 5; ++k) {
+    t += 20 * kMs;
+    this->Step(t, 0.02);
+    statuses(t, kWatchdogNoPlan, false, false, /*only=*/1);
+    ASSERT_TRUE(hears.tick(t));
+  }
+  EXPECT_EQ(hears.belief().no_evidence_updates, none + 5);
+  EXPECT_EQ(hears.belief().belief_updates, updates + 5);
+  EXPECT_NE(log_belief(hears), before);
 }
 
 TYPED_TEST(FarmPlannerTest, BadModesAreDroppedAndWarmPlannerTicksDoNotAllocate) {
@@ -815,7 +920,9 @@ TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDr
   status.watchdog = kWatchdogStalePlan;
   EXPECT_FALSE(farm_.on_status(status, t));
   status.car_id = 1;
-  for (const uint8_t wd : {kWatchdogOk, kWatchdogNoPlan}) {
+  // No plan yet, and no own state yet before a first command (the start-up: DDS has not matched
+  // the state's writer yet): the car is as it was, a player.
+  for (const uint8_t wd : {kWatchdogOk, kWatchdogNoPlan, kWatchdogNoState}) {
     status.watchdog = wd;
     ASSERT_TRUE(farm_.on_status(status, t));
     t += 100 * kMs;
@@ -823,6 +930,7 @@ TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDr
     ASSERT_TRUE(farm_.tick(t, clock_));
     EXPECT_EQ(farm_.modes().fixed_agents, 0) << "watchdog " << int(wd);
   }
+  status.commands_sent = 10;  // from here on it has driven its car
   for (const uint8_t wd : {kWatchdogStalePlan, kWatchdogNoState, kWatchdogLatched,
                            kWatchdogPlanBrake, kWatchdogOk, kWatchdogNoVescOk, kWatchdogOk}) {
     // kWatchdogNoVescOk: a tracker that drives a plan but hears nothing from its VESC.

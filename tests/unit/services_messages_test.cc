@@ -265,6 +265,7 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   for (double& u : a.estimated_accel_mps2) u = c.next<double>();
   a.belief_updates = c.next<uint64_t>();
   a.degenerate_updates = c.next<uint64_t>();
+  a.no_evidence_updates = c.next<uint64_t>();
   a.invalid_observations = c.next<uint64_t>();
   a.loop = MakeLoop(&c);
   Belief bm;
@@ -284,6 +285,7 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
   EXPECT_EQ(b.estimated_accel_mps2, a.estimated_accel_mps2);
   EXPECT_EQ(b.belief_updates, a.belief_updates);
   EXPECT_EQ(b.degenerate_updates, a.degenerate_updates);
+  EXPECT_EQ(b.no_evidence_updates, a.no_evidence_updates);
   EXPECT_EQ(b.invalid_observations, a.invalid_observations);
   ExpectLoop(b.loop, a.loop);
 
