@@ -5,3 +5,6 @@ mpog_executable(mpog-bench SOURCES solver_bench.cc roofline_bench.cc DEPS mpog_p
 mpog_executable(mpog-sim-bench SOURCES sim_bench.cc DEPS mpog_sim benchmark::benchmark)
 # Games of N cars: build/bin/mpog-cars-bench (see bench/cars_bench.cc).
 mpog_executable(mpog-cars-bench SOURCES cars_bench.cc DEPS mpog_cars_setup benchmark::benchmark)
+# Old against new (issue 17): build/bin/mpog-solution-dump writes the bench problems' solutions in
+# full precision; bench/solution_delta.sh OLD NEW builds the same source against two trees.
+mpog_executable(mpog-solution-dump SOURCES solution_dump.cc DEPS mpog_merge)
