@@ -281,7 +281,9 @@ LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>*
         half_logdet[i] = 0.0;
         continue;
       }
-      Sigma.template block<D::NUA, D::NUA>(oi, oi) = llt.solve(PM::Identity()) / beta_;
+      // The inverse in closed form for the small fixed-size block (Eigen's for sizes up to 4; the
+      // Cholesky solve against the identity went through the general blocked triangular solve).
+      Sigma.template block<D::NUA, D::NUA>(oi, oi) = Hii.inverse() / beta_;
       // 1/2 ln det(beta H / (2 pi)) from the Cholesky factor.
       double logdet = 0.0;
       for (int k = 0; k < D::NUA; ++k) logdet += 2.0 * std::log(llt.matrixL()(k, k));
@@ -369,7 +371,8 @@ LqStatus MaxEntLqGame<D>::solve(const Trajectory<D>& nominal, LqGameSolution<D>*
       // Constant: nominal cost, the deterministic terms at dx = 0, and the MaxEnt terms.
       double c = out->c[i][t + 1] + e.value;
       c += 0.5 * alpha.dot(e.R * alpha) - e.r.dot(alpha);
-      c += 0.5 * d.dot(Zn * d) + zn.dot(d);
+      // 1/2 d'Zn d + zn'd with Zn d = zd - zn (no second product).
+      c += 0.5 * (d.dot(zd) + zn.dot(d));
       if (!deterministic) {
         c += half_logdet[i] / beta_;
         // + 1/2 sum_{j != i} tr(H^ij Sigma^j), H^ij = R^ij + B^j' Z^i B^j.
