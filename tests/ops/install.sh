@@ -2,7 +2,7 @@
 # cmake --install as a user does it, into temporary places only (no root needed; the real /etc and
 # /usr are not touched):
 #  1. DESTDIR=TMP/dest cmake --install BUILD --prefix /usr: the configs in TMP/dest/etc/mpog (not
-#     usr/etc), every tool the build makes in usr/bin (the benchmarks excepted), and the units in
+#     usr/etc), every tool the build makes in usr/bin (bench/'s excepted), and the units in
 #     usr/share/mpog/systemd naming /usr/bin, /etc/mpog and /usr/share/mpog, each of those paths
 #     present under TMP/dest;
 #  2. cmake --install BUILD --prefix TMP/prefix: the same layout under the prefix (configs in
@@ -24,11 +24,12 @@ cleanup() {
 trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-# The tools a user runs: every executable the build makes, but the benchmarks.
+# The tools a user runs: every executable the build makes, but the benchmarks and bench/'s
+# developer tool mpog-solution-dump (bench/solution_delta.sh's; none of them is installed).
 tools=()
 for f in "$build"/bin/mpog-*; do
   n=$(basename "$f")
-  [[ $n == *-bench || $n == mpog-bench ]] && continue
+  [[ $n == *-bench || $n == mpog-bench || $n == mpog-solution-dump ]] && continue
   tools+=("$n")
 done
 [[ ${#tools[@]} -ge 10 ]] || fail "only ${#tools[@]} tools in $build/bin: ${tools[*]}"
