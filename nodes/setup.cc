@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <vector>
 
 namespace mpog::nodes {
 
@@ -48,6 +49,9 @@ TrackerParams tracker_params(const MergeSetup& setup, int car) {
       const LaneZone z = lane_zone(road, l, o, f.radius_m);
       f.zone_start_m[ls] = std::min(f.zone_start_m[ls], z.start_m);
       f.zone_end_m[ls] = std::max(f.zone_end_m[ls], z.end_m);
+      const LaneZone box = lane_box(road, l, o, f.radius_m);
+      f.box_start_m[ls][static_cast<std::size_t>(o)] = box.start_m;
+      f.box_end_m[ls][static_cast<std::size_t>(o)] = box.end_m;
     }
   }
   return p;
@@ -82,6 +86,38 @@ LaneZone lane_zone(const Road& road, int a, int b, double radius_m) {
   }
   if (close(last)) z.end_m = std::numeric_limits<double>::infinity();
   return z;
+}
+
+LaneZone lane_box(const Road& road, int a, int b, double radius_m) {
+  LaneZone box;
+  if (!std::isfinite(lane_zone(road, a, b, radius_m).end_m)) return box;  // joined: a merge
+  const Lane& la = road.lanes[static_cast<std::size_t>(a)];
+  const Lane& lb = road.lanes[static_cast<std::size_t>(b)];
+  const double ca = road.conflict_s_m[static_cast<std::size_t>(a)];
+  const double cb = road.conflict_s_m[static_cast<std::size_t>(b)];
+  constexpr double kReach = 3.0, kStep = 0.01;
+  const double lo_a = std::max(-ca, -kReach), hi_a = std::min(la.length_m() - ca, kReach);
+  const double lo_b = std::max(-cb, -kReach), hi_b = std::min(lb.length_m() - cb, kReach);
+  std::vector<LanePoint> pb;
+  for (double q = lo_b; q <= hi_b; q += kStep) pb.push_back(lb.at(cb + q));
+  const double limit2 = 4.0 * radius_m * radius_m;
+  bool found = false;
+  for (double p = lo_a; p <= hi_a; p += kStep) {
+    const LanePoint pa = la.at(ca + p);
+    bool close = false;
+    for (const LanePoint& q : pb) {
+      const double dx = pa.x_m - q.x_m, dy = pa.y_m - q.y_m;
+      if (dx * dx + dy * dy < limit2) {
+        close = true;
+        break;
+      }
+    }
+    if (!close) continue;
+    if (!found) box.start_m = p;
+    found = true;
+    box.end_m = p + kStep;
+  }
+  return box;
 }
 
 hw::VescClientConfig vesc_client_config(const MergeSetup& setup, int car) {

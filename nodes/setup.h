@@ -30,6 +30,11 @@ struct LaneZone {
   double end_m = 0.0;
 };
 LaneZone lane_zone(const Road& road, int a, int b, double radius_m);
+// Crossing lanes a and b (their zone ends: they part again): the progress interval on lane a from
+// which a car there is within two radii of some point of lane b (scanned at 1 cm along both lanes
+// within 3 m of their conflict points); start >= end (both 0) where they do not cross or stay
+// joined.
+LaneZone lane_box(const Road& road, int a, int b, double radius_m);
 // The car's VESC id and the vehicle's conversions.
 hw::VescClientConfig vesc_client_config(const MergeSetup& setup, int car);
 

@@ -10,6 +10,10 @@
 namespace mpog::nodes {
 
 namespace {
+// A crossing car whose rule's slack is below this counts as one this car yields to (latched by
+// crossing_slack until it no longer applies): within half a metre of braking for it.
+constexpr double kSafetyYieldSlackM = 0.5;
+
 // A speed command ramped down at decel over dt (never below 0): both stop ramps (the watchdog's,
 // the safety layer's).
 double ramp_down(double speed_mps, double decel_mps2, double dt_s) {
@@ -64,10 +68,15 @@ TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, cons
   max_skew_ns_ = static_cast<int64_t>(std::llround(params.max_clock_skew_s * 1e9));
 }
 
-double TrackerNode::safety_slack(int64_t now, double* gap_out) const {
+double TrackerNode::safety_slack(int64_t now, double* gap_out, double* floor_out,
+                                 uint32_t* yield_out) const {
   const SafetyParams& f = params_.safety;
   double worst = INFINITY;
   *gap_out = -1.0;
+  *floor_out = 0.0;
+  uint32_t dummy = 0;
+  uint32_t* yield_mask = yield_out != nullptr ? yield_out : &dummy;
+  *yield_mask = 0;
   if (!has_state_ || state_.lane_id >= f.num_lanes) return worst;
   const int li = state_.lane_id;
   const double pi = state_.s_m - f.conflict_s_m[static_cast<std::size_t>(li)];
@@ -84,12 +93,22 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out) const {
     }
     const int lj = o.s.lane_id;
     const double pj = o.s.s_m - f.conflict_s_m[static_cast<std::size_t>(lj)];
+    const double vj = std::max(0.0, o.s.speed_mps);
+    if (lj != li) {
+      double floor = 0.0;
+      const double crossing = crossing_slack(li, pi, vi, di, j, lj, pj, vj, &floor);
+      if (crossing < kSafetyYieldSlackM) *yield_mask |= 1u << j;
+      if (crossing < worst) {
+        worst = crossing;
+        *gap_out = f.box_start_m[static_cast<std::size_t>(li)][static_cast<std::size_t>(lj)] - pi;
+        *floor_out = floor;
+      }
+    }
     if (pj < pi || (pj == pi && j > params_.car)) continue;  // not ahead
     if (lj != li && (pj >= f.zone_end_m[static_cast<std::size_t>(lj)] ||
                      pi >= f.zone_end_m[static_cast<std::size_t>(li)])) {
       continue;  // their lanes have parted (past an intersection box)
     }
-    const double vj = std::max(0.0, o.s.speed_mps);
     // A car ahead counts when it is on the same lane, past the conflict point (on the shared
     // lane), being stopped by its own tracker, or slow inside the zone where the lanes meet (an
     // obstacle there); two moving cars still approaching the merge are the game's to order. And
@@ -104,9 +123,45 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out) const {
     if (slack < worst) {
       worst = slack;
       *gap_out = gap;
+      *floor_out = 0.0;
     }
   }
   return worst;
+}
+
+double TrackerNode::crossing_slack(int li, double pi, double vi, double di, int j, int lj,
+                                   double pj, double vj, double* floor_mps) const {
+  *floor_mps = 0.0;
+  const SafetyParams& f = params_.safety;
+  const std::size_t a = static_cast<std::size_t>(li), b = static_cast<std::size_t>(lj);
+  const double si = f.box_start_m[a][b] - f.margin_m;
+  const double sj = f.box_start_m[b][a] - f.margin_m, ej = f.box_end_m[b][a] + f.margin_m;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  // Not crossing lanes, this car already in its box (braking there helps no one; at its widened
+  // edge it holds), or car j past its box.
+  if (!(f.box_start_m[a][b] < f.box_end_m[a][b]) || !(f.box_start_m[b][a] < f.box_end_m[b][a]) ||
+      pi >= f.box_start_m[a][b] || pj >= ej) {
+    return kInf;
+  }
+  // When each reaches its box at the present speeds (one standing before it: never; this car in
+  // the margin before its box: now).
+  const double in_i = pi >= si ? 0.0 : (vi > 0.0 ? (si - pi) / vi : kInf);
+  const double in_j = pj >= sj ? 0.0 : (vj > 0.0 ? (sj - pj) / vj : kInf);
+  // Car j goes first when it arrives kCrossingTieS earlier, or within kCrossingTieS of this car
+  // and it has the lower id, or this car is already yielding to it and does not arrive
+  // kCrossingTieS earlier: a near tie must not flip with every speed change (both would go).
+  constexpr double kTie = SafetyParams::kCrossingTieS;
+  const bool yielding = ((yielding_to_ >> j) & 1u) != 0;
+  const bool j_first = in_j + kTie < in_i ||
+                       (std::abs(in_j - in_i) <= kTie && (j < params_.car || yielding)) ||
+                       (yielding && !(in_i + kTie < in_j));
+  if (!j_first || in_i == kInf) return kInf;
+  const double out_j = vj > 0.0 ? (ej - pj) / vj : kInf;
+  if (in_i >= out_j) return kInf;  // car j will have left when this car arrives
+  // Brake once this car is within its braking distance (and the margin) of its box, down to the
+  // speed at which it reaches its box as car j leaves (no lower: it yields, it need not stop).
+  *floor_mps = std::isfinite(out_j) ? std::max(0.0, si - pi) / out_j : 0.0;
+  return (si - pi) - (di + f.margin_m);
 }
 
 int64_t TrackerNode::remote_age_ns(int64_t now_ns, int64_t rx_ns, int64_t stamp_ns) const {
@@ -296,7 +351,8 @@ void TrackerNode::tick() {
     // The resume condition: a clear path (the safety layer sees no car ahead too close) and
     // resume_fresh_plans consecutive fresh plans, or an explicit resume command.
     double gap = -1.0;
-    const bool clear = !params_.safety.enabled || safety_slack(now, &gap) >= 0.0;
+    double floor = 0.0;
+    const bool clear = !params_.safety.enabled || safety_slack(now, &gap, &floor) >= 0.0;
     if (clear && (fresh_plans_ >= params_.resume_fresh_plans || resume_requested_)) {
       latched_ = false;
       ++resumes_;
@@ -345,8 +401,11 @@ void TrackerNode::tick() {
     steer_cmd = std::clamp(steer_cmd, -params_.max_steer_rad, params_.max_steer_rad);
     // The safety layer: independent of the plan, from every car's observed state.
     if (params_.safety.enabled) {
-      double gap = -1.0;
-      const double slack = safety_slack(now, &gap);
+      double gap = -1.0, floor = 0.0;
+      uint32_t yield = 0;
+      const double slack = safety_slack(now, &gap, &floor, &yield);
+      // The crossing cars this car yields to (or is about to): held while the rule applies.
+      yielding_to_ = yield;
       status_.safety_gap_m = gap;
       if (!safety_engaged_ && slack < 0) {
         safety_engaged_ = true;
@@ -360,7 +419,7 @@ void TrackerNode::tick() {
       }
       if (safety_engaged_) {
         safety_ramp_mps_ = ramp_down(safety_ramp_mps_, params_.safety.max_decel_mps2, tick_dt_s);
-        speed_cmd = std::min(speed_cmd, safety_ramp_mps_);
+        speed_cmd = std::min(speed_cmd, std::max(safety_ramp_mps_, floor));
       }
     }
   } else if (wd == kWatchdogNoPlan || (!has_state_ && !commanded_)) {

@@ -46,6 +46,15 @@ namespace mpog::nodes {
 // >= zone_start_m of its lane; always on the same lane). It releases once the gap exceeds that by
 // kReleaseHysteresisM. Braking: the speed command ramps down at max_decel_mps2 from the speed
 // measured when it engaged; steering keeps following the plan.
+//
+// Crossing lanes (an intersection): a car j on a lane that crosses this car's lane and parts from
+// it again counts, whatever the progress, when it reaches its box (box_start_m) first at the cars'
+// present speeds (a tie: the lower car id) and this car, still before its own box, would enter it
+// before car j has left (box_end_m, each end widened by margin_m): then the layer brakes once this
+// car is within its braking distance (plus margin_m) of its box, down to the speed at which it
+// reaches its box as car j leaves it (it yields; it need not stop unless car j stands). Where
+// lanes cross, equal progress says nothing of who touches whom (at 120 degrees a car at the
+// centre touches one 0.6 m out), so the progress rules above do not protect a crossing.
 struct SafetyParams {
   bool enabled = true;
   double max_decel_mps2 = 2.5;
@@ -64,7 +73,15 @@ struct SafetyParams {
   // where the lanes stay shared (after a merge). A car on another lane past its zone's end, or
   // this car past its own, is no obstacle: their paths have parted.
   std::array<double, kMaxLanes> zone_end_m = infinities();
+  // Crossing lanes (lanes that part again, as at an intersection box): box_start_m[a][b] and
+  // box_end_m[a][b] bound the progress on lane a from which a car could touch a car somewhere on
+  // lane b (the closest approach of the two paths below two radii: lane_box). Empty (start >= end)
+  // where the lanes do not cross or stay joined (a merge): there the rule below is off.
+  std::array<std::array<double, kMaxLanes>, kMaxLanes> box_start_m{};
+  std::array<std::array<double, kMaxLanes>, kMaxLanes> box_end_m{};
   static constexpr double kReleaseHysteresisM = 0.05;
+  // Crossing: arrivals within this of each other are a tie (the lower car id goes first).
+  static constexpr double kCrossingTieS = 0.3;
 
  private:
   static constexpr std::array<double, kMaxLanes> infinities() {
@@ -151,7 +168,13 @@ class TrackerNode {
   void log_drop(const char* what, SampleCheck c, const char* why);
   // The safety layer's judgement at now: the smallest slack (gap - need, m) over the cars ahead
   // that matter, +inf when none; *gap the gap to that car (-1 when none).
-  double safety_slack(int64_t now, double* gap) const;
+  // yield_mask (optional): the crossing cars whose rule applies within kSafetyYieldSlackM.
+  double safety_slack(int64_t now, double* gap, double* floor_mps,
+                      uint32_t* yield_mask = nullptr) const;
+  // The crossing rule (SafetyParams) for car j: the slack (m) or infinity when it does not apply.
+  // floor_mps: the speed it need not brake below (it reaches its box as car j leaves).
+  double crossing_slack(int li, double pi, double vi, double di, int j, int lj, double pj,
+                        double vj, double* floor_mps) const;
   // Counts and warns (rate-limited) when a sample's stamp is ahead of now by more than the skew.
   void check_skew(const char* what, int64_t now_ns, int64_t stamp_ns);
   // The status fields every tick sets, commanded or not: stamp, seq, watchdog, ages, counters.
@@ -178,6 +201,7 @@ class TrackerNode {
   };
   std::array<Other, kMaxCars> others_{};  // every car's newest state (ours too)
   bool safety_engaged_ = false;
+  uint32_t yielding_to_ = 0;  // bit j: yielding to crossing car j (crossing_slack's latch)
   double safety_ramp_mps_ = 0.0;
   uint32_t safety_overrides_ = 0;
   int64_t max_skew_ns_ = 0;
