@@ -134,34 +134,40 @@ double TrackerNode::crossing_slack(int li, double pi, double vi, double di, int 
   *floor_mps = 0.0;
   const SafetyParams& f = params_.safety;
   const std::size_t a = static_cast<std::size_t>(li), b = static_cast<std::size_t>(lj);
-  const double si = f.box_start_m[a][b] - f.margin_m;
-  const double sj = f.box_start_m[b][a] - f.margin_m, ej = f.box_end_m[b][a] + f.margin_m;
+  const double bi = f.box_start_m[a][b], bj = f.box_start_m[b][a];
+  const double si = bi - f.margin_m, ei = f.box_end_m[a][b] + f.margin_m;
+  const double sj = bj - f.margin_m, ej = f.box_end_m[b][a] + f.margin_m;
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  // Not crossing lanes, this car already in its box (braking there helps no one; at its widened
-  // edge it holds), or car j past its box.
-  if (!(f.box_start_m[a][b] < f.box_end_m[a][b]) || !(f.box_start_m[b][a] < f.box_end_m[b][a]) ||
-      pi >= f.box_start_m[a][b] || pj >= ej) {
+  // Not crossing lanes, this car in its box (it goes on: braking there helps no one), or car j
+  // past its box (widened).
+  if (!(bi < f.box_end_m[a][b]) || !(bj < f.box_end_m[b][a]) || pi >= bi || pj >= ej) {
     return kInf;
   }
-  // When each reaches its box at the present speeds (one standing before it: never; this car in
-  // the margin before its box: now).
-  const double in_i = pi >= si ? 0.0 : (vi > 0.0 ? (si - pi) / vi : kInf);
-  const double in_j = pj >= sj ? 0.0 : (vj > 0.0 ? (sj - pj) / vj : kInf);
-  // Car j goes first when it arrives kCrossingTieS earlier, or within kCrossingTieS of this car
-  // and it has the lower id, or this car is already yielding to it and does not arrive
-  // kCrossingTieS earlier: a near tie must not flip with every speed change (both would go).
+  // Time to travel from p to q at speed v (0 once there; never when standing before it).
+  auto time_to = [&](double p, double q, double v) {
+    return p >= q ? 0.0 : (v > 0.0 ? (q - p) / v : kInf);
+  };
+  // When each arrives (at its widened box; inside that margin: at the box itself, so that a car
+  // held at the edge does not count as arriving now) and leaves, at the present speeds.
+  const double in_i = time_to(pi, pi >= si ? bi : si, vi);
+  const double in_j = pj >= bj ? 0.0 : time_to(pj, pj >= sj ? bj : sj, vj);
+  const double out_i = time_to(pi, ei, vi), out_j = time_to(pj, ej, vj);
+  if (out_j <= in_i || out_i <= in_j) return kInf;  // one clears before the other arrives
+  // Both would be in their boxes at once: who goes first. Car j when it is in its box, arrives
+  // kCrossingTieS earlier, or within kCrossingTieS with the lower id, or when this car already
+  // yields to it and does not arrive kCrossingTieS earlier: a near tie must not flip with each
+  // speed change (both trackers decide it from the same states).
   constexpr double kTie = SafetyParams::kCrossingTieS;
   const bool yielding = ((yielding_to_ >> j) & 1u) != 0;
-  const bool j_first = in_j + kTie < in_i ||
+  const bool j_first = pj >= bj || in_j + kTie < in_i ||
                        (std::abs(in_j - in_i) <= kTie && (j < params_.car || yielding)) ||
                        (yielding && !(in_i + kTie < in_j));
-  if (!j_first || in_i == kInf) return kInf;
-  const double out_j = vj > 0.0 ? (ej - pj) / vj : kInf;
-  if (in_i >= out_j) return kInf;  // car j will have left when this car arrives
-  // Brake once this car is within its braking distance (and the margin) of its box, down to the
-  // speed at which it reaches its box as car j leaves (no lower: it yields, it need not stop).
-  *floor_mps = std::isfinite(out_j) ? std::max(0.0, si - pi) / out_j : 0.0;
-  return (si - pi) - (di + f.margin_m);
+  if (!j_first) return kInf;
+  // Brake once this car is within its braking distance (its actuator's lag, the margin) of its
+  // widened box, down to the speed at which it arrives there as car j leaves (it yields; it need
+  // not stop unless car j stands); held at the edge.
+  *floor_mps = std::isfinite(out_j) && pi < si ? (si - pi) / out_j : 0.0;
+  return (si - pi) - (di + vi * SafetyParams::kActuatorLagS + f.margin_m);
 }
 
 int64_t TrackerNode::remote_age_ns(int64_t now_ns, int64_t rx_ns, int64_t stamp_ns) const {

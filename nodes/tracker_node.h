@@ -82,6 +82,8 @@ struct SafetyParams {
   static constexpr double kReleaseHysteresisM = 0.05;
   // Crossing: arrivals within this of each other are a tie (the lower car id goes first).
   static constexpr double kCrossingTieS = 0.3;
+  // Crossing: the speed loop's lag (the VESC's, ~0.15 s) added to the braking distance there.
+  static constexpr double kActuatorLagS = 0.15;
 
  private:
   static constexpr std::array<double, kMaxLanes> infinities() {
