@@ -77,6 +77,9 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out, double* floor_out
   uint32_t dummy = 0;
   uint32_t* yield_mask = yield_out != nullptr ? yield_out : &dummy;
   *yield_mask = 0;
+  // The braking rules that apply (slack < 0) each allow a speed no lower than their floor; all of
+  // them hold at the lowest.
+  double floor_min = std::numeric_limits<double>::infinity();
   if (!has_state_ || state_.lane_id >= f.num_lanes) return worst;
   const int li = state_.lane_id;
   const double pi = state_.s_m - f.conflict_s_m[static_cast<std::size_t>(li)];
@@ -98,10 +101,10 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out, double* floor_out
       double floor = 0.0;
       const double crossing = crossing_slack(li, pi, vi, di, j, lj, pj, vj, &floor);
       if (crossing < kSafetyYieldSlackM) *yield_mask |= 1u << j;
+      if (crossing < 0.0) floor_min = std::min(floor_min, floor);
       if (crossing < worst) {
         worst = crossing;
         *gap_out = f.box_start_m[static_cast<std::size_t>(li)][static_cast<std::size_t>(lj)] - pi;
-        *floor_out = floor;
       }
     }
     if (pj < pi || (pj == pi && j > params_.car)) continue;  // not ahead
@@ -120,12 +123,13 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out, double* floor_out
     if (!obstacle || (lj != li && pi + di + f.margin_m < zone)) continue;
     const double gap = pj - pi - 2.0 * f.radius_m;
     const double slack = gap - (di - vj * vj / a2 + f.margin_m);
+    if (slack < 0.0) floor_min = 0.0;  // this rule brakes to a stop
     if (slack < worst) {
       worst = slack;
       *gap_out = gap;
-      *floor_out = 0.0;
     }
   }
+  *floor_out = std::isfinite(floor_min) ? floor_min : 0.0;
   return worst;
 }
 
@@ -167,7 +171,11 @@ double TrackerNode::crossing_slack(int li, double pi, double vi, double di, int 
   // widened box, down to the speed at which it arrives there as car j leaves (it yields; it need
   // not stop unless car j stands); held at the edge.
   *floor_mps = std::isfinite(out_j) && pi < si ? (si - pi) / out_j : 0.0;
-  return (si - pi) - (di + vi * SafetyParams::kActuatorLagS + f.margin_m);
+  const double slack = (si - pi) - (di + vi * SafetyParams::kActuatorLagS + f.margin_m);
+  // Once yielding, held (the layer stays engaged and the floor sets the speed) until the rule no
+  // longer applies: released by the slack, the plan's speed would come back and the ramp restart
+  // from the measured speed at every re-engagement.
+  return yielding ? std::min(slack, -1.0) : slack;
 }
 
 int64_t TrackerNode::remote_age_ns(int64_t now_ns, int64_t rx_ns, int64_t stamp_ns) const {

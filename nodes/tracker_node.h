@@ -47,14 +47,16 @@ namespace mpog::nodes {
 // kReleaseHysteresisM. Braking: the speed command ramps down at max_decel_mps2 from the speed
 // measured when it engaged; steering keeps following the plan.
 //
-// Crossing lanes (an intersection): a car j on a lane that crosses this car's lane and parts from
-// it again counts, whatever the progress, when it reaches its box (box_start_m) first at the cars'
-// present speeds (a tie: the lower car id) and this car, still before its own box, would enter it
-// before car j has left (box_end_m, each end widened by margin_m): then the layer brakes once this
-// car is within its braking distance (plus margin_m) of its box, down to the speed at which it
-// reaches its box as car j leaves it (it yields; it need not stop unless car j stands). Where
-// lanes cross, equal progress says nothing of who touches whom (at 120 degrees a car at the
-// centre touches one 0.6 m out), so the progress rules above do not protect a crossing.
+// Crossing lanes (an intersection): where lanes cross, equal progress says nothing of who touches
+// whom (at 120 degrees a car at the centre touches one 0.6 m out), so each pair of crossing lanes
+// has a box (box_start_m, box_end_m, widened by margin_m). When, at the present speeds, car j and
+// this car would be in their boxes at once (neither leaves before the other arrives), the later
+// one yields: later by more than kCrossingTieS, or within it with the higher id, or already
+// yielding and not kCrossingTieS earlier (a latch: a near tie must not flip); a car in its box is
+// first. The yielding car brakes once within its braking distance (plus the speed loop's lag,
+// kActuatorLagS, and margin_m) of its box, down to the speed at which it reaches the box as car j
+// leaves it, and holds that while it yields (it stops only when car j stands in its box). With
+// several braking rules at once the car keeps the lowest of their floors (0 for the rules above).
 struct SafetyParams {
   bool enabled = true;
   double max_decel_mps2 = 2.5;

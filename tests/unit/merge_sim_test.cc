@@ -216,6 +216,21 @@ TEST(MergeSim, LaneZonesOfAMergeAndOfAnIntersection) {
   const nodes::TrackerParams tp = nodes::tracker_params(box, 0);
   EXPECT_EQ(tp.safety.num_lanes, 3);
   EXPECT_NEAR(tp.safety.zone_end_m[2], 0.346, 0.015);
+  // The crossing boxes: where a car on lane a could touch a car anywhere on lane b. At 120
+  // degrees a car at progress p is |p| sin 60° from the other lane: within 0.6 m for
+  // |p| < 0.6 / sin 60° = 0.693 m. A merge's lanes stay joined: no box (the rule is off).
+  const nodes::LaneZone mb = nodes::lane_box(merge.road, 0, 1, 0.3);
+  EXPECT_GE(mb.start_m, mb.end_m);
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) {
+      if (a == b) continue;
+      const nodes::LaneZone z = nodes::lane_box(box.road, a, b, 0.3);
+      EXPECT_NEAR(z.start_m, -0.693, 0.015) << a << " " << b;
+      EXPECT_NEAR(z.end_m, 0.693, 0.015) << a << " " << b;
+      EXPECT_NEAR(tp.safety.box_start_m[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)],
+                  z.start_m, 1e-12);
+    }
+  }
 }
 
 // Three cars crossing one box (intersection3: approaches at 0, 120 and 240 degrees, each car
@@ -231,6 +246,28 @@ TEST(MergeSim, ThreeMpogamesCarsCrossAnIntersectionWithoutContact) {
     EXPECT_FALSE(r.collision) << "seed " << seed;
     EXPECT_EQ(r.pass_order.size(), 3u) << "seed " << seed;
     EXPECT_EQ(r.belief_modes, 6) << "seed " << seed;
+  }
+}
+
+// The crossing rule of the safety layer (nodes/tracker_node.h): on the seeds whose game alone
+// brings two cars into contact at the box (the layer off: 3 and 5), the later car yields and every
+// car crosses with room; no car comes to a stop doing so (no freeze).
+TEST(MergeSim, AtACrossingTheLaterCarYieldsAndNoneTouches) {
+  for (const uint64_t seed : {3, 5}) {
+    SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames, seed);
+    o.scenario = "intersection3";
+    o.strategy[2] = Strategy::kMpogames;
+    o.duration_s = 5.0;
+    o.safety = 0;
+    const SimResult off = run_merge(o);
+    EXPECT_TRUE(off.collision) << "seed " << seed << ": the game alone keeps " << off.min_dist_m;
+    o.safety = 1;
+    const SimResult on = run_merge(o);
+    EXPECT_FALSE(on.collision) << "seed " << seed << " min " << on.min_dist_m;
+    EXPECT_GT(on.min_dist_m, 0.7) << "seed " << seed;
+    EXPECT_FALSE(on.freeze) << "seed " << seed;
+    EXPECT_EQ(on.pass_order.size(), 3u) << "seed " << seed;
+    EXPECT_GT(on.safety_overrides, 0) << "seed " << seed;
   }
 }
 

@@ -290,6 +290,53 @@ TEST_F(SafetyTest, ACarPastTheBoxOnAnotherLaneIsNoObstacleOnceTheLanesHaveParted
   EXPECT_FALSE(node_->safety_override());
 }
 
+// Crossing lanes (SafetyParams: box_start_m, box_end_m): the car that reaches its box later (at
+// the present speeds, by more than the tie band) brakes at its braking distance, down to the
+// speed at which it arrives as the other leaves, and holds that; the earlier car, a car standing
+// before its box, a car past its box and lanes that stay joined (no box) brake no one.
+TEST_F(SafetyTest, AtACrossingTheLaterCarYieldsDownToTheSpeedThatArrivesAsTheOtherLeaves) {
+  auto crossing = [&](bool boxes) {
+    SetUp();
+    params_.safety.zone_start_m = {-0.35, -0.35};
+    params_.safety.zone_end_m = {0.35, 0.35};
+    params_.safety.box_start_m[0][1] = params_.safety.box_start_m[1][0] = boxes ? -0.69 : 0.0;
+    params_.safety.box_end_m[0][1] = params_.safety.box_end_m[1][0] = boxes ? 0.69 : 0.0;
+    TrackerTest::SetUp();
+  };
+  // Car 1 0.9 m before the centre at 2 m/s reaches its box (widened by the 0.1 m margin: from
+  // -0.79 m) in 0.055 s and leaves it (0.79 m) in 0.845 s; car 0, 1.6 m before it at 1.5 m/s,
+  // would arrive in 0.405 s, and is within its braking distance (0.15 + 0.45 + lag 0.225 +
+  // margin 0.1 = 0.925 m > 0.81 m): it yields, at no less than 0.81 m / 0.845 s.
+  crossing(true);
+  const double floor = 0.81 / 0.845;
+  double v = 1.5;
+  for (int k = 0; k < 40; ++k) {
+    States(2.9, 1.5, 3.6, 2.0);
+    const double next = SpeedCommand();
+    EXPECT_LE(next, v + 1e-12);
+    EXPECT_GE(next, floor - 1e-9);
+    v = next;
+  }
+  EXPECT_TRUE(node_->safety_override());
+  EXPECT_NEAR(v, floor, 1e-9);
+  // Car 0 arrives first: car 1 is the one to yield.
+  crossing(true);
+  States(3.6, 2.0, 2.9, 1.5);
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  EXPECT_FALSE(node_->safety_override());
+  // Car 1 standing before its box, or past it: no constraint.
+  crossing(true);
+  States(2.9, 1.5, 3.6, 0.0);
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  States(2.9, 1.5, 5.3, 2.0);
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  // No boxes (lanes that stay joined, a merge): two moving cars before the merge are the game's.
+  crossing(false);
+  States(2.9, 1.5, 3.6, 2.0);
+  EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
+  EXPECT_FALSE(node_->safety_override());
+}
+
 TEST_F(SafetyTest, CarsStillApproachingTheMergeAreTheGamesAndOffMeansOff) {
   States(1.0, 2.0, 1.1, 2.0);  // side by side 3.5 m before the merge point, both moving
   EXPECT_NEAR(SpeedCommand(), 1.5, 1e-9);
