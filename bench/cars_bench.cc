@@ -9,7 +9,9 @@
 // solution; 0: open loop, the shifted controls as they are). BM_GamePass*: the MaxEnt game pass
 // alone, /T, with GFLOPs (its products per CPU second, bench/flops.h). Counters: Z (modes in the
 // table), valid (valid after the warm tick), it_max (the most iLQR iterations of any mode in the
-// warm tick).
+// warm tick), recovered / recovering (modes re-solved cold in it / whose re-solve goes on at the
+// next tick). BM_WarmTick*Uncapped: the same tick with no per-solve iteration limit
+// (ModeOptions::iterations_per_solve = 0), the baseline of the cap.
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -27,7 +29,7 @@ namespace {
 constexpr int kShift = 2;  // planner steps per farm tick (dt 0.05 s, 10 Hz)
 
 template <int N>
-void BM_WarmTick(benchmark::State& state, const std::string& scenario) {
+void BM_WarmTick(benchmark::State& state, const std::string& scenario, bool capped = true) {
   CarsSetup setup = load_cars_setup(scenario);
   setup.params.game.horizon = static_cast<int>(state.range(0));
   const CarProblem<N> problem(setup.params);
@@ -35,6 +37,8 @@ void BM_WarmTick(benchmark::State& state, const std::string& scenario) {
   ModeOptions options = problem.mode_options(1.0);
   // feedback_warm_start = false: the open-loop warm start, for the comparison (range(2) = 0).
   options.ilqr.feedback_warm_start = state.range(2) != 0;
+  // The *Uncapped baselines: every solve may take up to ilqr.max_iterations at once.
+  if (!capped) options.iterations_per_solve = 0;
   const typename CarDims<N>::State x0 = problem.start(2.0);
   // Every iteration on a fresh solver, so that nothing (a retry's cooldown) carries over.
   auto fresh = [&] {
@@ -53,15 +57,17 @@ void BM_WarmTick(benchmark::State& state, const std::string& scenario) {
     solver->solve(x1, kShift);
     benchmark::DoNotOptimize(solver->mode(0).lq.c[0][0]);
   }
-  int it_sum = 0, recovered = 0;
+  int it_sum = 0, recovered = 0, recovering = 0;
   for (int z = 0; z < solver->num_modes(); ++z) {
     valid += solver->mode(z).valid ? 1 : 0;
     it_max = std::max(it_max, solver->mode(z).report.iterations);
     it_sum += solver->mode(z).report.iterations;
     recovered += solver->mode(z).recovered ? 1 : 0;
+    recovering += solver->mode(z).recovering ? 1 : 0;
   }
   state.counters["it_sum"] = it_sum;
   state.counters["recovered"] = recovered;
+  state.counters["recovering"] = recovering;
   state.counters["N"] = N;
   state.counters["Z"] = solver->num_modes();
   state.counters["valid"] = valid;
@@ -162,6 +168,22 @@ BENCHMARK(BM_WarmTickMerge2)->Apply(Args);
 BENCHMARK(BM_WarmTickMerge3)->Apply(Args);
 BENCHMARK(BM_WarmTickIntersection3)->Apply(Args);
 BENCHMARK(BM_WarmTickMerge4)->Apply(Args);
+// The farm tick without ModeOptions::iterations_per_solve (the problems' options before it).
+void UncappedArgs(benchmark::internal::Benchmark* b) {
+  b->Args({60, 2, 1})->Args({60, 1, 1})->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(0.5);
+}
+void BM_WarmTickMerge3Uncapped(benchmark::State& s) {
+  BM_WarmTick<3>(s, "merge3", false);
+}
+void BM_WarmTickIntersection3Uncapped(benchmark::State& s) {
+  BM_WarmTick<3>(s, "intersection3", false);
+}
+void BM_WarmTickMerge4Uncapped(benchmark::State& s) {
+  BM_WarmTick<4>(s, "merge4", false);
+}
+BENCHMARK(BM_WarmTickMerge3Uncapped)->Apply(UncappedArgs);
+BENCHMARK(BM_WarmTickIntersection3Uncapped)->Apply(UncappedArgs);
+BENCHMARK(BM_WarmTickMerge4Uncapped)->Apply(UncappedArgs);
 
 }  // namespace
 }  // namespace mpog

@@ -108,9 +108,10 @@ class IlqrSolver {
   // (otherwise it starts from the last solve's).
   void forget_regularization() { regularization_ = 0.0; }
 
-  // Solves from x0, starting at the current start controls (zeros if none were set).
+  // Solves from x0, starting at the current start controls (zeros if none were set), for at most
+  // max_iterations iterations when that is in 1..options.max_iterations (else the options' limit).
   // Never throws; allocation-free.
-  SolveReport solve(const State& x0, const Clock* clock = nullptr);
+  SolveReport solve(const State& x0, const Clock* clock = nullptr, int max_iterations = 0);
 
   // The last good solution (valid once has_solution()).
   const Trajectory<D>& solution() const { return solution_; }
@@ -387,7 +388,7 @@ IlqrSolver<D>::IlqrSolver(const Ocp<D>* ocp, const IlqrOptions& options)
 }
 
 template <class D>
-SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock) {
+SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock, int max_iterations) {
   SolveReport report;
   for (int i = 0; i < D::NX; ++i) {
     if (!std::isfinite(x0[i])) {
@@ -429,7 +430,10 @@ SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock) {
   mu = std::max(mu, options_.regularization_init);
   report.status = SolveStatus::kMaxIterations;
   bool need_linearize = false;
-  for (int it = 0; it < options_.max_iterations; ++it) {
+  const int iteration_limit = max_iterations > 0 && max_iterations < options_.max_iterations
+                                  ? max_iterations
+                                  : options_.max_iterations;
+  for (int it = 0; it < iteration_limit; ++it) {
     if (clock != nullptr && options_.time_budget_ns > 0 &&
         clock->now_ns() - start_ns >= options_.time_budget_ns) {
       report.status = SolveStatus::kTimeBudget;

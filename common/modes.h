@@ -67,6 +67,15 @@ struct ModeOptions {
   // mode that has ceased to exist, e.g. after the merge, is rarely retried); a successful
   // retry or a distinct warm solve resets it.
   int recovery_cooldown_max = 40;
+  // After a mode's first solve, each solve gives it at most this many iLQR iterations (0: up to
+  // ilqr.max_iterations, no per-solve limit), so that no mode decides a farm tick's makespan:
+  // - a warm solve that has not converged by then ends there (kMaxIterations) and is judged as
+  //   any: its iterate is the mode while it stays in the mode's basin, and the next solve goes on
+  //   from it;
+  // - a cold re-solve (which costs as much as ten warm solves) that has not converged goes on at
+  //   the next solve from its last iterate, shifted, until it converges or has used
+  //   ilqr.max_iterations in all; the mode is invalid meanwhile (flagged `recovering`).
+  int iterations_per_solve = 0;
 };
 
 template <class D>
@@ -74,7 +83,8 @@ struct ModeResult {
   SolveReport report;  // the iLQR solve of the potential
   LqStatus lq_status = LqStatus::kInvalidInput;
   bool warm = false;        // started from the previous solution
-  bool recovered = false;   // a collapsed warm start was re-solved cold
+  bool recovered = false;   // a collapsed warm start was re-solved cold (this solve's share)
+  bool recovering = false;  // that cold re-solve is unfinished: it goes on at the next solve
   bool distinct = true;     // in its own basin (not a duplicate of another mode)
   int label = -1;           // classify() of the nominal
   bool admissible = true;   // ModeInitializer::admissible() of the nominal
@@ -105,6 +115,7 @@ class MultiModeSolver {
       m->has_previous = false;
       m->cooldown = 0;
       m->next_cooldown = options_.recovery_cooldown;
+      m->recovery_left = 0;
       m->ilqr.forget_regularization();
     }
   }
@@ -128,6 +139,7 @@ class MultiModeSolver {
     bool has_previous = false;
     int cooldown = 0;
     int next_cooldown = 0;  // the cooldown after the next failed retry
+    int recovery_left = 0;  // > 0: a cold re-solve in progress with this many iterations left
   };
 
   // Whether mode z's current solution is in mode z's own basin. A cold re-solve that used up its
@@ -150,6 +162,17 @@ class MultiModeSolver {
     init_->initialize(z, x0, &m->start);
     m->ilqr.set_initial_controls(m->start);
   }
+  // One share of a cold re-solve that has `left` iterations left (see
+  // ModeOptions::iterations_per_solve); afterwards m->recovery_left > 0 if it is unfinished.
+  void recovery_share(const State& x0, const Clock* clock, int left, Mode* m) {
+    const int per_solve = options_.iterations_per_solve;
+    const int n = per_solve > 0 ? std::min(per_solve, left) : left;
+    ModeResult<D>& r = m->result;
+    r.report = m->ilqr.solve(x0, clock, n);
+    r.recovered = true;
+    m->recovery_left =
+        r.report.status == SolveStatus::kMaxIterations ? left - r.report.iterations : 0;
+  }
 
   const PotentialGame<D>* game_;
   const ModeInitializer<D>* init_;
@@ -171,6 +194,8 @@ MultiModeSolver<D>::MultiModeSolver(const PotentialGame<D>* game, const ModeInit
   MPOG_THROW_UNLESS(
       options.recovery_cooldown_max >= options.recovery_cooldown,
       "recovery_cooldown_max must be >= recovery_cooldown, got " << options.recovery_cooldown_max);
+  MPOG_THROW_UNLESS(options.iterations_per_solve >= 0,
+                    "iterations_per_solve must be >= 0, got " << options.iterations_per_solve);
   const int T = game->horizon();
   for (int z = 0; z < options.num_modes; ++z) {
     modes_.push_back(std::make_unique<Mode>(game, options.ilqr, T));
@@ -194,6 +219,9 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
         }
         std::swap(modes_[z], modes_[y]);
         modes_[y]->result.relabelled = true;
+        // A re-solve in progress aimed at y's basin: it does not go on as z's.
+        modes_[z]->recovery_left = 0;
+        modes_[z]->result.recovering = false;
         // y exists from this state: no cooldown carries over from the solve that found it.
         modes_[y]->cooldown = 0;
         modes_[y]->next_cooldown = options_.recovery_cooldown;
@@ -243,22 +271,40 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
   r.relabelled = false;
   r.admissible = true;
   r.duplicate_of = -1;
-  if (r.warm) {
+  if (m.recovery_left > 0 && r.warm) {
+    // The unfinished cold re-solve goes on from its last iterate.
     m.ilqr.warm_start_from_solution(shift_steps);
+    recovery_share(x0, clock, m.recovery_left, &m);
   } else {
-    cold_start(z, x0, &m);
-  }
-  r.report = m.ilqr.solve(x0, clock);
-  r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
-  const bool collapsed =
-      r.warm && (!usable(r.report.status) || !init_->matches(z, m.ilqr.solution()));
-  if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0) {
-    cold_start(z, x0, &m);
-    r.report = m.ilqr.solve(x0, clock);
+    m.recovery_left = 0;
+    if (r.warm) {
+      m.ilqr.warm_start_from_solution(shift_steps);
+    } else {
+      cold_start(z, x0, &m);
+    }
+    r.report = m.ilqr.solve(x0, clock, r.warm ? options_.iterations_per_solve : 0);
     r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
-    r.recovered = true;
-  } else if (m.cooldown > 0) {
-    --m.cooldown;
+    const bool collapsed =
+        r.warm && (!usable(r.report.status) || !init_->matches(z, m.ilqr.solution()));
+    if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0) {
+      cold_start(z, x0, &m);
+      recovery_share(x0, clock, options_.ilqr.max_iterations, &m);
+    } else if (m.cooldown > 0) {
+      --m.cooldown;
+    }
+  }
+  r.recovering = m.recovery_left > 0;
+  if (r.recovering) {
+    // Not a mode until its re-solve ends (nor another mode's, for the relabelling).
+    r.label = -1;
+    r.distinct = false;
+    r.valid = false;
+    r.lq_status = LqStatus::kInvalidInput;
+    m.has_previous = true;
+    return;
+  }
+  if (r.recovered) {
+    r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
   }
   r.distinct = own_basin(z);
   // A cold solve that does not reach its own basin (a failed retry, or the first solve of an

@@ -5,6 +5,7 @@
 // independent of the thread count, and warm solves that allocate nothing at N = 3.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -568,6 +569,65 @@ TEST(Cars, FeedbackWarmStartsReconvergeFasterToTheSameEquilibria) {
   std::printf("[ info     ] warm tick iterations over the modes: open loop %d, closed %d\n", it_a,
               it_b);
   EXPECT_LT(it_b, it_a);
+}
+
+// ModeOptions::iterations_per_solve on intersection3, one farm tick after the cold start along
+// mode 0's prediction, where a warm start collapses into another order's basin and is re-solved
+// cold (60 iterations at once). With the cap, no mode takes more than the cap's iterations in any
+// solve; the re-solve goes on over the following solves (at the same state), its mode invalid and
+// flagged meanwhile, and ends where the one-shot re-solve ends: the same status, order and
+// equilibrium.
+TEST(Cars, ACappedColdReSolveGoesOnOverSolvesToTheOneShotsEquilibrium) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(1);
+  ModeOptions once = problem.mode_options(1.0);
+  once.iterations_per_solve = 0;
+  const ModeOptions capped = problem.mode_options(1.0);
+  const int cap = capped.iterations_per_solve;
+  ASSERT_GT(cap, 0);
+  MultiModeSolver<D> a(&problem.game(), &problem.initializer(), once, &pool);
+  MultiModeSolver<D> b(&problem.game(), &problem.initializer(), capped, &pool);
+  a.solve(problem.start(2.0), 0);
+  b.solve(problem.start(2.0), 0);
+  ExpectBitwiseEqual<3>(a, b, "cold: the cap acts only after a mode's first solve");
+  const D::State x1 = a.mode(0).lq.nominal.x[2];
+  a.solve(x1, 2);
+  int recovered = 0;
+  for (int z = 0; z < a.num_modes(); ++z) recovered += a.mode(z).recovered ? 1 : 0;
+  ASSERT_GE(recovered, 1) << "the tick this test is about has a cold re-solve";
+  const int max_solves = (once.ilqr.max_iterations + cap - 1) / cap + 1;
+  std::array<int, kMaxModes> ended_at{};
+  ended_at.fill(-1);
+  for (int k = 0; k < max_solves; ++k) {
+    b.solve(x1, k == 0 ? 2 : 0);
+    for (int z = 0; z < b.num_modes(); ++z) {
+      const ModeResult<D>& m = b.mode(z);
+      EXPECT_LE(m.report.iterations, cap) << "solve " << k << " mode " << z;
+      if (m.recovering) {
+        EXPECT_FALSE(m.valid) << "solve " << k << " mode " << z;
+        EXPECT_EQ(m.label, -1) << "solve " << k << " mode " << z;
+      } else if (m.recovered && ended_at[static_cast<std::size_t>(z)] < 0) {
+        ended_at[static_cast<std::size_t>(z)] = k;
+      }
+    }
+  }
+  for (int z = 0; z < a.num_modes(); ++z) {
+    if (!a.mode(z).recovered) continue;
+    const ModeResult<D>& m = b.mode(z);
+    ASSERT_GE(ended_at[static_cast<std::size_t>(z)], 1) << "mode " << z << ": spread, and ended";
+    EXPECT_FALSE(m.recovering) << "mode " << z;
+    EXPECT_EQ(m.report.status, a.mode(z).report.status) << "mode " << z;
+    EXPECT_EQ(m.label, a.mode(z).label) << "mode " << z;
+    EXPECT_EQ(m.valid, a.mode(z).valid) << "mode " << z;
+    EXPECT_TRUE(problem.initializer().same_equilibrium(a.mode(z).lq.nominal, m.lq.nominal))
+        << "mode " << z;
+    std::printf(
+        "[ info     ] mode %d: one-shot re-solve %d iterations; capped at %d, ended at "
+        "solve %d\n",
+        z, a.mode(z).report.iterations, cap, ended_at[static_cast<std::size_t>(z)]);
+  }
 }
 
 // What a planner could rebuild from a mode's nominal alone: the game pass around a solved mode's
