@@ -194,6 +194,7 @@ install(FILES deploy/dds/mpog_qos.xml DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog)
 install(DIRECTORY deploy/scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog/scenarios
         FILES_MATCHING PATTERN "*.toml")
 install(PROGRAMS deploy/install-units.sh DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog/systemd)
+install(PROGRAMS deploy/security/make-pki.sh DESTINATION ${CMAKE_INSTALL_DATADIR}/mpog/security)
 install(FILES LICENSE CHANGELOG.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 mpog_install_dirs("${CMAKE_INSTALL_PREFIX}" "${CMAKE_INSTALL_BINDIR}" "${CMAKE_INSTALL_SYSCONFDIR}"
                   "${CMAKE_INSTALL_DATADIR}")

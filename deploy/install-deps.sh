@@ -10,6 +10,7 @@ packages=(
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+  openssl libssl-dev  # DDS Security: deploy/security/make-pki.sh, the credentials checks (common/dds/security.h)
   can-utils iproute2
   clang libclang-rt-14-dev
   qemu-system-x86 busybox-static kmod

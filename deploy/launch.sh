@@ -10,7 +10,7 @@
 #                    [--duration-s D] [--can URI] [--bin DIR] [--logs DIR] [--fault F]...
 #                    [--kill-planner CAR:T] [--restart on-failure|no] [--restart-sec S]
 #                    [--watchdog-sec S] [--end-after-merged-s T] [--start-distance-m D]
-#                    [--start-speed-mps V]
+#                    [--start-speed-mps V] [--secure]
 #   --scenario: the scenario file every process loads (default merge2, deploy/scenarios/;
 #   docs/scenarios.md): lanes, the cars (2 to 4: merge2, merge3, merge4), their starts,
 #   strategies and VESC ids, rates, the vehicle. The number of cars is the scenario's (as
@@ -25,6 +25,10 @@
 #   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
 #   for D s, then SIGCONT).
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
+#   --secure: DDS Security (docs/operations.md, "DDS Security"): every process authenticates with
+#   its own identity, under the permissions of deploy/security/make-pki.sh, and the topics are
+#   encrypted. The PKI is LOGS/pki: made there, or reused when it exists (identities for missing
+#   cars are added). The outcome JSON gains "secure": true.
 # Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
 # WATCHDOG_USEC; one that exits non-zero, or after its READY=1 stops sending WATCHDOG=1 for
 # --watchdog-sec (default $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL; before READY=1 it has
@@ -49,6 +53,7 @@ logs=""
 start_distance=""  # empty: the scenario's starts
 start_speed=""
 end_after_merged=0.5
+secure=0
 
 restart=on-failure
 restart_sec=1
@@ -78,6 +83,7 @@ while [[ $# -gt 0 ]]; do
     --start-distance-m) start_distance=$2; shift 2 ;;
     --start-speed-mps) start_speed=$2; shift 2 ;;
     --end-after-merged-s) end_after_merged=$2; shift 2 ;;
+    --secure) secure=1; shift ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
   esac
@@ -131,6 +137,14 @@ export MPOG_DDS_DOMAIN=${MPOG_DDS_DOMAIN:-$(( $$ % 200 + 10 ))}
 if [[ -z "$logs" ]]; then logs=$(mktemp -d /tmp/mpog-launch.XXXXXX); fi
 mkdir -p "$logs"
 cfg="$here/config"
+if [[ $secure -eq 1 ]]; then
+  # Every process finds its identity in this directory by its own name (carK-planner, plant, ...).
+  "$here/security/make-pki.sh" "$logs/pki" --cars "$num_cars" 2>"$logs/make-pki.log" ||
+    { echo "launch.sh: deploy/security/make-pki.sh failed ($logs/make-pki.log)" >&2; exit 1; }
+  export MPOG_DDS_SECURITY_DIR="$logs/pki"
+else
+  unset MPOG_DDS_SECURITY_DIR
+fi
 
 services=()
 strategy=()  # per car: the strategy option of its farm and planner (empty: the scenario's)
@@ -332,10 +346,11 @@ for n in "${services[@]}"; do
   sup+="\"$n\":{\"exits\":[${exits[$n]}],\"watchdog_kills\":${wd_kills[$n]},\"restarts\":${restarts[$n]}},"
 done
 sup+="\"plant_died\":$([[ $plant_died -eq 1 ]] && echo true || echo false)}"
-python3 - "$logs/outcome.json" "$sup" "$logs/plant.log" "$num_cars" <<'PY'
+python3 - "$logs/outcome.json" "$sup" "$logs/plant.log" "$num_cars" "$secure" <<'PY'
 import json, re, sys
 path, sup, plant_log, num_cars = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 o = json.load(open(path))
+o["secure"] = sys.argv[5] == "1"
 # VESC timeouts seen on the bus: the plant's emulated VESCs log each one (mpog-plant's events),
 # counted while the monitor recorded (after it the services are being stopped).
 timeouts = {}

@@ -22,6 +22,7 @@
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
+#include "common/dds/security.h"
 #include "common/dds/topics.h"
 #include "common/merge_scenario.h"
 #include "idl/convert.h"
@@ -424,6 +425,7 @@ int run(const Options& o) {
   if (o.dds) {
     dds::ParticipantConfig pc;
     pc.name = "mpog-plant";
+    pc.security_identity = dds::kPlantIdentity;  // with MPOG_DDS_SECURITY_DIR (common/dds)
     participant = std::make_unique<dds::Participant>(pc);
     state_pub = std::make_unique<dds::Publisher<msg::VehicleState>>(
         *participant, dds::kVehicleStateTopic, dds::kStateProfile);

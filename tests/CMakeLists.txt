@@ -63,6 +63,11 @@ mpog_test(dds_config_test SOURCES unit/dds_config_test.cc DEPS mpog_dds mpog_idl
 mpog_test(dds_shm_test SOURCES unit/dds_shm_test.cc DEPS mpog_dds mpog_idl)
 mpog_test(dds_two_process_test SOURCES unit/dds_two_process_test.cc DEPS mpog_dds mpog_idl)
 mpog_test(dds_alloc_test SOURCES unit/dds_alloc_test.cc DEPS mpog_dds mpog_idl mpog_alloc_counter)
+# DDS Security: the credentials' checks, the permissions, an unauthenticated participant (each test
+# makes its PKI with deploy/security/make-pki.sh).
+mpog_test(dds_security_test SOURCES unit/dds_security_test.cc DEPS mpog_dds mpog_dds_security mpog_idl)
+target_compile_definitions(dds_security_test PRIVATE
+  MPOG_MAKE_PKI="${PROJECT_SOURCE_DIR}/deploy/security/make-pki.sh")
 # Real kernel vcan (tests/vcan/README.md). This kernel has no CAN, so vcan tests run inside a qemu
 # guest booting Debian's kernel (natively where the host kernel has vcan). vcan_kernel fetches that
 # kernel into the build tree once (network to the Debian mirror on first run; no-op when not needed).
@@ -245,6 +250,14 @@ add_test(NAME stack_tracker_kill
 # A second writer of car 0's plans during a merge: dropped, counted, reported.
 add_test(NAME stack_foreign_plan
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_foreign_plan.sh ${CMAKE_BINARY_DIR}/bin)
+# DDS Security (deploy/launch.sh --secure): car 1's credentials cannot publish car 0's plans, a
+# participant without credentials sees nothing, and the merge is not disturbed.
+add_test(NAME stack_secure
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_secure.sh ${CMAKE_BINARY_DIR}/bin)
+# Tampered, expired or missing credentials: exit 2 at start, naming the file.
+add_test(NAME secure_certs
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/secure_certs.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(secure_certs PROPERTIES TIMEOUT 120)
 # One scenario file through mpog-sim and deploy/launch.sh: both succeed in the same order.
 add_test(NAME stack_sim_vs_stack
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/sim_vs_stack.sh ${CMAKE_BINARY_DIR}/bin merge2)
@@ -272,7 +285,7 @@ foreach(profile IN ITEMS shm_loopback loopback)
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})
 endforeach()
 set_tests_properties(stack_merge_mpogames_vs_yield stack_merge_mpogames_vs_mpogames stack_planner_kill
-  stack_plant_death stack_tracker_kill stack_foreign_plan stack_sim_vs_stack
+  stack_plant_death stack_tracker_kill stack_foreign_plan stack_secure stack_sim_vs_stack
   stack_shm_clean_shm_loopback stack_shm_clean_loopback
   PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack LABELS stack)
 if(MPOG_SANITIZE)
@@ -285,7 +298,7 @@ if(MPOG_SANITIZE)
   # watchdog (2 s, as the units) would restart it. 30 s there; Release keeps the units' 2 s.
   set_tests_properties(stack_plant_death stack_shm_clean_shm_loopback stack_shm_clean_loopback
     PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
-  set_tests_properties(stack_tracker_kill stack_foreign_plan
+  set_tests_properties(stack_tracker_kill stack_foreign_plan stack_secure
     PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
 endif()
 # Three cars on the merge road through the stack (merge3: cars 0 and 2 on the left lane, car 1 on

@@ -7,6 +7,7 @@
 #include <fastdds/dds/publisher/qos/PublisherQos.hpp>
 #include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <set>
@@ -113,10 +114,7 @@ ParticipantImpl::TopicUse ParticipantImpl::acquire_topic(
       }
     }
     fdds::Topic* topic = participant->create_topic(name, type_name, fdds::TOPIC_QOS_DEFAULT);
-    if (topic == nullptr) {
-      throw std::runtime_error("Fast DDS refused to create topic '" + name + "' of type '" +
-                               type_name + "'");
-    }
+    if (topic == nullptr) refused("topic '" + name + "' of type '" + type_name + "'");
     found = topics.emplace(name, TopicEntry{topic, 0}).first;
   }
   ++found->second.uses;
@@ -145,7 +143,42 @@ void ParticipantImpl::release_topic(fdds::Topic* topic) {
   MPOG_DEMAND(false && "released a topic this participant does not hold");
 }
 
+void ParticipantImpl::refused(const std::string& what) const {
+  if (security) {
+    throw std::invalid_argument("Fast DDS refused to create " + what + ": the permissions '" +
+                                security->permissions + "' of identity '" + security->identity +
+                                "' do not grant it (deploy/security/make-pki.sh)");
+  }
+  throw std::runtime_error("Fast DDS refused to create " + what + " (inconsistent QoS?)");
+}
+
 }  // namespace internal
+
+namespace {
+
+// A file as the plugins take it: "file://" and the absolute path (Fast DDS 2.9 rejects "file:"
+// alone).
+std::string file_uri(const std::string& path) {
+  return "file://" + std::filesystem::absolute(path).string();
+}
+
+// The builtin plugins' properties (Fast DDS 2.9 names) for the files `f`.
+void add_security_properties(fdds::DomainParticipantQos* qos, const SecurityFiles& f) {
+  auto& p = qos->properties().properties();
+  const std::string auth = "dds.sec.auth.builtin.PKI-DH.";
+  const std::string access = "dds.sec.access.builtin.Access-Permissions.";
+  p.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+  p.emplace_back(auth + "identity_ca", file_uri(f.ca));
+  p.emplace_back(auth + "identity_certificate", file_uri(f.certificate));
+  p.emplace_back(auth + "private_key", file_uri(f.private_key));
+  p.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+  p.emplace_back(access + "permissions_ca", file_uri(f.ca));
+  p.emplace_back(access + "governance", file_uri(f.governance));
+  p.emplace_back(access + "permissions", file_uri(f.permissions));
+  p.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+}
+
+}  // namespace
 
 Participant::Participant(const ParticipantConfig& config)
     : impl_(std::make_unique<internal::ParticipantImpl>()) {
@@ -166,6 +199,14 @@ Participant::Participant(const ParticipantConfig& config)
                     "unknown DDS participant profile '" << impl_->participant_profile << "' in '"
                                                         << impl_->profiles_file << "'");
   if (!config.name.empty()) qos.name(config.name);
+  const std::string security_dir = !config.security_dir.empty()
+                                       ? config.security_dir
+                                       : env_or("MPOG_DDS_SECURITY_DIR", std::string());
+  if (!security_dir.empty()) {
+    impl_->security = security_files(security_dir, config.security_identity);
+    check_security_files(*impl_->security);
+    add_security_properties(&qos, *impl_->security);
+  }
   if (config.discovery) impl_->discovery = std::make_unique<internal::DiscoveryListener>();
   // StatusMask::none(): the listener only gets the discovery callbacks, which are not
   // status-driven; with data_on_readers in the mask it would take on_data_available from the
@@ -173,6 +214,12 @@ Participant::Participant(const ParticipantConfig& config)
   impl_->participant =
       factory->create_participant(static_cast<fdds::DomainId_t>(impl_->domain_id), qos,
                                   impl_->discovery.get(), fdds::StatusMask::none());
+  if (impl_->participant == nullptr && impl_->security) {
+    throw std::invalid_argument(
+        "Fast DDS refused the DDS Security credentials of identity '" + impl_->security->identity +
+        "' in '" + impl_->security->dir + "' for domain " + std::to_string(impl_->domain_id) +
+        " (its permissions' domains, subject or validity; the files themselves verify)");
+  }
   if (impl_->participant == nullptr) {
     throw std::runtime_error("Fast DDS refused to create a participant in domain " +
                              std::to_string(impl_->domain_id) + " with profile '" +
@@ -203,6 +250,13 @@ const std::string& Participant::profiles_file() const {
 }
 const std::string& Participant::participant_profile() const {
   return impl_->participant_profile;
+}
+bool Participant::secure() const {
+  return impl_->security.has_value();
+}
+const std::string& Participant::security_identity() const {
+  static const std::string kNone;
+  return impl_->security ? impl_->security->identity : kNone;
 }
 
 }  // namespace mpog::dds

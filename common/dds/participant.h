@@ -60,6 +60,13 @@ struct ParticipantConfig {
   // Costs a participant listener (StatusMask::none(): discovery callbacks are not status-driven,
   // and a wider mask would take on_data_available away from the readers' own listeners).
   bool discovery = false;
+  // DDS Security (common/dds/security.h; docs/operations.md, "DDS Security"): the PKI directory
+  // deploy/security/make-pki.sh made; empty: the environment variable MPOG_DDS_SECURITY_DIR, and
+  // when that is empty too the participant runs without security.
+  std::string security_dir;
+  // This participant's identity in that directory ("car0-planner", car_identity()); required when
+  // security is on.
+  std::string security_identity;
 };
 
 class Participant {
@@ -67,7 +74,9 @@ class Participant {
   // Loads the profiles file (once per process per path) and creates the participant.
   // Throws std::invalid_argument naming the offending value for: a domain id out of range or a
   // malformed MPOG_DDS_DOMAIN, a profiles file that cannot be read or does not load, an unknown
-  // participant profile; std::runtime_error when Fast DDS refuses to create the participant.
+  // participant profile, DDS Security credentials that are missing, tampered with or expired
+  // (check_security_files()), or a secure participant Fast DDS refuses; std::runtime_error when
+  // Fast DDS refuses to create a participant without security.
   explicit Participant(const ParticipantConfig& config = ParticipantConfig());
   // Deletes every entity it contains, then the participant itself (which also removes any shared
   // memory files of the SHM transport). Every Publisher and Subscriber created on it must already
@@ -79,6 +88,9 @@ class Participant {
   int domain_id() const;
   const std::string& profiles_file() const;
   const std::string& participant_profile() const;
+  // True when the participant runs with DDS Security; then its identity's name.
+  bool secure() const;
+  const std::string& security_identity() const;
   // What discovery has announced so far. Throws std::logic_error unless created with
   // ParticipantConfig::discovery.
   DiscoverySnapshot discovered() const;

@@ -10,9 +10,11 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include "common/dds/discovery_listener.h"
+#include "common/dds/security.h"
 
 namespace mpog::dds::internal {
 
@@ -31,6 +33,12 @@ struct ParticipantImpl {
   eprosima::fastdds::dds::DomainParticipant* participant = nullptr;
   eprosima::fastdds::dds::Publisher* publisher = nullptr;
   eprosima::fastdds::dds::Subscriber* subscriber = nullptr;
+  std::optional<SecurityFiles> security;  // set when the participant runs with DDS Security
+
+  // Throws for an entity Fast DDS refused to create (`what`: "a data writer on topic 'X'"): with
+  // security, std::invalid_argument naming the permissions that do not grant it (a configuration
+  // error); without, std::runtime_error.
+  [[noreturn]] void refused(const std::string& what) const;
 
   // Registers the type on first use (taking ownership of `type`) and returns topic `name`,
   // created on first use and shared by later endpoints. Throws std::invalid_argument when the

@@ -82,8 +82,7 @@ WriterCore::WriterCore(Participant* participant, const std::string& topic,
       p->publisher->create_datawriter(impl_->topic.topic, qos, nullptr, fdds::StatusMask::none());
   if (impl_->writer == nullptr) {
     p->release_topic(impl_->topic.topic);
-    throw std::runtime_error("Fast DDS refused to create a data writer on topic '" + topic +
-                             "' with profile '" + profile + "' (inconsistent QoS?)");
+    p->refused("a data writer on topic '" + topic + "' with profile '" + profile + "'");
   }
 }
 
@@ -172,8 +171,7 @@ ReaderCore::ReaderCore(Participant* participant, const std::string& topic,
                                                    fdds::StatusMask::data_available());
   if (impl_->reader == nullptr) {
     p->release_topic(impl_->topic.topic);
-    throw std::runtime_error("Fast DDS refused to create a data reader on topic '" + topic +
-                             "' with profile '" + profile + "' (inconsistent QoS?)");
+    p->refused("a data reader on topic '" + topic + "' with profile '" + profile + "'");
   }
 }
 

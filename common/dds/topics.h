@@ -2,6 +2,8 @@
 // deploy/dds/README.md. One line per topic; the type comes from idl/.
 #pragma once
 
+#include <string>
+
 namespace mpog::dds {
 
 // QoS profile names in deploy/dds/mpog_qos.xml (each is both a data_writer and a data_reader
@@ -18,8 +20,14 @@ inline constexpr const char* kMonitorProfile = "monitor";
 inline constexpr const char* kVehicleStateTopic = "mpog/vehicle_state";
 // mpog::msg::GameModes, one instance per ego car, 10 Hz (kModesProfile).
 inline constexpr const char* kGameModesTopic = "mpog/game_modes";
-// mpog::msg::EgoPlan, one instance per car, 50 Hz (kPlanProfile).
+// mpog::msg::EgoPlan, 50 Hz (kPlanProfile): a topic per car, "mpog/ego_plan/carK" (one instance,
+// car K's), so that DDS Security's permissions, which grant topics and partitions but not keys,
+// can let car K's planner alone publish car K's plans and car K's tracker alone read them
+// (docs/operations.md, "DDS Security"). kEgoPlanTopic is the names' common prefix.
 inline constexpr const char* kEgoPlanTopic = "mpog/ego_plan";
+inline std::string ego_plan_topic(int car) {
+  return std::string(kEgoPlanTopic) + "/car" + std::to_string(car);
+}
 // mpog::msg::Belief, one instance per car, 50 Hz (kTelemetryProfile).
 inline constexpr const char* kBeliefTopic = "mpog/belief";
 // mpog::msg::TrackerStatus, one instance per car, 100 Hz (kTelemetryProfile).

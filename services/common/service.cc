@@ -27,6 +27,12 @@ std::vector<ConfigKey> common_keys() {
       {"dds.participant_profile", "",
        "participant profile of deploy/dds/mpog_qos.xml (empty: MPOG_DDS_PARTICIPANT_PROFILE, "
        "else loopback)"},
+      {"dds.security.dir", "",
+       "DDS Security: the PKI directory of deploy/security/make-pki.sh (empty: "
+       "MPOG_DDS_SECURITY_DIR; both empty: no security); docs/operations.md"},
+      {"dds.security.identity", "",
+       "DDS Security: this participant's identity in that directory (empty: the service's own, "
+       "e.g. car0-planner)"},
       {"rt_priority", "0",
        "SCHED_FIFO priority 1..99 of the loop thread only (0: off); a warning when not permitted"},
       {"mlockall", "false", "lock the process's memory (mlockall) before the loop"},
@@ -74,6 +80,18 @@ Strategy strategy_or_scenario(const Config& config, const MergeSetup& setup, int
 
 Strategy strategy_or_scenario(const Config& config, const CarsSetup& setup, int car) {
   return strategy_or(config, setup.strategy[static_cast<std::size_t>(car)]);
+}
+
+dds::ParticipantConfig participant_config(const Config& config, const std::string& name,
+                                          const std::string& identity) {
+  dds::ParticipantConfig pc;
+  pc.domain_id = static_cast<int>(config.get_int("dds.domain", -1, 232));
+  pc.participant_profile = config.get_string("dds.participant_profile");
+  pc.name = name;
+  pc.security_dir = config.get_string("dds.security.dir");
+  const std::string named = config.get_string("dds.security.identity");
+  pc.security_identity = named.empty() ? identity : named;
+  return pc;
 }
 
 std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more) {

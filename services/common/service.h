@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "common/car_setup.h"
+#include "common/dds/participant.h"
 #include "common/merge_scenario.h"
 #include "runtime/config.h"
 
@@ -18,7 +19,7 @@ using runtime::ConfigKey;
 using runtime::kConfigExitCode;
 
 // Keys every service accepts: scenario, log.level, loop.report_period_s, dds.domain,
-// dds.participant_profile, rt_priority, mlockall.
+// dds.participant_profile, dds.security.dir, dds.security.identity, rt_priority, mlockall.
 std::vector<ConfigKey> common_keys();
 // The scenario named by the `scenario` key, loaded (a file that does not load is a ConfigError
 // naming the key, the file, its line, key and value: exit code 2).
@@ -30,6 +31,12 @@ int service_car(const Config& config, int num_cars);
 // The `strategy` key's strategy, or the scenario's for `car` when the key is empty.
 Strategy strategy_or_scenario(const Config& config, const MergeSetup& setup, int car);
 Strategy strategy_or_scenario(const Config& config, const CarsSetup& setup, int car);
+
+// The service's DDS participant from the common keys dds.domain, dds.participant_profile,
+// dds.security.dir and dds.security.identity (empty: `identity`, the service's own identity,
+// e.g. dds::car_identity(car, dds::kPlannerRole)), announced as `name`.
+dds::ParticipantConfig participant_config(const Config& config, const std::string& name,
+                                          const std::string& identity);
 
 // Appends `more` to the common keys.
 std::vector<ConfigKey> with_common_keys(std::vector<ConfigKey> more);

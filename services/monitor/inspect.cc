@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/dds/participant.h"
+#include "common/dds/security.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "common/limits.h"
@@ -142,6 +143,7 @@ std::unique_ptr<dds::Participant> make_participant(const Options& o) {
   pc.participant_profile = o.profile;
   pc.name = "mpog-monitor-" + o.command;  // apart from the merge recorder ("mpog-monitor")
   pc.discovery = true;
+  pc.security_identity = dds::kMonitorIdentity;  // with MPOG_DDS_SECURITY_DIR: read only
   return std::make_unique<dds::Participant>(pc);
 }
 
@@ -351,19 +353,27 @@ int run_topic(const Options& o, const char* profile) {
 }
 
 struct KnownTopic {
-  const char* name;
+  std::string name;
   const char* type;
   int (*run)(const Options&, const char*);
 };
 
-const std::vector<KnownTopic>& known_topics() {
-  static const std::vector<KnownTopic> kTopics = {
+std::vector<KnownTopic> make_known_topics() {
+  std::vector<KnownTopic> topics = {
       {dds::kVehicleStateTopic, "mpog::msg::VehicleState", &run_topic<msg::VehicleState>},
       {dds::kGameModesTopic, "mpog::msg::GameModes", &run_topic<msg::GameModes>},
-      {dds::kEgoPlanTopic, "mpog::msg::EgoPlan", &run_topic<msg::EgoPlan>},
       {dds::kBeliefTopic, "mpog::msg::Belief", &run_topic<msg::Belief>},
       {dds::kTrackerStatusTopic, "mpog::msg::TrackerStatus", &run_topic<msg::TrackerStatus>},
   };
+  // EgoPlan: a topic per car (common/dds/topics.h).
+  for (int car = 0; car < kMaxPlayers; ++car) {
+    topics.push_back({dds::ego_plan_topic(car), "mpog::msg::EgoPlan", &run_topic<msg::EgoPlan>});
+  }
+  return topics;
+}
+
+const std::vector<KnownTopic>& known_topics() {
+  static const std::vector<KnownTopic> kTopics = make_known_topics();
   return kTopics;
 }
 

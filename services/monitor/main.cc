@@ -10,6 +10,8 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <memory>
+#include <vector>
 
 #include "BeliefTopic.h"
 #include "EgoPlanTopic.h"
@@ -17,6 +19,7 @@
 #include "TrackerStatusTopic.h"
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
+#include "common/dds/security.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "idl/convert.h"
@@ -49,17 +52,18 @@ int run(const Config& c) {
   const std::string out_path = c.get_string("out");
 
   MergeRecorder monitor(setup.road, p);
-  dds::ParticipantConfig pc;
-  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
-  pc.participant_profile = c.get_string("dds.participant_profile");
-  pc.name = "mpog-monitor";
-  dds::Participant participant(pc);
+  dds::Participant participant(participant_config(c, "mpog-monitor", dds::kMonitorIdentity));
   int rc = 0;
   {
     dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                               dds::kStateProfile);
     dds::Subscriber<msg::Belief> beliefs(participant, dds::kBeliefTopic, dds::kTelemetryProfile);
-    dds::Subscriber<msg::EgoPlan> plans(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    // EgoPlan: a topic per car (common/dds/topics.h).
+    std::vector<std::unique_ptr<dds::Subscriber<msg::EgoPlan>>> plans;
+    for (int car = 0; car < p.num_cars; ++car) {
+      plans.push_back(std::make_unique<dds::Subscriber<msg::EgoPlan>>(
+          participant, dds::ego_plan_topic(car), dds::kPlanProfile));
+    }
     dds::Subscriber<msg::GameModes> modes(participant, dds::kGameModesTopic, dds::kModesProfile);
     dds::Subscriber<msg::TrackerStatus> trackers(participant, dds::kTrackerStatusTopic,
                                                  dds::kTelemetryProfile);
@@ -85,10 +89,12 @@ int run(const Config& c) {
         from_msg(b, &belief);
         monitor.on_belief(belief);
       });
-      plans.take([&](const msg::EgoPlan& q) {
-        from_msg(q, &plan);
-        monitor.on_plan(plan);
-      });
+      for (auto& car_plans : plans) {
+        car_plans->take([&](const msg::EgoPlan& q) {
+          from_msg(q, &plan);
+          monitor.on_plan(plan);
+        });
+      }
       modes.take([&](const msg::GameModes& m) {
         from_msg(m, &game_modes);
         monitor.on_modes(game_modes);

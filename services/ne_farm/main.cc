@@ -9,6 +9,7 @@
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
+#include "common/dds/security.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "idl/convert.h"
@@ -41,11 +42,8 @@ int run_cars(const Config& c, const CarsSetup& setup) {
   FarmNode<N> node(&problem, p, &pool);
   MonotonicClock clock;
 
-  dds::ParticipantConfig pc;
-  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
-  pc.participant_profile = c.get_string("dds.participant_profile");
-  pc.name = "mpog-ne-farm-" + std::to_string(p.car);
-  dds::Participant participant(pc);
+  dds::Participant participant(participant_config(c, "mpog-ne-farm-" + std::to_string(p.car),
+                                                  dds::car_identity(p.car, dds::kFarmRole)));
   {
     dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                               dds::kStateProfile);

@@ -13,6 +13,7 @@
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
+#include "common/dds/security.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "common/merge.h"
@@ -39,15 +40,12 @@ int run(const Config& c) {
   const int lane_id = setup.scenario.cars[static_cast<std::size_t>(car)].lane;
   const Lane& lane = setup.road.lanes[static_cast<std::size_t>(lane_id)];
 
-  dds::ParticipantConfig pc;
-  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
-  pc.participant_profile = c.get_string("dds.participant_profile");
-  pc.name = "mpog-plan-replay-" + std::to_string(car);
-  dds::Participant participant(pc);
+  dds::Participant participant(participant_config(c, "mpog-plan-replay-" + std::to_string(car),
+                                                  dds::car_identity(car, dds::kPlannerRole)));
   {
     dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                               dds::kStateProfile);
-    dds::Publisher<msg::EgoPlan> plan_pub(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Publisher<msg::EgoPlan> plan_pub(participant, dds::ego_plan_topic(car), dds::kPlanProfile);
     PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
     msg::EgoPlan plan;
     plan.car_id(static_cast<uint8_t>(car));

@@ -13,6 +13,7 @@
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
+#include "common/dds/security.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "idl/convert.h"
@@ -43,11 +44,8 @@ int run_cars(const Config& c, const CarsSetup& setup) {
   const CarProblem<N> problem(setup.params);
   PlannerNode<N> node(&problem, p);
 
-  dds::ParticipantConfig pc;
-  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
-  pc.participant_profile = c.get_string("dds.participant_profile");
-  pc.name = "mpog-planner-" + std::to_string(p.car);
-  dds::Participant participant(pc);
+  dds::Participant participant(participant_config(c, "mpog-planner-" + std::to_string(p.car),
+                                                  dds::car_identity(p.car, dds::kPlannerRole)));
   {
     dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                               dds::kStateProfile);
@@ -55,7 +53,8 @@ int run_cars(const Config& c, const CarsSetup& setup) {
     // The trackers' statuses: a car its stack is not driving by its plan is no evidence.
     dds::Subscriber<msg::TrackerStatus> statuses(participant, dds::kTrackerStatusTopic,
                                                  dds::kTelemetryProfile);
-    dds::Publisher<msg::EgoPlan> plan_pub(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Publisher<msg::EgoPlan> plan_pub(participant, dds::ego_plan_topic(p.car),
+                                          dds::kPlanProfile);
     dds::Publisher<msg::Belief> belief_pub(participant, dds::kBeliefTopic, dds::kTelemetryProfile);
     PeriodicLoop loop(static_cast<int64_t>(1e9 / rate_hz));
     LoopReport report;

@@ -17,6 +17,7 @@
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
+#include "common/dds/security.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "hw/can_bus.h"
@@ -74,15 +75,12 @@ int run(const Config& c) {
   hw::VescClient vesc(bus.get(), v, &clock);
   TrackerNode node(p, &vesc, &stamps);
 
-  dds::ParticipantConfig pc;
-  pc.domain_id = static_cast<int>(c.get_int("dds.domain", -1, 232));
-  pc.participant_profile = c.get_string("dds.participant_profile");
-  pc.name = "mpog-tracker-" + std::to_string(p.car);
-  dds::Participant participant(pc);
+  dds::Participant participant(participant_config(c, "mpog-tracker-" + std::to_string(p.car),
+                                                  dds::car_identity(p.car, dds::kTrackerRole)));
   {
     dds::Subscriber<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                               dds::kStateProfile);
-    dds::Subscriber<msg::EgoPlan> plans(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Subscriber<msg::EgoPlan> plans(participant, dds::ego_plan_topic(p.car), dds::kPlanProfile);
     dds::Publisher<msg::TrackerStatus> status_pub(participant, dds::kTrackerStatusTopic,
                                                   dds::kTelemetryProfile);
     // The other cars' trackers: a car its own tracker is stopping is an obstacle for ours.

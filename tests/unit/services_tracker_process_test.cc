@@ -63,7 +63,7 @@ TEST(TrackerProcess, TracksDropsBadSamplesAndStopsOnStalePlans) {
     dds::Participant participant(pc);
     dds::Publisher<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                              dds::kStateProfile);
-    dds::Publisher<msg::EgoPlan> plans(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Publisher<msg::EgoPlan> plans(participant, dds::ego_plan_topic(0), dds::kPlanProfile);
     dds::Subscriber<msg::TrackerStatus> status(participant, dds::kTrackerStatusTopic,
                                                dds::kTelemetryProfile);
     ASSERT_TRUE(states.wait_for_matched(1, 10s));
@@ -196,7 +196,7 @@ SkewRun RunWithTrackerOffset(int64_t offset_ns) {
     dds::Participant participant(pc);
     dds::Publisher<msg::VehicleState> states(participant, dds::kVehicleStateTopic,
                                              dds::kStateProfile);
-    dds::Publisher<msg::EgoPlan> plans(participant, dds::kEgoPlanTopic, dds::kPlanProfile);
+    dds::Publisher<msg::EgoPlan> plans(participant, dds::ego_plan_topic(0), dds::kPlanProfile);
     dds::Subscriber<msg::TrackerStatus> status(participant, dds::kTrackerStatusTopic,
                                                dds::kTelemetryProfile);
     if (states.wait_for_matched(1, 10s) && plans.wait_for_matched(1, 10s)) {
