@@ -91,6 +91,10 @@ constexpr const char* kHelp =
     "  --stats                 print loop statistics at exit (rates, CPU % of one core, frames)\n"
     "  --trace FILE            CSV of every car at the state rate\n"
     "  --no-dds                do not publish VehicleState (no DDS participant)\n"
+    "  --wait-readers N        hold the cars at their starts until N readers of VehicleState\n"
+    "                          have matched (at most --wait-timeout-s, default 10; then a\n"
+    "                          warning and the run starts anyway). Default 0: start at once.\n"
+    "                          With DDS Security each reader is a handshake (deploy/launch.sh)\n"
     "  --status-on-command     also answer each motor command at once with one STATUS frame\n"
     "                          (a measurement aid: mpog-vesc-drive --rtt; a real VESC does not)\n"
     "  --log-level L           trace | debug | info | warn | error (default info)\n"
@@ -170,6 +174,8 @@ struct Options {
   bool stats = false;
   std::string trace;
   bool dds = true;
+  int wait_readers = 0;  // hold the start until this many VehicleState readers matched
+  double wait_timeout_s = 10.0;
   bool status_on_command = false;
   bool print_cars = false;
   std::string log_level = "info";
@@ -244,6 +250,11 @@ Options parse_options(int argc, char** argv) {
       o.trace = value();
     } else if (a == "--no-dds") {
       o.dds = false;
+    } else if (a == "--wait-readers") {
+      o.wait_readers = static_cast<int>(parse_long(a, value(), 0, 1000));
+    } else if (a == "--wait-timeout-s") {
+      o.wait_timeout_s = parse_double(a, value());
+      if (!(o.wait_timeout_s > 0.0)) throw UsageError("--wait-timeout-s must be > 0");
     } else if (a == "--status-on-command") {
       o.status_on_command = true;
     } else if (a == "--print-cars") {
@@ -429,6 +440,20 @@ int run(const Options& o) {
     participant = std::make_unique<dds::Participant>(pc);
     state_pub = std::make_unique<dds::Publisher<msg::VehicleState>>(
         *participant, dds::kVehicleStateTopic, dds::kStateProfile);
+    if (o.wait_readers > 0) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const bool all = state_pub->wait_for_matched(
+          o.wait_readers, std::chrono::nanoseconds(static_cast<int64_t>(o.wait_timeout_s * 1e9)));
+      const double waited_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (all) {
+        spdlog::info("{} VehicleState readers matched after {:.3f} s: starting", o.wait_readers,
+                     waited_s);
+      } else {
+        spdlog::warn("{} of {} VehicleState readers matched within {} s: starting anyway",
+                     state_pub->matched_count(), o.wait_readers, o.wait_timeout_s);
+      }
+    }
   }
   std::FILE* trace = nullptr;
   if (!o.trace.empty()) {

@@ -7,14 +7,18 @@
 #     and publishes nothing, and nothing of it reaches a service.
 # Car 0's tracker sees no foreign plan and no plan out of sequence, and (Release) the merge
 # succeeds without collision. "secure" is in the outcome.
-#   tests/integration/stack_secure.sh BIN_DIR
+#   tests/integration/stack_secure.sh BIN_DIR [--no-secure]
+# --no-secure runs the same attack and checks without --secure, to see the test fail there (the
+# stolen credentials do not matter then: its plans reach car 0's tracker). Not a ctest entry.
 set -euo pipefail
 bin="$1"
+secure=(--secure)
+[[ ${2:-} == --no-secure ]] && secure=()
 here=$(cd "$(dirname "$0")" && pwd)
 logs=$(mktemp -d /tmp/mpog-stack-secure.XXXXXX)
 trap 'kill "${anon:-}" 2>/dev/null || true; rm -rf "$logs"' EXIT
 export MPOG_DDS_DOMAIN=$(( $$ % 150 + 60 ))
-"$here/../../deploy/launch.sh" --bin "$bin" --duration-s 6 --logs "$logs" --secure \
+"$here/../../deploy/launch.sh" --bin "$bin" --duration-s 6 --logs "$logs" ${secure[@]+"${secure[@]}"} \
   >"$logs/out.json" 2>"$logs/err.txt" &
 launcher=$!
 sleep 2.5  # the plant starts 1.5 s after the services
@@ -22,7 +26,7 @@ env -u MPOG_DDS_SECURITY_DIR "$bin/mpog-plan-replay" --car 0 --speed_mps 0.5 --d
   >"$logs/anon.log" 2>&1 &
 anon=$!
 stolen_rc=0
-MPOG_DDS_SECURITY_DIR="$logs/pki" "$bin/mpog-plan-replay" --car 0 --speed_mps 0.5 --duration_s 3 \
+MPOG_DDS_SECURITY_DIR="${secure[*]:+$logs/pki}" "$bin/mpog-plan-replay" --car 0 --speed_mps 0.5 --duration_s 3 \
   --dds.security.identity car1-planner >"$logs/stolen.log" 2>&1 || stolen_rc=$?
 rc=0
 wait "$launcher" || rc=$?
