@@ -19,7 +19,7 @@ mon() { "$bin/mpog-monitor" "$@"; }
 rc=0; mon echo mpog/no_such_topic 2>"$tmp/unknown.err" || rc=$?
 [[ $rc -eq 2 ]] || fail "unknown topic: exit $rc, expected 2"
 grep -q "unknown topic 'mpog/no_such_topic'" "$tmp/unknown.err" || fail "unknown topic: $(cat "$tmp/unknown.err")"
-for t in mpog/vehicle_state mpog/game_modes mpog/ego_plan mpog/belief mpog/tracker_status; do
+for t in mpog/vehicle_state mpog/game_modes mpog/ego_plan/car0 mpog/ego_plan/car3 mpog/belief mpog/tracker_status; do
   grep -q "$t" "$tmp/unknown.err" || fail "unknown topic: '$t' not listed"
 done
 rc=0; mon hz mpog/vehicle_state --window 1 2>"$tmp/usage.err" || rc=$?
