@@ -21,7 +21,11 @@ export MPOG_DDS_DOMAIN=$(( $$ % 150 + 60 ))
 "$here/../../deploy/launch.sh" --bin "$bin" --duration-s 6 --logs "$logs" ${secure[@]+"${secure[@]}"} \
   >"$logs/out.json" 2>"$logs/err.txt" &
 launcher=$!
-sleep 2.5  # the plant starts 1.5 s after the services
+# After the plant's start (the launcher made the PKI before the services, the plant 1.5 s after
+# them): a fixed sleep raced make-pki.sh on a loaded machine.
+for _ in $(seq 600); do [[ -e $logs/plant.log ]] && break; sleep 0.05; done
+[[ -e $logs/plant.log ]] || { echo "stack_secure: the plant did not start within 30 s" >&2; exit 1; }
+sleep 1
 env -u MPOG_DDS_SECURITY_DIR "$bin/mpog-plan-replay" --car 0 --speed_mps 0.5 --duration_s 3 \
   >"$logs/anon.log" 2>&1 &
 anon=$!
