@@ -99,9 +99,10 @@ constexpr const char* kHelp =
     "                          (a measurement aid: mpog-vesc-drive --rtt; a real VESC does not)\n"
     "  --log-level L           trace | debug | info | warn | error (default info)\n"
     "DDS: domain from MPOG_DDS_DOMAIN (default @DOMAIN@), participant profile from\n"
-    "MPOG_DDS_PARTICIPANT_PROFILE (default loopback). Exit codes: 0 done, 1 runtime failure (a "
-    "bus\n"
-    "or DDS could not be opened), 2 usage error.\n";
+    "MPOG_DDS_PARTICIPANT_PROFILE (default loopback); DDS Security when MPOG_DDS_SECURITY_DIR\n"
+    "names a PKI directory (identity 'plant'; docs/operations.md). Exit codes: 0 done, 1 runtime\n"
+    "failure (a bus or DDS could not be opened), 2 usage error (also bad DDS Security\n"
+    "credentials).\n";
 
 struct UsageError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
