@@ -124,8 +124,8 @@ void verify_key(const SecurityFiles& f, X509* cert) {
   }
 }
 
-// An S/MIME document signed by the CA, as the access control plugin reads it.
-void verify_signed_document(const std::string& what, const std::string& path, X509* ca) {
+// An S/MIME document signed by the CA, as the access control plugin reads it; returns its content.
+std::string verify_signed_document(const std::string& what, const std::string& path, X509* ca) {
   Owned<BIO> bio = open_file(what, path);
   BIO* content_raw = nullptr;
   Owned<PKCS7> p7(SMIME_read_PKCS7(bio.get(), &content_raw));
@@ -136,6 +136,19 @@ void verify_signed_document(const std::string& what, const std::string& path, X5
   if (PKCS7_verify(p7.get(), nullptr, store.get(), content.get(), out.get(), PKCS7_TEXT) != 1) {
     fail(what, path, "is not signed by the CA, or was altered after signing: " + openssl_error());
   }
+  char* text = nullptr;
+  const long n = BIO_get_mem_data(out.get(), &text);  // NOLINT(google-runtime-int)
+  return std::string(text, static_cast<std::size_t>(n));
+}
+
+// The certificate's subject as the access control plugin compares it with a grant's
+// <subject_name>: RFC 2253 ("O=mpog,CN=car0-planner").
+std::string rfc2253_subject(X509* cert) {
+  Owned<BIO> mem(BIO_new(BIO_s_mem()));
+  X509_NAME_print_ex(mem.get(), X509_get_subject_name(cert), 0, XN_FLAG_RFC2253);
+  char* text = nullptr;
+  const long n = BIO_get_mem_data(mem.get(), &text);  // NOLINT(google-runtime-int)
+  return std::string(text, static_cast<std::size_t>(n));
 }
 
 }  // namespace
@@ -147,7 +160,13 @@ void check_security_files(const SecurityFiles& f) {
   verify_certificate(f, ca.get(), cert.get());
   verify_key(f, cert.get());
   verify_signed_document("governance", f.governance, ca.get());
-  verify_signed_document("permissions", f.permissions, ca.get());
+  const std::string permissions = verify_signed_document("permissions", f.permissions, ca.get());
+  const std::string subject = rfc2253_subject(cert.get());
+  if (permissions.find("<subject_name>" + subject + "</subject_name>") == std::string::npos) {
+    fail("permissions", f.permissions,
+         "grant nothing to '" + subject + "', the subject of the certificate '" + f.certificate +
+             "' (another identity's permissions?)");
+  }
 }
 
 }  // namespace mpog::dds

@@ -41,7 +41,8 @@ SecurityFiles security_files(const std::string& dir, const std::string& identity
 // Verifies the credentials as the plugins will: every file readable; the CA a PEM certificate;
 // the identity's certificate signed by the CA and valid now (not expired, not yet valid); the key
 // the certificate's; the governance and the permissions S/MIME documents signed by the CA and
-// unaltered. Throws std::invalid_argument naming the file and what is wrong with it.
+// unaltered; the permissions granting the certificate's subject (RFC 2253, as the plugin compares
+// it). Throws std::invalid_argument naming the file and what is wrong with it.
 void check_security_files(const SecurityFiles& files);
 
 }  // namespace mpog::dds

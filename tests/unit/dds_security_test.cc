@@ -136,6 +136,13 @@ TEST_F(Security, AnotherIdentitysKeyOrAlteredPermissionsAreRefused) {
                 fs::copy_options::overwrite_existing);
   EXPECT_NE(check_error("car0-planner").find("is not the key of the certificate"),
             std::string::npos);
+  // car 1's tracker's permissions in car 0's tracker's place: signed, but not for its subject.
+  fs::copy_file(dir_ / "car1-tracker" / "permissions.p7s",
+                dir_ / "car0-tracker" / "permissions.p7s", fs::copy_options::overwrite_existing);
+  const std::string other = check_error("car0-tracker");
+  EXPECT_NE(other.find("car0-tracker/permissions.p7s' grant nothing to 'O=mpog,CN=car0-tracker'"),
+            std::string::npos)
+      << other;
   // car 1's planner granting itself car 0's plans: the CA's signature no longer holds.
   const fs::path perms = dir_ / "car1-planner" / "permissions.p7s";
   std::string text = read_text(perms);
