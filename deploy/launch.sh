@@ -30,7 +30,7 @@
 #   encrypted. The PKI is LOGS/pki: made there, or reused when it exists (identities for missing
 #   cars are added). The outcome JSON gains "secure": true.
 # The plant holds the cars at their starts until every reader of VehicleState has matched it
-# (mpog-plant --wait-readers; at most 10 s): --fault times count from the plant's process start.
+# (mpog-plant --wait-readers; at most 25 s): --fault times count from the plant's process start.
 # Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
 # WATCHDOG_USEC; one that exits non-zero, or after its READY=1 stops sending WATCHDOG=1 for
 # --watchdog-sec (default $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL; before READY=1 it has
@@ -202,8 +202,10 @@ sleep 1.5  # discovery (announcements every 250 ms) and the first cold solves' s
 plant_start=()
 for (( k = 0; k < num_cars; k++ )); do plant_start+=(--car "$k:$can"); done  # one bus, the VESC ids
 # The cars stay at their starts until every reader of the state (each car's farm, planner and
-# tracker, the monitor) has matched the plant: with --secure each is a handshake first, ~1 s here.
-plant_start+=(--wait-readers $(( 3 * num_cars + 1 )))
+# tracker, the monitor) has matched the plant: with --secure each is a handshake first (~1 s in
+# Release; over 10 s for the sanitized build on a busy machine). At most 25 s: within the
+# monitor's 30 s for a first state of every car.
+plant_start+=(--wait-readers $(( 3 * num_cars + 1 )) --wait-timeout-s 25)
 [[ -n $start_distance ]] && plant_start+=(--start-distance-m "$start_distance")
 [[ -n $start_speed ]] && plant_start+=(--start-speed-mps "$start_speed")
 "$bin/mpog-plant" --scenario "$scenario" --seed "$seed" \
