@@ -22,6 +22,7 @@
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
+#include "common/dds/security.h"
 #include "common/dds/topics.h"
 #include "common/merge_scenario.h"
 #include "idl/convert.h"
@@ -90,13 +91,18 @@ constexpr const char* kHelp =
     "  --stats                 print loop statistics at exit (rates, CPU % of one core, frames)\n"
     "  --trace FILE            CSV of every car at the state rate\n"
     "  --no-dds                do not publish VehicleState (no DDS participant)\n"
+    "  --wait-readers N        hold the cars at their starts until N readers of VehicleState\n"
+    "                          have matched (at most --wait-timeout-s, default 10; then a\n"
+    "                          warning and the run starts anyway). Default 0: start at once.\n"
+    "                          With DDS Security each reader is a handshake (deploy/launch.sh)\n"
     "  --status-on-command     also answer each motor command at once with one STATUS frame\n"
     "                          (a measurement aid: mpog-vesc-drive --rtt; a real VESC does not)\n"
     "  --log-level L           trace | debug | info | warn | error (default info)\n"
     "DDS: domain from MPOG_DDS_DOMAIN (default @DOMAIN@), participant profile from\n"
-    "MPOG_DDS_PARTICIPANT_PROFILE (default loopback). Exit codes: 0 done, 1 runtime failure (a "
-    "bus\n"
-    "or DDS could not be opened), 2 usage error.\n";
+    "MPOG_DDS_PARTICIPANT_PROFILE (default loopback); DDS Security when MPOG_DDS_SECURITY_DIR\n"
+    "names a PKI directory (identity 'plant'; docs/operations.md). Exit codes: 0 done, 1 runtime\n"
+    "failure (a bus or DDS could not be opened), 2 usage error (also bad DDS Security\n"
+    "credentials).\n";
 
 struct UsageError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
@@ -169,6 +175,8 @@ struct Options {
   bool stats = false;
   std::string trace;
   bool dds = true;
+  int wait_readers = 0;  // hold the start until this many VehicleState readers matched
+  double wait_timeout_s = 10.0;
   bool status_on_command = false;
   bool print_cars = false;
   std::string log_level = "info";
@@ -243,6 +251,11 @@ Options parse_options(int argc, char** argv) {
       o.trace = value();
     } else if (a == "--no-dds") {
       o.dds = false;
+    } else if (a == "--wait-readers") {
+      o.wait_readers = static_cast<int>(parse_long(a, value(), 0, 1000));
+    } else if (a == "--wait-timeout-s") {
+      o.wait_timeout_s = parse_double(a, value());
+      if (!(o.wait_timeout_s > 0.0)) throw UsageError("--wait-timeout-s must be > 0");
     } else if (a == "--status-on-command") {
       o.status_on_command = true;
     } else if (a == "--print-cars") {
@@ -424,9 +437,24 @@ int run(const Options& o) {
   if (o.dds) {
     dds::ParticipantConfig pc;
     pc.name = "mpog-plant";
+    pc.security_identity = dds::kPlantIdentity;  // with MPOG_DDS_SECURITY_DIR (common/dds)
     participant = std::make_unique<dds::Participant>(pc);
     state_pub = std::make_unique<dds::Publisher<msg::VehicleState>>(
         *participant, dds::kVehicleStateTopic, dds::kStateProfile);
+    if (o.wait_readers > 0) {
+      const auto t0 = std::chrono::steady_clock::now();
+      const bool all = state_pub->wait_for_matched(
+          o.wait_readers, std::chrono::nanoseconds(static_cast<int64_t>(o.wait_timeout_s * 1e9)));
+      const double waited_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (all) {
+        spdlog::info("{} VehicleState readers matched after {:.3f} s: starting", o.wait_readers,
+                     waited_s);
+      } else {
+        spdlog::warn("{} of {} VehicleState readers matched within {} s: starting anyway",
+                     state_pub->matched_count(), o.wait_readers, o.wait_timeout_s);
+      }
+    }
   }
   std::FILE* trace = nullptr;
   if (!o.trace.empty()) {
