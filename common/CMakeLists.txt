@@ -10,7 +10,9 @@ mpog_library(mpog_merge SOURCES merge.cc merge_ilqr.cc merge_lq.cc DEPS mpog_gam
 # and solvers for 3 and 4 cars (2: mpog_merge's), split in two files that compile in parallel.
 mpog_library(mpog_cars SOURCES orders.cc car_problem.cc car_problem4.cc DEPS mpog_merge)
 mpog_library(mpog_nlopt_ocp SOURCES nlopt_ocp.cc merge_nlopt.cc DEPS mpog_merge NLopt::nlopt)
-mpog_library(mpog_toy SOURCES toy_game.cc DEPS mpog_game)
+# The exact MaxEnt NE by quadrature (1-D policies, their KL; the soft Bellman fixed point on a grid).
+mpog_library(mpog_maxent_exact SOURCES density1d.cc soft_bellman.cc DEPS mpog_game)
+mpog_library(mpog_toy SOURCES toy_game.cc merge1d.cc DEPS mpog_game mpog_maxent_exact)
 # The strategies (common/strategy.h): one file each in strategies/ (every file there is built),
 # listed once in strategies/registry.cc.
 file(GLOB MPOG_STRATEGY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/strategies/*.cc)

@@ -96,7 +96,7 @@ double ToyGame::terminal_cost(int player, const ToyState& x,
   return value;
 }
 
-Gaussian1d toy_exact_pi2(const ToyGame& game, double beta, double* log_partition) {
+GridDensity1d toy_exact_pi2_grid(const ToyGame& game, double beta, double* log_partition) {
   MPOG_THROW_UNLESS(std::isfinite(beta) && beta > 0, "beta must be > 0, got " << beta);
   // beta J^2 >= 2 beta (|u| - 3/4)^2 - const far out: the range leaves e^-100 of the mass out
   // (the wells sit at |u| < 1 + |eps|/6). The step resolves both the policy's width
@@ -105,26 +105,25 @@ Gaussian1d toy_exact_pi2(const ToyGame& game, double beta, double* log_partition
   const double half_width = center + 1.0 + std::sqrt(100.0 / beta);
   const double h = std::min(0.005, 0.025 / std::sqrt(beta));
   const int n = static_cast<int>(std::ceil(2.0 * half_width / h));
-  const double du = 2.0 * half_width / n;
+  GridDensity1d out;
+  out.u0 = -half_width;
+  out.h = 2.0 * half_width / n;
+  out.prob.resize(n + 1);
   double j_min = INFINITY;
-  for (int k = 0; k <= n; ++k) j_min = std::fmin(j_min, game.j2(-half_width + k * du));
+  for (int k = 0; k <= n; ++k) j_min = std::fmin(j_min, game.j2(out.u(k)));
   // Trapezoid (the end weights are negligible): spectrally accurate for this smooth integrand.
   double z = 0.0;
-  double m1 = 0.0;
   for (int k = 0; k <= n; ++k) {
-    const double u = -half_width + k * du;
-    const double w = std::exp(-beta * (game.j2(u) - j_min));
-    z += w;
-    m1 += w * u;
+    out.prob[k] = std::exp(-beta * (game.j2(out.u(k)) - j_min));
+    z += out.prob[k];
   }
-  const double mean = m1 / z;
-  double m2 = 0.0;
-  for (int k = 0; k <= n; ++k) {
-    const double u = -half_width + k * du;
-    m2 += std::exp(-beta * (game.j2(u) - j_min)) * (u - mean) * (u - mean);
-  }
-  if (log_partition != nullptr) *log_partition = std::log(z * du) - beta * j_min;
-  return {mean, std::sqrt(m2 / z)};
+  for (double& p : out.prob) p /= z;
+  if (log_partition != nullptr) *log_partition = std::log(z * out.h) - beta * j_min;
+  return out;
+}
+
+Gaussian1d toy_exact_pi2(const ToyGame& game, double beta, double* log_partition) {
+  return grid_moments(toy_exact_pi2_grid(game, beta, log_partition));
 }
 
 Gaussian1d toy_mixture_pi2(double eps, double beta) {
@@ -187,6 +186,29 @@ ToyResult study_toy(double eps, double beta) {
   result.mpogames_ok = ego.ok;
   result.mpogames_pi1 = {ego.mean[0], std::sqrt(ego.covariance(0, 0))};
   return result;
+}
+
+ToyApproxRow toy_approximation(double eps, double beta) {
+  const ToyResult r = study_toy(eps, beta);  // validates eps and beta
+  ToyApproxRow row;
+  row.eps = eps;
+  row.beta = beta;
+  row.b0 = r.b0;
+  row.ok = r.mpogames_ok;
+  for (const ToyMode& m : r.modes) {
+    row.ok = row.ok && m.ne_report.converged && m.lq_status == LqStatus::kOk;
+  }
+  if (!row.ok) return row;
+  const ToyGame game(eps);
+  const GridDensity1d pi2 = toy_exact_pi2_grid(game, beta);
+  for (int z = 0; z < 2; ++z) {
+    row.lq_pi1[z] = approx_error(r.exact_pi1, r.modes[z].pi1);
+    row.lq_pi2[z] = approx_error(pi2, r.modes[z].pi2);
+  }
+  row.mpogames_pi1 = approx_error(r.exact_pi1, r.mpogames_pi1);
+  const Gaussian1d modes_pi2[2] = {r.modes[0].pi2, r.modes[1].pi2};
+  row.mpogames_pi2 = approx_error(pi2, modes_pi2, r.b0.data(), 2);
+  return row;
 }
 
 }  // namespace mpog

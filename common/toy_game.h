@@ -10,6 +10,7 @@
 
 #include <array>
 
+#include "common/density1d.h"
 #include "common/game.h"
 #include "common/ilq_games.h"
 #include "common/lq_game.h"
@@ -64,11 +65,6 @@ class ToyGame final : public Game<ToyDims> {
   double eps_;
 };
 
-struct Gaussian1d {
-  double mean = 0.0;
-  double std = 0.0;
-};
-
 // Everything about one local NE (mode) of the toy.
 struct ToyMode {
   IterativeLqGameReport ne_report;  // the iterative LQ game solve from the mode's start
@@ -110,10 +106,31 @@ ToyResult study_toy(double eps = kToyDefaultEps, double beta = kToyDefaultBeta);
 // ~1e-12 accuracy; writes ln Z when `log_partition` is non-null.
 Gaussian1d toy_exact_pi2(const ToyGame& game, double beta, double* log_partition = nullptr);
 
+// The same exact pi2 as probabilities on that grid (what toy_exact_pi2 integrates).
+GridDensity1d toy_exact_pi2_grid(const ToyGame& game, double beta, double* log_partition = nullptr);
+
 // The Gaussian-mixture closed form of pi2 (exact at beta = 1; see ToyResult).
 Gaussian1d toy_mixture_pi2(double eps, double beta);
 
 // Density of the exact pi2 at u from a study result.
 double toy_exact_pi2_density(const ToyGame& game, const ToyResult& result, double u);
+
+// How good the approximations are (docs/toy.md): at one (eps, beta), the LQ MaxEnt policies of
+// each mode and MPOGames' policies against the exact MaxEnt NE. P1: the LQ pi1 of mode z and the
+// QMDP policy against the exact N(3/4 E[u2], 1/(4 beta)) (closed-form KL); P2: the LQ pi2 of mode z
+// and MPOGames' prediction of P2 (the b0-mixture of the LQ pi2) against the exact pi2 on the
+// quadrature grid.
+struct ToyApproxRow {
+  double eps = kToyDefaultEps;
+  double beta = kToyDefaultBeta;
+  bool ok = false;  // both NE converged, both LQ games and QMDP succeeded
+  std::array<double, 2> b0{};
+  std::array<ApproxError, 2> lq_pi1{};
+  std::array<ApproxError, 2> lq_pi2{};
+  ApproxError mpogames_pi1;
+  ApproxError mpogames_pi2;
+};
+// Throws std::invalid_argument as study_toy does.
+ToyApproxRow toy_approximation(double eps, double beta);
 
 }  // namespace mpog
