@@ -41,6 +41,8 @@ mpog_test(nlopt_ocp_test SOURCES unit/nlopt_ocp_test.cc DEPS mpog_nlopt_ocp mpog
 mpog_test(bicycle_test SOURCES unit/bicycle_test.cc DEPS mpog_merge)
 mpog_test(toy_test SOURCES unit/toy_test.cc DEPS mpog_toy)
 mpog_test(lq_game_test SOURCES unit/lq_game_test.cc DEPS mpog_game)
+# The exact MaxEnt NE by quadrature and the approximation studies (docs/toy.md).
+mpog_test(soft_bellman_test SOURCES unit/soft_bellman_test.cc DEPS mpog_toy mpog_maxent_exact)
 mpog_test(car_game_test SOURCES unit/car_game_test.cc DEPS mpog_merge)
 mpog_test(ilqr_test SOURCES unit/ilqr_test.cc DEPS mpog_merge)
 # bench/flops.h (the roofline's flop counts, header-only) against a hand count.
