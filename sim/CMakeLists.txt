@@ -1,6 +1,6 @@
 # The in-process tools: mpog-toy (and later mpog-sim, mpog-plant).
 mpog_executable(mpog-sim SOURCES sim_main.cc orders_cmd.cc DEPS mpog_sim mpog_cars_setup)
-mpog_executable(mpog-toy SOURCES toy_main.cc DEPS mpog_toy)
+mpog_executable(mpog-toy SOURCES toy_main.cc toy_approx_cmd.cc toy_cli.cc DEPS mpog_toy)
 mpog_library(mpog_sim SOURCES merge_sim.cc
   DEPS mpog_node_setup mpog_merge_recorder mpog_plant_runner)
 # The mock plant: VESC emulators and vehicle dynamics (no I/O), the real-time loop over CAN buses,

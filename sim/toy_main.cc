@@ -2,6 +2,7 @@
 // two local NE, the exact MaxEnt NE, the LQ MaxEnt NE of each mode and MPOGames (prior + QMDP).
 //
 //   mpog-toy [--eps E] [--beta B] [--json] [--plot FILE.png] [--help]
+//   mpog-toy approx|merge1d ...   (sim/toy_approx_cmd.h)
 //
 // Exit codes: 0 ok, 1 a failed solve or plot, 2 a usage error.
 #include <sys/wait.h>
@@ -19,17 +20,24 @@
 #include <vector>
 
 #include "common/toy_game.h"
+#include "sim/toy_approx_cmd.h"
+#include "sim/toy_cli.h"
 
 namespace {
 
 using mpog::Gaussian1d;
 using mpog::ToyResult;
+using mpog::toy_cli::gp_quote;
+using mpog::toy_cli::make_temp_dir;
+using mpog::toy_cli::parse_double;
+using mpog::toy_cli::run_gnuplot;
 
 constexpr double kPi = 3.14159265358979323846;
 
 void print_usage(FILE* out) {
   std::fprintf(out,
                "usage: mpog-toy [--eps E] [--beta B] [--json] [--plot FILE.png] [--help]\n"
+               "       mpog-toy approx|merge1d [--help] ...  (how good the approximations are)\n"
                "  The toy game of MPOGames (So et al., ICRA 2023, Sec. III) through the library.\n"
                "  --eps E         height of P2's left well (finite; default %g)\n"
                "  --beta B        rationality / inverse temperature (> 0; default %g)\n"
@@ -46,17 +54,6 @@ struct Options {
   bool help = false;
   std::string plot;
 };
-
-// Parses a whole string as a finite double.
-bool parse_double(const std::string& text, double* value) {
-  if (text.empty()) return false;
-  errno = 0;
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v)) return false;
-  *value = v;
-  return true;
-}
 
 // Returns an empty string on success, else the usage error.
 std::string parse_args(int argc, char** argv, Options* options) {
@@ -195,43 +192,14 @@ double normal_pdf(const Gaussian1d& g, double u) {
   return std::exp(-0.5 * s * s) / (g.std * std::sqrt(2.0 * kPi));
 }
 
-// Single-quoted gnuplot string ('' is a literal quote inside).
-std::string gp_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) {
-    out += c;
-    if (c == '\'') out += '\'';
-  }
-  return out + "'";
-}
-
-std::string sh_quote(const std::string& s) {
-  std::string out = "'";
-  for (char c : s) {
-    if (c == '\'') {
-      out += "'\\''";
-    } else {
-      out += c;
-    }
-  }
-  return out + "'";
-}
-
 // Writes the data and the script to a fresh temporary directory and runs gnuplot on them.
 bool write_plot(const ToyResult& r, const std::string& png) {
   namespace fs = std::filesystem;
-  std::string tmpl = (fs::temp_directory_path() / "mpog-toy-XXXXXX").string();
-  std::vector<char> buf(tmpl.begin(), tmpl.end());
-  buf.push_back('\0');
-  if (mkdtemp(buf.data()) == nullptr) {
-    std::fprintf(stderr, "mpog-toy: cannot create a temporary directory: %s\n",
-                 std::strerror(errno));
-    return false;
-  }
-  const fs::path dir(buf.data());
+  const std::string tmp = make_temp_dir("mpog-toy");
+  if (tmp.empty()) return false;
+  const fs::path dir(tmp);
   const fs::path data = dir / "toy.dat";
   const fs::path script = dir / "toy.gp";
-  const fs::path err = dir / "gnuplot.err";
   const mpog::ToyGame game(r.eps);
 
   // Columns: u, exact pi1, LQ pi1 mode 0, mode 1, MPOGames pi1, exact pi2, LQ pi2 mode 0, mode
@@ -321,30 +289,16 @@ bool write_plot(const ToyResult& r, const std::string& png) {
       return false;
     }
   }
-  const std::string command =
-      "gnuplot " + sh_quote(script.string()) + " 2>" + sh_quote(err.string());
-  const int rc = std::system(command.c_str());
-  bool ok = rc != -1 && WIFEXITED(rc) && WEXITSTATUS(rc) == 0;
-  if (!ok) {
-    std::ostringstream msg;
-    msg << std::ifstream(err).rdbuf();
-    const int code = rc != -1 && WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-    std::fprintf(stderr, "mpog-toy: gnuplot failed (exit %d%s) writing %s\n%s", code,
-                 code == 127 ? ": is gnuplot installed?" : "", png.c_str(), msg.str().c_str());
-  } else {
-    std::error_code ec;
-    if (!fs::exists(png, ec) || fs::file_size(png, ec) == 0) {
-      std::fprintf(stderr, "mpog-toy: gnuplot wrote no %s\n", png.c_str());
-      ok = false;
-    }
-  }
-  fs::remove_all(dir);
-  return ok;
+  return run_gnuplot("mpog-toy", dir.string(), script.string(), png);
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "approx") return mpog::run_toy_approx(argc - 1, argv + 1);
+  if (argc > 1 && std::string(argv[1]) == "merge1d") {
+    return mpog::run_toy_merge1d(argc - 1, argv + 1);
+  }
   Options options;
   const std::string error = parse_args(argc, argv, &options);
   if (!error.empty()) {

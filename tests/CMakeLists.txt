@@ -58,6 +58,30 @@ set_tests_properties(toy_cli_bad_beta PROPERTIES WILL_FAIL TRUE)
 add_test(NAME toy_cli_bad_beta_message COMMAND $<TARGET_FILE:mpog-toy> --beta -1)
 set_tests_properties(toy_cli_bad_beta_message PROPERTIES
   PASS_REGULAR_EXPRESSION "--beta must be a finite number > 0, got '-1'")
+# mpog-toy approx / merge1d (docs/toy.md, "How good the approximations are"): one small row each
+# end to end (JSON), and their usage errors (exit code 2, naming the value).
+add_test(NAME toy_cli_approx_json
+         COMMAND $<TARGET_FILE:mpog-toy> approx --eps-values 0.1 --beta-values 1 --json)
+set_tests_properties(toy_cli_approx_json PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"rows\":\\[\\{\"eps\":0.1,\"beta\":1,\"ok\":true")
+add_test(NAME toy_cli_merge1d_json COMMAND $<TARGET_FILE:mpog-toy> merge1d --beta-values 3
+         --leads 0 --points 15 --json)
+set_tests_properties(toy_cli_merge1d_json PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"exact_unique\":false,\"exact\":\\{\"hedged\":\\{\"converged\":true")
+function(mpog_toy_usage_test name pattern)
+  add_test(NAME ${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2 "${pattern}"
+                                $<TARGET_FILE:mpog-toy> ${ARGN})
+endfunction()
+mpog_toy_usage_test(toy_cli_approx_bad_beta "--beta-values: beta must be > 0, got 0"
+                    approx --beta-values 1,0)
+mpog_toy_usage_test(toy_cli_approx_bad_item "--eps-values: 'x' is not a finite number"
+                    approx --eps-values 0.1,x)
+mpog_toy_usage_test(toy_cli_merge1d_bad_beta "--beta-values: beta must be > 0, got -0.5"
+                    merge1d --beta-values -0.5)
+mpog_toy_usage_test(toy_cli_merge1d_bad_points "--points must be an integer >= 2, got '1'"
+                    merge1d --points 1)
+mpog_toy_usage_test(toy_cli_merge1d_bad_horizon "--horizon must be 1, 2 or 3, got '7'"
+                    merge1d --horizon 7)
 # DDS layer (common/dds, idl/): loopback pub/sub, profiles and errors, /dev/shm cleanup, two
 # processes, allocation-free steady state.
 mpog_test(dds_pubsub_test SOURCES unit/dds_pubsub_test.cc DEPS mpog_dds mpog_idl)

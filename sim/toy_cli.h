@@ -1,0 +1,28 @@
+// What mpog-toy's commands share (sim/toy_main.cc, sim/toy_approx_cmd.cc): number parsing, quoting
+// for gnuplot and the shell, and running gnuplot on a script in a temporary directory.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace mpog::toy_cli {
+
+// Parses a whole string as a finite double / an int.
+bool parse_double(const std::string& text, double* value);
+bool parse_int(const std::string& text, int* value);
+// Parses "a,b,c" as finite doubles (none empty); false on the first bad item, written to `bad`.
+bool parse_double_list(const std::string& text, std::vector<double>* values, std::string* bad);
+
+// Single-quoted gnuplot string ('' is a literal quote inside) / POSIX shell word.
+std::string gp_quote(const std::string& s);
+std::string sh_quote(const std::string& s);
+
+// A fresh temporary directory (mkdtemp under the system's temp path); empty on failure (reported
+// on stderr as `tool: ...`).
+std::string make_temp_dir(const char* tool);
+// Runs gnuplot on `script` (its stderr to dir/gnuplot.err) and checks `png` was written; reports
+// failures on stderr as `tool: ...`. Removes `dir` in every case.
+bool run_gnuplot(const char* tool, const std::string& dir, const std::string& script,
+                 const std::string& png);
+
+}  // namespace mpog::toy_cli
