@@ -420,10 +420,12 @@ int run_toy_merge1d(int argc, char** argv) {
       for (int z = 0; z < 2; ++z) {
         const Merge1dMode& m = s.modes[z];
         std::printf(
-            "%s{\"valid\":%s,\"lead_T\":%.6g,\"pi1\":{\"mean\":%.6g,\"std\":%.6g},"
+            "%s{\"valid\":%s,\"ne_converged\":%s,\"lq_status\":\"%s\",\"lead_T\":%.6g,\"pi1\":{"
+            "\"mean\":%.6g,\"std\":%.6g},"
             "\"pi2\":{\"mean\":%.6g,\"std\":%.6g},\"V\":[%.6g,%.6g],\"vs_hedged\":[",
-            z ? "," : "", m.valid ? "true" : "false", m.lead, m.pi[0].mean, m.pi[0].std,
-            m.pi[1].mean, m.pi[1].std, m.V[0], m.V[1]);
+            z ? "," : "", m.valid ? "true" : "false", m.ne_report.converged ? "true" : "false",
+            to_string(m.lq_status), m.lead, m.pi[0].mean, m.pi[0].std, m.pi[1].mean, m.pi[1].std,
+            m.V[0], m.V[1]);
         print_error_json(s.lq_vs_uniform[z][0]);
         std::printf(",");
         print_error_json(s.lq_vs_uniform[z][1]);
