@@ -45,9 +45,16 @@ SoftBellmanGrid::SoftBellmanGrid(const Game<D>* game, const SoftBellmanOptions& 
   horizon_ = game->horizon();
   MPOG_THROW_UNLESS(horizon_ >= 1, "horizon must be >= 1, got " << horizon_);
   const long last = static_cast<long>(horizon_) * (o.points - 1) + 1;
-  MPOG_THROW_UNLESS(last * last <= kMaxStates,
-                    "the lattice at T has " << last * last << " states, more than " << kMaxStates
-                                            << " (fewer points or a shorter horizon)");
+  MPOG_THROW_UNLESS(last * last <= kMaxStates, "the lattice at T has "
+                                                   << last * last << " states, more than "
+                                                   << kMaxStates << " (points = " << o.points
+                                                   << ", horizon = " << horizon_ << ")");
+  const long before = static_cast<long>(horizon_ - 1) * (o.points - 1) + 1;
+  MPOG_THROW_UNLESS(before * before * o.points <= kMaxPolicyEntries,
+                    "the policies at T - 1 need " << before * before * o.points
+                                                  << " entries per player, more than "
+                                                  << kMaxPolicyEntries << " (points = " << o.points
+                                                  << ", horizon = " << horizon_ << ")");
   h_ = 2.0 * o.u_half_width / (o.points - 1);
 }
 

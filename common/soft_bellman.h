@@ -48,14 +48,15 @@ struct SoftBellmanOptions {
   double u_half_width = 3.0;                 // w
   int points = 41;                           // n >= 2 per player
   int max_iterations = 2000;                 // per stage fixed point
-  double damping = 0.5;      // in (0, 1]: p <- (1 - d) p + d softmax (adapted: see the .cc)
-  double tolerance = 1e-12;  // max |softmax(-beta Qbar) - p| at the fixed point
+  double damping =
+      0.5;  // in (0, 1]: p <- (1 - d) p + d softmax (adapted in the symmetric subspace: see .cc)
+  double tolerance = 1e-12;                 // max |softmax(-beta Qbar) - p| at the fixed point
   StageStart start = StageStart::kUniform;  // where every stage's iteration starts
 };
 
 struct SoftBellmanReport {
   bool converged = false;     // every stage's fixed point to tolerance
-  int states = 0;             // lattice states solved, t = 0..T-1
+  int states = 0;             // lattice states solved, t = 0..T-1 (kSymmetric: one per mirror pair)
   int unconverged = 0;        // of them, stages that hit max_iterations
   int max_iterations = 0;     // the most any stage took
   double max_residual = 0.0;  // the largest stage residual
@@ -68,11 +69,13 @@ class SoftBellmanGrid {
   using Control = D::Control;
 
   // Throws std::invalid_argument naming the value: a null game, beta <= 0, dt <= 0, points < 2,
-  // u_half_width <= 0, a damping outside (0, 1], max_iterations < 1, tolerance <= 0, or more
-  // lattice states than kMaxStates.
+  // u_half_width <= 0, a damping outside (0, 1], max_iterations < 1, tolerance <= 0, more lattice
+  // states at T than kMaxStates or more policy entries (states at T - 1 times n) than
+  // kMaxPolicyEntries (each is a double per player).
   SoftBellmanGrid(const Game<D>* game, const SoftBellmanOptions& options);
 
   static constexpr long kMaxStates = 4'000'000;
+  static constexpr long kMaxPolicyEntries = 20'000'000;
 
   // Solves from x0. Throws std::invalid_argument when the game's step is not x + dt u, or for
   // kSymmetric when x0, the grid or the game is not symmetric under the swap.

@@ -232,6 +232,12 @@ TEST(SoftBellman, BadInputNamesTheValue) {
   options.points = 1;
   EXPECT_NE(thrown_message([&] { SoftBellmanGrid(&game, options); }).find("got 1"),
             std::string::npos);
+  options.points = 2000;  // 1.6e7 states at T
+  EXPECT_NE(thrown_message([&] { SoftBellmanGrid(&game, options); }).find("points = 2000"),
+            std::string::npos);
+  options.points = 900;  // 3.2e6 states at T (allowed), 8.1e5 at T - 1 with 900 controls each
+  EXPECT_NE(thrown_message([&] { SoftBellmanGrid(&game, options); }).find("policies at T - 1"),
+            std::string::npos);
   options.points = 11;
   options.beta = 0.0;
   EXPECT_NE(
