@@ -138,6 +138,17 @@ class CarPlanner {
   // The car's control at time t_ns from the latest observation.
   PlannerStep act(int64_t t_ns);
 
+  // Imposed mode weights (the simulator's ambiguous other car, SimOptions::perturb): while set,
+  // act() weighs the valid modes by weight[z] (belief_weights: renormalised over the valid modes)
+  // instead of by its strategy from the belief; with none of them on a valid mode it falls back to
+  // the strategy. The belief is updated as always. Allocation-free.
+  void impose_weights(const std::array<double, kMaxModes>& weight) {
+    imposed_ = weight;
+    has_imposed_ = true;
+  }
+  void clear_imposed_weights() { has_imposed_ = false; }
+  bool has_imposed_weights() const { return has_imposed_; }
+
   // The latest observation as the planner uses it (projected onto the lanes), and its time.
   const State& observation() const { return obs_; }
   int64_t observation_ns() const { return obs_ns_; }
@@ -199,6 +210,8 @@ class CarPlanner {
   Control u_hat_ = Control::Zero();
   std::array<ControlEstimate, N> estimates_{};
   unsigned no_evidence_ = 0;
+  std::array<double, kMaxModes> imposed_{};
+  bool has_imposed_ = false;
   PlannerCounters counters_;
 };
 

@@ -143,7 +143,8 @@ PlannerStep CarPlanner<N>::act(int64_t t_ns) {
   const int Z = modes_.num_modes;
   std::array<double, kMaxModes> p{};
   for (int z = 0; z < Z; ++z) p[z] = Z == 1 ? 1.0 : belief_.probability(z);
-  const ModeWeights mw = strategy_->weigh(p, modes_.valid, Z);
+  ModeWeights mw = has_imposed_ ? belief_weights(imposed_, modes_.valid, Z) : ModeWeights{};
+  if (!mw.ok) mw = strategy_->weigh(p, modes_.valid, Z);
   if (!mw.ok) {
     ++counters_.failed_policies;
     return out;

@@ -73,6 +73,12 @@ class PlannerNode {
   const Belief& belief() const { return belief_; }
   Belief& mutable_belief() { return belief_; }
   const CarPlanner<N>& planner() const { return planner_; }
+  // The planner's mode weights imposed from outside (CarPlanner::impose_weights): the simulator's
+  // ambiguous other car, whose plan is then its own rollout of that blend of its own modes.
+  void impose_weights(const std::array<double, kMaxModes>& weight) {
+    planner_.impose_weights(weight);
+  }
+  void clear_imposed_weights() { planner_.clear_imposed_weights(); }
   // Mode z's solution as rebuilt from the last GameModes (valid only where that mode was).
   const LqGameSolution<D>& mode_solution(int z) const {
     return buffers_[static_cast<std::size_t>(z)];

@@ -66,6 +66,8 @@ const char* to_string(Perturbation p) {
       return "sine";
     case Perturbation::kNoise:
       return "noise";
+    case Perturbation::kAmbiguous:
+      return "ambiguous";
   }
   return "unknown";
 }
@@ -84,6 +86,13 @@ void validate(const SimOptions& o) {
                     "beta must be > 0 (or NaN: the scenario's), got " << o.beta);
   MPOG_THROW_UNLESS(o.perturb_amplitude_mps2 >= 0,
                     "perturbation amplitude must be >= 0, got " << o.perturb_amplitude_mps2);
+  MPOG_THROW_UNLESS(std::isfinite(o.perturb_frequency_hz) && o.perturb_frequency_hz >= 0,
+                    "perturbation frequency must be >= 0 Hz, got " << o.perturb_frequency_hz);
+  MPOG_THROW_UNLESS(
+      o.perturb_weight_amplitude >= 0 && o.perturb_weight_amplitude <= 0.5,
+      "perturbation weight amplitude must be in [0, 0.5], got " << o.perturb_weight_amplitude);
+  MPOG_THROW_UNLESS(std::isfinite(o.perturb_weight_noise) && o.perturb_weight_noise >= 0,
+                    "perturbation weight noise must be >= 0, got " << o.perturb_weight_noise);
   MPOG_THROW_UNLESS(o.fault.car >= 0 && o.fault.car < kMaxPlayers, "the fault's car must be in [0, "
                                                                        << kMaxPlayers - 1
                                                                        << "], got " << o.fault.car);
@@ -156,6 +165,18 @@ class Perturber {
     while (static_cast<int64_t>(noise_.size()) <= slot) noise_.push_back(normal_(*rng_));
     return o_.perturb_amplitude_mps2 * noise_[static_cast<std::size_t>(slot)];
   }
+  // kAmbiguous: the weight on car 1's mode 0 at t_ns (its noise held per planner period).
+  double weight(int64_t t_ns) {
+    const double t = static_cast<double>(t_ns - t0_ns_) * 1e-9;
+    double w =
+        0.5 + o_.perturb_weight_amplitude * std::sin(2.0 * M_PI * o_.perturb_frequency_hz * t);
+    if (o_.perturb_weight_noise > 0) {
+      const int64_t slot = std::max<int64_t>(0, (t_ns - t0_ns_) / slot_ns_);
+      while (static_cast<int64_t>(noise_.size()) <= slot) noise_.push_back(normal_(*rng_));
+      w += o_.perturb_weight_noise * noise_[static_cast<std::size_t>(slot)];
+    }
+    return std::clamp(w, 0.0, 1.0);
+  }
   // The plan as the perturbed car drives it: a(t) on every point's acceleration, its integral
   // from the plan's start on the speeds (never below 0) and, along the heading, the positions.
   void apply(nodes::EgoPlan* p) {
@@ -223,6 +244,11 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   const CarsSetup cars_game = cars_setup(setup.scenario);
   const CarProblem<N> problem(cars_game.params);
   std::mt19937_64 rng(o.seed);  // the perturbation's noise
+  if (o.perturb == Perturbation::kAmbiguous) {
+    const std::size_t z = strategy(o.strategy[kOther]).orders(problem.table(), kOther).size();
+    MPOG_THROW_UNLESS(z == 2, "the ambiguous perturbation blends car 1's two modes; its strategy "
+                                  << to_string(o.strategy[kOther]) << " solves " << z);
+  }
   const std::vector<CarStart> starts = merge_starts(setup, o.randomize ? o.seed : 0);
 
   const int64_t plant_ns = to_ns(1.0 / rates.plant_hz);
@@ -462,9 +488,19 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
         const std::size_t ks = static_cast<std::size_t>(k);
         CarStack<N>& c = cars[ks];
         const bool dead = planner_down(k, t);
+        if (k == kOther && o.perturb == Perturbation::kAmbiguous && !dead) {
+          std::array<double, kMaxModes> w{};
+          w[0] = perturber.weight(t);
+          w[1] = 1.0 - w[0];
+          c.planner->impose_weights(w);
+          tick.other_imposed_weight = w[0];
+        }
         if (!dead && c.planner->tick(t)) {
           nodes::EgoPlan p = c.planner->plan();
-          if (k == kOther && o.perturb != Perturbation::kNone) perturber.apply(&p);
+          if (k == kOther &&
+              (o.perturb == Perturbation::kSine || o.perturb == Perturbation::kNoise)) {
+            perturber.apply(&p);
+          }
           plans.publish(t, p);
           beliefs.publish(t, c.planner->belief());
         }
@@ -476,6 +512,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
         }
         if (k == 0) {
           tick.belief_modes = b.num_modes();
+          if (b.num_modes() >= 2) tick.ego_log_odds = b.log_probability(0) - b.log_probability(1);
           for (int z = 0; z < b.num_modes(); ++z) {
             tick.ego_belief[static_cast<std::size_t>(z)] = b.probability(z);
           }
@@ -609,7 +646,7 @@ bool write_trace_csv(const SimResult& result, const std::string& path, std::stri
                  c, c, c, c, c, c, c);
   }
   for (int z = 0; z < modes; ++z) std::fprintf(f, ",ego_belief_mode%d", z);
-  std::fprintf(f, "\n");
+  std::fprintf(f, ",other_imposed_weight,ego_log_odds\n");
   for (const SimTick& k : result.trace) {
     const int a = 0, b = car::kStateDim;
     std::fprintf(f,
@@ -631,7 +668,7 @@ bool write_trace_csv(const SimResult& result, const std::string& path, std::stri
       std::fprintf(f, ",%.6f",
                    z < k.belief_modes ? k.ego_belief[static_cast<std::size_t>(z)] : NAN);
     }
-    std::fprintf(f, "\n");
+    std::fprintf(f, ",%.6f,%.4f\n", k.other_imposed_weight, k.ego_log_odds);
   }
   std::fclose(f);
   return true;

@@ -20,7 +20,9 @@
 
 namespace mpog {
 
-enum class Perturbation { kNone, kSine, kNoise };
+// kSine, kNoise: a(t) added to car 1's planned acceleration. kAmbiguous: car 1's planner weighs
+// its own two modes by w(t) (mode 0, car 0 first) and 1 - w(t) instead of by its belief (below).
+enum class Perturbation { kNone, kSine, kNoise, kAmbiguous };
 const char* to_string(Perturbation p);
 
 // One injected fault (issue "No collision under faults", docs/operations.md "Faults"): what the
@@ -65,7 +67,15 @@ struct SimOptions {
   // so the car drives its plan plus a(t) (a driver or actuator that does not do what was planned).
   Perturbation perturb = Perturbation::kNone;
   double perturb_amplitude_mps2 = 1.0;  // sine amplitude, or the noise's std
-  double perturb_frequency_hz = 1.0;
+  double perturb_frequency_hz = 1.0;    // the sine's, and the ambiguous weight's (f)
+  // kAmbiguous (issue 13, the paper's Section V: "perturb the non-ego agent's controls slightly
+  // such that there is large uncertainty regarding the non-ego agent's mode"): car 1's planner
+  // applies the blend of its own two modes (from its own farm, the solutions it sees anyway) with
+  // weight w(t) = 0.5 + a sin(2 pi f t) + e_k on mode 0 and 1 - w(t) on mode 1 (its QMDP control
+  // over them, PlannerNode::impose_weights, rolled out into its plan as always), e_k Gaussian of
+  // std perturb_weight_noise held per planner tick (seeded), w clipped to [0, 1]. a in [0, 0.5].
+  double perturb_weight_amplitude = 0.25;
+  double perturb_weight_noise = 0.0;
   double observation_latency_s = 0.0;  // VehicleState: plant -> farm, planner, tracker, recorder
   double actuation_latency_s = 0.0;    // EgoPlan: planner -> tracker
   double modes_latency_s = 0.0;        // GameModes: farm -> planner (the solve itself takes none)
@@ -111,6 +121,11 @@ struct SimTick {  // one per planner tick
   int belief_modes = 0;
   // Car 0's estimate of car 1's acceleration, car 1's of car 0's.
   std::array<double, 2> estimated_other_accel_mps2{};
+  // kAmbiguous: the weight w(t) car 1's planner was given on its mode 0 this tick (else NaN).
+  double other_imposed_weight = NAN;
+  // Car 0's log-odds of its mode 0 against its mode 1, log b(0) - log b(1) (NaN for one mode):
+  // the evidence without the rounding of the probabilities near 0 and 1.
+  double ego_log_odds = NAN;
 };
 
 struct SimResult {

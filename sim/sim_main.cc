@@ -30,7 +30,7 @@ void print_help() {
   std::printf(
       "usage: mpog-sim modes [--distance M] [--speed V] [--beta B] [--threads N] [--json]\n"
       "       mpog-sim merge [--scenario NAME|PATH] [--ego S] [--other S] [--strategy CAR:S]..\n"
-      "                      [--perturb none|sine|noise] [--latency-ms L] [--seed N]\n"
+      "                      [--perturb none|sine|noise|ambiguous] [--latency-ms L] [--seed N]\n"
       "                      [--inference maxent|naive] [--symmetric] [--json] [--csv FILE]\n"
       "                      [--plot DIR] [--perturb-amplitude A] [--perturb-frequency F]\n"
       "                      [--kill-planner CAR:T] [--safety on|off] [--fixed-obstacles on|off]\n"
@@ -44,6 +44,9 @@ void print_help() {
       "       mpog-sim study perturb [--scenario NAME|PATH] [--other S] [--perturb sine|noise]\n"
       "                      [--amplitudes A,..] [--frequencies F,..] [--seeds N] [--seed S]\n"
       "                      [--beta B] [--jobs J] [--json]\n"
+      "       mpog-sim study ambiguous [--scenario NAME|PATH] [--other S] [--amplitudes a,..]\n"
+      "                      [--frequencies F,..] [--noise S] [--seeds N] [--seed S] [--beta B]\n"
+      "                      [--jobs J] [--json] [--plot DIR]\n"
       "       mpog-sim study cars [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
       "                      [--jobs J] [--json]   (default scenario merge3)\n"
       "       mpog-sim scenario [NAME|PATH]    load a scenario and print what it holds\n"
@@ -63,7 +66,11 @@ void print_help() {
       "                 them): a 1 Hz, 1 m/s^2 sine, or Gaussian noise of 1 m/s^2 std per\n"
       "                 planner tick\n"
       "  --perturb-amplitude A  the sine's amplitude / the noise's std in m/s^2 (default 1)\n"
-      "  --perturb-frequency F  the sine's frequency in Hz (default 1)\n"
+      "  --perturb-frequency F  the sine's frequency in Hz (default 1; also ambiguous's f)\n"
+      "  --perturb ambiguous    the other car's planner applies the blend of its own two modes\n"
+      "                 with weight w(t) = 0.5 + a sin(2 pi f t) (+ noise) on mode 0\n"
+      "  --perturb-weight-amplitude a  in [0, 0.5] (default 0.25)\n"
+      "  --perturb-weight-noise S      std of Gaussian noise on w per planner tick (default 0)\n"
       "  --latency-ms L VehicleState and EgoPlan latency, each L ms\n"
       "  --kill-planner CAR:T  car CAR's planner dies T s in: its tracker's watchdog stops it\n"
       "  --safety on|off       the trackers' safety layer (default: the scenario's [safety])\n"
@@ -96,6 +103,10 @@ void print_help() {
       "  perturb        ego ml and mpogames vs a perturbed other car (default mpogames, sine,\n"
       "                 amplitudes 0,0.5,1,2 m/s^2 at 1 Hz): acceleration total variation,\n"
       "                 belief crossings of 0.5, time ambiguous, peak jerk\n"
+      "  ambiguous      ego ml and mpogames vs an other car (default mpogames) that blends its\n"
+      "                 own two modes with w(t) = 0.5 + a sin(2 pi f t) (default a 0, 0.25, 0.5;\n"
+      "                 f 1 Hz; --noise: std on w), and unperturbed: time ambiguous before the\n"
+      "                 merge, tv_pass and peak jerk ratios, success; --plot DIR: ambiguous.png\n"
       "  cars           a merge of N cars (merge3, merge4): every car mpogames, then each car in\n"
       "                 turn ml, noinf, yield, noyield among mpogames cars: success, collision\n"
       "                 and freeze rates, closest approach, passing orders\n"
@@ -337,6 +348,28 @@ bool write_plots(const SimResult& r, const std::string& dir, const std::string& 
   return std::system(cmd.c_str()) == 0;
 }
 
+// The ambiguous perturbation's weight amplitude a: a usage error outside [0, 0.5] (w = 0.5 +
+// a sin(2 pi f t) must stay a weight).
+double parse_weight_amplitude(const std::string& flag, const char* text) {
+  const double a = cli::parse_double(kProgram, flag, text);
+  if (a < 0 || a > 0.5) {
+    cli::usage_error(kProgram, flag + " must be in [0, 0.5], got " + std::string(text));
+  }
+  return a;
+}
+
+// The ambiguous perturbation blends the other car's two modes: a usage error for a strategy of
+// another number of modes (the single-NE ones).
+void check_ambiguous_other(const MergeSetup& setup, Strategy other) {
+  const ModeTable table = mode_table(cars_setup(setup.scenario).params);
+  const std::size_t z = strategy(other).orders(table, kOther).size();
+  if (z != 2) {
+    cli::usage_error(kProgram, std::string("--perturb ambiguous blends the other car's two modes; "
+                                           "its strategy ") +
+                                   to_string(other) + " solves " + std::to_string(z));
+  }
+}
+
 int main_merge(int argc, char** argv) {
   SimOptions o;
   bool json = false;
@@ -371,8 +404,20 @@ int main_merge(int argc, char** argv) {
         o.perturb = Perturbation::kSine;
       else if (v == "noise")
         o.perturb = Perturbation::kNoise;
+      else if (v == "ambiguous")
+        o.perturb = Perturbation::kAmbiguous;
       else
-        cli::usage_error(kProgram, "--perturb: unknown value '" + v + "' (none, sine, noise)");
+        cli::usage_error(kProgram,
+                         "--perturb: unknown value '" + v + "' (none, sine, noise, ambiguous)");
+    } else if (a == "--perturb-weight-amplitude") {
+      o.perturb_weight_amplitude = parse_weight_amplitude(a, next);
+      ++i;
+    } else if (a == "--perturb-weight-noise") {
+      o.perturb_weight_noise = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (o.perturb_weight_noise < 0) {
+        cli::usage_error(kProgram, "--perturb-weight-noise must be >= 0, got " + std::string(next));
+      }
     } else if (a == "--perturb-amplitude") {
       o.perturb_amplitude_mps2 = cli::parse_double(kProgram, a, next);
       ++i;
@@ -504,6 +549,7 @@ int main_merge(int argc, char** argv) {
     o.strategy[static_cast<std::size_t>(k)] = setup.strategy[static_cast<std::size_t>(k)];
   }
   for (const auto& [car, st] : car_strategies) o.strategy[static_cast<std::size_t>(car)] = st;
+  if (o.perturb == Perturbation::kAmbiguous) check_ambiguous_other(setup, o.strategy[kOther]);
   const SimResult r = run_merge(o, setup);
   if (!plot_dir.empty() && csv.empty()) csv = plot_dir + "/merge.csv";
   if (!csv.empty()) {
@@ -937,6 +983,58 @@ int run_study_inference(const StudyCommon& c) {
   return 0;
 }
 
+// The ego's figures of one run (study perturb, study ambiguous), from its per-tick trace.
+//   tv_pass: the ego's acceleration total variation up to 0.5 s after t_pass (the first car at
+//     the merge point); crossings: how often its belief crosses 0.5; ambiguous_s: seconds with
+//     the belief in (0.25, 0.75), over the run and before t_pass.
+struct RunFigures {
+  double t_pass_s = 0;
+  double tv_pass = 0;
+  int crossings = 0;
+  double ambiguous_s = 0;
+  double ambiguous_before_pass_s = 0;
+  // The ego's log-odds of its mode 0 (SimTick::ego_log_odds) at its first belief (the value
+  // prior and one update), the smallest |log-odds| before t_pass, and the mean rate of change
+  // from the first belief to t_pass [nats/s] (NaN without two modes).
+  double log_odds_first = NAN;
+  double min_abs_log_odds_before_pass = NAN;
+  double log_odds_rate_per_s = NAN;
+};
+
+RunFigures run_figures(const SimResult& r, double merge_s) {
+  RunFigures g;
+  g.t_pass_s = first_pass_s(r, merge_s);
+  const SimTick* first = nullptr;
+  const SimTick* last = nullptr;
+  for (const SimTick& k : r.trace) {
+    if (!std::isfinite(k.ego_log_odds) || k.t_s > g.t_pass_s) continue;
+    if (first == nullptr) first = &k;
+    last = &k;
+    const double m = std::abs(k.ego_log_odds);
+    g.min_abs_log_odds_before_pass = std::isnan(g.min_abs_log_odds_before_pass)
+                                         ? m
+                                         : std::min(g.min_abs_log_odds_before_pass, m);
+  }
+  if (first != nullptr) {
+    g.log_odds_first = first->ego_log_odds;
+    if (last->t_s > first->t_s) {
+      g.log_odds_rate_per_s = (last->ego_log_odds - first->ego_log_odds) / (last->t_s - first->t_s);
+    }
+  }
+  for (size_t k = 1; k < r.trace.size(); ++k) {
+    const SimTick& p = r.trace[k - 1];
+    const SimTick& q = r.trace[k];
+    if (q.t_s <= g.t_pass_s + 0.5) g.tv_pass += std::abs(q.accel_mps2[0] - p.accel_mps2[0]);
+    const double b0 = p.belief_car0_first[0], b1 = q.belief_car0_first[0];
+    if ((b0 - 0.5) * (b1 - 0.5) < 0) ++g.crossings;
+    if (b1 > 0.25 && b1 < 0.75) {
+      g.ambiguous_s += q.t_s - p.t_s;
+      if (q.t_s <= g.t_pass_s) g.ambiguous_before_pass_s += q.t_s - p.t_s;
+    }
+  }
+  return g;
+}
+
 // ML vs MPOGames against a perturbed other car: the ego's acceleration total variation, how
 // often its belief crosses 0.5 and how long it stays ambiguous, over amplitudes and frequencies.
 int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
@@ -983,21 +1081,11 @@ int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
         for (int n = 0; n < c.seeds; ++n, ++i) {
           const SimResult& r = res[i];
           success += r.success ? 1.0 / c.seeds : 0.0;
-          const double tp = first_pass_s(r, merge_s);
-          double tvp = 0, amb = 0;
-          int cross = 0;
-          for (size_t k = 1; k < r.trace.size(); ++k) {
-            const SimTick& p = r.trace[k - 1];
-            const SimTick& q = r.trace[k];
-            if (q.t_s <= tp + 0.5) tvp += std::abs(q.accel_mps2[0] - p.accel_mps2[0]);
-            const double b0 = p.belief_car0_first[0], b1 = q.belief_car0_first[0];
-            if ((b0 - 0.5) * (b1 - 0.5) < 0) ++cross;
-            if (b1 > 0.25 && b1 < 0.75) amb += q.t_s - p.t_s;
-          }
+          const RunFigures g = run_figures(r, merge_s);
           tv.push_back(r.accel_tv[0]);
-          tv_pass.push_back(tvp);
-          crossings.push_back(cross);
-          ambiguous.push_back(amb);
+          tv_pass.push_back(g.tv_pass);
+          crossings.push_back(g.crossings);
+          ambiguous.push_back(g.ambiguous_s);
           jerk.push_back(r.peak_jerk_mps3[0]);
         }
         if (c.json) {
@@ -1024,6 +1112,253 @@ int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
         "tv_pass: up to 0.5 s after the first car passes the merge point; crossings: how often\n"
         "the ego's belief crosses 0.5; ambig_s: seconds with the belief in (0.25, 0.75);\n"
         "jerk: the peak |da|/dt between VehicleState samples [m/s^3].\n");
+  }
+  return 0;
+}
+
+// Finding 3 with the ambiguous other car (issue 13, docs/study.md): ego ml and mpogames against an
+// other car whose planner applies the blend of its own two modes with weight w(t) = 0.5 +
+// a sin(2 pi f t) (+ noise) on mode 0 (SimOptions::perturb kAmbiguous), and against the same car
+// unperturbed (the baseline row), over the seeds. Per row the medians and the finding's checks:
+// the ego's belief at least 1 s in (0.25, 0.75) before t_pass (median, both egos); ML's tv_pass
+// and peak jerk at least 1.5x MPOGames' (medians); every run of both a success.
+struct AmbiguousRow {
+  bool perturbed = false;
+  double a = 0, f = 0;
+};
+
+struct EgoSummary {
+  double success = 0;
+  int successes = 0;
+  int runs_ambiguous_1s = 0;  // runs with >= 1 s in (0.25, 0.75) before t_pass
+  double tv_pass = 0, jerk = 0, ambiguous_before_pass_s = 0, crossings = 0, t_pass_s = 0;
+  // Medians of |log-odds| at the first belief, of the smallest |log-odds| before t_pass, and of
+  // the log-odds' rate towards the mode it ends in before t_pass (nats/s; > 0: evidence for it).
+  double abs_log_odds_first = NAN, min_abs_log_odds = NAN, log_odds_rate = NAN;
+};
+
+EgoSummary summarise(const std::vector<SimResult>& res, std::size_t from, int seeds,
+                     double merge_s) {
+  EgoSummary e;
+  std::vector<double> tv, jerk, amb, cross, tp, lo_first, lo_min, lo_rate;
+  for (int n = 0; n < seeds; ++n) {
+    const SimResult& r = res[from + static_cast<std::size_t>(n)];
+    const RunFigures g = run_figures(r, merge_s);
+    e.successes += r.success ? 1 : 0;
+    if (std::isfinite(g.log_odds_first)) lo_first.push_back(std::abs(g.log_odds_first));
+    if (std::isfinite(g.min_abs_log_odds_before_pass)) {
+      lo_min.push_back(g.min_abs_log_odds_before_pass);
+    }
+    if (std::isfinite(g.log_odds_rate_per_s) && std::isfinite(g.log_odds_first)) {
+      // Towards the side it started on: > 0 when the evidence drove it further from 0.5.
+      lo_rate.push_back(g.log_odds_first >= 0 ? g.log_odds_rate_per_s : -g.log_odds_rate_per_s);
+    }
+    e.runs_ambiguous_1s += g.ambiguous_before_pass_s >= 1.0 ? 1 : 0;
+    tv.push_back(g.tv_pass);
+    jerk.push_back(r.peak_jerk_mps3[0]);
+    amb.push_back(g.ambiguous_before_pass_s);
+    cross.push_back(g.crossings);
+    tp.push_back(g.t_pass_s);
+  }
+  e.tv_pass = median(tv);
+  e.jerk = median(jerk);
+  e.ambiguous_before_pass_s = median(amb);
+  e.crossings = median(cross);
+  e.t_pass_s = median(tp);
+  e.success = static_cast<double>(e.successes) / seeds;
+  e.abs_log_odds_first = median(lo_first);
+  e.min_abs_log_odds = median(lo_min);
+  e.log_odds_rate = median(lo_rate);
+  return e;
+}
+
+// The figure of one seed (like the paper's Fig. 5): the other car's control and the weight it was
+// given, both egos' accelerations and beliefs, from the ML and the MPOGames run.
+bool write_ambiguous_plot(const SimResult& ml, const SimResult& mp, const std::string& dir,
+                          const std::string& title) {
+  const std::string csv = dir + "/ambiguous.csv";
+  std::FILE* f = std::fopen(csv.c_str(), "w");
+  if (f == nullptr) return false;
+  std::fprintf(f,
+               "t_s,ml_run_other_weight,ml_run_other_accel_mps2,mpogames_run_other_accel_mps2,"
+               "ml_ego_accel_mps2,mpogames_ego_accel_mps2,ml_ego_belief_ego_first,"
+               "mpogames_ego_belief_ego_first\n");
+  const std::size_t n = std::min(ml.trace.size(), mp.trace.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    const SimTick& a = ml.trace[k];
+    const SimTick& b = mp.trace[k];
+    std::fprintf(f, "%.4f,%.6f,%.5f,%.5f,%.5f,%.5f,%.6f,%.6f\n", a.t_s, a.other_imposed_weight,
+                 a.accel_mps2[1], b.accel_mps2[1], a.accel_mps2[0], b.accel_mps2[0],
+                 a.belief_car0_first[0], b.belief_car0_first[0]);
+  }
+  std::fclose(f);
+  const std::string script = dir + "/ambiguous.gp";
+  f = std::fopen(script.c_str(), "w");
+  if (f == nullptr) return false;
+  std::fprintf(
+      f,
+      "set datafile separator ','\nset terminal pngcairo size 1000,900\n"
+      "set output '%s/ambiguous.png'\nset multiplot layout 3,1 title '%s'\nset key outside\n"
+      "set xlabel 't [s]'\nset grid\nset xrange [0:4]\nset lmargin 10\nset rmargin 28\n"
+      "set ylabel 'other: a [m/s^2]'\nset y2label 'w (mode 0)'\nset y2range [0:1]\n"
+      "set y2tics\nplot '%s' every ::1 using 1:3 with lines lw 2 lc rgb '#f5494e' title "
+      "'other (ML run)', '' every ::1 using 1:4 with lines lw 2 dt 2 lc rgb '#8b1a1d' title "
+      "'other (MPOGames run)', '' every ::1 using 1:2 axes x1y2 with lines lw 1 lc rgb '#777777' "
+      "title 'w(t)'\nunset y2tics\nunset y2label\n"
+      "set ylabel 'ego: a [m/s^2]'\nplot '%s' every ::1 using 1:5 with lines lw 2 lc rgb "
+      "'#1f77b4' title 'ML ego', '' every ::1 using 1:6 with lines lw 2 lc rgb '#a29120' title "
+      "'MPOGames ego'\n"
+      "set ylabel 'P(ego first)'\nset yrange [-0.05:1.05]\nplot '%s' every ::1 using 1:7 with "
+      "lines lw 2 lc rgb '#1f77b4' title 'ML ego''s belief', '' every ::1 using 1:8 with lines "
+      "lw 2 lc rgb '#a29120' title 'MPOGames ego''s belief', 0.25 with lines lc rgb '#aaaaaa' "
+      "dt 3 notitle, 0.75 with lines lc rgb '#aaaaaa' dt 3 notitle\nunset multiplot\n",
+      dir.c_str(), title.c_str(), csv.c_str(), csv.c_str(), csv.c_str());
+  std::fclose(f);
+  const std::string cmd = "gnuplot '" + script + "'";
+  return std::system(cmd.c_str()) == 0;
+}
+
+int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<double>& amplitudes,
+                        const std::vector<double>& freqs, double noise,
+                        const std::string& plot_dir) {
+  const double merge_s = c.setup.params.scenario.merge_s_m;
+  const Strategy egos[2] = {Strategy::kMl, Strategy::kMpogames};
+  std::vector<AmbiguousRow> rows = {AmbiguousRow{}};  // the unperturbed baseline first
+  for (const double a : amplitudes) {
+    for (const double f : freqs) {
+      rows.push_back({true, a, f});
+      if (a == 0) break;  // w = 0.5 whatever f: one row
+    }
+  }
+  std::vector<SimOptions> runs;
+  for (const AmbiguousRow& row : rows) {
+    for (const Strategy ego : egos) {
+      for (int n = 0; n < c.seeds; ++n) {
+        SimOptions o;
+        o.scenario = c.scenario;
+        o.strategy[0] = ego;
+        o.strategy[1] = other;
+        o.perturb = row.perturbed ? Perturbation::kAmbiguous : Perturbation::kNone;
+        o.perturb_weight_amplitude = row.a;
+        o.perturb_frequency_hz = row.f;
+        o.perturb_weight_noise = noise;
+        o.beta = c.beta;
+        o.seed = static_cast<uint64_t>(c.seed) * 1000003ULL + static_cast<uint64_t>(n);
+        runs.push_back(o);
+      }
+    }
+  }
+  const std::vector<SimResult> res = run_all(runs, c.setup, c.jobs);
+  if (c.json) {
+    std::printf("{\"other\":\"%s\",\"weight_noise\":%g,\"seeds\":%d,\"seed\":%ld,\"rows\":[",
+                to_string(other), noise, c.seeds, c.seed);
+  } else {
+    std::printf(
+        "ego ml / mpogames vs %s blending its own two modes with w(t) = 0.5 + a sin(2 pi f t)"
+        " (weight noise %g), beta %g, %d seeds (medians)\n\n"
+        "%-9s %5s | %-30s | %-30s | %5s %5s %6s %s\n%-9s %5s | %7s %7s %7s %6s | %7s %7s %7s %6s "
+        "| %5s %5s %6s\n",
+        to_string(other), noise, c.beta, c.seeds, "a", "f_Hz", "ML", "MPOGames", "tv_x", "jrk_x",
+        "amb>=1", "", "", "", "success", "tv_pass", "jerk", "amb_s", "success", "tv_pass", "jerk",
+        "amb_s", "", "", "runs");
+  }
+  bool all_reproduced = !amplitudes.empty() && !freqs.empty();
+  std::vector<std::string> evidence;  // the text table's second part, one line per row
+  for (std::size_t ri = 0; ri < rows.size(); ++ri) {
+    const AmbiguousRow& row = rows[ri];
+    const std::size_t base = ri * 2 * static_cast<std::size_t>(c.seeds);
+    const EgoSummary ml = summarise(res, base, c.seeds, merge_s);
+    const EgoSummary mp =
+        summarise(res, base + static_cast<std::size_t>(c.seeds), c.seeds, merge_s);
+    const double tv_ratio = mp.tv_pass > 0 ? ml.tv_pass / mp.tv_pass : NAN;
+    const double jerk_ratio = mp.jerk > 0 ? ml.jerk / mp.jerk : NAN;
+    const bool belief_ok = ml.ambiguous_before_pass_s >= 1.0 && mp.ambiguous_before_pass_s >= 1.0;
+    const bool tv_ok = tv_ratio >= 1.5, jerk_ok = jerk_ratio >= 1.5;
+    const bool merge_ok = ml.successes == c.seeds && mp.successes == c.seeds;
+    const bool reproduced = belief_ok && tv_ok && jerk_ok && merge_ok;
+    if (row.perturbed) all_reproduced = all_reproduced && reproduced;
+    char a_text[32], f_text[32];
+    std::snprintf(a_text, sizeof a_text, row.perturbed ? "%.2f" : "none", row.a);
+    std::snprintf(f_text, sizeof f_text, row.perturbed ? "%.2f" : "-", row.f);
+    char line[256];
+    std::snprintf(line, sizeof line, "%-9s %5s | %8.2f %8.2f %8.2f | %8.2f %8.2f %8.2f\n", a_text,
+                  f_text, ml.abs_log_odds_first, ml.min_abs_log_odds, ml.log_odds_rate,
+                  mp.abs_log_odds_first, mp.min_abs_log_odds, mp.log_odds_rate);
+    evidence.emplace_back(line);
+    if (c.json) {
+      auto ego_json = [](const EgoSummary& e) {
+        char buf[512];
+        std::snprintf(buf, sizeof buf,
+                      "{\"success\":%.3g,\"tv_pass\":%.6g,\"peak_jerk_mps3\":%.5g,"
+                      "\"ambiguous_before_pass_s\":%.4g,\"runs_ambiguous_1s\":%d,"
+                      "\"belief_crossings\":%.4g,\"t_pass_s\":%.4g,\"abs_log_odds_first\":%.4g,"
+                      "\"min_abs_log_odds_before_pass\":%.4g,\"log_odds_rate_per_s\":%.4g}",
+                      e.success, e.tv_pass, e.jerk, e.ambiguous_before_pass_s, e.runs_ambiguous_1s,
+                      e.crossings, e.t_pass_s, e.abs_log_odds_first, e.min_abs_log_odds,
+                      e.log_odds_rate);
+        return std::string(buf);
+      };
+      std::printf(
+          "%s{\"perturbed\":%s,\"weight_amplitude\":%g,\"frequency_hz\":%g,\"ml\":%s,"
+          "\"mpogames\":%s,\"tv_pass_ratio\":%.4g,\"peak_jerk_ratio\":%.4g,\"belief_ok\":%s,"
+          "\"tv_ok\":%s,\"jerk_ok\":%s,\"merge_ok\":%s,\"reproduced\":%s}",
+          ri == 0 ? "" : ",", row.perturbed ? "true" : "false", row.a, row.f, ego_json(ml).c_str(),
+          ego_json(mp).c_str(), tv_ratio, jerk_ratio, belief_ok ? "true" : "false",
+          tv_ok ? "true" : "false", jerk_ok ? "true" : "false", merge_ok ? "true" : "false",
+          reproduced ? "true" : "false");
+    } else {
+      std::printf(
+          "%-9s %5s | %7.2f %7.3f %7.1f %6.2f | %7.2f %7.3f %7.1f %6.2f | %5.2f %5.2f %3d/%-2d "
+          "%s\n",
+          a_text, f_text, ml.success, ml.tv_pass, ml.jerk, ml.ambiguous_before_pass_s, mp.success,
+          mp.tv_pass, mp.jerk, mp.ambiguous_before_pass_s, tv_ratio, jerk_ratio,
+          ml.runs_ambiguous_1s + mp.runs_ambiguous_1s, 2 * c.seeds,
+          !row.perturbed ? "(baseline)"
+          : reproduced
+              ? "reproduced"
+              : (std::string("not: ") + (belief_ok ? "" : "belief ") + (tv_ok ? "" : "tv ") +
+                 (jerk_ok ? "" : "jerk ") + (merge_ok ? "" : "merge"))
+                    .c_str());
+    }
+  }
+  if (c.json) {
+    std::printf("],\"all_reproduced\":%s}\n", all_reproduced ? "true" : "false");
+  } else {
+    std::printf(
+        "\ntv_pass: total variation of the ego's acceleration up to 0.5 s after the first car\n"
+        "passes the merge point (t_pass) [m/s^2]; jerk: the peak |da|/dt of the ego's "
+        "VehicleState\nacceleration over the run [m/s^3]; amb_s: seconds before t_pass with the "
+        "ego's belief in\n(0.25, 0.75); tv_x, jrk_x: ML's median over MPOGames'; amb>=1: runs "
+        "(both egos) with amb_s >= 1.\nreproduced: both egos' median amb_s >= 1, tv_x >= 1.5, "
+        "jrk_x >= 1.5 and every run a success.\n");
+    std::printf(
+        "\nthe evidence: the ego's log-odds of ego first against other first, medians [nats]; "
+        "|lo_0|:\nat its first belief (the value prior and one update); min|lo|: the smallest "
+        "before t_pass\n(in (0.25, 0.75) takes < %.2f); rate: its mean change per second from "
+        "the first belief to\nt_pass, signed towards the side it started on (> 0: away from "
+        "0.5)\n\n%-9s %5s | %-26s | %-26s\n%-9s %5s | %8s %8s %8s | %8s %8s %8s\n",
+        std::log(3.0), "a", "f_Hz", "ML", "MPOGames", "", "", "|lo_0|", "min|lo|", "rate", "|lo_0|",
+        "min|lo|", "rate");
+    for (const std::string& l : evidence) std::printf("%s", l.c_str());
+  }
+  if (!plot_dir.empty()) {
+    // The first seed of the first row with a > 0 (else the last row: a = 0 or the baseline).
+    std::size_t ri = rows.size() - 1;
+    for (std::size_t j = 0; j < rows.size(); ++j) {
+      if (rows[j].perturbed && rows[j].a > 0) {
+        ri = j;
+        break;
+      }
+    }
+    const std::size_t base = ri * 2 * static_cast<std::size_t>(c.seeds);
+    char title[160];
+    std::snprintf(title, sizeof title, "%s, a = %g, f = %g Hz, seed %llu", to_string(other),
+                  rows[ri].a, rows[ri].f, static_cast<unsigned long long>(runs[base].seed));
+    if (!write_ambiguous_plot(res[base], res[base + static_cast<std::size_t>(c.seeds)], plot_dir,
+                              title)) {
+      std::fprintf(stderr, "mpog-sim: gnuplot failed writing %s/ambiguous.png\n", plot_dir.c_str());
+      return 1;
+    }
   }
   return 0;
 }
@@ -1130,12 +1465,12 @@ int run_study_cars(const StudyCommon& c) {
 
 int main_study(int argc, char** argv) {
   if (argc < 3) {
-    cli::usage_error(kProgram, "study needs an experiment: inference, perturb or cars");
+    cli::usage_error(kProgram, "study needs an experiment: inference, perturb, ambiguous or cars");
   }
   const std::string what = argv[2];
-  if (what != "inference" && what != "perturb" && what != "cars") {
-    cli::usage_error(kProgram,
-                     "study: unknown experiment '" + what + "' (inference, perturb, cars)");
+  if (what != "inference" && what != "perturb" && what != "ambiguous" && what != "cars") {
+    cli::usage_error(
+        kProgram, "study: unknown experiment '" + what + "' (inference, perturb, ambiguous, cars)");
   }
   StudyCommon c;
   if (what == "cars") c.scenario = "merge3";
@@ -1143,6 +1478,9 @@ int main_study(int argc, char** argv) {
   Perturbation kind = Perturbation::kSine;
   std::vector<double> amplitudes = {0.0, 0.5, 1.0, 2.0};
   std::vector<double> freqs = {1.0};
+  if (what == "ambiguous") amplitudes = {0.0, 0.25, 0.5};  // weight amplitudes a
+  double weight_noise = 0.0;
+  std::string plot_dir;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
@@ -1168,7 +1506,7 @@ int main_study(int argc, char** argv) {
       c.beta = cli::parse_double(kProgram, a, next);
       ++i;
       if (!(c.beta > 0)) cli::usage_error(kProgram, "--beta must be > 0, got " + std::string(next));
-    } else if (a == "--other" && what == "perturb") {
+    } else if (a == "--other" && (what == "perturb" || what == "ambiguous")) {
       other = parse_strategy_or_exit(a, next);
       ++i;
     } else if (a == "--perturb" && what == "perturb") {
@@ -1183,7 +1521,28 @@ int main_study(int argc, char** argv) {
     } else if (a == "--amplitudes" && what == "perturb") {
       amplitudes = parse_list(a, next, 0.0);
       ++i;
-    } else if (a == "--frequencies" && what == "perturb") {
+    } else if (a == "--amplitudes" && what == "ambiguous") {
+      amplitudes = parse_list(a, next, 0.0);
+      for (const double w : amplitudes) {
+        if (w > 0.5) {
+          char got[32];
+          std::snprintf(got, sizeof got, "%g", w);
+          cli::usage_error(kProgram, "--amplitudes: weight amplitudes must be in [0, 0.5], got " +
+                                         std::string(got));
+        }
+      }
+      ++i;
+    } else if (a == "--noise" && what == "ambiguous") {
+      weight_noise = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (weight_noise < 0) {
+        cli::usage_error(kProgram, "--noise must be >= 0, got " + std::string(next));
+      }
+    } else if (a == "--plot" && what == "ambiguous") {
+      if (next == nullptr) cli::usage_error(kProgram, "--plot needs a directory");
+      plot_dir = next;
+      ++i;
+    } else if (a == "--frequencies" && (what == "perturb" || what == "ambiguous")) {
       freqs = parse_list(a, next, 0.0);
       ++i;
     } else if (a == "--help" || a == "-h") {
@@ -1199,6 +1558,10 @@ int main_study(int argc, char** argv) {
   if (c.setup.num_cars() != 2) {
     cli::usage_error(kProgram, "study " + what + " takes a scenario of two cars, " + c.scenario +
                                    " has " + std::to_string(c.setup.num_cars()));
+  }
+  if (what == "ambiguous") {
+    check_ambiguous_other(c.setup, other);
+    return run_study_ambiguous(c, other, amplitudes, freqs, weight_noise, plot_dir);
   }
   return what == "inference" ? run_study_inference(c)
                              : run_study_perturb(c, other, kind, amplitudes, freqs);

@@ -216,6 +216,18 @@ mpog_sim_usage_test(sim_cli_bad_fault_kind "--kinds: unknown fault kind 'explode
                     faults --trials 1 --kinds kill_farm,explode)
 mpog_sim_usage_test(sim_cli_unknown_inference "--inference: unknown value 'bayes'"
                     merge --ego ml --other ml --inference bayes)
+mpog_sim_usage_test(sim_cli_weight_amplitude "--perturb-weight-amplitude must be in [0, 0.5], got 0.6"
+                    merge --perturb ambiguous --perturb-weight-amplitude 0.6)
+mpog_sim_usage_test(sim_cli_negative_weight_amplitude
+                    "--perturb-weight-amplitude must be in [0, 0.5], got -0.1"
+                    merge --perturb ambiguous --perturb-weight-amplitude -0.1)
+mpog_sim_usage_test(sim_cli_negative_frequency "--perturb-frequency must be >= 0, got -1"
+                    merge --perturb ambiguous --perturb-frequency -1)
+mpog_sim_usage_test(sim_cli_ambiguous_single_mode "its strategy yield solves 1"
+                    merge --other yield --perturb ambiguous)
+mpog_sim_usage_test(sim_cli_study_weight_amplitude
+                    "--amplitudes: weight amplitudes must be in [0, 0.5], got 0.7"
+                    study ambiguous --amplitudes 0.25,0.7)
 mpog_sim_usage_test(sim_cli_orders_bad_option "unknown option for 'orders': '--bogus'"
                     orders --bogus)
 mpog_sim_usage_test(sim_cli_orders_five_cars "5 cars, but this build runs at most 4"

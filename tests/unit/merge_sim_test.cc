@@ -302,6 +302,84 @@ TEST(MergeSim, BadOptionsNameTheValue) {
   }
 }
 
+TEST(MergeSim, AnAmbiguousWeightOutsideItsRangeIsRefused) {
+  for (const double a : {-0.1, 0.6}) {
+    SimOptions o;
+    o.perturb = Perturbation::kAmbiguous;
+    o.perturb_weight_amplitude = a;
+    try {
+      validate(o);
+      FAIL() << "weight amplitude " << a << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(a < 0 ? "-0.1" : "0.6"), std::string::npos) << e.what();
+    }
+  }
+  SimOptions o;
+  o.perturb_frequency_hz = -1;
+  EXPECT_THROW(validate(o), std::invalid_argument);
+  // A single-mode other car has no two modes to blend.
+  o = options(Strategy::kMpogames, Strategy::kYield);
+  o.perturb = Perturbation::kAmbiguous;
+  try {
+    run_merge(o);
+    FAIL() << "ambiguous yield accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("yield solves 1"), std::string::npos) << e.what();
+  }
+}
+
+// The ambiguous other car (issue 13, docs/study.md finding 3): its planner is given w(t) = 0.5 +
+// a sin(2 pi f t) on its mode 0 at every tick, and both egos still merge. What the study found is
+// asserted as it stands: the ego's belief does not stay ambiguous. On a randomised start the value
+// prior is already committed (|log-odds| ~9 nats at the first belief); from the symmetric start
+// (prior 1/2) even the constant blend w = 0.5 is evidence for one mode, and the belief leaves
+// (0.25, 0.75) within 1 s. Should the evidence or the prior change so that the belief does stay
+// ambiguous, this test fails and finding 3 is to be measured again.
+TEST(MergeSim, AgainstTheAmbiguousOtherCarThePriorAndTheEvidenceCommitTheBelief) {
+  const double merge_s = load_merge_setup(kDefaultScenario).params.scenario.merge_s_m;
+  auto before_pass = [&](const SimResult& r, double* ambiguous_s, double* first_log_odds) {
+    double t_pass = INFINITY;
+    for (const SimTick& k : r.trace) {
+      if (k.x[car::kS] >= merge_s || k.x[car::kStateDim + car::kS] >= merge_s) {
+        t_pass = k.t_s;
+        break;
+      }
+    }
+    *ambiguous_s = 0;
+    *first_log_odds = NAN;
+    for (std::size_t k = 1; k < r.trace.size() && r.trace[k].t_s <= t_pass; ++k) {
+      const double b = r.trace[k].belief_car0_first[0];
+      if (b > 0.25 && b < 0.75) *ambiguous_s += r.trace[k].t_s - r.trace[k - 1].t_s;
+      if (std::isnan(*first_log_odds)) *first_log_odds = r.trace[k].ego_log_odds;
+    }
+  };
+  for (const Strategy ego : {Strategy::kMl, Strategy::kMpogames}) {
+    SimOptions o = options(ego, Strategy::kMpogames, 1000003);
+    o.duration_s = 4.0;
+    o.perturb = Perturbation::kAmbiguous;
+    o.perturb_weight_amplitude = 0.25;
+    o.perturb_frequency_hz = 1.0;
+    const SimResult r = run_merge(o);
+    for (const SimTick& k : r.trace) {
+      ASSERT_NEAR(k.other_imposed_weight, 0.5 + 0.25 * std::sin(2.0 * M_PI * k.t_s), 1e-9)
+          << "t " << k.t_s;
+    }
+    EXPECT_TRUE(r.success) << to_string(ego) << " min " << r.min_dist_m;
+    double ambiguous_s = 0, first = 0;
+    before_pass(r, &ambiguous_s, &first);
+    EXPECT_GT(std::abs(first), 5.0) << to_string(ego);  // the value prior: committed
+    EXPECT_LT(ambiguous_s, 1.0) << to_string(ego);
+    // From the symmetric start: the prior is 1/2, and the constant blend commits it all the same.
+    o.randomize = false;
+    o.perturb_weight_amplitude = 0.0;
+    const SimResult s = run_merge(o);
+    before_pass(s, &ambiguous_s, &first);
+    EXPECT_LT(std::abs(first), 1.0) << to_string(ego);
+    EXPECT_LT(ambiguous_s, 1.0) << to_string(ego);
+    EXPECT_TRUE(s.success) << to_string(ego) << " min " << s.min_dist_m;
+  }
+}
+
 TEST(MergeSim, MatrixIsTheSameWhateverTheThreadCount) {
   MatrixOptions mo;
   mo.strategies = {Strategy::kYield, Strategy::kMpogames};

@@ -289,6 +289,60 @@ TEST(Planner, InferenceFindsTheModeTheOtherCarPlays) {
   }
 }
 
+// Imposed weights (the simulator's ambiguous other car): the control is the QMDP blend with those
+// weights, whatever the belief and the strategy; renormalised over the valid modes; cleared, the
+// strategy's weights again. The belief is updated as always.
+TEST(Planner, ImposedWeightsReplaceTheStrategysAndKeepTheBelief) {
+  Modes m;
+  ModeSet set = m.set();
+  PlannerParams params;
+  params.strategy = Strategy::kMl;  // one-hot by itself: any blend is the imposed weights'
+  MergePlanner planner(&m.problem.game(), params);
+  MergePlanner free_planner(&m.problem.game(), params);
+  planner.set_modes(set);
+  free_planner.set_modes(set);
+  const MergeState x = m.x0 + 0.01 * MergeState::Ones();
+  const MergeState x1 = x + 0.02 * MergeState::Ones();
+  planner.observe(0, x);
+  free_planner.observe(0, x);
+  int taus[2] = {0, 0};
+  for (const double w0 : {0.0, 0.3, 0.5, 0.8, 1.0}) {
+    planner.impose_weights({w0, 1.0 - w0});
+    const PlannerStep s = planner.act(0);
+    ASSERT_TRUE(s.ok);
+    EXPECT_NEAR(s.weights[0], w0, kTol);
+    EXPECT_NEAR(s.weights[1], 1.0 - w0, kTol);
+    const double w[2] = {w0, 1.0 - w0};
+    const EgoPolicy<MergeDims> p =
+        qmdp_policy<MergeDims>(set.modes.data(), w, taus, 2, planner.observation(), kEgo, 1.0);
+    ASSERT_TRUE(p.ok);
+    EXPECT_NEAR(s.control[1], p.mean[1], 1e-9) << "w0 " << w0;
+    EXPECT_EQ(s.mode_used, w0 >= 0.5 ? 0 : 1) << "w0 " << w0;
+  }
+  // The belief moves with the evidence exactly as without the imposed weights.
+  planner.observe(50'000'000, x1);
+  free_planner.observe(50'000'000, x1);
+  EXPECT_EQ(planner.belief().probability(0), free_planner.belief().probability(0));
+  // Only the valid modes count: mode 1 invalid, everything on mode 0.
+  set.valid[1] = false;
+  planner.set_modes(set);
+  planner.impose_weights({0.2, 0.8});
+  const PlannerStep one = planner.act(50'000'000);
+  ASSERT_TRUE(one.ok);
+  EXPECT_NEAR(one.weights[0], 1.0, kTol);
+  // Cleared: the strategy again (ML: one-hot on the most likely valid mode).
+  set.valid[1] = true;
+  planner.set_modes(set);
+  free_planner.set_modes(set);
+  planner.clear_imposed_weights();
+  EXPECT_FALSE(planner.has_imposed_weights());
+  const PlannerStep back = planner.act(50'000'000);
+  const PlannerStep ref = free_planner.act(50'000'000);
+  ASSERT_TRUE(back.ok && ref.ok);
+  EXPECT_EQ(back.weights, ref.weights);
+  EXPECT_EQ(back.control, ref.control);
+}
+
 TEST(Planner, BadInputIsCountedAndDropped) {
   Modes m;
   MergePlanner planner(&m.problem.game(), PlannerParams{});
