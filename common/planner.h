@@ -116,6 +116,8 @@ class CarPlanner {
   const PlannerParams& params() const { return params_; }
   const PlannerCounters& counters() const { return counters_; }
   const ModeBelief<kMaxModes>& belief() const { return belief_; }
+  // The modes in use (the last set_modes): which of them are valid.
+  const Modes& modes() const { return modes_; }
 
   // New modes from the NE solver. The first complete valid set also sets the prior belief from
   // the modes' values (b_0 ∝ exp(-beta sum_i V^i)); later sets keep the belief (modes keep their

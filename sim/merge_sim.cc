@@ -513,6 +513,10 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
         if (k == 0) {
           tick.belief_modes = b.num_modes();
           if (b.num_modes() >= 2) tick.ego_log_odds = b.log_probability(0) - b.log_probability(1);
+          const auto& ms = c.planner->planner().modes();
+          for (int z = 0; z < ms.num_modes; ++z) {
+            tick.ego_valid_modes += ms.valid[static_cast<std::size_t>(z)] ? 1 : 0;
+          }
           for (int z = 0; z < b.num_modes(); ++z) {
             tick.ego_belief[static_cast<std::size_t>(z)] = b.probability(z);
           }

@@ -126,6 +126,9 @@ struct SimTick {  // one per planner tick
   // Car 0's log-odds of its mode 0 against its mode 1, log b(0) - log b(1) (NaN for one mode):
   // the evidence without the rounding of the probabilities near 0 and 1.
   double ego_log_odds = NAN;
+  // How many of car 0's modes are valid in its planner (an invalid mode's log-belief is the
+  // floor, ModeBelief::kLogFloor: the log-odds then jumps by ~700, which is no evidence).
+  int ego_valid_modes = 0;
 };
 
 struct SimResult {

@@ -994,33 +994,41 @@ struct RunFigures {
   double ambiguous_s = 0;
   double ambiguous_before_pass_s = 0;
   // The ego's log-odds of its mode 0 (SimTick::ego_log_odds) at its first belief (the value
-  // prior and one update), the smallest |log-odds| before t_pass, and the mean rate of change
-  // from the first belief to t_pass [nats/s] (NaN without two modes).
+  // prior and one update), the smallest |log-odds| before t_pass, and the evidence: the mean
+  // change of the log-odds per planner tick over the ticks before t_pass with both of the ego's
+  // modes valid (a dropped mode's floor is no evidence) [nats] (NaN without two modes); when the
+  // ego's planner first had fewer than two valid modes before t_pass (-1: never).
   double log_odds_first = NAN;
   double min_abs_log_odds_before_pass = NAN;
-  double log_odds_rate_per_s = NAN;
+  double log_odds_per_tick = NAN;
+  double mode_dropped_s = -1;
 };
 
 RunFigures run_figures(const SimResult& r, double merge_s) {
   RunFigures g;
   g.t_pass_s = first_pass_s(r, merge_s);
-  const SimTick* first = nullptr;
-  const SimTick* last = nullptr;
-  for (const SimTick& k : r.trace) {
-    if (!std::isfinite(k.ego_log_odds) || k.t_s > g.t_pass_s) continue;
-    if (first == nullptr) first = &k;
-    last = &k;
-    const double m = std::abs(k.ego_log_odds);
-    g.min_abs_log_odds_before_pass = std::isnan(g.min_abs_log_odds_before_pass)
-                                         ? m
-                                         : std::min(g.min_abs_log_odds_before_pass, m);
-  }
-  if (first != nullptr) {
-    g.log_odds_first = first->ego_log_odds;
-    if (last->t_s > first->t_s) {
-      g.log_odds_rate_per_s = (last->ego_log_odds - first->ego_log_odds) / (last->t_s - first->t_s);
+  double evidence = 0;
+  int evidence_ticks = 0;
+  bool had_two = false;
+  for (size_t k = 0; k < r.trace.size(); ++k) {
+    const SimTick& q = r.trace[k];
+    if (!std::isfinite(q.ego_log_odds) || q.t_s > g.t_pass_s) continue;
+    if (std::isnan(g.log_odds_first)) g.log_odds_first = q.ego_log_odds;
+    had_two = had_two || q.ego_valid_modes >= 2;
+    if (had_two && q.ego_valid_modes < 2 && g.mode_dropped_s < 0) g.mode_dropped_s = q.t_s;
+    if (q.ego_valid_modes >= 2) {
+      const double m = std::abs(q.ego_log_odds);
+      g.min_abs_log_odds_before_pass = std::isnan(g.min_abs_log_odds_before_pass)
+                                           ? m
+                                           : std::min(g.min_abs_log_odds_before_pass, m);
+    }
+    if (k > 0 && q.ego_valid_modes >= 2 && r.trace[k - 1].ego_valid_modes >= 2 &&
+        std::isfinite(r.trace[k - 1].ego_log_odds)) {
+      evidence += q.ego_log_odds - r.trace[k - 1].ego_log_odds;
+      ++evidence_ticks;
     }
   }
+  if (evidence_ticks > 0) g.log_odds_per_tick = evidence / evidence_ticks;
   for (size_t k = 1; k < r.trace.size(); ++k) {
     const SimTick& p = r.trace[k - 1];
     const SimTick& q = r.trace[k];
@@ -1135,12 +1143,14 @@ struct EgoSummary {
   // Medians of |log-odds| at the first belief, of the smallest |log-odds| before t_pass, and of
   // the log-odds' rate towards the mode it ends in before t_pass (nats/s; > 0: evidence for it).
   double abs_log_odds_first = NAN, min_abs_log_odds = NAN, log_odds_rate = NAN;
+  int runs_mode_dropped = 0;    // runs whose ego planner lost a mode before t_pass
+  double mode_dropped_s = NAN;  // median over those runs
 };
 
 EgoSummary summarise(const std::vector<SimResult>& res, std::size_t from, int seeds,
                      double merge_s) {
   EgoSummary e;
-  std::vector<double> tv, jerk, amb, cross, tp, lo_first, lo_min, lo_rate;
+  std::vector<double> tv, jerk, amb, cross, tp, lo_first, lo_min, lo_rate, dropped;
   for (int n = 0; n < seeds; ++n) {
     const SimResult& r = res[from + static_cast<std::size_t>(n)];
     const RunFigures g = run_figures(r, merge_s);
@@ -1149,9 +1159,13 @@ EgoSummary summarise(const std::vector<SimResult>& res, std::size_t from, int se
     if (std::isfinite(g.min_abs_log_odds_before_pass)) {
       lo_min.push_back(g.min_abs_log_odds_before_pass);
     }
-    if (std::isfinite(g.log_odds_rate_per_s) && std::isfinite(g.log_odds_first)) {
+    if (std::isfinite(g.log_odds_per_tick) && std::isfinite(g.log_odds_first)) {
       // Towards the side it started on: > 0 when the evidence drove it further from 0.5.
-      lo_rate.push_back(g.log_odds_first >= 0 ? g.log_odds_rate_per_s : -g.log_odds_rate_per_s);
+      lo_rate.push_back(g.log_odds_first >= 0 ? g.log_odds_per_tick : -g.log_odds_per_tick);
+    }
+    if (g.mode_dropped_s >= 0) {
+      ++e.runs_mode_dropped;
+      dropped.push_back(g.mode_dropped_s);
     }
     e.runs_ambiguous_1s += g.ambiguous_before_pass_s >= 1.0 ? 1 : 0;
     tv.push_back(g.tv_pass);
@@ -1169,6 +1183,7 @@ EgoSummary summarise(const std::vector<SimResult>& res, std::size_t from, int se
   e.abs_log_odds_first = median(lo_first);
   e.min_abs_log_odds = median(lo_min);
   e.log_odds_rate = median(lo_rate);
+  e.mode_dropped_s = median(dropped);
   return e;
 }
 
@@ -1281,9 +1296,11 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
     std::snprintf(a_text, sizeof a_text, row.perturbed ? "%.2f" : "none", row.a);
     std::snprintf(f_text, sizeof f_text, row.perturbed ? "%.2f" : "-", row.f);
     char line[256];
-    std::snprintf(line, sizeof line, "%-9s %5s | %8.2f %8.2f %8.2f | %8.2f %8.2f %8.2f\n", a_text,
+    std::snprintf(line, sizeof line,
+                  "%-9s %5s | %7.2f %7.2f %8.3f %3d %5.2f | %7.2f %7.2f %8.3f %3d %5.2f\n", a_text,
                   f_text, ml.abs_log_odds_first, ml.min_abs_log_odds, ml.log_odds_rate,
-                  mp.abs_log_odds_first, mp.min_abs_log_odds, mp.log_odds_rate);
+                  ml.runs_mode_dropped, ml.mode_dropped_s, mp.abs_log_odds_first,
+                  mp.min_abs_log_odds, mp.log_odds_rate, mp.runs_mode_dropped, mp.mode_dropped_s);
     evidence.emplace_back(line);
     if (c.json) {
       auto ego_json = [](const EgoSummary& e) {
@@ -1292,10 +1309,11 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
                       "{\"success\":%.3g,\"tv_pass\":%.6g,\"peak_jerk_mps3\":%.5g,"
                       "\"ambiguous_before_pass_s\":%.4g,\"runs_ambiguous_1s\":%d,"
                       "\"belief_crossings\":%.4g,\"t_pass_s\":%.4g,\"abs_log_odds_first\":%.4g,"
-                      "\"min_abs_log_odds_before_pass\":%.4g,\"log_odds_rate_per_s\":%.4g}",
+                      "\"min_abs_log_odds_before_pass\":%.4g,\"log_odds_per_tick\":%.4g,"
+                      "\"runs_mode_dropped\":%d,\"mode_dropped_s\":%.4g}",
                       e.success, e.tv_pass, e.jerk, e.ambiguous_before_pass_s, e.runs_ambiguous_1s,
                       e.crossings, e.t_pass_s, e.abs_log_odds_first, e.min_abs_log_odds,
-                      e.log_odds_rate);
+                      e.log_odds_rate, e.runs_mode_dropped, e.mode_dropped_s);
         return std::string(buf);
       };
       std::printf(
@@ -1334,11 +1352,13 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
     std::printf(
         "\nthe evidence: the ego's log-odds of ego first against other first, medians [nats]; "
         "|lo_0|:\nat its first belief (the value prior and one update); min|lo|: the smallest "
-        "before t_pass\n(in (0.25, 0.75) takes < %.2f); rate: its mean change per second from "
-        "the first belief to\nt_pass, signed towards the side it started on (> 0: away from "
-        "0.5)\n\n%-9s %5s | %-26s | %-26s\n%-9s %5s | %8s %8s %8s | %8s %8s %8s\n",
-        std::log(3.0), "a", "f_Hz", "ML", "MPOGames", "", "", "|lo_0|", "min|lo|", "rate", "|lo_0|",
-        "min|lo|", "rate");
+        "before t_pass with\nboth modes valid (in (0.25, 0.75) takes < %.2f); per_tick: its mean "
+        "change per planner tick\nbefore t_pass with both modes valid, signed towards the side "
+        "it started on (> 0: away from\n0.5); drp: runs in which the ego's planner lost a mode "
+        "before t_pass, at_s: when (median)\n\n%-9s %5s | %-35s | %-35s\n%-9s %5s | %7s %7s "
+        "%8s %3s %5s | %7s %7s %8s %3s %5s\n",
+        std::log(3.0), "a", "f_Hz", "ML", "MPOGames", "", "", "|lo_0|", "min|lo|", "per_tick",
+        "drp", "at_s", "|lo_0|", "min|lo|", "per_tick", "drp", "at_s");
     for (const std::string& l : evidence) std::printf("%s", l.c_str());
   }
   if (!plot_dir.empty()) {
