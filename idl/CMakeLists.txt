@@ -7,7 +7,8 @@
 #   mpog_idl(<Type> <file>.idl [DEPENDS <other>.idl ...])
 # <Type> is the struct (mpog::msg::<Type> unless qualified). Besides fastddsgen's files
 # (<file>.h/.cxx, <file>PubSubTypes.h/.cxx, <file>TypeObject.h/.cxx) it writes the binding
-# <Type>Topic.h/.cxx (from topic_binding.*.in), which is what a publisher or subscriber includes;
+# <Type>Topic.h/.cxx (from topic_binding.*.in), which is what a publisher or subscriber includes
+# (it also carries the type's name and its IDL text, the schema of a recording);
 # call it once per topic type, also for several types from one file. DEPENDS lists the .idl files
 # this one #includes, so that editing them regenerates it too.
 
@@ -79,6 +80,16 @@ function(mpog_idl type idl)
     set_property(GLOBAL APPEND PROPERTY MPOG_IDL_GENERATED ${base})
   endif()
 
+  # The schema text for recordings: the included files first (in DEPENDS order), then this one,
+  # without #include lines. Read at configure time: editing an .idl re-runs the configure step.
+  set(MPOG_IDL_TEXT "")
+  foreach(part IN LISTS ARG_DEPENDS ITEMS ${idl})
+    file(READ ${CMAKE_CURRENT_SOURCE_DIR}/${part} text)
+    string(REGEX REPLACE "#include[^\n]*\n" "" text "${text}")
+    string(APPEND MPOG_IDL_TEXT "${text}")
+    set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+                                           ${CMAKE_CURRENT_SOURCE_DIR}/${part})
+  endforeach()
   set(MPOG_IDL_FILE ${idl})
   set(MPOG_IDL_BASE ${base})
   set(MPOG_IDL_NAME ${name})

@@ -4,7 +4,7 @@
 if(NOT TARGET fastrtps)
   find_package(fastrtps REQUIRED GLOBAL)
 endif()
-mpog_library(mpog_dds SOURCES participant.cc topic_core.cc discovery.cc DEPS mpog_check)
+mpog_library(mpog_dds SOURCES participant.cc topic_core.cc discovery.cc raw_topic.cc DEPS mpog_check)
 target_link_libraries(mpog_dds PRIVATE fastrtps)
 target_compile_definitions(mpog_dds PRIVATE
   MPOG_DDS_DEFAULT_PROFILES_FILE="${PROJECT_SOURCE_DIR}/deploy/dds/mpog_qos.xml")

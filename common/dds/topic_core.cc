@@ -201,6 +201,11 @@ std::array<uint8_t, 16> ReaderCore::last_writer() const {
   return id;
 }
 
+int64_t ReaderCore::last_source_timestamp_ns() const {
+  const auto& t = impl_->info.source_timestamp;
+  return t.seconds() < 0 ? -1 : t.to_ns();
+}
+
 bool ReaderCore::wait(std::chrono::nanoseconds timeout) {
   // A sample that arrived before `seen` was read is in the history (unread count); one arriving
   // later changes `arrivals`. Either way no wake-up is lost.

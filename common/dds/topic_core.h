@@ -69,6 +69,8 @@ class ReaderCore {
   bool take_next(void* sample);
   // The GUID of the writer of the sample take_next last returned (guid prefix, then entity id).
   std::array<uint8_t, 16> last_writer() const;
+  // The writer's source timestamp of that sample (ns since the epoch; -1: none).
+  int64_t last_source_timestamp_ns() const;
   // Blocks until an unread sample is available or `timeout` has passed; true in the first case.
   bool wait(std::chrono::nanoseconds timeout);
   int matched_count() const;

@@ -16,6 +16,7 @@
 #include "common/dds/topics.h"
 #include "common/limits.h"
 #include "runtime/runtime.h"
+#include "services/monitor/args.h"
 #include "services/monitor/topic_json.h"
 #include "services/monitor/window_stats.h"
 
@@ -56,10 +57,6 @@ constexpr const char* kHelp =
     "  --json                   JSON output (list, hz, delay)\n"
     "Exit: 0 done, 1 nothing discovered or no sample within --timeout-s, 2 usage.\n";
 
-struct UsageError : std::invalid_argument {
-  using std::invalid_argument::invalid_argument;
-};
-
 struct Options {
   std::string command;
   std::string topic;
@@ -73,27 +70,6 @@ struct Options {
   long count = 0;
   bool json = false;
 };
-
-double parse_seconds(const std::string& flag, const char* text) {
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(text, &end);
-  if (end == text || *end != '\0' || errno != 0 || !std::isfinite(v) || v < 0.0) {
-    throw UsageError(flag + ": expected seconds >= 0, got '" + text + "'");
-  }
-  return v;
-}
-
-long parse_long(const std::string& flag, const char* text, long lo, long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text, &end, 10);
-  if (end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
-    throw UsageError(flag + ": expected an integer in [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "], got '" + text + "'");
-  }
-  return v;
-}
 
 Options parse(int argc, char** argv) {
   Options o;

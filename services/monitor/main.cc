@@ -4,7 +4,8 @@
 // Ends after duration_s from the first joint state (a state of every car), end_after_merged_s
 // after every car merged, or on SIGINT/SIGTERM. That is `mpog-monitor merge [--key value ...]`,
 // also without the word (the launcher's invocation). `mpog-monitor list | echo | hz | delay`
-// watch the topics live (services/monitor/inspect.h).
+// watch the topics live (services/monitor/inspect.h); `mpog-monitor record | play` record them to
+// an MCAP file and replay it (services/monitor/record.h).
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -24,6 +25,7 @@
 #include "runtime/runtime.h"
 #include "services/common/service.h"
 #include "services/monitor/inspect.h"
+#include "services/monitor/record.h"
 
 namespace {
 
@@ -151,6 +153,9 @@ int main(int argc, char** argv) {
   if (argc >= 2 && mpog::services::is_inspect_command(argv[1])) {
     return mpog::services::run_inspect(argc - 1, argv + 1);
   }
+  if (argc >= 2 && mpog::services::is_record_command(argv[1])) {
+    return mpog::services::run_record_command(argc - 1, argv + 1);
+  }
   if (argc >= 2 && std::string(argv[1]) == "merge") {
     // `merge` is the default command: drop the word and parse the rest as before.
     argv[1] = argv[0];
@@ -172,7 +177,7 @@ int main(int argc, char** argv) {
   if (auto code =
           start_service(&config, argc, argv, "mpog-monitor",
                         "Records a merge from the topics; prints its outcome as JSON. (Also: "
-                        "mpog-monitor list | echo | hz | delay --help.)")) {
+                        "mpog-monitor list | echo | hz | delay | record | play --help.)")) {
     return *code;
   }
   return run_service(config, run);

@@ -1,0 +1,33 @@
+#include "services/monitor/args.h"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+namespace mpog::services {
+
+double parse_seconds(const std::string& flag, const char* text, double lo) {
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(text, &end);
+  if (end == text || *end != '\0' || errno != 0 || !std::isfinite(v) || v < lo) {
+    std::ostringstream msg;
+    msg << flag << ": expected a number >= " << lo << ", got '" << text << "'";
+    throw UsageError(msg.str());
+  }
+  return v;
+}
+
+long parse_long(const std::string& flag, const char* text, long lo, long hi) {
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(text, &end, 10);
+  if (end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
+    throw UsageError(flag + ": expected an integer in [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "], got '" + text + "'");
+  }
+  return v;
+}
+
+}  // namespace mpog::services

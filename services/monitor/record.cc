@@ -1,0 +1,450 @@
+#include "services/monitor/record.h"
+
+#include <spdlog/spdlog.h>
+#include <time.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "BeliefTopic.h"
+#include "EgoPlanTopic.h"
+#include "GameModesTopic.h"
+#include "TrackerStatusTopic.h"
+#include "VehicleStateTopic.h"
+#include "common/dds/participant.h"
+#include "common/dds/raw_topic.h"
+#include "common/dds/topics.h"
+#include "runtime/runtime.h"
+#include "services/monitor/args.h"
+#include "services/monitor/mcap.h"
+
+namespace mpog::services {
+
+using namespace runtime;  // NOLINT(google-build-using-namespace): the services are built on it
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+constexpr int64_t kNsPerS = 1000000000LL;
+// The MCAP encodings (the spec's "well-known" ones, which Foxglove decodes).
+constexpr const char* kSchemaEncoding = "omgidl";
+constexpr const char* kMessageEncoding = "cdr";
+
+constexpr const char* kHelp =
+    "usage: mpog-monitor record -o FILE [TOPIC...] [--duration-s D] [--count N] [--timeout-s T]\n"
+    "                           [--compression zstd|none] [common options]\n"
+    "       mpog-monitor play FILE [--rate R] [--loop] [--wait-readers N] [--wait-s W]\n"
+    "                           [common options]\n"
+    "\n"
+    "record: every sample of the TOPICs (default: all of the stack's topics) into the MCAP file\n"
+    "        FILE: CDR as on the wire, schemas as OMG IDL, zstd chunks, indexes and summary. "
+    "Stops\n"
+    "        on SIGINT/SIGTERM, after D s (--duration-s) or N samples (--count); FILE appears\n"
+    "        complete then (it is written as FILE.partial until the end).\n"
+    "play:   checks FILE whole (structure, CRCs, schemas against this build's topic types, every\n"
+    "        message), then publishes each message on its topic at its recorded time / R\n"
+    "        (--rate, default 1); --loop starts again at the end. --wait-readers N: first wait\n"
+    "        up to W s (--wait-s, default 10) until every topic has N matched readers.\n"
+    "Common options:\n"
+    "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else @DOMAIN@)\n"
+    "  --participant-profile P  participant profile of the QoS XML (default:\n"
+    "                           MPOG_DDS_PARTICIPANT_PROFILE, else loopback)\n"
+    "Exit: 0 done; 1 FILE cannot be written or is truncated, corrupt or of another schema,\n"
+    "      nothing recorded within --timeout-s, readers not matched within --wait-s; 2 usage.\n";
+
+// One topic of the stack as record and play see it.
+struct TopicSpec {
+  const char* name;
+  const char* writer_profile;  // the stack's publishers' profile (play's writers)
+  const char* type_name;
+  const char* idl;
+  eprosima::fastdds::dds::TopicDataType* (*create)();
+};
+
+template <class T>
+TopicSpec spec(const char* name, const char* profile) {
+  using Type = dds::TopicType<T>;
+  return {name, profile, Type::type_name(), Type::idl(), &Type::create};
+}
+
+const std::vector<TopicSpec>& topics() {
+  static const std::vector<TopicSpec> kTopics = {
+      spec<msg::VehicleState>(dds::kVehicleStateTopic, dds::kStateProfile),
+      spec<msg::GameModes>(dds::kGameModesTopic, dds::kModesProfile),
+      spec<msg::EgoPlan>(dds::kEgoPlanTopic, dds::kPlanProfile),
+      spec<msg::Belief>(dds::kBeliefTopic, dds::kTelemetryProfile),
+      spec<msg::TrackerStatus>(dds::kTrackerStatusTopic, dds::kTelemetryProfile),
+  };
+  return kTopics;
+}
+
+const TopicSpec* find_topic(std::string name) {
+  if (!name.empty() && name[0] == '/') name.erase(0, 1);  // ROS-style "/mpog/vehicle_state"
+  for (const TopicSpec& t : topics()) {
+    if (name == t.name) return &t;
+  }
+  return nullptr;
+}
+
+std::string known_topics_text() {
+  std::string known;
+  for (const TopicSpec& t : topics())
+    known += std::string("\n  ") + t.name + "  [" + t.type_name + "]";
+  return known;
+}
+
+struct Options {
+  std::string command;
+  std::string out;
+  std::string file;
+  std::vector<const TopicSpec*> topics;
+  int domain = -1;
+  std::string profile;
+  double duration_s = 0.0;
+  long count = 0;
+  double timeout_s = 0.0;
+  mcap::Compression compression = mcap::Compression::kZstd;
+  double rate = 1.0;
+  bool loop = false;
+  int wait_readers = 0;
+  double wait_s = 10.0;
+};
+
+Options parse(int argc, char** argv) {
+  Options o;
+  o.command = argv[0];
+  const bool record = o.command == "record";
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) throw UsageError(a + " needs a value");
+      return argv[++i];
+    };
+    auto only = [&](bool for_record) {
+      if (for_record != record) {
+        throw UsageError(a + " is an option of " + (for_record ? "record" : "play") + ", not " +
+                         o.command);
+      }
+    };
+    if (a == "--domain") {
+      o.domain = static_cast<int>(parse_long(a, value(), 0, dds::kMaxDomainId));
+    } else if (a == "--participant-profile") {
+      o.profile = value();
+    } else if (a == "-o" || a == "--out") {
+      only(true);
+      o.out = value();
+    } else if (a == "--duration-s") {
+      only(true);
+      o.duration_s = parse_seconds(a, value());
+    } else if (a == "--count") {
+      only(true);
+      o.count = parse_long(a, value(), 1, 1000000000L);
+    } else if (a == "--timeout-s") {
+      only(true);
+      o.timeout_s = parse_seconds(a, value());
+    } else if (a == "--compression") {
+      only(true);
+      const std::string c = value();
+      if (c == "zstd") {
+        o.compression = mcap::Compression::kZstd;
+      } else if (c == "none") {
+        o.compression = mcap::Compression::kNone;
+      } else {
+        throw UsageError("--compression: expected zstd or none, got '" + c + "'");
+      }
+    } else if (a == "--rate") {
+      only(false);
+      o.rate = parse_seconds(a, value(), 1e-6);
+    } else if (a == "--loop") {
+      only(false);
+      o.loop = true;
+    } else if (a == "--wait-readers") {
+      only(false);
+      o.wait_readers = static_cast<int>(parse_long(a, value(), 0, 1000));
+    } else if (a == "--wait-s") {
+      only(false);
+      o.wait_s = parse_seconds(a, value());
+    } else if (!a.empty() && a[0] == '-') {
+      throw UsageError("unknown option '" + a + "'");
+    } else if (record) {
+      const TopicSpec* t = find_topic(a);
+      if (t == nullptr) {
+        throw UsageError("unknown topic '" + a +
+                         "'; this stack's topics are:" + known_topics_text());
+      }
+      if (std::find(o.topics.begin(), o.topics.end(), t) == o.topics.end()) o.topics.push_back(t);
+    } else if (o.file.empty()) {
+      o.file = a;
+    } else {
+      throw UsageError("unexpected argument '" + a + "'");
+    }
+  }
+  if (record && o.out.empty()) throw UsageError("record needs -o FILE");
+  if (!record && o.file.empty()) throw UsageError("play needs a FILE");
+  if (record && o.topics.empty()) {
+    for (const TopicSpec& t : topics()) o.topics.push_back(&t);
+  }
+  return o;
+}
+
+std::unique_ptr<dds::Participant> make_participant(const Options& o) {
+  dds::ParticipantConfig pc;
+  pc.domain_id = o.domain;
+  pc.participant_profile = o.profile;
+  pc.name = "mpog-monitor-" + o.command;
+  return std::make_unique<dds::Participant>(pc);
+}
+
+std::unique_ptr<dds::RawChecker> checker_of(const TopicSpec& t) {
+  return std::make_unique<dds::RawChecker>(t.create());
+}
+
+int run_record(const Options& o) {
+  auto participant = make_participant(o);
+  mcap::WriterOptions wo;
+  wo.compression = o.compression;
+  wo.library = "mpog-monitor record";
+  mcap::Writer writer(o.out, wo);  // removes its partial file unless closed
+  struct Track {
+    const TopicSpec* spec;
+    uint16_t channel;
+    uint32_t sequence = 0;
+    uint64_t bad = 0;
+    std::unique_ptr<dds::RawChecker> check;  // decodes each sample
+    std::unique_ptr<dds::RawSubscriber> reader;
+  };
+  std::vector<Track> tracks;
+  for (const TopicSpec* t : o.topics) {
+    const uint16_t schema = writer.add_schema(t->type_name, kSchemaEncoding, t->idl);
+    Track track{
+        t,      writer.add_channel(schema, t->name, kMessageEncoding, {}), 0, 0, checker_of(*t),
+        nullptr};
+    track.reader = std::make_unique<dds::RawSubscriber>(*participant, t->name, t->create(),
+                                                        dds::kMonitorProfile);
+    tracks.push_back(std::move(track));
+  }
+  RateLimiter bad_log(std::chrono::seconds(1));
+  dds::RawSample sample;
+  const int64_t begin = monotonic_ns();
+  uint64_t total = 0;
+  int rc = kExitOk;
+  bool done = false;
+  while (!done && !shutdown_requested()) {
+    tracks.front().reader->wait(std::chrono::milliseconds(2));
+    for (Track& t : tracks) {
+      while (!done && t.reader->take(&sample)) {
+        const auto log_time = static_cast<uint64_t>(stamp_ns());
+        if (!t.check->decodes(sample.cdr)) {
+          // A sample that does not decode as its topic's type: counted, logged, dropped.
+          ++t.bad;
+          uint64_t suppressed = 0;
+          if (bad_log.allow(monotonic_ns(), &suppressed)) {
+            spdlog::warn(
+                "{}: dropped a sample of {} bytes that does not decode as {} ({} dropped "
+                "on this topic; {} more warnings suppressed)",
+                t.spec->name, sample.cdr.size(), t.spec->type_name, t.bad, suppressed);
+          }
+          continue;
+        }
+        const uint64_t publish_time = sample.source_timestamp_ns >= 0
+                                          ? static_cast<uint64_t>(sample.source_timestamp_ns)
+                                          : log_time;
+        writer.write(t.channel, t.sequence++, log_time, publish_time, sample.cdr.data(),
+                     sample.cdr.size());
+        ++total;
+        if (o.count > 0 && static_cast<long>(total) >= o.count) done = true;
+      }
+    }
+    const double elapsed = static_cast<double>(monotonic_ns() - begin) * 1e-9;
+    if (o.duration_s > 0 && elapsed >= o.duration_s) break;
+    if (total == 0 && o.timeout_s > 0 && elapsed >= o.timeout_s) {
+      std::fprintf(stderr,
+                   "mpog-monitor record: no sample within %g s on DDS domain %d; %s not written\n",
+                   o.timeout_s, participant->domain_id(), o.out.c_str());
+      return kExitFailure;  // the writer's destructor removes the partial file
+    }
+  }
+  tracks.clear();  // the readers before the participant
+  writer.close();
+  std::string per_topic;
+  for (const TopicSpec* t : o.topics)
+    per_topic += std::string(per_topic.empty() ? "" : ", ") + t->name;
+  std::fprintf(stderr, "mpog-monitor record: %llu messages on %zu topic(s) (%s) in %s\n",
+               static_cast<unsigned long long>(total), o.topics.size(), per_topic.c_str(),
+               o.out.c_str());
+  return rc;
+}
+
+// What play publishes: the file's messages with their topics, checked.
+struct Playlist {
+  std::vector<const TopicSpec*> channel_topic;  // per channel index (in `channels`)
+  std::map<uint16_t, std::size_t> channel_index;
+  std::vector<mcap::Message> messages;  // sorted by log time
+};
+
+// Throws mcap::FormatError naming the file and what does not fit this build's topics.
+Playlist load(const std::string& path) {
+  mcap::Recording rec = mcap::read_file(path);
+  Playlist pl;
+  std::map<uint16_t, std::unique_ptr<dds::RawChecker>> checks;
+  for (const auto& [id, ch] : rec.channels) {
+    auto bad = [&](const std::string& why) {
+      return mcap::FormatError(path + ": channel " + std::to_string(id) + " (topic '" + ch.topic +
+                               "'): " + why);
+    };
+    const TopicSpec* t = find_topic(ch.topic);
+    if (t == nullptr) throw bad("not a topic of this stack; its topics are:" + known_topics_text());
+    if (ch.message_encoding != kMessageEncoding) {
+      throw bad("message encoding '" + ch.message_encoding + "', expected '" + kMessageEncoding +
+                "'");
+    }
+    auto s = rec.schemas.find(ch.schema_id);
+    if (s == rec.schemas.end()) throw bad("no schema");
+    const mcap::Schema& schema = s->second;
+    if (schema.encoding != kSchemaEncoding || schema.name != t->type_name) {
+      throw bad("wrong schema: '" + schema.name + "' (" + schema.encoding + "), expected '" +
+                t->type_name + "' (" + kSchemaEncoding + ")");
+    }
+    if (schema.data != t->idl) {
+      throw bad("wrong schema: the file's IDL of " + schema.name +
+                " differs from this build's (recorded by another version of the stack)");
+    }
+    pl.channel_index[id] = pl.channel_topic.size();
+    pl.channel_topic.push_back(t);
+    checks[id] = checker_of(*t);
+  }
+  for (std::size_t i = 0; i < rec.messages.size(); ++i) {
+    const mcap::Message& m = rec.messages[i];
+    const TopicSpec* t = pl.channel_topic[pl.channel_index.at(m.channel_id)];
+    if (!checks.at(m.channel_id)->decodes(m.data)) {
+      throw mcap::FormatError(path + ": message " + std::to_string(i) + " (topic '" + t->name +
+                              "', sequence " + std::to_string(m.sequence) + ", " +
+                              std::to_string(m.data.size()) + " bytes) does not decode as " +
+                              t->type_name + " (corrupt or of another schema)");
+    }
+  }
+  pl.messages = std::move(rec.messages);
+  std::stable_sort(
+      pl.messages.begin(), pl.messages.end(),
+      [](const mcap::Message& a, const mcap::Message& b) { return a.log_time_ns < b.log_time_ns; });
+  return pl;
+}
+
+// Sleeps until monotonic time `at_ns` in slices, so that SIGINT/SIGTERM ends it: false then.
+bool sleep_until(int64_t at_ns) {
+  while (!shutdown_requested()) {
+    const int64_t now = monotonic_ns();
+    if (now >= at_ns) return true;
+    const int64_t step = std::min<int64_t>(at_ns - now, 50000000);
+    timespec ts{static_cast<time_t>(step / kNsPerS), static_cast<long>(step % kNsPerS)};
+    nanosleep(&ts, nullptr);
+  }
+  return false;
+}
+
+int run_play(const Options& o) {
+  Playlist pl;
+  try {
+    pl = load(o.file);
+  } catch (const mcap::FormatError& e) {
+    std::fprintf(stderr, "mpog-monitor play: %s\n", e.what());
+    return kExitFailure;
+  }
+  if (pl.messages.empty()) {
+    std::fprintf(stderr, "mpog-monitor play: %s holds no messages\n", o.file.c_str());
+    return kExitFailure;
+  }
+  auto participant = make_participant(o);
+  int rc = kExitOk;
+  uint64_t published = 0;
+  uint64_t refused = 0;
+  {
+    std::vector<std::unique_ptr<dds::RawPublisher>> writers;
+    for (const TopicSpec* t : pl.channel_topic) {
+      writers.push_back(std::make_unique<dds::RawPublisher>(*participant, t->name, t->create(),
+                                                            t->writer_profile));
+    }
+    if (o.wait_readers > 0) {
+      const auto timeout = std::chrono::nanoseconds(static_cast<int64_t>(o.wait_s * 1e9));
+      for (const auto& w : writers) {
+        if (!w->wait_for_matched(o.wait_readers, timeout)) {
+          std::fprintf(stderr,
+                       "mpog-monitor play: %s has %d matched reader(s) after %g s, --wait-readers "
+                       "asks for %d (DDS domain %d)\n",
+                       w->topic().c_str(), w->matched_count(), o.wait_s, o.wait_readers,
+                       participant->domain_id());
+          return kExitFailure;
+        }
+      }
+    }
+    RateLimiter refused_log(std::chrono::seconds(1));
+    dds::RawSample sample;
+    bool stop = false;
+    do {
+      const uint64_t first = pl.messages.front().log_time_ns;
+      const int64_t start = monotonic_ns();
+      for (const mcap::Message& m : pl.messages) {
+        const auto offset = static_cast<double>(m.log_time_ns - first) / o.rate;
+        if (!sleep_until(start + static_cast<int64_t>(offset))) {
+          stop = true;
+          break;
+        }
+        sample.cdr = m.data;
+        dds::RawPublisher& w = *writers[pl.channel_index.at(m.channel_id)];
+        if (w.publish(sample)) {
+          ++published;
+        } else {
+          ++refused;
+          uint64_t suppressed = 0;
+          if (refused_log.allow(monotonic_ns(), &suppressed)) {
+            spdlog::warn("{}: Fast DDS refused a sample ({} refused; {} warnings suppressed)",
+                         w.topic(), refused, suppressed);
+          }
+        }
+      }
+    } while (o.loop && !stop);
+  }
+  std::fprintf(stderr, "mpog-monitor play: %llu messages published from %s (%llu refused)\n",
+               static_cast<unsigned long long>(published), o.file.c_str(),
+               static_cast<unsigned long long>(refused));
+  if (refused > 0) rc = kExitFailure;
+  return rc;
+}
+
+}  // namespace
+
+bool is_record_command(const char* name) {
+  return std::strcmp(name, "record") == 0 || std::strcmp(name, "play") == 0;
+}
+
+int run_record_command(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+      std::fputs(dds::with_default_domain(kHelp).c_str(), stdout);
+      return kExitOk;
+    }
+  }
+  try {
+    const Options o = parse(argc, argv);
+    install_shutdown_handlers();
+    return o.command == "record" ? run_record(o) : run_play(o);
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "mpog-monitor: %s\n(try mpog-monitor %s --help)\n", e.what(), argv[0]);
+    return kExitUsage;
+  } catch (const std::invalid_argument& e) {  // DDS configuration (profile, domain)
+    std::fprintf(stderr, "mpog-monitor: %s\n", e.what());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "mpog-monitor %s: %s\n", argv[0], e.what());
+    return kExitFailure;
+  }
+}
+
+}  // namespace mpog::services
