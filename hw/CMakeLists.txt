@@ -1,8 +1,9 @@
 # Hardware interfaces: the CAN bus (socketcan / udp / mem backends), the VESC protocol and client.
 # No DDS and no logging library here: the real-time path returns statuses and counters.
 
-# Pure codecs (no I/O): CAN frames and filters, the cannelloni UDP format, the VESC protocol.
-mpog_library(mpog_hw_codec SOURCES can_frame.cc cannelloni.cc vesc.cc DEPS mpog_check)
+# Pure codecs (no I/O): CAN frames and filters, their cansend / candump -L text, the cannelloni UDP
+# format, the VESC protocol.
+mpog_library(mpog_hw_codec SOURCES can_frame.cc can_log.cc cannelloni.cc vesc.cc DEPS mpog_check)
 # The bus interface, open_can_bus() and the three backends.
 mpog_library(mpog_can_bus
   SOURCES can_bus.cc posix_io.cc mem_bus.cc socketcan_bus.cc udp_bus.cc

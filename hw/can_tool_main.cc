@@ -1,12 +1,19 @@
-// mpog-can: candump / cansend for every CAN bus URI (socketcan:IFACE, udp://GROUP:PORT, mem:NAME).
+// mpog-can: candump / cansend / canplayer for every CAN bus URI (socketcan:IFACE, udp://GROUP:PORT,
+// mem:NAME).
 //
-//   mpog-can dump URI [--decode-vesc] [--count N] [--timeout-ms T] [--filter ID:MASK]...
+//   mpog-can dump URI [--log] [--decode-vesc] [--count N] [--timeout-ms T] [--filter ID:MASK]...
 //   mpog-can send URI ID#DATA
+//   mpog-can play FILE [URI] [IFACE=URI]...
 //
-// dump prints one line per frame in candump -ta style; --count stops after N frames, --timeout-ms
-// after T ms (exit 1 when --count frames did not arrive in time). send takes cansend syntax: 3 hex
-// digits = standard id, 8 = extended; data as hex bytes, optionally dot-separated; ID#R[len] for a
-// remote frame. Exit codes: 0 done, 1 bus or timeout failure, 2 usage error.
+// dump prints one line per frame in candump -ta style, or with --log in candump -L's log format
+// (hw/can_log.h); --count stops after N frames, --timeout-ms after T ms (exit 1 when --count frames
+// did not arrive in time). send takes cansend syntax: 3 hex digits = standard id, 8 = extended;
+// data as hex bytes, optionally dot-separated; ID#R[len] for a remote frame. play sends a candump
+// -L log's frames with the log's timing, as canplayer: the first at once, each next one at its
+// offset from the first; a line's interface goes to the bus IFACE=URI names, else to URI, else to
+// the interface itself (a URI, or a name N: socketcan:N). The whole file is checked before the
+// first frame is sent. Exit codes: 0 done, 1 bus or timeout failure, 2 usage error or a malformed
+// log line (FILE:LINE: ...).
 #include <cctype>
 #include <cerrno>
 #include <chrono>
@@ -14,11 +21,16 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <map>
+#include <memory>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "hw/can_bus.h"
+#include "hw/can_log.h"
 #include "hw/vesc.h"
 
 namespace {
@@ -34,12 +46,18 @@ constexpr int kExitUsage = 2;
 
 constexpr const char* kUsage =
     "usage:\n"
-    "  mpog-can dump URI [--decode-vesc] [--count N] [--timeout-ms T] [--filter ID:MASK]...\n"
+    "  mpog-can dump URI [--log] [--decode-vesc] [--count N] [--timeout-ms T] [--filter "
+    "ID:MASK]...\n"
     "  mpog-can send URI ID#DATA\n"
+    "  mpog-can play FILE [URI] [IFACE=URI]...\n"
     "URI: socketcan:IFACE | udp://GROUP:PORT (e.g. udp://239.0.0.1:20000) | mem:NAME\n"
     "ID#DATA (cansend syntax): 123#DEADBEEF (standard id: 3 hex digits), 00000317#0000C738\n"
     "  (extended id: 8 hex digits), 123#11.22.33 (dot-separated bytes), 123#R or 123#R4 (remote).\n"
-    "--filter ID:MASK (candump syntax, hex; 8-digit ID = extended; ID~MASK inverts), repeatable.\n";
+    "--filter ID:MASK (candump syntax, hex; 8-digit ID = extended; ID~MASK inverts), repeatable.\n"
+    "--log: candump -L lines, \"(1700000000.123456) can0 123#DEADBEEF\" (a file for play or\n"
+    "  canplayer). play: FILE's frames with its timing (canplayer); a line's interface is sent to\n"
+    "  the URI an IFACE=URI assignment names, else to URI, else to the interface itself (a URI,\n"
+    "  or a SocketCAN interface name).\n";
 
 struct UsageError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
@@ -55,73 +73,6 @@ bool is_hex(const std::string& s) {
 
 uint32_t hex_value(const std::string& s) {
   return static_cast<uint32_t>(std::strtoul(s.c_str(), nullptr, 16));
-}
-
-int hex_digit(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  return -1;
-}
-
-// cansend's ID#DATA.
-CanFrame parse_frame(const std::string& text) {
-  auto bad = [&text](const std::string& why) {
-    return UsageError("malformed frame '" + text + "': " + why +
-                      " (expected ID#DATA: 123#11.22, 00000317#0000C738, 123#R)");
-  };
-  const std::size_t hash = text.find('#');
-  if (hash == std::string::npos) throw bad("missing '#'");
-  const std::string id_text = text.substr(0, hash);
-  std::string rest = text.substr(hash + 1);
-  if (!is_hex(id_text)) throw bad("the id '" + id_text + "' is not hex");
-  CanFrame frame;
-  if (id_text.size() == 3) {
-    const uint32_t id = hex_value(id_text);
-    if (id > mpog::hw::kCanSffMask) throw bad("a standard id is at most 7FF");
-    frame.id = id;
-  } else if (id_text.size() == 8) {
-    const uint32_t id = hex_value(id_text);
-    if ((id & mpog::hw::kCanErrFlag) != 0) {
-      // As cansend: an 8-digit id with the error flag is an error frame.
-      if ((id & ~(mpog::hw::kCanErrFlag | mpog::hw::kCanErrMask)) != 0) {
-        throw bad("an error frame id has only the error flag and classes");
-      }
-      frame.id = id;
-    } else {
-      if (id > mpog::hw::kCanEffMask) throw bad("an extended id is at most 1FFFFFFF");
-      frame.id = id | mpog::hw::kCanEffFlag;
-    }
-  } else {
-    throw bad("the id must have 3 hex digits (standard) or 8 (extended), got " +
-              std::to_string(id_text.size()));
-  }
-  if (!rest.empty() && rest[0] == '#') throw bad("CAN FD frames (##) are not supported");
-  if (!rest.empty() && (rest[0] == 'R' || rest[0] == 'r')) {
-    if ((frame.id & mpog::hw::kCanErrFlag) != 0) throw bad("an error frame cannot be remote");
-    frame.id |= mpog::hw::kCanRtrFlag;
-    if (rest.size() == 1) return frame;
-    if (rest.size() == 2 && rest[1] >= '0' && rest[1] <= '8') {
-      frame.dlc = static_cast<uint8_t>(rest[1] - '0');
-      return frame;
-    }
-    throw bad("a remote frame is ID#R or ID#R0..8");
-  }
-  std::size_t i = 0;
-  while (i < rest.size()) {
-    if (rest[i] == '.') {
-      ++i;
-      continue;
-    }
-    if (i + 1 >= rest.size() || hex_digit(rest[i]) < 0 || hex_digit(rest[i + 1]) < 0) {
-      throw bad("data must be pairs of hex digits, optionally dot-separated");
-    }
-    if (frame.dlc == mpog::hw::kCanMaxDlc) throw bad("more than 8 data bytes");
-    frame.data[frame.dlc++] =
-        static_cast<uint8_t>(hex_digit(rest[i]) * 16 + hex_digit(rest[i + 1]));
-    i += 2;
-  }
-  return frame;
 }
 
 // candump's ID:MASK (and ID~MASK).
@@ -179,6 +130,18 @@ std::string error_classes_text(uint32_t classes) {
   return out;
 }
 
+// The interface field of a candump -L line for a bus: a SocketCAN bus's interface (as candump
+// writes it), any other bus's URI.
+std::string log_interface(const std::string& uri) {
+  const mpog::hw::CanUri parsed = mpog::hw::parse_can_uri(uri);
+  return parsed.scheme == mpog::hw::CanUri::Scheme::kSocketCan ? parsed.name : uri;
+}
+
+void print_log_line(const CanBus& bus, const CanFrame& f, int64_t stamp_ns) {
+  std::printf("%s\n", mpog::hw::format_log_line(stamp_ns, log_interface(bus.name()), f).c_str());
+  std::fflush(stdout);
+}
+
 void print_frame(const CanBus& bus, const CanFrame& f, int64_t stamp_ns, bool decode_vesc) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), " (%010" PRId64 ".%06" PRId64 ")  ", stamp_ns / 1000000000,
@@ -218,6 +181,7 @@ int dump(int argc, char** argv) {
   if (argc < 3) throw UsageError("dump needs a URI");
   const std::string uri = argv[2];
   bool decode_vesc = false;
+  bool log = false;
   long count = -1;
   long timeout_ms = -1;
   std::vector<CanFilter> filters;
@@ -225,6 +189,8 @@ int dump(int argc, char** argv) {
     const std::string arg = argv[i];
     if (arg == "--decode-vesc") {
       decode_vesc = true;
+    } else if (arg == "--log") {
+      log = true;
     } else if (arg == "--count") {
       count = parse_number(arg, i + 1 < argc ? argv[++i] : nullptr);
     } else if (arg == "--timeout-ms") {
@@ -236,6 +202,7 @@ int dump(int argc, char** argv) {
       throw UsageError("unknown option '" + arg + "' for dump");
     }
   }
+  if (log && decode_vesc) throw UsageError("--log and --decode-vesc exclude each other");
   auto bus = mpog::hw::open_can_bus(uri);
   bus->set_error_filter(mpog::hw::kCanErrMask);
   if (!filters.empty() && bus->set_filters(filters) != CanStatus::kOk) {
@@ -255,7 +222,11 @@ int dump(int argc, char** argv) {
     int64_t stamp_ns = 0;
     const CanStatus status = bus->receive(&frame, wait, &stamp_ns);
     if (status == CanStatus::kOk) {
-      print_frame(*bus, frame, stamp_ns, decode_vesc);
+      if (log) {
+        print_log_line(*bus, frame, stamp_ns);
+      } else {
+        print_frame(*bus, frame, stamp_ns, decode_vesc);
+      }
       ++printed;
       continue;
     }
@@ -277,13 +248,84 @@ int dump(int argc, char** argv) {
 int send(int argc, char** argv) {
   if (argc != 4) throw UsageError("send needs a URI and one ID#DATA");
   const std::string uri = argv[2];
-  const CanFrame frame = parse_frame(argv[3]);
+  const CanFrame frame = mpog::hw::parse_frame_text(argv[3]);
   auto bus = mpog::hw::open_can_bus(uri);
   const CanStatus status = bus->send(frame, std::chrono::milliseconds(100));
   if (status != CanStatus::kOk) {
     std::fprintf(stderr, "mpog-can: %s: send failed: %s\n", uri.c_str(),
                  mpog::hw::to_string(status));
     return kExitFailure;
+  }
+  return kExitOk;
+}
+
+// Thrown for a malformed log line: FILE:LINE: what (exit 2, as a usage error).
+struct LogError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+int play(int argc, char** argv) {
+  if (argc < 3) throw UsageError("play needs a FILE");
+  const std::string path = argv[2];
+  std::string default_uri;
+  std::map<std::string, std::string> assigned;  // log interface -> bus URI
+  for (int i = 3; i < argc; ++i) {
+    const std::string arg = argv[i];
+    const std::size_t eq = arg.find('=');
+    if (!arg.empty() && arg[0] == '-') throw UsageError("unknown option '" + arg + "' for play");
+    if (eq != std::string::npos) {
+      if (eq == 0 || eq + 1 == arg.size()) throw UsageError("malformed assignment '" + arg + "'");
+      assigned[arg.substr(0, eq)] = arg.substr(eq + 1);
+    } else if (default_uri.empty()) {
+      default_uri = arg;
+    } else {
+      throw UsageError("unexpected argument '" + arg + "' for play");
+    }
+  }
+  std::ifstream in(path);
+  if (!in) throw UsageError("cannot open '" + path + "': " + std::strerror(errno));
+  std::vector<mpog::hw::CanLogLine> lines;
+  std::string text;
+  for (int number = 1; std::getline(in, text); ++number) {
+    if (!text.empty() && text.back() == '\r') text.pop_back();
+    if (text.empty()) continue;
+    try {
+      lines.push_back(mpog::hw::parse_log_line(text));
+    } catch (const mpog::hw::CanTextError& e) {
+      throw LogError(path + ":" + std::to_string(number) + ": " + e.what());
+    }
+  }
+  if (in.bad()) throw UsageError("cannot read '" + path + "'");
+  // The buses, opened (and their URIs checked) before the first frame goes out.
+  std::map<std::string, std::unique_ptr<CanBus>> buses;  // by URI
+  std::vector<CanBus*> bus_of(lines.size());
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const std::string& iface = lines[i].interface;
+    std::string uri;
+    if (auto a = assigned.find(iface); a != assigned.end()) {
+      uri = a->second;
+    } else if (!default_uri.empty()) {
+      uri = default_uri;
+    } else {
+      uri = iface.find(':') != std::string::npos ? iface : "socketcan:" + iface;
+    }
+    auto& bus = buses[uri];
+    if (!bus) bus = mpog::hw::open_can_bus(uri);
+    bus_of[i] = bus.get();
+  }
+  const auto start = std::chrono::steady_clock::now();
+  long sent = 0;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const int64_t offset_ns = lines[i].stamp_ns - lines.front().stamp_ns;
+    if (offset_ns > 0) std::this_thread::sleep_until(start + std::chrono::nanoseconds(offset_ns));
+    const CanStatus status = bus_of[i]->send(lines[i].frame, std::chrono::milliseconds(100));
+    if (status != CanStatus::kOk) {
+      std::fprintf(stderr, "mpog-can: %s: send of %s failed: %s (%ld of %zu frames sent)\n",
+                   bus_of[i]->name().c_str(), mpog::hw::format_frame_text(lines[i].frame).c_str(),
+                   mpog::hw::to_string(status), sent, lines.size());
+      return kExitFailure;
+    }
+    ++sent;
   }
   return kExitOk;
 }
@@ -296,11 +338,15 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   try {
-    if (argc < 2) throw UsageError("missing command (dump or send)");
+    if (argc < 2) throw UsageError("missing command (dump, send or play)");
     const std::string command = argv[1];
     if (command == "dump") return dump(argc, argv);
     if (command == "send") return send(argc, argv);
-    throw UsageError("unknown command '" + command + "' (dump or send)");
+    if (command == "play") return play(argc, argv);
+    throw UsageError("unknown command '" + command + "' (dump, send or play)");
+  } catch (const LogError& e) {
+    std::fprintf(stderr, "mpog-can: %s\n", e.what());
+    return kExitUsage;
   } catch (const std::invalid_argument& e) {  // UsageError and bad URIs
     std::fprintf(stderr, "mpog-can: %s\n%s", e.what(), kUsage);
     return kExitUsage;
