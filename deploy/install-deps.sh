@@ -14,7 +14,12 @@ packages=(
   clang libclang-rt-14-dev
   qemu-system-x86 busybox-static kmod
   systemd python3  # tests/ops: systemd-analyze verify of the units; JSON checks of mpog-monitor
+  libzstd-dev zlib1g-dev  # mpog-monitor record / play: MCAP chunks (zstd) and CRC-32 (zlib)
+  nodejs  # tests/mcap: the official MCAP reader and Foxglove's IDL decoder (npm packages, below)
 )
+# npm comes with Debian's package "npm", or inside another distribution's nodejs package (which
+# conflicts with Debian's npm): wanted only when the npm command is missing.
+if ! command -v npm >/dev/null 2>&1; then packages+=(npm); fi
 # Wanted, not needed: the build runs without them (and says so).
 optional=(
   ccache  # the compiler cache (CMakeLists.txt, MPOG_CCACHE)
@@ -34,8 +39,23 @@ for p in "${optional[@]}"; do
   fi
 done
 
+# The npm packages of tests/mcap (package.json, pinned by package-lock.json) into
+# tests/mcap/node_modules, with `npm ci`; again only when the lock file changed since.
+npm_packages() {
+  local dir
+  dir="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/tests/mcap"
+  if cmp -s "$dir/package-lock.json" "$dir/node_modules/.mpog-installed-lock" 2>/dev/null; then
+    echo "install-deps: the npm packages of tests/mcap are installed"
+    return
+  fi
+  echo "install-deps: npm ci in $dir"
+  (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error)
+  cp "$dir/package-lock.json" "$dir/node_modules/.mpog-installed-lock"
+}
+
 if [ "${#missing[@]}" -eq 0 ] && [ "${#missing_optional[@]}" -eq 0 ]; then
   echo "install-deps: all $(( ${#packages[@]} + ${#optional[@]} )) packages already installed"
+  npm_packages
   exit 0
 fi
 
@@ -56,3 +76,4 @@ if [ "${#missing_optional[@]}" -gt 0 ]; then
   $SUDO apt-get install -y -qq --no-install-recommends "${missing_optional[@]}" ||
     echo "install-deps: could not install ${missing_optional[*]}; continuing without" >&2
 fi
+npm_packages

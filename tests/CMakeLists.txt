@@ -114,6 +114,12 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(hw_can_tool_test PRIVATE -Wno-maybe-uninitialized)
 endif()
 add_dependencies(hw_can_tool_test mpog-can)
+# The cansend / candump -L text (hw/can_log.h), and mpog-can dump --log / play over udp buses
+# (can-utils' log2long reads the log; a malformed line names FILE:LINE).
+mpog_test(hw_can_log_test SOURCES unit/hw_can_log_test.cc DEPS mpog_hw_codec)
+add_test(NAME hw_can_log_play COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/can_log_play.sh
+  ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(hw_can_log_play PROPERTIES TIMEOUT 120)
 add_test(NAME hw_can_cli_bad_frame COMMAND $<TARGET_FILE:mpog-can> send mem:cli "12#ZZ")
 set_tests_properties(hw_can_cli_bad_frame PROPERTIES
   PASS_REGULAR_EXPRESSION "malformed frame '12#ZZ'")
@@ -318,6 +324,17 @@ add_dependencies(services_notify_test mpog-tracker mpog-planner mpog-plant)
 add_test(NAME ops_monitor_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/monitor_cli.sh
   ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(ops_monitor_cli PROPERTIES TIMEOUT 120)
+# The MCAP container of mpog-monitor record / play (services/monitor/mcap.h), and record -> play
+# -> record through a stack run, checked by the official MCAP reader under node
+# (tests/mcap/check.mjs; exit 77, skipped, only when node is not installed).
+mpog_test(mcap_test SOURCES unit/mcap_test.cc DEPS mpog_mcap)
+add_test(NAME ops_monitor_record_play COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/monitor_record_play.sh
+  ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(ops_monitor_record_play PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77
+  RESOURCE_LOCK mpog_stack LABELS stack)
+if(MPOG_SANITIZE)
+  set_tests_properties(ops_monitor_record_play PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
+endif()
 # The systemd units installed for a prefix (cmake --install + deploy/install-units.sh) pass
 # systemd-analyze verify without a single line of output.
 add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_verify.sh
