@@ -334,11 +334,14 @@ struct KnownTopic {
 
 const std::vector<KnownTopic>& known_topics() {
   static const std::vector<KnownTopic> kTopics = {
-      {dds::kVehicleStateTopic, "mpog::msg::VehicleState", &run_topic<msg::VehicleState>},
-      {dds::kGameModesTopic, "mpog::msg::GameModes", &run_topic<msg::GameModes>},
-      {dds::kEgoPlanTopic, "mpog::msg::EgoPlan", &run_topic<msg::EgoPlan>},
-      {dds::kBeliefTopic, "mpog::msg::Belief", &run_topic<msg::Belief>},
-      {dds::kTrackerStatusTopic, "mpog::msg::TrackerStatus", &run_topic<msg::TrackerStatus>},
+      {dds::kVehicleStateTopic, dds::TopicType<msg::VehicleState>::type_name(),
+       &run_topic<msg::VehicleState>},
+      {dds::kGameModesTopic, dds::TopicType<msg::GameModes>::type_name(),
+       &run_topic<msg::GameModes>},
+      {dds::kEgoPlanTopic, dds::TopicType<msg::EgoPlan>::type_name(), &run_topic<msg::EgoPlan>},
+      {dds::kBeliefTopic, dds::TopicType<msg::Belief>::type_name(), &run_topic<msg::Belief>},
+      {dds::kTrackerStatusTopic, dds::TopicType<msg::TrackerStatus>::type_name(),
+       &run_topic<msg::TrackerStatus>},
   };
   return kTopics;
 }
