@@ -75,6 +75,10 @@ class RawPublisher {
   // Sends the payload as it is (its key is computed by decoding it with the topic's type). False
   // when Fast DDS did not accept it (a payload larger than the type's maximum, or not decodable).
   bool publish(const RawSample& sample) { return core_.write(&sample); }
+  // Reliable writers: until every matched reader acknowledged every sample (false on timeout).
+  bool wait_for_acknowledgments(std::chrono::nanoseconds timeout) {
+    return core_.wait_for_acknowledgments(timeout);
+  }
   int matched_count() const { return core_.matched_count(); }
   bool wait_for_matched(int count, std::chrono::nanoseconds timeout) const {
     return core_.wait_for_matched(count, timeout);

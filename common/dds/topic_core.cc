@@ -110,6 +110,13 @@ bool WriterCore::write(const void* sample) {
   return impl_->writer->write(data);
 }
 
+bool WriterCore::wait_for_acknowledgments(std::chrono::nanoseconds timeout) {
+  const int64_t ns = timeout.count();
+  const eprosima::fastrtps::Duration_t wait(static_cast<int32_t>(ns / 1000000000),
+                                            static_cast<uint32_t>(ns % 1000000000));
+  return impl_->writer->wait_for_acknowledgments(wait) == ReturnCode_t::RETCODE_OK;
+}
+
 int WriterCore::matched_count() const {
   fdds::PublicationMatchedStatus status;
   impl_->writer->get_publication_matched_status(status);

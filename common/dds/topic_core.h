@@ -42,6 +42,9 @@ class WriterCore {
 
   // `sample` points to the type's C++ object. False when Fast DDS did not accept it.
   bool write(const void* sample);
+  // Blocks until every matched reliable reader acknowledged every sample written, or `timeout`
+  // passed: true in the first case (and at once for best-effort writers).
+  bool wait_for_acknowledgments(std::chrono::nanoseconds timeout);
   int matched_count() const;
   bool wait_for_matched(int count, std::chrono::nanoseconds timeout) const;
   QosSummary qos() const;

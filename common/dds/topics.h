@@ -13,6 +13,11 @@ inline constexpr const char* kTelemetryProfile = "telemetry";
 inline constexpr const char* kLatchedProfile = "latched";
 // Data reader profile only: best-effort, volatile, no deadline (mpog-monitor's readers).
 inline constexpr const char* kMonitorProfile = "monitor";
+// Data reader profile only: as kMonitorProfile with a deep history (mpog-monitor record's readers).
+inline constexpr const char* kRecordProfile = "record";
+// mpog-monitor record --reliable / play --reliable: a lossless copy between the two only.
+inline constexpr const char* kRecordReliableProfile = "record_reliable";
+inline constexpr const char* kReplayReliableProfile = "replay_reliable";
 
 // mpog::msg::VehicleState, one instance per car, 100 Hz.
 inline constexpr const char* kVehicleStateTopic = "mpog/vehicle_state";

@@ -287,5 +287,62 @@
       </qos>
       <historyMemoryPolicy>PREALLOCATED_WITH_REALLOC</historyMemoryPolicy>
     </data_reader>
+    <!-- "record": mpog-monitor record's readers. As "monitor" (best-effort, volatile: it never
+         slows a writer down, matches every writer profile), with a deep history so that a
+         recorder descheduled for a while (a loaded machine) still finds every sample that
+         arrived; memory on demand (GameModes' largest possible sample is about 0.6 MB). -->
+    <data_reader profile_name="record">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>256</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
+    <!-- "replay_reliable" / "record_reliable": mpog-monitor play --reliable and record --reliable,
+         a lossless copy between the two (reliable, with histories deep enough for a descheduled
+         process). Not for replaying into the stack: its readers ask for deadlines these writers
+         do not offer (they do not match), and a reliable reader ignores best-effort writers. -->
+    <data_writer profile_name="replay_reliable">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1000</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>32000</max_samples>
+          <max_instances>32</max_instances>
+          <max_samples_per_instance>1000</max_samples_per_instance>
+          <allocated_samples>100</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability>
+          <kind>RELIABLE</kind>
+          <max_blocking_time><sec>1</sec><nanosec>0</nanosec></max_blocking_time>
+        </reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <publishMode><kind>SYNCHRONOUS</kind></publishMode>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="record_reliable">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1000</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>32000</max_samples>
+          <max_instances>32</max_instances>
+          <max_samples_per_instance>1000</max_samples_per_instance>
+          <allocated_samples>100</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <data_sharing><kind>OFF</kind></data_sharing>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
   </profiles>
 </dds>

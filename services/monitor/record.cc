@@ -39,9 +39,9 @@ constexpr const char* kMessageEncoding = "cdr";
 
 constexpr const char* kHelp =
     "usage: mpog-monitor record -o FILE [TOPIC...] [--duration-s D] [--count N] [--timeout-s T]\n"
-    "                           [--compression zstd|none] [common options]\n"
+    "                           [--compression zstd|none] [--reliable] [common options]\n"
     "       mpog-monitor play FILE [--rate R] [--loop] [--wait-readers N] [--wait-s W]\n"
-    "                           [common options]\n"
+    "                           [--reliable] [common options]\n"
     "\n"
     "record: every sample of the TOPICs (default: all of the stack's topics) into the MCAP file\n"
     "        FILE: CDR as on the wire, schemas as OMG IDL, zstd chunks, indexes and summary. "
@@ -52,6 +52,8 @@ constexpr const char* kHelp =
     "        message), then publishes each message on its topic at its recorded time / R\n"
     "        (--rate, default 1); --loop starts again at the end. --wait-readers N: first wait\n"
     "        up to W s (--wait-s, default 10) until every topic has N matched readers.\n"
+    "--reliable (both): reliable endpoints with deep histories, for a lossless copy from play to\n"
+    "        record; they do not match the stack's endpoints (docs/operations.md).\n"
     "Common options:\n"
     "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else @DOMAIN@)\n"
     "  --participant-profile P  participant profile of the QoS XML (default:\n"
@@ -115,6 +117,7 @@ struct Options {
   bool loop = false;
   int wait_readers = 0;
   double wait_s = 10.0;
+  bool reliable = false;
 };
 
 Options parse(int argc, char** argv) {
@@ -137,6 +140,8 @@ Options parse(int argc, char** argv) {
       o.domain = static_cast<int>(parse_long(a, value(), 0, dds::kMaxDomainId));
     } else if (a == "--participant-profile") {
       o.profile = value();
+    } else if (a == "--reliable") {  // both commands
+      o.reliable = true;
     } else if (a == "-o" || a == "--out") {
       only(true);
       o.out = value();
@@ -226,8 +231,9 @@ int run_record(const Options& o) {
     Track track{
         t,      writer.add_channel(schema, t->name, kMessageEncoding, {}), 0, 0, checker_of(*t),
         nullptr};
-    track.reader = std::make_unique<dds::RawSubscriber>(*participant, t->name, t->create(),
-                                                        dds::kMonitorProfile);
+    track.reader = std::make_unique<dds::RawSubscriber>(
+        *participant, t->name, t->create(),
+        o.reliable ? dds::kRecordReliableProfile : dds::kRecordProfile);
     tracks.push_back(std::move(track));
   }
   RateLimiter bad_log(std::chrono::seconds(1));
@@ -236,8 +242,8 @@ int run_record(const Options& o) {
   uint64_t total = 0;
   int rc = kExitOk;
   bool done = false;
-  while (!done && !shutdown_requested()) {
-    tracks.front().reader->wait(std::chrono::milliseconds(2));
+  // Takes every sample the readers hold into the file.
+  auto take_all = [&]() {
     for (Track& t : tracks) {
       while (!done && t.reader->take(&sample)) {
         const auto log_time = static_cast<uint64_t>(stamp_ns());
@@ -262,6 +268,10 @@ int run_record(const Options& o) {
         if (o.count > 0 && static_cast<long>(total) >= o.count) done = true;
       }
     }
+  };
+  while (!done && !shutdown_requested()) {
+    tracks.front().reader->wait(std::chrono::milliseconds(2));
+    take_all();
     const double elapsed = static_cast<double>(monotonic_ns() - begin) * 1e-9;
     if (o.duration_s > 0 && elapsed >= o.duration_s) break;
     if (total == 0 && o.timeout_s > 0 && elapsed >= o.timeout_s) {
@@ -271,6 +281,7 @@ int run_record(const Options& o) {
       return kExitFailure;  // the writer's destructor removes the partial file
     }
   }
+  take_all();      // what arrived before the signal
   tracks.clear();  // the readers before the participant
   writer.close();
   std::string per_topic;
@@ -368,8 +379,9 @@ int run_play(const Options& o) {
   {
     std::vector<std::unique_ptr<dds::RawPublisher>> writers;
     for (const TopicSpec* t : pl.channel_topic) {
-      writers.push_back(std::make_unique<dds::RawPublisher>(*participant, t->name, t->create(),
-                                                            t->writer_profile));
+      writers.push_back(std::make_unique<dds::RawPublisher>(
+          *participant, t->name, t->create(),
+          o.reliable ? dds::kReplayReliableProfile : t->writer_profile));
     }
     if (o.wait_readers > 0) {
       const auto timeout = std::chrono::nanoseconds(static_cast<int64_t>(o.wait_s * 1e9));
@@ -410,6 +422,16 @@ int run_play(const Options& o) {
         }
       }
     } while (o.loop && !stop);
+    if (o.reliable) {
+      // A lossless copy: every sample acknowledged before the writers go.
+      for (const auto& w : writers) {
+        if (!w->wait_for_acknowledgments(std::chrono::seconds(10))) {
+          std::fprintf(stderr, "mpog-monitor play: %s: not every sample acknowledged in 10 s\n",
+                       w->topic().c_str());
+          rc = kExitFailure;
+        }
+      }
+    }
   }
   std::fprintf(stderr, "mpog-monitor play: %llu messages published from %s (%llu refused)\n",
                static_cast<unsigned long long>(published), o.file.c_str(),

@@ -7,8 +7,9 @@
 #   2. a merge through deploy/launch.sh recorded from start to end (SIGINT): the file opens in the
 #      official reader, its CRCs check, every topic of the stack has messages and each decodes
 #      with the file's own IDL schema;
-#   3. record -> play -> record (the second recorder stopped by SIGTERM): every sample of the first
-#      file is in the second, byte for byte;
+#   3. record -> play -> record (the second recorder ending at --count): every sample of the first
+#      file is in the second, byte for byte; play --loop replays it again (a recorder counts
+#      twice its messages) until SIGTERM, then exits 0;
 #   4. play refuses, with exit 1 and a message naming the fault, a truncated file, a corrupt one,
 #      one whose schema differs (rewritten by the official writer with one field's type changed)
 #      and a file that is not MCAP, and accepts the same recording rewritten by the official writer.
@@ -69,18 +70,39 @@ all=mpog/vehicle_state,mpog/game_modes,mpog/ego_plan,mpog/belief,mpog/tracker_st
 check "$tmp/run.mcap" --topics "$all" --min-per-topic 5 | tee "$tmp/check.json" \
   || fail "the official reader rejects the recording"
 
-# 3. Round trip: play the recording (twice as fast) into a second recorder.
-"$bin/mpog-monitor" record -o "$tmp/replayed.mcap" >"$tmp/record2.log" 2>&1 &
+# 3. Round trip: play the recording (twice as fast) into a second recorder, which stops by itself
+# once it has as many messages as the first file (no sleeping on the last ones in flight); a
+# watchdog stops it by SIGTERM after 90 s if samples went missing, and the comparison says which.
+# Both --reliable: best-effort loses samples on a loaded machine (seen: 10 of 1520 with a
+# sanitizer build running beside), and this checks the copy, not UDP.
+n=$(python3 -c "import json, sys; print(json.load(open(sys.argv[1]))['messages'])" "$tmp/check.json")
+"$bin/mpog-monitor" record -o "$tmp/replayed.mcap" --count "$n" --reliable >"$tmp/record2.log" 2>&1 &
 rec2=$!; pids+=("$rec2")
-mon play "$tmp/run.mcap" --rate 2 --wait-readers 1 --wait-s 20 >"$tmp/play.log" 2>&1 \
+( sleep 90; kill -TERM "$rec2" 2>/dev/null ) &
+watchdog=$!; pids+=("$watchdog")
+mon play "$tmp/run.mcap" --rate 2 --reliable --wait-readers 1 --wait-s 20 >"$tmp/play.log" 2>&1 \
   || fail "play: exit $?: $(cat "$tmp/play.log")"
-grep -q "0 refused" "$tmp/play.log" || fail "play: $(cat "$tmp/play.log")"
-sleep 1  # the last samples in flight
-kill -TERM "$rec2"
+grep -q "$n messages published from $tmp/run.mcap (0 refused)" "$tmp/play.log" \
+  || fail "play: $(cat "$tmp/play.log")"
 rc=0; wait "$rec2" || rc=$?
+kill "$watchdog" 2>/dev/null || true
 [[ $rc -eq 0 ]] || fail "second record: exit $rc: $(cat "$tmp/record2.log")"
 check "$tmp/replayed.mcap" --topics "$all" >/dev/null || fail "the replayed recording does not check"
 check --same-samples "$tmp/run.mcap" "$tmp/replayed.mcap" || fail "samples lost in the round trip"
+
+# --loop starts again at the end: a recorder of the replay counts twice the file's messages; the
+# player then stops on SIGTERM with exit 0.
+"$bin/mpog-monitor" record -o "$tmp/looped.mcap" --count $(( 2 * n )) >"$tmp/record3.log" 2>&1 &
+rec3=$!; pids+=("$rec3")
+"$bin/mpog-monitor" play "$tmp/run.mcap" --rate 20 --loop --wait-readers 1 --wait-s 20 \
+  >"$tmp/loop.log" 2>&1 &
+player=$!; pids+=("$player")
+rc=0; wait "$rec3" || rc=$?
+[[ $rc -eq 0 ]] || fail "record --count of the looped replay: exit $rc: $(cat "$tmp/record3.log")"
+kill -TERM "$player"
+rc=0; wait "$player" || rc=$?
+[[ $rc -eq 0 ]] || fail "play --loop, stopped by SIGTERM: exit $rc: $(cat "$tmp/loop.log")"
+grep -q "$(( 2 * n )) messages on 5 topic(s)" "$tmp/record3.log" || fail "looped: $(cat "$tmp/record3.log")"
 
 # 4. Bad files.
 size=$(stat -c %s "$tmp/run.mcap")

@@ -152,13 +152,26 @@ async function sameSamples(a, b) {
     inB.set(k, (inB.get(k) ?? 0) + 1);
   }
   let missing = 0;
-  for (const m of ra.messages) {
+  const missingPerTopic = {};
+  let firstMissing;
+  let lastMissing;
+  ra.messages.forEach((m, i) => {
     const k = key(da, m);
     const n = inB.get(k) ?? 0;
-    if (n === 0) missing += 1;
-    else inB.set(k, n - 1);
-  }
-  console.log(JSON.stringify({ a: a, b: b, a_messages: ra.messages.length, b_messages: rb.messages.length, missing }));
+    if (n === 0) {
+      missing += 1;
+      const topic = da.get(m.channelId).topic;
+      missingPerTopic[topic] = (missingPerTopic[topic] ?? 0) + 1;
+      firstMissing ??= i;
+      lastMissing = i;
+    } else {
+      inB.set(k, n - 1);
+    }
+  });
+  console.log(JSON.stringify({
+    a: a, b: b, a_messages: ra.messages.length, b_messages: rb.messages.length, missing,
+    missing_per_topic: missingPerTopic, first_missing: firstMissing, last_missing: lastMissing,
+  }));
   if (missing > 0) fail(`${missing} of ${ra.messages.length} samples of ${a} are not in ${b}`);
 }
 
