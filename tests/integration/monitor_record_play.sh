@@ -42,6 +42,7 @@ expect_exit() {  # code, pattern, command...: the command exits with code and sa
   grep -q -- "$pattern" "$tmp/out" || fail "$*: no '$pattern' in: $(cat "$tmp/out")"
 }
 
+echo "[$SECONDS s] 1. Usage"
 # 1. Usage, and nothing half-written.
 expect_exit 2 "record needs -o FILE" mon record
 expect_exit 2 "unknown topic 'mpog/nope'" mon record -o "$tmp/x.mcap" mpog/nope
@@ -52,6 +53,7 @@ expect_exit 1 "cannot create $tmp/no/dir/x.mcap.partial" mon record -o "$tmp/no/
 expect_exit 1 "no sample within 1 s" mon record -o "$tmp/empty.mcap" --timeout-s 1
 [[ ! -e $tmp/empty.mcap && ! -e $tmp/empty.mcap.partial ]] || fail "a failed recording left a file"
 
+echo "[$SECONDS s] 2. A merge of the stack"
 # 2. A merge of the stack, recorded.
 "$bin/mpog-monitor" record -o "$tmp/run.mcap" >"$tmp/record.log" 2>&1 &
 rec=$!; pids+=("$rec")
@@ -70,6 +72,7 @@ all=mpog/vehicle_state,mpog/game_modes,mpog/ego_plan,mpog/belief,mpog/tracker_st
 check "$tmp/run.mcap" --topics "$all" --min-per-topic 5 | tee "$tmp/check.json" \
   || fail "the official reader rejects the recording"
 
+echo "[$SECONDS s] 3. Round trip"
 # 3. Round trip: play the recording (twice as fast) into a second recorder, which stops by itself
 # once it has as many messages as the first file (no sleeping on the last ones in flight); a
 # watchdog stops it by SIGTERM after 90 s if samples went missing, and the comparison says which.
@@ -90,6 +93,7 @@ kill "$watchdog" 2>/dev/null || true
 check "$tmp/replayed.mcap" --topics "$all" >/dev/null || fail "the replayed recording does not check"
 check --same-samples "$tmp/run.mcap" "$tmp/replayed.mcap" || fail "samples lost in the round trip"
 
+echo "[$SECONDS s] --loop starts again at the end"
 # --loop starts again at the end: a recorder of the replay counts twice the file's messages; the
 # player then stops on SIGTERM with exit 0.
 "$bin/mpog-monitor" record -o "$tmp/looped.mcap" --count $(( 2 * n )) >"$tmp/record3.log" 2>&1 &
@@ -104,6 +108,7 @@ rc=0; wait "$player" || rc=$?
 [[ $rc -eq 0 ]] || fail "play --loop, stopped by SIGTERM: exit $rc: $(cat "$tmp/loop.log")"
 grep -q "$(( 2 * n )) messages on 5 topic(s)" "$tmp/record3.log" || fail "looped: $(cat "$tmp/record3.log")"
 
+echo "[$SECONDS s] 4. Bad files."
 # 4. Bad files.
 size=$(stat -c %s "$tmp/run.mcap")
 head -c $(( size / 2 )) "$tmp/run.mcap" >"$tmp/truncated.mcap"
