@@ -81,7 +81,9 @@ echo "[$SECONDS s] 3. Round trip"
 n=$(python3 -c "import json, sys; print(json.load(open(sys.argv[1]))['messages'])" "$tmp/check.json")
 "$bin/mpog-monitor" record -o "$tmp/replayed.mcap" --count "$n" --reliable >"$tmp/record2.log" 2>&1 &
 rec2=$!; pids+=("$rec2")
-( sleep 90; kill -TERM "$rec2" 2>/dev/null ) &
+# (Its sleep ends with it and holds no output open: ctest waits for the output to close.)
+( trap 'kill "$sp" 2>/dev/null; exit 0' TERM; sleep 90 & sp=$!; wait "$sp"; kill -TERM "$rec2" ) \
+  >/dev/null 2>&1 &
 watchdog=$!; pids+=("$watchdog")
 mon play "$tmp/run.mcap" --rate 2 --reliable --wait-readers 1 --wait-s 20 >"$tmp/play.log" 2>&1 \
   || fail "play: exit $?: $(cat "$tmp/play.log")"
