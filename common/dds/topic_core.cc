@@ -109,6 +109,13 @@ bool WriterCore::write(const void* sample) {
   return impl_->writer->write(data);
 }
 
+bool WriterCore::wait_for_acknowledgments(std::chrono::nanoseconds timeout) {
+  const int64_t ns = timeout.count();
+  const eprosima::fastrtps::Duration_t wait(static_cast<int32_t>(ns / 1000000000),
+                                            static_cast<uint32_t>(ns % 1000000000));
+  return impl_->writer->wait_for_acknowledgments(wait) == ReturnCode_t::RETCODE_OK;
+}
+
 int WriterCore::matched_count() const {
   fdds::PublicationMatchedStatus status;
   impl_->writer->get_publication_matched_status(status);
@@ -197,6 +204,11 @@ std::array<uint8_t, 16> ReaderCore::last_writer() const {
   for (int i = 0; i < 12; ++i) id[static_cast<std::size_t>(i)] = guid.guidPrefix.value[i];
   for (int i = 0; i < 4; ++i) id[static_cast<std::size_t>(12 + i)] = guid.entityId.value[i];
   return id;
+}
+
+int64_t ReaderCore::last_source_timestamp_ns() const {
+  const auto& t = impl_->info.source_timestamp;
+  return t.seconds() < 0 ? -1 : t.to_ns();
 }
 
 bool ReaderCore::wait(std::chrono::nanoseconds timeout) {

@@ -42,6 +42,9 @@ class WriterCore {
 
   // `sample` points to the type's C++ object. False when Fast DDS did not accept it.
   bool write(const void* sample);
+  // Blocks until every matched reliable reader acknowledged every sample written, or `timeout`
+  // passed: true in the first case (and at once for best-effort writers).
+  bool wait_for_acknowledgments(std::chrono::nanoseconds timeout);
   int matched_count() const;
   bool wait_for_matched(int count, std::chrono::nanoseconds timeout) const;
   QosSummary qos() const;
@@ -69,6 +72,8 @@ class ReaderCore {
   bool take_next(void* sample);
   // The GUID of the writer of the sample take_next last returned (guid prefix, then entity id).
   std::array<uint8_t, 16> last_writer() const;
+  // The writer's source timestamp of that sample (ns since the epoch; -1: none).
+  int64_t last_source_timestamp_ns() const;
   // Blocks until an unread sample is available or `timeout` has passed; true in the first case.
   bool wait(std::chrono::nanoseconds timeout);
   int matched_count() const;

@@ -17,6 +17,7 @@
 #include "common/dds/topics.h"
 #include "common/limits.h"
 #include "runtime/runtime.h"
+#include "services/monitor/args.h"
 #include "services/monitor/topic_json.h"
 #include "services/monitor/window_stats.h"
 
@@ -57,10 +58,6 @@ constexpr const char* kHelp =
     "  --json                   JSON output (list, hz, delay)\n"
     "Exit: 0 done, 1 nothing discovered or no sample within --timeout-s, 2 usage.\n";
 
-struct UsageError : std::invalid_argument {
-  using std::invalid_argument::invalid_argument;
-};
-
 struct Options {
   std::string command;
   std::string topic;
@@ -74,27 +71,6 @@ struct Options {
   long count = 0;
   bool json = false;
 };
-
-double parse_seconds(const std::string& flag, const char* text) {
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(text, &end);
-  if (end == text || *end != '\0' || errno != 0 || !std::isfinite(v) || v < 0.0) {
-    throw UsageError(flag + ": expected seconds >= 0, got '" + text + "'");
-  }
-  return v;
-}
-
-long parse_long(const std::string& flag, const char* text, long lo, long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text, &end, 10);
-  if (end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
-    throw UsageError(flag + ": expected an integer in [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "], got '" + text + "'");
-  }
-  return v;
-}
 
 Options parse(int argc, char** argv) {
   Options o;
@@ -360,14 +336,18 @@ struct KnownTopic {
 
 std::vector<KnownTopic> make_known_topics() {
   std::vector<KnownTopic> topics = {
-      {dds::kVehicleStateTopic, "mpog::msg::VehicleState", &run_topic<msg::VehicleState>},
-      {dds::kGameModesTopic, "mpog::msg::GameModes", &run_topic<msg::GameModes>},
-      {dds::kBeliefTopic, "mpog::msg::Belief", &run_topic<msg::Belief>},
-      {dds::kTrackerStatusTopic, "mpog::msg::TrackerStatus", &run_topic<msg::TrackerStatus>},
+      {dds::kVehicleStateTopic, dds::TopicType<msg::VehicleState>::type_name(),
+       &run_topic<msg::VehicleState>},
+      {dds::kGameModesTopic, dds::TopicType<msg::GameModes>::type_name(),
+       &run_topic<msg::GameModes>},
+      {dds::kBeliefTopic, dds::TopicType<msg::Belief>::type_name(), &run_topic<msg::Belief>},
+      {dds::kTrackerStatusTopic, dds::TopicType<msg::TrackerStatus>::type_name(),
+       &run_topic<msg::TrackerStatus>},
   };
   // EgoPlan: a topic per car (common/dds/topics.h).
   for (int car = 0; car < kMaxPlayers; ++car) {
-    topics.push_back({dds::ego_plan_topic(car), "mpog::msg::EgoPlan", &run_topic<msg::EgoPlan>});
+    topics.push_back(
+        {dds::ego_plan_topic(car), dds::TopicType<msg::EgoPlan>::type_name(), &run_topic<msg::EgoPlan>});
   }
   return topics;
 }
