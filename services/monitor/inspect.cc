@@ -346,8 +346,8 @@ std::vector<KnownTopic> make_known_topics() {
   };
   // EgoPlan: a topic per car (common/dds/topics.h).
   for (int car = 0; car < kMaxPlayers; ++car) {
-    topics.push_back(
-        {dds::ego_plan_topic(car), dds::TopicType<msg::EgoPlan>::type_name(), &run_topic<msg::EgoPlan>});
+    topics.push_back({dds::ego_plan_topic(car), dds::TopicType<msg::EgoPlan>::type_name(),
+                      &run_topic<msg::EgoPlan>});
   }
   return topics;
 }
