@@ -7,8 +7,6 @@
 
 namespace mpog::hw {
 
-namespace {
-
 bool is_hex(const std::string& s) {
   if (s.empty()) return false;
   for (const char c : s) {
@@ -20,6 +18,8 @@ bool is_hex(const std::string& s) {
 uint32_t hex_value(const std::string& s) {
   return static_cast<uint32_t>(std::strtoul(s.c_str(), nullptr, 16));
 }
+
+namespace {
 
 int hex_digit(char c) {
   if (c >= '0' && c <= '9') return c - '0';

@@ -22,6 +22,11 @@ struct CanTextError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+// Whether s is a non-empty run of hex digits, and its value (s as is_hex accepts, at most 8
+// digits): the ids and masks of the frames' text and of the CAN tool's filters.
+bool is_hex(const std::string& s);
+uint32_t hex_value(const std::string& s);
+
 // cansend's ID#DATA; throws CanTextError naming the text and what is wrong.
 CanFrame parse_frame_text(const std::string& text);
 // candump -L's frame field (no dots, uppercase hex); parse_frame_text reads it back exactly.

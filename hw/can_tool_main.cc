@@ -39,6 +39,8 @@ using mpog::hw::CanBus;
 using mpog::hw::CanFilter;
 using mpog::hw::CanFrame;
 using mpog::hw::CanStatus;
+using mpog::hw::hex_value;
+using mpog::hw::is_hex;
 
 constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;
@@ -62,18 +64,6 @@ constexpr const char* kUsage =
 struct UsageError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
-
-bool is_hex(const std::string& s) {
-  if (s.empty()) return false;
-  for (const char c : s) {
-    if (!std::isxdigit(static_cast<unsigned char>(c))) return false;
-  }
-  return true;
-}
-
-uint32_t hex_value(const std::string& s) {
-  return static_cast<uint32_t>(std::strtoul(s.c_str(), nullptr, 16));
-}
 
 // candump's ID:MASK (and ID~MASK).
 CanFilter parse_filter(const std::string& text) {
