@@ -11,7 +11,8 @@
 // table), valid (valid after the warm tick), it_max (the most iLQR iterations of any mode in the
 // warm tick), recovered / recovering (modes re-solved cold in it / whose re-solve goes on at the
 // next tick). BM_WarmTick*Uncapped: the same tick with no per-solve iteration limit
-// (ModeOptions::iterations_per_solve = 0), the baseline of the cap.
+// (ModeOptions::iterations_per_solve = 0), the baseline of the cap. BM_ColdTick*/threads: the
+// first tick, every mode cold (*NoMemory: without IlqrOptions::regularization_memory).
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -181,6 +182,54 @@ void BM_WarmTickIntersection3Uncapped(benchmark::State& s) {
 void BM_WarmTickMerge4Uncapped(benchmark::State& s) {
   BM_WarmTick<4>(s, "merge4", false);
 }
+// The farm's first tick: every mode cold from the scenario's start, /threads; *NoMemory without
+// IlqrOptions::regularization_memory (the problems' options before it).
+template <int N>
+void BM_ColdTick(benchmark::State& state, const std::string& scenario, bool memory) {
+  const CarsSetup setup = load_cars_setup(scenario);
+  const CarProblem<N> problem(setup.params);
+  ThreadPool pool(static_cast<int>(state.range(0)));
+  ModeOptions options = problem.mode_options(1.0);
+  options.ilqr.regularization_memory = memory;
+  const typename CarDims<N>::State x0 = problem.start(2.0);
+  int it_sum = 0, passes = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    auto solver = std::make_unique<MultiModeSolver<CarDims<N>>>(
+        &problem.game(), &problem.initializer(), options, &pool);
+    state.ResumeTiming();
+    solver->solve(x0, 0);
+    state.PauseTiming();
+    it_sum = passes = 0;
+    for (int z = 0; z < solver->num_modes(); ++z) {
+      it_sum += solver->mode(z).report.iterations;
+      passes += solver->mode(z).report.backward_passes;
+    }
+    solver.reset();
+    state.ResumeTiming();
+  }
+  state.counters["it_sum"] = it_sum;
+  state.counters["backward_passes"] = passes;
+}
+void ColdArgs(benchmark::internal::Benchmark* b) {
+  b->Arg(2)->Arg(1)->UseRealTime()->Unit(benchmark::kMillisecond)->MinTime(0.5);
+}
+void BM_ColdTickMerge3(benchmark::State& s) {
+  BM_ColdTick<3>(s, "merge3", true);
+}
+void BM_ColdTickMerge3NoMemory(benchmark::State& s) {
+  BM_ColdTick<3>(s, "merge3", false);
+}
+void BM_ColdTickIntersection3(benchmark::State& s) {
+  BM_ColdTick<3>(s, "intersection3", true);
+}
+void BM_ColdTickIntersection3NoMemory(benchmark::State& s) {
+  BM_ColdTick<3>(s, "intersection3", false);
+}
+BENCHMARK(BM_ColdTickMerge3)->Apply(ColdArgs);
+BENCHMARK(BM_ColdTickMerge3NoMemory)->Apply(ColdArgs);
+BENCHMARK(BM_ColdTickIntersection3)->Apply(ColdArgs);
+BENCHMARK(BM_ColdTickIntersection3NoMemory)->Apply(ColdArgs);
 BENCHMARK(BM_WarmTickMerge3Uncapped)->Apply(UncappedArgs);
 BENCHMARK(BM_WarmTickIntersection3Uncapped)->Apply(UncappedArgs);
 BENCHMARK(BM_WarmTickMerge4Uncapped)->Apply(UncappedArgs);

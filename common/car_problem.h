@@ -114,8 +114,9 @@ class CarProblem {
   // The mode solver's options for this problem: every mode of the initializer, beta, warm
   // starts closed around the shifted solution (IlqrOptions::feedback_warm_start; measured in
   // docs/core.md, "Games of N cars": a quarter to a half of the open-loop warm start's
-  // iterations), and at most kIterationsPerSolve iterations per mode and solve after the first
-  // (ModeOptions::iterations_per_solve; docs/core.md, "Iterations per solve").
+  // iterations), at most kIterationsPerSolve iterations per mode and solve after the first
+  // (ModeOptions::iterations_per_solve; docs/core.md, "Iterations per solve"), and the iLQR's
+  // regularisation memory (IlqrOptions::regularization_memory; docs/core.md, "NE").
   // Warm solves converge in 2-11 iterations away from surprises; a cold re-solve takes 60-80 on
   // intersection3. 15 bounds a farm tick of six modes on two threads to about 45 iterations per
   // thread, and spreads a cold re-solve over four to six ticks.
@@ -126,6 +127,7 @@ class CarProblem {
     o.beta = beta;
     o.ilqr.feedback_warm_start = true;
     o.iterations_per_solve = kIterationsPerSolve;
+    o.ilqr.regularization_memory = true;
     return o;
   }
 

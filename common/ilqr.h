@@ -44,6 +44,12 @@ struct IlqrOptions {
   double regularization_max = 1e8;
   double regularization_factor = 10.0;    // increase on a failed pass or line search
   double regularization_decrease = 10.0;  // decrease after an accepted step
+  // After a backward pass fails at mu, the accepted steps that follow lower mu no further than a
+  // floor that starts at regularization_factor * mu and falls by sqrt(regularization_decrease)
+  // per accepted step. Off, a plateau where Q_uu is indefinite below some mu bounces: each
+  // accepted step divides mu by regularization_decrease, the next backward pass fails and
+  // multiplies it back (two backward passes per iteration).
+  bool regularization_memory = false;
   int max_line_search_steps = 12;
   double line_search_shrink = 0.5;
   double armijo = 1e-4;
@@ -430,6 +436,8 @@ SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock, int max_it
   mu = std::max(mu, options_.regularization_init);
   report.status = SolveStatus::kMaxIterations;
   bool need_linearize = false;
+  double mu_floor = 0.0;  // regularization_memory's floor (0: none)
+  const double floor_decrease = std::sqrt(options_.regularization_decrease);
   const int iteration_limit = max_iterations > 0 && max_iterations < options_.max_iterations
                                   ? max_iterations
                                   : options_.max_iterations;
@@ -444,9 +452,11 @@ SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock, int max_it
     need_linearize = false;
     double dV1 = 0.0, dV2 = 0.0;
     ++report.backward_passes;
+    mu = std::max(mu, mu_floor);
     while (!backward_pass(mu, &dV1, &dV2)) {
       ++report.backward_passes;
       mu *= options_.regularization_factor;
+      if (options_.regularization_memory) mu_floor = mu;
       if (mu > options_.regularization_max) break;
     }
     if (mu > options_.regularization_max) {
@@ -494,6 +504,7 @@ SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock, int max_it
     const double decrease = J - J_new;
     J = J_new;
     mu = std::max(options_.regularization_min, mu / options_.regularization_decrease);
+    mu_floor /= floor_decrease;
     if (decrease <= options_.cost_tolerance * (1.0 + std::abs(J))) {
       report.status = SolveStatus::kConverged;
       break;

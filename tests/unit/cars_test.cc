@@ -571,6 +571,44 @@ TEST(Cars, FeedbackWarmStartsReconvergeFasterToTheSameEquilibria) {
   EXPECT_LT(it_b, it_a);
 }
 
+// IlqrOptions::regularization_memory on intersection3's cold solves, whose regularisation
+// bounces without it (a backward pass fails at mu / 10 after every accepted step): every mode
+// reaches the same equilibrium (same order, costs within 1e-6, same_equilibrium) with fewer
+// backward passes in all.
+TEST(Cars, TheRegularisationMemoryReachesTheSameColdEquilibriaWithFewerBackwardPasses) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(1);
+  ModeOptions bounce = problem.mode_options(1.0);
+  bounce.ilqr.regularization_memory = false;
+  const ModeOptions memory = problem.mode_options(1.0);
+  ASSERT_TRUE(memory.ilqr.regularization_memory);
+  MultiModeSolver<D> a(&problem.game(), &problem.initializer(), bounce, &pool);
+  MultiModeSolver<D> b(&problem.game(), &problem.initializer(), memory, &pool);
+  a.solve(problem.start(2.0), 0);
+  b.solve(problem.start(2.0), 0);
+  int passes_a = 0, passes_b = 0, it_a = 0, it_b = 0;
+  for (int z = 0; z < a.num_modes(); ++z) {
+    const ModeResult<D>& x = a.mode(z);
+    const ModeResult<D>& y = b.mode(z);
+    passes_a += x.report.backward_passes;
+    passes_b += y.report.backward_passes;
+    it_a += x.report.iterations;
+    it_b += y.report.iterations;
+    EXPECT_EQ(y.report.status, SolveStatus::kConverged) << "mode " << z;
+    EXPECT_EQ(y.valid, x.valid) << "mode " << z;
+    EXPECT_EQ(y.label, x.label) << "mode " << z;
+    EXPECT_NEAR(y.report.cost, x.report.cost, 1e-6 * std::abs(x.report.cost)) << "mode " << z;
+    EXPECT_TRUE(problem.initializer().same_equilibrium(x.lq.nominal, y.lq.nominal)) << "mode " << z;
+  }
+  std::printf(
+      "[ info     ] cold solves of six modes: %d iterations and %d backward passes "
+      "without the memory, %d and %d with it\n",
+      it_a, passes_a, it_b, passes_b);
+  EXPECT_LT(passes_b, passes_a);
+}
+
 // ModeOptions::iterations_per_solve on intersection3, one farm tick after the cold start along
 // mode 0's prediction, where a warm start collapses into another order's basin and is re-solved
 // cold (60 iterations at once). With the cap, no mode takes more than the cap's iterations in any
