@@ -324,6 +324,26 @@ if(NOT MPOG_SANITIZE)
   set_tests_properties(stack_faults_smoke PROPERTIES TIMEOUT 300 RESOURCE_LOCK mpog_stack
     LABELS stack)
 endif()
+# Table I over the stack (deploy/table1.sh; docs/study.md, "Table I over the stack"): one trial
+# of four pairs beside mpog-sim matrix, and a crashing launcher reported as a failed trial, not an
+# outcome (Release only, as the fault campaign's smoke: a sanitized stack is not real-time). Its
+# bad input (exit 2 naming the value) runs in both builds.
+if(NOT MPOG_SANITIZE)
+  add_test(NAME stack_table1_smoke
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_table1.sh ${CMAKE_BINARY_DIR}/bin)
+  add_test(NAME stack_table1_failed_launch
+    COMMAND env MPOG_TABLE1_FAKE_PLANNER=1
+      ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_table1.sh ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(stack_table1_smoke stack_table1_failed_launch PROPERTIES TIMEOUT 180
+    RESOURCE_LOCK mpog_stack LABELS stack)
+endif()
+add_test(NAME table1_cli_zero_trials COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--trials '0' is not an integer >= 1" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/table1.sh --trials 0)
+add_test(NAME table1_cli_fractional_trials COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--trials '2.5' is not an integer >= 1" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/table1.sh --trials 2.5)
+add_test(NAME table1_cli_bad_pair COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--pairs: 'ml-bogus' is not EGO-OTHER" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/table1.sh
+  --trials 1 --pairs mpogames-ml,ml-bogus)
 # A scenario that does not load: every entry point exits 2 naming file, line, key and value.
 add_test(NAME scenario_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/scenario_cli.sh ${CMAKE_BINARY_DIR}/bin)
