@@ -89,57 +89,11 @@ else
   rm -f "$out/sim_matrix.json"
 fi
 
-results="$out/trials.jsonl"
-: >"$results"
-failed=0
-for cell in "${cells[@]}"; do
-  ego=${cell%%-*}; other=${cell#*-}
-  for ((n = 0; n < trials; ++n)); do
-    s=$((seed * 1000003 + n))
-    tl="$out/trial-$cell-$n"
-    rm -rf "$tl"; mkdir -p "$tl"
-    rc=0
-    "$here/launch.sh" --bin "$bin" --scenario merge2 --ego "$ego" --other "$other" --seed "$s" \
-      --duration-s "$duration" --logs "$tl" >"$tl/out.json" 2>"$tl/launch.err" || rc=$?
-    [[ $rc -eq 0 ]] || failed=1
-    EGO=$ego OTHER=$other N=$n SEED=$s RC=$rc TL=$tl python3 - >>"$results" <<'PY'
-import json, os
-e = os.environ
-tl, rc = e["TL"], int(e["RC"])
-r = {"ego": e["EGO"], "other": e["OTHER"], "trial": int(e["N"]), "seed": int(e["SEED"]),
-     "rc": rc, "logs": tl}
-o = None
-try:
-    lines = [l for l in open(os.path.join(tl, "out.json")).read().splitlines() if l.strip()]
-    o = json.loads(lines[-1]) if lines else None
-except (OSError, ValueError):
-    o = None
-err = [l for l in open(os.path.join(tl, "launch.err"), errors="replace").read().splitlines()
-       if l.startswith("launch.sh:") and "logs in" not in l and "restarting" not in l]
-if rc == 0 and isinstance(o, dict) and "success" in o:
-    r["status"] = "outcome"
-    for k in ("success", "collision", "freeze", "min_dist_m", "merge_order", "time_to_merge_s",
-              "ego_accel_tv", "other_accel_tv", "belief_final", "clean", "incidents"):
-        r[k] = o.get(k)
-else:
-    # A crash, not an outcome: the launcher's own words, never a collision.
-    r["status"] = "failed"
-    r["error"] = "; ".join(err) or f"launch.sh exited {rc} without a message"
-print(json.dumps(r, separators=(",", ":")))
-PY
-    tail -n 1 "$results" | python3 -c '
-import json, sys
-r = json.loads(sys.stdin.read())
-what = ("FAILED (launch.sh exit %d): %s" % (r["rc"], r["error"])) if r["status"] == "failed" else (
-    "success" if r["success"] else "collision" if r["collision"] else "freeze" if r["freeze"]
-    else "no success") + " (min_dist %.2f m, %s)" % (r["min_dist_m"], r["merge_order"])
-print("table1.sh: %s-%s trial %d (seed %d): %s" % (r["ego"], r["other"], r["trial"], r["seed"], what))
-' >&2
-  done
-done
-
-OUT=$out STRATEGIES="${strategies[*]}" CELLS="${cells[*]}" TRIALS=$trials SEED=$seed \
-  DURATION=$duration python3 - <<'PY'
+# The tables from the trials so far (trials.jsonl); $1: 1 when every trial ran, 0 when the run
+# was interrupted (the tables then say how many ran).
+write_tables() {
+  COMPLETE=$1 OUT=$out STRATEGIES="${strategies[*]}" CELLS="${cells[*]}" TRIALS=$trials SEED=$seed \
+    DURATION=$duration /usr/bin/python3 - <<'PY'
 import json, os
 e = os.environ
 out = e["OUT"]
@@ -162,7 +116,8 @@ for ego, other in cells:
         stack[k][i][j] = round(sum(1 for r in done if r[k]) / len(done), 4) if done else None
 table = {"strategies": S, "scenario": "merge2", "trials": int(e["TRIALS"]),
          "seed": int(e["SEED"]), "duration_s": float(e["DURATION"]),
-         "pairs": [f"{a}-{b}" for a, b in cells], "stack": stack, "sim": sim,
+         "pairs": [f"{a}-{b}" for a, b in cells], "complete": e["COMPLETE"] == "1",
+         "trials_run": len(rows), "stack": stack, "sim": sim,
          "failures": [r for r in rows if r["status"] == "failed"]}
 json.dump(table, open(os.path.join(out, "table1.json"), "w"), indent=1)
 
@@ -171,6 +126,8 @@ md = [f"# Table I over the stack: {table['trials']} trial(s) per cell, seed {tab
       "Rows: ego (car 0), columns: other (car 1); merge2. Each cell: over the stack "
       "(`deploy/table1.sh`) / in process (`mpog-sim matrix`), the same starts "
       "(trial n: seed S·1000003 + n). — : not run.", ""]
+if not table["complete"]:
+    md += [f"**Interrupted**: {len(rows)} of {len(cells) * table['trials']} trials ran.", ""]
 for k in ("success", "collision", "freeze"):
     md += [f"## {k} rate", "", "| ego \\ other | " + " | ".join(S) + " |",
            "|---|" + "---|" * len(S)]
@@ -195,7 +152,60 @@ for r in rows:
     md.append(f"| {r['ego']}-{r['other']} | {r['trial']} | {r['seed']} | {what} | "
               f"{r['min_dist_m']:.2f} | {r['merge_order']} | {r['time_to_merge_s']} |")
 open(os.path.join(out, "table1.md"), "w").write("\n".join(md) + "\n")
-print("\n".join(md[:4 + 3 * (len(S) + 5)]))
+print("\n".join(md[:md.index("## Trials")]))
 PY
-echo "table1.sh: wrote $out/table1.json, $out/table1.md, the trials' logs in $out/trial-*" >&2
+  echo "table1.sh: wrote $out/table1.json, $out/table1.md, the trials' logs in $out/trial-*" >&2
+}
+results="$out/trials.jsonl"
+: >"$results"
+trap 'echo "table1.sh: interrupted; the tables hold the trials run so far" >&2; write_tables 0; exit 130' INT TERM
+failed=0
+for cell in "${cells[@]}"; do
+  ego=${cell%%-*}; other=${cell#*-}
+  for ((n = 0; n < trials; ++n)); do
+    s=$((seed * 1000003 + n))
+    tl="$out/trial-$cell-$n"
+    rm -rf "$tl"; mkdir -p "$tl"
+    rc=0
+    "$here/launch.sh" --bin "$bin" --scenario merge2 --ego "$ego" --other "$other" --seed "$s" \
+      --duration-s "$duration" --logs "$tl" >"$tl/out.json" 2>"$tl/launch.err" || rc=$?
+    [[ $rc -eq 0 ]] || failed=1
+    EGO=$ego OTHER=$other N=$n SEED=$s RC=$rc TL=$tl /usr/bin/python3 - >>"$results" <<'PY'
+import json, os
+e = os.environ
+tl, rc = e["TL"], int(e["RC"])
+r = {"ego": e["EGO"], "other": e["OTHER"], "trial": int(e["N"]), "seed": int(e["SEED"]),
+     "rc": rc, "logs": tl}
+o = None
+try:
+    lines = [l for l in open(os.path.join(tl, "out.json")).read().splitlines() if l.strip()]
+    o = json.loads(lines[-1]) if lines else None
+except (OSError, ValueError):
+    o = None
+err = [l for l in open(os.path.join(tl, "launch.err"), errors="replace").read().splitlines()
+       if l.startswith("launch.sh:") and "logs in" not in l and "restarting" not in l]
+if rc == 0 and isinstance(o, dict) and "success" in o:
+    r["status"] = "outcome"
+    for k in ("success", "collision", "freeze", "min_dist_m", "merge_order", "time_to_merge_s",
+              "ego_accel_tv", "other_accel_tv", "belief_final", "clean", "incidents"):
+        r[k] = o.get(k)
+else:
+    # A crash, not an outcome: the launcher's own words, never a collision.
+    r["status"] = "failed"
+    r["error"] = "; ".join(err) or f"launch.sh exited {rc} without a message"
+print(json.dumps(r, separators=(",", ":")))
+PY
+    tail -n 1 "$results" | /usr/bin/python3 -c '
+import json, sys
+r = json.loads(sys.stdin.read())
+what = ("FAILED (launch.sh exit %d): %s" % (r["rc"], r["error"])) if r["status"] == "failed" else (
+    "success" if r["success"] else "collision" if r["collision"] else "freeze" if r["freeze"]
+    else "no success") + " (min_dist %.2f m, %s)" % (r["min_dist_m"], r["merge_order"])
+print("table1.sh: %s-%s trial %d (seed %d): %s" % (r["ego"], r["other"], r["trial"], r["seed"], what))
+' >&2
+  done
+done
+
+write_tables 1
+trap - INT TERM
 exit $failed

@@ -25,7 +25,7 @@ if [[ ${MPOG_TABLE1_FAKE_PLANNER:-0} == 1 ]]; then
   "$here/../../deploy/table1.sh" --bin "$fake" --trials 1 --pairs yield-noyield --no-sim \
     --duration-s 4 --out "$out/t" || rc=$?
   [[ $rc -eq 1 ]] || { echo "stack_table1: FAIL: exit $rc with a crashing planner, expected 1" >&2; exit 1; }
-  OUT="$out/t" python3 - <<'PY'
+  OUT="$out/t" /usr/bin/python3 - <<'PY'
 import json, os, sys
 t = json.load(open(os.path.join(os.environ["OUT"], "table1.json")))
 i, j = t["strategies"].index("yield"), t["strategies"].index("noyield")
@@ -55,7 +55,7 @@ pairs=mpogames-mpogames,ml-mpogames,yield-noyield,noyield-noyield
 rc=0
 "$here/../../deploy/table1.sh" --bin "$bin" --trials 1 --seed 1 --pairs "$pairs" --out "$out" || rc=$?
 [[ $rc -eq 0 ]] || { echo "stack_table1: FAIL: table1.sh exited $rc" >&2; tail -n 5 "$out"/trial-*/launch.err >&2; exit 1; }
-OUT="$out" PAIRS="$pairs" python3 - <<'PY'
+OUT="$out" PAIRS="$pairs" /usr/bin/python3 - <<'PY'
 import json, os, sys
 out, pairs = os.environ["OUT"], os.environ["PAIRS"].split(",")
 fail = []
