@@ -18,41 +18,12 @@ namespace mpog {
 namespace {
 
 using toy_cli::gp_quote;
+using toy_cli::parse_options;
 
 // The issue's grid (issue 13 part 5).
 const std::vector<double> kDefaultEps = {0.01, 0.1, 0.5, 1.0};
 const std::vector<double> kDefaultBeta = {0.1, 0.3, 1.0, 3.0, 10.0};
 const std::vector<double> kDefaultLeads = {0.0, 0.25, 0.5};
-
-// --key value / --key=value pairs; flags take no value. Returns "" or the usage error.
-std::string parse_options(int argc, char** argv, const std::set<std::string>& with_value,
-                          const std::set<std::string>& flags,
-                          std::map<std::string, std::string>* out) {
-  for (int k = 1; k < argc; ++k) {
-    std::string arg = argv[k];
-    std::string value;
-    bool has_value = false;
-    const size_t eq = arg.find('=');
-    if (arg.rfind("--", 0) == 0 && eq != std::string::npos) {
-      value = arg.substr(eq + 1);
-      arg = arg.substr(0, eq);
-      has_value = true;
-    }
-    if (with_value.count(arg) != 0) {
-      if (!has_value) {
-        if (k + 1 >= argc) return arg + " needs a value";
-        value = argv[++k];
-      }
-      (*out)[arg] = value;
-    } else if (flags.count(arg) != 0) {
-      if (has_value) return arg + " takes no value, got '" + value + "'";
-      (*out)[arg] = "1";
-    } else {
-      return "unknown option '" + arg + "'";
-    }
-  }
-  return "";
-}
 
 // A list option whose every item must satisfy `ok`; "" or the usage error naming the item.
 std::string list_option(const std::map<std::string, std::string>& o, const std::string& key,

@@ -114,4 +114,33 @@ bool run_gnuplot(const char* tool, const std::string& dir, const std::string& sc
   return ok;
 }
 
+std::string parse_options(int argc, char** argv, const std::set<std::string>& with_value,
+                          const std::set<std::string>& flags,
+                          std::map<std::string, std::string>* out) {
+  for (int k = 1; k < argc; ++k) {
+    std::string arg = argv[k];
+    std::string value;
+    bool has_value = false;
+    const size_t eq = arg.find('=');
+    if (arg.rfind("--", 0) == 0 && eq != std::string::npos) {
+      value = arg.substr(eq + 1);
+      arg = arg.substr(0, eq);
+      has_value = true;
+    }
+    if (with_value.count(arg) != 0) {
+      if (!has_value) {
+        if (k + 1 >= argc) return arg + " needs a value";
+        value = argv[++k];
+      }
+      (*out)[arg] = value;
+    } else if (flags.count(arg) != 0) {
+      if (has_value) return arg + " takes no value, got '" + value + "'";
+      (*out)[arg] = "1";
+    } else {
+      return "unknown option '" + arg + "'";
+    }
+  }
+  return "";
+}
+
 }  // namespace mpog::toy_cli

@@ -2,6 +2,8 @@
 // for gnuplot and the shell, and running gnuplot on a script in a temporary directory.
 #pragma once
 
+#include <map>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -12,6 +14,13 @@ bool parse_double(const std::string& text, double* value);
 bool parse_int(const std::string& text, int* value);
 // Parses "a,b,c" as finite doubles (none empty); false on the first bad item, written to `bad`.
 bool parse_double_list(const std::string& text, std::vector<double>* values, std::string* bad);
+
+// --key value / --key=value pairs into `out` (a repeated key: the last); flags take no value and
+// map to "1". Returns "" or the usage error ("--x needs a value", "--x takes no value, got 'v'",
+// "unknown option '--x'").
+std::string parse_options(int argc, char** argv, const std::set<std::string>& with_value,
+                          const std::set<std::string>& flags,
+                          std::map<std::string, std::string>* out);
 
 // Single-quoted gnuplot string ('' is a literal quote inside) / POSIX shell word.
 std::string gp_quote(const std::string& s);

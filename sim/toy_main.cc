@@ -5,7 +5,6 @@
 //   mpog-toy approx|merge1d ...   (sim/toy_approx_cmd.h)
 //
 // Exit codes: 0 ok, 1 a failed solve or plot, 2 a usage error.
-#include <sys/wait.h>
 
 #include <cerrno>
 #include <cmath>
@@ -15,6 +14,7 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -57,44 +57,28 @@ struct Options {
 
 // Returns an empty string on success, else the usage error.
 std::string parse_args(int argc, char** argv, Options* options) {
-  for (int k = 1; k < argc; ++k) {
-    std::string arg = argv[k];
-    std::string value;
-    bool has_value = false;
-    const size_t eq = arg.find('=');
-    if (arg.rfind("--", 0) == 0 && eq != std::string::npos) {
-      value = arg.substr(eq + 1);
-      arg = arg.substr(0, eq);
-      has_value = true;
-    }
-    const bool takes_value = arg == "--eps" || arg == "--beta" || arg == "--plot";
-    if (takes_value && !has_value) {
-      if (k + 1 >= argc) return arg + " needs a value";
-      value = argv[++k];
-    } else if (!takes_value && has_value) {
-      return arg + " takes no value, got '" + value + "'";
-    }
-    if (arg == "--eps") {
-      if (!parse_double(value, &options->eps)) {
-        return "--eps must be a finite number, got '" + value + "'";
-      }
-    } else if (arg == "--beta") {
-      double beta = 0.0;
-      if (!parse_double(value, &beta) || !(beta > 0)) {
-        return "--beta must be a finite number > 0, got '" + value + "'";
-      }
-      options->beta = beta;
-    } else if (arg == "--plot") {
-      if (value.empty()) return "--plot needs a file name";
-      options->plot = value;
-    } else if (arg == "--json") {
-      options->json = true;
-    } else if (arg == "--help" || arg == "-h") {
-      options->help = true;
-    } else {
-      return "unknown option '" + arg + "'";
+  std::map<std::string, std::string> o;
+  const std::string error = mpog::toy_cli::parse_options(argc, argv, {"--eps", "--beta", "--plot"},
+                                                         {"--json", "--help", "-h"}, &o);
+  if (!error.empty()) return error;
+  if (const auto it = o.find("--eps"); it != o.end()) {
+    if (!parse_double(it->second, &options->eps)) {
+      return "--eps must be a finite number, got '" + it->second + "'";
     }
   }
+  if (const auto it = o.find("--beta"); it != o.end()) {
+    double beta = 0.0;
+    if (!parse_double(it->second, &beta) || !(beta > 0)) {
+      return "--beta must be a finite number > 0, got '" + it->second + "'";
+    }
+    options->beta = beta;
+  }
+  if (const auto it = o.find("--plot"); it != o.end()) {
+    if (it->second.empty()) return "--plot needs a file name";
+    options->plot = it->second;
+  }
+  options->json = o.count("--json") != 0;
+  options->help = o.count("--help") != 0 || o.count("-h") != 0;
   return "";
 }
 
