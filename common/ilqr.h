@@ -112,12 +112,20 @@ class IlqrSolver {
   bool has_start() const { return has_start_; }
   // The next solve's regularisation starts from regularization_init, as a fresh solver's does
   // (otherwise it starts from the last solve's).
-  void forget_regularization() { regularization_ = 0.0; }
+  void forget_regularization() {
+    regularization_ = 0.0;
+    regularization_floor_ = 0.0;
+  }
 
   // Solves from x0, starting at the current start controls (zeros if none were set), for at most
   // max_iterations iterations when that is in 1..options.max_iterations (else the options' limit).
+  // `resume`: the solve goes on where the last one stopped at its iteration limit (after
+  // warm_start_from_solution(0) from the same x0: the same iterates as one longer solve), its
+  // regularisation and regularization_memory's floor as that solve left them; otherwise the
+  // regularisation starts a factor below the last solve's and the floor at none.
   // Never throws; allocation-free.
-  SolveReport solve(const State& x0, const Clock* clock = nullptr, int max_iterations = 0);
+  SolveReport solve(const State& x0, const Clock* clock = nullptr, int max_iterations = 0,
+                    bool resume = false);
 
   // The last good solution (valid once has_solution()).
   const Trajectory<D>& solution() const { return solution_; }
@@ -337,6 +345,7 @@ class IlqrSolver {
   bool feedback_start_ = false;
   bool lin_matches_solution_ = false;  // lin_ is along solution_ (solution_linearization)
   double regularization_ = 0.0;
+  double regularization_floor_ = 0.0;  // regularization_memory's floor when the last solve ended
   bool has_solution_ = false;
   bool has_start_ = false;
 };
@@ -394,7 +403,8 @@ IlqrSolver<D>::IlqrSolver(const Ocp<D>* ocp, const IlqrOptions& options)
 }
 
 template <class D>
-SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock, int max_iterations) {
+SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock, int max_iterations,
+                                 bool resume) {
   SolveReport report;
   for (int i = 0; i < D::NX; ++i) {
     if (!std::isfinite(x0[i])) {
@@ -434,9 +444,13 @@ SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock, int max_it
   double mu =
       std::max(options_.regularization_min, regularization_ / options_.regularization_factor);
   mu = std::max(mu, options_.regularization_init);
+  double mu_floor = 0.0;  // regularization_memory's floor (0: none)
+  if (resume && regularization_ > 0.0) {
+    mu = regularization_;
+    mu_floor = regularization_floor_;
+  }
   report.status = SolveStatus::kMaxIterations;
   bool need_linearize = false;
-  double mu_floor = 0.0;  // regularization_memory's floor (0: none)
   const double floor_decrease = std::sqrt(options_.regularization_decrease);
   const int iteration_limit = max_iterations > 0 && max_iterations < options_.max_iterations
                                   ? max_iterations
@@ -513,6 +527,7 @@ SolveReport IlqrSolver<D>::solve(const State& x0, const Clock* clock, int max_it
   report.cost = J;
   report.regularization = mu;
   regularization_ = mu;
+  regularization_floor_ = mu_floor;
   return finish(report, true, !need_linearize);
 }
 

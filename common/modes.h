@@ -76,6 +76,13 @@ struct ModeOptions {
   //   the next solve from its last iterate, shifted, until it converges or has used
   //   ilqr.max_iterations in all; the mode is invalid meanwhile (flagged `recovering`).
   int iterations_per_solve = 0;
+  // With iterations_per_solve > 0: a mode's first solve (after construction or reset()) is spread
+  // the same way, at most iterations_per_solve iterations per solve from its cold start, going on
+  // from its last iterate, shifted, until it converges or has used ilqr.max_iterations; the mode is
+  // invalid and `recovering` meanwhile (first_solves_pending()), and is then judged as a one-shot
+  // first solve. A loop that must not overrun its period (the NE farm) never waits for a whole
+  // cold solve. false: the first solve runs to its end in one solve.
+  bool spread_first_solves = false;
 };
 
 template <class D>
@@ -84,7 +91,8 @@ struct ModeResult {
   LqStatus lq_status = LqStatus::kInvalidInput;
   bool warm = false;        // started from the previous solution
   bool recovered = false;   // a collapsed warm start was re-solved cold (this solve's share)
-  bool recovering = false;  // that cold re-solve is unfinished: it goes on at the next solve
+  bool recovering = false;  // that cold re-solve, or a spread first solve, is unfinished: it goes
+                            // on at the next solve
   bool distinct = true;     // in its own basin (not a duplicate of another mode)
   int label = -1;           // classify() of the nominal
   bool admissible = true;   // ModeInitializer::admissible() of the nominal
@@ -116,6 +124,7 @@ class MultiModeSolver {
       m->cooldown = 0;
       m->next_cooldown = options_.recovery_cooldown;
       m->recovery_left = 0;
+      m->first = false;
       m->ilqr.forget_regularization();
     }
   }
@@ -126,6 +135,14 @@ class MultiModeSolver {
 
   // Solves one mode on the calling thread (what each pool task runs).
   void solve_mode(int z, const State& x0, int shift_steps, const Clock* clock);
+
+  // Whether some mode's spread first solve (ModeOptions::spread_first_solves) is unfinished.
+  bool first_solves_pending() const {
+    for (const auto& m : modes_) {
+      if (m->first && m->recovery_left > 0) return true;
+    }
+    return false;
+  }
 
  private:
   struct Mode {
@@ -140,6 +157,7 @@ class MultiModeSolver {
     int cooldown = 0;
     int next_cooldown = 0;  // the cooldown after the next failed retry
     int recovery_left = 0;  // > 0: a cold re-solve in progress with this many iterations left
+    bool first = false;     // that cold solve is the mode's spread first solve
   };
 
   // Whether mode z's current solution is in mode z's own basin. A cold re-solve that used up its
@@ -162,13 +180,14 @@ class MultiModeSolver {
     init_->initialize(z, x0, &m->start);
     m->ilqr.set_initial_controls(m->start);
   }
-  // One share of a cold re-solve that has `left` iterations left (see
+  // One share of a cold (re-)solve that has `left` iterations left (see
   // ModeOptions::iterations_per_solve); afterwards m->recovery_left > 0 if it is unfinished.
-  void recovery_share(const State& x0, const Clock* clock, int left, Mode* m) {
+  // `resume`: a later share, going on with the regularisation the last one left.
+  void recovery_share(const State& x0, const Clock* clock, int left, bool resume, Mode* m) {
     const int per_solve = options_.iterations_per_solve;
     const int n = per_solve > 0 ? std::min(per_solve, left) : left;
     ModeResult<D>& r = m->result;
-    r.report = m->ilqr.solve(x0, clock, n);
+    r.report = m->ilqr.solve(x0, clock, n, resume);
     r.recovered = true;
     m->recovery_left =
         r.report.status == SolveStatus::kMaxIterations ? left - r.report.iterations : 0;
@@ -271,28 +290,39 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
   r.relabelled = false;
   r.admissible = true;
   r.duplicate_of = -1;
+  bool first = false;  // this solve ends (a share of) the mode's first, cold solve
   if (m.recovery_left > 0 && r.warm) {
-    // The unfinished cold re-solve goes on from its last iterate.
+    // The unfinished cold (re-)solve goes on from its last iterate.
     m.ilqr.warm_start_from_solution(shift_steps);
-    recovery_share(x0, clock, m.recovery_left, &m);
+    recovery_share(x0, clock, m.recovery_left, true, &m);
+    first = m.first;
   } else {
     m.recovery_left = 0;
+    m.first = false;
     if (r.warm) {
       m.ilqr.warm_start_from_solution(shift_steps);
     } else {
       cold_start(z, x0, &m);
     }
-    r.report = m.ilqr.solve(x0, clock, r.warm ? options_.iterations_per_solve : 0);
-    r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
-    const bool collapsed =
-        r.warm && (!usable(r.report.status) || !init_->matches(z, m.ilqr.solution()));
-    if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0) {
-      cold_start(z, x0, &m);
-      recovery_share(x0, clock, options_.ilqr.max_iterations, &m);
-    } else if (m.cooldown > 0) {
-      --m.cooldown;
+    if (!r.warm && options_.spread_first_solves && options_.iterations_per_solve > 0) {
+      m.first = true;
+      first = true;
+      recovery_share(x0, clock, options_.ilqr.max_iterations, false, &m);
+    } else {
+      r.report = m.ilqr.solve(x0, clock, r.warm ? options_.iterations_per_solve : 0);
+      r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
+      const bool collapsed =
+          r.warm && (!usable(r.report.status) || !init_->matches(z, m.ilqr.solution()));
+      if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0) {
+        cold_start(z, x0, &m);
+        recovery_share(x0, clock, options_.ilqr.max_iterations, false, &m);
+      } else if (m.cooldown > 0) {
+        --m.cooldown;
+      }
     }
   }
+  // A spread first solve is judged as the one-shot first solve it stands for, not as a re-solve.
+  if (first) r.recovered = false;
   r.recovering = m.recovery_left > 0;
   if (r.recovering) {
     // Not a mode until its re-solve ends (nor another mode's, for the relabelling).
@@ -303,14 +333,14 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
     m.has_previous = true;
     return;
   }
-  if (r.recovered) {
+  if (r.recovered || first) {
     r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
   }
   r.distinct = own_basin(z);
   // A cold solve that does not reach its own basin (a failed retry, or the first solve of an
   // order that does not exist from this state) starts the cooldown: the warm solves after it
   // skip the retry, which would start from the same kind of start.
-  if ((r.recovered || !r.warm) && !r.distinct) {
+  if ((r.recovered || first || !r.warm) && !r.distinct) {
     m.cooldown = m.next_cooldown;
     m.next_cooldown = std::min(2 * m.next_cooldown, options_.recovery_cooldown_max);
   } else if (r.distinct) {

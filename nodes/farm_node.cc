@@ -41,6 +41,7 @@ FarmNode<N>::FarmNode(const CarProblem<N>* problem, const FarmParams& params, Th
           [&] {
             ModeOptions o = problem->mode_options(params.beta);
             o.num_modes = init_.num_modes();
+            o.spread_first_solves = params.spread_first_solves;
             return o;
           }(),
           pool) {
@@ -132,7 +133,8 @@ bool FarmNode<N>::tick(int64_t now_ns, const Clock& clock) {
     base = &j;
     if (j.t_ns <= limit) break;
   }
-  if (solved_once_ && base->t_ns <= base_ns_) return false;  // nothing newer to solve from
+  // Nothing newer to solve from (a spread first solve goes on from the same state).
+  if (solved_once_ && base->t_ns <= base_ns_ && !solver_.first_solves_pending()) return false;
   State x0 = base->x;
   project_onto_lanes(game_, &x0);
   const double dt_ns = game_.params().bicycle.dt_s * 1e9;
@@ -145,6 +147,14 @@ bool FarmNode<N>::tick(int64_t now_ns, const Clock& clock) {
   const int64_t t1 = clock.now_ns();
   solved_once_ = true;
   base_ns_ = base->t_ns;
+  if (solver_.first_solves_pending()) {
+    ++pending_ticks_;
+    return false;  // nothing to publish until every mode has its first solution
+  }
+  if (pending_ticks_ > 0) {
+    spdlog::info("first solves spread over {} ticks: publishing the modes", pending_ticks_ + 1);
+    pending_ticks_ = 0;
+  }
   for (int z = 0; z < solver_.num_modes(); ++z) {
     to_mode_solution<N>(solver_.mode(z), init_.order(z),
                         &modes_.modes[static_cast<std::size_t>(z)]);

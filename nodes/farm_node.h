@@ -35,6 +35,11 @@ struct FarmParams {
   double status_timeout_s = kPeerStatusTimeoutS;
   // false: a stopped car stays a player (the paper's game; the tests' control runs).
   bool fix_stopped_cars = true;
+  // Each mode's first (cold) solve, and every cold start after a change of the fixed cars, is
+  // spread over ticks at the problem's iterations per solve (ModeOptions::spread_first_solves),
+  // so no tick waits for a whole cold solve; the farm publishes nothing until every mode's has
+  // ended (the planner keeps what it had, or has no modes yet and plans nothing).
+  bool spread_first_solves = true;
 };
 
 // Throws std::invalid_argument naming the bad value (car outside [0, num_cars), ...).
@@ -61,6 +66,8 @@ class FarmNode {
   const CarGame<N>& game() const { return game_; }
   const OrderInitializer<N>& initializer() const { return init_; }
   uint64_t bad_states() const { return bad_states_; }
+  // Whether a tick solved without publishing because a first solve is unfinished.
+  bool first_solves_pending() const { return solver_.first_solves_pending(); }
 
  private:
   static constexpr int kHistory = 32;
@@ -83,6 +90,7 @@ class FarmNode {
   int history_next_ = 0;
   int64_t last_joint_ns_ = 0;
   bool solved_once_ = false;
+  int pending_ticks_ = 0;  // consecutive ticks that solved but had first solves unfinished
   int64_t base_ns_ = 0;
   GameModes modes_;
   uint32_t seq_ = 0;

@@ -5,6 +5,7 @@
 // independent of the thread count, and warm solves that allocate nothing at N = 3.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -312,7 +313,7 @@ TEST(Cars, TheGamePassWithAFarDecoupledThirdCarEqualsTheTwoCarPass) {
 
 template <int N>
 void ExpectBitwiseEqual(const MultiModeSolver<CarDims<N>>& a, const MultiModeSolver<CarDims<N>>& b,
-                        const std::string& what) {
+                        const std::string& what, bool same_iterations = true) {
   ASSERT_EQ(a.num_modes(), b.num_modes());
   for (int z = 0; z < a.num_modes(); ++z) {
     const ModeResult<CarDims<N>>& x = a.mode(z);
@@ -320,7 +321,9 @@ void ExpectBitwiseEqual(const MultiModeSolver<CarDims<N>>& a, const MultiModeSol
     EXPECT_EQ(x.valid, y.valid) << what << " mode " << z;
     EXPECT_EQ(x.label, y.label) << what << " mode " << z;
     EXPECT_EQ(x.relabelled, y.relabelled) << what << " mode " << z;
-    EXPECT_EQ(x.report.iterations, y.report.iterations) << what << " mode " << z;
+    if (same_iterations) {
+      EXPECT_EQ(x.report.iterations, y.report.iterations) << what << " mode " << z;
+    }
     int mismatches = 0;
     const int T = x.lq.horizon;
     for (int t = 0; t <= T; ++t) mismatches += x.lq.nominal.x[t] == y.lq.nominal.x[t] ? 0 : 1;
@@ -666,6 +669,75 @@ TEST(Cars, ACappedColdReSolveGoesOnOverSolvesToTheOneShotsEquilibrium) {
         "solve %d\n",
         z, a.mode(z).report.iterations, cap, ended_at[static_cast<std::size_t>(z)]);
   }
+}
+
+// The spread first solve (ModeOptions::spread_first_solves, what the NE farm runs): from the
+// intersection's start no solve gives a mode more than the cap, every mode is invalid and
+// recovering until its first solve ends, and at the same state the spread solves end with the
+// one-shot first solves bit for bit, in as many iterations in all.
+TEST(Cars, ASpreadFirstSolveNeverExceedsTheCapAndEndsAsTheOneShotFirstSolve) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(1);
+  const ModeOptions once = problem.mode_options(1.0);
+  ModeOptions spread = once;
+  spread.spread_first_solves = true;
+  const int cap = spread.iterations_per_solve;
+  ASSERT_GT(cap, 0);
+  MultiModeSolver<D> a(&problem.game(), &problem.initializer(), once, &pool);
+  MultiModeSolver<D> b(&problem.game(), &problem.initializer(), spread, &pool);
+  const D::State x0 = problem.start(2.0);
+  a.solve(x0, 0);
+  int longest = 0;
+  for (int z = 0; z < a.num_modes(); ++z) {
+    longest = std::max(longest, a.mode(z).report.iterations);
+  }
+  ASSERT_GT(longest, cap) << "the start this test is about has first solves longer than the cap";
+  const int max_solves = (once.ilqr.max_iterations + cap - 1) / cap + 1;
+  std::array<int, kMaxModes> total{};
+  int solves = 0;
+  for (; solves < max_solves; ++solves) {
+    b.solve(x0, 0);
+    const bool pending = b.first_solves_pending();
+    int unfinished = 0;
+    for (int z = 0; z < b.num_modes(); ++z) {
+      const ModeResult<D>& m = b.mode(z);
+      EXPECT_LE(m.report.iterations, cap) << "solve " << solves << " mode " << z;
+      if (m.recovering) {
+        ++unfinished;
+        EXPECT_FALSE(m.valid) << "solve " << solves << " mode " << z;
+        EXPECT_EQ(m.label, -1) << "solve " << solves << " mode " << z;
+      }
+      EXPECT_FALSE(m.recovered) << "a first solve is not a re-solve";
+      total[static_cast<std::size_t>(z)] += m.report.iterations;
+    }
+    EXPECT_EQ(pending, unfinished > 0) << "solve " << solves;
+    if (!pending) break;
+  }
+  ASSERT_LT(solves, max_solves) << "every first solve ends";
+  EXPECT_GE(solves, 1) << "the longest first solve was spread over more than one solve";
+  // Each share goes on where the last stopped (IlqrSolver::solve's resume): the same iterates.
+  ExpectBitwiseEqual<3>(a, b, "spread first solves at one state: the one-shot's solutions", false);
+  for (int z = 0; z < a.num_modes(); ++z) {
+    const ModeResult<D>& m = b.mode(z);
+    EXPECT_EQ(total[static_cast<std::size_t>(z)], a.mode(z).report.iterations) << "mode " << z;
+    EXPECT_EQ(m.report.status, a.mode(z).report.status) << "mode " << z;
+    EXPECT_EQ(m.label, a.mode(z).label) << "mode " << z;
+    EXPECT_EQ(m.valid, a.mode(z).valid) << "mode " << z;
+    EXPECT_EQ(m.duplicate_of, a.mode(z).duplicate_of) << "mode " << z;
+    if (a.mode(z).valid) {
+      EXPECT_TRUE(problem.initializer().same_equilibrium(a.mode(z).lq.nominal, m.lq.nominal))
+          << "mode " << z;
+    }
+  }
+  std::printf(
+      "[ info     ] the longest one-shot first solve %d iterations; spread over %d solves\n",
+      longest, solves + 1);
+  // reset() starts the spread again.
+  b.reset();
+  b.solve(x0, 0);
+  EXPECT_TRUE(b.first_solves_pending());
 }
 
 // What a planner could rebuild from a mode's nominal alone: the game pass around a solved mode's

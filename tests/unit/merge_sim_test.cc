@@ -240,7 +240,9 @@ TEST(MergeSim, ThreeMpogamesCarsCrossAnIntersectionWithoutContact) {
     SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames, seed);
     o.scenario = "intersection3";
     o.strategy[2] = Strategy::kMpogames;
-    o.duration_s = 4.0;  // every car is past the box by 2.5 s
+    // Every car is past the box by 4.3 s (the farms' first solves, spread over their first four
+    // ticks, leave the cars without plans for 0.4 s, and the safety layer slows them meanwhile).
+    o.duration_s = 5.0;
     const SimResult r = run_merge(o);
     EXPECT_TRUE(r.success) << "seed " << seed << " min " << r.min_dist_m;
     EXPECT_FALSE(r.collision) << "seed " << seed;

@@ -649,6 +649,18 @@ const char* ScenarioOf<3>() {
   return "merge3";
 }
 
+// One farm tick that publishes: the farm's first solves (and those after a change of its fixed
+// cars) are spread over ticks (FarmParams::spread_first_solves) and it publishes nothing until they
+// end, so it ticks again at t while they are pending (a few ticks), and is true once it publishes.
+template <int N>
+bool TickFarm(FarmNode<N>& farm, int64_t t, const Clock& clock) {
+  for (int k = 0; k < 10; ++k) {
+    if (farm.tick(t, clock)) return true;
+    if (!farm.first_solves_pending()) return false;
+  }
+  return false;
+}
+
 template <class NCars>
 class FarmPlannerTest : public ::testing::Test {
  protected:
@@ -713,7 +725,7 @@ TYPED_TEST(FarmPlannerTest, FreshPlansThenTheStaleTailThenBraking) {
     t += 20 * kMs;
     this->Step(t, 0.02);
     if (k % 5 == 1) {
-      ASSERT_TRUE(farm.tick(t, this->clock_));
+      ASSERT_TRUE(TickFarm(farm, t, this->clock_));
       EXPECT_LT(farm.modes().base_stamp_ns, t);  // from an older state
       EXPECT_EQ(farm.modes().num_agents, kCars);
       ASSERT_TRUE(planner.on_modes(farm.modes(), t));
@@ -805,7 +817,7 @@ TYPED_TEST(FarmPlannerTest, ACarItsStackIsNotDrivingByItsPlanIsNoEvidence) {
   this->Step(t, 0.0);
   t += 20 * kMs;
   this->Step(t, 0.02);
-  ASSERT_TRUE(farm.tick(t, this->clock_));
+  ASSERT_TRUE(TickFarm(farm, t, this->clock_));
   ASSERT_TRUE(hears.on_modes(farm.modes(), t));
   ASSERT_TRUE(hears_none.on_modes(farm.modes(), t));
   statuses(t, kWatchdogNoPlan, false, false);
@@ -884,7 +896,7 @@ TYPED_TEST(FarmPlannerTest, BadModesAreDroppedAndWarmPlannerTicksDoNotAllocate) 
   this->Step(t, 0.0);
   t += 20 * kMs;
   this->Step(t, 0.02);
-  ASSERT_TRUE(farm.tick(t, this->clock_));
+  ASSERT_TRUE(TickFarm(farm, t, this->clock_));
   GameModes bad = farm.modes();
   bad.modes[0].nominal_x[3] = kNaN;
   bad.modes[0].valid = true;
@@ -923,10 +935,10 @@ TYPED_TEST(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
   if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
   auto& farm = this->farm_;
   int64_t t = 1'000 * kMs;
-  for (int k = 0; k < 12; ++k) {  // warm: cold solves, then warm ones
+  for (int k = 0; k < 12; ++k) {  // warm: the (spread) first solves, then warm ones
     t += 20 * kMs;
     this->Step(t, 0.02);
-    if (k % 5 == 1) farm.tick(t, this->clock_);
+    if (k % 5 == 1) ASSERT_TRUE(TickFarm(farm, t, this->clock_));
   }
   long allocations = 0;
   for (int k = 0; k < 10; ++k) {
@@ -934,7 +946,7 @@ TYPED_TEST(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
     this->Step(t, 0.02);
     if (k % 5 == 1) {
       test::CountAllocations count;
-      ASSERT_TRUE(farm.tick(t, this->clock_));
+      ASSERT_TRUE(TickFarm(farm, t, this->clock_));
       allocations += count.count();
     }
   }
@@ -959,7 +971,7 @@ TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDr
   Step(t, 0.0);
   t += 20 * kMs;
   Step(t, 0.02);
-  ASSERT_TRUE(farm_.tick(t, clock_));
+  ASSERT_TRUE(TickFarm(farm_, t, clock_));
   EXPECT_EQ(farm_.modes().fixed_agents, 0);
   TrackerStatus status;
   status.vesc_status_fresh = true;  // its VESC answers (else a driving car counts as stopping)
@@ -974,7 +986,7 @@ TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDr
     ASSERT_TRUE(farm_.on_status(status, t));
     t += 100 * kMs;
     Step(t, 0.1);
-    ASSERT_TRUE(farm_.tick(t, clock_));
+    ASSERT_TRUE(TickFarm(farm_, t, clock_));
     EXPECT_EQ(farm_.modes().fixed_agents, 0) << "watchdog " << int(wd);
   }
   status.commands_sent = 10;  // from here on it has driven its car
@@ -986,7 +998,7 @@ TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDr
     ASSERT_TRUE(farm_.on_status(status, t));
     t += 100 * kMs;
     Step(t, 0.1);
-    ASSERT_TRUE(farm_.tick(t, clock_));
+    ASSERT_TRUE(TickFarm(farm_, t, clock_));
     const GameModes& m = farm_.modes();
     const bool stopping = wd != kWatchdogOk;  // (kWatchdogNoVescOk included)
     EXPECT_EQ(m.fixed_agents, stopping ? 2 : 0) << "watchdog " << int(wd);
@@ -1024,12 +1036,62 @@ TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDr
   ASSERT_TRUE(farm_.on_status(status, t));
   t += 150 * kMs;
   Step(t, 0.15);
-  ASSERT_TRUE(farm_.tick(t, clock_));
+  ASSERT_TRUE(TickFarm(farm_, t, clock_));
   EXPECT_EQ(farm_.modes().fixed_agents, 0);
   t += 100 * kMs;
   Step(t, 0.1);
-  ASSERT_TRUE(farm_.tick(t, clock_));
+  ASSERT_TRUE(TickFarm(farm_, t, clock_));
   EXPECT_EQ(farm_.modes().fixed_agents, 2);
+}
+
+// At the intersection's start (first solves of up to 54 iterations) the farm spreads its first
+// solves at the problem's iterations per solve: it publishes nothing for a few ticks, no mode takes
+// more than the cap in any tick, and the modes it then publishes are those a farm solving them in
+// one tick publishes (same orders, validity and nominals, bit for bit at one state).
+TEST(FarmNode, PublishesItsModesOnlyOnceItsSpreadFirstSolvesEndAndThenTheOneShotOnes) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(1);
+  ManualClock clock;
+  FarmParams once;
+  once.spread_first_solves = false;
+  FarmNode<3> spread(&problem, FarmParams{}, &pool);
+  FarmNode<3> one_shot(&problem, once, &pool);
+  const D::State x = problem.start(2.0);
+  VehicleState vs;
+  const int64_t t = 1'000 * kMs;
+  for (int i = 0; i < 3; ++i) {
+    to_vehicle_state(x.segment<car::kStateDim>(D::state_offset(i)), i, t, 1, &vs);
+    spread.on_state(vs, t);
+    one_shot.on_state(vs, t);
+  }
+  ASSERT_TRUE(one_shot.tick(t, clock));
+  const int cap = problem.mode_options(1.0).iterations_per_solve;
+  int ticks = 1;
+  while (!spread.tick(t, clock)) {
+    ASSERT_TRUE(spread.first_solves_pending()) << "tick " << ticks;
+    for (int z = 0; z < spread.solver().num_modes(); ++z) {
+      EXPECT_LE(spread.solver().mode(z).report.iterations, cap) << "tick " << ticks;
+    }
+    ASSERT_LT(++ticks, 10);
+  }
+  EXPECT_GE(ticks, 2) << "spread over more than one tick";
+  EXPECT_FALSE(spread.first_solves_pending());
+  const GameModes& a = one_shot.modes();
+  const GameModes& b = spread.modes();
+  ASSERT_EQ(a.num_modes, b.num_modes);
+  int valid = 0;
+  for (int z = 0; z < a.num_modes; ++z) {
+    const ModeSolution& ma = a.modes[static_cast<std::size_t>(z)];
+    const ModeSolution& mb = b.modes[static_cast<std::size_t>(z)];
+    EXPECT_EQ(ma.order, mb.order) << "mode " << z;
+    EXPECT_EQ(ma.valid, mb.valid) << "mode " << z;
+    EXPECT_EQ(ma.nominal_x, mb.nominal_x) << "mode " << z;
+    valid += ma.valid ? 1 : 0;
+  }
+  EXPECT_GE(valid, 2);
+  EXPECT_EQ(a.base_stamp_ns, b.base_stamp_ns);
 }
 
 TEST_F(TwoCarFarmPlannerTest, WithFixStoppedCarsOffAStoppedCarStaysAPlayer) {
@@ -1045,7 +1107,7 @@ TEST_F(TwoCarFarmPlannerTest, WithFixStoppedCarsOffAStoppedCarStaysAPlayer) {
   status.car_id = 1;
   status.watchdog = kWatchdogLatched;
   ASSERT_TRUE(farm.on_status(status, t));
-  ASSERT_TRUE(farm.tick(t + 10 * kMs, clock_));
+  ASSERT_TRUE(TickFarm(farm, t + 10 * kMs, clock_));
   EXPECT_EQ(farm.modes().fixed_agents, 0);
   FarmParams bad;
   bad.status_timeout_s = 0.0;
