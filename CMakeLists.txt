@@ -158,6 +158,7 @@ function(mpog_executable name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} mpog_warnings)
 endfunction()
 
+add_subdirectory(cli)
 add_subdirectory(common)
 add_subdirectory(hw)
 add_subdirectory(idl)

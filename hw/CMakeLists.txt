@@ -11,4 +11,4 @@ mpog_library(mpog_can_bus
 # The motor-controller client (speed / steering in, SET_RPM / servo out, STATUS back).
 mpog_library(mpog_vesc_client SOURCES vesc_client.cc DEPS mpog_can_bus mpog_hw_codec mpog_check)
 
-mpog_executable(mpog-can SOURCES can_tool_main.cc DEPS mpog_can_bus mpog_hw_codec)
+mpog_executable(mpog-can SOURCES can_tool_main.cc DEPS mpog_can_bus mpog_hw_codec mpog_cli)

@@ -22,6 +22,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <stdexcept>
@@ -29,6 +30,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli/app.h"
 #include "hw/can_bus.h"
 #include "hw/can_log.h"
 #include "hw/vesc.h"
@@ -42,16 +44,12 @@ using mpog::hw::CanStatus;
 using mpog::hw::hex_value;
 using mpog::hw::is_hex;
 
-constexpr int kExitOk = 0;
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
+using mpog::cli::kExitFailure;
+using mpog::cli::kExitOk;
+using mpog::cli::kExitUsage;
 
-constexpr const char* kUsage =
-    "usage:\n"
-    "  mpog-can dump URI [--log] [--decode-vesc] [--count N] [--timeout-ms T] [--filter "
-    "ID:MASK]...\n"
-    "  mpog-can send URI ID#DATA\n"
-    "  mpog-can play FILE [URI] [IFACE=URI]...\n"
+// The syntax notes of --help (the options describe themselves).
+constexpr const char* kSyntax =
     "URI: socketcan:IFACE | udp://GROUP:PORT (e.g. udp://239.0.0.1:20000) | mem:NAME\n"
     "ID#DATA (cansend syntax): 123#DEADBEEF (standard id: 3 hex digits), 00000317#0000C738\n"
     "  (extended id: 8 hex digits), 123#11.22.33 (dot-separated bytes), 123#R or 123#R4 (remote).\n"
@@ -87,17 +85,6 @@ CanFilter parse_filter(const std::string& text) {
   if (id.size() == 8) f.id |= mpog::hw::kCanEffFlag;
   if (inverted) f.id |= mpog::hw::kCanInvFilter;
   return f;
-}
-
-long parse_number(const std::string& flag, const char* value) {
-  if (value == nullptr) throw UsageError(flag + " needs a value");
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(value, &end, 10);
-  if (end == value || *end != '\0' || errno != 0 || v < 0) {
-    throw UsageError(flag + " must be a non-negative integer, got '" + std::string(value) + "'");
-  }
-  return v;
 }
 
 std::string error_classes_text(uint32_t classes) {
@@ -167,31 +154,20 @@ void print_frame(const CanBus& bus, const CanFrame& f, int64_t stamp_ns, bool de
   std::fflush(stdout);
 }
 
-int dump(int argc, char** argv) {
-  if (argc < 3) throw UsageError("dump needs a URI");
-  const std::string uri = argv[2];
+struct DumpArgs {
+  std::string uri;
   bool decode_vesc = false;
   bool log = false;
   long count = -1;
   long timeout_ms = -1;
   std::vector<CanFilter> filters;
-  for (int i = 3; i < argc; ++i) {
-    const std::string arg = argv[i];
-    if (arg == "--decode-vesc") {
-      decode_vesc = true;
-    } else if (arg == "--log") {
-      log = true;
-    } else if (arg == "--count") {
-      count = parse_number(arg, i + 1 < argc ? argv[++i] : nullptr);
-    } else if (arg == "--timeout-ms") {
-      timeout_ms = parse_number(arg, i + 1 < argc ? argv[++i] : nullptr);
-    } else if (arg == "--filter") {
-      if (i + 1 >= argc) throw UsageError("--filter needs ID:MASK");
-      filters.push_back(parse_filter(argv[++i]));
-    } else {
-      throw UsageError("unknown option '" + arg + "' for dump");
-    }
-  }
+};
+
+int dump(const DumpArgs& d) {
+  const std::string& uri = d.uri;
+  const bool decode_vesc = d.decode_vesc, log = d.log;
+  const long count = d.count, timeout_ms = d.timeout_ms;
+  const std::vector<CanFilter>& filters = d.filters;
   if (log && decode_vesc) throw UsageError("--log and --decode-vesc exclude each other");
   auto bus = mpog::hw::open_can_bus(uri);
   bus->set_error_filter(mpog::hw::kCanErrMask);
@@ -235,10 +211,8 @@ int dump(int argc, char** argv) {
   return kExitOk;
 }
 
-int send(int argc, char** argv) {
-  if (argc != 4) throw UsageError("send needs a URI and one ID#DATA");
-  const std::string uri = argv[2];
-  const CanFrame frame = mpog::hw::parse_frame_text(argv[3]);
+int send(const std::string& uri, const std::string& frame_text) {
+  const CanFrame frame = mpog::hw::parse_frame_text(frame_text);
   auto bus = mpog::hw::open_can_bus(uri);
   const CanStatus status = bus->send(frame, std::chrono::milliseconds(100));
   if (status != CanStatus::kOk) {
@@ -254,15 +228,11 @@ struct LogError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-int play(int argc, char** argv) {
-  if (argc < 3) throw UsageError("play needs a FILE");
-  const std::string path = argv[2];
+int play(const std::string& path, const std::vector<std::string>& targets) {
   std::string default_uri;
   std::map<std::string, std::string> assigned;  // log interface -> bus URI
-  for (int i = 3; i < argc; ++i) {
-    const std::string arg = argv[i];
+  for (const std::string& arg : targets) {
     const std::size_t eq = arg.find('=');
-    if (!arg.empty() && arg[0] == '-') throw UsageError("unknown option '" + arg + "' for play");
     if (eq != std::string::npos) {
       if (eq == 0 || eq + 1 == arg.size()) throw UsageError("malformed assignment '" + arg + "'");
       assigned[arg.substr(0, eq)] = arg.substr(eq + 1);
@@ -323,22 +293,57 @@ int play(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
-    std::printf("%s", kUsage);
-    return kExitOk;
-  }
+  auto app =
+      mpog::cli::make_app("mpog-can",
+                          "candump / cansend / canplayer for every CAN bus URI (socketcan:IFACE, "
+                          "udp://GROUP:PORT, mem:NAME).");
+  app->footer(kSyntax);
+  app->require_subcommand(1);
+  DumpArgs d;
+  CLI::App* dump_cmd = app->add_subcommand(
+      "dump", "print one line per frame in candump -ta style (or candump -L's log format)");
+  dump_cmd->add_option("uri", d.uri, "the bus")->type_name("URI")->required();
+  dump_cmd->add_flag("--log", d.log, "candump -L lines (a file for play or canplayer)");
+  dump_cmd->add_flag("--decode-vesc", d.decode_vesc, "decode the VESC frames");
+  mpog::cli::value(*dump_cmd, "--count", "N",
+                   "stop after N frames (exit 1 when they did not arrive in time)",
+                   [&](const std::string&, const char* v) {
+                     d.count = mpog::cli::to_int(v, 0, std::numeric_limits<long>::max());
+                   });
+  mpog::cli::value(*dump_cmd, "--timeout-ms", "T", "stop after T ms",
+                   [&](const std::string&, const char* v) {
+                     d.timeout_ms = mpog::cli::to_int(v, 0, std::numeric_limits<long>::max());
+                   });
+  mpog::cli::value(
+      *dump_cmd, "--filter", "ID:MASK",
+      "candump's filter (hex; 8-digit ID = extended; ID~MASK inverts), repeatable",
+      [&](const std::string&, const char* v) { d.filters.push_back(parse_filter(v)); });
+  std::string send_uri, frame_text;
+  CLI::App* send_cmd = app->add_subcommand("send", "send one frame (cansend syntax)");
+  send_cmd->add_option("uri", send_uri, "the bus")->type_name("URI")->required();
+  send_cmd->add_option("frame", frame_text, "the frame")->type_name("ID#DATA")->required();
+  std::string play_file;
+  std::vector<std::string> play_targets;
+  CLI::App* play_cmd = app->add_subcommand(
+      "play",
+      "send a candump -L log's frames with the log's timing (canplayer); the whole file is "
+      "checked before the first frame is sent");
+  play_cmd->add_option("file", play_file, "the log")->type_name("FILE")->required();
+  play_cmd
+      ->add_option("targets", play_targets,
+                   "where a line's interface is sent: the URI an IFACE=URI names, else URI, "
+                   "else the interface itself (a URI, or a SocketCAN interface name)")
+      ->type_name("[URI] [IFACE=URI]...");
   try {
-    if (argc < 2) throw UsageError("missing command (dump, send or play)");
-    const std::string command = argv[1];
-    if (command == "dump") return dump(argc, argv);
-    if (command == "send") return send(argc, argv);
-    if (command == "play") return play(argc, argv);
-    throw UsageError("unknown command '" + command + "' (dump, send or play)");
+    if (auto rc = mpog::cli::parse(*app, argc, argv)) return *rc;
+    if (dump_cmd->parsed()) return dump(d);
+    if (send_cmd->parsed()) return send(send_uri, frame_text);
+    return play(play_file, play_targets);
   } catch (const LogError& e) {
     std::fprintf(stderr, "mpog-can: %s\n", e.what());
     return kExitUsage;
   } catch (const std::invalid_argument& e) {  // UsageError and bad URIs
-    std::fprintf(stderr, "mpog-can: %s\n%s", e.what(), kUsage);
+    std::fprintf(stderr, "mpog-can: %s\n(try mpog-can --help)\n", e.what());
     return kExitUsage;
   } catch (const std::exception& e) {  // the bus could not be opened
     std::fprintf(stderr, "mpog-can: %s\n", e.what());

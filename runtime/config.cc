@@ -1,10 +1,13 @@
 #include "runtime/config.h"
 
+#include <CLI/CLI.hpp>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+
+#include "cli/app.h"
 
 namespace mpog::runtime {
 
@@ -76,51 +79,58 @@ void Config::load_file(const std::string& path) {
 }
 
 void Config::parse_args(int argc, const char* const* argv) {
+  // The keys as CLI11 options: --plan-timeout-s (the convention) and --plan_timeout_s (the
+  // keys' own spelling) alike; --key value or --key=value. Values are kept as text, in the
+  // command line's order, and checked by the typed getters (which name key, value and source).
+  const std::string program = argc > 0 ? argv[0] : "mpog";
+  CLI::App app(program);
+  app.set_help_flag("-h,--help", "this text");
+  cli::add_standard_options(app, program.substr(program.rfind('/') + 1));
+  std::string config_file;
+  app.add_option("--config", config_file, "key = value file (deploy/config/*.conf)");
   std::vector<std::pair<std::string, std::string>> flags;
-  for (int i = 1; i < argc; ++i) {
-    std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      help_ = true;
-      return;
+  for (const std::string& name : order_) {
+    std::string dashed = name;
+    for (char& c : dashed) {
+      if (c == '_') c = '-';
     }
-    if (a.rfind("--", 0) != 0) {
-      throw ConfigError("argument '" + a + "' is not a --key value flag");
-    }
-    a = a.substr(2);
-    std::string key, value;
-    const auto eq = a.find('=');
-    if (eq != std::string::npos) {
-      key = a.substr(0, eq);
-      value = a.substr(eq + 1);
-    } else {
-      key = a;
-      if (i + 1 >= argc) throw ConfigError("flag '--" + key + "' needs a value");
-      value = argv[++i];
-    }
-    // Flags use dashes or underscores alike: --plan-timeout-s == --plan_timeout_s.
-    for (char& c : key) {
-      if (c == '-') c = '_';
-    }
-    flags.emplace_back(key, value);
+    const std::string names = dashed == name ? "--" + name : "--" + dashed + ",--" + name;
+    app.add_option(names, entries_.at(name).key.help)
+        ->type_name("VALUE")
+        ->trigger_on_parse()
+        ->each([&flags, name](const std::string& v) { flags.emplace_back(name, v); });
   }
-  for (const auto& [k, v] : flags) {
-    if (k == "config") load_file(v);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    help_ = true;
+    return;
+  } catch (const CLI::CallForVersion& e) {
+    version_ = e.what();
+    return;
+  } catch (const CLI::Success&) {  // --completion-words, printed
+    completed_ = true;
+    return;
+  } catch (const CLI::ParseError& e) {
+    throw ConfigError(e.what());
   }
-  for (const auto& [k, v] : flags) {
-    if (k != "config") set(k, v, "flag --" + k);
-  }
+  if (!config_file.empty()) load_file(config_file);
+  for (const auto& [k, v] : flags) set(k, v, "flag --" + k);
 }
 
 std::string Config::help_text(const std::string& program, const std::string& summary) const {
   std::ostringstream o;
   o << "usage: " << program << " [--config FILE] [--KEY VALUE ...]\n" << summary << "\n\n";
   o << "  --config FILE  key = value file (deploy/config/*.conf); flags override it\n";
-  o << "  --help         this text\n\nkeys (flag --KEY, or KEY = VALUE in the file), default:\n";
+  o << "  --help         this text\n  --version      the version (project and git description)\n";
+  o << "\nkeys (flag --KEY VALUE or --KEY=VALUE, dashes or underscores alike; or KEY = VALUE in\n"
+       "the file), default:\n";
   for (const std::string& name : order_) {
     const Entry& e = entries_.at(name);
     o << "  " << name << " = " << e.key.default_value << "\n      " << e.key.help << "\n";
   }
-  o << "\nA bad key or value exits with code " << kConfigExitCode << ", naming it.\n";
+  o << "\nExit codes: 0 done, 1 a run-time failure, " << kConfigExitCode
+    << " a bad key or value (the message names it).\n";
   return o.str();
 }
 

@@ -1,11 +1,12 @@
 // Service configuration: a key=value file (deploy/config/*.conf) overridden by command-line flags.
 //
 // File format: one `key = value` per line; `#` starts a comment (whole line or after the value);
-// blank lines are ignored; keys are [a-z0-9_.]+; values are trimmed. Flags: `--key=value` or
-// `--key value` (the same keys), `--config FILE` (read before the other flags apply, whatever
-// their order), `--help`. A key the service does not declare, a malformed line or a value that
-// does not parse is a ConfigError naming the key, the value and where it came from; mains turn
-// it into exit code 2 (kConfigExitCode).
+// blank lines are ignored; keys are [a-z0-9_.]+; values are trimmed. Flags (parsed by CLI11, the
+// convention of cli/app.h): `--key=value` or `--key value` (the same keys, with dashes or
+// underscores: --plan-timeout-s or --plan_timeout_s), `--config FILE` (read before the other flags
+// apply, whatever their order), `--help`, `--version`. A key the service does not declare, a
+// malformed line or a value that does not parse is a ConfigError naming the key, the value and
+// where it came from; mains turn it into exit code 2 (kConfigExitCode, cli::kExitUsage).
 #pragma once
 
 #include <cstdint>
@@ -14,9 +15,11 @@
 #include <string>
 #include <vector>
 
+#include "cli/exit_codes.h"
+
 namespace mpog::runtime {
 
-inline constexpr int kConfigExitCode = 2;
+inline constexpr int kConfigExitCode = cli::kExitUsage;
 
 class ConfigError : public std::invalid_argument {
  public:
@@ -38,12 +41,17 @@ class Config {
   // Reads a file (throws ConfigError naming the file, line, key and value).
   void load_file(const std::string& path);
   // Parses argv (argv[0] is the program): --config FILE first, then every --key value. Sets
-  // help_requested() on --help (nothing else is then checked).
+  // help_requested() on --help, version_text() on --version and completion_printed() after
+  // --completion-words printed the options (nothing else is then checked); any other CLI11 error
+  // (an unknown flag, a flag without its value) is a ConfigError.
   void parse_args(int argc, const char* const* argv);
   // Sets one key (source names where it came from, for errors). Throws for an unknown key.
   void set(const std::string& key, const std::string& value, const std::string& source);
 
   bool help_requested() const { return help_; }
+  // "PROGRAM VERSION (git DESCRIPTION)" after --version, else empty.
+  const std::string& version_text() const { return version_; }
+  bool completion_printed() const { return completed_; }
   std::string help_text(const std::string& program, const std::string& summary) const;
 
   // Typed getters: throw ConfigError "key 'k' = 'v' (source): reason" when the value does not
@@ -69,6 +77,8 @@ class Config {
   std::vector<std::string> order_;
   std::map<std::string, Entry> entries_;
   bool help_ = false;
+  std::string version_;
+  bool completed_ = false;
 };
 
 }  // namespace mpog::runtime

@@ -17,6 +17,7 @@
 #include "common/car_setup.h"
 #include "common/merge_scenario.h"
 #include "common/thread_pool.h"
+#include "cli/app.h"
 #include "sim/cli.h"
 
 namespace mpog {
@@ -270,34 +271,25 @@ int run(const CarsSetup& setup, const OrdersOptions& o) {
 
 int main_orders(int argc, char** argv) {
   OrdersOptions o;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (a == "--json") {
-      o.json = true;
-    } else if (a == "--scenario") {
-      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a name or path");
-      o.scenario = next;
-      ++i;
-    } else if (a == "--seed") {
-      const long s = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (s < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
-      o.seed = static_cast<uint64_t>(s);
-    } else if (a == "--threads") {
-      o.threads = cli::parse_int_in(kProgram, a, next, 1, 64);
-      ++i;
-    } else if (a == "--svg") {
-      if (next == nullptr) cli::usage_error(kProgram, "--svg needs a file name");
-      o.svg = next;
-      ++i;
-    } else if (a == "--help" || a == "-h") {
-      std::printf("%s", kOrdersUsage);
-      return 0;
-    } else {
-      cli::usage_error(kProgram, "unknown option for 'orders': '" + a + "'");
-    }
-  }
+  auto app = cli::make_app("mpog-sim orders", kOrdersUsage);
+  cli::flag(*app, "--json", "one JSON object instead of the table", [&] { o.json = true; });
+  cli::value(*app, "--scenario", "NAME|PATH", "the scenario (default merge3)",
+             [&](const std::string&, const char* next) { o.scenario = next; });
+  cli::value(*app, "--seed", "S",
+             "S > 0: the start jittered as the study does (default 0: the scenario's start)",
+             [&](const std::string& a, const char* next) {
+               const long s = cli::parse_int(kProgram, a, next);
+               if (s < 0)
+                 cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+               o.seed = static_cast<uint64_t>(s);
+             });
+  cli::value(*app, "--threads", "N", "thread-pool size (default 2)",
+             [&](const std::string& a, const char* next) {
+               o.threads = cli::parse_int_in(kProgram, a, next, 1, 64);
+             });
+  cli::value(*app, "--svg", "FILE", "draw the passing orders' trajectories",
+             [&](const std::string&, const char* next) { o.svg = next; });
+  if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   const CarsSetup setup = load_cars_setup(o.scenario);
   const int n = static_cast<int>(setup.scenario.cars.size());
   if (n < 2) {

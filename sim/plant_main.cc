@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "VehicleStateTopic.h"
+#include "cli/app.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
 #include "common/dds/security.h"
@@ -34,20 +35,19 @@
 namespace mpog::sim {
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
+using cli::kExitFailure;
+using cli::kExitOk;
+using cli::kExitUsage;
 
-constexpr const char* kHelp =
-    "usage: mpog-plant [options]\n"
-    "\n"
+constexpr const char* kDescription =
     "Simulates every car of a scenario in real time: per CAN-driven car an emulated VESC on that\n"
     "car's bus (its controller id), the kinematic bicycle integrated at --rate-hz, STATUS frames "
     "at\n"
     "--status-rate-hz; every car's VehicleState published over DDS (topic mpog/vehicle_state) at\n"
     "--state-rate-hz. Events (timeouts, merge-point passes, collisions) are logged. A car with no\n"
-    "bus follows its --script/--profile (or holds its start speed, wheels straight).\n"
-    "\n"
+    "bus follows its --script/--profile (or holds its start speed, wheels straight).\n";
+
+constexpr const char* kFooter =
     "Run it on the user-space bus (cannelloni UDP on loopback multicast, any machine):\n"
     "  build/bin/mpog-plant --car 0:udp://239.0.0.1:20000 --car 1:udp://239.0.0.1:20000 --stats\n"
     "  build/bin/mpog-can dump udp://239.0.0.1:20000 --decode-vesc     # watch it\n"
@@ -57,47 +57,6 @@ constexpr const char* kHelp =
     "  build/bin/mpog-plant --cars 1 --car 0:socketcan:vcan0 --vesc-id 0:23 --stats\n"
     "  candump -ta vcan0      # STATUS of VESC 23: 00000917 [8] ...\n"
     "\n"
-    "Scenario and cars:\n"
-    "  --scenario NAME|PATH    the scenario file (default merge2: deploy/scenarios/, docs/\n"
-    "                          scenarios.md): lanes, the cars' lanes, starts and VESC ids, the\n"
-    "                          rates and the vehicle (wheelbase, radius, VESC conversions)\n"
-    "  --seed N                the starts jittered by the scenario's amplitudes (default 0: none)\n"
-    "  --cars N                the scenario's cars 0..N-1 (default: every car of the scenario)\n"
-    "  --car CAR:URI           car CAR's VESC is on bus URI: socketcan:IFACE | udp://GROUP:PORT |\n"
-    "                          mem:NAME (repeatable; cars may share a bus with distinct ids)\n"
-    "  --vesc-id CAR:ID        that VESC's controller id, 0..254 (default: the scenario's)\n"
-    "  --script CAR:FILE       car CAR (no bus) follows FILE: lines 'T_S,SPEED_MPS,STEER_RAD'\n"
-    "  --profile CAR:PROFILE   the same inline: 'T,V,S;T,V,S;...' (piecewise linear, held after)\n"
-    "  --start-distance-m D    every car starts D m before the merge point (default: the\n"
-    "                          scenario's starts)\n"
-    "  --start-speed-mps V     ... at speed V (default: the scenario's)\n"
-    "  --print-cars            print the cars this command line would run as one JSON line\n"
-    "                          (scenario, num_cars, per car: lane, start, VESC id, strategy, bus)\n"
-    "                          and exit 0, opening no bus and no DDS (deploy/launch.sh asks it)\n"
-    "Timing:\n"
-    "  --rate-hz R             dynamics integration rate, >= 200 (default: the scenario's, 200)\n"
-    "  --state-rate-hz R       VehicleState publish rate (default: the scenario's, 100)\n"
-    "  --status-rate-hz R      VESC STATUS/STATUS_4/STATUS_5 rate, 0 = off (default 50)\n"
-    "  --duration-s S          stop after S seconds (default 0: until SIGINT/SIGTERM)\n"
-    "VESC model (docs/plant.md):\n"
-    "  --timeout-ms T          no motor command for T ms -> timeout (default: the scenario's\n"
-    "                          [vehicle] vesc_timeout_s, 200 ms)\n"
-    "  --timeout-mode M        coast | brake (default: brake when the scenario's\n"
-    "                          vesc_timeout_brake_current_a > 0); steering holds either way\n"
-    "  --brake-current-a A     brake current of the brake mode (default: the scenario's, 10)\n"
-    "  --speed-tau-ms T        motor speed first-order lag (default 150)\n"
-    "  --servo-tau-ms T        servo first-order lag (default 50)\n"
-    "Output:\n"
-    "  --stats                 print loop statistics at exit (rates, CPU % of one core, frames)\n"
-    "  --trace FILE            CSV of every car at the state rate\n"
-    "  --no-dds                do not publish VehicleState (no DDS participant)\n"
-    "  --wait-readers N        hold the cars at their starts until N readers of VehicleState\n"
-    "                          have matched (at most --wait-timeout-s, default 10; then a\n"
-    "                          warning and the run starts anyway). Default 0: start at once.\n"
-    "                          With DDS Security each reader is a handshake (deploy/launch.sh)\n"
-    "  --status-on-command     also answer each motor command at once with one STATUS frame\n"
-    "                          (a measurement aid: mpog-vesc-drive --rtt; a real VESC does not)\n"
-    "  --log-level L           trace | debug | info | warn | error (default info)\n"
     "DDS: domain from MPOG_DDS_DOMAIN (default @DOMAIN@), participant profile from\n"
     "MPOG_DDS_PARTICIPANT_PROFILE (default loopback); DDS Security when MPOG_DDS_SECURITY_DIR\n"
     "names a PKI directory (identity 'plant'; docs/operations.md). Exit codes: 0 done, 1 runtime\n"
@@ -182,93 +141,171 @@ struct Options {
   std::string log_level = "info";
 };
 
-Options parse_options(int argc, char** argv) {
-  Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    auto value = [&]() {
-      if (next == nullptr) throw UsageError(a + " needs a value");
-      ++i;
-      return next;
-    };
-    if (a == "--scenario") {
-      o.scenario = value();
-    } else if (a == "--seed") {
-      o.seed = static_cast<uint64_t>(parse_long(a, value(), 0, 1L << 62));
-    } else if (a == "--cars") {
-      o.cars = static_cast<int>(parse_long(a, value(), 1, PlantConfig::kMaxCars));
-    } else if (a == "--car") {
-      const auto [car, uri] = parse_car_arg(a, value());
-      if (o.bus_uri.count(car) != 0) {
-        throw UsageError("--car: car " + std::to_string(car) + " is given twice");
-      }
-      o.bus_uri[car] = uri;
-    } else if (a == "--vesc-id") {
-      const auto [car, id] = parse_car_arg(a, value());
-      o.vesc_id[car] = static_cast<int>(parse_long(a + " id", id, 0, 254));
-    } else if (a == "--script" || a == "--profile") {
-      const auto [car, text] = parse_car_arg(a, value());
-      try {
-        o.script[car] = a == "--script" ? SpeedProfile::load(text) : SpeedProfile::parse(text);
-      } catch (const std::invalid_argument& e) {
-        throw UsageError(a + " " + std::to_string(car) + ": " + e.what());
-      }
-    } else if (a == "--start-distance-m") {
-      o.start_distance_m = parse_double(a, value());
-    } else if (a == "--start-speed-mps") {
-      o.start_speed_mps = parse_double(a, value());
-    } else if (a == "--rate-hz") {
-      o.rate_hz = parse_double(a, value());
-    } else if (a == "--state-rate-hz") {
-      o.state_rate_hz = parse_double(a, value());
-    } else if (a == "--status-rate-hz") {
-      o.status_rate_hz = parse_non_negative(a, value());
-    } else if (a == "--duration-s") {
-      o.duration_s = parse_non_negative(a, value());
-    } else if (a == "--timeout-ms") {
-      o.timeout_ms = parse_double(a, value());
-      if (o.timeout_ms <= 0.0)
-        throw UsageError("--timeout-ms must be > 0, got '" + std::string(next) + "'");
-    } else if (a == "--timeout-mode") {
-      const std::string m = value();
-      if (m == "coast") {
-        o.timeout_mode = TimeoutMode::kCoast;
-      } else if (m == "brake") {
-        o.timeout_mode = TimeoutMode::kBrake;
-      } else {
-        throw UsageError("--timeout-mode: expected coast or brake, got '" + m + "'");
-      }
-    } else if (a == "--brake-current-a") {
-      o.brake_current_a = parse_non_negative(a, value());
-    } else if (a == "--speed-tau-ms") {
-      o.speed_tau_ms = parse_double(a, value());
-    } else if (a == "--servo-tau-ms") {
-      o.servo_tau_ms = parse_double(a, value());
-    } else if (a == "--stats") {
-      o.stats = true;
-    } else if (a == "--trace") {
-      o.trace = value();
-    } else if (a == "--no-dds") {
-      o.dds = false;
-    } else if (a == "--wait-readers") {
-      o.wait_readers = static_cast<int>(parse_long(a, value(), 0, 1000));
-    } else if (a == "--wait-timeout-s") {
-      o.wait_timeout_s = parse_double(a, value());
-      if (!(o.wait_timeout_s > 0.0)) throw UsageError("--wait-timeout-s must be > 0");
-    } else if (a == "--status-on-command") {
-      o.status_on_command = true;
-    } else if (a == "--print-cars") {
-      o.print_cars = true;
-    } else if (a == "--log-level") {
-      o.log_level = value();
-      if (spdlog::level::from_str(o.log_level) == spdlog::level::off && o.log_level != "off") {
-        throw UsageError("--log-level: unknown level '" + o.log_level + "'");
-      }
-    } else {
-      throw UsageError("unknown option '" + a + "'");
+// Parses the command line into *out. std::nullopt: run; otherwise the exit code (after --help,
+// --version, --completion-words or a CLI11 usage error, printed). The values' own checks throw
+// UsageError.
+std::optional<int> parse_options(int argc, char** argv, Options* out) {
+  Options& o = *out;
+  auto app_ptr = cli::make_app("mpog-plant", kDescription);
+  CLI::App& app = *app_ptr;
+  app.footer(dds::with_default_domain(kFooter));
+  cli::value(
+      app, "--scenario", "NAME|PATH",
+      "the scenario file (default merge2: deploy/scenarios/, docs/scenarios.md): lanes, the cars' "
+      "lanes, starts and VESC ids, the rates and the vehicle (wheelbase, radius, VESC conversions)",
+      [&](const std::string&, const char* next) { o.scenario = next; })
+      ->group("Scenario and cars");
+  cli::value(app, "--seed", "N",
+             "the starts jittered by the scenario's amplitudes (default 0: none)",
+             [&](const std::string& a, const char* next) {
+               o.seed = static_cast<uint64_t>(parse_long(a, next, 0, 1L << 62));
+             })
+      ->group("Scenario and cars");
+  cli::value(app, "--cars", "N", "the scenario's cars 0..N-1 (default: every car of the scenario)",
+             [&](const std::string& a, const char* next) {
+               o.cars = static_cast<int>(parse_long(a, next, 1, PlantConfig::kMaxCars));
+             })
+      ->group("Scenario and cars");
+  cli::value(app, "--car", "CAR:URI",
+             "car CAR's VESC is on bus URI: socketcan:IFACE | udp://GROUP:PORT | mem:NAME "
+             "(repeatable; cars may share a bus with distinct ids)",
+             [&](const std::string& a, const char* next) {
+               const auto [car, uri] = parse_car_arg(a, next);
+               if (o.bus_uri.count(car) != 0) {
+                 throw UsageError("--car: car " + std::to_string(car) + " is given twice");
+               }
+               o.bus_uri[car] = uri;
+             })
+      ->group("Scenario and cars");
+  cli::value(app, "--vesc-id", "CAR:ID",
+             "that VESC's controller id, 0..254 (default: the scenario's)",
+             [&](const std::string& a, const char* next) {
+               const auto [car, id] = parse_car_arg(a, next);
+               o.vesc_id[car] = static_cast<int>(parse_long(a + " id", id, 0, 254));
+             })
+      ->group("Scenario and cars");
+  const auto on_script = [&](const std::string& a, const char* next) {
+    const auto [car, text] = parse_car_arg(a, next);
+    try {
+      o.script[car] = a == "--script" ? SpeedProfile::load(text) : SpeedProfile::parse(text);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(a + " " + std::to_string(car) + ": " + e.what());
     }
-  }
+  };
+  cli::value(app, "--script", "CAR:FILE",
+             "car CAR (no bus) follows FILE: lines 'T_S,SPEED_MPS,STEER_RAD'", on_script)
+      ->group("Scenario and cars");
+  cli::value(app, "--profile", "CAR:PROFILE",
+             "the same inline: 'T,V,S;T,V,S;...' (piecewise linear, held after)", on_script)
+      ->group("Scenario and cars");
+  cli::value(
+      app, "--start-distance-m", "D",
+      "every car starts D m before the merge point (default: the scenario's starts)",
+      [&](const std::string& a, const char* next) { o.start_distance_m = parse_double(a, next); })
+      ->group("Scenario and cars");
+  cli::value(
+      app, "--start-speed-mps", "V", "... at speed V (default: the scenario's)",
+      [&](const std::string& a, const char* next) { o.start_speed_mps = parse_double(a, next); })
+      ->group("Scenario and cars");
+  cli::value(app, "--rate-hz", "R",
+             "dynamics integration rate, >= 200 (default: the scenario's, 200)",
+             [&](const std::string& a, const char* next) { o.rate_hz = parse_double(a, next); })
+      ->group("Timing");
+  cli::value(
+      app, "--state-rate-hz", "R", "VehicleState publish rate (default: the scenario's, 100)",
+      [&](const std::string& a, const char* next) { o.state_rate_hz = parse_double(a, next); })
+      ->group("Timing");
+  cli::value(app, "--status-rate-hz", "R",
+             "VESC STATUS/STATUS_4/STATUS_5 rate, 0 = off (default 50)",
+             [&](const std::string& a, const char* next) {
+               o.status_rate_hz = parse_non_negative(a, next);
+             })
+      ->group("Timing");
+  cli::value(
+      app, "--duration-s", "S", "stop after S seconds (default 0: until SIGINT/SIGTERM)",
+      [&](const std::string& a, const char* next) { o.duration_s = parse_non_negative(a, next); })
+      ->group("Timing");
+  cli::value(app, "--timeout-ms", "T",
+             "no motor command for T ms -> timeout (default: the scenario's [vehicle] "
+             "vesc_timeout_s, 200 ms)",
+             [&](const std::string& a, const char* next) {
+               o.timeout_ms = parse_double(a, next);
+               if (o.timeout_ms <= 0.0)
+                 throw UsageError("--timeout-ms must be > 0, got '" + std::string(next) + "'");
+             })
+      ->group("VESC model (docs/plant.md)");
+  cli::value(app, "--timeout-mode", "M",
+             "coast | brake (default: brake when the scenario's vesc_timeout_brake_current_a > 0); "
+             "steering holds either way",
+             [&](const std::string&, const char* next) {
+               const std::string m = next;
+               if (m == "coast") {
+                 o.timeout_mode = TimeoutMode::kCoast;
+               } else if (m == "brake") {
+                 o.timeout_mode = TimeoutMode::kBrake;
+               } else {
+                 throw UsageError("--timeout-mode: expected coast or brake, got '" + m + "'");
+               }
+             })
+      ->group("VESC model (docs/plant.md)");
+  cli::value(app, "--brake-current-a", "A",
+             "brake current of the brake mode (default: the scenario's, 10)",
+             [&](const std::string& a, const char* next) {
+               o.brake_current_a = parse_non_negative(a, next);
+             })
+      ->group("VESC model (docs/plant.md)");
+  cli::value(
+      app, "--speed-tau-ms", "T", "motor speed first-order lag (default 150)",
+      [&](const std::string& a, const char* next) { o.speed_tau_ms = parse_double(a, next); })
+      ->group("VESC model (docs/plant.md)");
+  cli::value(
+      app, "--servo-tau-ms", "T", "servo first-order lag (default 50)",
+      [&](const std::string& a, const char* next) { o.servo_tau_ms = parse_double(a, next); })
+      ->group("VESC model (docs/plant.md)");
+  cli::flag(app, "--stats", "print loop statistics at exit (rates, CPU % of one core, frames)",
+            [&] { o.stats = true; })
+      ->group("Output");
+  cli::value(app, "--trace", "FILE", "CSV of every car at the state rate",
+             [&](const std::string&, const char* next) { o.trace = next; })
+      ->group("Output");
+  cli::flag(app, "--no-dds", "do not publish VehicleState (no DDS participant)", [&] {
+    o.dds = false;
+  })->group("Output");
+  cli::value(app, "--wait-readers", "N",
+             "hold the cars at their starts until N readers of VehicleState have matched (at most "
+             "--wait-timeout-s, default 10; then a warning and the run starts anyway). Default 0: "
+             "start at once. With DDS Security each reader is a handshake (deploy/launch.sh)",
+             [&](const std::string& a, const char* next) {
+               o.wait_readers = static_cast<int>(parse_long(a, next, 0, 1000));
+             })
+      ->group("Output");
+  cli::value(app, "--wait-timeout-s", "S", "the longest --wait-readers waits (default 10)",
+             [&](const std::string& a, const char* next) {
+               o.wait_timeout_s = parse_double(a, next);
+               if (!(o.wait_timeout_s > 0.0)) throw UsageError("--wait-timeout-s must be > 0");
+             })
+      ->group("Output");
+  cli::flag(app, "--status-on-command",
+            "also answer each motor command at once with one STATUS frame (a measurement aid: "
+            "mpog-vesc-drive --rtt; a real VESC does not)",
+            [&] { o.status_on_command = true; })
+      ->group("Output");
+  cli::flag(app, "--print-cars",
+            "print the cars this command line would run as one JSON line (scenario, num_cars, per "
+            "car: lane, start, VESC id, strategy, bus) and exit 0, opening no bus and no DDS "
+            "(deploy/launch.sh asks it)",
+            [&] { o.print_cars = true; })
+      ->group("Scenario and cars");
+  cli::value(
+      app, "--log-level", "L", "trace | debug | info | warn | error (default info)",
+      [&](const std::string&, const char* next) {
+        o.log_level = next;
+        if (spdlog::level::from_str(o.log_level) == spdlog::level::off && o.log_level != "off") {
+          throw UsageError("--log-level: unknown level '" + o.log_level + "'");
+        }
+      })
+      ->group("Output");
+  if (auto rc = cli::parse(app, argc, argv)) return rc;
   for (const auto& [car, uri] : o.bus_uri) {
     if (o.script.count(car) != 0) {
       throw UsageError("car " + std::to_string(car) + " has both a bus (--car) and a script");
@@ -280,7 +317,7 @@ Options parse_options(int argc, char** argv) {
                        std::to_string(car) + " has no bus (--car)");
     }
   }
-  return o;
+  return std::nullopt;
 }
 
 // The number of cars the plant runs: --cars, or every car of the scenario; the cars named by
@@ -662,14 +699,9 @@ int run(const Options& o) {
 }  // namespace mpog::sim
 
 int main(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::fputs(mpog::dds::with_default_domain(mpog::sim::kHelp).c_str(), stdout);
-      return mpog::sim::kExitOk;
-    }
-  }
   try {
-    const mpog::sim::Options o = mpog::sim::parse_options(argc, argv);
+    mpog::sim::Options o;
+    if (auto rc = mpog::sim::parse_options(argc, argv, &o)) return *rc;
     return mpog::sim::run(o);
   } catch (const mpog::ScenarioError& e) {  // a scenario file that does not load
     std::fprintf(stderr, "mpog-plant: %s\n", e.what());

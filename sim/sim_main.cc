@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "cli/app.h"
 #include "common/car_setup.h"
 #include "common/merge.h"
 #include "common/qmdp.h"
@@ -25,100 +26,8 @@ namespace mpog {
 namespace {
 
 constexpr const char* kProgram = "mpog-sim";
-
-void print_help() {
-  std::printf(
-      "usage: mpog-sim modes [--distance M] [--speed V] [--beta B] [--threads N] [--json]\n"
-      "       mpog-sim merge [--scenario NAME|PATH] [--ego S] [--other S] [--strategy CAR:S]..\n"
-      "                      [--perturb none|sine|noise|ambiguous] [--latency-ms L] [--seed N]\n"
-      "                      [--inference maxent|naive] [--symmetric] [--json] [--csv FILE]\n"
-      "                      [--plot DIR] [--perturb-amplitude A] [--perturb-frequency F]\n"
-      "                      [--kill-planner CAR:T] [--safety on|off] [--fixed-obstacles on|off]\n"
-      "                      [--fault KIND:CAR:T[:D]] [--restart-s S]\n"
-      "       mpog-sim matrix --trials N [--scenario NAME|PATH] [--seed S] [--jobs J] [--json]\n"
-      "       mpog-sim faults --trials N [--kinds K,..] [--pairs EGO-OTHER,..]\n"
-      "                      [--scenario NAME|PATH] [--seed S] [--jobs J] [--duration-s D] "
-      "[--json]\n"
-      "       mpog-sim study inference [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
-      "                      [--jobs J] [--json]\n"
-      "       mpog-sim study perturb [--scenario NAME|PATH] [--other S] [--perturb sine|noise]\n"
-      "                      [--amplitudes A,..] [--frequencies F,..] [--seeds N] [--seed S]\n"
-      "                      [--beta B] [--jobs J] [--json]\n"
-      "       mpog-sim study ambiguous [--scenario NAME|PATH] [--other S] [--amplitudes a,..]\n"
-      "                      [--frequencies F,..] [--noise S] [--seeds N] [--seed S] [--beta B]\n"
-      "                      [--jobs J] [--json] [--plot DIR]\n"
-      "       mpog-sim study cars [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
-      "                      [--jobs J] [--json]   (default scenario merge3)\n"
-      "       mpog-sim scenario [NAME|PATH]    load a scenario and print what it holds\n"
-      "       mpog-sim orders [--scenario NAME|PATH] [--seed S] [--threads N] [--json] [--svg F]\n"
-      "                      the passing orders (modes) of a game of 2 to 4 cars\n"
-      "  S is one of: mpogames, ml, noinf, yield, noyield\n"
-      "  --scenario     the scenario file (default merge2: deploy/scenarios/merge2.toml; a NAME\n"
-      "                 of that folder or a PATH, docs/scenarios.md): lanes, the cars' starts and\n"
-      "                 strategies, horizon, dt, beta, the stack's rates, the vehicle\n"
-      "\n"
-      "merge    one closed-loop merge on the stack's own nodes (farm, planner, tracker; the\n"
-      "         plant with its emulated VESCs) of the scenario's 2 to 4 cars; --ego (car 0),\n"
-      "         --other (car 1), --strategy CAR:S (any car) default to the scenario's.\n"
-      "         Each car runs its own strategy, NE solves (farm 10 Hz), belief (planner\n"
-      "         50 Hz) and tracker (per state, 100 Hz); the dynamics at 200 Hz.\n"
-      "  --perturb      perturb the other car's acceleration (its plans, as its tracker drives\n"
-      "                 them): a 1 Hz, 1 m/s^2 sine, or Gaussian noise of 1 m/s^2 std per\n"
-      "                 planner tick\n"
-      "  --perturb-amplitude A  the sine's amplitude / the noise's std in m/s^2 (default 1)\n"
-      "  --perturb-frequency F  the sine's frequency in Hz (default 1; also ambiguous's f)\n"
-      "  --perturb ambiguous    the other car's planner applies the blend of its own two modes\n"
-      "                 with weight w(t) = 0.5 + a sin(2 pi f t) (+ noise) on mode 0\n"
-      "  --perturb-weight-amplitude a  in [0, 0.5] (default 0.25)\n"
-      "  --perturb-weight-noise S      std of Gaussian noise on w per planner tick (default 0)\n"
-      "  --latency-ms L VehicleState and EgoPlan latency, each L ms\n"
-      "  --kill-planner CAR:T  car CAR's planner dies T s in: its tracker's watchdog stops it\n"
-      "  --safety on|off       the trackers' safety layer (default: the scenario's [safety])\n"
-      "  --fixed-obstacles on|off  the farms solve a car its stack is stopping as a fixed "
-      "obstacle\n"
-      "                        (default on; off: a player, as in the paper)\n"
-      "  --seed N       randomises the start around the symmetric one (default 1)\n"
-      "  --symmetric    start exactly symmetric (no randomisation)\n"
-      "  --csv FILE     the per-tick trace; --plot DIR writes trajectories, beliefs and\n"
-      "                 accelerations as PNG (gnuplot) with the CSV\n"
-      "matrix   every ego x other pair of yield, noyield, ml, mpogames for N randomised trials:\n"
-      "         the success rates laid out like the paper's Table I\n"
-      "  --jobs J       run the independent trials on J threads (default 1); the table does\n"
-      "                 not depend on J\n"
-      "faults   the fault campaign (docs/operations.md, \"Faults\"): each fault kind hits either\n"
-      "         car of mpogames-yield, mpogames-mpogames and ml-ml, N trials each, at a random\n"
-      "         time in 0.5-3 s for 0.2-2 s (stops, outages, blackouts); killed services restart\n"
-      "         after 1 s. Per kind: collisions (must be 0), recovered merges, safe stops, time "
-      "to\n"
-      "         stop and to drive on (p50, p99), samples lost. Exit 3 when any trial collides.\n"
-      "  --kinds        some of kill_farm, kill_planner, kill_tracker, stop_farm, stop_planner,\n"
-      "                 can_outage, dds_blackout (default all)\n"
-      "  --pairs        strategy pairs (default mpogames-yield,mpogames-mpogames,ml-ml)\n"
-      "  --duration-s D each run's length (default 10)\n"
-      "  (merge) --fault KIND:CAR:T[:D]  one such fault in a merge; --restart-s S the restart\n"
-      "                 delay of a killed service (default 1; < 0: never)\n"
-      "study    the paper's findings over N seeds (medians; see docs/study.md)\n"
-      "  inference      ego mpogames vs yield / noyield with MaxEnt and naive inference: the\n"
-      "                 ego's belief in the true mode before, at and near the merge point\n"
-      "  perturb        ego ml and mpogames vs a perturbed other car (default mpogames, sine,\n"
-      "                 amplitudes 0,0.5,1,2 m/s^2 at 1 Hz): acceleration total variation,\n"
-      "                 belief crossings of 0.5, time ambiguous, peak jerk\n"
-      "  ambiguous      ego ml and mpogames vs an other car (default mpogames) that blends its\n"
-      "                 own two modes with w(t) = 0.5 + a sin(2 pi f t) (default a 0, 0.25, 0.5;\n"
-      "                 f 1 Hz; --noise: std on w), and unperturbed: time ambiguous before the\n"
-      "                 merge, tv_pass and peak jerk ratios, success; --plot DIR: ambiguous.png\n"
-      "  cars           a merge of N cars (merge3, merge4): every car mpogames, then each car in\n"
-      "                 turn ml, noinf, yield, noyield among mpogames cars: success, collision\n"
-      "                 and freeze rates, closest approach, passing orders\n"
-      "\n"
-      "modes    solve the merge's two local Nash equilibria (mode 0: ego first, mode 1: other\n"
-      "         first) from the symmetric start, with the MaxEnt LQ game around each.\n"
-      "  --distance M   both cars start M metres before the merge point (default 3)\n"
-      "  --speed V      both cars start at V m/s (default 2)\n"
-      "  --beta B       rationality (inverse temperature) of the MaxEnt game (default 1)\n"
-      "  --threads N    thread-pool size for the modes (default 2)\n"
-      "  --json         one JSON object instead of the table\n");
-}
+// A scenario that does not load is a usage error (common/scenario.h keeps its own constant).
+static_assert(kScenarioErrorExitCode == cli::kExitUsage);
 
 struct ModesOptions {
   double distance_m = 3.0;
@@ -375,163 +284,198 @@ int main_merge(int argc, char** argv) {
   bool json = false;
   std::string csv, plot_dir;
   std::vector<std::pair<int, Strategy>> car_strategies;  // --ego, --other, --strategy, in order
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (a == "--ego") {
-      car_strategies.emplace_back(0, parse_strategy_or_exit(a, next));
-      ++i;
-    } else if (a == "--other") {
-      car_strategies.emplace_back(1, parse_strategy_or_exit(a, next));
-      ++i;
-    } else if (a == "--strategy") {
-      const std::string v = next != nullptr ? next : "";
-      ++i;
-      const std::size_t colon = v.find(':');
-      if (colon == std::string::npos) {
-        cli::usage_error(kProgram, "--strategy: expected CAR:NAME, got '" + v + "'");
-      }
-      const std::string car = v.substr(0, colon);
-      const int k =
-          static_cast<int>(cli::parse_int_in(kProgram, a, car.c_str(), 0, kMaxPlayers - 1));
-      car_strategies.emplace_back(k, parse_strategy_or_exit(a, v.c_str() + colon + 1));
-    } else if (a == "--perturb") {
-      const std::string v = next != nullptr ? next : "";
-      ++i;
-      if (v == "none")
-        o.perturb = Perturbation::kNone;
-      else if (v == "sine")
-        o.perturb = Perturbation::kSine;
-      else if (v == "noise")
-        o.perturb = Perturbation::kNoise;
-      else if (v == "ambiguous")
-        o.perturb = Perturbation::kAmbiguous;
-      else
-        cli::usage_error(kProgram,
-                         "--perturb: unknown value '" + v + "' (none, sine, noise, ambiguous)");
-    } else if (a == "--perturb-weight-amplitude") {
-      o.perturb_weight_amplitude = parse_weight_amplitude(a, next);
-      ++i;
-    } else if (a == "--perturb-weight-noise") {
-      o.perturb_weight_noise = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (o.perturb_weight_noise < 0) {
-        cli::usage_error(kProgram, "--perturb-weight-noise must be >= 0, got " + std::string(next));
-      }
-    } else if (a == "--perturb-amplitude") {
-      o.perturb_amplitude_mps2 = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (o.perturb_amplitude_mps2 < 0) {
-        cli::usage_error(kProgram, "--perturb-amplitude must be >= 0, got " + std::string(next));
-      }
-    } else if (a == "--perturb-frequency") {
-      o.perturb_frequency_hz = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (o.perturb_frequency_hz < 0) {
-        cli::usage_error(kProgram, "--perturb-frequency must be >= 0, got " + std::string(next));
-      }
-    } else if (a == "--latency-ms") {
-      const double l = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (l < 0) cli::usage_error(kProgram, "--latency-ms must be >= 0, got " + std::string(next));
-      o.observation_latency_s = o.actuation_latency_s = l * 1e-3;
-    } else if (a == "--seed") {
-      const long s = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (s < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
-      o.seed = static_cast<uint64_t>(s);
-    } else if (a == "--inference") {
-      const std::string v = next != nullptr ? next : "";
-      ++i;
-      if (v == "maxent")
-        o.inference = Inference::kMaxEnt;
-      else if (v == "naive")
-        o.inference = Inference::kNaive;
-      else
-        cli::usage_error(kProgram, "--inference: unknown value '" + v + "' (maxent, naive)");
-    } else if (a == "--symmetric") {
-      o.randomize = false;
-    } else if (a == "--scenario") {
-      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
-      o.scenario = next;
-      ++i;
-    } else if (a == "--kill-planner") {
-      const std::string v = next != nullptr ? next : "";
-      ++i;
-      const std::size_t colon = v.find(':');
-      const std::string car = v.substr(0, colon);
-      if (colon == std::string::npos || car.size() != 1 || car[0] < '0' ||
-          car[0] >= '0' + kMaxPlayers) {
-        cli::usage_error(kProgram, "--kill-planner: expected CAR:T with CAR 0 to " +
-                                       std::to_string(kMaxPlayers - 1) + ", got '" + v + "'");
-      }
-      const std::string t = v.substr(colon + 1);
-      const double ts = cli::parse_double(kProgram, a, t.c_str());
-      if (!(ts >= 0)) cli::usage_error(kProgram, "--kill-planner: T must be >= 0, got '" + t + "'");
-      o.fault.kind = FaultKind::kKillPlanner;  // dies for good: its tracker stops the car
-      o.fault.car = car[0] - '0';
-      o.fault.at_s = ts;
-      o.restart_s = -1.0;
-    } else if (a == "--safety") {
-      const std::string v = next != nullptr ? next : "";
-      ++i;
-      if (v == "on") {
-        o.safety = 1;
-      } else if (v == "off") {
-        o.safety = 0;
-      } else {
-        cli::usage_error(kProgram, "--safety: expected on or off, got '" + v + "'");
-      }
-    } else if (a == "--fault") {
-      const std::string v = next != nullptr ? next : "";
-      ++i;
-      std::vector<std::string> parts;
-      std::size_t from = 0;
-      for (std::size_t c = v.find(':');; c = v.find(':', from)) {
-        parts.push_back(v.substr(from, c == std::string::npos ? std::string::npos : c - from));
-        if (c == std::string::npos) break;
-        from = c + 1;
-      }
-      const auto kind = parts.empty() ? std::nullopt : parse_fault_kind(parts[0]);
-      const bool car_ok = parts.size() >= 2 && parts[1].size() == 1 && parts[1][0] >= '0' &&
-                          parts[1][0] < '0' + kMaxPlayers;
-      if (!kind || *kind == FaultKind::kNone || parts.size() < 3 || parts.size() > 4 || !car_ok) {
-        cli::usage_error(kProgram,
-                         "--fault: expected KIND:CAR:T[:D] (KIND kill_farm, ..., "
-                         "dds_blackout; CAR 0 to " +
-                             std::to_string(kMaxPlayers - 1) + "), got '" + v + "'");
-      }
-      o.fault.kind = *kind;
-      o.fault.car = parts[1][0] - '0';
-      o.fault.at_s = cli::parse_double(kProgram, a, parts[2].c_str());
-      o.fault.duration_s = parts.size() == 4 ? cli::parse_double(kProgram, a, parts[3].c_str()) : 0;
-    } else if (a == "--restart-s") {
-      o.restart_s = cli::parse_double(kProgram, a, next);
-      ++i;
-    } else if (a == "--fixed-obstacles") {
-      const std::string v = next != nullptr ? next : "";
-      ++i;
-      if (v != "on" && v != "off") {
-        cli::usage_error(kProgram, "--fixed-obstacles: expected on or off, got '" + v + "'");
-      }
-      o.fix_stopped_cars = v == "on";
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--csv") {
-      if (next == nullptr) cli::usage_error(kProgram, "--csv needs a file");
-      csv = next;
-      ++i;
-    } else if (a == "--plot") {
-      if (next == nullptr) cli::usage_error(kProgram, "--plot needs a directory");
-      plot_dir = next;
-      ++i;
-    } else if (a == "--help" || a == "-h") {
-      print_help();
-      return 0;
-    } else {
-      cli::usage_error(kProgram, "unknown option for 'merge': '" + a + "'");
-    }
-  }
+  auto app = cli::make_app(
+      "mpog-sim merge",
+      "One closed-loop merge on the stack's own nodes (farm, planner, tracker; the plant with its "
+      "emulated VESCs) of the scenario's 2 to 4 cars. Each car runs its own strategy, NE solves "
+      "(farm 10 Hz), belief (planner 50 Hz) and tracker (per state, 100 Hz); the dynamics at 200 "
+      "Hz.");
+  cli::value(*app, "--ego", "S",
+             "car 0's strategy (mpogames, ml, noinf, yield or noyield; default: the scenario's)",
+             [&](const std::string& a, const char* next) {
+               car_strategies.emplace_back(0, parse_strategy_or_exit(a, next));
+             });
+  cli::value(*app, "--other", "S", "car 1's strategy (default: the scenario's)",
+             [&](const std::string& a, const char* next) {
+               car_strategies.emplace_back(1, parse_strategy_or_exit(a, next));
+             });
+  cli::value(*app, "--strategy", "CAR:S", "car CAR's strategy (any car; repeatable)",
+             [&](const std::string& a, const char* next) {
+               const std::string v = next;
+               const std::size_t colon = v.find(':');
+               if (colon == std::string::npos) {
+                 cli::usage_error(kProgram, "--strategy: expected CAR:NAME, got '" + v + "'");
+               }
+               const std::string car = v.substr(0, colon);
+               const int k = static_cast<int>(
+                   cli::parse_int_in(kProgram, a, car.c_str(), 0, kMaxPlayers - 1));
+               car_strategies.emplace_back(k, parse_strategy_or_exit(a, v.c_str() + colon + 1));
+             });
+  cli::value(*app, "--perturb", "none|sine|noise|ambiguous",
+             "perturb the other car's acceleration: a sine, Gaussian noise per planner tick, or "
+             "(ambiguous) its planner applies the blend of its own two modes with weight w(t) = "
+             "0.5 + a sin(2 pi f t) (+ noise) on mode 0",
+             [&](const std::string&, const char* next) {
+               const std::string v = next;
+               if (v == "none")
+                 o.perturb = Perturbation::kNone;
+               else if (v == "sine")
+                 o.perturb = Perturbation::kSine;
+               else if (v == "noise")
+                 o.perturb = Perturbation::kNoise;
+               else if (v == "ambiguous")
+                 o.perturb = Perturbation::kAmbiguous;
+               else
+                 cli::usage_error(kProgram, "--perturb: unknown value '" + v +
+                                                "' (none, sine, noise, ambiguous)");
+             });
+  cli::value(*app, "--perturb-weight-amplitude", "A",
+             "ambiguous: the weight amplitude a, in [0, 0.5] (default 0.25)",
+             [&](const std::string& a, const char* next) {
+               o.perturb_weight_amplitude = parse_weight_amplitude(a, next);
+             });
+  cli::value(*app, "--perturb-weight-noise", "S",
+             "ambiguous: std of Gaussian noise on w per planner tick (default 0)",
+             [&](const std::string& a, const char* next) {
+               o.perturb_weight_noise = cli::parse_double(kProgram, a, next);
+               if (o.perturb_weight_noise < 0) {
+                 cli::usage_error(kProgram,
+                                  "--perturb-weight-noise must be >= 0, got " + std::string(next));
+               }
+             });
+  cli::value(*app, "--perturb-amplitude", "A",
+             "the sine's amplitude / the noise's std in m/s^2 (default 1)",
+             [&](const std::string& a, const char* next) {
+               o.perturb_amplitude_mps2 = cli::parse_double(kProgram, a, next);
+               if (o.perturb_amplitude_mps2 < 0) {
+                 cli::usage_error(kProgram,
+                                  "--perturb-amplitude must be >= 0, got " + std::string(next));
+               }
+             });
+  cli::value(*app, "--perturb-frequency", "F",
+             "the sine's frequency in Hz (default 1; also ambiguous's f)",
+             [&](const std::string& a, const char* next) {
+               o.perturb_frequency_hz = cli::parse_double(kProgram, a, next);
+               if (o.perturb_frequency_hz < 0) {
+                 cli::usage_error(kProgram,
+                                  "--perturb-frequency must be >= 0, got " + std::string(next));
+               }
+             });
+  cli::value(*app, "--latency-ms", "L", "VehicleState and EgoPlan latency, each L ms",
+             [&](const std::string& a, const char* next) {
+               const double l = cli::parse_double(kProgram, a, next);
+               if (l < 0)
+                 cli::usage_error(kProgram, "--latency-ms must be >= 0, got " + std::string(next));
+               o.observation_latency_s = o.actuation_latency_s = l * 1e-3;
+             });
+  cli::value(*app, "--seed", "N", "randomises the start around the symmetric one (default 1)",
+             [&](const std::string& a, const char* next) {
+               const long s = cli::parse_int(kProgram, a, next);
+               if (s < 0)
+                 cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+               o.seed = static_cast<uint64_t>(s);
+             });
+  cli::value(*app, "--inference", "maxent|naive", "the planners' belief update (default maxent)",
+             [&](const std::string&, const char* next) {
+               const std::string v = next;
+               if (v == "maxent")
+                 o.inference = Inference::kMaxEnt;
+               else if (v == "naive")
+                 o.inference = Inference::kNaive;
+               else
+                 cli::usage_error(kProgram,
+                                  "--inference: unknown value '" + v + "' (maxent, naive)");
+             });
+  cli::flag(*app, "--symmetric", "start exactly symmetric (no randomisation)",
+            [&] { o.randomize = false; });
+  cli::value(*app, "--scenario", "NAME|PATH",
+             "the scenario file (a NAME of deploy/scenarios or a PATH, docs/scenarios.md): lanes, "
+             "the cars' starts and strategies, horizon, dt, beta, the stack's rates, the vehicle "
+             "(default merge2)",
+             [&](const std::string&, const char* next) { o.scenario = next; });
+  cli::value(*app, "--kill-planner", "CAR:T",
+             "car CAR's planner dies T s in: its tracker's watchdog stops it",
+             [&](const std::string& a, const char* next) {
+               const std::string v = next;
+               const std::size_t colon = v.find(':');
+               const std::string car = v.substr(0, colon);
+               if (colon == std::string::npos || car.size() != 1 || car[0] < '0' ||
+                   car[0] >= '0' + kMaxPlayers) {
+                 cli::usage_error(kProgram, "--kill-planner: expected CAR:T with CAR 0 to " +
+                                                std::to_string(kMaxPlayers - 1) + ", got '" + v +
+                                                "'");
+               }
+               const std::string t = v.substr(colon + 1);
+               const double ts = cli::parse_double(kProgram, a, t.c_str());
+               if (!(ts >= 0))
+                 cli::usage_error(kProgram, "--kill-planner: T must be >= 0, got '" + t + "'");
+               o.fault.kind = FaultKind::kKillPlanner;  // dies for good: its tracker stops the car
+               o.fault.car = car[0] - '0';
+               o.fault.at_s = ts;
+               o.restart_s = -1.0;
+             });
+  cli::value(*app, "--safety", "on|off",
+             "the trackers' safety layer (default: the scenario's [safety])",
+             [&](const std::string&, const char* next) {
+               const std::string v = next;
+               if (v == "on") {
+                 o.safety = 1;
+               } else if (v == "off") {
+                 o.safety = 0;
+               } else {
+                 cli::usage_error(kProgram, "--safety: expected on or off, got '" + v + "'");
+               }
+             });
+  cli::value(
+      *app, "--fault", "KIND:CAR:T[:D]",
+      "one fault (a kind of the faults command's --kinds) on car CAR at T s for D s",
+      [&](const std::string& a, const char* next) {
+        const std::string v = next;
+        std::vector<std::string> parts;
+        std::size_t from = 0;
+        for (std::size_t c = v.find(':');; c = v.find(':', from)) {
+          parts.push_back(v.substr(from, c == std::string::npos ? std::string::npos : c - from));
+          if (c == std::string::npos) break;
+          from = c + 1;
+        }
+        const auto kind = parts.empty() ? std::nullopt : parse_fault_kind(parts[0]);
+        const bool car_ok = parts.size() >= 2 && parts[1].size() == 1 && parts[1][0] >= '0' &&
+                            parts[1][0] < '0' + kMaxPlayers;
+        if (!kind || *kind == FaultKind::kNone || parts.size() < 3 || parts.size() > 4 || !car_ok) {
+          cli::usage_error(kProgram,
+                           "--fault: expected KIND:CAR:T[:D] (KIND kill_farm, ..., "
+                           "dds_blackout; CAR 0 to " +
+                               std::to_string(kMaxPlayers - 1) + "), got '" + v + "'");
+        }
+        o.fault.kind = *kind;
+        o.fault.car = parts[1][0] - '0';
+        o.fault.at_s = cli::parse_double(kProgram, a, parts[2].c_str());
+        o.fault.duration_s =
+            parts.size() == 4 ? cli::parse_double(kProgram, a, parts[3].c_str()) : 0;
+      });
+  cli::value(*app, "--restart-s", "S",
+             "the restart delay of a killed service (default 1; < 0: never)",
+             [&](const std::string& a, const char* next) {
+               o.restart_s = cli::parse_double(kProgram, a, next);
+             });
+  cli::value(*app, "--fixed-obstacles", "on|off",
+             "the farms solve a car its stack is stopping as a fixed obstacle (default on; off: a "
+             "player, as in the paper)",
+             [&](const std::string&, const char* next) {
+               const std::string v = next;
+               if (v != "on" && v != "off") {
+                 cli::usage_error(kProgram,
+                                  "--fixed-obstacles: expected on or off, got '" + v + "'");
+               }
+               o.fix_stopped_cars = v == "on";
+             });
+  cli::flag(*app, "--json", "one JSON object instead of the text", [&] { json = true; });
+  cli::value(*app, "--csv", "FILE", "write the per-tick trace",
+             [&](const std::string&, const char* next) { csv = next; });
+  cli::value(*app, "--plot", "DIR",
+             "write trajectories, beliefs and accelerations as PNG (gnuplot) with the CSV",
+             [&](const std::string&, const char* next) { plot_dir = next; });
+  if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   const MergeSetup setup = load_merge_setup(o.scenario);
   for (const auto& [car, st] : car_strategies) {
     if (car >= setup.num_cars()) {
@@ -608,25 +552,27 @@ int main_merge(int argc, char** argv) {
   return 0;
 }
 
-// The flags every batch of runs takes (matrix, faults): --trials N, --seed S, --jobs J. True when
-// `a` was one of them (its value consumed: *i advanced).
-bool parse_runs_flag(const std::string& a, const char* next, int* i, long* trials, long* seed,
-                     long* jobs) {
-  if (a == "--trials") {
-    *trials = cli::parse_int(kProgram, a, next);
-    ++*i;
-    if (*trials < 1) cli::usage_error(kProgram, "--trials must be >= 1, got " + std::string(next));
-  } else if (a == "--seed") {
-    *seed = cli::parse_int(kProgram, a, next);
-    ++*i;
-    if (*seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
-  } else if (a == "--jobs") {
-    *jobs = cli::parse_int_in(kProgram, a, next, 1, 64);
-    ++*i;
-  } else {
-    return false;
-  }
-  return true;
+// The options every batch of runs takes (matrix, faults): --trials N, --seed S, --jobs J.
+void add_runs_options(CLI::App& app, long* trials, long* seed, long* jobs) {
+  cli::value(app, "--trials", "N", "the number of randomised trials (required, >= 1)",
+             [trials](const std::string& a, const char* next) {
+               *trials = cli::parse_int(kProgram, a, next);
+               if (*trials < 1) {
+                 cli::usage_error(kProgram, "--trials must be >= 1, got " + std::string(next));
+               }
+             });
+  cli::value(app, "--seed", "S", "the first trial's seed (default 1)",
+             [seed](const std::string& a, const char* next) {
+               *seed = cli::parse_int(kProgram, a, next);
+               if (*seed < 0) {
+                 cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+               }
+             });
+  cli::value(app, "--jobs", "J",
+             "run the independent trials on J threads (default 1); the results do not depend on J",
+             [jobs](const std::string& a, const char* next) {
+               *jobs = cli::parse_int_in(kProgram, a, next, 1, 64);
+             });
 }
 
 int main_matrix(int argc, char** argv) {
@@ -635,24 +581,18 @@ int main_matrix(int argc, char** argv) {
   long jobs = 1;
   bool json = false;
   std::string scenario = kDefaultScenario;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (parse_runs_flag(a, next, &i, &trials, &seed, &jobs)) {
-      continue;
-    } else if (a == "--scenario") {
-      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
-      scenario = next;
-      ++i;
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--help" || a == "-h") {
-      print_help();
-      return 0;
-    } else {
-      cli::usage_error(kProgram, "unknown option for 'matrix': '" + a + "'");
-    }
-  }
+  auto app =
+      cli::make_app("mpog-sim matrix",
+                    "Every ego x other pair of yield, noyield, ml, mpogames for N randomised "
+                    "trials: the success rates laid out like the paper's Table I.");
+  add_runs_options(*app, &trials, &seed, &jobs);
+  cli::value(*app, "--scenario", "NAME|PATH",
+             "the scenario file (a NAME of deploy/scenarios or a PATH, docs/scenarios.md): lanes, "
+             "the cars' starts and strategies, horizon, dt, beta, the stack's rates, the vehicle "
+             "(default merge2)",
+             [&](const std::string&, const char* next) { scenario = next; });
+  cli::flag(*app, "--json", "one JSON object instead of the table", [&] { json = true; });
+  if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   if (trials < 1) cli::usage_error(kProgram, "matrix needs --trials N (N >= 1)");
   MatrixOptions mo;
   mo.trials = static_cast<int>(trials);
@@ -716,68 +656,70 @@ int main_faults(int argc, char** argv) {
   bool json = false;
   FaultCampaignOptions fo;
   fo.base.duration_s = 10.0;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (parse_runs_flag(a, next, &i, &trials, &seed, &jobs)) {
-      continue;
-    } else if (a == "--duration-s") {
-      fo.base.duration_s = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (!(fo.base.duration_s > 0))
-        cli::usage_error(kProgram, "--duration-s must be > 0, got " + std::string(next));
-    } else if (a == "--kinds") {
-      if (next == nullptr) cli::usage_error(kProgram, "--kinds needs a list");
-      fo.kinds.clear();
-      std::string list = next;
-      ++i;
-      std::size_t from = 0;
-      for (;;) {
-        const std::size_t c = list.find(',', from);
-        const std::string name = list.substr(from, c == std::string::npos ? c : c - from);
-        const auto k = parse_fault_kind(name);
-        if (!k || *k == FaultKind::kNone) {
-          cli::usage_error(kProgram, "--kinds: unknown fault kind '" + name + "'");
+  auto app = cli::make_app(
+      "mpog-sim faults",
+      "The fault campaign (docs/operations.md, \"Faults\"): each fault kind hits either car of "
+      "mpogames-yield, mpogames-mpogames and ml-ml, N trials each, at a random time in 0.5-3 s for "
+      "0.2-2 s; killed services restart after 1 s. Per kind: collisions (must be 0), recovered "
+      "merges, safe stops, time to stop and to drive on (p50, p99), samples lost. Exit 3 when any "
+      "trial collides.");
+  add_runs_options(*app, &trials, &seed, &jobs);
+  cli::value(*app, "--duration-s", "D", "each run's length in s (default 10)",
+             [&](const std::string& a, const char* next) {
+               fo.base.duration_s = cli::parse_double(kProgram, a, next);
+               if (!(fo.base.duration_s > 0))
+                 cli::usage_error(kProgram, "--duration-s must be > 0, got " + std::string(next));
+             });
+  cli::value(*app, "--kinds", "K,..",
+             "some of kill_farm, kill_planner, kill_tracker, stop_farm, stop_planner, can_outage, "
+             "dds_blackout (default all)",
+             [&](const std::string&, const char* next) {
+               fo.kinds.clear();
+               std::string list = next;
+               std::size_t from = 0;
+               for (;;) {
+                 const std::size_t c = list.find(',', from);
+                 const std::string name = list.substr(from, c == std::string::npos ? c : c - from);
+                 const auto k = parse_fault_kind(name);
+                 if (!k || *k == FaultKind::kNone) {
+                   cli::usage_error(kProgram, "--kinds: unknown fault kind '" + name + "'");
+                 }
+                 fo.kinds.push_back(*k);
+                 if (c == std::string::npos) break;
+                 from = c + 1;
+               }
+             });
+  cli::value(
+      *app, "--pairs", "EGO-OTHER,..",
+      "strategy pairs (default mpogames-yield,mpogames-mpogames,ml-ml)",
+      [&](const std::string&, const char* next) {
+        fo.pairs.clear();
+        const std::string list = next;
+        std::size_t from = 0;
+        for (;;) {
+          const std::size_t c = list.find(',', from);
+          const std::string pair = list.substr(from, c == std::string::npos ? c : c - from);
+          const std::size_t dash = pair.find('-');
+          const auto ego =
+              dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(0, dash));
+          const auto other =
+              dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(dash + 1));
+          if (!ego || !other) {
+            cli::usage_error(kProgram, std::string("--pairs: expected EGO-OTHER strategies (") +
+                                           strategy_names() + "), got '" + pair + "'");
+          }
+          fo.pairs.push_back({*ego, *other});
+          if (c == std::string::npos) break;
+          from = c + 1;
         }
-        fo.kinds.push_back(*k);
-        if (c == std::string::npos) break;
-        from = c + 1;
-      }
-    } else if (a == "--pairs") {
-      if (next == nullptr) cli::usage_error(kProgram, "--pairs needs a list of EGO-OTHER");
-      fo.pairs.clear();
-      const std::string list = next;
-      ++i;
-      std::size_t from = 0;
-      for (;;) {
-        const std::size_t c = list.find(',', from);
-        const std::string pair = list.substr(from, c == std::string::npos ? c : c - from);
-        const std::size_t dash = pair.find('-');
-        const auto ego =
-            dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(0, dash));
-        const auto other =
-            dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(dash + 1));
-        if (!ego || !other) {
-          cli::usage_error(kProgram, std::string("--pairs: expected EGO-OTHER strategies (") +
-                                         strategy_names() + "), got '" + pair + "'");
-        }
-        fo.pairs.push_back({*ego, *other});
-        if (c == std::string::npos) break;
-        from = c + 1;
-      }
-    } else if (a == "--scenario") {
-      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
-      fo.base.scenario = next;
-      ++i;
-    } else if (a == "--json") {
-      json = true;
-    } else if (a == "--help" || a == "-h") {
-      print_help();
-      return 0;
-    } else {
-      cli::usage_error(kProgram, "unknown option for 'faults': '" + a + "'");
-    }
-  }
+      });
+  cli::value(*app, "--scenario", "NAME|PATH",
+             "the scenario file (a NAME of deploy/scenarios or a PATH, docs/scenarios.md): lanes, "
+             "the cars' starts and strategies, horizon, dt, beta, the stack's rates, the vehicle "
+             "(default merge2)",
+             [&](const std::string&, const char* next) { fo.base.scenario = next; });
+  cli::flag(*app, "--json", "one JSON object instead of the table", [&] { json = true; });
+  if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   if (trials < 1) cli::usage_error(kProgram, "faults needs --trials N (N >= 1)");
   fo.trials = static_cast<int>(trials);
   fo.seed = static_cast<uint64_t>(seed);
@@ -1483,15 +1425,37 @@ int run_study_cars(const StudyCommon& c) {
   return 0;
 }
 
+std::string study_description(const std::string& what) {
+  if (what == "inference") {
+    return "Ego mpogames vs yield / noyield with MaxEnt and naive inference: the ego's belief in "
+           "the true mode before, at and near the merge point.";
+  }
+  if (what == "perturb") {
+    return "Ego ml and mpogames vs a perturbed other car (default mpogames, sine, amplitudes "
+           "0,0.5,1,2 m/s^2 at 1 Hz): acceleration total variation, belief crossings of 0.5, time "
+           "ambiguous, peak jerk.";
+  }
+  if (what == "ambiguous") {
+    return "Ego ml and mpogames vs an other car (default mpogames) that blends its own two modes "
+           "with w(t) = 0.5 + a sin(2 pi f t) (default a 0, 0.25, 0.5; f 1 Hz; --noise: std on w), "
+           "and unperturbed: time ambiguous before the merge, tv_pass and peak jerk ratios, "
+           "success; --plot DIR: ambiguous.png.";
+  }
+  return "A merge of N cars (default merge3; merge4): every car mpogames, then each car in turn "
+         "ml, noinf, yield, noyield among mpogames cars: success, collision and freeze rates, "
+         "closest approach, passing orders.";
+}
+
 int main_study(int argc, char** argv) {
-  if (argc < 3) {
-    cli::usage_error(kProgram, "study needs an experiment: inference, perturb, ambiguous or cars");
+  // The experiment: a CLI11 subcommand of `mpog-sim study` (its options are parsed below).
+  auto study = cli::make_app("mpog-sim study",
+                             "The paper's findings over N seeds (medians; see docs/study.md).");
+  study->require_subcommand(1);
+  for (const char* name : {"inference", "perturb", "ambiguous", "cars"}) {
+    study->add_subcommand(name, study_description(name))->prefix_command();
   }
+  if (auto rc = cli::parse(*study, std::min(argc - 1, 2), argv + 1)) return *rc;
   const std::string what = argv[2];
-  if (what != "inference" && what != "perturb" && what != "ambiguous" && what != "cars") {
-    cli::usage_error(
-        kProgram, "study: unknown experiment '" + what + "' (inference, perturb, ambiguous, cars)");
-  }
   StudyCommon c;
   if (what == "cars") c.scenario = "merge3";
   Strategy other = Strategy::kMpogames;
@@ -1501,77 +1465,87 @@ int main_study(int argc, char** argv) {
   if (what == "ambiguous") amplitudes = {0.0, 0.25, 0.5};  // weight amplitudes a
   double weight_noise = 0.0;
   std::string plot_dir;
-  for (int i = 3; i < argc; ++i) {
-    const std::string a = argv[i];
-    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (a == "--seeds") {
-      const long n = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (n < 1) cli::usage_error(kProgram, "--seeds must be >= 1, got " + std::string(next));
-      c.seeds = static_cast<int>(n);
-    } else if (a == "--seed") {
-      c.seed = cli::parse_int(kProgram, a, next);
-      ++i;
-      if (c.seed < 0) cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
-    } else if (a == "--jobs") {
-      c.jobs = cli::parse_int_in(kProgram, a, next, 1, 64);
-      ++i;
-    } else if (a == "--json") {
-      c.json = true;
-    } else if (a == "--scenario") {
-      if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
-      c.scenario = next;
-      ++i;
-    } else if (a == "--beta") {
-      c.beta = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (!(c.beta > 0)) cli::usage_error(kProgram, "--beta must be > 0, got " + std::string(next));
-    } else if (a == "--other" && (what == "perturb" || what == "ambiguous")) {
-      other = parse_strategy_or_exit(a, next);
-      ++i;
-    } else if (a == "--perturb" && what == "perturb") {
-      const std::string v = next != nullptr ? next : "";
-      ++i;
-      if (v == "sine")
-        kind = Perturbation::kSine;
-      else if (v == "noise")
-        kind = Perturbation::kNoise;
-      else
-        cli::usage_error(kProgram, "--perturb: unknown value '" + v + "' (sine, noise)");
-    } else if (a == "--amplitudes" && what == "perturb") {
-      amplitudes = parse_list(a, next, 0.0);
-      ++i;
-    } else if (a == "--amplitudes" && what == "ambiguous") {
-      amplitudes = parse_list(a, next, 0.0);
-      for (const double w : amplitudes) {
-        if (w > 0.5) {
-          char got[32];
-          std::snprintf(got, sizeof got, "%g", w);
-          cli::usage_error(kProgram, "--amplitudes: weight amplitudes must be in [0, 0.5], got " +
-                                         std::string(got));
-        }
-      }
-      ++i;
-    } else if (a == "--noise" && what == "ambiguous") {
-      weight_noise = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (weight_noise < 0) {
-        cli::usage_error(kProgram, "--noise must be >= 0, got " + std::string(next));
-      }
-    } else if (a == "--plot" && what == "ambiguous") {
-      if (next == nullptr) cli::usage_error(kProgram, "--plot needs a directory");
-      plot_dir = next;
-      ++i;
-    } else if (a == "--frequencies" && (what == "perturb" || what == "ambiguous")) {
-      freqs = parse_list(a, next, 0.0);
-      ++i;
-    } else if (a == "--help" || a == "-h") {
-      print_help();
-      return 0;
-    } else {
-      cli::usage_error(kProgram, "unknown option for 'study " + what + "': '" + a + "'");
-    }
-  }
+  auto app = cli::make_app("mpog-sim study " + what, study_description(what));
+  cli::value(*app, "--seeds", "N", "the number of seeds (medians over them)",
+             [&](const std::string& a, const char* next) {
+               const long n = cli::parse_int(kProgram, a, next);
+               if (n < 1)
+                 cli::usage_error(kProgram, "--seeds must be >= 1, got " + std::string(next));
+               c.seeds = static_cast<int>(n);
+             });
+  cli::value(*app, "--seed", "S", "the first seed (default 1)",
+             [&](const std::string& a, const char* next) {
+               c.seed = cli::parse_int(kProgram, a, next);
+               if (c.seed < 0)
+                 cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
+             });
+  cli::value(*app, "--jobs", "J",
+             "run the independent runs on J threads (default 1); the results do not depend on J",
+             [&](const std::string& a, const char* next) {
+               c.jobs = cli::parse_int_in(kProgram, a, next, 1, 64);
+             });
+  cli::flag(*app, "--json", "one JSON object instead of the table", [&] { c.json = true; });
+  cli::value(*app, "--scenario", "NAME|PATH",
+             "the scenario file (a NAME of deploy/scenarios or a PATH, docs/scenarios.md): lanes, "
+             "the cars' starts and strategies, horizon, dt, beta, the stack's rates, the vehicle "
+             "(default merge2)",
+             [&](const std::string&, const char* next) { c.scenario = next; });
+  cli::value(*app, "--beta", "B", "rationality of the MaxEnt game (default: the scenario's)",
+             [&](const std::string& a, const char* next) {
+               c.beta = cli::parse_double(kProgram, a, next);
+               if (!(c.beta > 0))
+                 cli::usage_error(kProgram, "--beta must be > 0, got " + std::string(next));
+             });
+  if ((what == "perturb" || what == "ambiguous"))
+    cli::value(
+        *app, "--other", "S", "the other car's strategy (default mpogames)",
+        [&](const std::string& a, const char* next) { other = parse_strategy_or_exit(a, next); });
+  if (what == "perturb")
+    cli::value(*app, "--perturb", "sine|noise", "the perturbation (default sine)",
+               [&](const std::string&, const char* next) {
+                 const std::string v = next;
+                 if (v == "sine")
+                   kind = Perturbation::kSine;
+                 else if (v == "noise")
+                   kind = Perturbation::kNoise;
+                 else
+                   cli::usage_error(kProgram, "--perturb: unknown value '" + v + "' (sine, noise)");
+               });
+  if (what == "perturb")
+    cli::value(
+        *app, "--amplitudes", "A,..", "the perturbation's amplitudes in m/s^2 (default 0,0.5,1,2)",
+        [&](const std::string& a, const char* next) { amplitudes = parse_list(a, next, 0.0); });
+  if (what == "ambiguous")
+    cli::value(*app, "--amplitudes", "a,..",
+               "the weight amplitudes a, in [0, 0.5] (default 0,0.25,0.5)",
+               [&](const std::string& a, const char* next) {
+                 amplitudes = parse_list(a, next, 0.0);
+                 for (const double w : amplitudes) {
+                   if (w > 0.5) {
+                     char got[32];
+                     std::snprintf(got, sizeof got, "%g", w);
+                     cli::usage_error(kProgram,
+                                      "--amplitudes: weight amplitudes must be in [0, 0.5], got " +
+                                          std::string(got));
+                   }
+                 }
+               });
+  if (what == "ambiguous")
+    cli::value(*app, "--noise", "S",
+               "std of Gaussian noise on the weight w per planner tick (default 0)",
+               [&](const std::string& a, const char* next) {
+                 weight_noise = cli::parse_double(kProgram, a, next);
+                 if (weight_noise < 0) {
+                   cli::usage_error(kProgram, "--noise must be >= 0, got " + std::string(next));
+                 }
+               });
+  if (what == "ambiguous")
+    cli::value(*app, "--plot", "DIR", "write ambiguous.png",
+               [&](const std::string&, const char* next) { plot_dir = next; });
+  if ((what == "perturb" || what == "ambiguous"))
+    cli::value(*app, "--frequencies", "F,..", "the frequencies in Hz (default 1)",
+               [&](const std::string& a, const char* next) { freqs = parse_list(a, next, 0.0); });
+  if (auto rc = cli::parse(*app, argc - 2, argv + 2)) return *rc;
   c.setup = load_merge_setup(c.scenario);
   if (std::isnan(c.beta)) c.beta = c.setup.beta;
   if (what == "cars") return run_study_cars(c);
@@ -1591,16 +1565,12 @@ int main_study(int argc, char** argv) {
 // holds (exit 2 naming file, line, key and value when it does not load).
 int main_scenario(int argc, char** argv) {
   std::string name = kDefaultScenario;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a == "--help" || a == "-h") {
-      print_help();
-      return 0;
-    }
-    if (!a.empty() && a[0] == '-')
-      cli::usage_error(kProgram, "unknown option for 'scenario': '" + a + "'");
-    name = a;
-  }
+  auto app = cli::make_app("mpog-sim scenario",
+                           "Loads a scenario as every entry point does and prints what it holds "
+                           "(exit 2 naming file, line, key and value when it does not load).");
+  app->add_option("scenario", name, "a NAME of deploy/scenarios or a PATH (default merge2)")
+      ->type_name("NAME|PATH");
+  if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   const MergeSetup m = load_merge_setup(name);
   const Scenario& s = m.scenario;
   std::printf("scenario %s (%s)%s%s\n", s.name.c_str(), s.source.c_str(),
@@ -1637,35 +1607,35 @@ int main_scenario(int argc, char** argv) {
 
 int main_modes(int argc, char** argv) {
   ModesOptions o;
-  for (int i = 2; i < argc; ++i) {
-    const std::string a = argv[i];
-    const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
-    if (a == "--json") {
-      o.json = true;
-    } else if (a == "--distance") {
-      o.distance_m = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (!(o.distance_m > 0))
-        cli::usage_error(kProgram, "--distance must be > 0, got " + std::string(next));
-    } else if (a == "--speed") {
-      o.speed_mps = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (!(o.speed_mps >= 0))
-        cli::usage_error(kProgram, "--speed must be >= 0, got " + std::string(next));
-    } else if (a == "--beta") {
-      o.beta = cli::parse_double(kProgram, a, next);
-      ++i;
-      if (!(o.beta > 0)) cli::usage_error(kProgram, "--beta must be > 0, got " + std::string(next));
-    } else if (a == "--threads") {
-      o.threads = cli::parse_int_in(kProgram, a, next, 1, 64);
-      ++i;
-    } else if (a == "--help" || a == "-h") {
-      print_help();
-      return 0;
-    } else {
-      cli::usage_error(kProgram, "unknown option for 'modes': '" + a + "'");
-    }
-  }
+  auto app = cli::make_app("mpog-sim modes",
+                           "Solves the merge's two local Nash equilibria (mode 0: ego first, mode "
+                           "1: other first) from the symmetric start, with the MaxEnt LQ game "
+                           "around each.");
+  cli::flag(*app, "--json", "one JSON object instead of the table", [&] { o.json = true; });
+  cli::value(*app, "--distance", "M", "both cars start M metres before the merge point (default 3)",
+             [&](const std::string& a, const char* next) {
+               o.distance_m = cli::parse_double(kProgram, a, next);
+               if (!(o.distance_m > 0))
+                 cli::usage_error(kProgram, "--distance must be > 0, got " + std::string(next));
+             });
+  cli::value(*app, "--speed", "V", "both cars start at V m/s (default 2)",
+             [&](const std::string& a, const char* next) {
+               o.speed_mps = cli::parse_double(kProgram, a, next);
+               if (!(o.speed_mps >= 0))
+                 cli::usage_error(kProgram, "--speed must be >= 0, got " + std::string(next));
+             });
+  cli::value(*app, "--beta", "B",
+             "rationality (inverse temperature) of the MaxEnt game (default 1)",
+             [&](const std::string& a, const char* next) {
+               o.beta = cli::parse_double(kProgram, a, next);
+               if (!(o.beta > 0))
+                 cli::usage_error(kProgram, "--beta must be > 0, got " + std::string(next));
+             });
+  cli::value(*app, "--threads", "N", "thread-pool size for the modes (default 2)",
+             [&](const std::string& a, const char* next) {
+               o.threads = cli::parse_int_in(kProgram, a, next, 1, 64);
+             });
+  if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   return run_modes(o);
 }
 
@@ -1673,10 +1643,20 @@ int main_modes(int argc, char** argv) {
 }  // namespace mpog
 
 int main(int argc, char** argv) {
-  if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
-    mpog::print_help();
-    return argc < 2 ? mpog::cli::kUsageError : 0;
-  }
+  // The commands: CLI11 subcommands, each parsing its own options (main_merge, ...).
+  auto app = mpog::cli::make_app(mpog::kProgram, "In-process experiments with the game core.");
+  app->require_subcommand(1);
+  const std::vector<std::pair<const char*, const char*>> commands = {
+      {"modes", "the merge's two local Nash equilibria from the symmetric start"},
+      {"merge", "one closed-loop merge on the stack's own nodes"},
+      {"matrix", "every ego x other strategy pair over N randomised trials (Table I)"},
+      {"faults", "the fault campaign"},
+      {"study", "the paper's findings over N seeds (inference, perturb, ambiguous, cars)"},
+      {"scenario", "load a scenario and print what it holds"},
+      {"orders", "the passing orders (modes) of a game of 2 to 4 cars"},
+  };
+  for (const auto& [name, help] : commands) app->add_subcommand(name, help)->prefix_command();
+  if (auto rc = mpog::cli::parse(*app, std::min(argc, 2), argv)) return *rc;
   const std::string command = argv[1];
   // The nodes log what the services log (watchdog stops, dropped samples): to stderr, so stdout
   // stays the results; warnings and worse only (a study runs thousands of merges).
@@ -1694,7 +1674,7 @@ int main(int argc, char** argv) {
     return mpog::kScenarioErrorExitCode;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mpog-sim: %s\n", e.what());
-    return 1;
+    return mpog::cli::kExitFailure;
   }
-  mpog::cli::usage_error(mpog::kProgram, "unknown command '" + command + "'");
+  return mpog::cli::kExitUsage;  // not reached: CLI11 refused any other command
 }

@@ -125,8 +125,9 @@ bool write_approx_plot(const std::vector<ToyApproxRow>& rows, const std::vector<
 
 int run_toy_approx(int argc, char** argv) {
   std::map<std::string, std::string> o;
-  const std::string error = parse_options(argc, argv, {"--eps-values", "--beta-values", "--plot"},
-                                          {"--json", "--help"}, &o);
+  const std::string error =
+      parse_options("mpog-toy approx", argc, argv, {"--eps-values", "--beta-values", "--plot"},
+                    {"--json", "--help"}, &o);
   if (!error.empty()) return usage_error("approx", error, kApproxUsage);
   if (o.count("--help")) {
     std::printf(
@@ -303,9 +304,10 @@ bool write_merge_plot(const std::vector<Merge1dStudy>& rows, const std::string& 
 
 int run_toy_merge1d(int argc, char** argv) {
   std::map<std::string, std::string> o;
-  const std::string error = parse_options(
-      argc, argv, {"--beta-values", "--leads", "--horizon", "--points", "--half-width", "--plot"},
-      {"--json", "--help"}, &o);
+  const std::string error =
+      parse_options("mpog-toy merge1d", argc, argv,
+                    {"--beta-values", "--leads", "--horizon", "--points", "--half-width", "--plot"},
+                    {"--json", "--help"}, &o);
   if (!error.empty()) return usage_error("merge1d", error, kMergeUsage);
   if (o.count("--help")) {
     std::printf(

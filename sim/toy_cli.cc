@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <sys/wait.h>
 
+#include <CLI/CLI.hpp>
 #include <cerrno>
 #include <climits>
 #include <cmath>
@@ -13,6 +14,8 @@
 #include <fstream>
 #include <sstream>
 #include <vector>
+
+#include "cli/app.h"
 
 namespace mpog::toy_cli {
 
@@ -114,31 +117,32 @@ bool run_gnuplot(const char* tool, const std::string& dir, const std::string& sc
   return ok;
 }
 
-std::string parse_options(int argc, char** argv, const std::set<std::string>& with_value,
+std::string parse_options(const std::string& program, int argc, char** argv,
+                          const std::set<std::string>& with_value,
                           const std::set<std::string>& flags,
-                          std::map<std::string, std::string>* out) {
-  for (int k = 1; k < argc; ++k) {
-    std::string arg = argv[k];
-    std::string value;
-    bool has_value = false;
-    const size_t eq = arg.find('=');
-    if (arg.rfind("--", 0) == 0 && eq != std::string::npos) {
-      value = arg.substr(eq + 1);
-      arg = arg.substr(0, eq);
-      has_value = true;
-    }
-    if (with_value.count(arg) != 0) {
-      if (!has_value) {
-        if (k + 1 >= argc) return arg + " needs a value";
-        value = argv[++k];
-      }
-      (*out)[arg] = value;
-    } else if (flags.count(arg) != 0) {
-      if (has_value) return arg + " takes no value, got '" + value + "'";
-      (*out)[arg] = "1";
-    } else {
-      return "unknown option '" + arg + "'";
-    }
+                          std::map<std::string, std::string>* out,
+                          const std::vector<std::pair<std::string, std::string>>& subcommands) {
+  auto app = cli::make_app(program, "");
+  for (const std::string& name : with_value) {
+    cli::value(*app, name, "VALUE", "",
+               [out, name](const std::string&, const char* text) { (*out)[name] = text; });
+  }
+  for (const std::string& name : flags) {
+    if (name == "--help" || name == "-h") continue;  // CLI11's own help flag
+    cli::flag(*app, name, "", [out, name] { (*out)[name] = "1"; });
+  }
+  for (const auto& [name, help] : subcommands) app->add_subcommand(name, help)->prefix_command();
+  try {
+    app->parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    (*out)["--help"] = "1";
+  } catch (const CLI::CallForVersion& e) {
+    std::printf("%s\n", e.what());
+    std::exit(cli::kExitOk);
+  } catch (const CLI::Success&) {  // --completion-words, printed
+    std::exit(cli::kExitOk);
+  } catch (const CLI::ParseError& e) {
+    return e.what();
   }
   return "";
 }

@@ -5,6 +5,7 @@
 #include <map>
 #include <set>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace mpog::toy_cli {
@@ -15,12 +16,17 @@ bool parse_int(const std::string& text, int* value);
 // Parses "a,b,c" as finite doubles (none empty); false on the first bad item, written to `bad`.
 bool parse_double_list(const std::string& text, std::vector<double>* values, std::string* bad);
 
-// --key value / --key=value pairs into `out` (a repeated key: the last); flags take no value and
-// map to "1". Returns "" or the usage error ("--x needs a value", "--x takes no value, got 'v'",
-// "unknown option '--x'").
-std::string parse_options(int argc, char** argv, const std::set<std::string>& with_value,
+// The options of `program` ("mpog-toy", "mpog-toy approx") parsed by CLI11 (cli/app.h): --key
+// value / --key=value pairs into `out` (a repeated key: the last); flags take no value and map to
+// "1"; --help (when `flags` holds it) maps "--help" to "1". Returns "" or the usage error (CLI11's
+// message naming the option or value). --version and --completion-words print and exit 0.
+// `subcommands` (name, help) are listed by --help and --completion-words; the caller dispatches
+// them before calling this.
+std::string parse_options(const std::string& program, int argc, char** argv,
+                          const std::set<std::string>& with_value,
                           const std::set<std::string>& flags,
-                          std::map<std::string, std::string>* out);
+                          std::map<std::string, std::string>* out,
+                          const std::vector<std::pair<std::string, std::string>>& subcommands = {});
 
 // Single-quoted gnuplot string ('' is a literal quote inside) / POSIX shell word.
 std::string gp_quote(const std::string& s);

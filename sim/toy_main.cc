@@ -58,8 +58,10 @@ struct Options {
 // Returns an empty string on success, else the usage error.
 std::string parse_args(int argc, char** argv, Options* options) {
   std::map<std::string, std::string> o;
-  const std::string error = mpog::toy_cli::parse_options(argc, argv, {"--eps", "--beta", "--plot"},
-                                                         {"--json", "--help", "-h"}, &o);
+  const std::string error = mpog::toy_cli::parse_options(
+      "mpog-toy", argc, argv, {"--eps", "--beta", "--plot"}, {"--json", "--help", "-h"}, &o,
+      {{"approx", "the approximations against the exact MaxEnt NE"},
+       {"merge1d", "a two-car 1-D merge against its exact MaxEnt NE"}});
   if (!error.empty()) return error;
   if (const auto it = o.find("--eps"); it != o.end()) {
     if (!parse_double(it->second, &options->eps)) {

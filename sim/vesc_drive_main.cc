@@ -21,32 +21,27 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "cli/app.h"
 #include "common/clock.h"
 #include "hw/can_bus.h"
 #include "hw/vesc_client.h"
 
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
+using mpog::cli::kExitFailure;
+using mpog::cli::kExitOk;
+using mpog::cli::kExitUsage;
 
-constexpr const char* kUsage =
-    "usage: mpog-vesc-drive URI --id N [--speed V] [--steer RAD] [--duration-s D] [--rate-hz R]\n"
-    "                       [--watch-s W]\n"
-    "       mpog-vesc-drive URI --id N --rtt COUNT [--rtt-gap-ms G]\n"
-    "URI: socketcan:IFACE | udp://GROUP:PORT | mem:NAME. Drive: SET_RPM and servo at R Hz\n"
-    "(default 50) for D s (default 2), then W s (default 0) of silence while reading STATUS.\n"
-    "--rtt: COUNT SET_RPM -> next STATUS round trips, G ms apart (default 1); p50/p90/p99/max.\n";
-
-struct UsageError : std::invalid_argument {
-  using std::invalid_argument::invalid_argument;
-};
+constexpr const char* kDescription =
+    "Commands one VESC over a CAN bus and reports what its STATUS feedback said. Drive: SET_RPM "
+    "and servo at R Hz for D s, then W s of silence while reading STATUS. --rtt: COUNT SET_RPM -> "
+    "next STATUS round trips, G ms apart; p50/p90/p99/max.";
 
 class SteadyClock final : public mpog::Clock {
  public:
@@ -56,17 +51,6 @@ class SteadyClock final : public mpog::Clock {
         .count();
   }
 };
-
-double number(const std::string& flag, const char* text) {
-  if (text == nullptr) throw UsageError(flag + " needs a value");
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(text, &end);
-  if (end == text || *end != '\0' || errno != 0 || !std::isfinite(v)) {
-    throw UsageError(flag + ": not a finite number: '" + std::string(text) + "'");
-  }
-  return v;
-}
 
 struct Phase {
   uint64_t status = 0;
@@ -179,48 +163,41 @@ int rtt(mpog::hw::CanBus* bus, mpog::hw::VescClient* client, long count, double 
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc >= 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0)) {
-    std::printf("%s", kUsage);
-    return kExitOk;
-  }
+  auto app = mpog::cli::make_app("mpog-vesc-drive", kDescription);
+  std::string uri;
+  long id = -1, rtt_count = 0;
+  double speed = 0.0, steer = 0.0, duration_s = 2.0, rate_hz = 50.0, watch_s = 0.0, gap_ms = 1.0;
+  app->add_option("uri", uri, "the bus: socketcan:IFACE | udp://GROUP:PORT | mem:NAME")
+      ->type_name("URI")
+      ->required();
+  using mpog::cli::to_double;
+  using mpog::cli::value;
+  value(*app, "--id", "N", "the VESC's controller id, 0 to 254 (required)",
+        [&](const std::string&, const char* v) { id = mpog::cli::to_int(v, 0, 254); })
+      ->required();
+  value(*app, "--speed", "V", "the commanded speed in m/s (SET_RPM; default 0)",
+        [&](const std::string&, const char* v) { speed = to_double(v); });
+  value(*app, "--steer", "RAD", "the commanded steering angle (servo position; default 0)",
+        [&](const std::string&, const char* v) { steer = to_double(v); });
+  value(*app, "--duration-s", "D", "drive for D s (default 2)",
+        [&](const std::string&, const char* v) { duration_s = to_double(v); });
+  value(*app, "--rate-hz", "R", "command at R Hz (default 50)",
+        [&](const std::string&, const char* v) {
+          rate_hz = to_double(v);
+          if (rate_hz <= 0) {
+            throw CLI::ValidationError("--rate-hz must be > 0, got '" + std::string(v) + "'");
+          }
+        });
+  value(*app, "--watch-s", "W", "then W s of silence while reading STATUS (default 0)",
+        [&](const std::string&, const char* v) { watch_s = to_double(v); });
+  value(*app, "--rtt", "COUNT", "COUNT SET_RPM -> next STATUS round trips instead of driving",
+        [&](const std::string&, const char* v) {
+          rtt_count = mpog::cli::to_int(v, 1, std::numeric_limits<int32_t>::max());
+        });
+  value(*app, "--rtt-gap-ms", "G", "the round trips G ms apart (default 1)",
+        [&](const std::string&, const char* v) { gap_ms = to_double(v); });
+  if (auto rc = mpog::cli::parse(*app, argc, argv)) return *rc;
   try {
-    if (argc < 2) throw UsageError("missing the bus URI");
-    const std::string uri = argv[1];
-    long id = -1, rtt_count = 0;
-    double speed = 0.0, steer = 0.0, duration_s = 2.0, rate_hz = 50.0, watch_s = 0.0, gap_ms = 1.0;
-    for (int i = 2; i < argc; ++i) {
-      const std::string a = argv[i];
-      const char* v = i + 1 < argc ? argv[++i] : nullptr;
-      if (a == "--id") {
-        const double d = number(a, v);
-        if (d < 0 || d > 254 || d != std::floor(d)) {
-          throw UsageError("--id must be an integer in [0, 254], got '" + std::string(v) + "'");
-        }
-        id = static_cast<long>(d);
-      } else if (a == "--speed") {
-        speed = number(a, v);
-      } else if (a == "--steer") {
-        steer = number(a, v);
-      } else if (a == "--duration-s") {
-        duration_s = number(a, v);
-      } else if (a == "--rate-hz") {
-        rate_hz = number(a, v);
-        if (rate_hz <= 0) throw UsageError("--rate-hz must be > 0, got '" + std::string(v) + "'");
-      } else if (a == "--watch-s") {
-        watch_s = number(a, v);
-      } else if (a == "--rtt") {
-        const double d = number(a, v);
-        if (d < 1 || d != std::floor(d)) {
-          throw UsageError("--rtt must be a positive integer, got '" + std::string(v) + "'");
-        }
-        rtt_count = static_cast<long>(d);
-      } else if (a == "--rtt-gap-ms") {
-        gap_ms = number(a, v);
-      } else {
-        throw UsageError("unknown option '" + a + "'");
-      }
-    }
-    if (id < 0) throw UsageError("--id is required");
     auto bus = mpog::hw::open_can_bus(uri);
     bus->set_filters(mpog::hw::vesc_feedback_filters(static_cast<uint8_t>(id)));
     SteadyClock clock;
@@ -230,7 +207,7 @@ int main(int argc, char** argv) {
     if (rtt_count > 0) return rtt(bus.get(), &client, rtt_count, gap_ms);
     return drive(bus.get(), &client, speed, steer, duration_s, rate_hz, watch_s);
   } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "mpog-vesc-drive: %s\n%s", e.what(), kUsage);
+    std::fprintf(stderr, "mpog-vesc-drive: %s\n", e.what());
     return kExitUsage;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "mpog-vesc-drive: %s\n", e.what());

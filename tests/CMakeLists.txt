@@ -265,7 +265,7 @@ mpog_sim_usage_test(sim_cli_ambiguous_single_mode "its strategy yield solves 1"
 mpog_sim_usage_test(sim_cli_study_weight_amplitude
                     "--amplitudes: weight amplitudes must be in [0, 0.5], got 0.7"
                     study ambiguous --amplitudes 0.25,0.7)
-mpog_sim_usage_test(sim_cli_orders_bad_option "unknown option for 'orders': '--bogus'"
+mpog_sim_usage_test(sim_cli_orders_bad_option "mpog-sim orders: The following argument was not expected: --bogus"
                     orders --bogus)
 mpog_sim_usage_test(sim_cli_orders_five_cars "5 cars, but this build runs at most 4"
                     orders --scenario ${CMAKE_CURRENT_SOURCE_DIR}/data/five_cars.toml)

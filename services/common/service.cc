@@ -108,6 +108,11 @@ std::optional<int> start_service(Config* config, int argc, char** argv, const st
       std::fputs(config->help_text(program, summary).c_str(), stdout);
       return 0;
     }
+    if (!config->version_text().empty()) {
+      std::printf("%s\n", config->version_text().c_str());
+      return 0;
+    }
+    if (config->completion_printed()) return 0;
     setup_logging(program, config->get_string("log.level"));
     config->get_double("loop.report_period_s", 0.05, 3600.0);
     config->get_int("dds.domain", -1, 232);
