@@ -236,5 +236,3 @@ BENCHMARK(BM_WarmTickMerge4Uncapped)->Apply(UncappedArgs);
 
 }  // namespace
 }  // namespace mpog
-
-BENCHMARK_MAIN();

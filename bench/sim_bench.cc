@@ -96,5 +96,3 @@ BENCHMARK(BM_Merge10s)->DenseRange(0, 3)->Unit(benchmark::kMillisecond)->Iterati
 
 }  // namespace
 }  // namespace mpog
-
-BENCHMARK_MAIN();

@@ -158,5 +158,3 @@ BENCHMARK(BM_PolicyStep)->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace mpog
-
-BENCHMARK_MAIN();

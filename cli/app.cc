@@ -17,7 +17,10 @@ void add_standard_options(CLI::App& app, const std::string& program) {
   app.add_flag_callback(
          kCompletionOption,
          [self] {
-           std::fputs(completion_words(*self).c_str(), stdout);
+           // The words of the subcommand being completed (the last one on the command line).
+           const CLI::App* target = self;
+           while (!target->get_subcommands().empty()) target = target->get_subcommands().back();
+           std::fputs(completion_words(*target).c_str(), stdout);
            throw CLI::Success();
          },
          "print the subcommands and options, one a line (for bash completion)")
@@ -29,6 +32,9 @@ std::unique_ptr<CLI::App> make_app(const std::string& name, const std::string& d
   // The program's first word: "mpog-sim" for "mpog-sim merge".
   add_standard_options(*app, name.substr(0, name.find(' ')));
   app->set_help_flag("-h,--help", "print this help and exit");
+  // Subcommands made after this pass options they do not know (--version, --completion-words)
+  // up to this App.
+  app->fallthrough();
   return app;
 }
 
@@ -61,14 +67,22 @@ std::optional<int> parse(CLI::App& app, int argc, const char* const* argv) {
     return kExitOk;
   } catch (const CLI::ParseError& e) {
     std::string message = e.what();
-    // CLI11 reports a missing subcommand before the word it did not know: name that word.
-    if (app.get_require_subcommand_min() > 0 && app.get_subcommands().empty() && argc >= 2 &&
-        argv[1][0] != '-') {
-      std::string known;
-      for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
-        known += (known.empty() ? "" : ", ") + sub->get_name();
+    // CLI11 reports a missing subcommand or positional before the words it did not know: name
+    // those words.
+    const std::vector<std::string> extra = app.remaining();
+    if (!extra.empty()) {
+      if (app.get_require_subcommand_min() > 0 && app.get_subcommands().empty() &&
+          extra.front()[0] != '-') {
+        std::string known;
+        for (const CLI::App* sub : app.get_subcommands([](const CLI::App*) { return true; })) {
+          known += (known.empty() ? "" : ", ") + sub->get_name();
+        }
+        message = "unknown command '" + extra.front() + "' (one of " + known + ")";
+      } else {
+        message = "The following argument" + std::string(extra.size() > 1 ? "s were" : " was") +
+                  " not expected:";
+        for (const std::string& w : extra) message += " " + w;
       }
-      message = "unknown command '" + std::string(argv[1]) + "' (one of " + known + ")";
     }
     std::fprintf(stderr, "%s: %s\n(try %s --help)\n", app.get_name().c_str(), message.c_str(),
                  app.get_name().c_str());

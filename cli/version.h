@@ -10,7 +10,7 @@ namespace mpog::cli {
 const char* project_version();
 // `git describe --always --dirty` of the source tree when built, or "no git repository".
 const char* git_description();
-// "PROGRAM 0.1.0 (git DESCRIPTION)": the first line of every tool's --version.
+// "PROGRAM 0.1.0\ngit DESCRIPTION": every tool's --version (help2man reads the first line).
 std::string version_line(const std::string& program);
 
 }  // namespace mpog::cli

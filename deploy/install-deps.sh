@@ -7,6 +7,9 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libnlopt-dev libnlopt-cxx-dev libspdlog-dev libfmt-dev
   libtomlplusplus-dev  # scenario files (common/scenario.h)
+  libcli11-dev  # every executable's command line (cli/app.h)
+  help2man  # the tools' man pages, generated at build time from --help and --version
+  bash-completion  # tests/ops: the completion (deploy/completion/mpog.bash) in a bash subshell
   googletest libgtest-dev libgmock-dev libbenchmark-dev
   gnuplot-nox
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools

@@ -299,6 +299,7 @@ int main(int argc, char** argv) {
                           "udp://GROUP:PORT, mem:NAME).");
   app->footer(kSyntax);
   app->require_subcommand(1);
+  app->set_help_all_flag("--help-all", "print this help and every command's");
   DumpArgs d;
   CLI::App* dump_cmd = app->add_subcommand(
       "dump", "print one line per frame in candump -ta style (or candump -L's log format)");

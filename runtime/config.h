@@ -49,7 +49,7 @@ class Config {
   void set(const std::string& key, const std::string& value, const std::string& source);
 
   bool help_requested() const { return help_; }
-  // "PROGRAM VERSION (git DESCRIPTION)" after --version, else empty.
+  // cli::version_line after --version, else empty.
   const std::string& version_text() const { return version_; }
   bool completion_printed() const { return completed_; }
   std::string help_text(const std::string& program, const std::string& summary) const;

@@ -1644,31 +1644,56 @@ int main_modes(int argc, char** argv) {
 
 int main(int argc, char** argv) {
   // The commands: CLI11 subcommands, each parsing its own options (main_merge, ...).
+  struct Command {
+    const char* name;
+    const char* help;
+    int (*run)(int argc, char** argv);  // argv[1] is the command
+  };
+  const Command commands[] = {
+      {"modes", "the merge's two local Nash equilibria from the symmetric start", mpog::main_modes},
+      {"merge", "one closed-loop merge on the stack's own nodes", mpog::main_merge},
+      {"matrix", "every ego x other strategy pair over N randomised trials (Table I)",
+       mpog::main_matrix},
+      {"faults", "the fault campaign", mpog::main_faults},
+      {"study", "the paper's findings over N seeds (inference, perturb, ambiguous, cars)",
+       mpog::main_study},
+      {"scenario", "load a scenario and print what it holds", mpog::main_scenario},
+      {"orders", "the passing orders (modes) of a game of 2 to 4 cars", mpog::main_orders},
+  };
   auto app = mpog::cli::make_app(mpog::kProgram, "In-process experiments with the game core.");
   app->require_subcommand(1);
-  const std::vector<std::pair<const char*, const char*>> commands = {
-      {"modes", "the merge's two local Nash equilibria from the symmetric start"},
-      {"merge", "one closed-loop merge on the stack's own nodes"},
-      {"matrix", "every ego x other strategy pair over N randomised trials (Table I)"},
-      {"faults", "the fault campaign"},
-      {"study", "the paper's findings over N seeds (inference, perturb, ambiguous, cars)"},
-      {"scenario", "load a scenario and print what it holds"},
-      {"orders", "the passing orders (modes) of a game of 2 to 4 cars"},
-  };
-  for (const auto& [name, help] : commands) app->add_subcommand(name, help)->prefix_command();
+  for (const Command& c : commands) app->add_subcommand(c.name, c.help)->prefix_command();
+  // --help-all: this help and every command's (the man page, cmake/mpog_man_pages.cmake).
+  app->add_flag_callback(
+         "--help-all",
+         [&] {
+           std::fputs(app->help().c_str(), stdout);
+           std::string help = "--help";
+           for (const Command& c : commands) {
+             std::string name = c.name;
+             std::vector<std::string> whats = {""};
+             if (name == "study") whats = {"inference", "perturb", "ambiguous", "cars"};
+             for (std::string& what : whats) {
+               std::printf("\n");
+               std::vector<char*> sub_argv = {argv[0], name.data()};
+               if (!what.empty()) sub_argv.push_back(what.data());
+               sub_argv.push_back(help.data());
+               c.run(static_cast<int>(sub_argv.size()), sub_argv.data());
+             }
+           }
+           throw CLI::Success();
+         },
+         "print this help and every command's")
+      ->group("");
   if (auto rc = mpog::cli::parse(*app, std::min(argc, 2), argv)) return *rc;
   const std::string command = argv[1];
   // The nodes log what the services log (watchdog stops, dropped samples): to stderr, so stdout
   // stays the results; warnings and worse only (a study runs thousands of merges).
   mpog::runtime::setup_logging("mpog-sim", "warn");
   try {
-    if (command == "modes") return mpog::main_modes(argc, argv);
-    if (command == "merge") return mpog::main_merge(argc, argv);
-    if (command == "matrix") return mpog::main_matrix(argc, argv);
-    if (command == "faults") return mpog::main_faults(argc, argv);
-    if (command == "study") return mpog::main_study(argc, argv);
-    if (command == "scenario") return mpog::main_scenario(argc, argv);
-    if (command == "orders") return mpog::main_orders(argc, argv);
+    for (const Command& c : commands) {
+      if (command == c.name) return c.run(argc, argv);
+    }
   } catch (const mpog::ScenarioError& e) {
     std::fprintf(stderr, "mpog-sim: %s\n", e.what());
     return mpog::kScenarioErrorExitCode;

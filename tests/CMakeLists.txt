@@ -162,6 +162,13 @@ add_subdirectory(fuzz)
 mpog_test(strategy_test SOURCES unit/strategy_test.cc DEPS mpog_strategy)
 mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner mpog_alloc_counter)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
+# The command-line convention (cli/app.h): the library, and every tool as a process (--version,
+# --flag=value, usage errors and overflow, a subcommand's --help, the man pages, the completion).
+mpog_test(cli_test SOURCES unit/cli_test.cc DEPS mpog_cli mpog_runtime)
+add_test(NAME ops_cli_convention COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/cli_convention.sh
+  ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/man/man1 ${PROJECT_SOURCE_DIR}/deploy/completion/mpog.bash
+  ${PROJECT_VERSION})
+set_tests_properties(ops_cli_convention PROPERTIES TIMEOUT 120)
 # The real-time stack (services/): config, loop statistics, sd_notify, the services' exit codes;
 # topic conversions without DDS; the node classes (tracker over mem: CAN, farm + planner in-process).
 mpog_test(services_runtime_test SOURCES unit/services_runtime_test.cc DEPS mpog_service
