@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
+#include "cli/app.h"
 #include "common/car_problem.h"
 #include "common/car_setup.h"
 #include "common/merge_scenario.h"
 #include "common/thread_pool.h"
-#include "cli/app.h"
 #include "sim/cli.h"
 
 namespace mpog {
