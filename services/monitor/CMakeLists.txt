@@ -6,4 +6,4 @@ find_package(ZLIB REQUIRED)
 mpog_library(mpog_mcap SOURCES mcap.cc)
 target_link_libraries(mpog_mcap PRIVATE PkgConfig::ZSTD ZLIB::ZLIB)
 mpog_executable(mpog-monitor SOURCES main.cc args.cc inspect.cc record.cc DEPS mpog_merge_recorder
-  mpog_topic_json mpog_idl_convert mpog_dds mpog_service mpog_mcap)
+  mpog_topic_json mpog_idl_convert mpog_dds mpog_service mpog_mcap mpog_cli)

@@ -7,10 +7,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "cli/app.h"
 #include "common/dds/participant.h"
 #include "common/dds/security.h"
 #include "common/dds/subscriber.h"
@@ -33,30 +35,24 @@ constexpr int64_t kNsPerS = 1000000000LL;
 // How long without a sample (or an endpoint, for list) before saying that nothing is there yet.
 constexpr int64_t kQuietNoticeNs = kNsPerS;
 
-constexpr const char* kHelp =
-    "usage: mpog-monitor list  [--wait-s W] [--json] [common options]\n"
-    "       mpog-monitor echo  TOPIC [--car K] [--count N] [common options]\n"
-    "       mpog-monitor hz    TOPIC [--car K] [--window N] [--count N] [--json] [common options]\n"
-    "       mpog-monitor delay TOPIC [--car K] [--window N] [--count N] [--json] [common options]\n"
-    "       mpog-monitor merge [merge options]   (also: mpog-monitor --key value ...; --help)\n"
-    "\n"
-    "list: every topic discovery announces (topic, type, writers, readers, each endpoint's\n"
-    "      participant and QoS); printed W s (default 1) after the first endpoint is seen.\n"
-    "echo: each sample as one JSON line. hz: per second, the arrival rate over the last N\n"
-    "      inter-arrival times (default 100) and their min/max/std. delay: per second, now minus\n"
-    "      the samples' stamp_ns over the last N samples. Stamps are the stack's stamp clock\n"
-    "      (CLOCK_REALTIME): across hosts the figure includes their clocks' offset.\n"
-    "Common options:\n"
-    "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else @DOMAIN@)\n"
-    "  --participant-profile P  participant profile of the QoS XML (default:\n"
-    "                           MPOG_DDS_PARTICIPANT_PROFILE, else loopback)\n"
-    "  --timeout-s T            give up (exit 1) when nothing is discovered / no sample arrives\n"
-    "                           within T s (default 0: wait until SIGINT/SIGTERM)\n"
-    "  --duration-s D           stop (exit 0) after D s (default 0: no limit)\n"
-    "  --car K                  only samples of car K (0..31)\n"
-    "  --count N                stop after N samples (echo) or N reports (hz, delay)\n"
-    "  --json                   JSON output (list, hz, delay)\n"
-    "Exit: 0 done, 1 nothing discovered or no sample within --timeout-s, 2 usage.\n";
+// The description of each command's --help (the options describe themselves).
+std::string command_help(const std::string& command) {
+  if (command == "list") {
+    return "Every topic discovery announces (topic, type, writers, readers, each endpoint's "
+           "participant and QoS); printed W s (default 1) after the first endpoint is seen.";
+  }
+  if (command == "echo") return "Each sample of TOPIC as one JSON line.";
+  if (command == "hz") {
+    return "Per second, the arrival rate over the last N inter-arrival times (default 100) and "
+           "their min/max/std.";
+  }
+  return "Per second, now minus the samples' stamp_ns over the last N samples. Stamps are the "
+         "stack's stamp clock (CLOCK_REALTIME): across hosts the figure includes their clocks' "
+         "offset.";
+}
+constexpr const char* kExitText =
+    "Exit: 0 done, 1 nothing discovered or no sample within --timeout-s, 2 usage.\n"
+    "(Also: mpog-monitor merge [merge options], mpog-monitor record | play --help.)\n";
 
 struct Options {
   std::string command;
@@ -72,45 +68,56 @@ struct Options {
   bool json = false;
 };
 
-Options parse(int argc, char** argv) {
-  Options o;
+// Parses argv (argv[0] is the command) into *out. std::nullopt: run; otherwise the exit code
+// (--help, --version, --completion-words, a CLI11 usage error, printed). Checks throw UsageError.
+std::optional<int> parse(int argc, char** argv, Options* out) {
+  Options& o = *out;
   o.command = argv[0];
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) throw UsageError(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "--domain") {
-      o.domain = static_cast<int>(parse_long(a, value(), 0, dds::kMaxDomainId));
-    } else if (a == "--participant-profile") {
-      o.profile = value();
-    } else if (a == "--timeout-s") {
-      o.timeout_s = parse_seconds(a, value());
-    } else if (a == "--duration-s") {
-      o.duration_s = parse_seconds(a, value());
-    } else if (a == "--wait-s") {
-      o.wait_s = parse_seconds(a, value());
-    } else if (a == "--car") {
-      o.car = static_cast<int>(parse_long(a, value(), 0, kMaxCars - 1));
-    } else if (a == "--window") {
-      o.window = static_cast<int>(parse_long(a, value(), 2, 100000));
-    } else if (a == "--count") {
-      o.count = parse_long(a, value(), 1, 1000000000L);
-    } else if (a == "--json") {
-      o.json = true;
-    } else if (!a.empty() && a[0] == '-') {
-      throw UsageError("unknown option '" + a + "'");
-    } else if (o.topic.empty() && o.command != "list") {
-      o.topic = a;
-    } else {
-      throw UsageError("unexpected argument '" + a + "'");
-    }
+  auto app = cli::make_app("mpog-monitor " + o.command, command_help(o.command));
+  app->footer(kExitText);
+  cli::value(*app, "--domain", "D",
+             "DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else the build's default)",
+             [&](const std::string& a, const char* next) {
+               o.domain = static_cast<int>(parse_long(a, next, 0, dds::kMaxDomainId));
+             })
+      ->group("Common options");
+  cli::value(
+      *app, "--participant-profile", "P",
+      "participant profile of the QoS XML (default: MPOG_DDS_PARTICIPANT_PROFILE, else loopback)",
+      [&](const std::string&, const char* next) { o.profile = next; })
+      ->group("Common options");
+  cli::value(*app, "--timeout-s", "T",
+             "give up (exit 1) when nothing is discovered / no sample arrives within T s (default "
+             "0: wait until SIGINT/SIGTERM)",
+             [&](const std::string& a, const char* next) { o.timeout_s = parse_seconds(a, next); })
+      ->group("Common options");
+  cli::value(*app, "--duration-s", "D", "stop (exit 0) after D s (default 0: no limit)",
+             [&](const std::string& a, const char* next) { o.duration_s = parse_seconds(a, next); })
+      ->group("Common options");
+  cli::value(*app, "--wait-s", "W", "list: print W s (default 1) after the first endpoint is seen",
+             [&](const std::string& a, const char* next) { o.wait_s = parse_seconds(a, next); });
+  cli::value(*app, "--car", "K", "only samples of car K (0..31)",
+             [&](const std::string& a, const char* next) {
+               o.car = static_cast<int>(parse_long(a, next, 0, kMaxCars - 1));
+             });
+  cli::value(*app, "--window", "N",
+             "hz, delay: over the last N inter-arrival times / samples (default 100)",
+             [&](const std::string& a, const char* next) {
+               o.window = static_cast<int>(parse_long(a, next, 2, 100000));
+             });
+  cli::value(*app, "--count", "N", "stop after N samples (echo) or N reports (hz, delay)",
+             [&](const std::string& a, const char* next) {
+               o.count = parse_long(a, next, 1, 1000000000L);
+             });
+  cli::flag(*app, "--json", "JSON output (list, hz, delay)", [&] { o.json = true; });
+  if (o.command != "list") {
+    app->add_option("topic", o.topic, "the topic (mpog/vehicle_state, ...)")->type_name("TOPIC");
   }
+  if (auto rc = cli::parse(*app, argc, argv)) return *rc;
   if (o.command != "list" && o.topic.empty()) {
     throw UsageError(o.command + " needs a TOPIC");
   }
-  return o;
+  return std::nullopt;
 }
 
 std::unique_ptr<dds::Participant> make_participant(const Options& o) {
@@ -365,14 +372,9 @@ bool is_inspect_command(const char* name) {
 }
 
 int run_inspect(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::fputs(dds::with_default_domain(kHelp).c_str(), stdout);
-      return kExitOk;
-    }
-  }
   try {
-    Options o = parse(argc, argv);
+    Options o;
+    if (auto rc = parse(argc, argv, &o)) return *rc;
     install_shutdown_handlers();
     if (o.command == "list") return run_list(o);
     std::string name = o.topic;

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@
 #include "GameModesTopic.h"
 #include "TrackerStatusTopic.h"
 #include "VehicleStateTopic.h"
+#include "cli/app.h"
 #include "common/dds/participant.h"
 #include "common/dds/raw_topic.h"
 #include "common/dds/topics.h"
@@ -38,27 +40,17 @@ constexpr int64_t kNsPerS = 1000000000LL;
 constexpr const char* kSchemaEncoding = "omgidl";
 constexpr const char* kMessageEncoding = "cdr";
 
-constexpr const char* kHelp =
-    "usage: mpog-monitor record -o FILE [TOPIC...] [--duration-s D] [--count N] [--timeout-s T]\n"
-    "                           [--compression zstd|none] [--reliable] [common options]\n"
-    "       mpog-monitor play FILE [--rate R] [--loop] [--wait-readers N] [--wait-s W]\n"
-    "                           [--reliable] [common options]\n"
-    "\n"
-    "record: every sample of the TOPICs (default: all of the stack's topics) into the MCAP file\n"
-    "        FILE: CDR as on the wire, schemas as OMG IDL, zstd chunks, indexes and summary. "
-    "Stops\n"
-    "        on SIGINT/SIGTERM, after D s (--duration-s) or N samples (--count); FILE appears\n"
-    "        complete then (it is written as FILE.partial until the end).\n"
-    "play:   checks FILE whole (structure, CRCs, schemas against this build's topic types, every\n"
-    "        message), then publishes each message on its topic at its recorded time / R\n"
-    "        (--rate, default 1); --loop starts again at the end. --wait-readers N: first wait\n"
-    "        up to W s (--wait-s, default 10) until every topic has N matched readers.\n"
-    "--reliable (both): reliable endpoints with deep histories, for a lossless copy from play to\n"
-    "        record; they do not match the stack's endpoints (docs/operations.md).\n"
-    "Common options:\n"
-    "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else @DOMAIN@)\n"
-    "  --participant-profile P  participant profile of the QoS XML (default:\n"
-    "                           MPOG_DDS_PARTICIPANT_PROFILE, else loopback)\n"
+constexpr const char* kRecordHelp =
+    "Every sample of the TOPICs (default: all of the stack's topics) into the MCAP file FILE: CDR "
+    "as on the wire, schemas as OMG IDL, zstd chunks, indexes and summary. Stops on "
+    "SIGINT/SIGTERM, after D s (--duration-s) or N samples (--count); FILE appears complete then "
+    "(it is written as FILE.partial until the end).";
+constexpr const char* kPlayHelp =
+    "Checks FILE whole (structure, CRCs, schemas against this build's topic types, every "
+    "message), then publishes each message on its topic at its recorded time / R (--rate, default "
+    "1); --loop starts again at the end. --wait-readers N: first wait up to W s (--wait-s, "
+    "default 10) until every topic has N matched readers.";
+constexpr const char* kExitText =
     "Exit: 0 done; 1 FILE cannot be written or is truncated, corrupt or of another schema,\n"
     "      nothing recorded within --timeout-s, readers not matched within --wait-s; 2 usage.\n";
 
@@ -129,65 +121,97 @@ struct Options {
   bool reliable = false;
 };
 
-Options parse(int argc, char** argv) {
-  Options o;
+// Parses argv (argv[0] is the command) into *out. std::nullopt: run; otherwise the exit code
+// (--help, --version, --completion-words, a CLI11 usage error, printed). Checks throw UsageError.
+std::optional<int> parse(int argc, char** argv, Options* out) {
+  Options& o = *out;
   o.command = argv[0];
   const bool record = o.command == "record";
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) throw UsageError(a + " needs a value");
-      return argv[++i];
-    };
-    auto only = [&](bool for_record) {
-      if (for_record != record) {
-        throw UsageError(a + " is an option of " + (for_record ? "record" : "play") + ", not " +
-                         o.command);
-      }
-    };
-    if (a == "--domain") {
-      o.domain = static_cast<int>(parse_long(a, value(), 0, dds::kMaxDomainId));
-    } else if (a == "--participant-profile") {
-      o.profile = value();
-    } else if (a == "--reliable") {  // both commands
-      o.reliable = true;
-    } else if (a == "-o" || a == "--out") {
-      only(true);
-      o.out = value();
-    } else if (a == "--duration-s") {
-      only(true);
-      o.duration_s = parse_seconds(a, value());
-    } else if (a == "--count") {
-      only(true);
-      o.count = parse_long(a, value(), 1, 1000000000L);
-    } else if (a == "--timeout-s") {
-      only(true);
-      o.timeout_s = parse_seconds(a, value());
-    } else if (a == "--compression") {
-      only(true);
-      const std::string c = value();
-      if (c == "zstd") {
-        o.compression = mcap::Compression::kZstd;
-      } else if (c == "none") {
-        o.compression = mcap::Compression::kNone;
-      } else {
-        throw UsageError("--compression: expected zstd or none, got '" + c + "'");
-      }
-    } else if (a == "--rate") {
-      only(false);
-      o.rate = parse_seconds(a, value(), 1e-6);
-    } else if (a == "--loop") {
-      only(false);
-      o.loop = true;
-    } else if (a == "--wait-readers") {
-      only(false);
-      o.wait_readers = static_cast<int>(parse_long(a, value(), 0, 1000));
-    } else if (a == "--wait-s") {
-      only(false);
-      o.wait_s = parse_seconds(a, value());
-    } else if (!a.empty() && a[0] == '-') {
-      throw UsageError("unknown option '" + a + "'");
-    } else if (record) {
+  auto app = cli::make_app("mpog-monitor " + o.command, record ? kRecordHelp : kPlayHelp);
+  app->footer(kExitText);
+  // An option of the other command: named as such (not just "not expected").
+  const auto only = [&](const std::string& a, bool for_record) {
+    if (for_record != record) {
+      throw UsageError(a + " is an option of " + (for_record ? "record" : "play") + ", not " +
+                       o.command);
+    }
+  };
+  cli::value(*app, "--domain", "D",
+             "DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else the build's default)",
+             [&](const std::string& a, const char* next) {
+               o.domain = static_cast<int>(parse_long(a, next, 0, dds::kMaxDomainId));
+             })
+      ->group("Common options");
+  cli::value(
+      *app, "--participant-profile", "P",
+      "participant profile of the QoS XML (default: MPOG_DDS_PARTICIPANT_PROFILE, else loopback)",
+      [&](const std::string&, const char* next) { o.profile = next; })
+      ->group("Common options");
+  cli::flag(*app, "--reliable",
+            "both commands: reliable endpoints with deep histories, for a lossless copy from play "
+            "to record; they do not match the stack's endpoints (docs/operations.md)",
+            [&] { o.reliable = true; });
+  cli::value(*app, "-o,--out", "FILE",
+             "record: the MCAP file (required; written as FILE.partial until the end)",
+             [&](const std::string& a, const char* next) {
+               only(a, true);
+               o.out = next;
+             });
+  cli::value(*app, "--duration-s", "D", "record: stop after D s",
+             [&](const std::string& a, const char* next) {
+               only(a, true);
+               o.duration_s = parse_seconds(a, next);
+             });
+  cli::value(*app, "--count", "N", "record: stop after N samples",
+             [&](const std::string& a, const char* next) {
+               only(a, true);
+               o.count = parse_long(a, next, 1, 1000000000L);
+             });
+  cli::value(*app, "--timeout-s", "T",
+             "record: give up (exit 1) when nothing is recorded within T s",
+             [&](const std::string& a, const char* next) {
+               only(a, true);
+               o.timeout_s = parse_seconds(a, next);
+             });
+  cli::value(*app, "--compression", "zstd|none", "record: the chunks' compression (default zstd)",
+             [&](const std::string& a, const char* next) {
+               only(a, true);
+               const std::string c = next;
+               if (c == "zstd") {
+                 o.compression = mcap::Compression::kZstd;
+               } else if (c == "none") {
+                 o.compression = mcap::Compression::kNone;
+               } else {
+                 throw UsageError("--compression: expected zstd or none, got '" + c + "'");
+               }
+             });
+  cli::value(*app, "--rate", "R", "play: at the recorded time / R (default 1)",
+             [&](const std::string& a, const char* next) {
+               only(a, false);
+               o.rate = parse_seconds(a, next, 1e-6);
+             });
+  cli::flag(*app, "--loop", "play: start again at the end", [&] {
+    only("--loop", false);
+    o.loop = true;
+  });
+  cli::value(*app, "--wait-readers", "N",
+             "play: first wait until every topic has N matched readers",
+             [&](const std::string& a, const char* next) {
+               only(a, false);
+               o.wait_readers = static_cast<int>(parse_long(a, next, 0, 1000));
+             });
+  cli::value(*app, "--wait-s", "W", "play: wait at most W s for them (default 10)",
+             [&](const std::string& a, const char* next) {
+               only(a, false);
+               o.wait_s = parse_seconds(a, next);
+             });
+  std::vector<std::string> words;
+  app->add_option("args", words,
+                  record ? "the topics (default: all of the stack's topics)" : "the MCAP file")
+      ->type_name(record ? "TOPIC..." : "FILE");
+  if (auto rc = cli::parse(*app, argc, argv)) return *rc;
+  for (const std::string& a : words) {
+    if (record) {
       const TopicSpec* t = find_topic(a);
       if (t == nullptr) {
         throw UsageError("unknown topic '" + a +
@@ -205,7 +229,7 @@ Options parse(int argc, char** argv) {
   if (record && o.topics.empty()) {
     for (const TopicSpec& t : topics()) o.topics.push_back(&t);
   }
-  return o;
+  return std::nullopt;
 }
 
 std::unique_ptr<dds::Participant> make_participant(const Options& o) {
@@ -456,14 +480,9 @@ bool is_record_command(const char* name) {
 }
 
 int run_record_command(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::fputs(dds::with_default_domain(kHelp).c_str(), stdout);
-      return kExitOk;
-    }
-  }
   try {
-    const Options o = parse(argc, argv);
+    Options o;
+    if (auto rc = parse(argc, argv, &o)) return *rc;
     install_shutdown_handlers();
     return o.command == "record" ? run_record(o) : run_play(o);
   } catch (const UsageError& e) {

@@ -49,6 +49,8 @@ same "$bin/mpog-vesc-drive" mem:x --id=300 -- "$bin/mpog-vesc-drive" mem:x --id 
 for t in mpog-planner mpog-tracker mpog-ne-farm; do
   same "$bin/$t" --dds.domain=999 -- "$bin/$t" --dds.domain 999
 done
+same "$bin/mpog-monitor" hz mpog/vehicle_state --window=1 -- "$bin/mpog-monitor" hz mpog/vehicle_state --window 1
+same "$bin/mpog-monitor" record -o=/nonexistent/x.mcap --loop -- "$bin/mpog-monitor" record -o /nonexistent/x.mcap --loop
 same "$bin/mpog-tracker" --plan-timeout-s=x -- "$bin/mpog-tracker" --plan_timeout_s x
 expect 2 "'x'" "$bin/mpog-tracker" --plan-timeout-s=x
 
@@ -68,6 +70,9 @@ expect 0 "--latency-ms" "$bin/mpog-sim" merge --help
 expect 0 "--noise" "$bin/mpog-sim" study ambiguous --help
 expect 0 "--filter" "$bin/mpog-can" dump --help
 expect 0 "--half-width" "$bin/mpog-toy" merge1d --help
+expect 0 "--window" "$bin/mpog-monitor" hz --help
+expect 0 "--compression" "$bin/mpog-monitor" record --help
+expect 2 "$big" "$bin/mpog-monitor" echo mpog/vehicle_state --count "$big"
 
 # Man pages: one per tool, and man (or groff) renders one.
 for t in "${tools[@]}"; do
