@@ -83,7 +83,10 @@ for t in "${tools[@]}"; do
   [[ -x "$d/usr/bin/$t" ]] || fail "prefix /usr: $t is not installed in /usr/bin"
 done
 for f in usr/share/mpog/mpog_qos.xml usr/share/mpog/scenarios/merge2.toml \
-         usr/share/mpog/systemd/install-units.sh usr/share/doc/mpog/LICENSE; do
+         usr/share/mpog/systemd/install-units.sh usr/share/doc/mpog/LICENSE \
+         usr/share/man/man1/mpog-sim.1 usr/share/man/man1/mpog-tracker.1 \
+         usr/share/bash-completion/completions/mpog-sim \
+         usr/share/bash-completion/completions/mpog-tracker; do
   [[ -f "$d/$f" ]] || fail "prefix /usr: /$f is not installed"
 done
 check_units "$d/usr/share/mpog/systemd" "$d" /usr/bin /etc/mpog /usr/share/mpog
