@@ -17,6 +17,8 @@ packages=(
   systemd python3  # tests/ops: systemd-analyze verify of the units; JSON checks of mpog-monitor
   libzstd-dev zlib1g-dev  # mpog-monitor record / play: MCAP chunks (zstd) and CRC-32 (zlib)
   nodejs  # tests/mcap: the official MCAP reader and Foxglove's IDL decoder (npm packages, below)
+  libwebsockets-dev nlohmann-json3-dev  # mpog-monitor serve: HTTP + WebSocket, the protocol's JSON
+  chromium  # tests: mpog-monitor serve's page in headless Chromium (puppeteer-core drives it)
 )
 # npm comes with Debian's package "npm", or inside another distribution's nodejs package (which
 # conflicts with Debian's npm): wanted only when the npm command is missing.
@@ -40,18 +42,21 @@ for p in "${optional[@]}"; do
   fi
 done
 
-# The npm packages of tests/mcap (package.json, pinned by package-lock.json) into
-# tests/mcap/node_modules, with `npm ci`; again only when the lock file changed since.
+# The npm packages of tests/mcap (the MCAP checks) and of services/monitor/web (serve's page, its
+# bundler and its tests), each from its package.json pinned by its package-lock.json, into its
+# node_modules with `npm ci`; again only when the lock file changed since.
 npm_packages() {
-  local dir
-  dir="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)/tests/mcap"
-  if cmp -s "$dir/package-lock.json" "$dir/node_modules/.mpog-installed-lock" 2>/dev/null; then
-    echo "install-deps: the npm packages of tests/mcap are installed"
-    return
-  fi
-  echo "install-deps: npm ci in $dir"
-  (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error)
-  cp "$dir/package-lock.json" "$dir/node_modules/.mpog-installed-lock"
+  local root dir
+  root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+  for dir in "$root/tests/mcap" "$root/services/monitor/web"; do
+    if cmp -s "$dir/package-lock.json" "$dir/node_modules/.mpog-installed-lock" 2>/dev/null; then
+      echo "install-deps: the npm packages of ${dir#"$root"/} are installed"
+      continue
+    fi
+    echo "install-deps: npm ci in $dir"
+    (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error)
+    cp "$dir/package-lock.json" "$dir/node_modules/.mpog-installed-lock"
+  done
 }
 
 if [ "${#missing[@]}" -eq 0 ] && [ "${#missing_optional[@]}" -eq 0 ]; then

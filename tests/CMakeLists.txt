@@ -405,6 +405,18 @@ set_tests_properties(ops_monitor_cli PROPERTIES TIMEOUT 120)
 # -> record through a stack run, checked by the official MCAP reader under node
 # (tests/mcap/check.mjs; exit 77, skipped, only when node is not installed).
 mpog_test(mcap_test SOURCES unit/mcap_test.cc DEPS mpog_mcap)
+# mpog-monitor serve: its Foxglove WebSocket server on loopback (unit), then the whole of it
+# through a stack run: Foxglove's client from npm, the page in Debian's headless Chromium, an MCAP
+# recording opened in the page (tests/integration/monitor_serve.sh; exit 77, skipped, only when
+# node is not installed).
+mpog_test(foxglove_server_test SOURCES unit/foxglove_server_test.cc DEPS mpog_foxglove_server)
+add_test(NAME ops_monitor_serve COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/monitor_serve.sh
+  ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(ops_monitor_serve PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77
+  RESOURCE_LOCK mpog_stack LABELS stack)
+if(MPOG_SANITIZE)
+  set_tests_properties(ops_monitor_serve PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
+endif()
 add_test(NAME ops_monitor_record_play COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/monitor_record_play.sh
   ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(ops_monitor_record_play PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77

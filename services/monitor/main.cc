@@ -5,7 +5,8 @@
 // after every car merged, or on SIGINT/SIGTERM. That is `mpog-monitor merge [--key value ...]`,
 // also without the word (the launcher's invocation). `mpog-monitor list | echo | hz | delay`
 // watch the topics live (services/monitor/inspect.h); `mpog-monitor record | play` record them to
-// an MCAP file and replay it (services/monitor/record.h).
+// an MCAP file and replay it (services/monitor/record.h); `mpog-monitor serve` serves them to a
+// browser and to Foxglove (services/monitor/serve.h).
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -29,6 +30,7 @@
 #include "services/common/service.h"
 #include "services/monitor/inspect.h"
 #include "services/monitor/record.h"
+#include "services/monitor/serve.h"
 
 namespace {
 
@@ -162,6 +164,9 @@ int main(int argc, char** argv) {
   if (argc >= 2 && mpog::services::is_record_command(argv[1])) {
     return mpog::services::run_record_command(argc - 1, argv + 1);
   }
+  if (argc >= 2 && mpog::services::is_serve_command(argv[1])) {
+    return mpog::services::run_serve(argc - 1, argv + 1);
+  }
   if (argc >= 2 && std::string(argv[1]) == "merge") {
     // `merge` is the default command: drop the word and parse the rest as before.
     argv[1] = argv[0];
@@ -183,7 +188,7 @@ int main(int argc, char** argv) {
   if (auto code =
           start_service(&config, argc, argv, "mpog-monitor",
                         "Records a merge from the topics; prints its outcome as JSON. (Also: "
-                        "mpog-monitor list | echo | hz | delay | record | play --help.)")) {
+                        "mpog-monitor list | echo | hz | delay | record | play | serve --help.)")) {
     return *code;
   }
   return run_service(config, run);

@@ -12,18 +12,13 @@
 #include <string>
 #include <vector>
 
-#include "BeliefTopic.h"
-#include "EgoPlanTopic.h"
-#include "GameModesTopic.h"
-#include "TrackerStatusTopic.h"
-#include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/raw_topic.h"
 #include "common/dds/topics.h"
-#include "common/limits.h"
 #include "runtime/runtime.h"
 #include "services/monitor/args.h"
 #include "services/monitor/mcap.h"
+#include "services/monitor/stack_topics.h"
 
 namespace mpog::services {
 
@@ -34,10 +29,6 @@ constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 constexpr int64_t kNsPerS = 1000000000LL;
-// The MCAP encodings (the spec's "well-known" ones, which Foxglove decodes).
-constexpr const char* kSchemaEncoding = "omgidl";
-constexpr const char* kMessageEncoding = "cdr";
-
 constexpr const char* kHelp =
     "usage: mpog-monitor record -o FILE [TOPIC...] [--duration-s D] [--count N] [--timeout-s T]\n"
     "                           [--compression zstd|none] [--reliable] [common options]\n"
@@ -61,55 +52,6 @@ constexpr const char* kHelp =
     "                           MPOG_DDS_PARTICIPANT_PROFILE, else loopback)\n"
     "Exit: 0 done; 1 FILE cannot be written or is truncated, corrupt or of another schema,\n"
     "      nothing recorded within --timeout-s, readers not matched within --wait-s; 2 usage.\n";
-
-// One topic of the stack as record and play see it.
-struct TopicSpec {
-  std::string name;
-  const char* writer_profile;  // the stack's publishers' profile (play's writers)
-  const char* type_name;
-  const char* idl;
-  eprosima::fastdds::dds::TopicDataType* (*create)();
-};
-
-template <class T>
-TopicSpec spec(std::string name, const char* profile) {
-  using Type = dds::TopicType<T>;
-  return {std::move(name), profile, Type::type_name(), Type::idl(), &Type::create};
-}
-
-std::vector<TopicSpec> make_topics() {
-  std::vector<TopicSpec> topics = {
-      spec<msg::VehicleState>(dds::kVehicleStateTopic, dds::kStateProfile),
-      spec<msg::GameModes>(dds::kGameModesTopic, dds::kModesProfile),
-      spec<msg::Belief>(dds::kBeliefTopic, dds::kTelemetryProfile),
-      spec<msg::TrackerStatus>(dds::kTrackerStatusTopic, dds::kTelemetryProfile),
-  };
-  // EgoPlan: a topic per car (common/dds/topics.h).
-  for (int car = 0; car < kMaxPlayers; ++car) {
-    topics.push_back(spec<msg::EgoPlan>(dds::ego_plan_topic(car), dds::kPlanProfile));
-  }
-  return topics;
-}
-
-const std::vector<TopicSpec>& topics() {
-  static const std::vector<TopicSpec> kTopics = make_topics();
-  return kTopics;
-}
-
-const TopicSpec* find_topic(std::string name) {
-  if (!name.empty() && name[0] == '/') name.erase(0, 1);  // ROS-style "/mpog/vehicle_state"
-  for (const TopicSpec& t : topics()) {
-    if (name == t.name) return &t;
-  }
-  return nullptr;
-}
-
-std::string known_topics_text() {
-  std::string known;
-  for (const TopicSpec& t : topics())
-    known += std::string("\n  ") + t.name + "  [" + t.type_name + "]";
-  return known;
-}
 
 struct Options {
   std::string command;
@@ -188,7 +130,7 @@ Options parse(int argc, char** argv) {
     } else if (!a.empty() && a[0] == '-') {
       throw UsageError("unknown option '" + a + "'");
     } else if (record) {
-      const TopicSpec* t = find_topic(a);
+      const TopicSpec* t = find_stack_topic(a);
       if (t == nullptr) {
         throw UsageError("unknown topic '" + a +
                          "'; this stack's topics are:" + known_topics_text());
@@ -203,7 +145,7 @@ Options parse(int argc, char** argv) {
   if (record && o.out.empty()) throw UsageError("record needs -o FILE");
   if (!record && o.file.empty()) throw UsageError("play needs a FILE");
   if (record && o.topics.empty()) {
-    for (const TopicSpec& t : topics()) o.topics.push_back(&t);
+    for (const TopicSpec& t : stack_topics()) o.topics.push_back(&t);
   }
   return o;
 }
@@ -319,7 +261,7 @@ Playlist load(const std::string& path) {
       return mcap::FormatError(path + ": channel " + std::to_string(id) + " (topic '" + ch.topic +
                                "'): " + why);
     };
-    const TopicSpec* t = find_topic(ch.topic);
+    const TopicSpec* t = find_stack_topic(ch.topic);
     if (t == nullptr) throw bad("not a topic of this stack; its topics are:" + known_topics_text());
     if (ch.message_encoding != kMessageEncoding) {
       throw bad("message encoding '" + ch.message_encoding + "', expected '" + kMessageEncoding +

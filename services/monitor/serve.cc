@@ -1,0 +1,309 @@
+#include "services/monitor/serve.h"
+
+#include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "common/car_setup.h"
+#include "common/dds/participant.h"
+#include "common/dds/raw_topic.h"
+#include "common/dds/topics.h"
+#include "common/merge_scenario.h"
+#include "common/scenario.h"
+#include "runtime/runtime.h"
+#include "services/monitor/args.h"
+#include "services/monitor/foxglove_server.h"
+#include "services/monitor/stack_topics.h"
+
+namespace mpog::services {
+
+using namespace runtime;  // NOLINT(google-build-using-namespace): the services are built on it
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+constexpr int kDefaultPort = 8765;  // Foxglove's default for a WebSocket connection
+constexpr const char* kSceneTopic = "mpog/scene";
+
+constexpr const char* kHelp =
+    "usage: mpog-monitor serve [--port P] [--bind ADDR] [--web DIR] [--scenario NAME|PATH]\n"
+    "                          [--duration-s D] [--max-client-queue-mb M] [common options]\n"
+    "\n"
+    "Serves the running stack over the Foxglove WebSocket protocol (foxglove.websocket.v1) on\n"
+    "ws://ADDR:P (default 127.0.0.1:8765; --port 0: any free port) and the live page at\n"
+    "http://ADDR:P/ (from DIR, default: MPOG_WEB_DIR, else <bin>/../share/mpog/web).\n"
+    "Channels: every topic of the stack (cdr, omgidl schemas) and mpog/scene (the lanes and\n"
+    "cars of the scenario, default merge2). A client slower than the stack loses messages\n"
+    "beyond its queue of M MiB (default 8), counted. Stops on SIGINT/SIGTERM or after D s.\n"
+    "Common options:\n"
+    "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else @DOMAIN@)\n"
+    "  --participant-profile P  participant profile of the QoS XML (default:\n"
+    "                           MPOG_DDS_PARTICIPANT_PROFILE, else loopback)\n"
+    "Exit: 0 stopped; 1 the port cannot be listened on (in use), the page is missing; 2 usage.\n";
+
+struct Options {
+  int port = kDefaultPort;
+  std::string bind = "127.0.0.1";
+  std::string web_dir;
+  std::string scenario = kDefaultScenario;
+  double duration_s = 0.0;
+  std::size_t max_client_queue_bytes = 8u << 20;
+  int domain = -1;
+  std::string profile;
+};
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) throw UsageError(a + " needs a value");
+      return argv[++i];
+    };
+    if (a == "--port") {
+      o.port = static_cast<int>(parse_long(a, value(), 0, 65535));
+    } else if (a == "--bind") {
+      o.bind = value();
+    } else if (a == "--web") {
+      o.web_dir = value();
+    } else if (a == "--scenario") {
+      o.scenario = value();
+    } else if (a == "--duration-s") {
+      o.duration_s = parse_seconds(a, value());
+    } else if (a == "--max-client-queue-mb") {
+      o.max_client_queue_bytes = static_cast<std::size_t>(parse_long(a, value(), 1, 4096)) << 20;
+    } else if (a == "--domain") {
+      o.domain = static_cast<int>(parse_long(a, value(), 0, dds::kMaxDomainId));
+    } else if (a == "--participant-profile") {
+      o.profile = value();
+    } else {
+      throw UsageError("unexpected argument '" + a + "'");
+    }
+  }
+  return o;
+}
+
+bool is_file(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode);
+}
+
+// $MPOG_WEB_DIR, else <the executable's directory>/../share/mpog/web: the build tree
+// (build/bin -> build/share/mpog/web, where the build puts the bundle) and an install alike.
+std::string default_web_dir() {
+  if (const char* env = std::getenv("MPOG_WEB_DIR"); env != nullptr && *env != '\0') return env;
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
+  if (n <= 0) return "share/mpog/web";
+  std::string dir(exe, static_cast<std::size_t>(n));
+  dir = dir.substr(0, dir.find_last_of('/'));
+  return dir + "/../share/mpog/web";
+}
+
+// The scene the page draws under the cars: mpog/scene's one message.
+std::string scene_json(const CarsSetup& setup) {
+  const Scenario& s = setup.scenario;
+  using nlohmann::json;
+  json lanes = json::array();
+  for (const ScenarioLane& l : s.lanes) {
+    json pts = json::array();
+    for (const Lane::Point& p : l.points) pts.push_back({p.x_m, p.y_m});
+    lanes.push_back({{"name", l.name}, {"width_m", l.width_m}, {"points", pts}});
+  }
+  json conflicts = json::array();
+  for (const ScenarioConflict& c : s.conflicts) {
+    conflicts.push_back({{"name", c.name}, {"x_m", c.x_m}, {"y_m", c.y_m}});
+  }
+  json cars = json::array();
+  for (const ScenarioCar& c : s.cars) {
+    cars.push_back({{"id", c.id}, {"lane", c.lane}, {"strategy", c.strategy}});
+  }
+  // Mode z's passing order is ModeSolution.order, an entry of this table ("merge:0<1").
+  json orders = order_keys(setup.params);
+  return json{
+      {"scenario", s.name},
+      {"orders", orders},
+      {"lanes", lanes},
+      {"conflicts", conflicts},
+      {"cars", cars},
+      {"vehicle", {{"radius_m", s.vehicle.radius_m}, {"wheelbase_m", s.vehicle.wheelbase_m}}}}
+      .dump();
+}
+
+constexpr const char* kSceneSchema =
+    R"({"type":"object","properties":{"scenario":{"type":"string"},)"
+    R"("lanes":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},)"
+    R"("width_m":{"type":"number"},"points":{"type":"array","items":{"type":"array",)"
+    R"("items":{"type":"number"}}}}}},"conflicts":{"type":"array"},"cars":{"type":"array"},)"
+    R"("vehicle":{"type":"object"}}})";
+
+int serve(const Options& o) {
+  const CarsSetup setup = load_cars_setup(o.scenario);  // ScenarioError: exit 2
+  const Scenario& scenario = setup.scenario;
+  const std::string web_dir = o.web_dir.empty() ? default_web_dir() : o.web_dir;
+  for (const char* f : {"index.html", "app.js"}) {
+    if (!is_file(web_dir + "/" + f)) {
+      std::fprintf(stderr,
+                   "mpog-monitor serve: the page's %s is missing in %s (the build makes it from "
+                   "services/monitor/web with the npm packages deploy/install-deps.sh installs; "
+                   "or give --web DIR)\n",
+                   f, web_dir.c_str());
+      return kExitFailure;
+    }
+  }
+  // Channel k + 1 is stack_topics()[k]; the scene comes last.
+  std::vector<foxglove::Channel> channels;
+  const auto& topics = stack_topics();
+  for (std::size_t k = 0; k < topics.size(); ++k) {
+    channels.push_back({static_cast<uint32_t>(k + 1), topics[k].name, kMessageEncoding,
+                        topics[k].type_name, topics[k].idl, kSchemaEncoding});
+  }
+  const auto scene_channel = static_cast<uint32_t>(topics.size() + 1);
+  channels.push_back(
+      {scene_channel, kSceneTopic, "json", "mpog.Scene", kSceneSchema, "jsonschema"});
+
+  dds::ParticipantConfig pc;
+  pc.domain_id = o.domain;
+  pc.participant_profile = o.profile;
+  pc.name = "mpog-monitor-serve";
+  auto participant = std::make_unique<dds::Participant>(pc);
+
+  foxglove::ServerOptions so;
+  so.bind = o.bind;
+  so.port = o.port;
+  so.web_dir = web_dir;
+  so.name = "mpog-monitor serve (" + scenario.name + ", DDS domain " +
+            std::to_string(participant->domain_id()) + ")";
+  so.max_client_queue_bytes = o.max_client_queue_bytes;
+  std::unique_ptr<foxglove::Server> server;
+  try {
+    server = std::make_unique<foxglove::Server>(so, channels);
+  } catch (const foxglove::ServerError& e) {
+    std::fprintf(stderr, "mpog-monitor serve: %s\n", e.what());
+    return kExitFailure;
+  }
+  const std::string scene = scene_json(setup);
+  server->set_latched(scene_channel, static_cast<uint64_t>(stamp_ns()),
+                      std::vector<uint8_t>(scene.begin(), scene.end()));
+  // Stdout, flushed: scripts wait for this line (and read the port from it with --port 0).
+  std::printf(
+      "mpog-monitor serve: listening on http://%s:%d/ (ws, %s; %zu channels; DDS domain %d)\n",
+      o.bind.c_str(), server->port(), foxglove::kSubprotocol, channels.size(),
+      participant->domain_id());
+  std::fflush(stdout);
+
+  struct Track {
+    const TopicSpec* spec;
+    uint32_t channel;
+    uint64_t bad = 0;
+    std::unique_ptr<dds::RawChecker> check;
+    std::unique_ptr<dds::RawSubscriber> reader;
+  };
+  std::vector<Track> tracks;
+  for (std::size_t k = 0; k < topics.size(); ++k) {
+    const TopicSpec& t = topics[k];
+    tracks.push_back({&t, static_cast<uint32_t>(k + 1), 0,
+                      std::make_unique<dds::RawChecker>(t.create()),
+                      std::make_unique<dds::RawSubscriber>(*participant, t.name, t.create(),
+                                                           dds::kRecordProfile)});
+  }
+  RateLimiter bad_log(std::chrono::seconds(1));
+  RateLimiter drop_log(std::chrono::seconds(5));
+  dds::RawSample sample;
+  uint64_t forwarded = 0;
+  uint64_t dropped_seen = 0;
+  const int64_t begin = monotonic_ns();
+  while (!shutdown_requested()) {
+    // This thread, not a DDS thread, hands the samples to the server, whose publish() only queues.
+    tracks.front().reader->wait(std::chrono::milliseconds(2));
+    for (Track& t : tracks) {
+      while (t.reader->take(&sample)) {
+        if (!t.check->decodes(sample.cdr)) {
+          ++t.bad;
+          uint64_t suppressed = 0;
+          if (bad_log.allow(monotonic_ns(), &suppressed)) {
+            spdlog::warn(
+                "{}: dropped a sample of {} bytes that does not decode as {} ({} dropped on this "
+                "topic; {} more warnings suppressed)",
+                t.spec->name, sample.cdr.size(), t.spec->type_name, t.bad, suppressed);
+          }
+          continue;
+        }
+        server->publish(t.channel, static_cast<uint64_t>(stamp_ns()), sample.cdr.data(),
+                        sample.cdr.size());
+        ++forwarded;
+      }
+    }
+    const foxglove::ServerStats st = server->stats();
+    if (st.messages_dropped > dropped_seen) {
+      uint64_t suppressed = 0;
+      if (drop_log.allow(monotonic_ns(), &suppressed)) {
+        spdlog::warn("{} messages dropped for slow clients so far (each client's queue: {} MiB)",
+                     st.messages_dropped, o.max_client_queue_bytes >> 20);
+      }
+      dropped_seen = st.messages_dropped;
+    }
+    if (o.duration_s > 0 && static_cast<double>(monotonic_ns() - begin) * 1e-9 >= o.duration_s) {
+      break;
+    }
+  }
+  const foxglove::ServerStats st = server->stats();
+  uint64_t bad = 0;
+  for (const Track& t : tracks) bad += t.bad;
+  tracks.clear();  // the readers before the participant
+  server.reset();
+  std::fprintf(stderr,
+               "mpog-monitor serve: %llu samples forwarded, %llu bad samples dropped; %llu "
+               "connection(s), %llu messages sent, %llu dropped for slow clients, %llu client "
+               "messages refused\n",
+               static_cast<unsigned long long>(forwarded), static_cast<unsigned long long>(bad),
+               static_cast<unsigned long long>(st.connections),
+               static_cast<unsigned long long>(st.messages_sent),
+               static_cast<unsigned long long>(st.messages_dropped),
+               static_cast<unsigned long long>(st.bad_client_messages));
+  return kExitOk;
+}
+
+}  // namespace
+
+bool is_serve_command(const char* name) {
+  return std::strcmp(name, "serve") == 0;
+}
+
+int run_serve(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+      std::fputs(dds::with_default_domain(kHelp).c_str(), stdout);
+      return kExitOk;
+    }
+  }
+  try {
+    const Options o = parse(argc, argv);
+    install_shutdown_handlers();
+    return serve(o);
+  } catch (const UsageError& e) {
+    std::fprintf(stderr, "mpog-monitor: %s\n(try mpog-monitor serve --help)\n", e.what());
+    return kExitUsage;
+  } catch (const ScenarioError& e) {
+    std::fprintf(stderr, "mpog-monitor serve: --scenario: %s\n", e.what());
+    return kScenarioErrorExitCode;
+  } catch (const std::invalid_argument& e) {  // --bind, DDS configuration (profile, domain)
+    std::fprintf(stderr, "mpog-monitor serve: %s\n", e.what());
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "mpog-monitor serve: %s\n", e.what());
+    return kExitFailure;
+  }
+}
+
+}  // namespace mpog::services
