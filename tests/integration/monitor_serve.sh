@@ -109,6 +109,7 @@ connections=$(grep -cE "client [^ ]+ connected \(" "$tmp/serve.out" || true)
 disconnected=$(grep -cE "client [^ ]+ disconnected \(" "$tmp/serve.out" || true)
 (( connections >= 4 )) || fail "expected 4 connections (2 protocol clients, 2 pages), saw $connections: $(cat "$tmp/serve.out")"
 (( disconnected == connections )) || fail "$connections connections, $disconnected released: $(cat "$tmp/serve.out")"
-tail -n 1 "$tmp/serve.out" | grep -q "(0 connected;" || fail "not 0 connected at the end: $(tail -n 3 "$tmp/serve.out")"
+grep -E "client [^ ]+ disconnected \(" "$tmp/serve.out" | tail -n 1 | grep -q "(0 connected;" \
+  || fail "not 0 connected at the end: $(tail -n 3 "$tmp/serve.out")"
 grep -q "$connections connection(s)" "$tmp/serve.err" || fail "serve's summary: $(cat "$tmp/serve.err")"
 echo "PASS: serve: $(tail -n 1 "$tmp/serve.err")"

@@ -97,6 +97,9 @@ const first = await waitFor(
   (s) => s.status === "live" && everyCar(s) && s.beliefPoints > 0 && s.legend.includes("mode 0") && loopsShown(s),
   30000, "connected with every car, the belief, the modes and the services");
 figures = { cars: first.scene, loops: first.loops };
+// 3. The screenshot, while the modes are still apart.
+const shot = opt("--screenshot");
+if (shot) await page.screenshot({ path: shot });
 
 // 2. The cars move.
 await new Promise((r) => setTimeout(r, 1500));
@@ -106,9 +109,6 @@ if (figures.moved_m.some((d) => !(d > minMove))) await fail(`a car moved less th
 const rowMoved = first.scene.map((id) => Math.hypot(second.rows[id][0] - first.rows[id][0], second.rows[id][1] - first.rows[id][1]));
 if (rowMoved.some((d) => !(d > minMove))) await fail(`the cars table did not follow the cars: ${rowMoved}`);
 
-// 3. The screenshot.
-const shot = opt("--screenshot");
-if (shot) await page.screenshot({ path: shot });
 }
 
 // 4. An MCAP recording in the same page.
