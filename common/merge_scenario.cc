@@ -114,17 +114,22 @@ MergeSetup merge_setup(const Scenario& s) {
   return m;
 }
 
+std::string executable_share_dir() {
+  char exe[4096];
+  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
+  if (n <= 0) return "";
+  std::string dir(exe, static_cast<std::size_t>(n));
+  dir = dir.substr(0, dir.find_last_of('/'));
+  return dir + "/../share/mpog";
+}
+
 std::string scenario_dir() {
   if (const char* env = std::getenv("MPOG_SCENARIO_DIR"); env != nullptr && *env != '\0') {
     return env;
   }
   // An installed executable (<prefix>/bin) reads <prefix>/share/mpog/scenarios.
-  char exe[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
-  if (n > 0) {
-    std::string dir(exe, static_cast<std::size_t>(n));
-    dir = dir.substr(0, dir.find_last_of('/'));
-    const std::string installed = dir + "/../share/mpog/scenarios";
+  if (const std::string share = executable_share_dir(); !share.empty()) {
+    const std::string installed = share + "/scenarios";
     if (is_dir(installed)) return installed;
   }
   return MPOG_SOURCE_SCENARIO_DIR;

@@ -50,6 +50,10 @@ ScenarioLimits merge_scenario_limits();
 // lanes 0 and 1 (more than 1 cm apart: the two-car problem's merge point).
 MergeSetup merge_setup(const Scenario& scenario);
 
+// <the running executable's directory>/../share/mpog: <prefix>/share/mpog for an installed tool,
+// <build>/share/mpog for one in <build>/bin ("" when /proc/self/exe cannot be read).
+std::string executable_share_dir();
+
 // Where scenario NAMEs are found: $MPOG_SCENARIO_DIR if set; else, for an executable installed in
 // <prefix>/bin, <prefix>/share/mpog/scenarios; else the source tree's deploy/scenarios.
 std::string scenario_dir();

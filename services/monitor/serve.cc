@@ -2,7 +2,6 @@
 
 #include <spdlog/spdlog.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
@@ -102,12 +101,7 @@ bool is_file(const std::string& path) {
 // (build/bin -> build/share/mpog/web, where the build puts the bundle) and an install alike.
 std::string default_web_dir() {
   if (const char* env = std::getenv("MPOG_WEB_DIR"); env != nullptr && *env != '\0') return env;
-  char exe[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", exe, sizeof(exe) - 1);
-  if (n <= 0) return "share/mpog/web";
-  std::string dir(exe, static_cast<std::size_t>(n));
-  dir = dir.substr(0, dir.find_last_of('/'));
-  return dir + "/../share/mpog/web";
+  return executable_share_dir() + "/web";
 }
 
 // The scene the page draws under the cars: mpog/scene's one message.
