@@ -415,7 +415,8 @@ add_test(NAME ops_monitor_serve COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/
 set_tests_properties(ops_monitor_serve PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77
   RESOURCE_LOCK mpog_stack LABELS stack)
 if(MPOG_SANITIZE)
-  set_tests_properties(ops_monitor_serve PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
+  set_tests_properties(ops_monitor_serve PROPERTIES ENVIRONMENT
+    "MPOG_WATCHDOG_SEC=30;MPOG_SERVE_MIN_MOVE_M=0.05")
 endif()
 add_test(NAME ops_monitor_record_play COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/monitor_record_play.sh
   ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})

@@ -66,7 +66,11 @@ kill -0 "$server" || fail "the first server died when a second one tried its por
 echo "[$SECONDS s] 2-3. A merge, watched by Foxglove's client and by the page"
 all=mpog/vehicle_state,mpog/game_modes,mpog/belief,mpog/tracker_status,mpog/ego_plan/car0,mpog/ego_plan/car1,mpog/ego_plan/car2,mpog/ego_plan/car3
 live=mpog/vehicle_state,mpog/game_modes,mpog/belief,mpog/tracker_status,mpog/ego_plan/car0,mpog/ego_plan/car1
-(cd "$web" && exec node test/page.mjs "http://127.0.0.1:$port/" --screenshot "$tmp/page.png") \
+# MPOG_SERVE_MIN_MOVE_M: the sanitized build's stack is not real-time and its cars may brake and
+# crawl (seen: 6 cm in 1.5 s), so its ctest entry asks for less than Release's 0.3 m.
+min_move=${MPOG_SERVE_MIN_MOVE_M:-0.3}
+(cd "$web" && exec node test/page.mjs "http://127.0.0.1:$port/" --screenshot "$tmp/page.png" \
+  --min-move-m "$min_move") \
   >"$tmp/page.json" 2>"$tmp/page.err" &
 browser=$!; pids+=("$browser")
 # Chromium takes seconds to start on a loaded machine: the run starts once the page is connected.
@@ -97,7 +101,8 @@ echo "[$SECONDS s] 4. The recording in the page"
 kill -INT "$rec"
 rc=0; wait "$rec" || rc=$?
 [[ $rc -eq 0 && -s $tmp/run.mcap ]] || fail "record: exit $rc: $(cat "$tmp/record.log")"
-(cd "$web" && exec node test/page.mjs "http://127.0.0.1:$port/" --skip-live --mcap "$tmp/run.mcap") \
+(cd "$web" && exec node test/page.mjs "http://127.0.0.1:$port/" --skip-live --mcap "$tmp/run.mcap" \
+  --min-move-m "$min_move") \
   >"$tmp/page_file.json" 2>"$tmp/page_file.err" || fail "page.mjs --mcap: $(cat "$tmp/page_file.err")"
 echo "page, file: $(cat "$tmp/page_file.json")"
 
