@@ -13,19 +13,14 @@
 #include <string>
 #include <vector>
 
-#include "BeliefTopic.h"
-#include "EgoPlanTopic.h"
-#include "GameModesTopic.h"
-#include "TrackerStatusTopic.h"
-#include "VehicleStateTopic.h"
 #include "cli/app.h"
 #include "common/dds/participant.h"
 #include "common/dds/raw_topic.h"
 #include "common/dds/topics.h"
-#include "common/limits.h"
 #include "runtime/runtime.h"
 #include "services/monitor/args.h"
 #include "services/monitor/mcap.h"
+#include "services/monitor/stack_topics.h"
 
 namespace mpog::services {
 
@@ -36,10 +31,6 @@ constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 constexpr int64_t kNsPerS = 1000000000LL;
-// The MCAP encodings (the spec's "well-known" ones, which Foxglove decodes).
-constexpr const char* kSchemaEncoding = "omgidl";
-constexpr const char* kMessageEncoding = "cdr";
-
 constexpr const char* kRecordHelp =
     "Every sample of the TOPICs (default: all of the stack's topics) into the MCAP file FILE: CDR "
     "as on the wire, schemas as OMG IDL, zstd chunks, indexes and summary. Stops on "
@@ -53,55 +44,6 @@ constexpr const char* kPlayHelp =
 constexpr const char* kExitText =
     "Exit: 0 done; 1 FILE cannot be written or is truncated, corrupt or of another schema,\n"
     "      nothing recorded within --timeout-s, readers not matched within --wait-s; 2 usage.\n";
-
-// One topic of the stack as record and play see it.
-struct TopicSpec {
-  std::string name;
-  const char* writer_profile;  // the stack's publishers' profile (play's writers)
-  const char* type_name;
-  const char* idl;
-  eprosima::fastdds::dds::TopicDataType* (*create)();
-};
-
-template <class T>
-TopicSpec spec(std::string name, const char* profile) {
-  using Type = dds::TopicType<T>;
-  return {std::move(name), profile, Type::type_name(), Type::idl(), &Type::create};
-}
-
-std::vector<TopicSpec> make_topics() {
-  std::vector<TopicSpec> topics = {
-      spec<msg::VehicleState>(dds::kVehicleStateTopic, dds::kStateProfile),
-      spec<msg::GameModes>(dds::kGameModesTopic, dds::kModesProfile),
-      spec<msg::Belief>(dds::kBeliefTopic, dds::kTelemetryProfile),
-      spec<msg::TrackerStatus>(dds::kTrackerStatusTopic, dds::kTelemetryProfile),
-  };
-  // EgoPlan: a topic per car (common/dds/topics.h).
-  for (int car = 0; car < kMaxPlayers; ++car) {
-    topics.push_back(spec<msg::EgoPlan>(dds::ego_plan_topic(car), dds::kPlanProfile));
-  }
-  return topics;
-}
-
-const std::vector<TopicSpec>& topics() {
-  static const std::vector<TopicSpec> kTopics = make_topics();
-  return kTopics;
-}
-
-const TopicSpec* find_topic(std::string name) {
-  if (!name.empty() && name[0] == '/') name.erase(0, 1);  // ROS-style "/mpog/vehicle_state"
-  for (const TopicSpec& t : topics()) {
-    if (name == t.name) return &t;
-  }
-  return nullptr;
-}
-
-std::string known_topics_text() {
-  std::string known;
-  for (const TopicSpec& t : topics())
-    known += std::string("\n  ") + t.name + "  [" + t.type_name + "]";
-  return known;
-}
 
 struct Options {
   std::string command;
@@ -212,7 +154,7 @@ std::optional<int> parse(int argc, char** argv, Options* out) {
   if (auto rc = cli::parse(*app, argc, argv)) return *rc;
   for (const std::string& a : words) {
     if (record) {
-      const TopicSpec* t = find_topic(a);
+      const TopicSpec* t = find_stack_topic(a);
       if (t == nullptr) {
         throw UsageError("unknown topic '" + a +
                          "'; this stack's topics are:" + known_topics_text());
@@ -227,7 +169,7 @@ std::optional<int> parse(int argc, char** argv, Options* out) {
   if (record && o.out.empty()) throw UsageError("record needs -o FILE");
   if (!record && o.file.empty()) throw UsageError("play needs a FILE");
   if (record && o.topics.empty()) {
-    for (const TopicSpec& t : topics()) o.topics.push_back(&t);
+    for (const TopicSpec& t : stack_topics()) o.topics.push_back(&t);
   }
   return std::nullopt;
 }
@@ -343,7 +285,7 @@ Playlist load(const std::string& path) {
       return mcap::FormatError(path + ": channel " + std::to_string(id) + " (topic '" + ch.topic +
                                "'): " + why);
     };
-    const TopicSpec* t = find_topic(ch.topic);
+    const TopicSpec* t = find_stack_topic(ch.topic);
     if (t == nullptr) throw bad("not a topic of this stack; its topics are:" + known_topics_text());
     if (ch.message_encoding != kMessageEncoding) {
       throw bad("message encoding '" + ch.message_encoding + "', expected '" + kMessageEncoding +
