@@ -13,6 +13,8 @@ std::unique_ptr<CanBus> open_socketcan_bus(const std::string& uri, const std::st
                                            const CanBusOptions& options);
 std::unique_ptr<CanBus> open_udp_bus(const std::string& uri, uint32_t group_ipv4, uint16_t port,
                                      const CanBusOptions& options);
+std::unique_ptr<CanBus> open_udp_link(const std::string& uri, const CanUri& endpoints,
+                                      const CanBusOptions& options);
 std::unique_ptr<CanBus> open_mem_bus(const std::string& uri, const std::string& name,
                                      const CanBusOptions& options);
 

@@ -116,7 +116,8 @@ BusErrorState CanBus::bus_state() const {
 namespace {
 
 constexpr const char* kExpected =
-    "expected socketcan:IFACE, udp://GROUP:PORT (e.g. udp://239.0.0.1:20000) or mem:NAME";
+    "expected socketcan:IFACE, udp://GROUP:PORT (e.g. udp://239.0.0.1:20000), "
+    "udp://LOCAL_IP:LOCAL_PORT/REMOTE_IP:REMOTE_PORT or mem:NAME";
 
 bool starts_with(const std::string& s, const char* prefix) {
   return s.rfind(prefix, 0) == 0;
@@ -124,6 +125,39 @@ bool starts_with(const std::string& s, const char* prefix) {
 
 [[noreturn]] void bad_uri(const std::string& uri, const std::string& why) {
   throw std::invalid_argument("bad CAN bus URI '" + uri + "': " + why);
+}
+
+struct Endpoint {
+  std::string address;
+  uint32_t ipv4 = 0;  // host byte order
+  uint16_t port = 0;
+};
+
+// "A.B.C.D:PORT" of a udp:// URI; `form` names the part in the messages (e.g. "GROUP:PORT").
+Endpoint parse_endpoint(const std::string& uri, const std::string& text, const char* form) {
+  Endpoint e;
+  const std::size_t colon = text.rfind(':');
+  if (colon == std::string::npos) {
+    bad_uri(uri, "'" + text + "': missing ':PORT' (" + form + ")");
+  }
+  e.address = text.substr(0, colon);
+  const std::string port = text.substr(colon + 1);
+  in_addr addr{};
+  if (e.address.empty() || ::inet_pton(AF_INET, e.address.c_str(), &addr) != 1) {
+    bad_uri(uri, "'" + e.address + "' is not an IPv4 address (" + form + ")");
+  }
+  e.ipv4 = ntohl(addr.s_addr);
+  if (port.empty() || port.size() > 5) bad_uri(uri, "port '" + port + "' is not 1..65535");
+  unsigned long value = 0;
+  for (const char c : port) {
+    if (!std::isdigit(static_cast<unsigned char>(c))) {
+      bad_uri(uri, "port '" + port + "' is not 1..65535");
+    }
+    value = value * 10 + static_cast<unsigned long>(c - '0');
+  }
+  if (value < 1 || value > 65535) bad_uri(uri, "port '" + port + "' is not 1..65535");
+  e.port = static_cast<uint16_t>(value);
+  return e;
 }
 
 }  // namespace
@@ -153,28 +187,36 @@ CanUri parse_can_uri(const std::string& uri) {
   if (starts_with(uri, "udp://")) {
     parsed.scheme = CanUri::Scheme::kUdp;
     parsed.name = uri.substr(std::string("udp://").size());
-    const std::size_t colon = parsed.name.rfind(':');
-    if (colon == std::string::npos) bad_uri(uri, "missing ':PORT' (udp://GROUP:PORT)");
-    const std::string group = parsed.name.substr(0, colon);
-    const std::string port = parsed.name.substr(colon + 1);
-    in_addr addr{};
-    if (group.empty() || ::inet_pton(AF_INET, group.c_str(), &addr) != 1) {
-      bad_uri(uri, "'" + group + "' is not an IPv4 address (udp://GROUP:PORT)");
-    }
-    parsed.group_ipv4 = ntohl(addr.s_addr);
-    if ((parsed.group_ipv4 >> 28) != 0xE) {
-      bad_uri(uri, "'" + group + "' is not a multicast group (224.0.0.0 to 239.255.255.255)");
-    }
-    if (port.empty() || port.size() > 5) bad_uri(uri, "port '" + port + "' is not 1..65535");
-    unsigned long value = 0;
-    for (const char c : port) {
-      if (!std::isdigit(static_cast<unsigned char>(c))) {
-        bad_uri(uri, "port '" + port + "' is not 1..65535");
+    const std::size_t slash = parsed.name.find('/');
+    if (slash == std::string::npos) {
+      const Endpoint group = parse_endpoint(uri, parsed.name, "GROUP:PORT");
+      if ((group.ipv4 >> 28) != 0xE) {
+        bad_uri(uri,
+                "'" + group.address +
+                    "' is not a multicast group (224.0.0.0 to 239.255.255.255; a point-to-point "
+                    "link is udp://LOCAL_IP:LOCAL_PORT/REMOTE_IP:REMOTE_PORT)");
       }
-      value = value * 10 + static_cast<unsigned long>(c - '0');
+      parsed.group_ipv4 = group.ipv4;
+      parsed.port = group.port;
+      return parsed;
     }
-    if (value < 1 || value > 65535) bad_uri(uri, "port '" + port + "' is not 1..65535");
-    parsed.port = static_cast<uint16_t>(value);
+    parsed.unicast = true;
+    const Endpoint local = parse_endpoint(uri, parsed.name.substr(0, slash), "LOCAL_IP:LOCAL_PORT");
+    const Endpoint remote =
+        parse_endpoint(uri, parsed.name.substr(slash + 1), "REMOTE_IP:REMOTE_PORT");
+    if ((local.ipv4 >> 28) >= 0xE) {
+      bad_uri(uri, "local address '" + local.address + "' is not a unicast address");
+    }
+    if (remote.ipv4 == 0 || (remote.ipv4 >> 28) >= 0xE) {
+      bad_uri(uri, "remote address '" + remote.address + "' is not a unicast address");
+    }
+    if (remote.ipv4 == local.ipv4 && remote.port == local.port) {
+      bad_uri(uri, "the remote endpoint is the local one");
+    }
+    parsed.local_ipv4 = local.ipv4;
+    parsed.port = local.port;
+    parsed.remote_ipv4 = remote.ipv4;
+    parsed.remote_port = remote.port;
     return parsed;
   }
   if (starts_with(uri, "mem:")) {
@@ -197,6 +239,7 @@ std::unique_ptr<CanBus> open_can_bus(const std::string& uri, const CanBusOptions
     case CanUri::Scheme::kSocketCan:
       return internal::open_socketcan_bus(uri, parsed.name, options);
     case CanUri::Scheme::kUdp:
+      if (parsed.unicast) return internal::open_udp_link(uri, parsed, options);
       return internal::open_udp_bus(uri, parsed.group_ipv4, parsed.port, options);
     case CanUri::Scheme::kMem:
       return internal::open_mem_bus(uri, parsed.name, options);

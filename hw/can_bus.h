@@ -3,6 +3,11 @@
 //   socketcan:IFACE     kernel SocketCAN (a vehicle's can0, or vcan0)
 //   udp://GROUP:PORT    a user-space bus: cannelloni v2 datagrams on loopback multicast, e.g.
 //                       udp://239.0.0.1:20000 (for machines without kernel CAN)
+//   udp://LOCAL_IP:LOCAL_PORT/REMOTE_IP:REMOTE_PORT
+//                       a point-to-point link in the same format, as the real cannelloni runs it
+//                       (its -L/-l and -R/-r): bound to the local endpoint, sending to the remote
+//                       one and accepting datagrams from it alone, e.g. a car's tracker in its own
+//                       network namespace and the plant's VESC side in another
 //   mem:NAME            in-process, for unit tests
 //
 // Every member of a bus sees the frames the other members send, never its own (as a SocketCAN
@@ -137,9 +142,13 @@ std::unique_ptr<CanBus> open_can_bus(const std::string& uri, const CanBusOptions
 struct CanUri {
   enum class Scheme : uint8_t { kSocketCan, kUdp, kMem };
   Scheme scheme = Scheme::kMem;
-  std::string name;         // socketcan: interface; mem: bus name; udp: "GROUP:PORT"
-  uint32_t group_ipv4 = 0;  // udp: multicast group, host byte order
-  uint16_t port = 0;        // udp
+  std::string name;          // socketcan: interface; mem: bus name; udp: what follows "udp://"
+  bool unicast = false;      // udp: LOCAL/REMOTE (point to point) rather than a multicast group
+  uint32_t group_ipv4 = 0;   // udp multicast: the group, host byte order
+  uint16_t port = 0;         // udp: the group's port (multicast) or the local port (unicast)
+  uint32_t local_ipv4 = 0;   // udp unicast: the address to bind (0.0.0.0: every local address)
+  uint32_t remote_ipv4 = 0;  // udp unicast: the peer's address, host byte order
+  uint16_t remote_port = 0;  // udp unicast: the peer's port
 };
 CanUri parse_can_uri(const std::string& uri);  // throws std::invalid_argument naming the URI
 

@@ -5,6 +5,13 @@
 // by default). A member drops datagrams whose source address:port is its own send socket: every
 // member sees the others' frames and not its own. Malformed datagrams are counted and dropped.
 //
+// udp://LOCAL_IP:LOCAL_PORT/REMOTE_IP:REMOTE_PORT — the same bus as a point-to-point link, as the
+// real cannelloni runs (cannelloni -L LOCAL_IP -l LOCAL_PORT -R REMOTE_IP -r REMOTE_PORT): one
+// socket bound to the local endpoint that sends every frame to the remote endpoint (sendto, not
+// connect: a peer that is not up yet costs nothing but the lost datagram, no ECONNREFUSED later)
+// and accepts datagrams from the remote endpoint alone; one from any other source is counted as
+// malformed and dropped.
+//
 // poll_fd() is an epoll instance watching the receive socket and an eventfd that is readable while
 // frames of an already-read multi-frame datagram are pending, so poll() never misses them.
 #include <arpa/inet.h>
@@ -42,14 +49,21 @@ std::string ipv4_text(uint32_t host_order) {
 
 class UdpBus final : public CanBus {
  public:
+  // Which datagrams are ours to read: every one but those from `source` (multicast: our own send
+  // socket), or only those from `source` (a point-to-point link: the remote endpoint).
+  enum class Accept : uint8_t { kAllButSource, kOnlySource };
+
+  // tx_fd invalid: send on rx_fd. Frames go to `destination`.
   UdpBus(const std::string& uri, UniqueFd epoll_fd, UniqueFd rx_fd, UniqueFd tx_fd,
-         UniqueFd pending_fd, sockaddr_in own)
+         UniqueFd pending_fd, Accept accept, sockaddr_in source, sockaddr_in destination)
       : CanBus(uri, uri, epoll_fd.get()),
         epoll_fd_(std::move(epoll_fd)),
         rx_fd_(std::move(rx_fd)),
         tx_fd_(std::move(tx_fd)),
         pending_fd_(std::move(pending_fd)),
-        own_(own),
+        accept_(accept),
+        source_(source),
+        destination_(destination),
         buffer_(kDatagramBuffer),
         pending_(cannelloni::kMaxFramesPerDatagram) {}
 
@@ -79,9 +93,12 @@ class UdpBus final : public CanBus {
       count().tx_invalid.fetch_add(1, std::memory_order_relaxed);
       return CanStatus::kError;
     }
+    const int fd = tx_fd_.valid() ? tx_fd_.get() : rx_fd_.get();
     const CanStatus status = write_with_retry(
-        tx_fd_.get(), static_cast<ssize_t>(size), deadline, &count().tx_drops, &count().io_errors,
-        [&] { return ::send(tx_fd_.get(), packet, size, MSG_DONTWAIT); });
+        fd, static_cast<ssize_t>(size), deadline, &count().tx_drops, &count().io_errors, [&] {
+          return ::sendto(fd, packet, size, MSG_DONTWAIT,
+                          reinterpret_cast<const sockaddr*>(&destination_), sizeof(destination_));
+        });
     if (status == CanStatus::kOk) ++seq_no_;
     return status;
   }
@@ -149,9 +166,15 @@ class UdpBus final : public CanBus {
           }
         }
       }
-      if (msg.msg_namelen >= sizeof(sockaddr_in) && src.sin_family == AF_INET &&
-          src.sin_port == own_.sin_port && src.sin_addr.s_addr == own_.sin_addr.s_addr) {
+      const bool from_source = msg.msg_namelen >= sizeof(sockaddr_in) &&
+                               src.sin_family == AF_INET && src.sin_port == source_.sin_port &&
+                               src.sin_addr.s_addr == source_.sin_addr.s_addr;
+      if (accept_ == Accept::kAllButSource && from_source) {
         return 1;  // our own datagram, looped back by the kernel
+      }
+      if (accept_ == Accept::kOnlySource && !from_source) {
+        count().malformed.fetch_add(1, std::memory_order_relaxed);  // not our link's peer
+        return 1;
       }
       if ((msg.msg_flags & MSG_TRUNC) != 0) {
         count().malformed.fetch_add(1, std::memory_order_relaxed);
@@ -175,7 +198,9 @@ class UdpBus final : public CanBus {
   UniqueFd rx_fd_;
   UniqueFd tx_fd_;
   UniqueFd pending_fd_;
-  sockaddr_in own_{};
+  Accept accept_;
+  sockaddr_in source_{};
+  sockaddr_in destination_{};
   std::vector<uint8_t> buffer_;    // one datagram, allocated once
   std::vector<CanFrame> pending_;  // its frames
   std::size_t pending_count_ = 0;
@@ -187,9 +212,23 @@ class UdpBus final : public CanBus {
 };
 
 [[noreturn]] void fail(const std::string& uri, const std::string& what, int err) {
-  throw std::runtime_error("cannot open the user-space CAN bus " + uri +
-                           " on loopback 127.0.0.1: " + what + " failed: " + errno_text(err));
+  throw std::runtime_error("cannot open the user-space CAN bus " + uri + ": " + what +
+                           " failed: " + errno_text(err));
 }
+
+sockaddr_in ipv4_endpoint(uint32_t host_order, uint16_t port) {
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(host_order);
+  a.sin_port = htons(port);
+  return a;
+}
+
+// The receive socket's options both forms share: kernel receive stamps, drop counts, the buffer.
+void set_receive_options(const std::string& uri, int fd, const CanBusOptions& options);
+
+// An epoll instance watching `rx` and the pending-frames eventfd (see the top of this file).
+UniqueFd watch(const std::string& uri, int rx, int pending);
 
 void set_int(const std::string& uri, int fd, int level, int name, int value, const char* what) {
   if (::setsockopt(fd, level, name, &value, sizeof(value)) != 0) fail(uri, what, errno);
@@ -212,9 +251,7 @@ std::unique_ptr<CanBus> open_udp_bus(const std::string& uri, uint32_t group_ipv4
   if (!rx.valid()) fail(uri, "socket(AF_INET, SOCK_DGRAM)", errno);
   set_int(uri, rx.get(), SOL_SOCKET, SO_REUSEADDR, 1, "SO_REUSEADDR");
   set_int(uri, rx.get(), SOL_SOCKET, SO_REUSEPORT, 1, "SO_REUSEPORT");
-  set_int(uri, rx.get(), SOL_SOCKET, SO_TIMESTAMPNS, 1, "SO_TIMESTAMPNS");
-  set_int(uri, rx.get(), SOL_SOCKET, SO_RXQ_OVFL, 1, "SO_RXQ_OVFL");
-  size_receive_buffer(rx.get(), options.receive_buffer_bytes);
+  set_receive_options(uri, rx.get(), options);
   if (::bind(rx.get(), reinterpret_cast<const sockaddr*>(&group), sizeof(group)) != 0) {
     fail(uri, "bind to " + ipv4_text(group_ipv4) + ":" + std::to_string(port), errno);
   }
@@ -234,7 +271,7 @@ std::unique_ptr<CanBus> open_udp_bus(const std::string& uri, uint32_t group_ipv4
   local.sin_addr = loopback;
   local.sin_port = 0;
   if (::bind(tx.get(), reinterpret_cast<const sockaddr*>(&local), sizeof(local)) != 0) {
-    fail(uri, "bind to 127.0.0.1", errno);
+    fail(uri, "bind to 127.0.0.1 (loopback)", errno);
   }
   socklen_t local_len = sizeof(local);
   if (::getsockname(tx.get(), reinterpret_cast<sockaddr*>(&local), &local_len) != 0) {
@@ -252,16 +289,51 @@ std::unique_ptr<CanBus> open_udp_bus(const std::string& uri, uint32_t group_ipv4
 
   UniqueFd pending(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
   if (!pending.valid()) fail(uri, "eventfd", errno);
+  UniqueFd epoll = watch(uri, rx.get(), pending.get());
+  return std::make_unique<UdpBus>(uri, std::move(epoll), std::move(rx), std::move(tx),
+                                  std::move(pending), UdpBus::Accept::kAllButSource, local, group);
+}
+
+std::unique_ptr<CanBus> open_udp_link(const std::string& uri, const CanUri& endpoints,
+                                      const CanBusOptions& options) {
+  const sockaddr_in local = ipv4_endpoint(endpoints.local_ipv4, endpoints.port);
+  const sockaddr_in remote = ipv4_endpoint(endpoints.remote_ipv4, endpoints.remote_port);
+  UniqueFd fd(::socket(AF_INET, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
+  if (!fd.valid()) fail(uri, "socket(AF_INET, SOCK_DGRAM)", errno);
+  set_receive_options(uri, fd.get(), options);
+  if (::bind(fd.get(), reinterpret_cast<const sockaddr*>(&local), sizeof(local)) != 0) {
+    fail(uri,
+         "bind to " + ipv4_text(endpoints.local_ipv4) + ":" + std::to_string(endpoints.port) +
+             " (the local endpoint; is the address on an interface of this host, the port free?)",
+         errno);
+  }
+  UniqueFd pending(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
+  if (!pending.valid()) fail(uri, "eventfd", errno);
+  UniqueFd epoll = watch(uri, fd.get(), pending.get());
+  return std::make_unique<UdpBus>(uri, std::move(epoll), std::move(fd), UniqueFd(),
+                                  std::move(pending), UdpBus::Accept::kOnlySource, remote, remote);
+}
+
+namespace {
+
+void set_receive_options(const std::string& uri, int fd, const CanBusOptions& options) {
+  set_int(uri, fd, SOL_SOCKET, SO_TIMESTAMPNS, 1, "SO_TIMESTAMPNS");
+  set_int(uri, fd, SOL_SOCKET, SO_RXQ_OVFL, 1, "SO_RXQ_OVFL");
+  size_receive_buffer(fd, options.receive_buffer_bytes);
+}
+
+UniqueFd watch(const std::string& uri, int rx, int pending) {
   UniqueFd epoll(::epoll_create1(EPOLL_CLOEXEC));
   if (!epoll.valid()) fail(uri, "epoll_create1", errno);
-  for (const int fd : {rx.get(), pending.get()}) {
+  for (const int fd : {rx, pending}) {
     epoll_event ev{};
     ev.events = EPOLLIN;
     ev.data.fd = fd;
     if (::epoll_ctl(epoll.get(), EPOLL_CTL_ADD, fd, &ev) != 0) fail(uri, "epoll_ctl", errno);
   }
-  return std::make_unique<UdpBus>(uri, std::move(epoll), std::move(rx), std::move(tx),
-                                  std::move(pending), local);
+  return epoll;
 }
+
+}  // namespace
 
 }  // namespace mpog::hw::internal

@@ -40,7 +40,8 @@ constexpr const char* kUsage =
     "usage: mpog-vesc-drive URI --id N [--speed V] [--steer RAD] [--duration-s D] [--rate-hz R]\n"
     "                       [--watch-s W]\n"
     "       mpog-vesc-drive URI --id N --rtt COUNT [--rtt-gap-ms G]\n"
-    "URI: socketcan:IFACE | udp://GROUP:PORT | mem:NAME. Drive: SET_RPM and servo at R Hz\n"
+    "URI: socketcan:IFACE | udp://GROUP:PORT | udp://LOCAL_IP:PORT/REMOTE_IP:PORT | mem:NAME.\n"
+    "Drive: SET_RPM and servo at R Hz\n"
     "(default 50) for D s (default 2), then W s (default 0) of silence while reading STATUS.\n"
     "--rtt: COUNT SET_RPM -> next STATUS round trips, G ms apart (default 1); p50/p90/p99/max.\n";
 

@@ -172,7 +172,9 @@ int run(const Config& c) {
 int main(int argc, char** argv) {
   Config config(with_common_keys({
       {"car", "0", "which car (0 to the scenario's cars - 1)"},
-      {"can", "udp://239.0.0.1:20000", "CAN bus URI: socketcan:IFACE, udp://GROUP:PORT, mem:NAME"},
+      {"can", "udp://239.0.0.1:20000",
+       "CAN bus URI: socketcan:IFACE, udp://GROUP:PORT, udp://LOCAL_IP:PORT/REMOTE_IP:PORT, "
+       "mem:NAME"},
       {"lookahead_s", "0.3", "pure pursuit target: the plan's point this far ahead in time"},
       {"min_lookahead_m", "0.3", "... and at least this far from the car"},
       {"speed_lead_s", "0.15",

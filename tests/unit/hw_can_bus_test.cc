@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 #include <thread>
+#include <utility>
 
 #include "hw/can_bus.h"
 
@@ -323,11 +324,30 @@ TEST(OpenCanBusTest, UnknownSchemeNamesTheUri) {
 }
 
 TEST(OpenCanBusTest, BadSyntaxNamesTheUri) {
-  for (const char* uri :
-       {"udp://239.0.0.1", "udp://239.0.0.1:", "udp://239.0.0.1:0", "udp://239.0.0.1:65536",
-        "udp://239.0.0.1:12x4", "udp://10.0.0.1:20000", "udp://localhost:20000", "udp://:20000",
-        "udp://239.0.0:20000", "socketcan:", "socketcan:waytoolonginterfacename", "socketcan:can 0",
-        "socketcan://can0", "mem:"}) {
+  for (const char* uri : {"udp://239.0.0.1",
+                          "udp://239.0.0.1:",
+                          "udp://239.0.0.1:0",
+                          "udp://239.0.0.1:65536",
+                          "udp://239.0.0.1:12x4",
+                          "udp://10.0.0.1:20000",
+                          "udp://localhost:20000",
+                          "udp://:20000",
+                          "udp://239.0.0:20000",
+                          "socketcan:",
+                          "socketcan:waytoolonginterfacename",
+                          "socketcan:can 0",
+                          "socketcan://can0",
+                          "mem:",
+                          "udp://127.0.0.1:20000/",
+                          "udp://127.0.0.1:20000/10.0.0.1",
+                          "udp://127.0.0.1:20000/10.0.0.1:0",
+                          "udp://127.0.0.1/10.0.0.1:20000",
+                          "udp://127.0.0.1:x/10.0.0.1:20000",
+                          "udp://127.0.0.1:20000/239.0.0.1:20000",
+                          "udp://239.0.0.1:20000/127.0.0.1:20000",
+                          "udp://127.0.0.1:20000/0.0.0.0:20000",
+                          "udp://127.0.0.1:20000/127.0.0.1:20000",
+                          "udp://127.0.0.1:20000/host:20000"}) {
     try {
       open_can_bus(uri);
       ADD_FAILURE() << uri << ": no exception";
@@ -337,11 +357,44 @@ TEST(OpenCanBusTest, BadSyntaxNamesTheUri) {
   }
 }
 
+// The part of a udp:// URI at fault is named, beside the URI.
+TEST(OpenCanBusTest, UdpLinkErrorsNameTheOffendingPart) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"udp://127.0.0.1:20000/10.0.0.1", "'10.0.0.1': missing ':PORT' (REMOTE_IP:REMOTE_PORT)"},
+      {"udp://127.0.0.1:20000/10.0.0.1:0", "port '0' is not 1..65535"},
+      {"udp://127.0.0.1:x/10.0.0.1:20000", "port 'x' is not 1..65535"},
+      {"udp://127.0.0.1:20000/host:20000", "'host' is not an IPv4 address (REMOTE_IP:REMOTE_PORT)"},
+      {"udp://127.0.0.1:20000/239.0.0.1:20000", "remote address '239.0.0.1' is not a unicast"},
+      {"udp://239.0.0.1:20000/127.0.0.1:20000", "local address '239.0.0.1' is not a unicast"},
+      {"udp://127.0.0.1:20000/0.0.0.0:20000", "remote address '0.0.0.0' is not a unicast"},
+      {"udp://127.0.0.1:20000/127.0.0.1:20000", "the remote endpoint is the local one"},
+      {"udp://10.0.0.1:20000", "'10.0.0.1' is not a multicast group"},
+  };
+  for (const auto& [uri, why] : cases) {
+    try {
+      parse_can_uri(uri);
+      ADD_FAILURE() << uri << ": no exception";
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(std::string("'") + uri + "'"), std::string::npos) << what;
+      EXPECT_NE(what.find(why), std::string::npos) << what;
+    }
+  }
+}
+
 TEST(OpenCanBusTest, ParsesGoodUris) {
   const CanUri u = parse_can_uri("udp://239.0.0.1:20000");
   EXPECT_EQ(u.scheme, CanUri::Scheme::kUdp);
+  EXPECT_FALSE(u.unicast);
   EXPECT_EQ(u.group_ipv4, 0xEF000001U);
   EXPECT_EQ(u.port, 20000);
+  const CanUri l = parse_can_uri("udp://0.0.0.0:20000/10.47.0.10:20001");
+  EXPECT_EQ(l.scheme, CanUri::Scheme::kUdp);
+  EXPECT_TRUE(l.unicast);
+  EXPECT_EQ(l.local_ipv4, 0U);
+  EXPECT_EQ(l.port, 20000);
+  EXPECT_EQ(l.remote_ipv4, 0x0A2F000AU);
+  EXPECT_EQ(l.remote_port, 20001);
   const CanUri s = parse_can_uri("socketcan:vcan0");
   EXPECT_EQ(s.scheme, CanUri::Scheme::kSocketCan);
   EXPECT_EQ(s.name, "vcan0");

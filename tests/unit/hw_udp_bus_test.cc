@@ -1,6 +1,10 @@
 // The user-space CAN bus (udp://GROUP:PORT, cannelloni v2 on loopback multicast): three processes
 // see each other's frames and never their own; a foreign cannelloni peer's multi-frame datagrams;
 // malformed datagrams counted and dropped; a burst within the sized receive buffer; poll_fd.
+// Its point-to-point form (udp://LOCAL_IP:LOCAL_PORT/REMOTE_IP:REMOTE_PORT, cannelloni's own
+// unicast mode): frames cross a loopback pair in order both ways, only the remote endpoint is
+// heard, a peer that is not up yet loses frames but breaks nothing. Those use a 127.A.B.C address
+// of their own derived from the pid.
 // Every test uses its own multicast group derived from the pid, so parallel ctest runs do not
 // collide; every wait is bounded.
 #include <arpa/inet.h>
@@ -296,6 +300,112 @@ TEST(UdpBusTest, FiltersApplyToUdpFrames) {
   CanFrame f;
   ASSERT_EQ(rx->receive(&f, milliseconds(1000)), CanStatus::kOk);
   EXPECT_EQ(f, ext_frame(0x0917, 5));
+}
+
+// 127.A.B.C from the pid: a loopback address (all of 127/8 is on lo) no other test process uses.
+std::string unique_loopback() {
+  const auto pid = static_cast<unsigned>(::getpid());
+  return "127." + std::to_string(100 + (pid >> 16) % 100) + "." +
+         std::to_string((pid >> 8) & 0xFF) + "." + std::to_string(pid & 0xFF);
+}
+
+std::string link_uri(const std::string& ip, int local_port, int remote_port) {
+  return "udp://" + ip + ":" + std::to_string(local_port) + "/" + ip + ":" +
+         std::to_string(remote_port);
+}
+
+// A plain UDP socket bound to ip:port that sends `bytes` to ip:to_port (a cannelloni peer).
+void send_from(const std::string& ip, uint16_t port, uint16_t to_port,
+               const std::vector<uint8_t>& bytes) {
+  const int fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+  ASSERT_GE(fd, 0);
+  sockaddr_in local{};
+  local.sin_family = AF_INET;
+  local.sin_port = htons(port);
+  ASSERT_EQ(::inet_pton(AF_INET, ip.c_str(), &local.sin_addr), 1);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<const sockaddr*>(&local), sizeof(local)), 0)
+      << ip << ":" << port;
+  sockaddr_in dst = local;
+  dst.sin_port = htons(to_port);
+  EXPECT_EQ(::sendto(fd, bytes.data(), bytes.size(), 0, reinterpret_cast<const sockaddr*>(&dst),
+                     sizeof(dst)),
+            static_cast<ssize_t>(bytes.size()));
+  ::close(fd);
+}
+
+TEST(UdpLinkTest, FramesCrossALoopbackPairInOrderBothWays) {
+  const std::string ip = unique_loopback();
+  auto a = open_can_bus(link_uri(ip, 22001, 22002));
+  auto b = open_can_bus(link_uri(ip, 22002, 22001));
+  constexpr int kBurst = 300;
+  for (int i = 0; i < kBurst; ++i) {
+    ASSERT_EQ(
+        a->send(ext_frame(static_cast<uint32_t>(i), static_cast<uint8_t>(i)), milliseconds(100)),
+        CanStatus::kOk);
+  }
+  CanFrame f;
+  for (int i = 0; i < kBurst; ++i) {
+    ASSERT_EQ(b->receive(&f, milliseconds(1000)), CanStatus::kOk) << i;
+    EXPECT_EQ(f, ext_frame(static_cast<uint32_t>(i), static_cast<uint8_t>(i))) << i;
+  }
+  EXPECT_EQ(b->receive(&f, milliseconds(10)), CanStatus::kTimeout);
+  ASSERT_EQ(b->send(ext_frame(0x0117, 9), milliseconds(100)), CanStatus::kOk);
+  ASSERT_EQ(a->receive(&f, milliseconds(1000)), CanStatus::kOk);
+  EXPECT_EQ(f, ext_frame(0x0117, 9));
+  EXPECT_EQ(a->receive(&f, milliseconds(10)), CanStatus::kTimeout);  // never its own frames
+  EXPECT_EQ(a->stats().tx_frames, static_cast<uint64_t>(kBurst));
+  EXPECT_EQ(b->stats().rx_frames, static_cast<uint64_t>(kBurst));
+  EXPECT_EQ(a->stats().malformed + b->stats().malformed, 0U);
+}
+
+TEST(UdpLinkTest, OnlyTheRemoteEndpointIsHeard) {
+  const std::string ip = unique_loopback();
+  auto a = open_can_bus(link_uri(ip, 22011, 22012));
+  const CanFrame in[2] = {ext_frame(0x0917, 1), ext_frame(0x1B17, 2)};
+  std::vector<uint8_t> bytes(cannelloni::encoded_size(in, 2));
+  ASSERT_GT(cannelloni::encode(in, 2, 0, bytes.data(), bytes.size()), 0U);
+  send_from(ip, 22013, 22011, bytes);  // a stranger: another port
+  send_from(ip, 22012, 22011,
+            bytes);  // the remote endpoint (a cannelloni peer's multi-frame datagram)
+  CanFrame f;
+  ASSERT_EQ(a->receive(&f, milliseconds(1000)), CanStatus::kOk);
+  EXPECT_EQ(f, in[0]);
+  ASSERT_EQ(a->receive(&f, milliseconds(1000)), CanStatus::kOk);
+  EXPECT_EQ(f, in[1]);
+  EXPECT_EQ(a->receive(&f, milliseconds(10)), CanStatus::kTimeout);
+  EXPECT_EQ(a->stats().malformed, 1U);
+  EXPECT_EQ(a->stats().rx_frames, 2U);
+}
+
+TEST(UdpLinkTest, APeerNotUpYetLosesFramesButBreaksNothing) {
+  const std::string ip = unique_loopback();
+  auto a = open_can_bus(link_uri(ip, 22021, 22022));
+  // Nobody at the remote endpoint: the datagrams are lost (the kernel's ICMP port unreachable does
+  // not reach an unconnected socket), the sends succeed, no error is counted.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(a->send(ext_frame(0x10, static_cast<uint8_t>(i)), milliseconds(100)), CanStatus::kOk);
+  }
+  auto b = open_can_bus(link_uri(ip, 22022, 22021));
+  ASSERT_EQ(a->send(ext_frame(0x11, 4), milliseconds(100)), CanStatus::kOk);
+  CanFrame f;
+  ASSERT_EQ(b->receive(&f, milliseconds(1000)), CanStatus::kOk);
+  EXPECT_EQ(f, ext_frame(0x11, 4));
+  ASSERT_EQ(b->send(ext_frame(0x12, 5), milliseconds(100)), CanStatus::kOk);
+  ASSERT_EQ(a->receive(&f, milliseconds(1000)), CanStatus::kOk);
+  EXPECT_EQ(f, ext_frame(0x12, 5));
+  EXPECT_EQ(a->stats().io_errors + b->stats().io_errors, 0U);
+}
+
+TEST(UdpLinkTest, ALocalAddressNotOnThisHostFailsNamingTheUri) {
+  const std::string uri = "udp://192.0.2.1:22031/127.0.0.1:22032";  // TEST-NET-1: on no interface
+  try {
+    open_can_bus(uri);
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(uri), std::string::npos) << what;
+    EXPECT_NE(what.find("bind to 192.0.2.1:22031"), std::string::npos) << what;
+  }
 }
 
 }  // namespace
