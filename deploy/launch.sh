@@ -10,7 +10,7 @@
 #                    [--duration-s D] [--can URI] [--bin DIR] [--logs DIR] [--fault F]...
 #                    [--kill-planner CAR:T] [--restart on-failure|no] [--restart-sec S]
 #                    [--watchdog-sec S] [--end-after-merged-s T] [--start-distance-m D]
-#                    [--start-speed-mps V] [--secure]
+#                    [--start-speed-mps V] [--secure] [--hosts loopback|netns]
 #   --scenario: the scenario file every process loads (default merge2, deploy/scenarios/;
 #   docs/scenarios.md): lanes, the cars (2 to 4: merge2, merge3, merge4), their starts,
 #   strategies and VESC ids, rates, the vehicle. The number of cars is the scenario's (as
@@ -20,7 +20,17 @@
 #   --ego S is --strategy 0:S, --other S is --strategy 1:S; the last one given for a car wins.
 #   --start-distance-m, --start-speed-mps: every car's start instead of the scenario's.
 #   --can URI: the cars' CAN bus (default udp://239.0.0.1:PORT with a per-run port; socketcan:vcan0
-#   where the kernel has vcan).
+#   where the kernel has vcan). Not with --hosts netns, whose CAN links are the launcher's.
+#   --hosts netns (root; docs/operations.md, "Hosts"): each car's three services on a host of their
+#   own, the plant and the monitor on a third: one network namespace each (mpog-RUN-plant,
+#   mpog-RUN-carK; RUN = this run's id), joined by veth pairs to a bridge in mpog-RUN-lan, on
+#   10.213.0.0/24, which exists only inside those namespaces (nothing is configured in the root
+#   namespace). DDS over UDPv4 unicast with each host's peers listed (a profiles file generated
+#   into LOGS, deploy/dds/hosts_profiles.py; no shared memory, no multicast); car K's CAN link to
+#   the plant is cannelloni over UDP unicast (udp://CAR:PORT/PLANT:PORT). The namespaces are
+#   removed at exit, on error and on SIGINT/SIGTERM/SIGHUP; the outcome JSON gains "hosts" (each
+#   host's address and veth byte counts, the frames the plant exchanged on each car's link).
+#   Default loopback: every process in this namespace, DDS on 127.0.0.1, one multicast CAN bus.
 #   --fault F, T s after the plant starts: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
 #   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
 #   for D s, then SIGCONT).
@@ -56,6 +66,7 @@ start_distance=""  # empty: the scenario's starts
 start_speed=""
 end_after_merged=0.5
 secure=0
+hosts=loopback
 
 restart=on-failure
 restart_sec=1
@@ -86,6 +97,7 @@ while [[ $# -gt 0 ]]; do
     --start-speed-mps) start_speed=$2; shift 2 ;;
     --end-after-merged-s) end_after_merged=$2; shift 2 ;;
     --secure) secure=1; shift ;;
+    --hosts) hosts=$2; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
   esac
@@ -96,6 +108,13 @@ for s in ${strategy_of[@]+"${strategy_of[@]}"}; do
   esac
 done
 is_num() { [[ $1 =~ ^[0-9]+([.][0-9]+)?$ ]]; }
+case "$hosts" in loopback|netns) ;;
+  *) echo "launch.sh: --hosts '$hosts' is not loopback or netns" >&2; exit 2 ;;
+esac
+if [[ $hosts == netns && -n $can ]]; then
+  echo "launch.sh: --can '$can' with --hosts netns: each car's CAN link is the launcher's (udp unicast)" >&2
+  exit 2
+fi
 [[ $seed =~ ^[0-9]+$ ]] || { echo "launch.sh: --seed '$seed' is not an integer >= 0" >&2; exit 2; }
 case "$restart" in on-failure|no) ;;
   *) echo "launch.sh: --restart '$restart' is not on-failure or no" >&2; exit 2 ;;
@@ -148,6 +167,89 @@ else
   unset MPOG_DDS_SECURITY_DIR
 fi
 
+# --hosts netns: the hosts, their addresses, the run's namespaces (docs/operations.md, "Hosts").
+subnet_prefix=10.213.0  # /24, only ever configured inside this run's namespaces
+run_id="r$$-$(printf %x "$EPOCHSECONDS")"
+netns_all=()      # every namespace this run made, the LAN's last
+declare -A ns_of addr_of  # host (plant, car0, ...) -> its namespace, its address
+host_names=(plant)
+for (( k = 0; k < num_cars; k++ )); do host_names+=("car$k"); done
+netns_down_done=0
+netns_down() {  # idempotent: ends what is left in the run's namespaces, then removes them
+  [[ $netns_down_done -eq 0 && ${#netns_all[@]} -gt 0 ]] || return 0
+  netns_down_done=1
+  local ns p left
+  for _ in $(seq 60); do  # the services had SIGTERM (stop_all): up to 3 s to exit
+    left=0
+    for ns in "${netns_all[@]}"; do [[ -n $(ip netns pids "$ns" 2>/dev/null) ]] && left=1; done
+    [[ $left -eq 0 ]] && break
+    sleep 0.05
+  done
+  for ns in "${netns_all[@]}"; do
+    for p in $(ip netns pids "$ns" 2>/dev/null); do kill -9 "$p" 2>/dev/null || true; done
+  done
+  for ns in "${netns_all[@]}"; do ip netns delete "$ns" 2>/dev/null || true; done
+}
+netns_fail() { echo "launch.sh: --hosts netns: $* failed" >&2; exit 1; }
+if [[ $hosts == netns ]]; then
+  command -v ip >/dev/null || { echo "launch.sh: --hosts netns needs iproute2's ip" >&2; exit 1; }
+  # A run killed with SIGKILL could not remove its namespaces: those of launchers no longer alive
+  # that hold no process any more are removed (a name carries its launcher's pid).
+  for ns in $(ip netns list 2>/dev/null | awk '$1 ~ /^mpog-r[0-9]+-[0-9a-f]+-/ { print $1 }'); do
+    p=${ns#mpog-r}; p=${p%%-*}
+    if ! kill -0 "$p" 2>/dev/null && [[ -z $(ip netns pids "$ns" 2>/dev/null) ]]; then
+      ip netns delete "$ns" 2>/dev/null || true
+    fi
+  done
+  trap 'netns_down' EXIT
+  trap 'exit 130' INT; trap 'exit 143' TERM; trap 'exit 129' HUP
+  lan="mpog-$run_id-lan"
+  ip netns add "$lan" || netns_fail "ip netns add $lan (as root?)"
+  netns_all+=("$lan")
+  ip -n "$lan" link add br0 type bridge || netns_fail "the bridge in $lan"
+  ip -n "$lan" link set br0 up || netns_fail "ip -n $lan link set br0 up"
+  for (( i = 0; i < ${#host_names[@]}; i++ )); do
+    h=${host_names[$i]}
+    ns="mpog-$run_id-$h"
+    ip netns add "$ns" || netns_fail "ip netns add $ns"
+    netns_all=("$ns" "${netns_all[@]}")
+    ns_of[$h]=$ns
+    if [[ $h == plant ]]; then addr_of[$h]=$subnet_prefix.1; else addr_of[$h]=$subnet_prefix.$(( 11 + ${h#car} )); fi
+    # No IPv6 (its autoconfiguration would only add chatter to the counters).
+    ip netns exec "$ns" sysctl -qw net.ipv6.conf.all.disable_ipv6=1 net.ipv6.conf.default.disable_ipv6=1 ||
+      netns_fail "sysctl in $ns"
+    # The pair is made inside the namespaces (never in the root one): eth0 on the host, vK on the LAN.
+    ip -n "$lan" link add "v$i" type veth peer name eth0 netns "$ns" || netns_fail "the veth pair of $h"
+    ip -n "$lan" link set "v$i" master br0 up || netns_fail "v$i to br0"
+    ip -n "$ns" addr add "${addr_of[$h]}/24" dev eth0 || netns_fail "the address of $h"
+    ip -n "$ns" link set lo up || netns_fail "lo up in $ns"
+    ip -n "$ns" link set eth0 up || netns_fail "eth0 up in $ns"
+  done
+  host_specs=()
+  for h in "${host_names[@]}"; do host_specs+=("$h=${addr_of[$h]}"); done
+  python3 "$here/dds/hosts_profiles.py" "$here/dds/mpog_qos.xml" "$logs/dds_hosts.xml" \
+    "${host_specs[@]}" || netns_fail "deploy/dds/hosts_profiles.py"
+  export MPOG_DDS_PROFILES_FILE="$logs/dds_hosts.xml"
+  echo "launch.sh: hosts: $(for h in "${host_names[@]}"; do printf '%s %s (%s); ' "$h" "${addr_of[$h]}" "${ns_of[$h]}"; done)" >&2
+fi
+# What runs a process on a host: nothing (loopback) or ip netns exec with the host's DDS profile.
+on_host() {  # host -> the array on_host_cmd
+  on_host_cmd=()
+  [[ $hosts == netns ]] || return 0
+  on_host_cmd=(ip netns exec "${ns_of[$1]}" env "MPOG_DDS_PARTICIPANT_PROFILE=host_$1")
+}
+# Car K's CAN: its tracker's URI and the plant's side of it.
+tracker_can=() plant_can=()
+for (( k = 0; k < num_cars; k++ )); do
+  if [[ $hosts == netns ]]; then
+    port=$(( 20000 + k ))
+    tracker_can+=("udp://${addr_of[car$k]}:$port/${addr_of[plant]}:$port")
+    plant_can+=("udp://${addr_of[plant]}:$port/${addr_of[car$k]}:$port")
+  else
+    tracker_can+=("$can") plant_can+=("$can")
+  fi
+done
+
 services=()
 strategy=()  # per car: the strategy option of its farm and planner (empty: the scenario's)
 for (( k = 0; k < num_cars; k++ )); do
@@ -165,7 +267,7 @@ stop_all() {
   for n in "${!pid[@]}"; do [[ -n ${pid[$n]} ]] && kill -TERM "${pid[$n]}" 2>/dev/null; done
   for p in $monitor_pid $plant_pid $listener_pid; do kill -TERM "$p" 2>/dev/null || true; done
 }
-trap 'stop_all' EXIT
+trap 'stop_all; netns_down' EXIT
 us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer microseconds
 restart_us=$(us "$restart_sec")
 watchdog_us=$(us "$watchdog_sec")
@@ -176,12 +278,14 @@ start_service() {  # name: ne_farm_K, planner_K or tracker_K
   case "$kind" in
     ne_farm) cmd=("$bin/mpog-ne-farm" --config "$cfg/ne_farm.conf" --car "$car") ;;
     planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car") ;;
-    tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car" --can "$can") ;;
+    tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car" --can "${tracker_can[$car]}") ;;
   esac
+  on_host "car$car"
   cmd+=(--scenario "$scenario")
   if [[ $kind != tracker && -n ${strategy[$car]} ]]; then cmd+=(--strategy "${strategy[$car]}"); fi
   rm -f "$notify/$n.alive"
-  NOTIFY_SOCKET="$notify/$n.sock" WATCHDOG_USEC=$watchdog_us "${cmd[@]}" >>"$logs/$n.log" 2>&1 &
+  NOTIFY_SOCKET="$notify/$n.sock" WATCHDOG_USEC=$watchdog_us \
+    ${on_host_cmd[@]+"${on_host_cmd[@]}"} "${cmd[@]}" >>"$logs/$n.log" 2>&1 &
   pid[$n]=$!
   started_at[$n]=${EPOCHREALTIME/./}
 }
@@ -191,7 +295,8 @@ listener_pid=$!
 for _ in $(seq 100); do [[ -e $notify/listening ]] && break; sleep 0.05; done
 [[ -e $notify/listening ]] || { echo "launch.sh: the notify listener did not start ($logs/notify_listen.log)" >&2; exit 1; }
 
-"$bin/mpog-monitor" --config "$cfg/monitor.conf" --scenario "$scenario" --duration_s "$duration" \
+on_host plant
+${on_host_cmd[@]+"${on_host_cmd[@]}"} "$bin/mpog-monitor" --config "$cfg/monitor.conf" --scenario "$scenario" --duration_s "$duration" \
   --end_after_merged_s "$end_after_merged" --out "$logs/outcome.json" >"$logs/monitor.log" 2>&1 &
 monitor_pid=$!
 for n in "${services[@]}"; do
@@ -200,15 +305,16 @@ for n in "${services[@]}"; do
 done
 sleep 1.5  # discovery (announcements every 250 ms) and the first cold solves' set-up
 plant_start=()
-for (( k = 0; k < num_cars; k++ )); do plant_start+=(--car "$k:$can"); done  # one bus, the VESC ids
+for (( k = 0; k < num_cars; k++ )); do plant_start+=(--car "$k:${plant_can[$k]}"); done  # loopback: one bus
 # The cars stay at their starts until every reader of the state (each car's farm, planner and
 # tracker, the monitor) has matched the plant: with --secure each is a handshake first (~1 s in
 # Release; over 10 s for the sanitized build on a busy machine). At most 25 s: within the
 # monitor's 30 s for a first state of every car.
 plant_start+=(--wait-readers $(( 3 * num_cars + 1 )) --wait-timeout-s 25)
+on_host plant
 [[ -n $start_distance ]] && plant_start+=(--start-distance-m "$start_distance")
 [[ -n $start_speed ]] && plant_start+=(--start-speed-mps "$start_speed")
-"$bin/mpog-plant" --scenario "$scenario" --seed "$seed" \
+${on_host_cmd[@]+"${on_host_cmd[@]}"} "$bin/mpog-plant" --scenario "$scenario" --seed "$seed" \
   ${plant_start[@]+"${plant_start[@]}"} --duration-s "$(awk -v d="$duration" 'BEGIN { print d + 2 }')" --stats \
   --trace "$logs/plant_trace.csv" >"$logs/plant.log" 2>&1 &
 plant_pid=$!
@@ -342,7 +448,33 @@ if [[ -n $plant_pid ]]; then
 fi
 kill -TERM "$listener_pid" 2>/dev/null || true
 wait "$listener_pid" 2>/dev/null || true
-trap - EXIT
+# The hosts as the outcome reports them: with netns each host's address and its veth's counters
+# (read before the namespaces go).
+hosts_json="{\"mode\":\"$hosts\"}"
+if [[ $hosts == netns ]]; then
+  links=()
+  for h in "${host_names[@]}"; do
+    links+=("$h" "${addr_of[$h]}" "$(ip -n "${ns_of[$h]}" -j -s link show dev eth0 2>/dev/null || echo '[]')")
+  done
+  hosts_json=$(python3 - "$run_id" "$subnet_prefix.0/24" "${links[@]}" <<'PY'
+import json, sys
+run_id, subnet, rest = sys.argv[1], sys.argv[2], sys.argv[3:]
+out = {"mode": "netns", "run_id": run_id, "subnet": subnet, "hosts": {}}
+for i in range(0, len(rest), 3):
+    name, addr, link = rest[i], rest[i + 1], json.loads(rest[i + 2] or "[]")
+    st = (link[0].get("stats64") if link else None) or {}
+    out["hosts"][name] = {"address": addr,
+                          "rx_bytes": st.get("rx", {}).get("bytes"),
+                          "tx_bytes": st.get("tx", {}).get("bytes"),
+                          "rx_packets": st.get("rx", {}).get("packets"),
+                          "tx_packets": st.get("tx", {}).get("packets"),
+                          "rx_multicast": st.get("rx", {}).get("multicast")}
+print(json.dumps(out, separators=(",", ":")))
+PY
+  ) || hosts_json="{\"mode\":\"netns\",\"error\":\"counters not read\"}"
+  netns_down
+fi
+trap - EXIT INT TERM HUP
 if [[ ! -s "$logs/outcome.json" ]]; then
   echo "launch.sh: the monitor wrote no outcome ($monitor_rc; log: $logs/monitor.log)" >&2
   exit 1
@@ -353,11 +485,28 @@ for n in "${services[@]}"; do
   sup+="\"$n\":{\"exits\":[${exits[$n]}],\"watchdog_kills\":${wd_kills[$n]},\"restarts\":${restarts[$n]}},"
 done
 sup+="\"plant_died\":$([[ $plant_died -eq 1 ]] && echo true || echo false)}"
-python3 - "$logs/outcome.json" "$sup" "$logs/plant.log" "$num_cars" "$secure" <<'PY'
+python3 - "$logs/outcome.json" "$sup" "$logs/plant.log" "$num_cars" "$secure" "$hosts_json" \
+  "${plant_can[@]}" <<'PY'
 import json, re, sys
 path, sup, plant_log, num_cars = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 o = json.load(open(path))
 o["secure"] = sys.argv[5] == "1"
+hosts = json.loads(sys.argv[6])
+# The frames the plant exchanged on each car's bus (mpog-plant --stats: "bus URI: rx N, tx M, ...").
+bus_frames = {}
+try:
+    for line in open(plant_log, errors="replace"):
+        m = re.search(r"bus (\S+): rx (\d+), tx (\d+)", line)
+        if m:
+            bus_frames[m.group(1)] = (int(m.group(2)), int(m.group(3)))
+except OSError:
+    pass
+if "hosts" in hosts:
+    for k, uri in enumerate(sys.argv[7:]):
+        rx, tx = bus_frames.get(uri, (None, None))
+        hosts["hosts"].setdefault(f"car{k}", {}).update(
+            {"can": uri, "plant_can_rx_frames": rx, "plant_can_tx_frames": tx})
+o["hosts"] = hosts
 # VESC timeouts seen on the bus: the plant's emulated VESCs log each one (mpog-plant's events),
 # counted while the monitor recorded (after it the services are being stopped).
 timeouts = {}

@@ -302,8 +302,8 @@
       </qos>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
-    <!-- "replay_reliable" / "record_reliable": mpog-monitor play --reliable and record --reliable,
-         a lossless copy between the two (reliable, with histories deep enough for a descheduled
+    <!-- "replay_reliable" / "record_reliable": mpog-monitor play and record with their reliable
+         option, a lossless copy between the two (reliable, with histories deep enough for a descheduled
          process). Not for replaying into the stack: its readers ask for deadlines these writers
          do not offer (they do not match), and a reliable reader ignores best-effort writers. -->
     <data_writer profile_name="replay_reliable">
