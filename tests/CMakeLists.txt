@@ -350,6 +350,17 @@ add_test(NAME scenario_cli
 set_tests_properties(scenario_cli PROPERTIES TIMEOUT 120)
 # Clean shutdown leaves nothing in /dev/shm: every participant on shared memory, and the default
 # loopback profile creating nothing there (only this run's domain and processes are judged).
+# deploy/launch.sh --hosts netns: the plant and each car in network namespaces of their own, DDS
+# over unicast UDP, CAN over cannelloni unicast links; the namespaces gone after a SIGTERM, after
+# a SIGKILL (by the next run) and after the merge (tests/integration/stack_netns.sh; needs root,
+# skipped without). Sanitized: every process healthy, not the merge's outcome (as stack_merge).
+add_test(NAME stack_netns
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_netns.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(stack_netns PROPERTIES TIMEOUT 180 RESOURCE_LOCK mpog_stack LABELS stack
+  SKIP_RETURN_CODE 77)
+if(MPOG_SANITIZE)
+  set_tests_properties(stack_netns PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
+endif()
 foreach(profile IN ITEMS shm_loopback loopback)
   add_test(NAME stack_shm_clean_${profile}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})

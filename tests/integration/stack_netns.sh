@@ -1,0 +1,121 @@
+#!/bin/bash
+# deploy/launch.sh --hosts netns (docs/operations.md, "Hosts"): the plant and each car on a network
+# namespace of their own.
+#   1. A run killed with SIGTERM mid-way removes its namespaces and leaves none of its processes.
+#   2. A run killed with SIGKILL cannot: its namespaces stay (the test ends the processes it
+#      started, by pid), and the next run removes them (they hold no process, their launcher is
+#      gone).
+#   3. A merge2 (mpogames vs yield) succeeds; each car's DDS traffic crossed its veth (bytes both
+#      ways on each host's eth0, no multicast received on any), each car's CAN link carried frames
+#      both ways between the plant's namespace and the car's, the stack figures are there, and
+#      afterwards no namespace of the run is left and the root namespace's links are unchanged.
+# Needs root (ip netns); skipped (exit 77) without it.
+#   tests/integration/stack_netns.sh BIN_DIR
+set -euo pipefail
+bin="$1"
+here=$(cd "$(dirname "$0")" && pwd)
+launch="$here/../../deploy/launch.sh"
+fail() { echo "stack_netns: FAIL: $*" >&2; exit 1; }
+if [[ $(id -u) -ne 0 ]] || ! ip netns list >/dev/null 2>&1; then
+  echo "stack_netns: needs root and ip netns: skipped"; exit 77
+fi
+work=$(mktemp -d /tmp/mpog-stack-netns.XXXXXX)
+started=()  # pids of processes this test's launchers started (ended here if still alive)
+cleanup() {
+  for p in ${started[@]+"${started[@]}"}; do kill -9 "$p" 2>/dev/null || true; done
+  rm -rf "$work"
+}
+trap cleanup EXIT
+root_links() { ip -o link show | awk -F': ' '{ print $2 }' | sort; }
+links_before=$(root_links)
+ns_of_launcher() { ip netns list | awk -v p="mpog-r$1-" 'index($1, p) == 1 { print $1 }'; }
+# Starts a launcher in the background and waits until its plant runs in its namespace.
+start_and_wait() {  # logs dir -> $lpid
+  "$launch" --bin "$bin" --hosts netns --duration-s 12 --logs "$1" >"$1.out" 2>"$1.err" &
+  lpid=$!
+  for _ in $(seq 400); do
+    [[ -s $1/plant.log ]] && [[ $(ns_of_launcher "$lpid" | wc -l) -eq 4 ]] && return 0
+    kill -0 "$lpid" 2>/dev/null || { cat "$1.err" >&2; fail "the launcher ended before its plant ran"; }
+    sleep 0.05
+  done
+  fail "no plant in 20 s ($1.err)"
+}
+run_pids() {  # every process in the launcher's namespaces
+  local ns
+  for ns in $(ns_of_launcher "$1"); do ip netns pids "$ns"; done
+}
+
+# 1. SIGTERM mid-way.
+start_and_wait "$work/term"
+sleep 1
+pids=$(run_pids "$lpid")
+[[ $(echo "$pids" | wc -w) -ge 8 ]] || fail "SIGTERM run: only $(echo "$pids" | wc -w) processes in its namespaces"
+started+=($pids)
+kill -TERM "$lpid"
+rc=0; wait "$lpid" || rc=$?
+[[ $rc -ne 0 ]] || fail "SIGTERM run: the launcher exited 0"
+[[ -z $(ns_of_launcher "$lpid") ]] || fail "SIGTERM run: namespaces left: $(ns_of_launcher "$lpid")"
+for p in $pids; do kill -0 "$p" 2>/dev/null && fail "SIGTERM run: process $p still alive"; done
+echo "stack_netns: SIGTERM mid-way: exit $rc, namespaces and $(echo "$pids" | wc -w) processes gone"
+
+# 2. SIGKILL mid-way: the namespaces stay until the next run.
+start_and_wait "$work/kill"
+pids="$(run_pids "$lpid") $(pgrep -P "$lpid" || true)"  # and its notify listener, in this namespace
+started+=($pids)
+kill -9 "$lpid"
+wait "$lpid" 2>/dev/null || true
+stale=$(ns_of_launcher "$lpid")
+[[ $(echo "$stale" | wc -w) -eq 4 ]] || fail "SIGKILL run: expected its 4 namespaces, got '$stale'"
+for p in $pids; do kill -9 "$p" 2>/dev/null || true; done
+for _ in $(seq 100); do [[ -z $(for ns in $stale; do ip netns pids "$ns"; done) ]] && break; sleep 0.05; done
+killed=$lpid
+echo "stack_netns: SIGKILL mid-way: its 4 namespaces stay, emptied by the test"
+
+# 3. The merge.
+out=$("$launch" --bin "$bin" --hosts netns --ego mpogames --other yield --duration-s 12 \
+  --logs "$work/merge" 2>"$work/merge.err") ||
+  { tail -n 20 "$work/merge.err" "$work"/merge/*.log >&2; fail "launch.sh --hosts netns failed"; }
+echo "$out"
+[[ -z $(ns_of_launcher "$killed") ]] || fail "the SIGKILLed run's namespaces were not removed by the next run"
+[[ -z $(ip netns list | awk '$1 ~ /^mpog-r[0-9]+-/') ]] || fail "namespaces left: $(ip netns list)"
+[[ $(root_links) == "$links_before" ]] ||
+  fail "the root namespace's links changed: $(diff <(echo "$links_before") <(root_links) || true)"
+python3 - "$out" "${MPOG_STACK_CHECK:-outcome}" <<'PY' || fail "the outcome (above)"
+import json, sys
+o, check = json.loads(sys.argv[1]), sys.argv[2]
+h = o["hosts"]
+problems = []
+if h.get("mode") != "netns":
+    problems.append(f"hosts.mode {h.get('mode')}")
+cars = o["num_cars"]
+names = ["plant"] + [f"car{k}" for k in range(cars)]
+for n in names:
+    s = h["hosts"].get(n, {})
+    # A car's farm, planner and tracker exchange states, modes, plans and statuses with the other
+    # hosts: well over 100 KB each way in 12 s (about 2-3 MB seen).
+    for key in ("rx_bytes", "tx_bytes"):
+        if not (s.get(key) or 0) > 100_000:
+            problems.append(f"{n}: {key} {s.get(key)} (its traffic did not cross its veth)")
+    if s.get("rx_multicast") != 0:
+        problems.append(f"{n}: {s.get('rx_multicast')} multicast packets received")
+for k in range(cars):
+    s = h["hosts"][f"car{k}"]
+    # The plant's side of car k's link: its tracker's commands in, its VESC's STATUS frames out.
+    for key in ("plant_can_rx_frames", "plant_can_tx_frames"):
+        if not (s.get(key) or 0) > 50:
+            problems.append(f"car{k}: {key} {s.get(key)} on {s.get('can')}")
+st = o["stack"]
+if not st["state_to_command"]["samples"] > 0:
+    problems.append("no state -> command latency samples")
+for svc in ("ne_farm", "planner", "tracker"):
+    if len(st[svc]) != cars or not all((x.get("rate_hz") or 0) > 0 for x in st[svc]):
+        problems.append(f"stack.{svc}: {st[svc]}")
+if check != "health":
+    for key, want in (("success", True), ("collision", False), ("freeze", False)):
+        if o[key] is not want:
+            problems.append(f"{key} {o[key]}")
+for p in problems:
+    print("stack_netns:", p, file=sys.stderr)
+sys.exit(1 if problems else 0)
+PY
+echo "stack_netns: merge over netns: $(echo "$out" | grep -o '"success":[a-z]*'), traffic crossed every veth, namespaces gone"
