@@ -344,6 +344,22 @@ add_test(NAME table1_cli_fractional_trials COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/c
 add_test(NAME table1_cli_bad_pair COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
   "--pairs: 'ml-bogus' is not EGO-OTHER" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/table1.sh
   --trials 1 --pairs mpogames-ml,ml-bogus)
+# deploy/launch.sh --hosts and deploy/dds/hosts_profiles.py: bad input exits 2 naming the value.
+add_test(NAME launch_cli_bad_hosts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--hosts 'lan' is not loopback or netns" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh --hosts lan)
+add_test(NAME launch_cli_can_with_netns COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--can 'udp://239.0.0.1:20000' with --hosts netns" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh
+  --hosts netns --can udp://239.0.0.1:20000)
+add_test(NAME hosts_profiles_cli_bad_address COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "'10.0.0' (host car0) is not an IPv4 address" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null plant=10.213.0.1 car0=10.0.0)
+add_test(NAME hosts_profiles_cli_loopback_address COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "127.0.0.1 (host plant) is not a host's unicast address"
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null plant=127.0.0.1)
+add_test(NAME hosts_profiles_cli_bad_spec COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "'car0:10.213.0.11' is not NAME=IPV4" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null car0:10.213.0.11)
 # A scenario that does not load: every entry point exits 2 naming file, line, key and value.
 add_test(NAME scenario_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/scenario_cli.sh ${CMAKE_BINARY_DIR}/bin)
