@@ -370,9 +370,11 @@ set_tests_properties(scenario_cli PROPERTIES TIMEOUT 120)
 # over unicast UDP, CAN over cannelloni unicast links; the namespaces gone after a SIGTERM, after
 # a SIGKILL (by the next run) and after the merge (tests/integration/stack_netns.sh; needs root,
 # skipped without). Sanitized: every process healthy, not the merge's outcome (as stack_merge).
+# Three launcher runs: about 40 s on an idle machine; 180 s were exceeded once with the load
+# average above 15 (every ip and python3 start slow), hence the long timeout.
 add_test(NAME stack_netns
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_netns.sh ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(stack_netns PROPERTIES TIMEOUT 180 RESOURCE_LOCK mpog_stack LABELS stack
+set_tests_properties(stack_netns PROPERTIES TIMEOUT 420 RESOURCE_LOCK mpog_stack LABELS stack
   SKIP_RETURN_CODE 77)
 if(MPOG_SANITIZE)
   set_tests_properties(stack_netns PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
