@@ -50,7 +50,8 @@ using mpog::cli::kExitUsage;
 
 // The syntax notes of --help (the options describe themselves).
 constexpr const char* kSyntax =
-    "URI: socketcan:IFACE | udp://GROUP:PORT (e.g. udp://239.0.0.1:20000) | mem:NAME\n"
+    "URI: socketcan:IFACE | udp://GROUP:PORT (e.g. udp://239.0.0.1:20000) |\n"
+    "     udp://LOCAL_IP:PORT/REMOTE_IP:PORT (point to point, as cannelloni) | mem:NAME\n"
     "ID#DATA (cansend syntax): 123#DEADBEEF (standard id: 3 hex digits), 00000317#0000C738\n"
     "  (extended id: 8 hex digits), 123#11.22.33 (dot-separated bytes), 123#R or 123#R4 (remote).\n"
     "--filter ID:MASK (candump syntax, hex; 8-digit ID = extended; ID~MASK inverts), repeatable.\n"

@@ -167,7 +167,8 @@ std::optional<int> parse_options(int argc, char** argv, Options* out) {
              })
       ->group("Scenario and cars");
   cli::value(app, "--car", "CAR:URI",
-             "car CAR's VESC is on bus URI: socketcan:IFACE | udp://GROUP:PORT | mem:NAME "
+             "car CAR's VESC is on bus URI: socketcan:IFACE | udp://GROUP:PORT | "
+             "udp://LOCAL_IP:PORT/REMOTE_IP:PORT (point to point, as cannelloni's) | mem:NAME "
              "(repeatable; cars may share a bus with distinct ids)",
              [&](const std::string& a, const char* next) {
                const auto [car, uri] = parse_car_arg(a, next);

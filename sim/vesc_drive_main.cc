@@ -167,7 +167,9 @@ int main(int argc, char** argv) {
   std::string uri;
   long id = -1, rtt_count = 0;
   double speed = 0.0, steer = 0.0, duration_s = 2.0, rate_hz = 50.0, watch_s = 0.0, gap_ms = 1.0;
-  app->add_option("uri", uri, "the bus: socketcan:IFACE | udp://GROUP:PORT | mem:NAME")
+  app->add_option("uri", uri,
+                  "the bus: socketcan:IFACE | udp://GROUP:PORT | "
+                  "udp://LOCAL_IP:PORT/REMOTE_IP:PORT | mem:NAME")
       ->type_name("URI")
       ->required();
   using mpog::cli::to_double;

@@ -351,12 +351,41 @@ add_test(NAME table1_cli_fractional_trials COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/c
 add_test(NAME table1_cli_bad_pair COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
   "--pairs: 'ml-bogus' is not EGO-OTHER" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/table1.sh
   --trials 1 --pairs mpogames-ml,ml-bogus)
+# deploy/launch.sh --hosts and deploy/dds/hosts_profiles.py: bad input exits 2 naming the value.
+add_test(NAME launch_cli_bad_hosts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--hosts 'lan' is not loopback or netns" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh --hosts lan)
+add_test(NAME launch_cli_can_with_netns COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--can 'udp://239.0.0.1:20000' with --hosts netns" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh
+  --hosts netns --can udp://239.0.0.1:20000)
+add_test(NAME hosts_profiles_cli_bad_address COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "'10.0.0' (host car0) is not an IPv4 address" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null plant=10.213.0.1 car0=10.0.0)
+add_test(NAME hosts_profiles_cli_loopback_address COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "127.0.0.1 (host plant) is not a host's unicast address"
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null plant=127.0.0.1)
+add_test(NAME hosts_profiles_cli_bad_spec COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "'car0:10.213.0.11' is not NAME=IPV4" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null car0:10.213.0.11)
 # A scenario that does not load: every entry point exits 2 naming file, line, key and value.
 add_test(NAME scenario_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/scenario_cli.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(scenario_cli PROPERTIES TIMEOUT 120)
 # Clean shutdown leaves nothing in /dev/shm: every participant on shared memory, and the default
 # loopback profile creating nothing there (only this run's domain and processes are judged).
+# deploy/launch.sh --hosts netns: the plant and each car in network namespaces of their own, DDS
+# over unicast UDP, CAN over cannelloni unicast links; the namespaces gone after a SIGTERM, after
+# a SIGKILL (by the next run) and after the merge (tests/integration/stack_netns.sh; needs root,
+# skipped without). Sanitized: every process healthy, not the merge's outcome (as stack_merge).
+# Three launcher runs: about 40 s on an idle machine; 180 s were exceeded once with the load
+# average above 15 (every ip and python3 start slow), hence the long timeout.
+add_test(NAME stack_netns
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_netns.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(stack_netns PROPERTIES TIMEOUT 420 RESOURCE_LOCK mpog_stack LABELS stack
+  SKIP_RETURN_CODE 77)
+if(MPOG_SANITIZE)
+  set_tests_properties(stack_netns PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
+endif()
 foreach(profile IN ITEMS shm_loopback loopback)
   add_test(NAME stack_shm_clean_${profile}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})
