@@ -9,9 +9,11 @@
 #include <cstring>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "cli/app.h"
 #include "common/car_setup.h"
 #include "common/dds/participant.h"
 #include "common/dds/raw_topic.h"
@@ -28,26 +30,18 @@ namespace mpog::services {
 using namespace runtime;  // NOLINT(google-build-using-namespace): the services are built on it
 namespace {
 
-constexpr int kExitOk = 0;
-constexpr int kExitFailure = 1;
-constexpr int kExitUsage = 2;
+using cli::kExitFailure;
+using cli::kExitOk;
+using cli::kExitUsage;
 constexpr int kDefaultPort = 8765;  // Foxglove's default for a WebSocket connection
 constexpr const char* kSceneTopic = "mpog/scene";
 
 constexpr const char* kHelp =
-    "usage: mpog-monitor serve [--port P] [--bind ADDR] [--web DIR] [--scenario NAME|PATH]\n"
-    "                          [--duration-s D] [--max-client-queue-mb M] [common options]\n"
-    "\n"
-    "Serves the running stack over the Foxglove WebSocket protocol (foxglove.websocket.v1) on\n"
-    "ws://ADDR:P (default 127.0.0.1:8765; --port 0: any free port) and the live page at\n"
-    "http://ADDR:P/ (from DIR, default: MPOG_WEB_DIR, else <bin>/../share/mpog/web).\n"
-    "Channels: every topic of the stack (cdr, omgidl schemas) and mpog/scene (the lanes and\n"
-    "cars of the scenario, default merge2). A client slower than the stack loses messages\n"
-    "beyond its queue of M MiB (default 8), counted. Stops on SIGINT/SIGTERM or after D s.\n"
-    "Common options:\n"
-    "  --domain D               DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else @DOMAIN@)\n"
-    "  --participant-profile P  participant profile of the QoS XML (default:\n"
-    "                           MPOG_DDS_PARTICIPANT_PROFILE, else loopback)\n"
+    "Serves the running stack over the Foxglove WebSocket protocol (foxglove.websocket.v1) on "
+    "ws://ADDR:P and the live page at http://ADDR:P/. Channels: every topic of the stack (cdr, "
+    "omgidl schemas) and mpog/scene (the lanes and cars of the scenario). A client slower than "
+    "the stack loses messages beyond its queue, counted. Stops on SIGINT/SIGTERM or after D s.";
+constexpr const char* kExitText =
     "Exit: 0 stopped; 1 the port cannot be listened on (in use), the page is missing; 2 usage.\n";
 
 struct Options {
@@ -61,35 +55,45 @@ struct Options {
   std::string profile;
 };
 
-Options parse(int argc, char** argv) {
-  Options o;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) throw UsageError(a + " needs a value");
-      return argv[++i];
-    };
-    if (a == "--port") {
-      o.port = static_cast<int>(parse_long(a, value(), 0, 65535));
-    } else if (a == "--bind") {
-      o.bind = value();
-    } else if (a == "--web") {
-      o.web_dir = value();
-    } else if (a == "--scenario") {
-      o.scenario = value();
-    } else if (a == "--duration-s") {
-      o.duration_s = parse_seconds(a, value());
-    } else if (a == "--max-client-queue-mb") {
-      o.max_client_queue_bytes = static_cast<std::size_t>(parse_long(a, value(), 1, 4096)) << 20;
-    } else if (a == "--domain") {
-      o.domain = static_cast<int>(parse_long(a, value(), 0, dds::kMaxDomainId));
-    } else if (a == "--participant-profile") {
-      o.profile = value();
-    } else {
-      throw UsageError("unexpected argument '" + a + "'");
-    }
-  }
-  return o;
+// Parses argv (argv[0] is "serve") into *o. std::nullopt: run; otherwise the exit code (--help,
+// --version, --completion-words, a usage error: printed).
+std::optional<int> parse(int argc, char** argv, Options* o) {
+  auto app = cli::make_app("mpog-monitor serve", kHelp);
+  app->footer(kExitText);
+  cli::value(*app, "--port", "P",
+             "the TCP port (default 8765, Foxglove's; 0: any free port, logged)",
+             [&](const std::string& a, const char* next) {
+               o->port = static_cast<int>(parse_long(a, next, 0, 65535));
+             });
+  cli::value(*app, "--bind", "ADDR", "the IPv4 address to listen on (default 127.0.0.1)",
+             [&](const std::string&, const char* next) { o->bind = next; });
+  cli::value(*app, "--web", "DIR",
+             "the page's directory (default: MPOG_WEB_DIR, else <bin>/../share/mpog/web)",
+             [&](const std::string&, const char* next) { o->web_dir = next; });
+  cli::value(*app, "--scenario", "NAME|PATH",
+             "the scenario whose lanes and cars mpog/scene carries (default merge2)",
+             [&](const std::string&, const char* next) { o->scenario = next; });
+  cli::value(
+      *app, "--duration-s", "D", "stop after D s (default 0: until SIGINT/SIGTERM)",
+      [&](const std::string& a, const char* next) { o->duration_s = parse_seconds(a, next); });
+  cli::value(*app, "--max-client-queue-mb", "M",
+             "each client's queue, 1..4096 MiB (default 8); what does not fit is dropped, counted",
+             [&](const std::string& a, const char* next) {
+               o->max_client_queue_bytes = static_cast<std::size_t>(parse_long(a, next, 1, 4096))
+                                           << 20;
+             });
+  cli::value(*app, "--domain", "D",
+             "DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else the build's default)",
+             [&](const std::string& a, const char* next) {
+               o->domain = static_cast<int>(parse_long(a, next, 0, dds::kMaxDomainId));
+             })
+      ->group("Common options");
+  cli::value(
+      *app, "--participant-profile", "P",
+      "participant profile of the QoS XML (default: MPOG_DDS_PARTICIPANT_PROFILE, else loopback)",
+      [&](const std::string&, const char* next) { o->profile = next; })
+      ->group("Common options");
+  return cli::parse(*app, argc, argv);
 }
 
 bool is_file(const std::string& path) {
@@ -275,14 +279,9 @@ bool is_serve_command(const char* name) {
 }
 
 int run_serve(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
-      std::fputs(dds::with_default_domain(kHelp).c_str(), stdout);
-      return kExitOk;
-    }
-  }
   try {
-    const Options o = parse(argc, argv);
+    Options o;
+    if (auto rc = parse(argc, argv, &o)) return *rc;
     install_shutdown_handlers();
     return serve(o);
   } catch (const UsageError& e) {

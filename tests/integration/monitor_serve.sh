@@ -50,7 +50,7 @@ expect_exit() {  # code, pattern, command...: the command exits with code and sa
 echo "[$SECONDS s] 1. Usage"
 expect_exit 2 "--port: expected an integer in \[0, 65535\], got '70000'" mon serve --port 70000
 expect_exit 2 "--bind: expected an IPv4 address, got 'localhost:1'" mon serve --port 0 --bind localhost:1
-expect_exit 2 "unexpected argument '--bogus'" mon serve --bogus
+expect_exit 2 "argument was not expected: --bogus" mon serve --bogus
 expect_exit 2 "nope" mon serve --port 0 --scenario nope
 expect_exit 1 "the page's index.html is missing in $tmp" mon serve --port 0 --web "$tmp"
 expect_exit 0 "foxglove.websocket.v1" mon serve --help
