@@ -162,6 +162,13 @@ add_subdirectory(fuzz)
 mpog_test(strategy_test SOURCES unit/strategy_test.cc DEPS mpog_strategy)
 mpog_test(planner_test SOURCES unit/planner_test.cc DEPS mpog_planner mpog_alloc_counter)
 mpog_test(merge_sim_test SOURCES unit/merge_sim_test.cc DEPS mpog_sim)
+# The command-line convention (cli/app.h): the library, and every tool as a process (--version,
+# --flag=value, usage errors and overflow, a subcommand's --help, the man pages, the completion).
+mpog_test(cli_test SOURCES unit/cli_test.cc DEPS mpog_cli mpog_runtime)
+add_test(NAME ops_cli_convention COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/cli_convention.sh
+  ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR}/man/man1 ${PROJECT_SOURCE_DIR}/deploy/completion/mpog.bash
+  ${PROJECT_VERSION})
+set_tests_properties(ops_cli_convention PROPERTIES TIMEOUT 120)
 # The real-time stack (services/): config, loop statistics, sd_notify, the services' exit codes;
 # topic conversions without DDS; the node classes (tracker over mem: CAN, farm + planner in-process).
 mpog_test(services_runtime_test SOURCES unit/services_runtime_test.cc DEPS mpog_service
@@ -265,7 +272,7 @@ mpog_sim_usage_test(sim_cli_ambiguous_single_mode "its strategy yield solves 1"
 mpog_sim_usage_test(sim_cli_study_weight_amplitude
                     "--amplitudes: weight amplitudes must be in [0, 0.5], got 0.7"
                     study ambiguous --amplitudes 0.25,0.7)
-mpog_sim_usage_test(sim_cli_orders_bad_option "unknown option for 'orders': '--bogus'"
+mpog_sim_usage_test(sim_cli_orders_bad_option "mpog-sim orders: The following argument was not expected: --bogus"
                     orders --bogus)
 mpog_sim_usage_test(sim_cli_orders_five_cars "5 cars, but this build runs at most 4"
                     orders --scenario ${CMAKE_CURRENT_SOURCE_DIR}/data/five_cars.toml)
@@ -344,12 +351,41 @@ add_test(NAME table1_cli_fractional_trials COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/c
 add_test(NAME table1_cli_bad_pair COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
   "--pairs: 'ml-bogus' is not EGO-OTHER" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/table1.sh
   --trials 1 --pairs mpogames-ml,ml-bogus)
+# deploy/launch.sh --hosts and deploy/dds/hosts_profiles.py: bad input exits 2 naming the value.
+add_test(NAME launch_cli_bad_hosts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--hosts 'lan' is not loopback or netns" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh --hosts lan)
+add_test(NAME launch_cli_can_with_netns COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--can 'udp://239.0.0.1:20000' with --hosts netns" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh
+  --hosts netns --can udp://239.0.0.1:20000)
+add_test(NAME hosts_profiles_cli_bad_address COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "'10.0.0' (host car0) is not an IPv4 address" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null plant=10.213.0.1 car0=10.0.0)
+add_test(NAME hosts_profiles_cli_loopback_address COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "127.0.0.1 (host plant) is not a host's unicast address"
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null plant=127.0.0.1)
+add_test(NAME hosts_profiles_cli_bad_spec COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "'car0:10.213.0.11' is not NAME=IPV4" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/hosts_profiles.py
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/dds/mpog_qos.xml /dev/null car0:10.213.0.11)
 # A scenario that does not load: every entry point exits 2 naming file, line, key and value.
 add_test(NAME scenario_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/scenario_cli.sh ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(scenario_cli PROPERTIES TIMEOUT 120)
 # Clean shutdown leaves nothing in /dev/shm: every participant on shared memory, and the default
 # loopback profile creating nothing there (only this run's domain and processes are judged).
+# deploy/launch.sh --hosts netns: the plant and each car in network namespaces of their own, DDS
+# over unicast UDP, CAN over cannelloni unicast links; the namespaces gone after a SIGTERM, after
+# a SIGKILL (by the next run) and after the merge (tests/integration/stack_netns.sh; needs root,
+# skipped without). Sanitized: every process healthy, not the merge's outcome (as stack_merge).
+# Three launcher runs: about 40 s on an idle machine; 180 s were exceeded once with the load
+# average above 15 (every ip and python3 start slow), hence the long timeout.
+add_test(NAME stack_netns
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_netns.sh ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(stack_netns PROPERTIES TIMEOUT 420 RESOURCE_LOCK mpog_stack LABELS stack
+  SKIP_RETURN_CODE 77)
+if(MPOG_SANITIZE)
+  set_tests_properties(stack_netns PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
+endif()
 foreach(profile IN ITEMS shm_loopback loopback)
   add_test(NAME stack_shm_clean_${profile}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})
@@ -405,6 +441,19 @@ set_tests_properties(ops_monitor_cli PROPERTIES TIMEOUT 120)
 # -> record through a stack run, checked by the official MCAP reader under node
 # (tests/mcap/check.mjs; exit 77, skipped, only when node is not installed).
 mpog_test(mcap_test SOURCES unit/mcap_test.cc DEPS mpog_mcap)
+# mpog-monitor serve: its Foxglove WebSocket server on loopback (unit), then the whole of it
+# through a stack run: Foxglove's client from npm, the page in Debian's headless Chromium, an MCAP
+# recording opened in the page (tests/integration/monitor_serve.sh; exit 77, skipped, only when
+# node is not installed).
+mpog_test(foxglove_server_test SOURCES unit/foxglove_server_test.cc DEPS mpog_foxglove_server)
+add_test(NAME ops_monitor_serve COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/monitor_serve.sh
+  ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(ops_monitor_serve PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77
+  RESOURCE_LOCK mpog_stack LABELS stack)
+if(MPOG_SANITIZE)
+  set_tests_properties(ops_monitor_serve PROPERTIES ENVIRONMENT
+    "MPOG_WATCHDOG_SEC=30;MPOG_SERVE_MIN_MOVE_M=0.05")
+endif()
 add_test(NAME ops_monitor_record_play COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/monitor_record_play.sh
   ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(ops_monitor_record_play PROPERTIES TIMEOUT 240 SKIP_RETURN_CODE 77
