@@ -10,7 +10,8 @@
 #                    [--duration-s D] [--can URI] [--bin DIR] [--logs DIR] [--fault F]...
 #                    [--kill-planner CAR:T] [--restart on-failure|no] [--restart-sec S]
 #                    [--watchdog-sec S] [--end-after-merged-s T] [--start-distance-m D]
-#                    [--start-speed-mps V] [--secure]
+#                    [--start-speed-mps V] [--secure] [--planner-delay-ms D]
+#                    [--actuation-delay-ms D]
 #   --scenario: the scenario file every process loads (default merge2, deploy/scenarios/;
 #   docs/scenarios.md): lanes, the cars (2 to 4: merge2, merge3, merge4), their starts,
 #   strategies and VESC ids, rates, the vehicle. The number of cars is the scenario's (as
@@ -25,6 +26,10 @@
 #   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
 #   for D s, then SIGCONT).
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
+#   --planner-delay-ms D, --actuation-delay-ms D: every planner's plan_delay_ms (each EgoPlan
+#   published D ms after it was built) and every tracker's command_delay_ms (each VESC command
+#   sent D ms late); docs/study.md, "ML under latency". Numbers >= 0; the services refuse one
+#   longer than the scenario's horizon (exit 2 naming it).
 #   --secure: DDS Security (docs/operations.md, "DDS Security"): every process authenticates with
 #   its own identity, under the permissions of deploy/security/make-pki.sh, and the topics are
 #   encrypted. The PKI is LOGS/pki: made there, or reused when it exists (identities for missing
@@ -56,6 +61,8 @@ start_distance=""  # empty: the scenario's starts
 start_speed=""
 end_after_merged=0.5
 secure=0
+plan_delay_ms=0
+command_delay_ms=0
 
 restart=on-failure
 restart_sec=1
@@ -86,6 +93,8 @@ while [[ $# -gt 0 ]]; do
     --start-speed-mps) start_speed=$2; shift 2 ;;
     --end-after-merged-s) end_after_merged=$2; shift 2 ;;
     --secure) secure=1; shift ;;
+    --planner-delay-ms) plan_delay_ms=$2; shift 2 ;;
+    --actuation-delay-ms) command_delay_ms=$2; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
   esac
@@ -100,6 +109,10 @@ is_num() { [[ $1 =~ ^[0-9]+([.][0-9]+)?$ ]]; }
 case "$restart" in on-failure|no) ;;
   *) echo "launch.sh: --restart '$restart' is not on-failure or no" >&2; exit 2 ;;
 esac
+is_num "$plan_delay_ms" ||
+  { echo "launch.sh: --planner-delay-ms '$plan_delay_ms' is not a number >= 0" >&2; exit 2; }
+is_num "$command_delay_ms" ||
+  { echo "launch.sh: --actuation-delay-ms '$command_delay_ms' is not a number >= 0" >&2; exit 2; }
 is_num "$restart_sec" || { echo "launch.sh: --restart-sec '$restart_sec' is not a number >= 0" >&2; exit 2; }
 { is_num "$watchdog_sec" && awk -v w="$watchdog_sec" 'BEGIN { exit !(w > 0) }'; } ||
   { echo "launch.sh: --watchdog-sec '$watchdog_sec' is not a number > 0" >&2; exit 2; }
@@ -175,8 +188,10 @@ start_service() {  # name: ne_farm_K, planner_K or tracker_K
   local cmd=()
   case "$kind" in
     ne_farm) cmd=("$bin/mpog-ne-farm" --config "$cfg/ne_farm.conf" --car "$car") ;;
-    planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car") ;;
-    tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car" --can "$can") ;;
+    planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car"
+                  --plan_delay_ms "$plan_delay_ms") ;;
+    tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car" --can "$can"
+                  --command_delay_ms "$command_delay_ms") ;;
   esac
   cmd+=(--scenario "$scenario")
   if [[ $kind != tracker && -n ${strategy[$car]} ]]; then cmd+=(--strategy "${strategy[$car]}"); fi

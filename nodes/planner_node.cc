@@ -18,6 +18,10 @@ void validate(const PlannerNodeParams& p, int num_cars) {
                     "plan_steps must be in [2, " << kMaxPlanPoints << "], got " << p.plan_steps);
   MPOG_THROW_UNLESS(std::isfinite(p.stale_modes_s) && p.stale_modes_s > 0,
                     "stale_modes_s must be > 0, got " << p.stale_modes_s);
+  MPOG_THROW_UNLESS(std::isfinite(p.plan_delay_s) && p.plan_delay_s >= 0,
+                    "plan_delay_s must be >= 0, got " << p.plan_delay_s);
+  MPOG_THROW_UNLESS(std::isfinite(p.rate_hz) && p.rate_hz > 0,
+                    "rate_hz must be > 0, got " << p.rate_hz);
 }
 
 namespace {
@@ -38,8 +42,13 @@ PlannerNode<N>::PlannerNode(const CarProblem<N>* problem, const PlannerNodeParam
       params_(params),
       game_(problem->game()),
       planner_(&problem->game(), planner_params(params, N)),
-      orders_(strategy(params.strategy).orders(problem->table(), params.car)) {
+      orders_(strategy(params.strategy).orders(problem->table(), params.car)),
+      delay_(static_cast<int64_t>(std::llround(params.plan_delay_s * 1e9)),
+             DelayLine<EgoPlan>::capacity_for(params.plan_delay_s, params.rate_hz)) {
   const int T = problem->game().horizon();
+  const std::string bad =
+      delay_error("plan_delay_s", params.plan_delay_s, T * problem->game().params().bicycle.dt_s);
+  MPOG_THROW_UNLESS(bad.empty(), bad);
   buffers_.reserve(orders_.size());
   for (std::size_t z = 0; z < orders_.size(); ++z) buffers_.emplace_back(T);
   plan_.car_id = static_cast<uint8_t>(params.car);
@@ -140,6 +149,22 @@ bool PlannerNode<N>::on_modes(const GameModes& m, int64_t now_ns) {
 
 template <int N>
 bool PlannerNode<N>::tick(int64_t now_ns) {
+  const bool built = build(now_ns);
+  if (!delay_.enabled()) return built;
+  uint64_t suppressed = 0;
+  if (built && !delay_.push(now_ns, plan_) && drop_log_.allow(now_ns, &suppressed)) {
+    spdlog::warn("plan delay line full ({} plans): plan {} dropped ({} so far)", delay_.capacity(),
+                 plan_.seq, delay_.overflows());
+  }
+  // The newest plan due (in a loop that fell behind, older due ones are superseded by it).
+  bool due = false;
+  while (delay_.pop_due(now_ns, &delayed_)) due = true;
+  if (due) delayed_.stamp_ns = now_ns;  // its publication time (the tracker's watchdog)
+  return due;
+}
+
+template <int N>
+bool PlannerNode<N>::build(int64_t now_ns) {
   // The newest joint observation: every car, stamped by the oldest of their samples.
   bool joint = true;
   int64_t t = INT64_MAX;

@@ -32,6 +32,7 @@
 
 #include "common/car_problem.h"
 #include "common/planner.h"
+#include "nodes/delay_line.h"
 #include "nodes/messages.h"
 #include "runtime/runtime.h"
 
@@ -43,6 +44,12 @@ struct PlannerNodeParams {
   Inference inference = Inference::kMaxEnt;
   int plan_steps = 20;         // points of the EgoPlan (20 x 0.05 s = 1 s)
   double stale_modes_s = 0.5;  // GameModes older than this (from their base state) are stale
+  // Processing latency (nodes/delay_line.h): each EgoPlan is published plan_delay_s after the tick
+  // that built it, at the first tick at or after that (so rounded up to whole ticks), restamped
+  // with its publication time, its points still from the state it was built on. 0: none. At most
+  // the game's horizon (T dt).
+  double plan_delay_s = 0.0;
+  double rate_hz = 50.0;  // the ticks' rate: sizes the delay line
 };
 
 // Throws std::invalid_argument naming the bad value (car outside [0, num_cars), ...).
@@ -65,11 +72,14 @@ class PlannerNode {
   // Another car's TrackerStatus (our own car's is ignored: false): whether its motion is evidence.
   bool on_status(const TrackerStatus& s, int64_t now_ns);
   // One planner tick; returns true when plan() and belief() are to be published (from the first
-  // GameModes and joint observation on).
+  // GameModes and joint observation on; with a plan delay, when a plan comes due).
   bool tick(int64_t now_ns);
 
-  const EgoPlan& plan() const { return plan_; }
-  EgoPlan& mutable_plan() { return plan_; }
+  // The plan to publish: the one this tick built, or with a plan delay the newest that came due.
+  const EgoPlan& plan() const { return delay_.enabled() ? delayed_ : plan_; }
+  EgoPlan& mutable_plan() { return delay_.enabled() ? delayed_ : plan_; }
+  // Plans the delay line had no room for (dropped; logged rate-limited).
+  uint64_t delay_overflows() const { return delay_.overflows(); }
   const Belief& belief() const { return belief_; }
   Belief& mutable_belief() { return belief_; }
   const CarPlanner<N>& planner() const { return planner_; }
@@ -90,6 +100,7 @@ class PlannerNode {
   uint64_t failed_passes() const { return failed_passes_; }
 
  private:
+  bool build(int64_t now_ns);  // the tick without the delay: true when plan_ was built
   void rollout(const State& x0, int tau0, const PlannerStep& step);
   void brake_rollout(const State& x0);
   void log_drop(int64_t now_ns, const char* what, SampleCheck c, const char* why);
@@ -110,6 +121,8 @@ class PlannerNode {
   int64_t joint_ns_ = 0;               // stamp of the last joint state handed to the planner
   EgoPlan plan_;
   bool has_plan_ = false;
+  DelayLine<EgoPlan> delay_;
+  EgoPlan delayed_;  // the plan published last with a plan delay
   Belief belief_;
   uint32_t plan_seq_ = 0;
   uint32_t belief_seq_ = 0;

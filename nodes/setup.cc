@@ -20,6 +20,7 @@ PlannerNodeParams planner_params(const CarsSetup& setup, int car) {
   PlannerNodeParams p;
   p.car = car;
   p.strategy = setup.strategy[static_cast<std::size_t>(car)];
+  p.rate_hz = setup.scenario.rates.planner_hz;
   return p;
 }
 
@@ -29,6 +30,8 @@ TrackerParams tracker_params(const MergeSetup& setup, int car) {
   p.num_cars = static_cast<int>(setup.scenario.cars.size());
   p.wheelbase_m = setup.scenario.vehicle.wheelbase_m;
   p.max_steer_rad = setup.scenario.vehicle.max_steer_rad;
+  p.rate_hz = setup.scenario.rates.state_hz;
+  p.horizon_s = setup.scenario.horizon * setup.scenario.dt_s;
   SafetyParams& f = p.safety;
   const ScenarioSafety& s = setup.scenario.safety;
   f.enabled = s.enabled;

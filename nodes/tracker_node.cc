@@ -53,12 +53,22 @@ void validate(const TrackerParams& p) {
                     "safety.radius_m must be > 0, got " << f.radius_m);
   MPOG_THROW_UNLESS(f.other_state_timeout_s > 0,
                     "safety.other_state_timeout_s must be > 0, got " << f.other_state_timeout_s);
+  MPOG_THROW_UNLESS(std::isfinite(p.horizon_s) && p.horizon_s > 0,
+                    "horizon_s must be > 0, got " << p.horizon_s);
+  const std::string bad = delay_error("command_delay_s", p.command_delay_s, p.horizon_s);
+  MPOG_THROW_UNLESS(bad.empty(), bad);
+  MPOG_THROW_UNLESS(std::isfinite(p.rate_hz) && p.rate_hz > 0,
+                    "rate_hz must be > 0, got " << p.rate_hz);
   MPOG_THROW_UNLESS(f.num_lanes >= 0 && f.num_lanes <= kMaxLanes,
                     "safety.num_lanes must be in [0, " << kMaxLanes << "], got " << f.num_lanes);
 }
 
 TrackerNode::TrackerNode(const TrackerParams& params, hw::VescClient* vesc, const Clock* clock)
-    : params_(params), vesc_(vesc), clock_(clock) {
+    : params_(params),
+      vesc_(vesc),
+      clock_(clock),
+      command_delay_(static_cast<int64_t>(std::llround(params.command_delay_s * 1e9)),
+                     DelayLine<Command>::capacity_for(params.command_delay_s, params.rate_hz)) {
   validate(params);
   MPOG_THROW_UNLESS(vesc != nullptr && clock != nullptr, "the tracker needs a VESC and a clock");
   status_.car_id = static_cast<uint8_t>(params.car);
@@ -444,6 +454,7 @@ void TrackerNode::tick() {
     report(now, wd, plan_age, state_age);
     status_.state_to_command_ns = -1;
     state_used_ = true;
+    if (command_delay_.enabled()) send_due(now);
     return;
   } else {
     // Stop ramp from the speed measured when it began (or the last command).
@@ -460,28 +471,49 @@ void TrackerNode::tick() {
   if (!std::isfinite(speed_cmd)) speed_cmd = 0.0;
   if (!std::isfinite(steer_cmd)) steer_cmd = 0.0;
   commanded_ = true;
-  const hw::CommandStatus a = vesc_->set_speed(speed_cmd);
-  const hw::CommandStatus b = vesc_->set_steering_angle(steer_cmd);
-  if (a != hw::CommandStatus::kSent) ++command_failures_;
-  if (b != hw::CommandStatus::kSent) ++command_failures_;
+  const int64_t from_state = has_state_ && !state_used_ ? state_.stamp_ns : -1;
   steer_cmd_rad_ = steer_cmd;
-  const int64_t sent_ns = clock_->now_ns();
-
   report(now, wd, plan_age, state_age);
-  status_.speed_cmd_mps = speed_cmd;
+  status_.speed_cmd_mps = speed_cmd;  // what this tick decided (with a command delay: sent later)
   status_.steer_cmd_rad = steer_cmd;
   status_.cross_track_error_m = cross_track;
   status_.speed_error_mps = speed_err;
-  // From the sample's stamp (the plant's / mocap's measurement time, same monotonic clock on one
-  // machine) to the command on the bus; only for the tick a new state triggered.
-  status_.state_to_command_ns = has_state_ && !state_used_ ? sent_ns - state_.stamp_ns : -1;
   state_used_ = true;
+  if (command_delay_.enabled()) {
+    uint64_t suppressed = 0;
+    if (!command_delay_.push(now, {speed_cmd, steer_cmd, from_state}) &&
+        drop_log_.allow(now, &suppressed)) {
+      spdlog::warn("command delay line full ({} commands): a command dropped ({} so far)",
+                   command_delay_.capacity(), command_delay_.overflows());
+    }
+    send_due(now);
+  } else {
+    const hw::CommandStatus a = vesc_->set_speed(speed_cmd);
+    const hw::CommandStatus b = vesc_->set_steering_angle(steer_cmd);
+    if (a != hw::CommandStatus::kSent) ++command_failures_;
+    if (b != hw::CommandStatus::kSent) ++command_failures_;
+    // From the sample's stamp (the plant's / mocap's measurement time, same monotonic clock on
+    // one machine) to the command on the bus; only for the tick a new state triggered.
+    status_.state_to_command_ns = from_state >= 0 ? clock_->now_ns() - from_state : -1;
+  }
   const hw::VescHealth health = vesc_->health();
   status_.commands_sent = health.counters.commands_sent;
   status_.command_failures = command_failures_;
   status_.can_bus_state = static_cast<uint8_t>(health.bus.state);
   status_.vesc_status_fresh = health.status_fresh;
   status_.vesc_speed_mps = vesc_->feedback().speed_mps;
+}
+
+void TrackerNode::send_due(int64_t now) {
+  status_.state_to_command_ns = -1;
+  Command c;
+  while (command_delay_.pop_due(now, &c)) {  // every due command, in issue order
+    const hw::CommandStatus a = vesc_->set_speed(c.speed_mps);
+    const hw::CommandStatus b = vesc_->set_steering_angle(c.steer_rad);
+    if (a != hw::CommandStatus::kSent) ++command_failures_;
+    if (b != hw::CommandStatus::kSent) ++command_failures_;
+    status_.state_to_command_ns = c.state_stamp_ns >= 0 ? clock_->now_ns() - c.state_stamp_ns : -1;
+  }
 }
 
 }  // namespace mpog::nodes

@@ -25,6 +25,7 @@
 #include "common/clock.h"
 #include "common/vehicle.h"
 #include "hw/vesc_client.h"
+#include "nodes/delay_line.h"
 #include "nodes/messages.h"
 #include "runtime/loop.h"
 #include "runtime/runtime.h"
@@ -111,6 +112,12 @@ struct TrackerParams {
   // The largest offset between this tracker's stamp clock and a sender's that its staleness
   // decisions must tolerate (docs/stack.md, "Time"): 0..1 s.
   double max_clock_skew_s = 0.05;
+  // Actuation latency (nodes/delay_line.h): each tick's speed and steering commands reach the
+  // VESC command_delay_s later, sent at the first tick at or after that (in issue order). 0: none.
+  // At most horizon_s (the game's horizon, T dt).
+  double command_delay_s = 0.0;
+  double rate_hz = 100.0;  // the ticks' rate (per own state): sizes the delay line
+  double horizon_s = 3.0;  // the game's horizon (tracker_params: the scenario's T dt)
   SafetyParams safety;
 };
 
@@ -158,6 +165,8 @@ class TrackerNode {
   // The safety layer overrides the plan (braking for a car ahead).
   bool safety_override() const { return safety_engaged_; }
   uint32_t safety_overrides() const { return safety_overrides_; }
+  // Commands the command delay line had no room for (dropped; logged rate-limited).
+  uint64_t delay_overflows() const { return command_delay_.overflows(); }
 
   // The age at now of a sample from another process received at rx_ns with stamp stamp_ns: the
   // time since receipt on this clock, plus whatever part of its age at receipt (rx - stamp: the
@@ -181,6 +190,8 @@ class TrackerNode {
                         double vj, double* floor_mps) const;
   // Counts and warns (rate-limited) when a sample's stamp is ahead of now by more than the skew.
   void check_skew(const char* what, int64_t now_ns, int64_t stamp_ns);
+  // Sends the commands due at now (command_delay_s); their state-to-command latency into status_.
+  void send_due(int64_t now);
   // The status fields every tick sets, commanded or not: stamp, seq, watchdog, ages, counters.
   void report(int64_t now, uint8_t wd, int64_t plan_age, int64_t state_age);
 
@@ -225,6 +236,12 @@ class TrackerNode {
   uint64_t bad_states_ = 0;
   uint64_t bad_plans_ = 0;
   uint64_t command_failures_ = 0;
+  struct Command {
+    double speed_mps = 0.0;
+    double steer_rad = 0.0;
+    int64_t state_stamp_ns = -1;  // the new own state it was computed from (-1: none)
+  };
+  DelayLine<Command> command_delay_;
   uint32_t seq_ = 0;
   runtime::RateLimiter drop_log_{std::chrono::seconds(1)};
   runtime::RateLimiter seq_log_{std::chrono::seconds(1)};

@@ -80,6 +80,10 @@ void validate(const SimOptions& o) {
   MPOG_THROW_UNLESS(o.duration_s > 0, "duration must be > 0 s, got " << o.duration_s);
   MPOG_THROW_UNLESS(o.modes_latency_s >= 0,
                     "modes latency must be >= 0 s, got " << o.modes_latency_s);
+  MPOG_THROW_UNLESS(std::isfinite(o.plan_delay_s) && o.plan_delay_s >= 0,
+                    "plan delay must be >= 0 s, got " << o.plan_delay_s);
+  MPOG_THROW_UNLESS(std::isfinite(o.command_delay_s) && o.command_delay_s >= 0,
+                    "command delay must be >= 0 s, got " << o.command_delay_s);
   MPOG_THROW_UNLESS(o.threads >= 1, "threads must be >= 1, got " << o.threads);
   MPOG_THROW_UNLESS(o.safety >= -1 && o.safety <= 1, "safety must be -1, 0 or 1, got " << o.safety);
   MPOG_THROW_UNLESS(std::isnan(o.beta) || (o.beta > 0 && std::isfinite(o.beta)),
@@ -313,10 +317,12 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
     nodes::PlannerNodeParams pp = nodes::planner_params(cars_game, i);
     pp.strategy = o.strategy[i];
     pp.inference = o.inference;
+    pp.plan_delay_s = o.plan_delay_s;
     c.planner = std::make_unique<nodes::PlannerNode<N>>(&problem, pp);
     c.planner_params = pp;
     nodes::TrackerParams tp = nodes::tracker_params(setup, i);
     if (o.safety >= 0) tp.safety.enabled = o.safety == 1;
+    tp.command_delay_s = o.command_delay_s;
     c.tracker = std::make_unique<nodes::TrackerNode>(tp, c.vesc.get(), &clock);
     c.tracker_params = tp;
   }
@@ -626,6 +632,31 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   validate(o);
   return with_num_cars(setup.num_cars(),
                        [&](auto cars) { return run_cars<decltype(cars)::value>(o, setup); });
+}
+
+DominantComponent dominant_component(const std::vector<double>& samples, double rate_hz) {
+  DominantComponent best;
+  const std::size_t n = samples.size();
+  if (n < 4) return best;
+  double mean = 0.0;
+  for (const double v : samples) mean += v;
+  mean /= static_cast<double>(n);
+  for (std::size_t k = 1; k <= n / 2; ++k) {
+    double re = 0.0, im = 0.0;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double phase = -2.0 * M_PI * static_cast<double>(k * j % n) / static_cast<double>(n);
+      re += (samples[j] - mean) * std::cos(phase);
+      im += (samples[j] - mean) * std::sin(phase);
+    }
+    // The Nyquist bin (k = n/2, n even) has no mirror: its amplitude is |X_k| / n.
+    const double scale = (2 * k == n ? 1.0 : 2.0) / static_cast<double>(n);
+    const double a = scale * std::hypot(re, im);
+    if (a > best.amplitude) {
+      best.amplitude = a;
+      best.frequency_hz = static_cast<double>(k) * rate_hz / static_cast<double>(n);
+    }
+  }
+  return best;
 }
 
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error) {

@@ -79,6 +79,12 @@ struct SimOptions {
   double observation_latency_s = 0.0;  // VehicleState: plant -> farm, planner, tracker, recorder
   double actuation_latency_s = 0.0;    // EgoPlan: planner -> tracker
   double modes_latency_s = 0.0;        // GameModes: farm -> planner (the solve itself takes none)
+  // Processing and actuation latency in the nodes themselves (nodes/delay_line.h), as the
+  // services' plan_delay_ms / command_delay_ms: every planner's EgoPlans published plan_delay_s
+  // after they were built (at its next tick from then: rounded up to whole planner periods), every
+  // tracker's VESC commands sent command_delay_s after they were decided. In [0, T dt].
+  double plan_delay_s = 0.0;
+  double command_delay_s = 0.0;
   // The scenario file (docs/scenarios.md): lanes, the cars' starts, horizon, dt, beta, the rates
   // (plant, VehicleState, planner, farm) and the vehicle (its radius decides a collision). The
   // strategies above replace the file's.
@@ -180,6 +186,17 @@ struct SimResult {
 SimResult run_merge(const SimOptions& options);
 // The same with the scenario already loaded (options.scenario is not read).
 SimResult run_merge(const SimOptions& options, const MergeSetup& setup);
+
+// The dominant component of an evenly sampled signal (ML under latency: the ego's acceleration
+// oscillation): the mean removed, the discrete Fourier transform over the n samples (a rectangular
+// window, bins k / (n dt) for k = 1 .. n/2), and its largest bin: frequency_hz = k rate_hz / n,
+// amplitude = 2 |X_k| / n (the amplitude of a sine on that bin; less for one between bins).
+// n < 4: both 0.
+struct DominantComponent {
+  double frequency_hz = 0.0;
+  double amplitude = 0.0;
+};
+DominantComponent dominant_component(const std::vector<double>& samples, double rate_hz);
 
 // The per-tick trace as CSV (header + one row per tick).
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error);

@@ -16,6 +16,8 @@
 #include "common/merge.h"
 #include "common/qmdp.h"
 #include "common/strategy.h"
+#include "common/thread_pool.h"
+#include "nodes/delay_line.h"
 #include "runtime/runtime.h"
 #include "sim/cli.h"
 #include "sim/merge_sim.h"
@@ -35,7 +37,9 @@ void print_help() {
       "                      [--plot DIR] [--perturb-amplitude A] [--perturb-frequency F]\n"
       "                      [--kill-planner CAR:T] [--safety on|off] [--fixed-obstacles on|off]\n"
       "                      [--fault KIND:CAR:T[:D]] [--restart-s S]\n"
+      "                      [--planner-delay-ms D] [--actuation-delay-ms D]\n"
       "       mpog-sim matrix --trials N [--scenario NAME|PATH] [--seed S] [--jobs J] [--json]\n"
+      "                      [--planner-delay-ms D] [--actuation-delay-ms D]\n"
       "       mpog-sim faults --trials N [--kinds K,..] [--pairs EGO-OTHER,..]\n"
       "                      [--scenario NAME|PATH] [--seed S] [--jobs J] [--duration-s D] "
       "[--json]\n"
@@ -49,6 +53,9 @@ void print_help() {
       "                      [--jobs J] [--json] [--plot DIR]\n"
       "       mpog-sim study cars [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
       "                      [--jobs J] [--json]   (default scenario merge3)\n"
+      "       mpog-sim study latency [--latencies L,..] [--pairs EGO-OTHER,..] [--split both|\n"
+      "                      plan|command] [--window-s W] [--seeds N] [--seed S] [--jobs J]\n"
+      "                      [--json] [--plot DIR]\n"
       "       mpog-sim scenario [NAME|PATH]    load a scenario and print what it holds\n"
       "       mpog-sim orders [--scenario NAME|PATH] [--seed S] [--threads N] [--json] [--svg F]\n"
       "                      the passing orders (modes) of a game of 2 to 4 cars\n"
@@ -72,6 +79,10 @@ void print_help() {
       "  --perturb-weight-amplitude a  in [0, 0.5] (default 0.25)\n"
       "  --perturb-weight-noise S      std of Gaussian noise on w per planner tick (default 0)\n"
       "  --latency-ms L VehicleState and EgoPlan latency, each L ms\n"
+      "  --planner-delay-ms D   every planner publishes each plan D ms after it built it (its\n"
+      "                 next tick from then); --actuation-delay-ms D: every tracker's VESC\n"
+      "                 commands sent D ms late (both in [0, the horizon T dt]; also matrix, "
+      "study)\n"
       "  --kill-planner CAR:T  car CAR's planner dies T s in: its tracker's watchdog stops it\n"
       "  --safety on|off       the trackers' safety layer (default: the scenario's [safety])\n"
       "  --fixed-obstacles on|off  the farms solve a car its stack is stopping as a fixed "
@@ -110,6 +121,11 @@ void print_help() {
       "  cars           a merge of N cars (merge3, merge4): every car mpogames, then each car in\n"
       "                 turn ml, noinf, yield, noyield among mpogames cars: success, collision\n"
       "                 and freeze rates, closest approach, passing orders\n"
+      "  latency        ml-ml and mpogames-mpogames (--pairs) with plan and command delays L\n"
+      "                 (default 0,50,100,200 ms; --split plan|command: one of them only): the\n"
+      "                 ego's acceleration total variation, the amplitude and frequency of its\n"
+      "                 dominant component over the first --window-s (default 5) s, success,\n"
+      "                 collision, freeze; --plot DIR: latency.png\n"
       "\n"
       "modes    solve the merge's two local Nash equilibria (mode 0: ego first, mode 1: other\n"
       "         first) from the symmetric start, with the MaxEnt LQ game around each.\n"
@@ -370,6 +386,50 @@ void check_ambiguous_other(const MergeSetup& setup, Strategy other) {
   }
 }
 
+// A list of EGO-OTHER strategy pairs (faults --pairs, study latency --pairs), or a usage error.
+std::vector<std::array<Strategy, 2>> parse_pairs_or_exit(const std::string& flag,
+                                                         const char* next) {
+  if (next == nullptr) cli::usage_error(kProgram, flag + " needs a list of EGO-OTHER");
+  std::vector<std::array<Strategy, 2>> pairs;
+  const std::string list = next;
+  std::size_t from = 0;
+  for (;;) {
+    const std::size_t c = list.find(',', from);
+    const std::string pair = list.substr(from, c == std::string::npos ? c : c - from);
+    const std::size_t dash = pair.find('-');
+    const auto ego =
+        dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(0, dash));
+    const auto other =
+        dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(dash + 1));
+    if (!ego || !other) {
+      cli::usage_error(kProgram, flag + ": expected EGO-OTHER strategies (" + strategy_names() +
+                                     "), got '" + pair + "'");
+    }
+    pairs.push_back({*ego, *other});
+    if (c == std::string::npos) break;
+    from = c + 1;
+  }
+  return pairs;
+}
+
+// --planner-delay-ms D, --actuation-delay-ms D (merge, matrix, study): the nodes' plan and
+// command delays (SimOptions::plan_delay_s, command_delay_s). True when `a` was one of them.
+bool parse_delay_flag(const std::string& a, const char* next, int* i, SimOptions* o) {
+  if (a != "--planner-delay-ms" && a != "--actuation-delay-ms") return false;
+  const double ms = cli::parse_double(kProgram, a, next);
+  ++*i;
+  (a == "--planner-delay-ms" ? o->plan_delay_s : o->command_delay_s) = ms * 1e-3;
+  return true;
+}
+
+// Exits 2 naming the value when a delay is negative or longer than the scenario's horizon.
+void check_delays(const MergeSetup& setup, const SimOptions& o) {
+  const double horizon_s = setup.scenario.horizon * setup.scenario.dt_s;
+  const std::string p = nodes::delay_error("--planner-delay-ms", o.plan_delay_s, horizon_s);
+  const std::string a = nodes::delay_error("--actuation-delay-ms", o.command_delay_s, horizon_s);
+  if (!p.empty() || !a.empty()) cli::usage_error(kProgram, p.empty() ? a : p);
+}
+
 int main_merge(int argc, char** argv) {
   SimOptions o;
   bool json = false;
@@ -430,6 +490,7 @@ int main_merge(int argc, char** argv) {
       if (o.perturb_frequency_hz < 0) {
         cli::usage_error(kProgram, "--perturb-frequency must be >= 0, got " + std::string(next));
       }
+    } else if (parse_delay_flag(a, next, &i, &o)) {
     } else if (a == "--latency-ms") {
       const double l = cli::parse_double(kProgram, a, next);
       ++i;
@@ -533,6 +594,7 @@ int main_merge(int argc, char** argv) {
     }
   }
   const MergeSetup setup = load_merge_setup(o.scenario);
+  check_delays(setup, o);
   for (const auto& [car, st] : car_strategies) {
     if (car >= setup.num_cars()) {
       cli::usage_error(kProgram, "--strategy: car " + std::to_string(car) +
@@ -635,11 +697,13 @@ int main_matrix(int argc, char** argv) {
   long jobs = 1;
   bool json = false;
   std::string scenario = kDefaultScenario;
+  MatrixOptions mo;
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
     if (parse_runs_flag(a, next, &i, &trials, &seed, &jobs)) {
       continue;
+    } else if (parse_delay_flag(a, next, &i, &mo.base)) {
     } else if (a == "--scenario") {
       if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
       scenario = next;
@@ -654,7 +718,7 @@ int main_matrix(int argc, char** argv) {
     }
   }
   if (trials < 1) cli::usage_error(kProgram, "matrix needs --trials N (N >= 1)");
-  MatrixOptions mo;
+  check_delays(load_merge_setup(scenario), mo.base);
   mo.trials = static_cast<int>(trials);
   mo.seed = static_cast<uint64_t>(seed);
   mo.jobs = static_cast<int>(jobs);
@@ -744,27 +808,8 @@ int main_faults(int argc, char** argv) {
         from = c + 1;
       }
     } else if (a == "--pairs") {
-      if (next == nullptr) cli::usage_error(kProgram, "--pairs needs a list of EGO-OTHER");
-      fo.pairs.clear();
-      const std::string list = next;
+      fo.pairs = parse_pairs_or_exit(a, next);
       ++i;
-      std::size_t from = 0;
-      for (;;) {
-        const std::size_t c = list.find(',', from);
-        const std::string pair = list.substr(from, c == std::string::npos ? c : c - from);
-        const std::size_t dash = pair.find('-');
-        const auto ego =
-            dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(0, dash));
-        const auto other =
-            dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(dash + 1));
-        if (!ego || !other) {
-          cli::usage_error(kProgram, std::string("--pairs: expected EGO-OTHER strategies (") +
-                                         strategy_names() + "), got '" + pair + "'");
-        }
-        fo.pairs.push_back({*ego, *other});
-        if (c == std::string::npos) break;
-        from = c + 1;
-      }
     } else if (a == "--scenario") {
       if (next == nullptr) cli::usage_error(kProgram, "--scenario needs a NAME or PATH");
       fo.base.scenario = next;
@@ -890,6 +935,7 @@ struct StudyCommon {
   long seed = 1;
   int jobs = 1;
   bool json = false;
+  SimOptions base;  // what every run starts from: --planner-delay-ms, --actuation-delay-ms
 };
 
 // Runs `runs` (indices into options) on a pool; results in order.
@@ -913,7 +959,7 @@ int run_study_inference(const StudyCommon& c) {
   for (const Inference inf : infs) {
     for (const Strategy other : others) {
       for (int n = 0; n < c.seeds; ++n) {
-        SimOptions o;
+        SimOptions o = c.base;
         o.strategy[0] = Strategy::kMpogames;
         o.strategy[1] = other;
         o.inference = inf;
@@ -1054,7 +1100,7 @@ int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
     for (const double f : freqs) {
       for (const Strategy ego : egos) {
         for (int n = 0; n < c.seeds; ++n) {
-          SimOptions o;
+          SimOptions o = c.base;
           o.strategy[0] = ego;
           o.strategy[1] = other;
           o.perturb = a > 0 ? kind : Perturbation::kNone;
@@ -1249,7 +1295,7 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
   for (const AmbiguousRow& row : rows) {
     for (const Strategy ego : egos) {
       for (int n = 0; n < c.seeds; ++n) {
-        SimOptions o;
+        SimOptions o = c.base;
         o.scenario = c.scenario;
         o.strategy[0] = ego;
         o.strategy[1] = other;
@@ -1383,6 +1429,172 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
   return 0;
 }
 
+// ML under latency (issue 13, docs/study.md "ML under latency"): ML-ML and MPOGames-MPOGames
+// (or the --pairs given) with the nodes' processing and actuation latency L (the planners' plan
+// delay and the trackers' command delay, each L; --split plan|command: only one of them) over the
+// seeds. Per run the ego's (car 0's) acceleration total variation over the run (VehicleState,
+// 100 Hz) and the dominant component of its acceleration at the planner ticks (50 Hz) over the
+// first window_s of the run (dominant_component: the mean removed, a rectangular window).
+int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies_ms,
+                      const std::vector<std::array<Strategy, 2>>& pairs, const std::string& split,
+                      double window_s, const std::string& plot_dir) {
+  const double horizon_s = c.setup.scenario.horizon * c.setup.scenario.dt_s;
+  for (const double l : latencies_ms) {
+    const std::string bad = nodes::delay_error("--latencies", l * 1e-3, horizon_s);
+    if (!bad.empty()) cli::usage_error(kProgram, bad);
+  }
+  std::vector<SimOptions> runs;
+  for (const double l : latencies_ms) {
+    for (const auto& pair : pairs) {
+      for (int n = 0; n < c.seeds; ++n) {
+        SimOptions o = c.base;
+        o.scenario = c.scenario;
+        o.strategy[0] = pair[0];
+        o.strategy[1] = pair[1];
+        o.plan_delay_s = split == "command" ? 0.0 : l * 1e-3;
+        o.command_delay_s = split == "plan" ? 0.0 : l * 1e-3;
+        o.beta = c.beta;
+        o.seed = static_cast<uint64_t>(c.seed) * 1000003ULL + static_cast<uint64_t>(n);
+        runs.push_back(o);
+      }
+    }
+  }
+  const std::vector<SimResult> res = run_all(runs, c.setup, c.jobs);
+  const double rate_hz = c.setup.scenario.rates.planner_hz;
+  struct Row {
+    double latency_ms = 0;
+    std::string pair;
+    double success = 0, collision = 0, freeze = 0;
+    double tv = 0, amplitude = 0, frequency_hz = 0, min_d = 0;
+    int64_t watchdog_stops = 0, safety_overrides = 0;
+  };
+  std::vector<Row> rows;
+  std::size_t i = 0;
+  for (const double l : latencies_ms) {
+    for (const auto& pair : pairs) {
+      Row row;
+      row.latency_ms = l;
+      row.pair = std::string(to_string(pair[0])) + "-" + to_string(pair[1]);
+      std::vector<double> tv, amp, freq, dmin;
+      for (int n = 0; n < c.seeds; ++n, ++i) {
+        const SimResult& r = res[i];
+        row.success += r.success ? 1.0 / c.seeds : 0.0;
+        row.collision += r.collision ? 1.0 / c.seeds : 0.0;
+        row.freeze += r.freeze ? 1.0 / c.seeds : 0.0;
+        row.watchdog_stops += r.watchdog_stops;
+        row.safety_overrides += r.safety_overrides;
+        std::vector<double> a;
+        for (const SimTick& k : r.trace) {
+          if (k.t_s < window_s - 1e-9) a.push_back(k.accel_mps2[0]);
+        }
+        const DominantComponent d = dominant_component(a, rate_hz);
+        tv.push_back(r.accel_tv[0]);
+        amp.push_back(d.amplitude);
+        freq.push_back(d.frequency_hz);
+        dmin.push_back(r.min_dist_m);
+      }
+      row.tv = median(tv);
+      row.amplitude = median(amp);
+      row.frequency_hz = median(freq);
+      row.min_d = median(dmin);
+      rows.push_back(row);
+    }
+  }
+  if (c.json) {
+    std::printf("{\"seeds\":%d,\"seed\":%ld,\"split\":\"%s\",\"window_s\":%g,\"rows\":[", c.seeds,
+                c.seed, split.c_str(), window_s);
+    for (std::size_t j = 0; j < rows.size(); ++j) {
+      const Row& r = rows[j];
+      std::printf(
+          "%s{\"latency_ms\":%g,\"pair\":\"%s\",\"success\":%.3g,\"collision\":%.3g,"
+          "\"freeze\":%.3g,\"ego_accel_tv\":%.6g,\"dominant_amplitude_mps2\":%.6g,"
+          "\"dominant_frequency_hz\":%.4g,\"min_dist_m\":%.4g,\"watchdog_stops\":%lld,"
+          "\"safety_overrides\":%lld}",
+          j ? "," : "", r.latency_ms, r.pair.c_str(), r.success, r.collision, r.freeze, r.tv,
+          r.amplitude, r.frequency_hz, r.min_d, static_cast<long long>(r.watchdog_stops),
+          static_cast<long long>(r.safety_overrides));
+    }
+    std::printf("]}\n");
+  } else {
+    std::printf(
+        "processing and actuation latency L (%s), %d seeds, medians; the ego's acceleration\n\n"
+        "%7s %-18s %7s %9s %6s %8s %8s %7s %7s %5s %6s\n",
+        split == "both" ? "plan delay L and command delay L" : (split + " delay L").c_str(),
+        c.seeds, "L_ms", "pair", "success", "collision", "freeze", "tv", "amp", "f_Hz", "min_d",
+        "wd", "safety");
+    for (const Row& r : rows) {
+      std::printf("%7g %-18s %7.2f %9.2f %6.2f %8.3f %8.3f %7.2f %7.3f %5lld %6lld\n", r.latency_ms,
+                  r.pair.c_str(), r.success, r.collision, r.freeze, r.tv, r.amplitude,
+                  r.frequency_hz, r.min_d, static_cast<long long>(r.watchdog_stops),
+                  static_cast<long long>(r.safety_overrides));
+    }
+    std::printf(
+        "\ntv: total variation of the ego's acceleration over the run (VehicleState, 100 Hz) "
+        "[m/s^2];\namp, f_Hz: the dominant component of the ego's acceleration at %g Hz over "
+        "the first %g s\n(mean removed, rectangular window; amplitude in m/s^2); min_d: closest "
+        "approach [m];\nwd, safety: watchdog stops and safety-layer engagements over the seeds.\n",
+        rate_hz, window_s);
+  }
+  if (!plot_dir.empty()) {
+    const std::string csv = plot_dir + "/latency.csv";
+    std::FILE* f = std::fopen(csv.c_str(), "w");
+    if (f == nullptr) {
+      std::fprintf(stderr, "mpog-sim: cannot write %s\n", csv.c_str());
+      return 1;
+    }
+    std::fprintf(f, "latency_ms");
+    for (const auto& pair : pairs) {
+      const std::string p = std::string(to_string(pair[0])) + "-" + to_string(pair[1]);
+      std::fprintf(f, ",%s_tv,%s_amplitude,%s_frequency_hz,%s_success", p.c_str(), p.c_str(),
+                   p.c_str(), p.c_str());
+    }
+    std::fprintf(f, "\n");
+    for (std::size_t j = 0; j < rows.size(); j += pairs.size()) {
+      std::fprintf(f, "%g", rows[j].latency_ms);
+      for (std::size_t q = 0; q < pairs.size(); ++q) {
+        const Row& r = rows[j + q];
+        std::fprintf(f, ",%.6g,%.6g,%.4g,%.3g", r.tv, r.amplitude, r.frequency_hz, r.success);
+      }
+      std::fprintf(f, "\n");
+    }
+    std::fclose(f);
+    const std::string script = plot_dir + "/latency.gp";
+    f = std::fopen(script.c_str(), "w");
+    if (f == nullptr) {
+      std::fprintf(stderr, "mpog-sim: cannot write %s\n", script.c_str());
+      return 1;
+    }
+    const char* colours[] = {"#1f77b4", "#a29120", "#f5494e", "#2ca02c"};
+    std::string tv_plot, amp_plot, ok_plot;
+    for (std::size_t q = 0; q < pairs.size(); ++q) {
+      const std::string p = std::string(to_string(pairs[q][0])) + "-" + to_string(pairs[q][1]);
+      const std::string style = " with linespoints lw 2 pt 7 lc rgb '" +
+                                std::string(colours[q % 4]) + "' title '" + p + "'";
+      const std::string sep = q ? ", " : "";
+      tv_plot += sep + "'" + csv + "' every ::1 using 1:" + std::to_string(2 + 4 * q) + style;
+      amp_plot += sep + "'" + csv + "' every ::1 using 1:" + std::to_string(3 + 4 * q) + style;
+      ok_plot += sep + "'" + csv + "' every ::1 using 1:" + std::to_string(5 + 4 * q) + style;
+    }
+    std::fprintf(f,
+                 "set datafile separator ','\nset terminal pngcairo size 900,900\n"
+                 "set output '%s/latency.png'\nset multiplot layout 3,1 title 'ego acceleration "
+                 "under latency L (%s), medians over %d seeds'\nset grid\nset key top left\n"
+                 "set xlabel 'L [ms]'\nset ylabel 'TV [m/s^2]'\nplot %s\n"
+                 "set ylabel 'dominant amplitude [m/s^2]'\nplot %s\n"
+                 "set ylabel 'success rate'\nset yrange [-0.05:1.05]\nplot %s\n"
+                 "unset multiplot\n",
+                 plot_dir.c_str(), split.c_str(), c.seeds, tv_plot.c_str(), amp_plot.c_str(),
+                 ok_plot.c_str());
+    std::fclose(f);
+    const std::string cmd = "gnuplot '" + script + "'";
+    if (std::system(cmd.c_str()) != 0) {
+      std::fprintf(stderr, "mpog-sim: gnuplot failed writing %s/latency.png\n", plot_dir.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
+
 // A game of N cars (issue "Games of N cars", docs/study.md): every car mpogames, then one car in
 // turn ml, noinf, yield or noyield among mpogames cars, over the seeds' randomised starts.
 int run_study_cars(const StudyCommon& c) {
@@ -1401,7 +1613,7 @@ int run_study_cars(const StudyCommon& c) {
   std::vector<SimOptions> runs;
   for (const Row& row : rows) {
     for (int n = 0; n < c.seeds; ++n) {
-      SimOptions o;
+      SimOptions o = c.base;
       o.scenario = c.scenario;
       o.strategy.fill(Strategy::kMpogames);
       if (row.car >= 0) o.strategy[static_cast<std::size_t>(row.car)] = row.strategy;
@@ -1485,12 +1697,14 @@ int run_study_cars(const StudyCommon& c) {
 
 int main_study(int argc, char** argv) {
   if (argc < 3) {
-    cli::usage_error(kProgram, "study needs an experiment: inference, perturb, ambiguous or cars");
+    cli::usage_error(kProgram,
+                     "study needs an experiment: inference, perturb, ambiguous, cars or latency");
   }
   const std::string what = argv[2];
-  if (what != "inference" && what != "perturb" && what != "ambiguous" && what != "cars") {
-    cli::usage_error(
-        kProgram, "study: unknown experiment '" + what + "' (inference, perturb, ambiguous, cars)");
+  if (what != "inference" && what != "perturb" && what != "ambiguous" && what != "cars" &&
+      what != "latency") {
+    cli::usage_error(kProgram, "study: unknown experiment '" + what +
+                                   "' (inference, perturb, ambiguous, cars, latency)");
   }
   StudyCommon c;
   if (what == "cars") c.scenario = "merge3";
@@ -1501,6 +1715,11 @@ int main_study(int argc, char** argv) {
   if (what == "ambiguous") amplitudes = {0.0, 0.25, 0.5};  // weight amplitudes a
   double weight_noise = 0.0;
   std::string plot_dir;
+  std::vector<double> latencies = {0.0, 50.0, 100.0, 200.0};  // study latency, ms
+  std::vector<std::array<Strategy, 2>> pairs = {{Strategy::kMl, Strategy::kMl},
+                                                {Strategy::kMpogames, Strategy::kMpogames}};
+  std::string split = "both";
+  double window_s = 5.0;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
@@ -1558,7 +1777,26 @@ int main_study(int argc, char** argv) {
       if (weight_noise < 0) {
         cli::usage_error(kProgram, "--noise must be >= 0, got " + std::string(next));
       }
-    } else if (a == "--plot" && what == "ambiguous") {
+    } else if (what != "latency" && parse_delay_flag(a, next, &i, &c.base)) {
+    } else if (a == "--latencies" && what == "latency") {
+      latencies = parse_list(a, next, -INFINITY);  // checked against the horizon below
+      ++i;
+    } else if (a == "--pairs" && what == "latency") {
+      pairs = parse_pairs_or_exit(a, next);
+      ++i;
+    } else if (a == "--split" && what == "latency") {
+      split = next != nullptr ? next : "";
+      ++i;
+      if (split != "both" && split != "plan" && split != "command") {
+        cli::usage_error(kProgram, "--split: expected both, plan or command, got '" + split + "'");
+      }
+    } else if (a == "--window-s" && what == "latency") {
+      window_s = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (!(window_s > 0)) {
+        cli::usage_error(kProgram, "--window-s must be > 0, got " + std::string(next));
+      }
+    } else if (a == "--plot" && (what == "ambiguous" || what == "latency")) {
       if (next == nullptr) cli::usage_error(kProgram, "--plot needs a directory");
       plot_dir = next;
       ++i;
@@ -1574,11 +1812,13 @@ int main_study(int argc, char** argv) {
   }
   c.setup = load_merge_setup(c.scenario);
   if (std::isnan(c.beta)) c.beta = c.setup.beta;
+  check_delays(c.setup, c.base);
   if (what == "cars") return run_study_cars(c);
   if (c.setup.num_cars() != 2) {
     cli::usage_error(kProgram, "study " + what + " takes a scenario of two cars, " + c.scenario +
                                    " has " + std::to_string(c.setup.num_cars()));
   }
+  if (what == "latency") return run_study_latency(c, latencies, pairs, split, window_s, plot_dir);
   if (what == "ambiguous") {
     check_ambiguous_other(c.setup, other);
     return run_study_ambiguous(c, other, amplitudes, freqs, weight_noise, plot_dir);

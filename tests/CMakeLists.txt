@@ -265,6 +265,26 @@ mpog_sim_usage_test(sim_cli_ambiguous_single_mode "its strategy yield solves 1"
 mpog_sim_usage_test(sim_cli_study_weight_amplitude
                     "--amplitudes: weight amplitudes must be in [0, 0.5], got 0.7"
                     study ambiguous --amplitudes 0.25,0.7)
+# ML under latency (docs/study.md): delays negative or longer than the horizon (T dt = 3 s), and
+# the study's seeds.
+mpog_sim_usage_test(sim_cli_negative_planner_delay
+                    "--planner-delay-ms must be in [0, 3000] ms (0 to the game's horizon), got -5 ms"
+                    merge --ego ml --other ml --planner-delay-ms -5)
+mpog_sim_usage_test(sim_cli_actuation_delay_beyond_horizon
+                    "--actuation-delay-ms must be in [0, 3000] ms (0 to the game's horizon), got 3500 ms"
+                    matrix --trials 1 --actuation-delay-ms 3500)
+mpog_sim_usage_test(sim_cli_study_latency_beyond_horizon
+                    "--latencies must be in [0, 3000] ms (0 to the game's horizon), got 4000 ms"
+                    study latency --latencies 0,4000)
+mpog_sim_usage_test(sim_cli_study_negative_delay "got -1 ms"
+                    study perturb --planner-delay-ms -1)
+mpog_sim_usage_test(sim_cli_study_zero_seeds "--seeds must be >= 1, got 0"
+                    study latency --seeds 0)
+# The study's smoke test: two pairs at two latencies, one seed (four 10 s merges).
+add_test(NAME sim_study_latency_smoke
+  COMMAND $<TARGET_FILE:mpog-sim> study latency --seeds 1 --latencies 0,100 --json)
+set_tests_properties(sim_study_latency_smoke PROPERTIES PASS_REGULAR_EXPRESSION
+  "\"latency_ms\":0,\"pair\":\"ml-ml\",\"success\":1.*\"latency_ms\":100,\"pair\":\"mpogames-mpogames\",\"success\":")
 mpog_sim_usage_test(sim_cli_orders_bad_option "unknown option for 'orders': '--bogus'"
                     orders --bogus)
 mpog_sim_usage_test(sim_cli_orders_five_cars "5 cars, but this build runs at most 4"
@@ -392,6 +412,15 @@ add_test(NAME services_plan_replay_bad_speed
   COMMAND sh -c "$<TARGET_FILE:mpog-plan-replay> --speed_mps 9 2>&1; echo \"rc=$?\"")
 set_tests_properties(services_plan_replay_bad_speed PROPERTIES
   PASS_REGULAR_EXPRESSION "config key 'speed_mps' = '9' \\(flag --speed_mps\\): out of range.*rc=2")
+# The services' delays (plan_delay_ms, command_delay_ms): 0 to the scenario's horizon (3000 ms).
+add_test(NAME services_planner_bad_plan_delay
+  COMMAND sh -c "$<TARGET_FILE:mpog-planner> --plan_delay_ms 4000 2>&1; echo \"rc=$?\"")
+set_tests_properties(services_planner_bad_plan_delay PROPERTIES PASS_REGULAR_EXPRESSION
+  "config key 'plan_delay_ms' = '4000' \\(flag --plan_delay_ms\\): out of range \\[0, 3000\\].*rc=2")
+add_test(NAME services_tracker_bad_command_delay
+  COMMAND sh -c "$<TARGET_FILE:mpog-tracker> --command_delay_ms -1 2>&1; echo \"rc=$?\"")
+set_tests_properties(services_tracker_bad_command_delay PROPERTIES PASS_REGULAR_EXPRESSION
+  "config key 'command_delay_ms' = '-1' \\(flag --command_delay_ms\\): out of range \\[0, 3000\\].*rc=2")
 # Operations (docs/operations.md). systemd's notify protocol from the real service processes
 # (NOTIFY_SOCKET at a test socket, WATCHDOG_USEC): READY=1, WATCHDOG=1 every half interval.
 mpog_test(services_notify_test SOURCES unit/services_notify_test.cc)

@@ -38,6 +38,9 @@ int run_cars(const Config& c, const CarsSetup& setup) {
                                                                            : Inference::kNaive;
   p.plan_steps = static_cast<int>(c.get_int("plan_steps", 2, kMaxPlanPoints));
   p.stale_modes_s = c.get_double("stale_modes_s", 0.01, 60.0);
+  // Processing latency (nodes/delay_line.h): 0 to the game's horizon.
+  p.plan_delay_s =
+      1e-3 * c.get_double("plan_delay_ms", 0.0, 1e3 * setup.scenario.horizon * setup.scenario.dt_s);
   const double rate_hz = setup.scenario.rates.planner_hz;
   const double report_s = c.get_double("loop.report_period_s", 0.05, 3600.0);
 
@@ -66,8 +69,8 @@ int run_cars(const Config& c, const CarsSetup& setup) {
     apply_realtime(c);  // this (the loop) thread only: DDS's threads exist and keep their policy
     SystemdNotifier notifier;
     notifier.ready();
-    spdlog::info("car {} strategy {}, {} Hz, stale modes after {} s", p.car, to_string(p.strategy),
-                 rate_hz, p.stale_modes_s);
+    spdlog::info("car {} strategy {}, {} Hz, stale modes after {} s, plan delay {} ms", p.car,
+                 to_string(p.strategy), rate_hz, p.stale_modes_s, p.plan_delay_s * 1e3);
     int64_t next_report = monotonic_ns() + static_cast<int64_t>(report_s * 1e9);
     uint8_t last_flags = 255;
     while (!shutdown_requested()) {
@@ -143,6 +146,9 @@ int main(int argc, char** argv) {
       {"plan_steps", "20", "EgoPlan points at the game's dt (0.05 s): 20 = 1 s"},
       {"stale_modes_s", "0.5",
        "GameModes older than this: follow the last plan's tail, then brake"},
+      {"plan_delay_ms", "0",
+       "processing latency: each EgoPlan published this long after it was built, at the next "
+       "tick from then (0 to the scenario's horizon T dt)"},
   }));
   if (auto code = start_service(&config, argc, argv, "mpog-planner",
                                 "Belief over the modes and the chosen strategy; publishes "

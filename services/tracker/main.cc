@@ -55,6 +55,8 @@ int run(const Config& c) {
   p.max_speed_mps = c.get_double("max_speed_mps", 0.1, kMaxPlausibleSpeedMps);
   p.resume_fresh_plans = static_cast<int>(c.get_int("resume_fresh_plans", 1, 1000));
   p.max_clock_skew_s = c.get_double("max_clock_skew_s", 0.0, 1.0);
+  // Actuation latency (nodes/delay_line.h): 0 to the game's horizon.
+  p.command_delay_s = 1e-3 * c.get_double("command_delay_ms", 0.0, 1e3 * p.horizon_s);
   const double rate_hz = setup.scenario.rates.state_hz;  // the fallback tick's
   hw::VescClientConfig v = vesc_client_config(setup, car);
   if (c.get_int("vesc.controller_id", -1, 254) >= 0) {
@@ -186,6 +188,9 @@ int main(int argc, char** argv) {
       {"max_clock_skew_s", "0.05",
        "the largest offset between this tracker's clock and a sender's that staleness checks "
        "tolerate (samples stamped further ahead are counted and warned about)"},
+      {"command_delay_ms", "0",
+       "actuation latency: each VESC command sent this long after it was decided (0 to the "
+       "scenario's horizon T dt)"},
       {"vesc.controller_id", "-1", "the car's VESC CAN id (-1: the scenario's vesc_id)"},
   }));
   if (auto code = start_service(&config, argc, argv, "mpog-tracker",

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "nodes/setup.h"
 
@@ -67,6 +68,55 @@ TEST(MergeSim, BitIdenticalWhateverTheFarmsThreadCount) {
   }
   EXPECT_EQ(a.ne_iterations, b.ne_iterations);
   EXPECT_EQ(a.accel_tv[0], b.accel_tv[0]);
+}
+
+// ML under latency: the nodes' plan and command delays change the run (the cars act on older
+// decisions), and it stays deterministic whatever the farms' thread count. (Zero delays bypass the
+// delay lines: the default run. That it is the run of the code before them, bit for bit, was
+// checked against that build: docs/study.md, "ML under latency".)
+TEST(MergeSim, DelayedRunsDifferAndAreBitIdenticalWhateverTheThreadCount) {
+  SimOptions base = options(Strategy::kMl, Strategy::kMl, 4);
+  base.duration_s = 2.0;
+  SimOptions one = base;
+  one.plan_delay_s = 0.1;
+  one.command_delay_s = 0.1;
+  SimOptions two = one;
+  two.threads = 2;
+  const SimResult u = run_merge(base);
+  const SimResult a = run_merge(one);
+  const SimResult b = run_merge(two);
+  ASSERT_EQ(a.trace.size(), b.trace.size());
+  ASSERT_EQ(u.trace.size(), a.trace.size());
+  bool differs = false;
+  for (size_t k = 0; k < a.trace.size(); ++k) {
+    ASSERT_EQ(a.trace[k].x, b.trace[k].x) << "tick " << k;
+    ASSERT_EQ(a.trace[k].accel_mps2[0], b.trace[k].accel_mps2[0]) << "tick " << k;
+    differs = differs || a.trace[k].x != u.trace[k].x;
+  }
+  EXPECT_TRUE(differs);
+  EXPECT_EQ(a.accel_tv[0], b.accel_tv[0]);
+  EXPECT_NE(a.accel_tv[0], u.accel_tv[0]);
+  // The plans still arrive fresh (restamped at publication): no watchdog stop.
+  EXPECT_EQ(a.watchdog_stops, 0);
+  SimOptions bad = base;
+  bad.command_delay_s = 3.5;  // merge2's horizon: 60 x 0.05 s
+  EXPECT_THROW(run_merge(bad), std::invalid_argument);
+}
+
+// The dominant component (study latency): a sine on a bin is found with its amplitude; the mean
+// is removed.
+TEST(MergeSim, DominantComponentFindsASinesFrequencyAndAmplitude) {
+  std::vector<double> x;
+  for (int j = 0; j < 250; ++j) {
+    const double t = j / 50.0;  // 5 s at 50 Hz: bins of 0.2 Hz
+    x.push_back(3.0 + 0.8 * std::sin(2 * M_PI * 1.4 * t) + 0.1 * std::sin(2 * M_PI * 6.0 * t));
+  }
+  const DominantComponent d = dominant_component(x, 50.0);
+  EXPECT_NEAR(d.frequency_hz, 1.4, 1e-9);
+  EXPECT_NEAR(d.amplitude, 0.8, 1e-9);
+  EXPECT_EQ(dominant_component({1.0, 2.0}, 50.0).amplitude, 0.0);
+  const DominantComponent flat = dominant_component(std::vector<double>(100, 2.5), 50.0);
+  EXPECT_NEAR(flat.amplitude, 0.0, 1e-12);
 }
 
 // The simulator runs the stack's tracker: plans that arrive older than its plan timeout (0.2 s)

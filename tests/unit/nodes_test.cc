@@ -17,6 +17,7 @@
 #include "hw/can_bus.h"
 #include "hw/vesc.h"
 #include "hw/vesc_client.h"
+#include "nodes/delay_line.h"
 #include "nodes/farm_node.h"
 #include "nodes/planner_node.h"
 #include "nodes/tracker_node.h"
@@ -617,6 +618,116 @@ TEST_F(TrackerTest, NoFreshStateStopsTheCar) {
   EXPECT_LT(LastErpm(), 4614.0);
 }
 
+// The delay line (processing and actuation latency): an item issued at t comes out at the first
+// release at or after t + D, never before, in issue order; a full line drops and counts.
+TEST(DelayLine, ReleasesEachItemAtItsTimePlusTheDelayInOrder) {
+  DelayLine<int> line(50 * kMs, DelayLine<int>::capacity_for(0.05, 100.0));
+  ASSERT_TRUE(line.enabled());
+  EXPECT_GE(line.capacity(), 6u);  // 5 items in flight at 100 Hz, and room for a late loop
+  int out = -1;
+  // Issued every 10 ms from t = 0; released on a 10 ms tick.
+  std::vector<std::pair<int64_t, int>> released;
+  for (int k = 0; k < 20; ++k) {
+    const int64_t t = k * 10 * kMs;
+    ASSERT_TRUE(line.push(t, k));
+    while (line.pop_due(t, &out)) released.emplace_back(t, out);
+  }
+  ASSERT_EQ(released.size(), 15u);  // items 0..14 (15..19 are not due by 190 ms)
+  for (std::size_t j = 0; j < released.size(); ++j) {
+    EXPECT_EQ(released[j].second, static_cast<int>(j));                           // order kept
+    EXPECT_EQ(released[j].first, static_cast<int64_t>(j) * 10 * kMs + 50 * kMs);  // at t + D
+  }
+  // A release between ticks: item 15 (issued at 150 ms) is due at 200 ms, not at 199 ms.
+  EXPECT_FALSE(line.pop_due(199 * kMs, &out));
+  ASSERT_TRUE(line.pop_due(200 * kMs, &out));
+  EXPECT_EQ(out, 15);
+  // A late release gets every due item, oldest first.
+  std::vector<int> late;
+  while (line.pop_due(10'000 * kMs, &out)) late.push_back(out);
+  EXPECT_EQ(late, (std::vector<int>{16, 17, 18, 19}));
+  // Full: the push is refused and counted, what is in the line stays.
+  DelayLine<int> small(10 * kMs, 2);
+  EXPECT_TRUE(small.push(0, 1));
+  EXPECT_TRUE(small.push(1, 2));
+  EXPECT_FALSE(small.push(2, 3));
+  EXPECT_EQ(small.overflows(), 1u);
+  EXPECT_TRUE(small.pop_due(10 * kMs, &out));
+  EXPECT_EQ(out, 1);
+  // No delay: no line (the nodes bypass it).
+  EXPECT_FALSE(DelayLine<int>(0, 8).enabled());
+  EXPECT_EQ(DelayLine<int>(0, 8).capacity(), 0u);
+}
+
+TEST(DelayLine, TheRuleNamesTheValue) {
+  EXPECT_EQ(delay_error("d", 0.0, 3.0), "");
+  EXPECT_EQ(delay_error("d", 3.0, 3.0), "");
+  EXPECT_NE(delay_error("d", -0.005, 3.0).find("got -5 ms"), std::string::npos);
+  EXPECT_NE(delay_error("d", 3.5, 3.0).find("must be in [0, 3000] ms"), std::string::npos);
+  EXPECT_NE(delay_error("d", kNaN, 3.0), "");
+}
+
+// The tracker's command delay: the frames a delayed tracker sends at t are, frame for frame, the
+// ones an undelayed tracker given the same states and plans sent at t - D; none before D.
+TEST_F(TrackerTest, TheCommandDelaySendsEachTicksCommandsDLater) {
+  TrackerParams delayed = params_;
+  delayed.command_delay_s = 0.05;
+  const std::string uri = "mem:tracker-delayed-" + std::to_string(::getpid());
+  auto car_bus = hw::open_can_bus(uri);
+  auto vesc_bus = hw::open_can_bus(uri);
+  hw::VescClient vesc(car_bus.get(), vcfg_, &clock_);
+  TrackerNode late(delayed, &vesc, &clock_);
+  auto frames = [](hw::CanBus* bus) {
+    std::vector<std::vector<uint8_t>> out;
+    hw::CanFrame f;
+    while (bus->receive(&f, hw::CanBus::kNoWait) == hw::CanStatus::kOk) {
+      out.emplace_back(f.data.begin(), f.data.begin() + f.dlc);
+      for (int b = 0; b < 4; ++b) out.back().push_back(static_cast<uint8_t>(f.id >> (8 * b)));
+    }
+    return out;
+  };
+  std::vector<std::vector<std::vector<uint8_t>>> on_time, delayed_frames;
+  for (int k = 0; k < 30; ++k) {
+    clock_.advance_ns(10 * kMs);
+    // A plan whose speed changes every tick, so that every tick's command differs.
+    MakePlan(0.5 + 0.05 * k, 0.02 * k);
+    SendState(0.5 + 0.04 * k);
+    late.on_state(state_);
+    ASSERT_TRUE(node_->on_plan(plan_));
+    ASSERT_TRUE(late.on_plan(plan_));
+    node_->tick();
+    late.tick();
+    on_time.push_back(frames(vesc_bus_.get()));
+    delayed_frames.push_back(frames(vesc_bus.get()));
+  }
+  for (int k = 0; k < 30; ++k) {
+    if (k < 5) {
+      EXPECT_TRUE(delayed_frames[static_cast<std::size_t>(k)].empty()) << "tick " << k;
+    } else {
+      ASSERT_FALSE(on_time[static_cast<std::size_t>(k - 5)].empty());
+      EXPECT_EQ(delayed_frames[static_cast<std::size_t>(k)],
+                on_time[static_cast<std::size_t>(k - 5)])
+          << "tick " << k;
+    }
+  }
+  // What the tracker decided is reported when it decides it (its status), sent D later.
+  EXPECT_EQ(late.status().speed_cmd_mps, node_->status().speed_cmd_mps);
+  EXPECT_EQ(late.delay_overflows(), 0u);
+  // The state-to-command latency measures the command that reached the bus: D more.
+  EXPECT_EQ(late.status().state_to_command_ns, 50 * kMs);
+  EXPECT_EQ(node_->status().state_to_command_ns, 0);
+}
+
+TEST(TrackerParamsTest, ACommandDelayLongerThanTheHorizonIsRefused) {
+  TrackerParams p;
+  p.command_delay_s = 3.01;
+  p.horizon_s = 3.0;
+  EXPECT_THROW(validate(p), std::invalid_argument);
+  p.command_delay_s = -0.01;
+  EXPECT_THROW(validate(p), std::invalid_argument);
+  p.command_delay_s = 3.0;
+  EXPECT_NO_THROW(validate(p));
+}
+
 TEST_F(TrackerTest, WarmTickDoesNotAllocate) {
   if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
   MakePlan(1.0);
@@ -633,6 +744,28 @@ TEST_F(TrackerTest, WarmTickDoesNotAllocate) {
     node_->tick();
   }
   EXPECT_EQ(count.count(), 0);
+}
+
+// The same with a command delay: the delay line is sized at construction.
+TEST_F(TrackerTest, WarmDelayedTickDoesNotAllocate) {
+  if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
+  params_.command_delay_s = 0.2;
+  node_ = std::make_unique<TrackerNode>(params_, vesc_.get(), &clock_);
+  MakePlan(1.0);
+  node_->on_plan(plan_);
+  SendState(1.0);
+  node_->tick();
+  test::CountAllocations count;
+  for (int k = 0; k < 60; ++k) {  // 0.6 s: the line fills to its 20 commands and releases
+    clock_.advance_ns(10 * kMs);
+    SendState(1.0);
+    MakePlan(1.0);
+    node_->on_plan(plan_);
+    node_->tick();
+  }
+  EXPECT_EQ(count.count(), 0);
+  EXPECT_FALSE(Commands().empty());
+  EXPECT_EQ(node_->delay_overflows(), 0u);
 }
 
 // The NE farm and the planner of car 0 in one process, times injected, in a game of N cars (the
@@ -917,6 +1050,64 @@ TYPED_TEST(FarmPlannerTest, BadModesAreDroppedAndWarmPlannerTicksDoNotAllocate) 
   planner.tick(t);
   EXPECT_EQ(planner.modes_received(), received + 1);
   EXPECT_EQ(count.count(), 0);
+}
+
+// The planner's plan delay: what a delayed planner publishes at tick k is the plan an undelayed
+// one given the same states and modes built at tick k - D/period (its points, start and seq),
+// stamped with its publication time; nothing before. Warm, a delayed tick allocates nothing.
+TYPED_TEST(FarmPlannerTest, ThePlanDelayPublishesEachPlanDLater) {
+  constexpr int kN = TestFixture::N;
+  PlannerNodeParams dp;
+  dp.plan_delay_s = 0.04;  // two ticks at 50 Hz
+  PlannerNode<kN> late(&this->problem_, dp);
+  this->also_.push_back(&late);
+  auto& farm = this->farm_;
+  auto& planner = this->planner_;
+  int64_t t = 1'000 * kMs;
+  this->Step(t, 0.0);
+  std::vector<EgoPlan> built;
+  int published = 0;
+  for (int k = 1; k <= 30; ++k) {
+    t += 20 * kMs;
+    this->Step(t, 0.02);
+    if (k % 5 == 1) {
+      ASSERT_TRUE(farm.tick(t, this->clock_));
+      ASSERT_TRUE(planner.on_modes(farm.modes(), t));
+      ASSERT_TRUE(late.on_modes(farm.modes(), t));
+    }
+    ASSERT_TRUE(planner.tick(t));
+    built.push_back(planner.plan());
+    if (k == 20 && test::kCountAllocations) {
+      test::CountAllocations count;
+      late.tick(t);
+      EXPECT_EQ(count.count(), 0);
+    } else {
+      late.tick(t);
+    }
+    const EgoPlan& p = late.plan();
+    if (k <= 2) {
+      EXPECT_EQ(p.seq, 0u) << "published before its delay, tick " << k;
+      continue;
+    }
+    ++published;
+    const EgoPlan& q = built[static_cast<std::size_t>(k - 3)];
+    EXPECT_EQ(p.stamp_ns, t);
+    EXPECT_EQ(p.start_stamp_ns, q.start_stamp_ns);
+    EXPECT_EQ(p.start_stamp_ns, t - 40 * kMs);
+    EXPECT_EQ(p.seq, q.seq);
+    EXPECT_EQ(p.flags, q.flags);
+    for (int j = 0; j < p.num_points; ++j) {
+      EXPECT_EQ(p.points[static_cast<std::size_t>(j)].px_m,
+                q.points[static_cast<std::size_t>(j)].px_m);
+      EXPECT_EQ(p.points[static_cast<std::size_t>(j)].speed_mps,
+                q.points[static_cast<std::size_t>(j)].speed_mps);
+    }
+  }
+  EXPECT_EQ(published, 28);
+  EXPECT_EQ(late.delay_overflows(), 0u);
+  PlannerNodeParams too_long;
+  too_long.plan_delay_s = 3.5;  // the game's horizon: 60 x 0.05 s
+  EXPECT_THROW(PlannerNode<kN>(&this->problem_, too_long), std::invalid_argument);
 }
 
 TYPED_TEST(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
