@@ -634,7 +634,8 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
                        [&](auto cars) { return run_cars<decltype(cars)::value>(o, setup); });
 }
 
-DominantComponent dominant_component(const std::vector<double>& samples, double rate_hz) {
+DominantComponent dominant_component(const std::vector<double>& samples, double rate_hz,
+                                     double min_frequency_hz) {
   DominantComponent best;
   const std::size_t n = samples.size();
   if (n < 4) return best;
@@ -642,6 +643,9 @@ DominantComponent dominant_component(const std::vector<double>& samples, double 
   for (const double v : samples) mean += v;
   mean /= static_cast<double>(n);
   for (std::size_t k = 1; k <= n / 2; ++k) {
+    if (static_cast<double>(k) * rate_hz / static_cast<double>(n) < min_frequency_hz - 1e-9) {
+      continue;
+    }
     double re = 0.0, im = 0.0;
     for (std::size_t j = 0; j < n; ++j) {
       const double phase = -2.0 * M_PI * static_cast<double>(k * j % n) / static_cast<double>(n);

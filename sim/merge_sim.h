@@ -189,14 +189,15 @@ SimResult run_merge(const SimOptions& options, const MergeSetup& setup);
 
 // The dominant component of an evenly sampled signal (ML under latency: the ego's acceleration
 // oscillation): the mean removed, the discrete Fourier transform over the n samples (a rectangular
-// window, bins k / (n dt) for k = 1 .. n/2), and its largest bin: frequency_hz = k rate_hz / n,
-// amplitude = 2 |X_k| / n (the amplitude of a sine on that bin; less for one between bins).
-// n < 4: both 0.
+// window, bins k / (n dt) for k = 1 .. n/2), and its largest bin at or above min_frequency_hz:
+// frequency_hz = k rate_hz / n, amplitude = 2 |X_k| / n (the amplitude of a sine on that bin;
+// less for one between bins). n < 4 or no bin in the band: both 0.
 struct DominantComponent {
   double frequency_hz = 0.0;
   double amplitude = 0.0;
 };
-DominantComponent dominant_component(const std::vector<double>& samples, double rate_hz);
+DominantComponent dominant_component(const std::vector<double>& samples, double rate_hz,
+                                     double min_frequency_hz = 0.0);
 
 // The per-tick trace as CSV (header + one row per tick).
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error);

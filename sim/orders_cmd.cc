@@ -117,6 +117,24 @@ std::string json_list(const std::vector<double>& v) {
   return out.str();
 }
 
+// Every car's predicted positions, one [x, y] per step: [[[x, y], ...], ...].
+std::string json_paths(const std::vector<std::vector<std::array<double, 2>>>& paths) {
+  std::ostringstream out;
+  out << '[';
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    out << (i == 0 ? "[" : ",[");
+    for (std::size_t t = 0; t < paths[i].size(); ++t) {
+      char buf[64];
+      std::snprintf(buf, sizeof(buf), "%s[%.6g,%.6g]", t == 0 ? "" : ",", paths[i][t][0],
+                    paths[i][t][1]);
+      out << buf;
+    }
+    out << ']';
+  }
+  out << ']';
+  return out.str();
+}
+
 std::string xml_escape(const std::string& text) {
   std::string out;
   for (const char c : text) {
@@ -235,10 +253,12 @@ int run(const CarsSetup& setup, const OrdersOptions& o) {
       std::printf(
           "%s{\"mode\":%zu,\"order\":\"%s\",\"status\":\"%s\",\"lq_status\":\"%s\","
           "\"iterations\":%d,\"valid\":%s,\"relabelled\":%s,\"duplicate_of\":%d,"
-          "\"realised\":\"%s\",\"min_separation_m\":%.6g,\"J\":%s,\"V\":%s,\"prior\":%.6g}",
+          "\"realised\":\"%s\",\"min_separation_m\":%.6g,\"J\":%s,\"V\":%s,\"prior\":%.6g,"
+          "\"paths\":%s}",
           z == 0 ? "" : ",", z, r.order.c_str(), r.status.c_str(), r.lq_status.c_str(),
           r.iterations, r.valid ? "true" : "false", r.relabelled ? "true" : "false", r.duplicate_of,
-          r.realised.c_str(), r.min_sep_m, json_list(r.J).c_str(), json_list(r.V).c_str(), r.prior);
+          r.realised.c_str(), r.min_sep_m, json_list(r.J).c_str(), json_list(r.V).c_str(), r.prior,
+          json_paths(r.paths).c_str());
     }
     std::printf("]}\n");
   } else {

@@ -54,7 +54,8 @@ void print_help() {
       "       mpog-sim study cars [--scenario NAME|PATH] [--seeds N] [--seed S] [--beta B]\n"
       "                      [--jobs J] [--json]   (default scenario merge3)\n"
       "       mpog-sim study latency [--latencies L,..] [--pairs EGO-OTHER,..] [--split both|\n"
-      "                      plan|command] [--window-s W] [--seeds N] [--seed S] [--jobs J]\n"
+      "                      plan|command] [--window-s W] [--min-hz F] [--seeds N] [--seed S]\n"
+      "                      [--jobs J]\n"
       "                      [--json] [--plot DIR]\n"
       "       mpog-sim scenario [NAME|PATH]    load a scenario and print what it holds\n"
       "       mpog-sim orders [--scenario NAME|PATH] [--seed S] [--threads N] [--json] [--svg F]\n"
@@ -124,8 +125,8 @@ void print_help() {
       "  latency        ml-ml and mpogames-mpogames (--pairs) with plan and command delays L\n"
       "                 (default 0,50,100,200 ms; --split plan|command: one of them only): the\n"
       "                 ego's acceleration total variation, the amplitude and frequency of its\n"
-      "                 dominant component over the first --window-s (default 5) s, success,\n"
-      "                 collision, freeze; --plot DIR: latency.png\n"
+      "                 dominant component over the first --window-s (default 5) s, also at or\n"
+      "                 above --min-hz (default 1), success, collision, freeze; --plot DIR\n"
       "\n"
       "modes    solve the merge's two local Nash equilibria (mode 0: ego first, mode 1: other\n"
       "         first) from the symmetric start, with the MaxEnt LQ game around each.\n"
@@ -1437,7 +1438,7 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
 // first window_s of the run (dominant_component: the mean removed, a rectangular window).
 int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies_ms,
                       const std::vector<std::array<Strategy, 2>>& pairs, const std::string& split,
-                      double window_s, const std::string& plot_dir) {
+                      double window_s, double min_hz, const std::string& plot_dir) {
   const double horizon_s = c.setup.scenario.horizon * c.setup.scenario.dt_s;
   for (const double l : latencies_ms) {
     const std::string bad = nodes::delay_error("--latencies", l * 1e-3, horizon_s);
@@ -1466,6 +1467,7 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
     std::string pair;
     double success = 0, collision = 0, freeze = 0;
     double tv = 0, amplitude = 0, frequency_hz = 0, min_d = 0;
+    double osc_amplitude = 0, osc_frequency_hz = 0;  // the dominant one at or above min_hz
     int64_t watchdog_stops = 0, safety_overrides = 0;
   };
   std::vector<Row> rows;
@@ -1475,7 +1477,7 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
       Row row;
       row.latency_ms = l;
       row.pair = std::string(to_string(pair[0])) + "-" + to_string(pair[1]);
-      std::vector<double> tv, amp, freq, dmin;
+      std::vector<double> tv, amp, freq, dmin, osc_amp, osc_freq;
       for (int n = 0; n < c.seeds; ++n, ++i) {
         const SimResult& r = res[i];
         row.success += r.success ? 1.0 / c.seeds : 0.0;
@@ -1488,6 +1490,9 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
           if (k.t_s < window_s - 1e-9) a.push_back(k.accel_mps2[0]);
         }
         const DominantComponent d = dominant_component(a, rate_hz);
+        const DominantComponent osc = dominant_component(a, rate_hz, min_hz);
+        osc_amp.push_back(osc.amplitude);
+        osc_freq.push_back(osc.frequency_hz);
         tv.push_back(r.accel_tv[0]);
         amp.push_back(d.amplitude);
         freq.push_back(d.frequency_hz);
@@ -1497,43 +1502,49 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
       row.amplitude = median(amp);
       row.frequency_hz = median(freq);
       row.min_d = median(dmin);
+      row.osc_amplitude = median(osc_amp);
+      row.osc_frequency_hz = median(osc_freq);
       rows.push_back(row);
     }
   }
   if (c.json) {
-    std::printf("{\"seeds\":%d,\"seed\":%ld,\"split\":\"%s\",\"window_s\":%g,\"rows\":[", c.seeds,
-                c.seed, split.c_str(), window_s);
+    std::printf(
+        "{\"seeds\":%d,\"seed\":%ld,\"split\":\"%s\",\"window_s\":%g,\"min_hz\":%g,\"rows\":[",
+        c.seeds, c.seed, split.c_str(), window_s, min_hz);
     for (std::size_t j = 0; j < rows.size(); ++j) {
       const Row& r = rows[j];
       std::printf(
           "%s{\"latency_ms\":%g,\"pair\":\"%s\",\"success\":%.3g,\"collision\":%.3g,"
           "\"freeze\":%.3g,\"ego_accel_tv\":%.6g,\"dominant_amplitude_mps2\":%.6g,"
-          "\"dominant_frequency_hz\":%.4g,\"min_dist_m\":%.4g,\"watchdog_stops\":%lld,"
+          "\"dominant_frequency_hz\":%.4g,\"oscillation_amplitude_mps2\":%.6g,"
+          "\"oscillation_frequency_hz\":%.4g,\"min_dist_m\":%.4g,\"watchdog_stops\":%lld,"
           "\"safety_overrides\":%lld}",
           j ? "," : "", r.latency_ms, r.pair.c_str(), r.success, r.collision, r.freeze, r.tv,
-          r.amplitude, r.frequency_hz, r.min_d, static_cast<long long>(r.watchdog_stops),
-          static_cast<long long>(r.safety_overrides));
+          r.amplitude, r.frequency_hz, r.osc_amplitude, r.osc_frequency_hz, r.min_d,
+          static_cast<long long>(r.watchdog_stops), static_cast<long long>(r.safety_overrides));
     }
     std::printf("]}\n");
   } else {
     std::printf(
         "processing and actuation latency L (%s), %d seeds, medians; the ego's acceleration\n\n"
-        "%7s %-18s %7s %9s %6s %8s %8s %7s %7s %5s %6s\n",
+        "%7s %-18s %7s %9s %6s %8s %7s %6s %7s %6s %7s %5s %6s\n",
         split == "both" ? "plan delay L and command delay L" : (split + " delay L").c_str(),
-        c.seeds, "L_ms", "pair", "success", "collision", "freeze", "tv", "amp", "f_Hz", "min_d",
-        "wd", "safety");
+        c.seeds, "L_ms", "pair", "success", "collision", "freeze", "tv", "amp", "f_Hz", "osc_amp",
+        "osc_f", "min_d", "wd", "safety");
     for (const Row& r : rows) {
-      std::printf("%7g %-18s %7.2f %9.2f %6.2f %8.3f %8.3f %7.2f %7.3f %5lld %6lld\n", r.latency_ms,
-                  r.pair.c_str(), r.success, r.collision, r.freeze, r.tv, r.amplitude,
-                  r.frequency_hz, r.min_d, static_cast<long long>(r.watchdog_stops),
+      std::printf("%7g %-18s %7.2f %9.2f %6.2f %8.3f %7.3f %6.2f %7.3f %6.2f %7.3f %5lld %6lld\n",
+                  r.latency_ms, r.pair.c_str(), r.success, r.collision, r.freeze, r.tv, r.amplitude,
+                  r.frequency_hz, r.osc_amplitude, r.osc_frequency_hz, r.min_d,
+                  static_cast<long long>(r.watchdog_stops),
                   static_cast<long long>(r.safety_overrides));
     }
     std::printf(
         "\ntv: total variation of the ego's acceleration over the run (VehicleState, 100 Hz) "
         "[m/s^2];\namp, f_Hz: the dominant component of the ego's acceleration at %g Hz over "
-        "the first %g s\n(mean removed, rectangular window; amplitude in m/s^2); min_d: closest "
+        "the first %g s\n(mean removed, rectangular window; amplitude in m/s^2); osc_amp, osc_f: "
+        "the same at or\nabove %g Hz (--min-hz: above the merge manoeuvre itself); min_d: closest "
         "approach [m];\nwd, safety: watchdog stops and safety-layer engagements over the seeds.\n",
-        rate_hz, window_s);
+        rate_hz, window_s, min_hz);
   }
   if (!plot_dir.empty()) {
     const std::string csv = plot_dir + "/latency.csv";
@@ -1545,15 +1556,16 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
     std::fprintf(f, "latency_ms");
     for (const auto& pair : pairs) {
       const std::string p = std::string(to_string(pair[0])) + "-" + to_string(pair[1]);
-      std::fprintf(f, ",%s_tv,%s_amplitude,%s_frequency_hz,%s_success", p.c_str(), p.c_str(),
-                   p.c_str(), p.c_str());
+      std::fprintf(f, ",%s_tv,%s_osc_amplitude,%s_osc_frequency_hz,%s_success", p.c_str(),
+                   p.c_str(), p.c_str(), p.c_str());
     }
     std::fprintf(f, "\n");
     for (std::size_t j = 0; j < rows.size(); j += pairs.size()) {
       std::fprintf(f, "%g", rows[j].latency_ms);
       for (std::size_t q = 0; q < pairs.size(); ++q) {
         const Row& r = rows[j + q];
-        std::fprintf(f, ",%.6g,%.6g,%.4g,%.3g", r.tv, r.amplitude, r.frequency_hz, r.success);
+        std::fprintf(f, ",%.6g,%.6g,%.4g,%.3g", r.tv, r.osc_amplitude, r.osc_frequency_hz,
+                     r.success);
       }
       std::fprintf(f, "\n");
     }
@@ -1580,11 +1592,11 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
                  "set output '%s/latency.png'\nset multiplot layout 3,1 title 'ego acceleration "
                  "under latency L (%s), medians over %d seeds'\nset grid\nset key top left\n"
                  "set xlabel 'L [ms]'\nset ylabel 'TV [m/s^2]'\nplot %s\n"
-                 "set ylabel 'dominant amplitude [m/s^2]'\nplot %s\n"
+                 "set ylabel 'amplitude at >= %g Hz [m/s^2]'\nplot %s\n"
                  "set ylabel 'success rate'\nset yrange [-0.05:1.05]\nplot %s\n"
                  "unset multiplot\n",
-                 plot_dir.c_str(), split.c_str(), c.seeds, tv_plot.c_str(), amp_plot.c_str(),
-                 ok_plot.c_str());
+                 plot_dir.c_str(), split.c_str(), c.seeds, tv_plot.c_str(), min_hz,
+                 amp_plot.c_str(), ok_plot.c_str());
     std::fclose(f);
     const std::string cmd = "gnuplot '" + script + "'";
     if (std::system(cmd.c_str()) != 0) {
@@ -1720,6 +1732,7 @@ int main_study(int argc, char** argv) {
                                                 {Strategy::kMpogames, Strategy::kMpogames}};
   std::string split = "both";
   double window_s = 5.0;
+  double min_hz = 1.0;
   for (int i = 3; i < argc; ++i) {
     const std::string a = argv[i];
     const char* next = i + 1 < argc ? argv[i + 1] : nullptr;
@@ -1796,6 +1809,11 @@ int main_study(int argc, char** argv) {
       if (!(window_s > 0)) {
         cli::usage_error(kProgram, "--window-s must be > 0, got " + std::string(next));
       }
+    } else if (a == "--min-hz" && what == "latency") {
+      min_hz = cli::parse_double(kProgram, a, next);
+      ++i;
+      if (!(min_hz >= 0))
+        cli::usage_error(kProgram, "--min-hz must be >= 0, got " + std::string(next));
     } else if (a == "--plot" && (what == "ambiguous" || what == "latency")) {
       if (next == nullptr) cli::usage_error(kProgram, "--plot needs a directory");
       plot_dir = next;
@@ -1818,7 +1836,8 @@ int main_study(int argc, char** argv) {
     cli::usage_error(kProgram, "study " + what + " takes a scenario of two cars, " + c.scenario +
                                    " has " + std::to_string(c.setup.num_cars()));
   }
-  if (what == "latency") return run_study_latency(c, latencies, pairs, split, window_s, plot_dir);
+  if (what == "latency")
+    return run_study_latency(c, latencies, pairs, split, window_s, min_hz, plot_dir);
   if (what == "ambiguous") {
     check_ambiguous_other(c.setup, other);
     return run_study_ambiguous(c, other, amplitudes, freqs, weight_noise, plot_dir);

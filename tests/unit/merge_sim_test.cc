@@ -114,6 +114,10 @@ TEST(MergeSim, DominantComponentFindsASinesFrequencyAndAmplitude) {
   const DominantComponent d = dominant_component(x, 50.0);
   EXPECT_NEAR(d.frequency_hz, 1.4, 1e-9);
   EXPECT_NEAR(d.amplitude, 0.8, 1e-9);
+  // Above 2 Hz: the smaller 6 Hz sine.
+  const DominantComponent high = dominant_component(x, 50.0, 2.0);
+  EXPECT_NEAR(high.frequency_hz, 6.0, 1e-9);
+  EXPECT_NEAR(high.amplitude, 0.1, 1e-9);
   EXPECT_EQ(dominant_component({1.0, 2.0}, 50.0).amplitude, 0.0);
   const DominantComponent flat = dominant_component(std::vector<double>(100, 2.5), 50.0);
   EXPECT_NEAR(flat.amplitude, 0.0, 1e-12);
