@@ -412,6 +412,10 @@ add_test(NAME services_plan_replay_bad_speed
   COMMAND sh -c "$<TARGET_FILE:mpog-plan-replay> --speed_mps 9 2>&1; echo \"rc=$?\"")
 set_tests_properties(services_plan_replay_bad_speed PROPERTIES
   PASS_REGULAR_EXPRESSION "config key 'speed_mps' = '9' \\(flag --speed_mps\\): out of range.*rc=2")
+# deploy/launch.sh's delays: a number >= 0, else exit 2 naming it (before any process starts).
+add_test(NAME stack_launch_bad_delay COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--actuation-delay-ms 'x5' is not a number >= 0"
+  ${CMAKE_SOURCE_DIR}/deploy/launch.sh --actuation-delay-ms x5)
 # The services' delays (plan_delay_ms, command_delay_ms): 0 to the scenario's horizon (3000 ms).
 add_test(NAME services_planner_bad_plan_delay
   COMMAND sh -c "$<TARGET_FILE:mpog-planner> --plan_delay_ms 4000 2>&1; echo \"rc=$?\"")
