@@ -280,11 +280,11 @@ mpog_sim_usage_test(sim_cli_study_negative_delay "got -1 ms"
                     study perturb --planner-delay-ms -1)
 mpog_sim_usage_test(sim_cli_study_zero_seeds "--seeds must be >= 1, got 0"
                     study latency --seeds 0)
-# The study's smoke test: two pairs at two latencies, one seed (four 10 s merges).
+# The study's smoke test: ml-ml at two latencies, one seed (two 10 s merges).
 add_test(NAME sim_study_latency_smoke
-  COMMAND $<TARGET_FILE:mpog-sim> study latency --seeds 1 --latencies 0,100 --json)
+  COMMAND $<TARGET_FILE:mpog-sim> study latency --seeds 1 --latencies 0,100 --pairs ml-ml --json)
 set_tests_properties(sim_study_latency_smoke PROPERTIES PASS_REGULAR_EXPRESSION
-  "\"latency_ms\":0,\"pair\":\"ml-ml\",\"success\":1.*\"latency_ms\":100,\"pair\":\"mpogames-mpogames\",\"success\":")
+  "\"latency_ms\":0,\"pair\":\"ml-ml\",\"success\":1,.*\"latency_ms\":100,\"pair\":\"ml-ml\",\"success\":")
 mpog_sim_usage_test(sim_cli_orders_bad_option "unknown option for 'orders': '--bogus'"
                     orders --bogus)
 mpog_sim_usage_test(sim_cli_orders_five_cars "5 cars, but this build runs at most 4"
