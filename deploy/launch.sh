@@ -11,6 +11,7 @@
 #                    [--kill-planner CAR:T] [--restart on-failure|no] [--restart-sec S]
 #                    [--watchdog-sec S] [--end-after-merged-s T] [--start-distance-m D]
 #                    [--start-speed-mps V] [--secure] [--hosts loopback|netns]
+#                    [--planner-delay-ms D] [--actuation-delay-ms D]
 #   --scenario: the scenario file every process loads (default merge2, deploy/scenarios/;
 #   docs/scenarios.md): lanes, the cars (2 to 4: merge2, merge3, merge4), their starts,
 #   strategies and VESC ids, rates, the vehicle. The number of cars is the scenario's (as
@@ -35,6 +36,10 @@
 #   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
 #   for D s, then SIGCONT).
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
+#   --planner-delay-ms D, --actuation-delay-ms D: every planner's plan_delay_ms (each EgoPlan
+#   published D ms after it was built) and every tracker's command_delay_ms (each VESC command
+#   sent D ms late); docs/study.md, "ML under latency". Numbers >= 0; the services refuse one
+#   longer than the scenario's horizon (exit 2 naming it).
 #   --secure: DDS Security (docs/operations.md, "DDS Security"): every process authenticates with
 #   its own identity, under the permissions of deploy/security/make-pki.sh, and the topics are
 #   encrypted. The PKI is LOGS/pki: made there, or reused when it exists (identities for missing
@@ -67,6 +72,8 @@ start_speed=""
 end_after_merged=0.5
 secure=0
 hosts=loopback
+plan_delay_ms=0
+command_delay_ms=0
 
 restart=on-failure
 restart_sec=1
@@ -98,6 +105,8 @@ while [[ $# -gt 0 ]]; do
     --end-after-merged-s) end_after_merged=$2; shift 2 ;;
     --secure) secure=1; shift ;;
     --hosts) hosts=$2; shift 2 ;;
+    --planner-delay-ms) plan_delay_ms=$2; shift 2 ;;
+    --actuation-delay-ms) command_delay_ms=$2; shift 2 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "launch.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
   esac
@@ -119,6 +128,10 @@ fi
 case "$restart" in on-failure|no) ;;
   *) echo "launch.sh: --restart '$restart' is not on-failure or no" >&2; exit 2 ;;
 esac
+is_num "$plan_delay_ms" ||
+  { echo "launch.sh: --planner-delay-ms '$plan_delay_ms' is not a number >= 0" >&2; exit 2; }
+is_num "$command_delay_ms" ||
+  { echo "launch.sh: --actuation-delay-ms '$command_delay_ms' is not a number >= 0" >&2; exit 2; }
 is_num "$restart_sec" || { echo "launch.sh: --restart-sec '$restart_sec' is not a number >= 0" >&2; exit 2; }
 { is_num "$watchdog_sec" && awk -v w="$watchdog_sec" 'BEGIN { exit !(w > 0) }'; } ||
   { echo "launch.sh: --watchdog-sec '$watchdog_sec' is not a number > 0" >&2; exit 2; }
@@ -277,8 +290,10 @@ start_service() {  # name: ne_farm_K, planner_K or tracker_K
   local cmd=()
   case "$kind" in
     ne_farm) cmd=("$bin/mpog-ne-farm" --config "$cfg/ne_farm.conf" --car "$car") ;;
-    planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car") ;;
-    tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car" --can "${tracker_can[$car]}") ;;
+    planner) cmd=("$bin/mpog-planner" --config "$cfg/planner.conf" --car "$car"
+                  --plan_delay_ms "$plan_delay_ms") ;;
+    tracker) cmd=("$bin/mpog-tracker" --config "$cfg/tracker.conf" --car "$car"
+                  --can "${tracker_can[$car]}" --command_delay_ms "$command_delay_ms") ;;
   esac
   on_host "car$car"
   cmd+=(--scenario "$scenario")

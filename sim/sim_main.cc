@@ -17,6 +17,8 @@
 #include "common/merge.h"
 #include "common/qmdp.h"
 #include "common/strategy.h"
+#include "common/thread_pool.h"
+#include "nodes/delay_line.h"
 #include "runtime/runtime.h"
 #include "sim/cli.h"
 #include "sim/merge_sim.h"
@@ -279,6 +281,56 @@ void check_ambiguous_other(const MergeSetup& setup, Strategy other) {
   }
 }
 
+// A list of EGO-OTHER strategy pairs (faults --pairs, study latency --pairs), or a usage error.
+std::vector<std::array<Strategy, 2>> parse_pairs_or_exit(const std::string& flag,
+                                                         const char* next) {
+  if (next == nullptr) cli::usage_error(kProgram, flag + " needs a list of EGO-OTHER");
+  std::vector<std::array<Strategy, 2>> pairs;
+  const std::string list = next;
+  std::size_t from = 0;
+  for (;;) {
+    const std::size_t c = list.find(',', from);
+    const std::string pair = list.substr(from, c == std::string::npos ? c : c - from);
+    const std::size_t dash = pair.find('-');
+    const auto ego =
+        dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(0, dash));
+    const auto other =
+        dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(dash + 1));
+    if (!ego || !other) {
+      cli::usage_error(kProgram, flag + ": expected EGO-OTHER strategies (" + strategy_names() +
+                                     "), got '" + pair + "'");
+    }
+    pairs.push_back({*ego, *other});
+    if (c == std::string::npos) break;
+    from = c + 1;
+  }
+  return pairs;
+}
+
+// --planner-delay-ms D, --actuation-delay-ms D (merge, matrix, study): the nodes' plan and
+// command delays (SimOptions::plan_delay_s, command_delay_s).
+void add_delay_options(CLI::App& app, SimOptions* o) {
+  cli::value(app, "--planner-delay-ms", "D",
+             "every planner publishes each plan D ms after it built it (its next tick from then); "
+             "in [0, the horizon T dt]",
+             [o](const std::string& a, const char* next) {
+               o->plan_delay_s = cli::parse_double(kProgram, a, next) * 1e-3;
+             });
+  cli::value(app, "--actuation-delay-ms", "D",
+             "every tracker's VESC commands sent D ms late; in [0, the horizon T dt]",
+             [o](const std::string& a, const char* next) {
+               o->command_delay_s = cli::parse_double(kProgram, a, next) * 1e-3;
+             });
+}
+
+// Exits 2 naming the value when a delay is negative or longer than the scenario's horizon.
+void check_delays(const MergeSetup& setup, const SimOptions& o) {
+  const double horizon_s = setup.scenario.horizon * setup.scenario.dt_s;
+  const std::string p = nodes::delay_error("--planner-delay-ms", o.plan_delay_s, horizon_s);
+  const std::string a = nodes::delay_error("--actuation-delay-ms", o.command_delay_s, horizon_s);
+  if (!p.empty() || !a.empty()) cli::usage_error(kProgram, p.empty() ? a : p);
+}
+
 int main_merge(int argc, char** argv) {
   SimOptions o;
   bool json = false;
@@ -361,6 +413,7 @@ int main_merge(int argc, char** argv) {
                                   "--perturb-frequency must be >= 0, got " + std::string(next));
                }
              });
+  add_delay_options(*app, &o);
   cli::value(*app, "--latency-ms", "L", "VehicleState and EgoPlan latency, each L ms",
              [&](const std::string& a, const char* next) {
                const double l = cli::parse_double(kProgram, a, next);
@@ -477,6 +530,7 @@ int main_merge(int argc, char** argv) {
              [&](const std::string&, const char* next) { plot_dir = next; });
   if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   const MergeSetup setup = load_merge_setup(o.scenario);
+  check_delays(setup, o);
   for (const auto& [car, st] : car_strategies) {
     if (car >= setup.num_cars()) {
       cli::usage_error(kProgram, "--strategy: car " + std::to_string(car) +
@@ -581,11 +635,13 @@ int main_matrix(int argc, char** argv) {
   long jobs = 1;
   bool json = false;
   std::string scenario = kDefaultScenario;
+  MatrixOptions mo;
   auto app =
       cli::make_app("mpog-sim matrix",
                     "Every ego x other pair of yield, noyield, ml, mpogames for N randomised "
                     "trials: the success rates laid out like the paper's Table I.");
   add_runs_options(*app, &trials, &seed, &jobs);
+  add_delay_options(*app, &mo.base);
   cli::value(*app, "--scenario", "NAME|PATH",
              "the scenario file (a NAME of deploy/scenarios or a PATH, docs/scenarios.md): lanes, "
              "the cars' starts and strategies, horizon, dt, beta, the stack's rates, the vehicle "
@@ -594,7 +650,7 @@ int main_matrix(int argc, char** argv) {
   cli::flag(*app, "--json", "one JSON object instead of the table", [&] { json = true; });
   if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   if (trials < 1) cli::usage_error(kProgram, "matrix needs --trials N (N >= 1)");
-  MatrixOptions mo;
+  check_delays(load_merge_setup(scenario), mo.base);
   mo.trials = static_cast<int>(trials);
   mo.seed = static_cast<uint64_t>(seed);
   mo.jobs = static_cast<int>(jobs);
@@ -692,27 +748,7 @@ int main_faults(int argc, char** argv) {
   cli::value(
       *app, "--pairs", "EGO-OTHER,..",
       "strategy pairs (default mpogames-yield,mpogames-mpogames,ml-ml)",
-      [&](const std::string&, const char* next) {
-        fo.pairs.clear();
-        const std::string list = next;
-        std::size_t from = 0;
-        for (;;) {
-          const std::size_t c = list.find(',', from);
-          const std::string pair = list.substr(from, c == std::string::npos ? c : c - from);
-          const std::size_t dash = pair.find('-');
-          const auto ego =
-              dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(0, dash));
-          const auto other =
-              dash == std::string::npos ? std::nullopt : parse_strategy(pair.substr(dash + 1));
-          if (!ego || !other) {
-            cli::usage_error(kProgram, std::string("--pairs: expected EGO-OTHER strategies (") +
-                                           strategy_names() + "), got '" + pair + "'");
-          }
-          fo.pairs.push_back({*ego, *other});
-          if (c == std::string::npos) break;
-          from = c + 1;
-        }
-      });
+      [&](const std::string& a, const char* next) { fo.pairs = parse_pairs_or_exit(a, next); });
   cli::value(*app, "--scenario", "NAME|PATH",
              "the scenario file (a NAME of deploy/scenarios or a PATH, docs/scenarios.md): lanes, "
              "the cars' starts and strategies, horizon, dt, beta, the stack's rates, the vehicle "
@@ -832,6 +868,7 @@ struct StudyCommon {
   long seed = 1;
   int jobs = 1;
   bool json = false;
+  SimOptions base;  // what every run starts from: --planner-delay-ms, --actuation-delay-ms
 };
 
 // Runs `runs` (indices into options) on a pool; results in order.
@@ -855,7 +892,7 @@ int run_study_inference(const StudyCommon& c) {
   for (const Inference inf : infs) {
     for (const Strategy other : others) {
       for (int n = 0; n < c.seeds; ++n) {
-        SimOptions o;
+        SimOptions o = c.base;
         o.strategy[0] = Strategy::kMpogames;
         o.strategy[1] = other;
         o.inference = inf;
@@ -996,7 +1033,7 @@ int run_study_perturb(const StudyCommon& c, Strategy other, Perturbation kind,
     for (const double f : freqs) {
       for (const Strategy ego : egos) {
         for (int n = 0; n < c.seeds; ++n) {
-          SimOptions o;
+          SimOptions o = c.base;
           o.strategy[0] = ego;
           o.strategy[1] = other;
           o.perturb = a > 0 ? kind : Perturbation::kNone;
@@ -1191,7 +1228,7 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
   for (const AmbiguousRow& row : rows) {
     for (const Strategy ego : egos) {
       for (int n = 0; n < c.seeds; ++n) {
-        SimOptions o;
+        SimOptions o = c.base;
         o.scenario = c.scenario;
         o.strategy[0] = ego;
         o.strategy[1] = other;
@@ -1325,6 +1362,183 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
   return 0;
 }
 
+// ML under latency (issue 13, docs/study.md "ML under latency"): ML-ML and MPOGames-MPOGames
+// (or the --pairs given) with the nodes' processing and actuation latency L (the planners' plan
+// delay and the trackers' command delay, each L; --split plan|command: only one of them) over the
+// seeds. Per run the ego's (car 0's) acceleration total variation over the run (VehicleState,
+// 100 Hz) and the dominant component of its acceleration at the planner ticks (50 Hz) over the
+// first window_s of the run (dominant_component: the mean removed, a rectangular window).
+int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies_ms,
+                      const std::vector<std::array<Strategy, 2>>& pairs, const std::string& split,
+                      double window_s, double min_hz, const std::string& plot_dir) {
+  const double horizon_s = c.setup.scenario.horizon * c.setup.scenario.dt_s;
+  for (const double l : latencies_ms) {
+    const std::string bad = nodes::delay_error("--latencies", l * 1e-3, horizon_s);
+    if (!bad.empty()) cli::usage_error(kProgram, bad);
+  }
+  std::vector<SimOptions> runs;
+  for (const double l : latencies_ms) {
+    for (const auto& pair : pairs) {
+      for (int n = 0; n < c.seeds; ++n) {
+        SimOptions o = c.base;
+        o.scenario = c.scenario;
+        o.strategy[0] = pair[0];
+        o.strategy[1] = pair[1];
+        o.plan_delay_s = split == "command" ? 0.0 : l * 1e-3;
+        o.command_delay_s = split == "plan" ? 0.0 : l * 1e-3;
+        o.beta = c.beta;
+        o.seed = static_cast<uint64_t>(c.seed) * 1000003ULL + static_cast<uint64_t>(n);
+        runs.push_back(o);
+      }
+    }
+  }
+  const std::vector<SimResult> res = run_all(runs, c.setup, c.jobs);
+  const double rate_hz = c.setup.scenario.rates.planner_hz;
+  struct Row {
+    double latency_ms = 0;
+    std::string pair;
+    double success = 0, collision = 0, freeze = 0;
+    double tv = 0, amplitude = 0, frequency_hz = 0, min_d = 0;
+    double osc_amplitude = 0, osc_frequency_hz = 0;  // the dominant one at or above min_hz
+    int64_t watchdog_stops = 0, safety_overrides = 0;
+  };
+  std::vector<Row> rows;
+  std::size_t i = 0;
+  for (const double l : latencies_ms) {
+    for (const auto& pair : pairs) {
+      Row row;
+      row.latency_ms = l;
+      row.pair = std::string(to_string(pair[0])) + "-" + to_string(pair[1]);
+      std::vector<double> tv, amp, freq, dmin, osc_amp, osc_freq;
+      for (int n = 0; n < c.seeds; ++n, ++i) {
+        const SimResult& r = res[i];
+        row.success += r.success ? 1.0 / c.seeds : 0.0;
+        row.collision += r.collision ? 1.0 / c.seeds : 0.0;
+        row.freeze += r.freeze ? 1.0 / c.seeds : 0.0;
+        row.watchdog_stops += r.watchdog_stops;
+        row.safety_overrides += r.safety_overrides;
+        std::vector<double> a;
+        for (const SimTick& k : r.trace) {
+          if (k.t_s < window_s - 1e-9) a.push_back(k.accel_mps2[0]);
+        }
+        const DominantComponent d = dominant_component(a, rate_hz);
+        const DominantComponent osc = dominant_component(a, rate_hz, min_hz);
+        osc_amp.push_back(osc.amplitude);
+        osc_freq.push_back(osc.frequency_hz);
+        tv.push_back(r.accel_tv[0]);
+        amp.push_back(d.amplitude);
+        freq.push_back(d.frequency_hz);
+        dmin.push_back(r.min_dist_m);
+      }
+      row.tv = median(tv);
+      row.amplitude = median(amp);
+      row.frequency_hz = median(freq);
+      row.min_d = median(dmin);
+      row.osc_amplitude = median(osc_amp);
+      row.osc_frequency_hz = median(osc_freq);
+      rows.push_back(row);
+    }
+  }
+  if (c.json) {
+    std::printf(
+        "{\"seeds\":%d,\"seed\":%ld,\"split\":\"%s\",\"window_s\":%g,\"min_hz\":%g,\"rows\":[",
+        c.seeds, c.seed, split.c_str(), window_s, min_hz);
+    for (std::size_t j = 0; j < rows.size(); ++j) {
+      const Row& r = rows[j];
+      std::printf(
+          "%s{\"latency_ms\":%g,\"pair\":\"%s\",\"success\":%.3g,\"collision\":%.3g,"
+          "\"freeze\":%.3g,\"ego_accel_tv\":%.6g,\"dominant_amplitude_mps2\":%.6g,"
+          "\"dominant_frequency_hz\":%.4g,\"oscillation_amplitude_mps2\":%.6g,"
+          "\"oscillation_frequency_hz\":%.4g,\"min_dist_m\":%.4g,\"watchdog_stops\":%lld,"
+          "\"safety_overrides\":%lld}",
+          j ? "," : "", r.latency_ms, r.pair.c_str(), r.success, r.collision, r.freeze, r.tv,
+          r.amplitude, r.frequency_hz, r.osc_amplitude, r.osc_frequency_hz, r.min_d,
+          static_cast<long long>(r.watchdog_stops), static_cast<long long>(r.safety_overrides));
+    }
+    std::printf("]}\n");
+  } else {
+    std::printf(
+        "processing and actuation latency L (%s), %d seeds, medians; the ego's acceleration\n\n"
+        "%7s %-18s %7s %9s %6s %8s %7s %6s %7s %6s %7s %5s %6s\n",
+        split == "both" ? "plan delay L and command delay L" : (split + " delay L").c_str(),
+        c.seeds, "L_ms", "pair", "success", "collision", "freeze", "tv", "amp", "f_Hz", "osc_amp",
+        "osc_f", "min_d", "wd", "safety");
+    for (const Row& r : rows) {
+      std::printf("%7g %-18s %7.2f %9.2f %6.2f %8.3f %7.3f %6.2f %7.3f %6.2f %7.3f %5lld %6lld\n",
+                  r.latency_ms, r.pair.c_str(), r.success, r.collision, r.freeze, r.tv, r.amplitude,
+                  r.frequency_hz, r.osc_amplitude, r.osc_frequency_hz, r.min_d,
+                  static_cast<long long>(r.watchdog_stops),
+                  static_cast<long long>(r.safety_overrides));
+    }
+    std::printf(
+        "\ntv: total variation of the ego's acceleration over the run (VehicleState, 100 Hz) "
+        "[m/s^2];\namp, f_Hz: the dominant component of the ego's acceleration at %g Hz over "
+        "the first %g s\n(mean removed, rectangular window; amplitude in m/s^2); osc_amp, osc_f: "
+        "the same at or\nabove %g Hz (--min-hz: above the merge manoeuvre itself); min_d: closest "
+        "approach [m];\nwd, safety: watchdog stops and safety-layer engagements over the seeds.\n",
+        rate_hz, window_s, min_hz);
+  }
+  if (!plot_dir.empty()) {
+    const std::string csv = plot_dir + "/latency.csv";
+    std::FILE* f = std::fopen(csv.c_str(), "w");
+    if (f == nullptr) {
+      std::fprintf(stderr, "mpog-sim: cannot write %s\n", csv.c_str());
+      return 1;
+    }
+    std::fprintf(f, "latency_ms");
+    for (const auto& pair : pairs) {
+      const std::string p = std::string(to_string(pair[0])) + "-" + to_string(pair[1]);
+      std::fprintf(f, ",%s_tv,%s_osc_amplitude,%s_osc_frequency_hz,%s_success", p.c_str(),
+                   p.c_str(), p.c_str(), p.c_str());
+    }
+    std::fprintf(f, "\n");
+    for (std::size_t j = 0; j < rows.size(); j += pairs.size()) {
+      std::fprintf(f, "%g", rows[j].latency_ms);
+      for (std::size_t q = 0; q < pairs.size(); ++q) {
+        const Row& r = rows[j + q];
+        std::fprintf(f, ",%.6g,%.6g,%.4g,%.3g", r.tv, r.osc_amplitude, r.osc_frequency_hz,
+                     r.success);
+      }
+      std::fprintf(f, "\n");
+    }
+    std::fclose(f);
+    const std::string script = plot_dir + "/latency.gp";
+    f = std::fopen(script.c_str(), "w");
+    if (f == nullptr) {
+      std::fprintf(stderr, "mpog-sim: cannot write %s\n", script.c_str());
+      return 1;
+    }
+    const char* colours[] = {"#1f77b4", "#a29120", "#f5494e", "#2ca02c"};
+    std::string tv_plot, amp_plot, ok_plot;
+    for (std::size_t q = 0; q < pairs.size(); ++q) {
+      const std::string p = std::string(to_string(pairs[q][0])) + "-" + to_string(pairs[q][1]);
+      const std::string style = " with linespoints lw 2 pt 7 lc rgb '" +
+                                std::string(colours[q % 4]) + "' title '" + p + "'";
+      const std::string sep = q ? ", " : "";
+      tv_plot += sep + "'" + csv + "' every ::1 using 1:" + std::to_string(2 + 4 * q) + style;
+      amp_plot += sep + "'" + csv + "' every ::1 using 1:" + std::to_string(3 + 4 * q) + style;
+      ok_plot += sep + "'" + csv + "' every ::1 using 1:" + std::to_string(5 + 4 * q) + style;
+    }
+    std::fprintf(f,
+                 "set datafile separator ','\nset terminal pngcairo size 900,900\n"
+                 "set output '%s/latency.png'\nset multiplot layout 3,1 title 'ego acceleration "
+                 "under latency L (%s), medians over %d seeds'\nset grid\nset key top left\n"
+                 "set xlabel 'L [ms]'\nset ylabel 'TV [m/s^2]'\nplot %s\n"
+                 "set ylabel 'amplitude at >= %g Hz [m/s^2]'\nplot %s\n"
+                 "set ylabel 'success rate'\nset yrange [-0.05:1.05]\nplot %s\n"
+                 "unset multiplot\n",
+                 plot_dir.c_str(), split.c_str(), c.seeds, tv_plot.c_str(), min_hz,
+                 amp_plot.c_str(), ok_plot.c_str());
+    std::fclose(f);
+    const std::string cmd = "gnuplot '" + script + "'";
+    if (std::system(cmd.c_str()) != 0) {
+      std::fprintf(stderr, "mpog-sim: gnuplot failed writing %s/latency.png\n", plot_dir.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
+
 // A game of N cars (issue "Games of N cars", docs/study.md): every car mpogames, then one car in
 // turn ml, noinf, yield or noyield among mpogames cars, over the seeds' randomised starts.
 int run_study_cars(const StudyCommon& c) {
@@ -1343,7 +1557,7 @@ int run_study_cars(const StudyCommon& c) {
   std::vector<SimOptions> runs;
   for (const Row& row : rows) {
     for (int n = 0; n < c.seeds; ++n) {
-      SimOptions o;
+      SimOptions o = c.base;
       o.scenario = c.scenario;
       o.strategy.fill(Strategy::kMpogames);
       if (row.car >= 0) o.strategy[static_cast<std::size_t>(row.car)] = row.strategy;
@@ -1426,6 +1640,13 @@ int run_study_cars(const StudyCommon& c) {
 }
 
 std::string study_description(const std::string& what) {
+  if (what == "latency") {
+    return "ml-ml and mpogames-mpogames (--pairs) with plan and command delays L (default "
+           "0,50,100,200 ms; --split plan|command: one of them only): the ego's acceleration total "
+           "variation, the amplitude and frequency of its dominant component over the first "
+           "--window-s (default 5) s, also at or above --min-hz (default 1), success, collision, "
+           "freeze; --plot DIR: latency.png.";
+  }
   if (what == "inference") {
     return "Ego mpogames vs yield / noyield with MaxEnt and naive inference: the ego's belief in "
            "the true mode before, at and near the merge point.";
@@ -1451,7 +1672,7 @@ int main_study(int argc, char** argv) {
   auto study = cli::make_app("mpog-sim study",
                              "The paper's findings over N seeds (medians; see docs/study.md).");
   study->require_subcommand(1);
-  for (const char* name : {"inference", "perturb", "ambiguous", "cars"}) {
+  for (const char* name : {"inference", "perturb", "ambiguous", "cars", "latency"}) {
     study->add_subcommand(name, study_description(name))->prefix_command();
   }
   if (auto rc = cli::parse(*study, std::min(argc - 1, 2), argv + 1)) return *rc;
@@ -1465,6 +1686,12 @@ int main_study(int argc, char** argv) {
   if (what == "ambiguous") amplitudes = {0.0, 0.25, 0.5};  // weight amplitudes a
   double weight_noise = 0.0;
   std::string plot_dir;
+  std::vector<double> latencies = {0.0, 50.0, 100.0, 200.0};  // study latency, ms
+  std::vector<std::array<Strategy, 2>> pairs = {{Strategy::kMl, Strategy::kMl},
+                                                {Strategy::kMpogames, Strategy::kMpogames}};
+  std::string split = "both";
+  double window_s = 5.0;
+  double min_hz = 1.0;
   auto app = cli::make_app("mpog-sim study " + what, study_description(what));
   cli::value(*app, "--seeds", "N", "the number of seeds (medians over them)",
              [&](const std::string& a, const char* next) {
@@ -1539,19 +1766,56 @@ int main_study(int argc, char** argv) {
                    cli::usage_error(kProgram, "--noise must be >= 0, got " + std::string(next));
                  }
                });
-  if (what == "ambiguous")
-    cli::value(*app, "--plot", "DIR", "write ambiguous.png",
+  if (what == "ambiguous" || what == "latency")
+    cli::value(*app, "--plot", "DIR", "write " + what + ".png",
                [&](const std::string&, const char* next) { plot_dir = next; });
+  if (what != "latency") add_delay_options(*app, &c.base);
+  if (what == "latency") {
+    cli::value(*app, "--latencies", "L,..", "the latencies in ms (default 0,50,100,200)",
+               [&](const std::string& a, const char* next) {
+                 latencies = parse_list(a, next, -INFINITY);  // checked against the horizon
+               });
+    cli::value(
+        *app, "--pairs", "EGO-OTHER,..", "strategy pairs (default ml-ml,mpogames-mpogames)",
+        [&](const std::string& a, const char* next) { pairs = parse_pairs_or_exit(a, next); });
+    cli::value(*app, "--split", "both|plan|command",
+               "delay both the plans and the commands by L (default), or only one of them",
+               [&](const std::string&, const char* next) {
+                 split = next;
+                 if (split != "both" && split != "plan" && split != "command") {
+                   cli::usage_error(kProgram,
+                                    "--split: expected both, plan or command, got '" + split + "'");
+                 }
+               });
+    cli::value(*app, "--window-s", "W", "the dominant component's window, s (default 5)",
+               [&](const std::string& a, const char* next) {
+                 window_s = cli::parse_double(kProgram, a, next);
+                 if (!(window_s > 0)) {
+                   cli::usage_error(kProgram, "--window-s must be > 0, got " + std::string(next));
+                 }
+               });
+    cli::value(*app, "--min-hz", "F", "the band of the oscillation figure, Hz (default 1)",
+               [&](const std::string& a, const char* next) {
+                 min_hz = cli::parse_double(kProgram, a, next);
+                 if (!(min_hz >= 0)) {
+                   cli::usage_error(kProgram, "--min-hz must be >= 0, got " + std::string(next));
+                 }
+               });
+  }
   if ((what == "perturb" || what == "ambiguous"))
     cli::value(*app, "--frequencies", "F,..", "the frequencies in Hz (default 1)",
                [&](const std::string& a, const char* next) { freqs = parse_list(a, next, 0.0); });
   if (auto rc = cli::parse(*app, argc - 2, argv + 2)) return *rc;
   c.setup = load_merge_setup(c.scenario);
   if (std::isnan(c.beta)) c.beta = c.setup.beta;
+  check_delays(c.setup, c.base);
   if (what == "cars") return run_study_cars(c);
   if (c.setup.num_cars() != 2) {
     cli::usage_error(kProgram, "study " + what + " takes a scenario of two cars, " + c.scenario +
                                    " has " + std::to_string(c.setup.num_cars()));
+  }
+  if (what == "latency") {
+    return run_study_latency(c, latencies, pairs, split, window_s, min_hz, plot_dir);
   }
   if (what == "ambiguous") {
     check_ambiguous_other(c.setup, other);
@@ -1672,7 +1936,7 @@ int main(int argc, char** argv) {
            for (const Command& c : commands) {
              std::string name = c.name;
              std::vector<std::string> whats = {""};
-             if (name == "study") whats = {"inference", "perturb", "ambiguous", "cars"};
+             if (name == "study") whats = {"inference", "perturb", "ambiguous", "cars", "latency"};
              for (std::string& what : whats) {
                std::printf("\n");
                std::vector<char*> sub_argv = {argv[0], name.data()};
