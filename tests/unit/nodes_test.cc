@@ -1129,7 +1129,9 @@ TYPED_TEST(FarmPlannerTest, WarmFarmTickAllocatesNothing) {
   for (int k = 0; k < 12; ++k) {  // warm: the (spread) first solves, then warm ones
     t += 20 * kMs;
     this->Step(t, 0.02);
-    if (k % 5 == 1) ASSERT_TRUE(TickFarm(farm, t, this->clock_));
+    if (k % 5 == 1) {
+      ASSERT_TRUE(TickFarm(farm, t, this->clock_));
+    }
   }
   long allocations = 0;
   for (int k = 0; k < 10; ++k) {
