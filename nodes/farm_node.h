@@ -38,7 +38,8 @@ struct FarmParams {
   // Each mode's first (cold) solve, and every cold start after a change of the fixed cars, is
   // spread over ticks at the problem's iterations per solve (ModeOptions::spread_first_solves),
   // so no tick waits for a whole cold solve; the farm publishes nothing until every mode's has
-  // ended (the planner keeps what it had, or has no modes yet and plans nothing).
+  // ended (the planner keeps what it had, or has no modes yet and plans nothing). The stack's
+  // farm (mpog-ne-farm); the simulator turns it off unless asked (SimOptions).
   bool spread_first_solves = true;
 };
 

@@ -522,6 +522,10 @@ int main_merge(int argc, char** argv) {
                }
                o.fix_stopped_cars = v == "on";
              });
+  cli::flag(*app, "--spread-first-solves",
+            "the farms spread their first solves over ticks as the stack's do (default: at once, "
+            "the simulator's solves taking no time)",
+            [&] { o.spread_first_solves = true; });
   cli::flag(*app, "--json", "one JSON object instead of the text", [&] { json = true; });
   cli::value(*app, "--csv", "FILE", "write the per-tick trace",
              [&](const std::string&, const char* next) { csv = next; });

@@ -287,6 +287,26 @@ TEST(MergeSim, LaneZonesOfAMergeAndOfAnIntersection) {
   }
 }
 
+// The same crossing with the farms spreading their first solves as the stack's do: the modes come
+// after four farm ticks, the cars start without plans (their VESCs brake them) and cross later,
+// still with no contact (every car past the box by 4.3 s).
+TEST(MergeSim, ThreeCarsStillCrossWithTheStacksSpreadFirstSolves) {
+  for (const uint64_t seed : {1, 2}) {
+    SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames, seed);
+    o.scenario = "intersection3";
+    o.strategy[2] = Strategy::kMpogames;
+    o.spread_first_solves = true;
+    o.duration_s = 5.0;
+    const SimResult r = run_merge(o);
+    EXPECT_TRUE(r.success) << "seed " << seed << " min " << r.min_dist_m;
+    EXPECT_FALSE(r.collision) << "seed " << seed;
+    EXPECT_EQ(r.pass_order.size(), 3u) << "seed " << seed;
+    SimOptions at_once = o;
+    at_once.spread_first_solves = false;
+    EXPECT_GT(r.time_to_merge_s, run_merge(at_once).time_to_merge_s) << "seed " << seed;
+  }
+}
+
 // Three cars crossing one box (intersection3: approaches at 0, 120 and 240 degrees, each car
 // 3.5 m before the centre): all mpogames, every car crosses with no contact.
 TEST(MergeSim, ThreeMpogamesCarsCrossAnIntersectionWithoutContact) {
@@ -294,9 +314,7 @@ TEST(MergeSim, ThreeMpogamesCarsCrossAnIntersectionWithoutContact) {
     SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames, seed);
     o.scenario = "intersection3";
     o.strategy[2] = Strategy::kMpogames;
-    // Every car is past the box by 4.3 s (the farms' first solves, spread over their first four
-    // ticks, leave the cars without plans for 0.4 s, and the safety layer slows them meanwhile).
-    o.duration_s = 5.0;
+    o.duration_s = 4.0;  // every car is past the box by 2.5 s
     const SimResult r = run_merge(o);
     EXPECT_TRUE(r.success) << "seed " << seed << " min " << r.min_dist_m;
     EXPECT_FALSE(r.collision) << "seed " << seed;
