@@ -1083,7 +1083,7 @@ TYPED_TEST(FarmPlannerTest, ThePlanDelayPublishesEachPlanDLater) {
     t += 20 * kMs;
     this->Step(t, 0.02);
     if (k % 5 == 1) {
-      ASSERT_TRUE(farm.tick(t, this->clock_));
+      ASSERT_TRUE(TickFarm(farm, t, this->clock_));
       ASSERT_TRUE(planner.on_modes(farm.modes(), t));
       ASSERT_TRUE(late.on_modes(farm.modes(), t));
     }
