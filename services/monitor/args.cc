@@ -5,6 +5,9 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "cli/app.h"
+#include "common/dds/participant.h"
+
 namespace mpog::services {
 
 double parse_seconds(const std::string& flag, const char* text, double lo) {
@@ -28,6 +31,20 @@ long parse_long(const std::string& flag, const char* text, long lo, long hi) {
                      std::to_string(hi) + "], got '" + text + "'");
   }
   return v;
+}
+
+void add_dds_options(CLI::App& app, int* domain, std::string* profile) {
+  cli::value(app, "--domain", "D",
+             "DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else the build's default)",
+             [domain](const std::string& a, const char* next) {
+               *domain = static_cast<int>(parse_long(a, next, 0, dds::kMaxDomainId));
+             })
+      ->group("Common options");
+  cli::value(
+      app, "--participant-profile", "P",
+      "participant profile of the QoS XML (default: MPOG_DDS_PARTICIPANT_PROFILE, else loopback)",
+      [profile](const std::string&, const char* next) { *profile = next; })
+      ->group("Common options");
 }
 
 }  // namespace mpog::services

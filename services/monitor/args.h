@@ -1,8 +1,9 @@
-// What mpog-monitor's hand-parsed commands (inspect.h: list, echo, hz, delay; record.h: record,
-// play) share: the usage error (exit 2) and the checked number parsers, whose messages name the
-// flag and the value.
+// What mpog-monitor's commands (inspect.h: list, echo, hz, delay; record.h: record, play;
+// serve.h: serve) share: the usage error (exit 2), the checked number parsers, whose messages name
+// the flag and the value, and the DDS options.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <stdexcept>
 #include <string>
 
@@ -16,5 +17,9 @@ struct UsageError : std::invalid_argument {
 double parse_seconds(const std::string& flag, const char* text, double lo = 0.0);
 // A decimal integer in [lo, hi].
 long parse_long(const std::string& flag, const char* text, long lo, long hi);
+
+// The DDS options every command has, under "Common options": --domain D (0..232; -1 in *domain
+// means the default) and --participant-profile P.
+void add_dds_options(CLI::App& app, int* domain, std::string* profile);
 
 }  // namespace mpog::services

@@ -75,17 +75,7 @@ std::optional<int> parse(int argc, char** argv, Options* out) {
   o.command = argv[0];
   auto app = cli::make_app("mpog-monitor " + o.command, command_help(o.command));
   app->footer(kExitText);
-  cli::value(*app, "--domain", "D",
-             "DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else the build's default)",
-             [&](const std::string& a, const char* next) {
-               o.domain = static_cast<int>(parse_long(a, next, 0, dds::kMaxDomainId));
-             })
-      ->group("Common options");
-  cli::value(
-      *app, "--participant-profile", "P",
-      "participant profile of the QoS XML (default: MPOG_DDS_PARTICIPANT_PROFILE, else loopback)",
-      [&](const std::string&, const char* next) { o.profile = next; })
-      ->group("Common options");
+  add_dds_options(*app, &o.domain, &o.profile);
   cli::value(*app, "--timeout-s", "T",
              "give up (exit 1) when nothing is discovered / no sample arrives within T s (default "
              "0: wait until SIGINT/SIGTERM)",

@@ -78,17 +78,7 @@ std::optional<int> parse(int argc, char** argv, Options* out) {
                        o.command);
     }
   };
-  cli::value(*app, "--domain", "D",
-             "DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else the build's default)",
-             [&](const std::string& a, const char* next) {
-               o.domain = static_cast<int>(parse_long(a, next, 0, dds::kMaxDomainId));
-             })
-      ->group("Common options");
-  cli::value(
-      *app, "--participant-profile", "P",
-      "participant profile of the QoS XML (default: MPOG_DDS_PARTICIPANT_PROFILE, else loopback)",
-      [&](const std::string&, const char* next) { o.profile = next; })
-      ->group("Common options");
+  add_dds_options(*app, &o.domain, &o.profile);
   cli::flag(*app, "--reliable",
             "both commands: reliable endpoints with deep histories, for a lossless copy from play "
             "to record; they do not match the stack's endpoints (docs/operations.md)",

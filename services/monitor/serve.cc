@@ -82,17 +82,7 @@ std::optional<int> parse(int argc, char** argv, Options* o) {
                o->max_client_queue_bytes = static_cast<std::size_t>(parse_long(a, next, 1, 4096))
                                            << 20;
              });
-  cli::value(*app, "--domain", "D",
-             "DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else the build's default)",
-             [&](const std::string& a, const char* next) {
-               o->domain = static_cast<int>(parse_long(a, next, 0, dds::kMaxDomainId));
-             })
-      ->group("Common options");
-  cli::value(
-      *app, "--participant-profile", "P",
-      "participant profile of the QoS XML (default: MPOG_DDS_PARTICIPANT_PROFILE, else loopback)",
-      [&](const std::string&, const char* next) { o->profile = next; })
-      ->group("Common options");
+  add_dds_options(*app, &o->domain, &o->profile);
   return cli::parse(*app, argc, argv);
 }
 
