@@ -38,9 +38,11 @@ struct FarmParams {
   // Each mode's first (cold) solve, and every cold start after a change of the fixed cars, is
   // spread over ticks at the problem's iterations per solve (ModeOptions::spread_first_solves),
   // so no tick waits for a whole cold solve; the farm publishes nothing until every mode's has
-  // ended (the planner keeps what it had, or has no modes yet and plans nothing). The stack's
-  // farm (mpog-ne-farm); the simulator turns it off unless asked (SimOptions).
-  bool spread_first_solves = true;
+  // ended (the planner keeps what it had, or has no modes yet and plans nothing). Off by default
+  // (mpog-ne-farm's key spread_first_solves; the simulator's SimOptions): a change of the fixed
+  // cars while first solves are pending restarts them, and where ticks are slow (the sanitizer
+  // build) such changes came faster than the spread ended and two farms never published.
+  bool spread_first_solves = false;
 };
 
 // Throws std::invalid_argument naming the bad value (car outside [0, num_cars), ...).

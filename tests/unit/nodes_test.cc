@@ -1249,7 +1249,9 @@ TEST(FarmNode, PublishesItsModesOnlyOnceItsSpreadFirstSolvesEndAndThenTheOneShot
   ManualClock clock;
   FarmParams once;
   once.spread_first_solves = false;
-  FarmNode<3> spread(&problem, FarmParams{}, &pool);
+  FarmParams spread_params;
+  spread_params.spread_first_solves = true;
+  FarmNode<3> spread(&problem, spread_params, &pool);
   FarmNode<3> one_shot(&problem, once, &pool);
   const D::State x = problem.start(2.0);
   VehicleState vs;
