@@ -32,15 +32,9 @@ cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -r
 trap cleanup EXIT
 export MPOG_DDS_DOMAIN=$(( $$ % 90 + 120 ))
 fail() { echo "FAIL: $*" >&2; exit 1; }
-mon() { "$bin/mpog-monitor" "$@"; }
+# shellcheck source=tests/integration/lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 check() { node "$mcap_dir/check.mjs" "$@"; }
-expect_exit() {  # code, pattern, command...: the command exits with code and says pattern
-  local code=$1 pattern=$2; shift 2
-  local rc=0
-  "$@" >"$tmp/out" 2>&1 || rc=$?
-  [[ $rc -eq $code ]] || fail "$*: exit $rc, expected $code: $(cat "$tmp/out")"
-  grep -q -- "$pattern" "$tmp/out" || fail "$*: no '$pattern' in: $(cat "$tmp/out")"
-}
 
 echo "[$SECONDS s] 1. Usage"
 # 1. Usage, and nothing half-written.

@@ -38,14 +38,8 @@ fail() {
   if [[ -s $tmp/serve.out ]]; then echo "serve's log:" >&2; tail -n 20 "$tmp/serve.out" >&2; fi
   exit 1
 }
-mon() { "$bin/mpog-monitor" "$@"; }
-expect_exit() {  # code, pattern, command...: the command exits with code and says pattern
-  local code=$1 pattern=$2; shift 2
-  local rc=0
-  "$@" >"$tmp/out" 2>&1 || rc=$?
-  [[ $rc -eq $code ]] || fail "$*: exit $rc, expected $code: $(cat "$tmp/out")"
-  grep -q -- "$pattern" "$tmp/out" || fail "$*: no '$pattern' in: $(cat "$tmp/out")"
-}
+# shellcheck source=tests/integration/lib.sh
+source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 echo "[$SECONDS s] 1. Usage"
 expect_exit 2 "--port: expected an integer in \[0, 65535\], got '70000'" mon serve --port 70000
