@@ -8,6 +8,7 @@
 #pragma once
 
 #include <algorithm>
+#include <limits>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -82,7 +83,18 @@ struct ModeOptions {
   // invalid and `recovering` meanwhile (first_solves_pending()), and is then judged as a one-shot
   // first solve. A loop that must not overrun its period (the NE farm) never waits for a whole
   // cold solve. false: the first solve runs to its end in one solve.
+  // A spread first solve in progress survives reset(): it goes on from its last iterate in the
+  // new game, its iterations so far counting against ilqr.max_iterations, so every first solve
+  // ends within max_iterations / iterations_per_solve shares however often the game changes.
   bool spread_first_solves = false;
+  // With spread_first_solves: the iterations all modes' spread first solves get together in one
+  // solve (0: no limit beyond iterations_per_solve each), handed out before the modes are solved
+  // (so the shares do not depend on the thread count): first to the spreads under way, then to
+  // modes that have never ended a solve, then to the other cold starts, each in mode order. A
+  // mode left without a share waits, invalid and recovering, for a later solve (its warm start
+  // then shifts by every step since its last share). Bounds a tick of the cold phase (the start,
+  // a reset) whatever the number of modes.
+  int first_solve_iterations_per_solve = 0;
 };
 
 template <class D>
@@ -117,15 +129,17 @@ class MultiModeSolver {
   double beta() const { return options_.beta; }
 
   // Forget the warm starts and everything learnt from past solves (the retries' cooldowns, the
-  // iLQR's regularisation): the next solve is a fresh solver's.
+  // iLQR's regularisation): the next solve is a fresh solver's, except that a spread first solve
+  // in progress goes on from its last iterate (ModeOptions::spread_first_solves).
   void reset() {
     for (auto& m : modes_) {
-      m->has_previous = false;
       m->cooldown = 0;
       m->next_cooldown = options_.recovery_cooldown;
+      m->ilqr.forget_regularization();
+      if (m->first && m->recovery_left > 0) continue;
+      m->has_previous = false;
       m->recovery_left = 0;
       m->first = false;
-      m->ilqr.forget_regularization();
     }
   }
 
@@ -143,6 +157,14 @@ class MultiModeSolver {
     }
     return false;
   }
+  // Whether every mode has ended a solve since construction (reset() does not undo it): with
+  // spread first solves, the first moment all modes have had a result of their own.
+  bool every_mode_solved_once() const {
+    for (const auto& m : modes_) {
+      if (!m->solved_once) return false;
+    }
+    return true;
+  }
 
  private:
   struct Mode {
@@ -155,9 +177,14 @@ class MultiModeSolver {
     ModeResult<D> result;
     bool has_previous = false;
     int cooldown = 0;
-    int next_cooldown = 0;  // the cooldown after the next failed retry
-    int recovery_left = 0;  // > 0: a cold re-solve in progress with this many iterations left
-    bool first = false;     // that cold solve is the mode's spread first solve
+    int next_cooldown = 0;     // the cooldown after the next failed retry
+    int recovery_left = 0;     // > 0: a cold re-solve in progress with this many iterations left
+    bool first = false;        // that cold solve is the mode's spread first solve
+    bool solved_once = false;  // a solve of this mode has ended (every_mode_solved_once)
+    // This solve's share of ModeOptions::first_solve_iterations_per_solve (-1: not a spread first
+    // solve; 0: it waits), and the planner steps its iterate has missed while waiting.
+    int share = -1;
+    int waited_steps = 0;
   };
 
   // Whether mode z's current solution is in mode z's own basin. A cold re-solve that used up its
@@ -181,10 +208,11 @@ class MultiModeSolver {
     m->ilqr.set_initial_controls(m->start);
   }
   // One share of a cold (re-)solve that has `left` iterations left (see
-  // ModeOptions::iterations_per_solve); afterwards m->recovery_left > 0 if it is unfinished.
-  // `resume`: a later share, going on with the regularisation the last one left.
+  // ModeOptions::iterations_per_solve; a spread first solve's share m->share when that is set);
+  // afterwards m->recovery_left > 0 if it is unfinished. `resume`: a later share, going on with
+  // the regularisation the last one left.
   void recovery_share(const State& x0, const Clock* clock, int left, bool resume, Mode* m) {
-    const int per_solve = options_.iterations_per_solve;
+    const int per_solve = m->share > 0 ? m->share : options_.iterations_per_solve;
     const int n = per_solve > 0 ? std::min(per_solve, left) : left;
     ModeResult<D>& r = m->result;
     r.report = m->ilqr.solve(x0, clock, n, resume);
@@ -215,6 +243,9 @@ MultiModeSolver<D>::MultiModeSolver(const PotentialGame<D>* game, const ModeInit
       "recovery_cooldown_max must be >= recovery_cooldown, got " << options.recovery_cooldown_max);
   MPOG_THROW_UNLESS(options.iterations_per_solve >= 0,
                     "iterations_per_solve must be >= 0, got " << options.iterations_per_solve);
+  MPOG_THROW_UNLESS(options.first_solve_iterations_per_solve >= 0,
+                    "first_solve_iterations_per_solve must be >= 0, got "
+                        << options.first_solve_iterations_per_solve);
   const int T = game->horizon();
   for (int z = 0; z < options.num_modes; ++z) {
     modes_.push_back(std::make_unique<Mode>(game, options.ilqr, T));
@@ -224,6 +255,29 @@ MultiModeSolver<D>::MultiModeSolver(const PotentialGame<D>* game, const ModeInit
 
 template <class D>
 void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* clock) {
+  if (options_.spread_first_solves && options_.iterations_per_solve > 0) {
+    // The spread first solves' shares (ModeOptions::first_solve_iterations_per_solve), in mode
+    // order within three ranks: first those under way (so each ends within its shares, resets or
+    // not), then those of modes that have never ended a solve (so every mode gets a first
+    // solution however often the game is reset), then the other cold starts.
+    const int budget = options_.first_solve_iterations_per_solve;
+    int left = budget > 0 ? budget : std::numeric_limits<int>::max();
+    for (auto& m : modes_) m->share = -1;
+    for (int rank = 0; rank < 3; ++rank) {
+      for (auto& m : modes_) {
+        const bool started = m->has_previous && m->ilqr.has_solution();
+        int need = 0;
+        if (rank == 0 && started && m->first && m->recovery_left > 0) {
+          need = std::min(options_.iterations_per_solve, m->recovery_left);
+        } else if (!started && (rank == 1) == !m->solved_once && rank > 0) {
+          need = std::min(options_.iterations_per_solve, options_.ilqr.max_iterations);
+        }
+        if (need == 0) continue;
+        m->share = std::min(need, left);
+        left -= m->share;
+      }
+    }
+  }
   pool_->parallel_for(num_modes(), [&](int z) { solve_mode(z, x0, shift_steps, clock); });
   if (init_->relabels()) {
     // A solution that reached mode y's basin from mode z's start serves y when y's own did not:
@@ -241,6 +295,8 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
         // A re-solve in progress aimed at y's basin: it does not go on as z's.
         modes_[z]->recovery_left = 0;
         modes_[z]->result.recovering = false;
+        modes_[z]->solved_once = true;
+        modes_[y]->solved_once = true;
         // y exists from this state: no cooldown carries over from the solve that found it.
         modes_[y]->cooldown = 0;
         modes_[y]->next_cooldown = options_.recovery_cooldown;
@@ -291,12 +347,31 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
   r.admissible = true;
   r.duplicate_of = -1;
   bool first = false;  // this solve ends (a share of) the mode's first, cold solve
+  if (m.share == 0) {
+    // A spread first solve left without a share of this solve's budget: it waits (a mode not yet
+    // started starts cold at a later solve, from that solve's state).
+    m.waited_steps += shift_steps;
+    if (!r.warm) {
+      m.first = true;
+      m.recovery_left = options_.ilqr.max_iterations;
+    }
+    r.report = SolveReport{};
+    r.report.status = SolveStatus::kMaxIterations;
+    r.recovering = true;
+    r.label = -1;
+    r.distinct = false;
+    r.valid = false;
+    r.lq_status = LqStatus::kInvalidInput;
+    return;
+  }
   if (m.recovery_left > 0 && r.warm) {
     // The unfinished cold (re-)solve goes on from its last iterate.
-    m.ilqr.warm_start_from_solution(shift_steps);
+    m.ilqr.warm_start_from_solution(shift_steps + m.waited_steps);
+    m.waited_steps = 0;
     recovery_share(x0, clock, m.recovery_left, true, &m);
     first = m.first;
   } else {
+    m.waited_steps = 0;
     m.recovery_left = 0;
     m.first = false;
     if (r.warm) {
@@ -333,6 +408,7 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
     m.has_previous = true;
     return;
   }
+  m.solved_once = true;
   if (r.recovered || first) {
     r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
   }

@@ -19,6 +19,9 @@ void validate(const FarmParams& p, int num_cars) {
                     "base_age_s must be >= 0, got " << p.base_age_s);
   MPOG_THROW_UNLESS(std::isfinite(p.status_timeout_s) && p.status_timeout_s > 0,
                     "status_timeout_s must be > 0, got " << p.status_timeout_s);
+  MPOG_THROW_UNLESS(
+      p.first_solve_iterations_per_tick >= 0,
+      "first_solve_iterations_per_tick must be >= 0, got " << p.first_solve_iterations_per_tick);
 }
 
 namespace {
@@ -42,6 +45,7 @@ FarmNode<N>::FarmNode(const CarProblem<N>* problem, const FarmParams& params, Th
             ModeOptions o = problem->mode_options(params.beta);
             o.num_modes = init_.num_modes();
             o.spread_first_solves = params.spread_first_solves;
+            o.first_solve_iterations_per_solve = params.first_solve_iterations_per_tick;
             return o;
           }(),
           pool) {
@@ -147,7 +151,7 @@ bool FarmNode<N>::tick(int64_t now_ns, const Clock& clock) {
   const int64_t t1 = clock.now_ns();
   solved_once_ = true;
   base_ns_ = base->t_ns;
-  if (solver_.first_solves_pending()) {
+  if (!solver_.every_mode_solved_once()) {
     ++pending_ticks_;
     return false;  // nothing to publish until every mode has its first solution
   }

@@ -37,12 +37,18 @@ struct FarmParams {
   bool fix_stopped_cars = true;
   // Each mode's first (cold) solve, and every cold start after a change of the fixed cars, is
   // spread over ticks at the problem's iterations per solve (ModeOptions::spread_first_solves),
-  // so no tick waits for a whole cold solve; the farm publishes nothing until every mode's has
-  // ended (the planner keeps what it had, or has no modes yet and plans nothing). Off by default
-  // (mpog-ne-farm's key spread_first_solves; the simulator's SimOptions): a change of the fixed
-  // cars while first solves are pending restarts them, and where ticks are slow (the sanitizer
-  // build) such changes came faster than the spread ended and two farms never published.
-  bool spread_first_solves = false;
+  // at most first_solve_iterations_per_tick iterations per tick over all modes, so no tick waits
+  // for a whole cold solve nor for every mode's share of one. The farm publishes nothing until
+  // every mode has had its first solve (the planner has no modes yet and plans nothing); later a
+  // mode whose cold start after a reset is unfinished is published invalid (recovering). A spread
+  // in progress goes on across a change of the fixed cars, so the first publication comes within
+  // a bounded number of ticks however often the fixed cars change (mpog-ne-farm's keys
+  // spread_first_solves, first_solve_iterations_per_tick). The simulator turns it off
+  // (SimOptions::spread_first_solves): its solves take no simulated time.
+  bool spread_first_solves = true;
+  // 60: four modes' shares (CarProblem::kIterationsPerSolve = 15), about the iterations of the
+  // intersection's warm tick (docs/core.md), so a tick of the cold phase costs about a warm one.
+  int first_solve_iterations_per_tick = 60;
 };
 
 // Throws std::invalid_argument naming the bad value (car outside [0, num_cars), ...).
@@ -69,7 +75,8 @@ class FarmNode {
   const CarGame<N>& game() const { return game_; }
   const OrderInitializer<N>& initializer() const { return init_; }
   uint64_t bad_states() const { return bad_states_; }
-  // Whether a tick solved without publishing because a first solve is unfinished.
+  // Whether some mode's spread first solve is unfinished (the farm then solves on without a newer
+  // state; before every mode's first solution it publishes nothing).
   bool first_solves_pending() const { return solver_.first_solves_pending(); }
 
  private:

@@ -33,6 +33,8 @@ int run_cars(const Config& c, const CarsSetup& setup) {
   if (c.get_double("base_age_s", -1.0, 1.0) >= 0) p.base_age_s = c.get_double("base_age_s", 0, 1);
   p.fix_stopped_cars = c.get_bool("fix_stopped_cars");
   p.spread_first_solves = c.get_bool("spread_first_solves");
+  p.first_solve_iterations_per_tick =
+      static_cast<int>(c.get_int("first_solve_iterations_per_tick", 0, 100000));
   p.status_timeout_s = c.get_double("status_timeout_s", 0.01, 10.0);
   const int threads = static_cast<int>(c.get_int("threads", 1, 16));
   const double rate_hz = setup.scenario.rates.farm_hz;
@@ -126,7 +128,12 @@ int main(int argc, char** argv) {
        "a fixed obstacle braking to a standstill (false: a player, as in the paper)"},
       {"spread_first_solves", FarmParams{}.spread_first_solves ? "true" : "false",
        "spread each mode's first (cold) solve over ticks at the iterations-per-solve cap and "
-       "publish once they end (false: the whole first solve in one tick)"},
+       "publish once every mode has its first solution (false: the whole first solve in one "
+       "tick)"},
+      {"first_solve_iterations_per_tick",
+       fmt::format("{}", FarmParams{}.first_solve_iterations_per_tick),
+       "with spread_first_solves: the iLQR iterations all modes' spread first solves get together "
+       "in one tick (0: no limit beyond the per-solve cap of each)"},
       {"status_timeout_s", fmt::format("{}", FarmParams{}.status_timeout_s),
        "a car whose TrackerStatus is older than this (after a first one) counts as stopped"},
       {"base_age_s", "-1",

@@ -740,6 +740,123 @@ TEST(Cars, ASpreadFirstSolveNeverExceedsTheCapAndEndsAsTheOneShotFirstSolve) {
   EXPECT_TRUE(b.first_solves_pending());
 }
 
+// A budget over all modes' spread first solves (ModeOptions::first_solve_iterations_per_solve):
+// no solve gives the unfinished first solves more than the budget together (the finished modes
+// solve warm, as any), the shares go in mode order (a later mode waits, invalid and recovering),
+// and at one state each first solve still ends as the one-shot one, bit for bit, in as many
+// iterations.
+TEST(Cars, ABudgetOverTheModesBoundsEverySolveOfTheSpreadFirstSolves) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(2);
+  const ModeOptions once = problem.mode_options(1.0);
+  ModeOptions spread = once;
+  spread.spread_first_solves = true;
+  spread.first_solve_iterations_per_solve = 2 * spread.iterations_per_solve;
+  const int budget = spread.first_solve_iterations_per_solve;
+  MultiModeSolver<D> a(&problem.game(), &problem.initializer(), once, &pool);
+  MultiModeSolver<D> b(&problem.game(), &problem.initializer(), spread, &pool);
+  const D::State x0 = problem.start(2.0);
+  a.solve(x0, 0);
+  int one_shot_total = 0;
+  for (int z = 0; z < a.num_modes(); ++z) one_shot_total += a.mode(z).report.iterations;
+  ASSERT_GT(one_shot_total, 2 * budget) << "the start this test is about needs several solves";
+  const int max_solves = a.num_modes() * once.ilqr.max_iterations / budget + a.num_modes() + 1;
+  std::array<int, kMaxModes> total{};
+  std::array<bool, kMaxModes> ended{};
+  int solves = 0;
+  bool waited = false;
+  for (; solves < max_solves; ++solves) {
+    EXPECT_FALSE(b.every_mode_solved_once()) << "solve " << solves;
+    b.solve(x0, 0);
+    int sum = 0;
+    bool later_waits = false;
+    for (int z = 0; z < b.num_modes(); ++z) {
+      const ModeResult<D>& m = b.mode(z);
+      if (ended[static_cast<std::size_t>(z)]) continue;  // a warm solve, outside the budget
+      sum += m.report.iterations;
+      total[static_cast<std::size_t>(z)] += m.report.iterations;
+      if (m.recovering) {
+        EXPECT_FALSE(m.valid) << "solve " << solves << " mode " << z;
+        EXPECT_EQ(m.label, -1) << "solve " << solves << " mode " << z;
+      } else {
+        // Its first solve ended here: the one-shot's, bit for bit.
+        ended[static_cast<std::size_t>(z)] = true;
+        const ModeResult<D>& o = a.mode(z);
+        EXPECT_EQ(total[static_cast<std::size_t>(z)], o.report.iterations) << "mode " << z;
+        EXPECT_EQ(m.report.status, o.report.status) << "mode " << z;
+        EXPECT_EQ(m.label, o.label) << "mode " << z;
+        EXPECT_EQ(m.lq_status, o.lq_status) << "mode " << z;
+        int mismatches = 0;
+        for (int t = 0; t <= o.lq.horizon; ++t) {
+          mismatches += m.lq.nominal.x[t] == o.lq.nominal.x[t] ? 0 : 1;
+        }
+        for (int t = 0; t < o.lq.horizon; ++t) mismatches += m.lq.P[t] == o.lq.P[t] ? 0 : 1;
+        EXPECT_EQ(mismatches, 0) << "mode " << z << ": its first solve differs from the one-shot";
+      }
+      // In mode order: once a mode waits without a share, every later unfinished one does too.
+      if (m.recovering && m.report.iterations == 0) {
+        later_waits = true;
+        waited = true;
+      } else if (later_waits) {
+        EXPECT_FALSE(m.recovering && m.report.iterations > 0)
+            << "solve " << solves << " mode " << z;
+      }
+    }
+    EXPECT_LE(sum, budget) << "solve " << solves;
+    if (!b.first_solves_pending()) break;
+  }
+  ASSERT_LT(solves, max_solves) << "every first solve ends";
+  EXPECT_TRUE(waited) << "some mode waited for a share";
+  EXPECT_TRUE(b.every_mode_solved_once());
+  for (int z = 0; z < a.num_modes(); ++z) {
+    EXPECT_TRUE(ended[static_cast<std::size_t>(z)]) << "mode " << z;
+    EXPECT_EQ(b.mode(z).valid, a.mode(z).valid) << "mode " << z;
+  }
+  std::printf("[ info     ] one-shot first solves %d iterations in all; budget %d: %d solves\n",
+              one_shot_total, budget, solves + 1);
+}
+
+// A spread first solve survives reset() (the farm resets on every change of its fixed cars): with
+// a reset after every solve, every mode still ends a first solve within ilqr.max_iterations /
+// iterations_per_solve solves (where starting the unfinished ones again at each reset never
+// ended), each ending judged (valid, or invalid and not recovering). A reset after that starts
+// new spread first solves while every_mode_solved_once() stays true.
+TEST(Cars, ASpreadFirstSolveGoesOnAcrossResetsAndEnds) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(1);
+  ModeOptions spread = problem.mode_options(1.0);
+  spread.spread_first_solves = true;
+  const int cap = spread.iterations_per_solve;
+  MultiModeSolver<D> b(&problem.game(), &problem.initializer(), spread, &pool);
+  const D::State x0 = problem.start(2.0);
+  const int max_solves = (spread.ilqr.max_iterations + cap - 1) / cap + 1;
+  std::array<bool, kMaxModes> ended{};
+  int valid = 0;
+  int solves = 0;
+  for (; solves < max_solves && !b.every_mode_solved_once(); ++solves) {
+    b.solve(x0, 0);
+    for (int z = 0; z < b.num_modes(); ++z) {
+      const ModeResult<D>& m = b.mode(z);
+      if (m.recovering || ended[static_cast<std::size_t>(z)]) continue;
+      ended[static_cast<std::size_t>(z)] = true;
+      valid += m.valid ? 1 : 0;
+    }
+    b.reset();
+  }
+  ASSERT_TRUE(b.every_mode_solved_once())
+      << "the first solves end although the solver resets every solve";
+  EXPECT_GE(solves, 2);
+  for (int z = 0; z < b.num_modes(); ++z) EXPECT_TRUE(ended[static_cast<std::size_t>(z)]);
+  EXPECT_GE(valid, 2) << "valid modes among the first solves' ends";
+  b.solve(x0, 0);
+  EXPECT_TRUE(b.first_solves_pending()) << "a reset after the first solves starts them again";
+  EXPECT_TRUE(b.every_mode_solved_once());
+}
+
 // What a planner could rebuild from a mode's nominal alone: the game pass around a solved mode's
 // nominal, run again on a copy of the game (as a planner holds), gives the farm's policies and
 // values bit for bit (the same deterministic code on the same inputs). The wire for N cars can

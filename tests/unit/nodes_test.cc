@@ -782,14 +782,15 @@ const char* ScenarioOf<3>() {
   return "merge3";
 }
 
-// One farm tick that publishes: the farm's first solves (and those after a change of its fixed
-// cars) are spread over ticks (FarmParams::spread_first_solves) and it publishes nothing until they
-// end, so it ticks again at t while they are pending (a few ticks), and is true once it publishes.
+// A farm tick whose modes are settled: the farm's first solves (and its cold starts after a
+// change of its fixed cars) are spread over ticks (FarmParams::spread_first_solves), so it ticks
+// again at t while they are pending; true when the last tick published (the farm publishes
+// nothing before every mode's first solution, and modes still re-solving are invalid).
 template <int N>
 bool TickFarm(FarmNode<N>& farm, int64_t t, const Clock& clock) {
-  for (int k = 0; k < 10; ++k) {
-    if (farm.tick(t, clock)) return true;
-    if (!farm.first_solves_pending()) return false;
+  for (int k = 0; k < 100; ++k) {
+    const bool published = farm.tick(t, clock);
+    if (!farm.first_solves_pending()) return published;
   }
   return false;
 }
@@ -1239,8 +1240,9 @@ TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDr
 
 // At the intersection's start (first solves of up to 54 iterations) the farm spreads its first
 // solves at the problem's iterations per solve: it publishes nothing for a few ticks, no mode takes
-// more than the cap in any tick, and the modes it then publishes are those a farm solving them in
-// one tick publishes (same orders, validity and nominals, bit for bit at one state).
+// more than the cap in any tick nor all modes more than the farm's budget per tick, and the modes
+// it then publishes are those a farm solving them in one tick publishes (same orders and validity;
+// the nominals within 1e-4: a mode whose first solve ended early solves warm at the later ticks).
 TEST(FarmNode, PublishesItsModesOnlyOnceItsSpreadFirstSolvesEndAndThenTheOneShotOnes) {
   using D = CarDims<3>;
   const CarsSetup setup = load_cars_setup("intersection3");
@@ -1263,13 +1265,18 @@ TEST(FarmNode, PublishesItsModesOnlyOnceItsSpreadFirstSolvesEndAndThenTheOneShot
   }
   ASSERT_TRUE(one_shot.tick(t, clock));
   const int cap = problem.mode_options(1.0).iterations_per_solve;
+  const int budget = spread_params.first_solve_iterations_per_tick;
+  ASSERT_GT(budget, 0);
   int ticks = 1;
   while (!spread.tick(t, clock)) {
     ASSERT_TRUE(spread.first_solves_pending()) << "tick " << ticks;
+    int sum = 0;
     for (int z = 0; z < spread.solver().num_modes(); ++z) {
       EXPECT_LE(spread.solver().mode(z).report.iterations, cap) << "tick " << ticks;
+      sum += spread.solver().mode(z).report.iterations;
     }
-    ASSERT_LT(++ticks, 10);
+    EXPECT_LE(sum, budget) << "tick " << ticks;
+    ASSERT_LT(++ticks, 40);
   }
   EXPECT_GE(ticks, 2) << "spread over more than one tick";
   EXPECT_FALSE(spread.first_solves_pending());
@@ -1282,11 +1289,82 @@ TEST(FarmNode, PublishesItsModesOnlyOnceItsSpreadFirstSolvesEndAndThenTheOneShot
     const ModeSolution& mb = b.modes[static_cast<std::size_t>(z)];
     EXPECT_EQ(ma.order, mb.order) << "mode " << z;
     EXPECT_EQ(ma.valid, mb.valid) << "mode " << z;
-    EXPECT_EQ(ma.nominal_x, mb.nominal_x) << "mode " << z;
+    // The modes whose first solves ended early solved warm at the later ticks (the same state):
+    // the same equilibria, a little further converged.
+    ASSERT_EQ(ma.nominal_x.size(), mb.nominal_x.size());
+    double dx = 0.0;
+    for (std::size_t k = 0; k < ma.nominal_x.size(); ++k) {
+      dx = std::max(dx, std::abs(ma.nominal_x[k] - mb.nominal_x[k]));
+    }
+    EXPECT_LT(dx, 1e-4) << "mode " << z;
     valid += ma.valid ? 1 : 0;
   }
   EXPECT_GE(valid, 2);
   EXPECT_EQ(a.base_stamp_ns, b.base_stamp_ns);
+}
+
+// What livelocked two farms of the sanitizer build: a change of the fixed cars at nearly every
+// tick of the start (the peers' trackers, without plans yet, report stops), each resetting the
+// solver while its first solves were pending. A spread first solve now goes on across resets, and
+// the modes that have never had a solution come first in each tick's budget, so the farm publishes
+// within the ticks its first solves need however often its fixed cars change.
+TEST(FarmNode, PublishesWithinBoundedTicksWhenItsFixedCarsChangeAtEveryTick) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(1);
+  ManualClock clock;
+  const FarmParams params;  // the service's defaults: spread first solves, a budget per tick
+  ASSERT_TRUE(params.spread_first_solves);
+  FarmNode<3> farm(&problem, params, &pool);
+  const D::State x = problem.start(2.0);
+  VehicleState vs;
+  int64_t t = 1'000 * kMs;
+  TrackerStatus status;
+  status.car_id = 1;
+  status.commands_sent = 10;
+  status.vesc_status_fresh = true;
+  const ModeOptions o = problem.mode_options(1.0);
+  const int shares = (o.ilqr.max_iterations + o.iterations_per_solve - 1) / o.iterations_per_solve;
+  const int bound = farm.solver().num_modes() * shares + 2;
+  int ticks = 0;
+  int changes = 0;
+  bool published = false;
+  while (!published && ticks < bound) {
+    for (int i = 0; i < 3; ++i) {
+      to_vehicle_state(x.segment<car::kStateDim>(D::state_offset(i)), i, t, 1 + ticks, &vs);
+      farm.on_state(vs, t);
+    }
+    status.watchdog = ticks % 2 == 0 ? kWatchdogStalePlan : kWatchdogOk;
+    ASSERT_TRUE(farm.on_status(status, t));
+    const bool fixed_before = farm.game().fixed(1);
+    published = farm.tick(t, clock);
+    changes += farm.game().fixed(1) != fixed_before ? 1 : 0;
+    ++ticks;
+    t += 100 * kMs;
+  }
+  EXPECT_TRUE(published) << "no GameModes after " << ticks << " ticks";
+  EXPECT_GE(changes, ticks - 1) << "the fixed cars changed at every tick";
+  EXPECT_GE(ticks, 3);
+  std::printf("[ info     ] published after %d ticks (bound %d), %d changes of the fixed cars\n",
+              ticks, bound, changes);
+  // After the first publication the farm publishes at every tick, a mode re-solving after a
+  // change invalid.
+  for (int k = 0; k < 3; ++k) {
+    for (int i = 0; i < 3; ++i) {
+      to_vehicle_state(x.segment<car::kStateDim>(D::state_offset(i)), i, t, 100 + k, &vs);
+      farm.on_state(vs, t);
+    }
+    status.watchdog = k % 2 == 0 ? kWatchdogStalePlan : kWatchdogOk;
+    ASSERT_TRUE(farm.on_status(status, t));
+    EXPECT_TRUE(farm.tick(t, clock)) << "tick " << k << " after the first publication";
+    for (int z = 0; z < farm.modes().num_modes; ++z) {
+      if (farm.solver().mode(z).recovering) {
+        EXPECT_FALSE(farm.modes().modes[static_cast<std::size_t>(z)].valid) << "mode " << z;
+      }
+    }
+    t += 100 * kMs;
+  }
 }
 
 TEST_F(TwoCarFarmPlannerTest, WithFixStoppedCarsOffAStoppedCarStaysAPlayer) {
