@@ -2,23 +2,29 @@
 # The fault campaign through the stack (issue "No collision under faults", docs/operations.md,
 # "Faults"): each trial is one deploy/launch.sh merge with one fault injected into one car, at a
 # random time in the merge, with supervision on (a killed service restarts after 1 s, as the
-# systemd units' RestartSec=1 would). The same kinds, and two more (a CAN outage, a DDS blackout),
-# run in the simulator on the same node code: mpog-sim faults.
+# systemd units' RestartSec=1 would). The same kinds run in the simulator on the same node code
+# (mpog-sim faults), and two more there: a CAN outage and a DDS blackout, which over the stack need
+# the cars on hosts of their own (--hosts netns).
 #
 #   deploy/faults.sh --trials N [--kinds K,...] [--seed S] [--duration-s D] [--json]
-#                    [--bin DIR] [--logs DIR] [--keep-logs]
-#   K: kill_farm, kill_planner, kill_tracker, kill_plant, stop_farm, stop_planner (default all).
+#                    [--hosts loopback|netns] [--secure] [--bin DIR] [--logs DIR] [--keep-logs]
+#   K: kill_farm, kill_planner, kill_tracker, kill_plant, stop_farm, stop_planner, and with
+#   --hosts netns dds_blackout (the car's DDS traffic to and from every other host dropped) and
+#   can_outage (its CAN link's datagrams dropped both ways) (default all the hosts allow).
+#   --hosts, --secure: passed to every launch.sh run (docs/operations.md, "Hosts", "DDS Security").
 #   Trial i of the campaign: kind i mod |K|, pair (mpogames-yield, mpogames-mpogames, ml-ml) and
-#   car from i too, the fault's time uniform in [0.5, 3] s after the plant starts and a stop's
-#   length in [0.2, 2] s, the starts jittered by launch.sh --seed, all drawn from --seed (default
-#   1): the same command runs the same campaign.
+#   car from i too, the fault's time uniform in [0.5, 3] s after the plant starts and a pause's,
+#   outage's or blackout's length in [0.2, 2] s, the starts jittered by launch.sh --seed, all
+#   drawn from --seed (default 1): the same command runs the same campaign.
 #   Every run lasts --duration-s (default 8; it does not end when both have merged, so that a
 #   stopped car's driving on is seen). Per kind it reports collisions (must be 0), recovered
 #   merges (both cars passed the merge point), safe stops (no collision, not merged), the faulted
 #   car's time to stop after the fault and to drive on again after the later of the fault's end
 #   and its stop (p50, p99; from the plant's trace), and the faulted car's tracker ticks on a
 #   stale plan. kill_plant ends a run by design: it counts as a safe stop when the
-#   launcher returned non-zero naming the plant's death, and as a failure otherwise.
+#   launcher returned non-zero naming the plant's death, and as a failure otherwise. A blackout or
+#   an outage is timed from the launcher's record of it (the outcome's "faults": when its nft rules
+#   were in place and removed), and fails its trial if that record is missing or dropped nothing.
 # Exit: 0 when no trial collided and every trial ran as expected, 1 otherwise, 2 on usage.
 set -euo pipefail
 
@@ -26,13 +32,15 @@ here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/.." && pwd)
 bin="$root/build/bin"
 trials=""
-kinds="kill_farm,kill_planner,kill_tracker,kill_plant,stop_farm,stop_planner"
+kinds=""
+hosts=loopback
+secure=()
 seed=1
 duration=8
 json=0
 logs=""
 keep=0
-usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { awk 'NR > 1 { if (!/^#/) exit; sub(/^# ?/, ""); print }' "$0"; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --trials) trials=$2; shift 2 ;;
@@ -40,6 +48,8 @@ while [[ $# -gt 0 ]]; do
     --seed) seed=$2; shift 2 ;;
     --duration-s) duration=$2; shift 2 ;;
     --json) json=1; shift ;;
+    --hosts) hosts=$2; shift 2 ;;
+    --secure) secure=(--secure); shift ;;
     --bin) bin=$2; shift 2 ;;
     --logs) logs=$2; shift 2 ;;
     --keep-logs) keep=1; shift ;;
@@ -51,10 +61,22 @@ done
 [[ $seed =~ ^[0-9]+$ ]] || { echo "faults.sh: --seed '$seed' is not an integer >= 0" >&2; exit 2; }
 [[ $duration =~ ^[0-9]+([.][0-9]+)?$ ]] && awk -v d="$duration" 'BEGIN { exit !(d >= 4) }' ||
   { echo "faults.sh: --duration-s '$duration' is not a number >= 4" >&2; exit 2; }
+case "$hosts" in loopback|netns) ;;
+  *) echo "faults.sh: --hosts '$hosts' is not loopback or netns" >&2; exit 2 ;;
+esac
+process_kinds="kill_farm,kill_planner,kill_tracker,kill_plant,stop_farm,stop_planner"
+net_kinds="dds_blackout,can_outage"  # cut between hosts: --hosts netns only
+if [[ -z $kinds ]]; then
+  kinds=$process_kinds
+  [[ $hosts == netns ]] && kinds+=",$net_kinds"
+fi
 IFS=, read -r -a kind_list <<<"$kinds"
 for k in "${kind_list[@]}"; do
   case "$k" in kill_farm|kill_planner|kill_tracker|kill_plant|stop_farm|stop_planner) ;;
-    *) echo "faults.sh: unknown fault kind '$k' (kill_farm, kill_planner, kill_tracker, kill_plant, stop_farm, stop_planner; can_outage and dds_blackout run in mpog-sim faults)" >&2; exit 2 ;;
+    dds_blackout|can_outage)
+      [[ $hosts == netns ]] ||
+        { echo "faults.sh: fault kind '$k' needs --hosts netns (over loopback it runs in the simulator only: mpog-sim faults)" >&2; exit 2; } ;;
+    *) echo "faults.sh: unknown fault kind '$k' (${process_kinds//,/, }; with --hosts netns ${net_kinds//,/, })" >&2; exit 2 ;;
   esac
 done
 [[ -x "$bin/mpog-plant" ]] || { echo "faults.sh: $bin/mpog-plant not built (cmake --build build)" >&2; exit 1; }
@@ -79,13 +101,14 @@ for ((i = 0; i < trials; ++i)); do
     kill_plant) fault="kill:plant:$at"; end=$at ;;
     kill_*) fault="kill:$svc:$car:$at"; end=$(awk -v a="$at" -v r="$restart_sec" 'BEGIN { print a + r }') ;;
     stop_*) fault="stop:$svc:$car:$at:$len"; end=$(awk -v a="$at" -v l="$len" 'BEGIN { print a + l }') ;;
+    dds_blackout|can_outage) fault="$kind:$car:$at:$len"; end=$(awk -v a="$at" -v l="$len" 'BEGIN { print a + l }') ;;
   esac
   tl="$logs/trial-$i"
   mkdir -p "$tl"
   rc=0
   "$here/launch.sh" --bin "$bin" --ego "$ego" --other "$other" --seed $((seed * 1000 + i)) \
     --duration-s "$duration" --end-after-merged-s "$duration" --fault "$fault" \
-    --restart-sec "$restart_sec" --logs "$tl" \
+    --restart-sec "$restart_sec" --logs "$tl" --hosts "$hosts" ${secure[@]+"${secure[@]}"} \
     >"$tl/out.json" 2>"$tl/launch.err" || rc=$?
   KIND=$kind CAR=$car AT=$at END=$end RC=$rc TL=$tl EGO=$ego OTHER=$other FAULT=$fault I=$i \
     python3 - >>"$results" <<'PY'
@@ -94,7 +117,7 @@ e = os.environ
 tl, car, at, end, rc = e["TL"], int(e["CAR"]), float(e["AT"]), float(e["END"]), int(e["RC"])
 r = {"trial": int(e["I"]), "kind": e["KIND"], "ego": e["EGO"], "other": e["OTHER"],
      "fault": e["FAULT"], "car": car, "rc": rc, "collision": None, "merged": None,
-     "time_to_stop_s": None, "time_to_recover_s": None, "stale_plan_ticks": None, "ok": False}
+     "time_to_stop_s": None, "time_to_recover_s": None, "stale_plan_ticks": None, "dropped": None, "ok": False}
 out = None
 try:
     lines = open(os.path.join(tl, "out.json")).read().strip().splitlines()
@@ -102,6 +125,15 @@ try:
 except (OSError, ValueError):
     out = None
 err = open(os.path.join(tl, "launch.err")).read() if os.path.exists(os.path.join(tl, "launch.err")) else ""
+# A network fault as the launcher made it (its "faults"): the cut's real start and end, the
+# datagrams it dropped. Without that record the fault was not injected: the trial failed.
+net = e["KIND"] in ("dds_blackout", "can_outage")
+injected = None
+if net and out is not None:
+    injected = next((f for f in out.get("faults") or [] if f.get("kind") == e["KIND"]), None)
+    if injected is not None and injected.get("end_s") is not None:
+        at, end = float(injected["start_s"]), float(injected["end_s"])
+        r["dropped"] = (injected.get("dropped_in") or 0) + (injected.get("dropped_out") or 0)
 # The faulted car's speed from the plant's trace: its stop after the fault, its driving on after
 # the later of the fault's end and the stop.
 stop = drive = None
@@ -135,6 +167,8 @@ if e["KIND"] == "kill_plant":
     r["ok"] = rc != 0 and "the plant exited" in err and not r["collision"]
 else:
     r["ok"] = rc == 0 and out is not None and r["collision"] is False
+    if net:
+        r["ok"] = r["ok"] and injected is not None and (r["dropped"] or 0) > 0
 print(json.dumps(r))
 PY
   [[ $json -eq 1 ]] || tail -n 1 "$results" | python3 -c "
@@ -144,7 +178,7 @@ print(f\"trial {r['trial']:3d} {r['kind']:12s} {r['ego']}-{r['other']} car {r['c
       f\"{'' if r['ok'] else ' (FAILED: rc ' + str(r['rc']) + ')'}\")" >&2
 done
 
-RESULTS=$results JSON=$json SEED=$seed DURATION=$duration python3 - <<'PY'
+RESULTS=$results JSON=$json SEED=$seed DURATION=$duration HOSTS=$hosts SECURE=${#secure[@]} python3 - <<'PY'
 import json, math, os, sys
 rows = [json.loads(l) for l in open(os.environ["RESULTS"]) if l.strip()]
 def pct(xs, q):
@@ -167,10 +201,13 @@ for k in dict.fromkeys(r["kind"] for r in rows):
         "time_to_recover_s": {"p50": pct([r["time_to_recover_s"] for r in stopped], 0.5),
                               "p99": pct([r["time_to_recover_s"] for r in stopped], 0.99)},
         "stale_plan_ticks": sum(r["stale_plan_ticks"] or 0 for r in rs),
+        "datagrams_dropped": (sum(r.get("dropped") or 0 for r in rs)
+                              if k in ("dds_blackout", "can_outage") else None),
     })
 collisions = sum(k["collisions"] for k in kinds)
 failed = sum(k["failed"] for k in kinds)
-summary = {"trials": len(rows), "seed": int(os.environ["SEED"]),
+summary = {"trials": len(rows), "seed": int(os.environ["SEED"]), "hosts": os.environ["HOSTS"],
+           "secure": os.environ["SECURE"] != "0",
            "duration_s": float(os.environ["DURATION"]), "collisions": collisions,
            "failed": failed, "kinds": kinds,
            "collided": [r for r in rows if r["collision"]],
@@ -179,7 +216,8 @@ if os.environ["JSON"] == "1":
     print(json.dumps(summary))
 else:
     f = lambda x: "-" if x is None else f"{x:.2f}"
-    print(f"{len(rows)} trials, seed {summary['seed']}, {summary['duration_s']} s runs\n")
+    print(f"{len(rows)} trials, seed {summary['seed']}, {summary['duration_s']} s runs, hosts "
+          f"{summary['hosts']}{', secure' if summary['secure'] else ''}\n")
     print(f"{'fault':13s} {'trials':>6s} {'collisions':>10s} {'recovered':>9s} {'safe stops':>10s}"
           f" {'failed':>6s} {'stop p50/p99 s':>15s} {'drive on p50/p99':>17s} {'stale ticks':>11s}")
     for k in kinds:

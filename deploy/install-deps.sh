@@ -15,6 +15,7 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
   openssl libssl-dev  # DDS Security: deploy/security/make-pki.sh, the credentials checks (common/dds/security.h)
   can-utils iproute2
+  nftables  # deploy/launch.sh --hosts netns: the dds_blackout and can_outage faults (nft rules in a car's namespace)
   clang libclang-rt-14-dev
   qemu-system-x86 busybox-static kmod
   systemd python3  # tests/ops: systemd-analyze verify of the units; JSON checks of mpog-monitor

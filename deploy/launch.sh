@@ -34,7 +34,13 @@
 #   Default loopback: every process in this namespace, DDS on 127.0.0.1, one multicast CAN bus.
 #   --fault F, T s after the plant starts: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
 #   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
-#   for D s, then SIGCONT).
+#   for D s, then SIGCONT); with --hosts netns also dds_blackout:CAR:T:D (car CAR's DDS traffic to
+#   and from every other host dropped for D s: nft rules in the car's namespace drop the UDP
+#   datagrams on its eth0 to any port of the run's DDS domain, 7400 + 250 * domain + 0..249, the
+#   car's CAN link's port excepted; its services still talk to each other on the host) and
+#   can_outage:CAR:T:D (the UDP datagrams of car CAR's CAN link dropped both ways on its eth0 for
+#   D s). Each fault's start and end are logged ("fault: ...", "fault end: ...", with the
+#   datagrams dropped) and listed in the outcome JSON's "faults".
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
 #   --planner-delay-ms D, --actuation-delay-ms D: every planner's plan_delay_ms (each EgoPlan
 #   published D ms after it was built) and every tracker's command_delay_ms (each VESC command
@@ -144,8 +150,17 @@ for f in ${faults[@]+"${faults[@]}"}; do
       [[ ${fa:-} =~ ^(0|[1-9][0-9]?)$ ]] && is_num "${fb:-}" && [[ -z ${fc:-} ]] && ok=1 ;;
     stop:ne_farm|stop:planner|stop:tracker)
       [[ ${fa:-} =~ ^(0|[1-9][0-9]?)$ ]] && is_num "${fb:-}" && is_num "${fc:-}" && ok=1 ;;
+    dds_blackout:*|can_outage:*)
+      [[ ${fsvc:-} =~ ^(0|[1-9][0-9]?)$ ]] && is_num "${fa:-}" && is_num "${fb:-}" && [[ -z ${fc:-} ]] && ok=1 ;;
   esac
-  [[ $ok -eq 1 ]] || { echo "launch.sh: bad --fault '$f' (kill:SERVICE:CAR:T, kill:plant:T or stop:SERVICE:CAR:T:D)" >&2; exit 2; }
+  [[ $ok -eq 1 ]] || { echo "launch.sh: bad --fault '$f' (kill:SERVICE:CAR:T, kill:plant:T, stop:SERVICE:CAR:T:D, dds_blackout:CAR:T:D or can_outage:CAR:T:D)" >&2; exit 2; }
+  if [[ $fkind == dds_blackout || $fkind == can_outage ]]; then
+    # Over loopback every process shares one network stack: nothing to cut between hosts.
+    [[ $hosts == netns ]] ||
+      { echo "launch.sh: --fault '$f': $fkind needs --hosts netns (over loopback it runs in the simulator only: mpog-sim faults)" >&2; exit 2; }
+    command -v nft >/dev/null ||
+      { echo "launch.sh: --fault '$f' needs nftables' nft (deploy/install-deps.sh)" >&2; exit 1; }
+  fi
 done
 for b in mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor; do
   [[ -x "$bin/$b" ]] || { echo "launch.sh: $bin/$b not built (cmake --build build)" >&2; exit 1; }
@@ -163,13 +178,16 @@ for k in ${strategy_of[@]+"${!strategy_of[@]}"}; do
 done
 for f in ${faults[@]+"${faults[@]}"}; do
   IFS=: read -r fkind fsvc fa _ <<<"$f"
-  [[ $fsvc == plant ]] || (( fa < num_cars )) ||
-    { echo "launch.sh: bad --fault '$f': car $fa, but the scenario has $num_cars cars (0 to $((num_cars - 1)))" >&2; exit 2; }
+  fcar=$fa
+  [[ $fkind == dds_blackout || $fkind == can_outage ]] && fcar=$fsvc
+  [[ $fsvc == plant ]] || (( fcar < num_cars )) ||
+    { echo "launch.sh: bad --fault '$f': car $fcar, but the scenario has $num_cars cars (0 to $((num_cars - 1)))" >&2; exit 2; }
 done
 export MPOG_DDS_DOMAIN=${MPOG_DDS_DOMAIN:-$(( $$ % 200 + 10 ))}
 [[ -n "$can" ]] || can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"
 if [[ -z "$logs" ]]; then logs=$(mktemp -d /tmp/mpog-launch.XXXXXX); fi
 mkdir -p "$logs"
+: >"$logs/faults.jsonl"
 cfg="$here/config"
 if [[ $secure -eq 1 ]]; then
   # Every process finds its identity in this directory by its own name (carK-planner, plant, ...).
@@ -251,11 +269,12 @@ on_host() {  # host -> the array on_host_cmd
   [[ $hosts == netns ]] || return 0
   on_host_cmd=(ip netns exec "${ns_of[$1]}" env "MPOG_DDS_PARTICIPANT_PROFILE=host_$1")
 }
-# Car K's CAN: its tracker's URI and the plant's side of it.
+# Car K's CAN: its tracker's URI and the plant's side of it (netns: port can_port_base + K).
+can_port_base=20000
 tracker_can=() plant_can=()
 for (( k = 0; k < num_cars; k++ )); do
   if [[ $hosts == netns ]]; then
-    port=$(( 20000 + k ))
+    port=$(( can_port_base + k ))
     tracker_can+=("udp://${addr_of[car$k]}:$port/${addr_of[plant]}:$port")
     plant_can+=("udp://${addr_of[plant]}:$port/${addr_of[car$k]}:$port")
   else
@@ -280,6 +299,49 @@ stop_all() {
   for n in "${!pid[@]}"; do [[ -n ${pid[$n]} ]] && kill -TERM "${pid[$n]}" 2>/dev/null; done
   for p in $monitor_pid $plant_pid $listener_pid; do kill -TERM "$p" 2>/dev/null || true; done
 }
+# Network faults (--hosts netns): car K's UDP on its eth0 dropped by an nft table in its namespace.
+# Their starts and ends, and every other fault's injection, go to LOGS/faults.jsonl (the outcome's
+# "faults").
+net_kind=() net_car=() net_at=() net_len=() net_end=() net_t0=()
+dds_port_lo=$(( 7400 + 250 * MPOG_DDS_DOMAIN ))  # Fast DDS's ports of a domain: PB + DG * domain + 0..249
+dds_port_hi=$(( dds_port_lo + 249 ))
+fault_record() { printf '%s\n' "$1" >>"$logs/faults.jsonl"; }
+t_rel() { awk -v t="$(( ${EPOCHREALTIME/./} - t_plant ))" 'BEGIN { printf "%.3f", t / 1e6 }'; }
+net_fault_start() {  # index
+  local j=$1 k=${net_car[$1]} port=$(( can_port_base + ${net_car[$1]} )) match
+  if [[ ${net_kind[$j]} == dds_blackout ]]; then
+    match="udp dport $dds_port_lo-$dds_port_hi udp dport != $port"
+  else
+    match="udp dport $port"
+  fi
+  if ! ip netns exec "${ns_of[car$k]}" nft -f - <<EOF 2>>"$logs/nft.log"
+table inet mpog_fault_$j {
+  chain in { type filter hook input priority 0; policy accept; iifname "eth0" $match counter drop; }
+  chain out { type filter hook output priority 0; policy accept; oifname "eth0" $match counter drop; }
+}
+EOF
+  then
+    note "fault: ${net_kind[$j]} car $k could not be made (nft; $logs/nft.log)"
+    net_failed=1
+    return 0
+  fi
+  net_t0[$j]=$(t_rel)  # the cut begins with the table in place
+  note "fault: ${net_kind[$j]} car $k for ${net_len[$j]} s (nft in ${ns_of[car$k]}, eth0: drop $match)"
+  net_end[$j]=$(( ${EPOCHREALTIME/./} + $(us "${net_len[$j]}") ))
+}
+net_fault_end() {  # index: removes the table, logs what it dropped
+  local j=$1 k=${net_car[$1]} ns counts t1 din dout
+  ns=${ns_of[car$k]}
+  counts=$(ip netns exec "$ns" nft list table inet mpog_fault_$j 2>>"$logs/nft.log" |
+    awk '/counter packets/ { for (i = 1; i < NF; i++) if ($i == "packets") printf "%s ", $(i + 1) }')
+  ip netns exec "$ns" nft delete table inet mpog_fault_$j 2>>"$logs/nft.log" ||
+    { note "fault end: ${net_kind[$j]} car $k: the nft table could not be removed"; net_failed=1; }
+  t1=$(t_rel)
+  read -r din dout <<<"$counts"
+  note "fault end: ${net_kind[$j]} car $k after ${net_len[$j]} s: dropped ${din:-?} datagrams in, ${dout:-?} out"
+  fault_record "{\"fault\":\"${net_kind[$j]}:$k\",\"kind\":\"${net_kind[$j]}\",\"car\":$k,\"start_s\":${net_t0[$j]},\"end_s\":$t1,\"dropped_in\":${din:-null},\"dropped_out\":${dout:-null}}"
+}
+net_failed=0
 trap 'stop_all; netns_down' EXIT
 us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer microseconds
 restart_us=$(us "$restart_sec")
@@ -343,7 +405,13 @@ note() {
 for f in ${faults[@]+"${faults[@]}"}; do
   IFS=: read -r fkind fsvc fa fb fc <<<"$f"
   if [[ $fsvc == plant ]]; then
-    ( sleep "$fa"; kill -9 "$plant_pid" 2>/dev/null || true ) &
+    ( sleep "$fa"; note "fault: kill -9 the plant"; kill -9 "$plant_pid" 2>/dev/null || true ) &
+    fault_record "{\"fault\":\"kill:plant\",\"kind\":\"kill\",\"start_s\":$fa,\"end_s\":null}"
+    continue
+  fi
+  if [[ $fkind == dds_blackout || $fkind == can_outage ]]; then
+    net_kind+=("$fkind") net_car+=("$fsvc") net_at+=($(( t_plant + $(us "$fa") ))) net_len+=("$fb")
+    net_end+=("") net_t0+=("")
     continue
   fi
   n="${fsvc}_$fa"
@@ -368,14 +436,21 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
     plant_pid=""
     break
   fi
+  for j in "${!net_kind[@]}"; do
+    if [[ -n ${net_at[$j]} && $now -ge ${net_at[$j]} ]]; then net_at[$j]=""; net_fault_start "$j"; fi
+    if [[ -n ${net_end[$j]} && $now -ge ${net_end[$j]} ]]; then net_end[$j]=""; net_fault_end "$j"; fi
+  done
   for n in "${services[@]}"; do
     if [[ -n ${fault_at[$n]} && $now -ge ${fault_at[$n]} ]]; then
       fault_at[$n]=""
+      t0=$(t_rel)
       if [[ ${fault_kind[$n]} == kill ]]; then
         note "fault: kill -9 $n"; kill -9 "${pid[$n]}" 2>/dev/null || true
+        fault_record "{\"fault\":\"kill:$n\",\"kind\":\"kill\",\"start_s\":$t0,\"end_s\":null}"
       else
         note "fault: SIGSTOP $n for ${fault_len[$n]} s"; kill -STOP "${pid[$n]}" 2>/dev/null || true
-        ( sleep "${fault_len[$n]}"; kill -CONT "${pid[$n]}" 2>/dev/null || true ) &
+        ( sleep "${fault_len[$n]}"; kill -CONT "${pid[$n]}" 2>/dev/null || true; note "fault end: SIGCONT $n" ) &
+        fault_record "{\"fault\":\"stop:$n\",\"kind\":\"stop\",\"start_s\":$t0,\"end_s\":$(awk -v a="$t0" -v l="${fault_len[$n]}" 'BEGIN { printf "%.3f", a + l }')}"
       fi
     fi
     if [[ -n ${restart_at[$n]} ]]; then
@@ -423,6 +498,11 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
   done
 done
 
+# A network fault still on when the run ends is ended (and logged) now; one not yet begun never was.
+for j in "${!net_kind[@]}"; do
+  if [[ -n ${net_end[$j]} ]]; then net_end[$j]=""; net_fault_end "$j"; fi
+  [[ -z ${net_at[$j]} ]] || note "fault: ${net_kind[$j]} car ${net_car[$j]} not injected: the run ended first"
+done
 monitor_rc=0
 if [[ $plant_died -eq 1 ]]; then
   # The monitor notices the silence itself (state_silence_s); give it that long, then stop it.
@@ -457,6 +537,7 @@ for n in "${services[@]}"; do
     failed=1
   fi
 done
+[[ $net_failed -eq 0 ]] || { echo "launch.sh: a network fault could not be injected or removed ($logs/nft.log)" >&2; failed=1; }
 if [[ -n $plant_pid ]]; then
   rc=0; wait "$plant_pid" || rc=$?
   [[ $rc -eq 0 ]] || { echo "launch.sh: mpog-plant exited with $rc (log: $logs/plant.log)" >&2; failed=1; }
@@ -535,6 +616,12 @@ except OSError:
 for k, c in enumerate(o.get("cars", [])):
     c["vesc_timeouts"] = timeouts.get(k, 0)
 o["supervision"] = sup
+# The faults as injected: kind, start and end (s after the plant's start), datagrams dropped.
+try:
+    o["faults"] = [json.loads(l) for l in open(plant_log.rsplit("/", 1)[0] + "/faults.jsonl")
+                   if l.strip()]
+except (OSError, ValueError):
+    o["faults"] = None
 incidents = list(o.get("incidents", []))
 for name, s in sup.items():
     if name == "plant_died":
