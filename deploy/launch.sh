@@ -202,7 +202,7 @@ fi
 subnet_prefix=10.213.0  # /24, only ever configured inside this run's namespaces
 run_id="r$$-$(printf %x "$EPOCHSECONDS")"
 netns_all=()      # every namespace this run made, the LAN's last
-declare -A ns_of addr_of  # host (plant, car0, ...) -> its namespace, its address
+declare -A ns_of addr_of lan_if_of  # host (plant, car0, ...) -> its namespace, its address, its veth on the LAN
 host_names=(plant)
 for (( k = 0; k < num_cars; k++ )); do host_names+=("car$k"); done
 netns_down_done=0
@@ -250,6 +250,7 @@ if [[ $hosts == netns ]]; then
     ip netns exec "$ns" sysctl -qw net.ipv6.conf.all.disable_ipv6=1 net.ipv6.conf.default.disable_ipv6=1 ||
       netns_fail "sysctl in $ns"
     # The pair is made inside the namespaces (never in the root one): eth0 on the host, vK on the LAN.
+    lan_if_of[$h]=v$i
     ip -n "$lan" link add "v$i" type veth peer name eth0 netns "$ns" || netns_fail "the veth pair of $h"
     ip -n "$lan" link set "v$i" master br0 up || netns_fail "v$i to br0"
     ip -n "$ns" addr add "${addr_of[$h]}/24" dev eth0 || netns_fail "the address of $h"
@@ -299,51 +300,70 @@ stop_all() {
   for n in "${!pid[@]}"; do [[ -n ${pid[$n]} ]] && kill -TERM "${pid[$n]}" 2>/dev/null; done
   for p in $monitor_pid $plant_pid $listener_pid; do kill -TERM "$p" 2>/dev/null || true; done
 }
-# Network faults (--hosts netns): car K's UDP on its eth0 dropped by an nft table in its namespace.
-# Their starts and ends, and every other fault's injection, go to LOGS/faults.jsonl (the outcome's
-# "faults").
-net_kind=() net_car=() net_at=() net_len=() net_end=() net_t0=()
+us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer microseconds
+# Network faults (--hosts netns; docs/operations.md, "Faults across hosts"): an nft table in the
+# LAN's namespace filters what its bridge forwards. Per dds_blackout or can_outage fault J, a set
+# cut_J of the LAN's veths (timeout flag) and two rules that drop the car's datagrams while its
+# veth is in the set: from the car (iifname, "fJ_out") and to it (oifname, "fJ_in"). The fault is
+# one element, the car's veth, added with a timeout of its length: the kernel ends it on time,
+# whatever the launcher's latency. Nothing on the car's host changes (its services still reach
+# each other, its sends succeed: the datagrams are lost on the wire). Starts and ends, and every
+# other fault's injection, go to LOGS/faults.jsonl (the outcome's "faults", with each rule's
+# counter: the datagrams it dropped).
+net_kind=() net_car=() net_at=() net_len=() net_end=()
 dds_port_lo=$(( 7400 + 250 * MPOG_DDS_DOMAIN ))  # Fast DDS's ports of a domain: PB + DG * domain + 0..249
 dds_port_hi=$(( dds_port_lo + 249 ))
 fault_record() { printf '%s\n' "$1" >>"$logs/faults.jsonl"; }
-t_rel() { awk -v t="$(( ${EPOCHREALTIME/./} - t_plant ))" 'BEGIN { printf "%.3f", t / 1e6 }'; }
-net_fault_start() {  # index
-  local j=$1 k=${net_car[$1]} port=$(( can_port_base + ${net_car[$1]} )) match
-  if [[ ${net_kind[$j]} == dds_blackout ]]; then
-    match="udp dport $dds_port_lo-$dds_port_hi udp dport != $port"
-  else
-    match="udp dport $port"
-  fi
-  if ! ip netns exec "${ns_of[car$k]}" nft -f - <<EOF 2>>"$logs/nft.log"
-table inet mpog_fault_$j {
-  chain in { type filter hook input priority 0; policy accept; iifname "eth0" $match counter drop; }
-  chain out { type filter hook output priority 0; policy accept; oifname "eth0" $match counter drop; }
+t_rel() {  # microseconds since the plant's start -> seconds, 3 decimals, into $t_rel_s (no fork)
+  printf -v t_rel_s '%d.%03d' $(($1 / 1000000)) $(($1 % 1000000 / 1000))
 }
-EOF
-  then
+# nft in the LAN's namespace: nsenter joins its network namespace only (ip netns exec also
+# remounts /sys: tens of ms more on a busy machine).
+nft_lan() { nsenter --net="/run/netns/$lan" nft "$@"; }
+net_match() {  # kind car -> what its rules match: the domain's UDP ports but the car's CAN link's, or those
+  local port=$(( can_port_base + $2 ))
+  if [[ $1 == dds_blackout ]]; then echo "udp dport $dds_port_lo-$dds_port_hi udp dport != $port"
+  else echo "udp dport $port"; fi
+}
+net_failed=0
+if [[ $hosts == netns ]]; then
+  rules="" j=0
+  for f in ${faults[@]+"${faults[@]}"}; do
+    IFS=: read -r fkind fsvc _ <<<"$f"
+    [[ $fkind == dds_blackout || $fkind == can_outage ]] || continue
+    m=$(net_match "$fkind" "$fsvc")
+    rules+="  set cut_$j { type ifname; flags timeout; }
+  chain forward_$j { type filter hook forward priority $j; policy accept;
+    iifname @cut_$j $m counter drop comment \"f${j}_out\"
+    oifname @cut_$j $m counter drop comment \"f${j}_in\"
+  }
+"
+    j=$((j + 1))
+  done
+  if [[ -n $rules ]]; then
+    printf 'table bridge mpog_faults {\n%s}\n' "$rules" | nft_lan -f - 2>>"$logs/nft.log" ||
+      { echo "launch.sh: the faults' nft table in $lan failed ($logs/nft.log)" >&2; exit 1; }
+  fi
+fi
+net_fault_start() {  # index j: car K's veth into cut_j for the fault's length
+  local j=$1 k=${net_car[$1]} t0 t1 ms
+  ms=$(( $(us "${net_len[$j]}") / 1000 ))
+  t0=$(( ${EPOCHREALTIME/./} - t_plant ))
+  if ! nft_lan add element bridge mpog_faults "cut_$j" "{ \"${lan_if_of[car$k]}\" timeout ${ms}ms }" 2>>"$logs/nft.log"; then
     note "fault: ${net_kind[$j]} car $k could not be made (nft; $logs/nft.log)"
     net_failed=1
     return 0
   fi
-  net_t0[$j]=$(t_rel)  # the cut begins with the table in place
-  note "fault: ${net_kind[$j]} car $k for ${net_len[$j]} s (nft in ${ns_of[car$k]}, eth0: drop $match)"
-  net_end[$j]=$(( ${EPOCHREALTIME/./} + $(us "${net_len[$j]}") ))
+  t1=$(( ${EPOCHREALTIME/./} - t_plant ))
+  net_end[$j]=$(( t_plant + t1 + ms * 1000 ))
+  note "fault: ${net_kind[$j]} car $k for ${net_len[$j]} s (the LAN bridge drops $(net_match "${net_kind[$j]}" "$k") to and from ${lan_if_of[car$k]})"
+  local s e l
+  t_rel "$t1"; s=$t_rel_s; t_rel $(( t1 + ms * 1000 )); e=$t_rel_s; t_rel $(( t1 - t0 )); l=$t_rel_s
+  # start_s: the element was in place (the command returned); end_s: its timeout from then (the
+  # cut ends at most start_latency_s earlier, when the element went in).
+  fault_record "{\"fault\":\"${net_kind[$j]}:$k\",\"kind\":\"${net_kind[$j]}\",\"car\":$k,\"index\":$j,\"start_s\":$s,\"end_s\":$e,\"start_latency_s\":$l}"
 }
-net_fault_end() {  # index: removes the table, logs what it dropped
-  local j=$1 k=${net_car[$1]} ns counts t1 din dout
-  ns=${ns_of[car$k]}
-  counts=$(ip netns exec "$ns" nft list table inet mpog_fault_$j 2>>"$logs/nft.log" |
-    awk '/counter packets/ { for (i = 1; i < NF; i++) if ($i == "packets") printf "%s ", $(i + 1) }')
-  ip netns exec "$ns" nft delete table inet mpog_fault_$j 2>>"$logs/nft.log" ||
-    { note "fault end: ${net_kind[$j]} car $k: the nft table could not be removed"; net_failed=1; }
-  t1=$(t_rel)
-  read -r din dout <<<"$counts"
-  note "fault end: ${net_kind[$j]} car $k after ${net_len[$j]} s: dropped ${din:-?} datagrams in, ${dout:-?} out"
-  fault_record "{\"fault\":\"${net_kind[$j]}:$k\",\"kind\":\"${net_kind[$j]}\",\"car\":$k,\"start_s\":${net_t0[$j]},\"end_s\":$t1,\"dropped_in\":${din:-null},\"dropped_out\":${dout:-null}}"
-}
-net_failed=0
 trap 'stop_all; netns_down' EXIT
-us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer microseconds
 restart_us=$(us "$restart_sec")
 watchdog_us=$(us "$watchdog_sec")
 start_timeout_us=90000000  # systemd's default TimeoutStartSec (the units do not set it)
@@ -411,7 +431,7 @@ for f in ${faults[@]+"${faults[@]}"}; do
   fi
   if [[ $fkind == dds_blackout || $fkind == can_outage ]]; then
     net_kind+=("$fkind") net_car+=("$fsvc") net_at+=($(( t_plant + $(us "$fa") ))) net_len+=("$fb")
-    net_end+=("") net_t0+=("")
+    net_end+=("")
     continue
   fi
   n="${fsvc}_$fa"
@@ -438,12 +458,15 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
   fi
   for j in "${!net_kind[@]}"; do
     if [[ -n ${net_at[$j]} && $now -ge ${net_at[$j]} ]]; then net_at[$j]=""; net_fault_start "$j"; fi
-    if [[ -n ${net_end[$j]} && $now -ge ${net_end[$j]} ]]; then net_end[$j]=""; net_fault_end "$j"; fi
+    if [[ -n ${net_end[$j]} && $now -ge ${net_end[$j]} ]]; then  # the kernel ended it: the log says so
+      net_end[$j]=""; t_rel $(( now - t_plant ))
+      note "fault end: ${net_kind[$j]} car ${net_car[$j]} (its element's timeout; logged at $t_rel_s s)"
+    fi
   done
   for n in "${services[@]}"; do
     if [[ -n ${fault_at[$n]} && $now -ge ${fault_at[$n]} ]]; then
       fault_at[$n]=""
-      t0=$(t_rel)
+      t_rel $(( now - t_plant )); t0=$t_rel_s
       if [[ ${fault_kind[$n]} == kill ]]; then
         note "fault: kill -9 $n"; kill -9 "${pid[$n]}" 2>/dev/null || true
         fault_record "{\"fault\":\"kill:$n\",\"kind\":\"kill\",\"start_s\":$t0,\"end_s\":null}"
@@ -498,11 +521,15 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
   done
 done
 
-# A network fault still on when the run ends is ended (and logged) now; one not yet begun never was.
+# A network fault still on when the run ends goes with the LAN's namespace; one not yet begun
+# never was. The rules' counters (the datagrams each dropped) go into the outcome's "faults".
 for j in "${!net_kind[@]}"; do
-  if [[ -n ${net_end[$j]} ]]; then net_end[$j]=""; net_fault_end "$j"; fi
+  [[ -z ${net_end[$j]} ]] || note "fault: ${net_kind[$j]} car ${net_car[$j]} still on at the run's end"
   [[ -z ${net_at[$j]} ]] || note "fault: ${net_kind[$j]} car ${net_car[$j]} not injected: the run ended first"
 done
+if [[ ${#net_kind[@]} -gt 0 ]]; then
+  nft_lan -j list table bridge mpog_faults >"$logs/nft_counters.json" 2>>"$logs/nft.log" || net_failed=1
+fi
 monitor_rc=0
 if [[ $plant_died -eq 1 ]]; then
   # The monitor notices the silence itself (state_silence_s); give it that long, then stop it.
@@ -622,6 +649,21 @@ try:
                    if l.strip()]
 except (OSError, ValueError):
     o["faults"] = None
+# The network faults' rules' counters (nft -j list of the LAN's table, "fJ_in" / "fJ_out").
+counters = {}
+try:
+    for item in json.load(open(plant_log.rsplit("/", 1)[0] + "/nft_counters.json"))["nftables"]:
+        rule = item.get("rule")
+        if rule and rule.get("comment"):
+            for ex in rule["expr"]:
+                if "counter" in ex:
+                    counters[rule["comment"]] = ex["counter"]["packets"]
+except (OSError, ValueError, KeyError):
+    pass
+for f in o["faults"] or []:
+    if "index" in f:
+        f["dropped_in"] = counters.get(f"f{f['index']}_in")
+        f["dropped_out"] = counters.get(f"f{f['index']}_out")
 incidents = list(o.get("incidents", []))
 for name, s in sup.items():
     if name == "plant_died":
