@@ -406,6 +406,30 @@ set_tests_properties(stack_netns PROPERTIES TIMEOUT 420 RESOURCE_LOCK mpog_stack
 if(MPOG_SANITIZE)
   set_tests_properties(stack_netns PROPERTIES ENVIRONMENT "MPOG_STACK_CHECK=health;MPOG_WATCHDOG_SEC=30")
 endif()
+# The same merge with DDS Security across the namespaces (launch.sh --hosts netns --secure: the
+# per-run unicast host profiles with the credentials on top), a participant without credentials on
+# car 0's host seeing nothing; and the fault campaign across hosts (deploy/faults.sh --hosts netns
+# --secure): a DDS blackout, a CAN outage and a killed planner, no collision, the cuts dropping
+# datagrams (tests/integration/stack_faults_netns.sh). Release only, as stack_secure: the
+# sanitized build's handshakes leave readers unmatched past the plant's 25 s on a busy machine.
+if(NOT MPOG_SANITIZE)
+  add_test(NAME stack_netns_secure
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_netns.sh ${CMAKE_BINARY_DIR}/bin --secure)
+  add_test(NAME stack_faults_netns_smoke
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_faults_netns.sh ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(stack_netns_secure stack_faults_netns_smoke PROPERTIES TIMEOUT 300
+    RESOURCE_LOCK mpog_stack LABELS stack SKIP_RETURN_CODE 77)
+endif()
+# The network faults need the cars on hosts of their own: over loopback, exit 2 naming the kind.
+add_test(NAME faults_cli_net_kind_loopback COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "fault kind 'dds_blackout' needs --hosts netns" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/faults.sh
+  --trials 1 --kinds kill_farm,dds_blackout)
+add_test(NAME launch_cli_net_fault_loopback COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--fault 'can_outage:0:1:0.5': can_outage needs --hosts netns"
+  ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh --fault can_outage:0:1:0.5)
+add_test(NAME launch_cli_net_fault_bad COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "bad --fault 'dds_blackout:0:1'" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh --hosts netns
+  --fault dds_blackout:0:1)
 foreach(profile IN ITEMS shm_loopback loopback)
   add_test(NAME stack_shm_clean_${profile}
     COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_shm.sh ${CMAKE_BINARY_DIR}/bin ${profile})

@@ -9,10 +9,16 @@
 #      ways on each host's eth0, no multicast received on any), each car's CAN link carried frames
 #      both ways between the plant's namespace and the car's, the stack figures are there, and
 #      afterwards no namespace of the run is left and the root namespace's links are unchanged.
+# --secure: only 3, with DDS Security (launch.sh --hosts netns --secure: one participant profile
+# per host with the run's unicast peers, the credentials on top), and "secure" in the outcome;
+# meanwhile a participant without credentials on car 0's host (its namespace, its profile)
+# publishes car 0's plans: it discovers no one, so it never sees a state and publishes nothing.
 # Needs root (ip netns); skipped (exit 77) without it.
-#   tests/integration/stack_netns.sh BIN_DIR
+#   tests/integration/stack_netns.sh BIN_DIR [--secure]
 set -euo pipefail
 bin="$1"
+secure=0
+[[ ${2:-} == --secure ]] && secure=1
 here=$(cd "$(dirname "$0")" && pwd)
 launch="$here/../../deploy/launch.sh"
 fail() { echo "stack_netns: FAIL: $*" >&2; exit 1; }
@@ -45,6 +51,7 @@ run_pids() {  # every process in the launcher's namespaces
   for ns in $(ns_of_launcher "$1"); do ip netns pids "$ns"; done
 }
 
+if [[ $secure -eq 0 ]]; then
 # 1. SIGTERM mid-way.
 start_and_wait "$work/term"
 sleep 1
@@ -70,21 +77,54 @@ for p in $pids; do kill -9 "$p" 2>/dev/null || true; done
 for _ in $(seq 100); do [[ -z $(for ns in $stale; do ip netns pids "$ns"; done) ]] && break; sleep 0.05; done
 killed=$lpid
 echo "stack_netns: SIGKILL mid-way: its 4 namespaces stay, emptied by the test"
+fi
 
 # 3. The merge.
-out=$("$launch" --bin "$bin" --hosts netns --ego mpogames --other yield --duration-s 12 \
-  --logs "$work/merge" 2>"$work/merge.err") ||
-  { tail -n 20 "$work/merge.err" "$work"/merge/*.log >&2; fail "launch.sh --hosts netns failed"; }
+if [[ $secure -eq 0 ]]; then
+  out=$("$launch" --bin "$bin" --hosts netns --ego mpogames --other yield --duration-s 12 \
+    --logs "$work/merge" 2>"$work/merge.err") ||
+    { tail -n 20 "$work/merge.err" "$work"/merge/*.log >&2; fail "launch.sh --hosts netns failed"; }
+  [[ -z $(ns_of_launcher "$killed") ]] || fail "the SIGKILLed run's namespaces were not removed by the next run"
+else
+  export MPOG_DDS_DOMAIN=$(( $$ % 150 + 60 ))  # the rogue's domain is the run's
+  m="$work/merge"
+  "$launch" --bin "$bin" --hosts netns --secure --ego mpogames --other yield --duration-s 12 \
+    --logs "$m" >"$m.out" 2>"$m.err" &
+  lpid=$!
+  for _ in $(seq 600); do [[ -s $m/plant.log ]] && break; sleep 0.05; done
+  [[ -s $m/plant.log ]] || { kill -TERM "$lpid"; fail "no plant within 30 s ($m.err)"; }
+  car0_ns=$(ns_of_launcher "$lpid" | grep -- '-car0$') || fail "no namespace of car 0"
+  # It publishes for --duration_s from its first state of car 0: it would, without security.
+  ip netns exec "$car0_ns" env -u MPOG_DDS_SECURITY_DIR MPOG_DDS_PROFILES_FILE="$m/dds_hosts.xml" \
+    MPOG_DDS_PARTICIPANT_PROFILE=host_car0 "$bin/mpog-plan-replay" --car 0 --speed_mps 0.5 \
+    --duration_s 2 >"$work/rogue.log" 2>&1 &
+  rogue=$!
+  started+=("$rogue")
+  sleep 4
+  kill -TERM "$rogue" 2>/dev/null || true
+  wait "$rogue" || true
+  rc=0; wait "$lpid" || rc=$?
+  [[ $rc -eq 0 ]] || { tail -n 20 "$m.err" >&2; fail "launch.sh --hosts netns --secure exited $rc"; }
+  out=$(tail -n 1 "$m.out")
+  grep -q "published 0 plans" "$work/rogue.log" ||
+    fail "the participant without credentials on car 0's host: $(tail -n 2 "$work/rogue.log")"
+  echo "stack_netns: a participant without credentials on car 0's host published nothing"
+fi
 echo "$out"
-[[ -z $(ns_of_launcher "$killed") ]] || fail "the SIGKILLed run's namespaces were not removed by the next run"
-[[ -z $(ip netns list | awk '$1 ~ /^mpog-r[0-9]+-/') ]] || fail "namespaces left: $(ip netns list)"
+if [[ $secure -eq 0 ]]; then
+  [[ -z $(ip netns list | awk '$1 ~ /^mpog-r[0-9]+-/') ]] || fail "namespaces left: $(ip netns list)"
+else  # its own (it knows its launcher's pid)
+  [[ -z $(ns_of_launcher "$lpid") ]] || fail "namespaces left: $(ns_of_launcher "$lpid")"
+fi
 [[ $(root_links) == "$links_before" ]] ||
   fail "the root namespace's links changed: $(diff <(echo "$links_before") <(root_links) || true)"
-python3 - "$out" "${MPOG_STACK_CHECK:-outcome}" <<'PY' || fail "the outcome (above)"
+python3 - "$out" "${MPOG_STACK_CHECK:-outcome}" "$secure" <<'PY' || fail "the outcome (above)"
 import json, sys
 o, check = json.loads(sys.argv[1]), sys.argv[2]
 h = o["hosts"]
 problems = []
+if o.get("secure") is not (sys.argv[3] == "1"):
+    problems.append(f"secure {o.get('secure')}")
 if h.get("mode") != "netns":
     problems.append(f"hosts.mode {h.get('mode')}")
 cars = o["num_cars"]
@@ -118,4 +158,4 @@ for p in problems:
     print("stack_netns:", p, file=sys.stderr)
 sys.exit(1 if problems else 0)
 PY
-echo "stack_netns: merge over netns: $(echo "$out" | grep -o '"success":[a-z]*'), traffic crossed every veth, namespaces gone"
+echo "stack_netns: merge over netns$([[ $secure -eq 1 ]] && echo " (secure)"): $(echo "$out" | grep -o '"success":[a-z]*'), traffic crossed every veth, namespaces gone"
