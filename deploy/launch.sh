@@ -35,12 +35,13 @@
 #   --fault F, T s after the plant starts: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
 #   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
 #   for D s, then SIGCONT); with --hosts netns also dds_blackout:CAR:T:D (car CAR's DDS traffic to
-#   and from every other host dropped for D s: nft rules in the car's namespace drop the UDP
-#   datagrams on its eth0 to any port of the run's DDS domain, 7400 + 250 * domain + 0..249, the
+#   and from every other host dropped for D s: the LAN's bridge drops the UDP datagrams from and
+#   to the car's veth whose port is the run's DDS domain's, 7400 + 250 * domain + 0..249, the
 #   car's CAN link's port excepted; its services still talk to each other on the host) and
-#   can_outage:CAR:T:D (the UDP datagrams of car CAR's CAN link dropped both ways on its eth0 for
-#   D s). Each fault's start and end are logged ("fault: ...", "fault end: ...", with the
-#   datagrams dropped) and listed in the outcome JSON's "faults".
+#   can_outage:CAR:T:D (the datagrams of car CAR's CAN link dropped both ways for D s); nftables,
+#   a timed set element per fault (docs/operations.md, "Faults across hosts"). Each fault's start
+#   and end are logged ("fault: ...", "fault end: ...") and listed in the outcome JSON's "faults"
+#   (with the datagrams a network fault dropped).
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
 #   --planner-delay-ms D, --actuation-delay-ms D: every planner's plan_delay_ms (each EgoPlan
 #   published D ms after it was built) and every tracker's command_delay_ms (each VESC command
@@ -311,8 +312,7 @@ us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer 
 # other fault's injection, go to LOGS/faults.jsonl (the outcome's "faults", with each rule's
 # counter: the datagrams it dropped).
 net_kind=() net_car=() net_at=() net_len=() net_end=()
-dds_port_lo=$(( 7400 + 250 * MPOG_DDS_DOMAIN ))  # Fast DDS's ports of a domain: PB + DG * domain + 0..249
-dds_port_hi=$(( dds_port_lo + 249 ))
+dds_port_lo="" dds_port_hi=""
 fault_record() { printf '%s\n' "$1" >>"$logs/faults.jsonl"; }
 t_rel() {  # microseconds since the plant's start -> seconds, 3 decimals, into $t_rel_s (no fork)
   printf -v t_rel_s '%d.%03d' $(($1 / 1000000)) $(($1 % 1000000 / 1000))
@@ -327,6 +327,10 @@ net_match() {  # kind car -> what its rules match: the domain's UDP ports but th
 }
 net_failed=0
 if [[ $hosts == netns ]]; then
+  if [[ $MPOG_DDS_DOMAIN =~ ^[0-9]+$ ]]; then  # else the services refuse it, naming it
+    dds_port_lo=$(( 7400 + 250 * MPOG_DDS_DOMAIN ))  # Fast DDS's ports of a domain: PB + DG * domain + 0..249
+    dds_port_hi=$(( dds_port_lo + 249 ))
+  fi
   rules="" j=0
   for f in ${faults[@]+"${faults[@]}"}; do
     IFS=: read -r fkind fsvc _ <<<"$f"
@@ -564,7 +568,7 @@ for n in "${services[@]}"; do
     failed=1
   fi
 done
-[[ $net_failed -eq 0 ]] || { echo "launch.sh: a network fault could not be injected or removed ($logs/nft.log)" >&2; failed=1; }
+[[ $net_failed -eq 0 ]] || { echo "launch.sh: a network fault could not be injected or its counters read ($logs/nft.log)" >&2; failed=1; }
 if [[ -n $plant_pid ]]; then
   rc=0; wait "$plant_pid" || rc=$?
   [[ $rc -eq 0 ]] || { echo "launch.sh: mpog-plant exited with $rc (log: $logs/plant.log)" >&2; failed=1; }
