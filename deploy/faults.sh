@@ -13,19 +13,23 @@
 #   can_outage (its CAN link's datagrams dropped both ways) (default all the hosts allow).
 #   --hosts, --secure: passed to every launch.sh run (docs/operations.md, "Hosts", "DDS Security").
 #   Trial i of the campaign: kind i mod |K|, pair (mpogames-yield, mpogames-mpogames, ml-ml) and
-#   car from i too, the fault's time uniform in [0.5, 3] s after the plant starts and a pause's,
+#   car from i too, the fault's time uniform in [0.5, 3] s after the plant releases the cars and a pause's,
 #   outage's or blackout's length in [0.2, 2] s, the starts jittered by launch.sh --seed, all
 #   drawn from --seed (default 1): the same command runs the same campaign.
 #   Every run lasts --duration-s (default 8; it does not end when both have merged, so that a
-#   stopped car's driving on is seen). Per kind it reports collisions (must be 0), recovered
+#   stopped car's driving on is seen). Per kind it reports collisions at or after the fault (must
+#   be 0), collisions before it (the plant's first collision event earlier than the fault's
+#   time, on the plant trace's clock: not the fault's, as mpog-sim faults counts them), recovered
 #   merges (both cars passed the merge point), safe stops (no collision, not merged), the faulted
 #   car's time to stop after the fault and to drive on again after the later of the fault's end
 #   and its stop (p50, p99; from the plant's trace), and the faulted car's tracker ticks on a
 #   stale plan. kill_plant ends a run by design: it counts as a safe stop when the
 #   launcher returned non-zero naming the plant's death, and as a failure otherwise. A blackout or
-#   an outage is timed from the launcher's record of it (the outcome's "faults": when its nft rules
-#   were in place and removed), and fails its trial if that record is missing or dropped nothing.
-# Exit: 0 when no trial collided and every trial ran as expected, 1 otherwise, 2 on usage.
+#   an outage is timed from the launcher's record of it (the outcome's "faults": when its nft set
+#   element went in, and its timeout), and fails its trial if that record is missing or dropped
+#   nothing. Every colliding trial is listed ("collided" in the JSON), before the fault or not.
+# Exit: 0 when no trial collided at or after its fault and every trial ran as expected, 1
+# otherwise, 2 on usage.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -112,7 +116,7 @@ for ((i = 0; i < trials; ++i)); do
     >"$tl/out.json" 2>"$tl/launch.err" || rc=$?
   KIND=$kind CAR=$car AT=$at END=$end RC=$rc TL=$tl EGO=$ego OTHER=$other FAULT=$fault I=$i \
     python3 - >>"$results" <<'PY'
-import csv, json, os
+import csv, json, os, re
 e = os.environ
 tl, car, at, end, rc = e["TL"], int(e["CAR"]), float(e["AT"]), float(e["END"]), int(e["RC"])
 r = {"trial": int(e["I"]), "kind": e["KIND"], "ego": e["EGO"], "other": e["OTHER"],
@@ -155,8 +159,23 @@ if stop is not None:
     if drive is not None: r["time_to_recover_s"] = round(drive - max(end, stop), 3)
 elif out is not None and e["KIND"] != "kill_plant":
     r["time_to_recover_s"] = 0.0  # it never stopped
+# The first collision as the plant saw it ("t=T s event collision: ..."; the trace's clock, as the
+# fault's time): one before the fault is not the fault's, and is counted apart (as mpog-sim
+# faults does).
+r["first_collision_s"] = None
+try:
+    for line in open(os.path.join(tl, "plant.log"), errors="replace"):
+        m = re.search(r"t=([0-9.]+) s event collision:", line)
+        if m:
+            r["first_collision_s"] = float(m.group(1))
+            break
+except OSError:
+    pass
+r["collision_before_fault"] = False
 if out is not None:
     r["collision"] = bool(out.get("collision"))
+    r["collision_before_fault"] = (r["collision"] and r["first_collision_s"] is not None
+                                   and r["first_collision_s"] < at)
     passed = [c.get("passed_merge_s") for c in out.get("cars", [])]
     r["merged"] = len(passed) == 2 and all(p is not None and p >= 0 for p in passed)
     cars = out.get("cars", [])
@@ -164,9 +183,11 @@ if out is not None:
     r["incidents"] = out.get("incidents", [])
 if e["KIND"] == "kill_plant":
     # The run ends by design: the launcher must return non-zero and say why.
-    r["ok"] = rc != 0 and "the plant exited" in err and not r["collision"]
+    r["ok"] = (rc != 0 and "the plant exited" in err
+               and not (r["collision"] and not r["collision_before_fault"]))
 else:
-    r["ok"] = rc == 0 and out is not None and r["collision"] is False
+    r["ok"] = (rc == 0 and out is not None and r["collision"] is not None
+               and not (r["collision"] and not r["collision_before_fault"]))
     if net:
         r["ok"] = r["ok"] and injected is not None and (r["dropped"] or 0) > 0
 print(json.dumps(r))
@@ -191,7 +212,8 @@ for k in dict.fromkeys(r["kind"] for r in rows):
     stopped = [r for r in rs if r["time_to_stop_s"] is not None]
     kinds.append({
         "kind": k, "trials": len(rs),
-        "collisions": sum(1 for r in rs if r["collision"]),
+        "collisions": sum(1 for r in rs if r["collision"] and not r.get("collision_before_fault")),
+        "collisions_before_fault": sum(1 for r in rs if r.get("collision_before_fault")),
         "recovered": sum(1 for r in rs if r["collision"] is False and r["merged"]),
         "safe_stops": sum(1 for r in rs if not r["collision"] and not r["merged"]),
         "failed": sum(1 for r in rs if not r["ok"]),
@@ -218,10 +240,10 @@ else:
     f = lambda x: "-" if x is None else f"{x:.2f}"
     print(f"{len(rows)} trials, seed {summary['seed']}, {summary['duration_s']} s runs, hosts "
           f"{summary['hosts']}{', secure' if summary['secure'] else ''}\n")
-    print(f"{'fault':13s} {'trials':>6s} {'collisions':>10s} {'recovered':>9s} {'safe stops':>10s}"
+    print(f"{'fault':13s} {'trials':>6s} {'collisions':>10s} {'before':>6s} {'recovered':>9s} {'safe stops':>10s}"
           f" {'failed':>6s} {'stop p50/p99 s':>15s} {'drive on p50/p99':>17s} {'stale ticks':>11s}")
     for k in kinds:
-        print(f"{k['kind']:13s} {k['trials']:6d} {k['collisions']:10d} {k['recovered']:9d}"
+        print(f"{k['kind']:13s} {k['trials']:6d} {k['collisions']:10d} {k['collisions_before_fault']:6d} {k['recovered']:9d}"
               f" {k['safe_stops']:10d} {k['failed']:6d}"
               f" {f(k['time_to_stop_s']['p50']):>7s}/{f(k['time_to_stop_s']['p99']):<7s}"
               f" {f(k['time_to_recover_s']['p50']):>8s}/{f(k['time_to_recover_s']['p99']):<8s}"

@@ -32,7 +32,7 @@
 #   removed at exit, on error and on SIGINT/SIGTERM/SIGHUP; the outcome JSON gains "hosts" (each
 #   host's address and veth byte counts, the frames the plant exchanged on each car's link).
 #   Default loopback: every process in this namespace, DDS on 127.0.0.1, one multicast CAN bus.
-#   --fault F, T s after the plant starts: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
+#   --fault F, T s after the plant releases the cars: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
 #   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
 #   for D s, then SIGCONT); with --hosts netns also dds_blackout:CAR:T:D (car CAR's DDS traffic to
 #   and from every other host dropped for D s: the LAN's bridge drops the UDP datagrams from and
@@ -52,7 +52,9 @@
 #   encrypted. The PKI is LOGS/pki: made there, or reused when it exists (identities for missing
 #   cars are added). The outcome JSON gains "secure": true.
 # The plant holds the cars at their starts until every reader of VehicleState has matched it
-# (mpog-plant --wait-readers; at most 25 s): --fault times count from the plant's process start.
+# (mpog-plant --wait-readers; at most 25 s): --fault times count from that release (the plant's
+# log line "...: starting"; t = 0 of its trace), so that a fault lands in the merge however long
+# the handshakes took (with --secure over netns on a loaded machine, 1-2.5 s).
 # Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
 # WATCHDOG_USEC; one that exits non-zero, or after its READY=1 stops sending WATCHDOG=1 for
 # --watchdog-sec (default $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL; before READY=1 it has
@@ -352,15 +354,16 @@ fi
 net_fault_start() {  # index j: car K's veth into cut_j for the fault's length
   local j=$1 k=${net_car[$1]} t0 t1 ms
   ms=$(( $(us "${net_len[$j]}") / 1000 ))
-  t0=$(( ${EPOCHREALTIME/./} - t_plant ))
+  t0=$(( ${EPOCHREALTIME/./} - t_release ))
   if ! nft_lan add element bridge mpog_faults "cut_$j" "{ \"${lan_if_of[car$k]}\" timeout ${ms}ms }" 2>>"$logs/nft.log"; then
     note "fault: ${net_kind[$j]} car $k could not be made (nft; $logs/nft.log)"
     net_failed=1
     return 0
   fi
-  t1=$(( ${EPOCHREALTIME/./} - t_plant ))
-  net_end[$j]=$(( t_plant + t1 + ms * 1000 ))
-  note "fault: ${net_kind[$j]} car $k for ${net_len[$j]} s (the LAN bridge drops $(net_match "${net_kind[$j]}" "$k") to and from ${lan_if_of[car$k]})"
+  t1=$(( ${EPOCHREALTIME/./} - t_release ))
+  net_end[$j]=$(( t_release + t1 + ms * 1000 ))
+  t_rel "$t1"
+  note "fault: ${net_kind[$j]} car $k for ${net_len[$j]} s (t = $t_rel_s s; the LAN bridge drops $(net_match "${net_kind[$j]}" "$k") to and from ${lan_if_of[car$k]})"
   local s e l
   t_rel "$t1"; s=$t_rel_s; t_rel $(( t1 + ms * 1000 )); e=$t_rel_s; t_rel $(( t1 - t0 )); l=$t_rel_s
   # start_s: the element was in place (the command returned); end_s: its timeout from then (the
@@ -425,25 +428,46 @@ note() {
   printf 'launch.sh: %d.%02d s: %s\n' $((t / 1000000)) $((t % 1000000 / 10000)) "$*" >&2
 }
 
-# Faults, each at its time after the plant's start.
+# Faults, each at its time after the plant released the cars (its log's "...: starting", the
+# plant trace's t = 0): until then their times are offsets, made absolute by arm_faults.
+plant_kill_at=""
 for f in ${faults[@]+"${faults[@]}"}; do
   IFS=: read -r fkind fsvc fa fb fc <<<"$f"
   if [[ $fsvc == plant ]]; then
-    ( sleep "$fa"; note "fault: kill -9 the plant"; kill -9 "$plant_pid" 2>/dev/null || true ) &
-    fault_record "{\"fault\":\"kill:plant\",\"kind\":\"kill\",\"start_s\":$fa,\"end_s\":null}"
+    plant_kill_at=$fa
     continue
   fi
   if [[ $fkind == dds_blackout || $fkind == can_outage ]]; then
-    net_kind+=("$fkind") net_car+=("$fsvc") net_at+=($(( t_plant + $(us "$fa") ))) net_len+=("$fb")
+    net_kind+=("$fkind") net_car+=("$fsvc") net_at+=("$(us "$fa")") net_len+=("$fb")
     net_end+=("")
     continue
   fi
   n="${fsvc}_$fa"
   injected[$n]=1
-  fault_at[$n]=$(( t_plant + $(us "$fb") ))
+  fault_at[$n]=$(us "$fb")
   fault_kind[$n]=$fkind
   fault_len[$n]=${fc:-0}
 done
+t_release=""
+arm_faults() {  # once the plant's log says it released the cars
+  local line rem
+  line=$(grep -m 1 -- ': starting' "$logs/plant.log" 2>/dev/null) || return 0
+  # "[YYYY-MM-DD HH:MM:SS.mmm] [info] 7 VehicleState readers matched after 1.275 s: starting"
+  t_release=$(date -d "${line:1:23}" +%s%6N 2>/dev/null) || t_release=${EPOCHREALTIME/./}
+  t_rel $(( t_release - t_plant ))
+  note "the plant released the cars at $t_rel_s s (fault times count from here: the trace's t = 0)"
+  for n in "${services[@]}"; do
+    [[ -n ${fault_at[$n]} ]] && fault_at[$n]=$(( t_release + fault_at[$n] ))
+  done
+  for j in "${!net_kind[@]}"; do net_at[$j]=$(( t_release + net_at[$j] )); done
+  if [[ -n $plant_kill_at ]]; then
+    rem=$(( t_release + $(us "$plant_kill_at") - ${EPOCHREALTIME/./} ))
+    (( rem > 0 )) || rem=0
+    ( sleep "$(( rem / 1000000 )).$(printf %06d $(( rem % 1000000 )))"; note "fault: kill -9 the plant"
+      kill -9 "$plant_pid" 2>/dev/null || true ) &
+    fault_record "{\"fault\":\"kill:plant\",\"kind\":\"kill\",\"start_s\":$plant_kill_at,\"end_s\":null}"
+  fi
+}
 
 # Supervision until the monitor ends the run (duration, every car merged, or its own limits). Integer
 # microseconds from $EPOCHREALTIME: the loop forks only for the keep-alive files' times.
@@ -453,6 +477,7 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
   sleep 0.05
   tick=$((tick + 1))
   now=${EPOCHREALTIME/./}
+  if [[ -z $t_release ]]; then arm_faults; fi
   if ! kill -0 "$plant_pid" 2>/dev/null; then
     prc=0; wait "$plant_pid" || prc=$?
     note "the plant exited ($prc) before the run ended: ending the run"
@@ -461,21 +486,22 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
     break
   fi
   for j in "${!net_kind[@]}"; do
+    [[ -n $t_release ]] || break
     if [[ -n ${net_at[$j]} && $now -ge ${net_at[$j]} ]]; then net_at[$j]=""; net_fault_start "$j"; fi
     if [[ -n ${net_end[$j]} && $now -ge ${net_end[$j]} ]]; then  # the kernel ended it: the log says so
-      net_end[$j]=""; t_rel $(( now - t_plant ))
+      net_end[$j]=""; t_rel $(( now - t_release ))
       note "fault end: ${net_kind[$j]} car ${net_car[$j]} (its element's timeout; logged at $t_rel_s s)"
     fi
   done
   for n in "${services[@]}"; do
-    if [[ -n ${fault_at[$n]} && $now -ge ${fault_at[$n]} ]]; then
+    if [[ -n $t_release && -n ${fault_at[$n]} && $now -ge ${fault_at[$n]} ]]; then
       fault_at[$n]=""
-      t_rel $(( now - t_plant )); t0=$t_rel_s
+      t_rel $(( now - t_release )); t0=$t_rel_s
       if [[ ${fault_kind[$n]} == kill ]]; then
-        note "fault: kill -9 $n"; kill -9 "${pid[$n]}" 2>/dev/null || true
+        note "fault: kill -9 $n (t = $t0 s)"; kill -9 "${pid[$n]}" 2>/dev/null || true
         fault_record "{\"fault\":\"kill:$n\",\"kind\":\"kill\",\"start_s\":$t0,\"end_s\":null}"
       else
-        note "fault: SIGSTOP $n for ${fault_len[$n]} s"; kill -STOP "${pid[$n]}" 2>/dev/null || true
+        note "fault: SIGSTOP $n for ${fault_len[$n]} s (t = $t0 s)"; kill -STOP "${pid[$n]}" 2>/dev/null || true
         ( sleep "${fault_len[$n]}"; kill -CONT "${pid[$n]}" 2>/dev/null || true; note "fault end: SIGCONT $n" ) &
         fault_record "{\"fault\":\"stop:$n\",\"kind\":\"stop\",\"start_s\":$t0,\"end_s\":$(awk -v a="$t0" -v l="${fault_len[$n]}" 'BEGIN { printf "%.3f", a + l }')}"
       fi
