@@ -34,12 +34,13 @@ kinds = {k["kind"]: k for k in s["kinds"]}
 if sorted(kinds) != ["can_outage", "dds_blackout", "kill_planner"]:
     problems.append(f"kinds {sorted(kinds)}")
 for name, k in kinds.items():
-    for field in ("trials", "collisions", "recovered", "safe_stops", "failed", "stopped",
+    for field in ("trials", "collisions", "collisions_before_fault", "recovered", "safe_stops", "failed", "stopped",
                   "time_to_stop_s", "time_to_recover_s", "stale_plan_ticks"):
         if field not in k:
             problems.append(f"{name}: no {field}")
-    if k.get("trials") != 1 or k.get("collisions") != 0:
-        problems.append(f"{name}: {k.get('trials')} trials, {k.get('collisions')} collisions")
+    if k.get("trials") != 1 or k.get("collisions") != 0 or k.get("collisions_before_fault") != 0:
+        problems.append(f"{name}: {k.get('trials')} trials, {k.get('collisions')} collisions, "
+                        f"{k.get('collisions_before_fault')} before the fault")
     # The merge or a safe stop, and nothing else.
     if k.get("recovered", 0) + k.get("safe_stops", 0) != 1:
         problems.append(f"{name}: recovered {k.get('recovered')}, safe stops {k.get('safe_stops')}")
