@@ -32,9 +32,16 @@
 #   removed at exit, on error and on SIGINT/SIGTERM/SIGHUP; the outcome JSON gains "hosts" (each
 #   host's address and veth byte counts, the frames the plant exchanged on each car's link).
 #   Default loopback: every process in this namespace, DDS on 127.0.0.1, one multicast CAN bus.
-#   --fault F, T s after the plant starts: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
+#   --fault F, T s after the plant releases the cars: kill:SERVICE:CAR:T (kill -9; SERVICE ne_farm, planner
 #   or tracker; CAR 0 to the scenario's cars - 1), kill:plant:T, stop:SERVICE:CAR:T:D (SIGSTOP
-#   for D s, then SIGCONT).
+#   for D s, then SIGCONT); with --hosts netns also dds_blackout:CAR:T:D (car CAR's DDS traffic to
+#   and from every other host dropped for D s: the LAN's bridge drops the UDP datagrams from and
+#   to the car's veth whose port is the run's DDS domain's, 7400 + 250 * domain + 0..249, the
+#   car's CAN link's port excepted; its services still talk to each other on the host) and
+#   can_outage:CAR:T:D (the datagrams of car CAR's CAN link dropped both ways for D s); nftables,
+#   a timed set element per fault (docs/operations.md, "Faults across hosts"). Each fault's start
+#   and end are logged ("fault: ...", "fault end: ...") and listed in the outcome JSON's "faults"
+#   (with the datagrams a network fault dropped).
 #   --kill-planner CAR:T is --fault kill:planner:CAR:T.
 #   --planner-delay-ms D, --actuation-delay-ms D: every planner's plan_delay_ms (each EgoPlan
 #   published D ms after it was built) and every tracker's command_delay_ms (each VESC command
@@ -45,7 +52,9 @@
 #   encrypted. The PKI is LOGS/pki: made there, or reused when it exists (identities for missing
 #   cars are added). The outcome JSON gains "secure": true.
 # The plant holds the cars at their starts until every reader of VehicleState has matched it
-# (mpog-plant --wait-readers; at most 25 s): --fault times count from the plant's process start.
+# (mpog-plant --wait-readers; at most 25 s): --fault times count from that release (the plant's
+# log line "...: starting"; t = 0 of its trace), so that a fault lands in the merge however long
+# the handshakes took (with --secure over netns on a loaded machine, 1-2.5 s).
 # Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
 # WATCHDOG_USEC; one that exits non-zero, or after its READY=1 stops sending WATCHDOG=1 for
 # --watchdog-sec (default $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL; before READY=1 it has
@@ -144,8 +153,17 @@ for f in ${faults[@]+"${faults[@]}"}; do
       [[ ${fa:-} =~ ^(0|[1-9][0-9]?)$ ]] && is_num "${fb:-}" && [[ -z ${fc:-} ]] && ok=1 ;;
     stop:ne_farm|stop:planner|stop:tracker)
       [[ ${fa:-} =~ ^(0|[1-9][0-9]?)$ ]] && is_num "${fb:-}" && is_num "${fc:-}" && ok=1 ;;
+    dds_blackout:*|can_outage:*)
+      [[ ${fsvc:-} =~ ^(0|[1-9][0-9]?)$ ]] && is_num "${fa:-}" && is_num "${fb:-}" && [[ -z ${fc:-} ]] && ok=1 ;;
   esac
-  [[ $ok -eq 1 ]] || { echo "launch.sh: bad --fault '$f' (kill:SERVICE:CAR:T, kill:plant:T or stop:SERVICE:CAR:T:D)" >&2; exit 2; }
+  [[ $ok -eq 1 ]] || { echo "launch.sh: bad --fault '$f' (kill:SERVICE:CAR:T, kill:plant:T, stop:SERVICE:CAR:T:D, dds_blackout:CAR:T:D or can_outage:CAR:T:D)" >&2; exit 2; }
+  if [[ $fkind == dds_blackout || $fkind == can_outage ]]; then
+    # Over loopback every process shares one network stack: nothing to cut between hosts.
+    [[ $hosts == netns ]] ||
+      { echo "launch.sh: --fault '$f': $fkind needs --hosts netns (over loopback it runs in the simulator only: mpog-sim faults)" >&2; exit 2; }
+    command -v nft >/dev/null ||
+      { echo "launch.sh: --fault '$f' needs nftables' nft (deploy/install-deps.sh)" >&2; exit 1; }
+  fi
 done
 for b in mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor; do
   [[ -x "$bin/$b" ]] || { echo "launch.sh: $bin/$b not built (cmake --build build)" >&2; exit 1; }
@@ -163,13 +181,16 @@ for k in ${strategy_of[@]+"${!strategy_of[@]}"}; do
 done
 for f in ${faults[@]+"${faults[@]}"}; do
   IFS=: read -r fkind fsvc fa _ <<<"$f"
-  [[ $fsvc == plant ]] || (( fa < num_cars )) ||
-    { echo "launch.sh: bad --fault '$f': car $fa, but the scenario has $num_cars cars (0 to $((num_cars - 1)))" >&2; exit 2; }
+  fcar=$fa
+  [[ $fkind == dds_blackout || $fkind == can_outage ]] && fcar=$fsvc
+  [[ $fsvc == plant ]] || (( fcar < num_cars )) ||
+    { echo "launch.sh: bad --fault '$f': car $fcar, but the scenario has $num_cars cars (0 to $((num_cars - 1)))" >&2; exit 2; }
 done
 export MPOG_DDS_DOMAIN=${MPOG_DDS_DOMAIN:-$(( $$ % 200 + 10 ))}
 [[ -n "$can" ]] || can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"
 if [[ -z "$logs" ]]; then logs=$(mktemp -d /tmp/mpog-launch.XXXXXX); fi
 mkdir -p "$logs"
+: >"$logs/faults.jsonl"
 cfg="$here/config"
 if [[ $secure -eq 1 ]]; then
   # Every process finds its identity in this directory by its own name (carK-planner, plant, ...).
@@ -184,7 +205,7 @@ fi
 subnet_prefix=10.213.0  # /24, only ever configured inside this run's namespaces
 run_id="r$$-$(printf %x "$EPOCHSECONDS")"
 netns_all=()      # every namespace this run made, the LAN's last
-declare -A ns_of addr_of  # host (plant, car0, ...) -> its namespace, its address
+declare -A ns_of addr_of lan_if_of  # host (plant, car0, ...) -> its namespace, its address, its veth on the LAN
 host_names=(plant)
 for (( k = 0; k < num_cars; k++ )); do host_names+=("car$k"); done
 netns_down_done=0
@@ -232,6 +253,7 @@ if [[ $hosts == netns ]]; then
     ip netns exec "$ns" sysctl -qw net.ipv6.conf.all.disable_ipv6=1 net.ipv6.conf.default.disable_ipv6=1 ||
       netns_fail "sysctl in $ns"
     # The pair is made inside the namespaces (never in the root one): eth0 on the host, vK on the LAN.
+    lan_if_of[$h]=v$i
     ip -n "$lan" link add "v$i" type veth peer name eth0 netns "$ns" || netns_fail "the veth pair of $h"
     ip -n "$lan" link set "v$i" master br0 up || netns_fail "v$i to br0"
     ip -n "$ns" addr add "${addr_of[$h]}/24" dev eth0 || netns_fail "the address of $h"
@@ -251,11 +273,12 @@ on_host() {  # host -> the array on_host_cmd
   [[ $hosts == netns ]] || return 0
   on_host_cmd=(ip netns exec "${ns_of[$1]}" env "MPOG_DDS_PARTICIPANT_PROFILE=host_$1")
 }
-# Car K's CAN: its tracker's URI and the plant's side of it.
+# Car K's CAN: its tracker's URI and the plant's side of it (netns: port can_port_base + K).
+can_port_base=20000
 tracker_can=() plant_can=()
 for (( k = 0; k < num_cars; k++ )); do
   if [[ $hosts == netns ]]; then
-    port=$(( 20000 + k ))
+    port=$(( can_port_base + k ))
     tracker_can+=("udp://${addr_of[car$k]}:$port/${addr_of[plant]}:$port")
     plant_can+=("udp://${addr_of[plant]}:$port/${addr_of[car$k]}:$port")
   else
@@ -280,8 +303,74 @@ stop_all() {
   for n in "${!pid[@]}"; do [[ -n ${pid[$n]} ]] && kill -TERM "${pid[$n]}" 2>/dev/null; done
   for p in $monitor_pid $plant_pid $listener_pid; do kill -TERM "$p" 2>/dev/null || true; done
 }
-trap 'stop_all; netns_down' EXIT
 us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer microseconds
+# Network faults (--hosts netns; docs/operations.md, "Faults across hosts"): an nft table in the
+# LAN's namespace filters what its bridge forwards. Per dds_blackout or can_outage fault J, a set
+# cut_J of the LAN's veths (timeout flag) and two rules that drop the car's datagrams while its
+# veth is in the set: from the car (iifname, "fJ_out") and to it (oifname, "fJ_in"). The fault is
+# one element, the car's veth, added with a timeout of its length: the kernel ends it on time,
+# whatever the launcher's latency. Nothing on the car's host changes (its services still reach
+# each other, its sends succeed: the datagrams are lost on the wire). Starts and ends, and every
+# other fault's injection, go to LOGS/faults.jsonl (the outcome's "faults", with each rule's
+# counter: the datagrams it dropped).
+net_kind=() net_car=() net_at=() net_len=() net_end=()
+dds_port_lo="" dds_port_hi=""
+fault_record() { printf '%s\n' "$1" >>"$logs/faults.jsonl"; }
+t_rel() {  # microseconds since the plant's start -> seconds, 3 decimals, into $t_rel_s (no fork)
+  printf -v t_rel_s '%d.%03d' $(($1 / 1000000)) $(($1 % 1000000 / 1000))
+}
+# nft in the LAN's namespace: nsenter joins its network namespace only (ip netns exec also
+# remounts /sys: tens of ms more on a busy machine).
+nft_lan() { nsenter --net="/run/netns/$lan" nft "$@"; }
+net_match() {  # kind car -> what its rules match: the domain's UDP ports but the car's CAN link's, or those
+  local port=$(( can_port_base + $2 ))
+  if [[ $1 == dds_blackout ]]; then echo "udp dport $dds_port_lo-$dds_port_hi udp dport != $port"
+  else echo "udp dport $port"; fi
+}
+net_failed=0
+if [[ $hosts == netns ]]; then
+  if [[ $MPOG_DDS_DOMAIN =~ ^[0-9]+$ ]]; then  # else the services refuse it, naming it
+    dds_port_lo=$(( 7400 + 250 * MPOG_DDS_DOMAIN ))  # Fast DDS's ports of a domain: PB + DG * domain + 0..249
+    dds_port_hi=$(( dds_port_lo + 249 ))
+  fi
+  rules="" j=0
+  for f in ${faults[@]+"${faults[@]}"}; do
+    IFS=: read -r fkind fsvc _ <<<"$f"
+    [[ $fkind == dds_blackout || $fkind == can_outage ]] || continue
+    m=$(net_match "$fkind" "$fsvc")
+    rules+="  set cut_$j { type ifname; flags timeout; }
+  chain forward_$j { type filter hook forward priority $j; policy accept;
+    iifname @cut_$j $m counter drop comment \"f${j}_out\"
+    oifname @cut_$j $m counter drop comment \"f${j}_in\"
+  }
+"
+    j=$((j + 1))
+  done
+  if [[ -n $rules ]]; then
+    printf 'table bridge mpog_faults {\n%s}\n' "$rules" | nft_lan -f - 2>>"$logs/nft.log" ||
+      { echo "launch.sh: the faults' nft table in $lan failed ($logs/nft.log)" >&2; exit 1; }
+  fi
+fi
+net_fault_start() {  # index j: car K's veth into cut_j for the fault's length
+  local j=$1 k=${net_car[$1]} t0 t1 ms
+  ms=$(( $(us "${net_len[$j]}") / 1000 ))
+  t0=$(( ${EPOCHREALTIME/./} - t_release ))
+  if ! nft_lan add element bridge mpog_faults "cut_$j" "{ \"${lan_if_of[car$k]}\" timeout ${ms}ms }" 2>>"$logs/nft.log"; then
+    note "fault: ${net_kind[$j]} car $k could not be made (nft; $logs/nft.log)"
+    net_failed=1
+    return 0
+  fi
+  t1=$(( ${EPOCHREALTIME/./} - t_release ))
+  net_end[$j]=$(( t_release + t1 + ms * 1000 ))
+  t_rel "$t1"
+  note "fault: ${net_kind[$j]} car $k for ${net_len[$j]} s (t = $t_rel_s s; the LAN bridge drops $(net_match "${net_kind[$j]}" "$k") to and from ${lan_if_of[car$k]})"
+  local s e l
+  t_rel "$t1"; s=$t_rel_s; t_rel $(( t1 + ms * 1000 )); e=$t_rel_s; t_rel $(( t1 - t0 )); l=$t_rel_s
+  # start_s: the element was in place (the command returned); end_s: its timeout from then (the
+  # cut ends at most start_latency_s earlier, when the element went in).
+  fault_record "{\"fault\":\"${net_kind[$j]}:$k\",\"kind\":\"${net_kind[$j]}\",\"car\":$k,\"index\":$j,\"start_s\":$s,\"end_s\":$e,\"start_latency_s\":$l}"
+}
+trap 'stop_all; netns_down' EXIT
 restart_us=$(us "$restart_sec")
 watchdog_us=$(us "$watchdog_sec")
 start_timeout_us=90000000  # systemd's default TimeoutStartSec (the units do not set it)
@@ -339,19 +428,46 @@ note() {
   printf 'launch.sh: %d.%02d s: %s\n' $((t / 1000000)) $((t % 1000000 / 10000)) "$*" >&2
 }
 
-# Faults, each at its time after the plant's start.
+# Faults, each at its time after the plant released the cars (its log's "...: starting", the
+# plant trace's t = 0): until then their times are offsets, made absolute by arm_faults.
+plant_kill_at=""
 for f in ${faults[@]+"${faults[@]}"}; do
   IFS=: read -r fkind fsvc fa fb fc <<<"$f"
   if [[ $fsvc == plant ]]; then
-    ( sleep "$fa"; kill -9 "$plant_pid" 2>/dev/null || true ) &
+    plant_kill_at=$fa
+    continue
+  fi
+  if [[ $fkind == dds_blackout || $fkind == can_outage ]]; then
+    net_kind+=("$fkind") net_car+=("$fsvc") net_at+=("$(us "$fa")") net_len+=("$fb")
+    net_end+=("")
     continue
   fi
   n="${fsvc}_$fa"
   injected[$n]=1
-  fault_at[$n]=$(( t_plant + $(us "$fb") ))
+  fault_at[$n]=$(us "$fb")
   fault_kind[$n]=$fkind
   fault_len[$n]=${fc:-0}
 done
+t_release=""
+arm_faults() {  # once the plant's log says it released the cars
+  local line rem
+  line=$(grep -m 1 -- ': starting' "$logs/plant.log" 2>/dev/null) || return 0
+  # "[YYYY-MM-DD HH:MM:SS.mmm] [info] 7 VehicleState readers matched after 1.275 s: starting"
+  t_release=$(date -d "${line:1:23}" +%s%6N 2>/dev/null) || t_release=${EPOCHREALTIME/./}
+  t_rel $(( t_release - t_plant ))
+  note "the plant released the cars at $t_rel_s s (fault times count from here: the trace's t = 0)"
+  for n in "${services[@]}"; do
+    [[ -n ${fault_at[$n]} ]] && fault_at[$n]=$(( t_release + fault_at[$n] ))
+  done
+  for j in "${!net_kind[@]}"; do net_at[$j]=$(( t_release + net_at[$j] )); done
+  if [[ -n $plant_kill_at ]]; then
+    rem=$(( t_release + $(us "$plant_kill_at") - ${EPOCHREALTIME/./} ))
+    (( rem > 0 )) || rem=0
+    ( sleep "$(( rem / 1000000 )).$(printf %06d $(( rem % 1000000 )))"; note "fault: kill -9 the plant"
+      kill -9 "$plant_pid" 2>/dev/null || true ) &
+    fault_record "{\"fault\":\"kill:plant\",\"kind\":\"kill\",\"start_s\":$plant_kill_at,\"end_s\":null}"
+  fi
+}
 
 # Supervision until the monitor ends the run (duration, every car merged, or its own limits). Integer
 # microseconds from $EPOCHREALTIME: the loop forks only for the keep-alive files' times.
@@ -361,6 +477,7 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
   sleep 0.05
   tick=$((tick + 1))
   now=${EPOCHREALTIME/./}
+  if [[ -z $t_release ]]; then arm_faults; fi
   if ! kill -0 "$plant_pid" 2>/dev/null; then
     prc=0; wait "$plant_pid" || prc=$?
     note "the plant exited ($prc) before the run ended: ending the run"
@@ -368,14 +485,25 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
     plant_pid=""
     break
   fi
+  for j in "${!net_kind[@]}"; do
+    [[ -n $t_release ]] || break
+    if [[ -n ${net_at[$j]} && $now -ge ${net_at[$j]} ]]; then net_at[$j]=""; net_fault_start "$j"; fi
+    if [[ -n ${net_end[$j]} && $now -ge ${net_end[$j]} ]]; then  # the kernel ended it: the log says so
+      net_end[$j]=""; t_rel $(( now - t_release ))
+      note "fault end: ${net_kind[$j]} car ${net_car[$j]} (its element's timeout; logged at $t_rel_s s)"
+    fi
+  done
   for n in "${services[@]}"; do
-    if [[ -n ${fault_at[$n]} && $now -ge ${fault_at[$n]} ]]; then
+    if [[ -n $t_release && -n ${fault_at[$n]} && $now -ge ${fault_at[$n]} ]]; then
       fault_at[$n]=""
+      t_rel $(( now - t_release )); t0=$t_rel_s
       if [[ ${fault_kind[$n]} == kill ]]; then
-        note "fault: kill -9 $n"; kill -9 "${pid[$n]}" 2>/dev/null || true
+        note "fault: kill -9 $n (t = $t0 s)"; kill -9 "${pid[$n]}" 2>/dev/null || true
+        fault_record "{\"fault\":\"kill:$n\",\"kind\":\"kill\",\"start_s\":$t0,\"end_s\":null}"
       else
-        note "fault: SIGSTOP $n for ${fault_len[$n]} s"; kill -STOP "${pid[$n]}" 2>/dev/null || true
-        ( sleep "${fault_len[$n]}"; kill -CONT "${pid[$n]}" 2>/dev/null || true ) &
+        note "fault: SIGSTOP $n for ${fault_len[$n]} s (t = $t0 s)"; kill -STOP "${pid[$n]}" 2>/dev/null || true
+        ( sleep "${fault_len[$n]}"; kill -CONT "${pid[$n]}" 2>/dev/null || true; note "fault end: SIGCONT $n" ) &
+        fault_record "{\"fault\":\"stop:$n\",\"kind\":\"stop\",\"start_s\":$t0,\"end_s\":$(awk -v a="$t0" -v l="${fault_len[$n]}" 'BEGIN { printf "%.3f", a + l }')}"
       fi
     fi
     if [[ -n ${restart_at[$n]} ]]; then
@@ -423,6 +551,15 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
   done
 done
 
+# A network fault still on when the run ends goes with the LAN's namespace; one not yet begun
+# never was. The rules' counters (the datagrams each dropped) go into the outcome's "faults".
+for j in "${!net_kind[@]}"; do
+  [[ -z ${net_end[$j]} ]] || note "fault: ${net_kind[$j]} car ${net_car[$j]} still on at the run's end"
+  [[ -z ${net_at[$j]} ]] || note "fault: ${net_kind[$j]} car ${net_car[$j]} not injected: the run ended first"
+done
+if [[ ${#net_kind[@]} -gt 0 ]]; then
+  nft_lan -j list table bridge mpog_faults >"$logs/nft_counters.json" 2>>"$logs/nft.log" || net_failed=1
+fi
 monitor_rc=0
 if [[ $plant_died -eq 1 ]]; then
   # The monitor notices the silence itself (state_silence_s); give it that long, then stop it.
@@ -457,6 +594,7 @@ for n in "${services[@]}"; do
     failed=1
   fi
 done
+[[ $net_failed -eq 0 ]] || { echo "launch.sh: a network fault could not be injected or its counters read ($logs/nft.log)" >&2; failed=1; }
 if [[ -n $plant_pid ]]; then
   rc=0; wait "$plant_pid" || rc=$?
   [[ $rc -eq 0 ]] || { echo "launch.sh: mpog-plant exited with $rc (log: $logs/plant.log)" >&2; failed=1; }
@@ -535,6 +673,27 @@ except OSError:
 for k, c in enumerate(o.get("cars", [])):
     c["vesc_timeouts"] = timeouts.get(k, 0)
 o["supervision"] = sup
+# The faults as injected: kind, start and end (s after the plant's start), datagrams dropped.
+try:
+    o["faults"] = [json.loads(l) for l in open(plant_log.rsplit("/", 1)[0] + "/faults.jsonl")
+                   if l.strip()]
+except (OSError, ValueError):
+    o["faults"] = None
+# The network faults' rules' counters (nft -j list of the LAN's table, "fJ_in" / "fJ_out").
+counters = {}
+try:
+    for item in json.load(open(plant_log.rsplit("/", 1)[0] + "/nft_counters.json"))["nftables"]:
+        rule = item.get("rule")
+        if rule and rule.get("comment"):
+            for ex in rule["expr"]:
+                if "counter" in ex:
+                    counters[rule["comment"]] = ex["counter"]["packets"]
+except (OSError, ValueError, KeyError):
+    pass
+for f in o["faults"] or []:
+    if "index" in f:
+        f["dropped_in"] = counters.get(f"f{f['index']}_in")
+        f["dropped_out"] = counters.get(f"f{f['index']}_out")
 incidents = list(o.get("incidents", []))
 for name, s in sup.items():
     if name == "plant_died":
