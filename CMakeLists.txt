@@ -64,12 +64,14 @@ if(MPOG_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
-# Helper: an mpog library with the repository root as its include root ("common/lane.h").
+# Helper: an mpog library with the repository root as its include root ("common/lane.h"). Both
+# the root and the warnings are build-tree only: the libraries exported for other projects
+# (cmake/mpog_export.cmake) carry neither into their installed interface.
 function(mpog_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_library(${name} STATIC ${ARG_SOURCES})
-  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
-  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE mpog_warnings)
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE $<BUILD_INTERFACE:mpog_warnings>)
   set_target_properties(${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
 endfunction()
 
@@ -221,6 +223,10 @@ set(MPOG_REL_SYSCONFDIR \"${CMAKE_INSTALL_SYSCONFDIR}\")
 set(MPOG_REL_DATADIR \"${CMAKE_INSTALL_DATADIR}\")
 include(\"${PROJECT_SOURCE_DIR}/cmake/mpog_install_step.cmake\")
 ")
+
+# The game core and the hardware layer for other projects: find_package(mpog) and pkg-config
+# (cmake/mpog_export.cmake; docs/operations.md, "Using mpog from another project").
+include(cmake/mpog_export.cmake)
 
 # The layering rules recorded by mpog_forbid_link_deps, checked once every target exists.
 mpog_check_forbidden_link_deps()

@@ -503,6 +503,12 @@ add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_ver
 add_test(NAME ops_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/install.sh
   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(ops_install ops_units_verify PROPERTIES TIMEOUT 120)
+# The game core and the hardware layer for other projects: cmake --install --component dev into a
+# temporary prefix, then tests/export_consumer built against it through find_package(mpog) and
+# through pkg-config, and run (cmake/mpog_export.cmake).
+add_test(NAME ops_export COMMAND ${CMAKE_COMMAND} -E env CXX=${CMAKE_CXX_COMPILER}
+  ${CMAKE_CURRENT_SOURCE_DIR}/ops/export.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(ops_export PROPERTIES TIMEOUT 300)
 # Both install from this build tree (its install_manifest.txt): one at a time.
 set_tests_properties(ops_install ops_units_verify PROPERTIES RESOURCE_LOCK mpog_install)
 # Log lines for journald: syslog priority prefixes under systemd (JOURNAL_STREAM), unchanged
