@@ -357,8 +357,10 @@ const std::vector<KnownTopic>& known_topics() {
 }  // namespace
 
 bool is_inspect_command(const char* name) {
-  return std::strcmp(name, "list") == 0 || std::strcmp(name, "echo") == 0 ||
-         std::strcmp(name, "hz") == 0 || std::strcmp(name, "delay") == 0;
+  for (const char* c : kInspectCommands) {
+    if (std::strcmp(name, c) == 0) return true;
+  }
+  return false;
 }
 
 int run_inspect(int argc, char** argv) {

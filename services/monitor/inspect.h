@@ -9,7 +9,9 @@
 
 namespace mpog::services {
 
-// True for the names run_inspect handles.
+// The names run_inspect handles.
+inline constexpr const char* kInspectCommands[] = {"list", "echo", "hz", "delay"};
+// True for one of kInspectCommands.
 bool is_inspect_command(const char* name);
 // argv[0] is the command (list, echo, hz, delay). Returns the exit code: 0 done, 1 nothing
 // discovered / no sample within --timeout-s, 2 bad usage (an unknown topic lists the known ones).

@@ -11,6 +11,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <memory>
 #include <vector>
@@ -20,6 +21,7 @@
 #include "GameModesTopic.h"
 #include "TrackerStatusTopic.h"
 #include "VehicleStateTopic.h"
+#include "cli/app.h"
 #include "common/dds/participant.h"
 #include "common/dds/security.h"
 #include "common/dds/subscriber.h"
@@ -38,6 +40,9 @@ using namespace mpog;
 using namespace mpog::nodes;
 using namespace mpog::runtime;
 using namespace mpog::services;
+
+// The default command's name (also without the word).
+constexpr const char* kMergeCommand = "merge";
 
 int run(const Config& c) {
   const MergeSetup setup = load_service_scenario(c);
@@ -158,6 +163,14 @@ int run(const Config& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc >= 2 && std::strcmp(argv[1], mpog::cli::kCompletionOption) == 0) {
+    // `mpog-monitor <TAB>` (deploy/completion/mpog.bash): the commands, then (start_service
+    // below prints them) the merge's options.
+    std::puts(kMergeCommand);
+    for (const char* c : mpog::services::kInspectCommands) std::puts(c);
+    for (const char* c : mpog::services::kRecordCommands) std::puts(c);
+    std::puts(mpog::services::kServeCommand);
+  }
   if (argc >= 2 && mpog::services::is_inspect_command(argv[1])) {
     return mpog::services::run_inspect(argc - 1, argv + 1);
   }
@@ -167,7 +180,7 @@ int main(int argc, char** argv) {
   if (argc >= 2 && mpog::services::is_serve_command(argv[1])) {
     return mpog::services::run_serve(argc - 1, argv + 1);
   }
-  if (argc >= 2 && std::string(argv[1]) == "merge") {
+  if (argc >= 2 && std::strcmp(argv[1], kMergeCommand) == 0) {
     // `merge` is the default command: drop the word and parse the rest as before.
     argv[1] = argv[0];
     ++argv;

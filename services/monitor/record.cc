@@ -408,7 +408,10 @@ int run_play(const Options& o) {
 }  // namespace
 
 bool is_record_command(const char* name) {
-  return std::strcmp(name, "record") == 0 || std::strcmp(name, "play") == 0;
+  for (const char* c : kRecordCommands) {
+    if (std::strcmp(name, c) == 0) return true;
+  }
+  return false;
 }
 
 int run_record_command(int argc, char** argv) {

@@ -20,7 +20,9 @@
 
 namespace mpog::services {
 
-// True for "record" and "play".
+// The names run_record_command handles.
+inline constexpr const char* kRecordCommands[] = {"record", "play"};
+// True for one of kRecordCommands.
 bool is_record_command(const char* name);
 // argv[0] is the command. Returns the exit code: 0 done; 1 a file that cannot be written or read
 // (truncated, corrupt, wrong schema), nothing recorded within --timeout-s, readers not found

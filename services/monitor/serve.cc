@@ -265,7 +265,7 @@ int serve(const Options& o) {
 }  // namespace
 
 bool is_serve_command(const char* name) {
-  return std::strcmp(name, "serve") == 0;
+  return std::strcmp(name, kServeCommand) == 0;
 }
 
 int run_serve(int argc, char** argv) {

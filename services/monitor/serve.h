@@ -14,7 +14,9 @@
 
 namespace mpog::services {
 
-// True for "serve".
+// The name run_serve handles.
+inline constexpr const char* kServeCommand = "serve";
+// True for kServeCommand.
 bool is_serve_command(const char* name);
 // argv[0] is the command. Returns the exit code: 0 stopped by SIGINT/SIGTERM or --duration-s; 1 the
 // port cannot be listened on (in use), the page's files are missing; 2 bad usage.

@@ -100,6 +100,16 @@ grep -qx ambiguous <<<"$(complete_words mpog-sim study am)" || fail "mpog-sim st
 grep -qx -e --plan-timeout-s <<<"$(complete_words mpog-tracker --plan-t)" ||
   fail "mpog-tracker --plan-t<TAB> lacks --plan-timeout-s"
 grep -qx dump <<<"$(complete_words mpog-can d)" || fail "mpog-can d<TAB> lacks dump"
+# mpog-monitor dispatches its commands itself (services/monitor/main.cc): its top level offers
+# every one of them beside the merge's options, and each command its own options.
+words=$(complete_words mpog-monitor '')
+for c in merge list echo hz delay record play serve; do
+  grep -qx "$c" <<<"$words" || fail "mpog-monitor <TAB> lacks $c"
+done
+grep -qx -e --duration-s <<<"$words" || fail "mpog-monitor <TAB> lacks the merge's --duration-s"
+[[ $(complete_words mpog-monitor l) == list ]] || fail "mpog-monitor l<TAB>: '$(complete_words mpog-monitor l)', not list"
+grep -qx -e --window <<<"$(complete_words mpog-monitor hz --win)" ||
+  fail "mpog-monitor hz --win<TAB> lacks --window"
 grep -qx -e --decode-vesc <<<"$(complete_words mpog-can dump mem:x --dec)" ||
   fail "mpog-can dump mem:x --dec<TAB> lacks --decode-vesc"
 
