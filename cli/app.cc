@@ -111,18 +111,33 @@ CLI::Option* flag(CLI::App& app, const std::string& names, const std::string& he
   return opt;
 }
 
-int64_t to_int(const std::string& text, int64_t lo, int64_t hi) {
+namespace {
+
+bool is_integer_syntax(const std::string& text) {
   std::size_t i = (!text.empty() && (text[0] == '-' || text[0] == '+')) ? 1 : 0;
   bool digits = i < text.size();
   for (std::size_t k = i; k < text.size(); ++k) digits = digits && text[k] >= '0' && text[k] <= '9';
-  if (!digits) throw CLI::ValidationError("not an integer: '" + text + "'");
+  return digits;
+}
+
+}  // namespace
+
+std::optional<int64_t> parse_integer(const std::string& text) {
+  if (!is_integer_syntax(text)) return std::nullopt;
   errno = 0;
   const long long v = std::strtoll(text.c_str(), nullptr, 10);
-  if (errno == ERANGE || v < lo || v > hi) {
+  if (errno == ERANGE) return std::nullopt;
+  return static_cast<int64_t>(v);
+}
+
+int64_t to_int(const std::string& text, int64_t lo, int64_t hi) {
+  if (!is_integer_syntax(text)) throw CLI::ValidationError("not an integer: '" + text + "'");
+  const std::optional<int64_t> v = parse_integer(text);
+  if (!v || *v < lo || *v > hi) {
     throw CLI::ValidationError("must be in " + std::to_string(lo) + ".." + std::to_string(hi) +
                                ", got " + text);
   }
-  return v;
+  return *v;
 }
 
 double to_double(const std::string& text) {

@@ -45,11 +45,16 @@ CLI::Option* value(CLI::App& app, const std::string& names, const std::string& v
 CLI::Option* flag(CLI::App& app, const std::string& names, const std::string& help,
                   std::function<void()> on_flag);
 
-// For an option's callback (CLI11 puts the option's name in front of the message): strict decimal
-// integers, digits with an optional sign and nothing else; a value beyond int64 or outside
-// [lo, hi] throws CLI::ValidationError "must be in LO..HI, got TEXT", which parse() reports as
+// The one integer syntax of every tool, its options and its config keys: a strict decimal integer,
+// digits with an optional sign and nothing else (no spaces, no "0x"), within int64; std::nullopt
+// otherwise.
+std::optional<int64_t> parse_integer(const std::string& text);
+// For an option's callback (CLI11 puts the option's name in front of the message): parse_integer;
+// a text that is not one throws CLI::ValidationError "not an integer: 'TEXT'", a value beyond
+// int64 or outside [lo, hi] "must be in LO..HI, got TEXT", which parse() reports as
 // "--flag: must be in LO..HI, got TEXT" with exit code 2.
-int64_t to_int(const std::string& text, int64_t lo, int64_t hi);
+int64_t to_int(const std::string& text, int64_t lo = std::numeric_limits<int64_t>::min(),
+               int64_t hi = std::numeric_limits<int64_t>::max());
 // A finite double (strtod syntax, the whole text), or CLI::ValidationError.
 double to_double(const std::string& text);
 

@@ -166,11 +166,9 @@ double Config::get_double(const std::string& key, double min, double max) const 
 }
 
 int64_t Config::get_int(const std::string& key, int64_t min, int64_t max) const {
-  const std::string& v = entry(key).value;
-  errno = 0;
-  char* end = nullptr;
-  const long long n = std::strtoll(v.c_str(), &end, 10);
-  if (v.empty() || end != v.c_str() + v.size() || errno != 0) fail(key, "not an integer");
+  const std::optional<int64_t> parsed = cli::parse_integer(entry(key).value);
+  if (!parsed) fail(key, "not an integer");
+  const int64_t n = *parsed;
   if (n < min || n > max) {
     fail(key, "out of range [" + std::to_string(min) + ", " + std::to_string(max) + "]");
   }

@@ -297,15 +297,15 @@ int main_orders(int argc, char** argv) {
              [&](const std::string&, const char* next) { o.scenario = next; });
   cli::value(*app, "--seed", "S",
              "S > 0: the start jittered as the study does (default 0: the scenario's start)",
-             [&](const std::string& a, const char* next) {
-               const long s = cli::parse_int(kProgram, a, next);
+             [&](const std::string&, const char* next) {
+               const long s = cli::to_int(next);
                if (s < 0)
                  cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
                o.seed = static_cast<uint64_t>(s);
              });
   cli::value(*app, "--threads", "N", "thread-pool size (default 2)",
-             [&](const std::string& a, const char* next) {
-               o.threads = cli::parse_int_in(kProgram, a, next, 1, 64);
+             [&](const std::string&, const char* next) {
+               o.threads = static_cast<int>(cli::to_int(next, 1, 64));
              });
   cli::value(*app, "--svg", "FILE", "draw the passing orders' trajectories",
              [&](const std::string&, const char* next) { o.svg = next; });

@@ -89,17 +89,6 @@ double parse_non_negative(const std::string& flag, const char* text) {
   return v;
 }
 
-long parse_long(const std::string& flag, const std::string& text, long lo, long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (text.empty() || *end != '\0' || errno != 0 || v < lo || v > hi) {
-    throw UsageError(flag + ": expected an integer in [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "], got '" + text + "'");
-  }
-  return v;
-}
-
 // "CAR:REST" (split at the first ':').
 std::pair<int, std::string> parse_car_arg(const std::string& flag, const char* text) {
   if (text == nullptr) throw UsageError(flag + " needs CAR:VALUE");
@@ -108,8 +97,7 @@ std::pair<int, std::string> parse_car_arg(const std::string& flag, const char* t
   if (colon == std::string::npos || colon + 1 >= s.size()) {
     throw UsageError(flag + ": expected CAR:VALUE, got '" + s + "'");
   }
-  const int car =
-      static_cast<int>(parse_long(flag + " car", s.substr(0, colon), 0, PlantConfig::kMaxCars - 1));
+  const int car = static_cast<int>(cli::to_int(s.substr(0, colon), 0, PlantConfig::kMaxCars - 1));
   return {car, s.substr(colon + 1)};
 }
 
@@ -157,13 +145,13 @@ std::optional<int> parse_options(int argc, char** argv, Options* out) {
       ->group("Scenario and cars");
   cli::value(app, "--seed", "N",
              "the starts jittered by the scenario's amplitudes (default 0: none)",
-             [&](const std::string& a, const char* next) {
-               o.seed = static_cast<uint64_t>(parse_long(a, next, 0, 1L << 62));
+             [&](const std::string&, const char* next) {
+               o.seed = static_cast<uint64_t>(cli::to_int(next, 0, 1L << 62));
              })
       ->group("Scenario and cars");
   cli::value(app, "--cars", "N", "the scenario's cars 0..N-1 (default: every car of the scenario)",
-             [&](const std::string& a, const char* next) {
-               o.cars = static_cast<int>(parse_long(a, next, 1, PlantConfig::kMaxCars));
+             [&](const std::string&, const char* next) {
+               o.cars = static_cast<int>(cli::to_int(next, 1, PlantConfig::kMaxCars));
              })
       ->group("Scenario and cars");
   cli::value(app, "--car", "CAR:URI",
@@ -182,7 +170,7 @@ std::optional<int> parse_options(int argc, char** argv, Options* out) {
              "that VESC's controller id, 0..254 (default: the scenario's)",
              [&](const std::string& a, const char* next) {
                const auto [car, id] = parse_car_arg(a, next);
-               o.vesc_id[car] = static_cast<int>(parse_long(a + " id", id, 0, 254));
+               o.vesc_id[car] = static_cast<int>(cli::to_int(id, 0, 254));
              })
       ->group("Scenario and cars");
   const auto on_script = [&](const std::string& a, const char* next) {
@@ -276,8 +264,8 @@ std::optional<int> parse_options(int argc, char** argv, Options* out) {
              "hold the cars at their starts until N readers of VehicleState have matched (at most "
              "--wait-timeout-s, default 10; then a warning and the run starts anyway). Default 0: "
              "start at once. With DDS Security each reader is a handshake (deploy/launch.sh)",
-             [&](const std::string& a, const char* next) {
-               o.wait_readers = static_cast<int>(parse_long(a, next, 0, 1000));
+             [&](const std::string&, const char* next) {
+               o.wait_readers = static_cast<int>(cli::to_int(next, 0, 1000));
              })
       ->group("Output");
   cli::value(app, "--wait-timeout-s", "S", "the longest --wait-readers waits (default 10)",

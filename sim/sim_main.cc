@@ -359,8 +359,7 @@ int main_merge(int argc, char** argv) {
                  cli::usage_error(kProgram, "--strategy: expected CAR:NAME, got '" + v + "'");
                }
                const std::string car = v.substr(0, colon);
-               const int k = static_cast<int>(
-                   cli::parse_int_in(kProgram, a, car.c_str(), 0, kMaxPlayers - 1));
+               const int k = static_cast<int>(cli::to_int(car, 0, kMaxPlayers - 1));
                car_strategies.emplace_back(k, parse_strategy_or_exit(a, v.c_str() + colon + 1));
              });
   cli::value(*app, "--perturb", "none|sine|noise|ambiguous",
@@ -422,8 +421,8 @@ int main_merge(int argc, char** argv) {
                o.observation_latency_s = o.actuation_latency_s = l * 1e-3;
              });
   cli::value(*app, "--seed", "N", "randomises the start around the symmetric one (default 1)",
-             [&](const std::string& a, const char* next) {
-               const long s = cli::parse_int(kProgram, a, next);
+             [&](const std::string&, const char* next) {
+               const long s = cli::to_int(next);
                if (s < 0)
                  cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
                o.seed = static_cast<uint64_t>(s);
@@ -613,23 +612,23 @@ int main_merge(int argc, char** argv) {
 // The options every batch of runs takes (matrix, faults): --trials N, --seed S, --jobs J.
 void add_runs_options(CLI::App& app, long* trials, long* seed, long* jobs) {
   cli::value(app, "--trials", "N", "the number of randomised trials (required, >= 1)",
-             [trials](const std::string& a, const char* next) {
-               *trials = cli::parse_int(kProgram, a, next);
+             [trials](const std::string&, const char* next) {
+               *trials = cli::to_int(next);
                if (*trials < 1) {
                  cli::usage_error(kProgram, "--trials must be >= 1, got " + std::string(next));
                }
              });
   cli::value(app, "--seed", "S", "the first trial's seed (default 1)",
-             [seed](const std::string& a, const char* next) {
-               *seed = cli::parse_int(kProgram, a, next);
+             [seed](const std::string&, const char* next) {
+               *seed = cli::to_int(next);
                if (*seed < 0) {
                  cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
                }
              });
   cli::value(app, "--jobs", "J",
              "run the independent trials on J threads (default 1); the results do not depend on J",
-             [jobs](const std::string& a, const char* next) {
-               *jobs = cli::parse_int_in(kProgram, a, next, 1, 64);
+             [jobs](const std::string&, const char* next) {
+               *jobs = static_cast<int>(cli::to_int(next, 1, 64));
              });
 }
 
@@ -1698,22 +1697,22 @@ int main_study(int argc, char** argv) {
   double min_hz = 1.0;
   auto app = cli::make_app("mpog-sim study " + what, study_description(what));
   cli::value(*app, "--seeds", "N", "the number of seeds (medians over them)",
-             [&](const std::string& a, const char* next) {
-               const long n = cli::parse_int(kProgram, a, next);
+             [&](const std::string&, const char* next) {
+               const long n = cli::to_int(next);
                if (n < 1)
                  cli::usage_error(kProgram, "--seeds must be >= 1, got " + std::string(next));
                c.seeds = static_cast<int>(n);
              });
   cli::value(*app, "--seed", "S", "the first seed (default 1)",
-             [&](const std::string& a, const char* next) {
-               c.seed = cli::parse_int(kProgram, a, next);
+             [&](const std::string&, const char* next) {
+               c.seed = cli::to_int(next);
                if (c.seed < 0)
                  cli::usage_error(kProgram, "--seed must be >= 0, got " + std::string(next));
              });
   cli::value(*app, "--jobs", "J",
              "run the independent runs on J threads (default 1); the results do not depend on J",
-             [&](const std::string& a, const char* next) {
-               c.jobs = cli::parse_int_in(kProgram, a, next, 1, 64);
+             [&](const std::string&, const char* next) {
+               c.jobs = static_cast<int>(cli::to_int(next, 1, 64));
              });
   cli::flag(*app, "--json", "one JSON object instead of the table", [&] { c.json = true; });
   cli::value(*app, "--scenario", "NAME|PATH",
@@ -1900,8 +1899,8 @@ int main_modes(int argc, char** argv) {
                  cli::usage_error(kProgram, "--beta must be > 0, got " + std::string(next));
              });
   cli::value(*app, "--threads", "N", "thread-pool size for the modes (default 2)",
-             [&](const std::string& a, const char* next) {
-               o.threads = cli::parse_int_in(kProgram, a, next, 1, 64);
+             [&](const std::string&, const char* next) {
+               o.threads = static_cast<int>(cli::to_int(next, 1, 64));
              });
   if (auto rc = cli::parse(*app, argc - 1, argv + 1)) return *rc;
   return run_modes(o);

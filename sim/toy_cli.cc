@@ -5,13 +5,14 @@
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
-#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -30,14 +31,11 @@ bool parse_double(const std::string& text, double* value) {
 }
 
 bool parse_int(const std::string& text, int* value) {
-  if (text.empty()) return false;
-  errno = 0;
-  char* end = nullptr;
-  const long v = std::strtol(text.c_str(), &end, 10);
-  if (end != text.c_str() + text.size() || errno == ERANGE || v < INT_MIN || v > INT_MAX) {
+  const std::optional<int64_t> v = cli::parse_integer(text);
+  if (!v || *v < std::numeric_limits<int>::min() || *v > std::numeric_limits<int>::max()) {
     return false;
   }
-  *value = static_cast<int>(v);
+  *value = static_cast<int>(*v);
   return true;
 }
 

@@ -10,7 +10,7 @@
 
 namespace mpog::toy_cli {
 
-// Parses a whole string as a finite double / an int.
+// Parses a whole string as a finite double / an int (cli::parse_integer's syntax, within int).
 bool parse_double(const std::string& text, double* value);
 bool parse_int(const std::string& text, int* value);
 // Parses "a,b,c" as finite doubles (none empty); false on the first bad item, written to `bad`.

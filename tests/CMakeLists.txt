@@ -232,7 +232,7 @@ foreach(case IN ITEMS
     "bad_timeout_mode|--timeout-mode;stop|--timeout-mode: expected coast or brake, got 'stop'"
     "bad_profile|--profile;1:0,1|profile point '0,1': expected T,SPEED,STEER"
     "bad_car|--car;5:udp://239.0.0.1:20000|there are only 2 cars"
-    "bad_vesc_id|--car;0:mem:x;--vesc-id;0:300|expected an integer in \\[0, 254\\], got '300'")
+    "bad_vesc_id|--car;0:mem:x;--vesc-id;0:300|--vesc-id: must be in 0..254, got 300")
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 name)
   list(GET parts -1 message)
@@ -253,7 +253,7 @@ mpog_sim_usage_test(sim_cli_unknown_strategy "unknown strategy 'bogus'" merge --
 mpog_sim_usage_test(sim_cli_negative_latency "--latency-ms must be >= 0, got -5"
                     merge --ego ml --other ml --latency-ms -5)
 mpog_sim_usage_test(sim_cli_zero_trials "--trials must be >= 1, got 0" matrix --trials 0)
-mpog_sim_usage_test(sim_cli_zero_jobs "--jobs must be in 1..64, got 0" matrix --trials 1 --jobs 0)
+mpog_sim_usage_test(sim_cli_zero_jobs "--jobs: must be in 1..64, got 0" matrix --trials 1 --jobs 0)
 mpog_sim_usage_test(sim_cli_bad_fault "--fault: expected KIND:CAR:T[:D]"
                     merge --fault explode:0:1)
 mpog_sim_usage_test(sim_cli_bad_fault_kind "--kinds: unknown fault kind 'explode'"

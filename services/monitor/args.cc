@@ -22,22 +22,11 @@ double parse_seconds(const std::string& flag, const char* text, double lo) {
   return v;
 }
 
-long parse_long(const std::string& flag, const char* text, long lo, long hi) {
-  char* end = nullptr;
-  errno = 0;
-  const long v = std::strtol(text, &end, 10);
-  if (end == text || *end != '\0' || errno != 0 || v < lo || v > hi) {
-    throw UsageError(flag + ": expected an integer in [" + std::to_string(lo) + ", " +
-                     std::to_string(hi) + "], got '" + text + "'");
-  }
-  return v;
-}
-
 void add_dds_options(CLI::App& app, int* domain, std::string* profile) {
   cli::value(app, "--domain", "D",
              "DDS domain 0..232 (default: MPOG_DDS_DOMAIN, else the build's default)",
-             [domain](const std::string& a, const char* next) {
-               *domain = static_cast<int>(parse_long(a, next, 0, dds::kMaxDomainId));
+             [domain](const std::string&, const char* next) {
+               *domain = static_cast<int>(cli::to_int(next, 0, dds::kMaxDomainId));
              })
       ->group("Common options");
   cli::value(

@@ -87,18 +87,17 @@ std::optional<int> parse(int argc, char** argv, Options* out) {
   cli::value(*app, "--wait-s", "W", "list: print W s (default 1) after the first endpoint is seen",
              [&](const std::string& a, const char* next) { o.wait_s = parse_seconds(a, next); });
   cli::value(*app, "--car", "K", "only samples of car K (0..31)",
-             [&](const std::string& a, const char* next) {
-               o.car = static_cast<int>(parse_long(a, next, 0, kMaxCars - 1));
+             [&](const std::string&, const char* next) {
+               o.car = static_cast<int>(cli::to_int(next, 0, kMaxCars - 1));
              });
   cli::value(*app, "--window", "N",
              "hz, delay: over the last N inter-arrival times / samples (default 100)",
-             [&](const std::string& a, const char* next) {
-               o.window = static_cast<int>(parse_long(a, next, 2, 100000));
+             [&](const std::string&, const char* next) {
+               o.window = static_cast<int>(cli::to_int(next, 2, 100000));
              });
-  cli::value(*app, "--count", "N", "stop after N samples (echo) or N reports (hz, delay)",
-             [&](const std::string& a, const char* next) {
-               o.count = parse_long(a, next, 1, 1000000000L);
-             });
+  cli::value(
+      *app, "--count", "N", "stop after N samples (echo) or N reports (hz, delay)",
+      [&](const std::string&, const char* next) { o.count = cli::to_int(next, 1, 1000000000L); });
   cli::flag(*app, "--json", "JSON output (list, hz, delay)", [&] { o.json = true; });
   if (o.command != "list") {
     app->add_option("topic", o.topic, "the topic (mpog/vehicle_state, ...)")->type_name("TOPIC");

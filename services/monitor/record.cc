@@ -97,7 +97,7 @@ std::optional<int> parse(int argc, char** argv, Options* out) {
   cli::value(*app, "--count", "N", "record: stop after N samples",
              [&](const std::string& a, const char* next) {
                only(a, true);
-               o.count = parse_long(a, next, 1, 1000000000L);
+               o.count = cli::to_int(next, 1, 1000000000L);
              });
   cli::value(*app, "--timeout-s", "T",
              "record: give up (exit 1) when nothing is recorded within T s",
@@ -130,7 +130,7 @@ std::optional<int> parse(int argc, char** argv, Options* out) {
              "play: first wait until every topic has N matched readers",
              [&](const std::string& a, const char* next) {
                only(a, false);
-               o.wait_readers = static_cast<int>(parse_long(a, next, 0, 1000));
+               o.wait_readers = static_cast<int>(cli::to_int(next, 0, 1000));
              });
   cli::value(*app, "--wait-s", "W", "play: wait at most W s for them (default 10)",
              [&](const std::string& a, const char* next) {

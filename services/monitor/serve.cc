@@ -62,8 +62,8 @@ std::optional<int> parse(int argc, char** argv, Options* o) {
   app->footer(kExitText);
   cli::value(*app, "--port", "P",
              "the TCP port (default 8765, Foxglove's; 0: any free port, logged)",
-             [&](const std::string& a, const char* next) {
-               o->port = static_cast<int>(parse_long(a, next, 0, 65535));
+             [&](const std::string&, const char* next) {
+               o->port = static_cast<int>(cli::to_int(next, 0, 65535));
              });
   cli::value(*app, "--bind", "ADDR", "the IPv4 address to listen on (default 127.0.0.1)",
              [&](const std::string&, const char* next) { o->bind = next; });
@@ -78,8 +78,8 @@ std::optional<int> parse(int argc, char** argv, Options* o) {
       [&](const std::string& a, const char* next) { o->duration_s = parse_seconds(a, next); });
   cli::value(*app, "--max-client-queue-mb", "M",
              "each client's queue, 1..4096 MiB (default 8); what does not fit is dropped, counted",
-             [&](const std::string& a, const char* next) {
-               o->max_client_queue_bytes = static_cast<std::size_t>(parse_long(a, next, 1, 4096))
+             [&](const std::string&, const char* next) {
+               o->max_client_queue_bytes = static_cast<std::size_t>(cli::to_int(next, 1, 4096))
                                            << 20;
              });
   add_dds_options(*app, &o->domain, &o->profile);

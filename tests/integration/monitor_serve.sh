@@ -42,7 +42,7 @@ fail() {
 source "$(dirname "${BASH_SOURCE[0]}")/lib.sh"
 
 echo "[$SECONDS s] 1. Usage"
-expect_exit 2 "--port: expected an integer in \[0, 65535\], got '70000'" mon serve --port 70000
+expect_exit 2 "--port: must be in 0..65535, got 70000" mon serve --port 70000
 expect_exit 2 "--bind: expected an IPv4 address, got 'localhost:1'" mon serve --port 0 --bind localhost:1
 expect_exit 2 "argument was not expected: --bogus" mon serve --bogus
 expect_exit 2 "nope" mon serve --port 0 --scenario nope

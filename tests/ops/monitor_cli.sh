@@ -23,7 +23,7 @@ for t in mpog/vehicle_state mpog/game_modes mpog/ego_plan/car0 mpog/ego_plan/car
   grep -q "$t" "$tmp/unknown.err" || fail "unknown topic: '$t' not listed"
 done
 rc=0; mon hz mpog/vehicle_state --window 1 2>"$tmp/usage.err" || rc=$?
-[[ $rc -eq 2 ]] && grep -q -- "--window: expected an integer in \[2, 100000\], got '1'" "$tmp/usage.err" \
+[[ $rc -eq 2 ]] && grep -q -- "--window: must be in 2..100000, got 1" "$tmp/usage.err" \
   || fail "bad --window: exit $rc, $(cat "$tmp/usage.err")"
 
 # 2. Nothing running: says so, keeps waiting until --timeout-s, then exits 1 with a clear message.

@@ -43,6 +43,23 @@ TEST(CliToInt, RefusesOverflowRangeAndJunkNamingTheText) {
   }
 }
 
+// The one integer syntax: what to_int, runtime::Config::get_int and mpog-toy's options take.
+TEST(CliParseInteger, StrictDecimalWithinInt64) {
+  EXPECT_EQ(parse_integer("42"), 42);
+  EXPECT_EQ(parse_integer("-9223372036854775808"), INT64_MIN);
+  EXPECT_EQ(parse_integer("+9223372036854775807"), INT64_MAX);
+  for (const char* junk : {"", "+", "1.5", "0x10", "12a", " 1", "1 ", "1e3", "9223372036854775808",
+                           "-99999999999999999999"}) {
+    EXPECT_EQ(parse_integer(junk), std::nullopt) << junk;
+  }
+  runtime::Config c({{"n", "0", "a number"}});
+  for (const char* junk : {" 7", "0x10", "99999999999999999999"}) {
+    const char* argv[] = {"prog", "--n", junk};
+    c.parse_args(3, argv);
+    EXPECT_THROW(c.get_int("n", INT64_MIN, INT64_MAX), runtime::ConfigError) << junk;
+  }
+}
+
 struct Parsed {
   std::vector<std::pair<std::string, std::string>> values;
   int json = 0;
