@@ -232,7 +232,7 @@ foreach(case IN ITEMS
     "bad_timeout_mode|--timeout-mode;stop|--timeout-mode: expected coast or brake, got 'stop'"
     "bad_profile|--profile;1:0,1|profile point '0,1': expected T,SPEED,STEER"
     "bad_car|--car;5:udp://239.0.0.1:20000|there are only 2 cars"
-    "bad_vesc_id|--car;0:mem:x;--vesc-id;0:300|expected an integer in \\[0, 254\\], got '300'")
+    "bad_vesc_id|--car;0:mem:x;--vesc-id;0:300|--vesc-id: must be in 0..254, got 300")
   string(REPLACE "|" ";" parts "${case}")
   list(GET parts 0 name)
   list(GET parts -1 message)
@@ -253,7 +253,7 @@ mpog_sim_usage_test(sim_cli_unknown_strategy "unknown strategy 'bogus'" merge --
 mpog_sim_usage_test(sim_cli_negative_latency "--latency-ms must be >= 0, got -5"
                     merge --ego ml --other ml --latency-ms -5)
 mpog_sim_usage_test(sim_cli_zero_trials "--trials must be >= 1, got 0" matrix --trials 0)
-mpog_sim_usage_test(sim_cli_zero_jobs "--jobs must be in 1..64, got 0" matrix --trials 1 --jobs 0)
+mpog_sim_usage_test(sim_cli_zero_jobs "--jobs: must be in 1..64, got 0" matrix --trials 1 --jobs 0)
 mpog_sim_usage_test(sim_cli_bad_fault "--fault: expected KIND:CAR:T[:D]"
                     merge --fault explode:0:1)
 mpog_sim_usage_test(sim_cli_bad_fault_kind "--kinds: unknown fault kind 'explode'"
@@ -527,6 +527,12 @@ add_test(NAME ops_units_verify COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/units_ver
 add_test(NAME ops_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/install.sh
   ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(ops_install ops_units_verify PROPERTIES TIMEOUT 120)
+# The game core and the hardware layer for other projects: cmake --install --component dev into a
+# temporary prefix, then tests/export_consumer built against it through find_package(mpog) and
+# through pkg-config, and run (cmake/mpog_export.cmake).
+add_test(NAME ops_export COMMAND ${CMAKE_COMMAND} -E env CXX=${CMAKE_CXX_COMPILER}
+  ${CMAKE_CURRENT_SOURCE_DIR}/ops/export.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(ops_export PROPERTIES TIMEOUT 300)
 # Both install from this build tree (its install_manifest.txt): one at a time.
 set_tests_properties(ops_install ops_units_verify PROPERTIES RESOURCE_LOCK mpog_install)
 # Log lines for journald: syslog priority prefixes under systemd (JOURNAL_STREAM), unchanged
