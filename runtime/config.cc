@@ -55,6 +55,14 @@ void Config::set(const std::string& key, const std::string& value, const std::st
 void Config::load_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw ConfigError("config file '" + path + "' cannot be read");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw ConfigError("config file '" + path + "' cannot be read");
+  load_text(text.str(), path);
+}
+
+void Config::load_text(std::string_view text, const std::string& source) {
+  std::istringstream in{std::string(text)};
   std::string line;
   int number = 0;
   while (std::getline(in, line)) {
@@ -63,7 +71,7 @@ void Config::load_file(const std::string& path) {
     if (hash != std::string::npos) line.resize(hash);
     line = trim(line);
     if (line.empty()) continue;
-    const std::string where = path + ":" + std::to_string(number);
+    const std::string where = source + ":" + std::to_string(number);
     const auto eq = line.find('=');
     if (eq == std::string::npos) {
       throw ConfigError("config line '" + line + "' (" + where + ") is not key = value");

@@ -13,6 +13,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cli/exit_codes.h"
@@ -38,8 +39,11 @@ class Config {
   // Throws ConfigError for a duplicate declared key.
   explicit Config(std::vector<ConfigKey> keys);
 
-  // Reads a file (throws ConfigError naming the file, line, key and value).
+  // Reads a file (throws ConfigError naming the file, line, key and value): load_text of its
+  // contents with the path as the source.
   void load_file(const std::string& path);
+  // Parses the file format from text; `source` names it in errors ("SOURCE:LINE").
+  void load_text(std::string_view text, const std::string& source);
   // Parses argv (argv[0] is the program): --config FILE first, then every --key value. Sets
   // help_requested() on --help, version_text() on --version and completion_printed() after
   // --completion-words printed the options (nothing else is then checked); any other CLI11 error

@@ -48,10 +48,16 @@ class Subscriber {
   // several (VehicleState: one per car) use take() and keep the latest per key.
   bool take_latest(T* latest) {
     bool any = false;
-    while (core_.take_next(&sample_)) any = true;
-    if (any) *latest = sample_;
+    // Copied per sample: a malformed one taken after the last good one overwrites sample_.
+    while (core_.take_next(&sample_)) {
+      *latest = sample_;
+      any = true;
+    }
     return any;
   }
+
+  // Samples taken whose payload did not deserialise: dropped (ReaderCore::take_next).
+  uint64_t malformed_samples() const { return core_.malformed_samples(); }
 
   // The DDS writer GUID of the sample take() last passed on (valid during and after the call, until
   // the next take): which process wrote it.

@@ -1,5 +1,7 @@
 #include "common/dds/topic_core.h"
 
+#include <spdlog/spdlog.h>
+
 #include <condition_variable>
 #include <fastdds/dds/core/status/StatusMask.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -15,6 +17,7 @@
 
 #include "common/check.h"
 #include "common/dds/participant_impl.h"
+#include "common/dds/topic_type.h"
 
 namespace mpog::dds::internal {
 
@@ -157,6 +160,9 @@ struct ReaderCore::Impl final : public fdds::DataReaderListener {
   std::mutex mutex;  // guards arrivals
   std::condition_variable available;
   uint64_t arrivals = 0;
+  uint64_t malformed = 0;
+  Clock::time_point last_malformed_log{};
+  uint64_t unlogged_malformed = 0;
 };
 
 ReaderCore::ReaderCore(Participant* participant, const std::string& topic,
@@ -192,10 +198,31 @@ ReaderCore::~ReaderCore() {
 }
 
 bool ReaderCore::take_next(void* sample) {
-  while (impl_->reader->take_next_sample(sample, &impl_->info) == ReturnCode_t::RETCODE_OK) {
+  while (true) {
+    deserialize_failed() = false;
+    if (impl_->reader->take_next_sample(sample, &impl_->info) != ReturnCode_t::RETCODE_OK) {
+      return false;
+    }
+    if (deserialize_failed()) {
+      ++impl_->malformed;
+      ++impl_->unlogged_malformed;
+      const Clock::time_point now = Clock::now();
+      if (impl_->malformed == 1 || now - impl_->last_malformed_log >= std::chrono::seconds(1)) {
+        spdlog::warn(
+            "topic {}: {} malformed sample(s) dropped ({} so far): the payload does not "
+            "deserialise",
+            impl_->topic_name, impl_->unlogged_malformed, impl_->malformed);
+        impl_->last_malformed_log = now;
+        impl_->unlogged_malformed = 0;
+      }
+      continue;
+    }
     if (impl_->info.valid_data) return true;
   }
-  return false;
+}
+
+uint64_t ReaderCore::malformed_samples() const {
+  return impl_->malformed;
 }
 
 std::array<uint8_t, 16> ReaderCore::last_writer() const {

@@ -68,8 +68,11 @@ class ReaderCore {
 
   // Takes the oldest unread sample into *sample (the type's C++ object): true when one was taken.
   // Samples that only announce an instance state change (a writer gone, an instance disposed)
-  // carry no data; they are taken and skipped.
+  // carry no data; they are taken and skipped. A sample whose payload does not deserialise
+  // (deserialize_failed(), topic_type.h) is taken, counted in malformed_samples(), logged
+  // (rate-limited) and dropped.
   bool take_next(void* sample);
+  uint64_t malformed_samples() const;
   // The GUID of the writer of the sample take_next last returned (guid prefix, then entity id).
   std::array<uint8_t, 16> last_writer() const;
   // The writer's source timestamp of that sample (ns since the epoch; -1: none).

@@ -20,4 +20,18 @@ namespace mpog::dds {
 template <class T>
 struct TopicType;
 
+// Whether the last payload a topic type's deserialize() was handed on this thread did not
+// deserialise (a truncated payload, an encapsulation header that is not CDR, a bad value). Fast
+// DDS 2.9's DataReader ignores deserialize()'s result and lets Fast CDR's exceptions through
+// (ReadTakeCommand::deserialize_sample): a truncated sample would reach the service half
+// overwritten, and a payload whose first byte is not 0 would throw out of take_next_sample into
+// the service's loop and end it. So the type create() returns (idl/topic_binding.cxx.in) catches
+// Fast CDR's exceptions and sets this flag, and ReaderCore::take_next clears it before each take
+// and drops (counts, logs rate-limited) the sample it marks. Found by fuzzing
+// (tests/fuzz/topic_*_fuzz.cc, docs/fuzzing.md).
+inline bool& deserialize_failed() {
+  thread_local bool failed = false;
+  return failed;
+}
+
 }  // namespace mpog::dds

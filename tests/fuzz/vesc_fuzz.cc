@@ -3,8 +3,8 @@
 // properties that must hold: no crash, no out-of-bounds read, decode(encode(x)) within one
 // quantisation step, parse(encode(parse(bytes))) == parse(bytes).
 //
-// Built two ways (tests/fuzz/CMakeLists.txt): with fuzz_driver.cc as the ctest vesc_fuzz_smoke,
-// and, in the "fuzz" preset, as a real libFuzzer binary (-fsanitize=fuzzer,address,undefined).
+// Built two ways (tests/fuzz/CMakeLists.txt, mpog_fuzz_target): with fuzz_driver.cc as the ctest
+// vesc_fuzz_smoke, and, in the "fuzz" preset, as a real libFuzzer binary.
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
@@ -17,6 +17,7 @@
 #include "hw/can_frame.h"
 #include "hw/cannelloni.h"
 #include "hw/vesc.h"
+#include "tests/fuzz/fuzz_target.h"
 
 namespace {
 
@@ -25,7 +26,15 @@ namespace vesc = mpog::hw::vesc;
 namespace cannelloni = mpog::hw::cannelloni;
 
 void require(bool condition) {
-  if (!condition) std::abort();  // a property failed: libFuzzer reports the input
+  mpog::fuzz::require(condition, "a VESC / cannelloni codec property");
+}
+
+std::vector<uint8_t> frame_bytes(const CanFrame& f) {
+  std::vector<uint8_t> out(13);
+  std::memcpy(out.data(), &f.id, 4);
+  out[4] = f.dlc;
+  std::memcpy(out.data() + 5, f.data.data(), 8);
+  return out;
 }
 
 CanFrame frame_from(const uint8_t* data, std::size_t size) {
@@ -100,6 +109,33 @@ void check_round_trips(const uint8_t* data, std::size_t size) {
 }
 
 }  // namespace
+
+// Valid VESC frames (as the 13 bytes frame_from reads) and a cannelloni datagram, plus the edge
+// cases of the old driver: a header announcing 0xFFFF frames, an FD frame, the largest datagram.
+std::vector<mpog::fuzz::Input> mpog::fuzz::seeds() {
+  std::vector<Input> out;
+  CanFrame f;
+  vesc::encode_set_current(23, 51.0, &f);
+  out.push_back(frame_bytes(f));
+  vesc::encode_set_servo_pos(23, 0.53, 1, &f);
+  out.push_back(frame_bytes(f));
+  vesc::encode_status(23, vesc::Status{4614.0, 3.0, 0.2}, &f);
+  out.push_back(frame_bytes(f));
+  vesc::encode_status_4(23, vesc::Status4{40.0, 50.0, 1.0, 2.0}, &f);
+  out.push_back(frame_bytes(f));
+  vesc::encode_status_5(23, vesc::Status5{100, 16.0}, &f);
+  out.push_back(frame_bytes(f));
+  const CanFrame frames[2] = {f, mpog::hw::make_standard_frame(0x123, nullptr, 0)};
+  Input d(cannelloni::encoded_size(frames, 2));
+  cannelloni::encode(frames, 2, 5, d.data(), d.size());
+  out.push_back(d);
+  out.push_back({2, 0, 0, 0xFF, 0xFF});
+  out.push_back({2, 0, 0, 0, 1, 0x80, 0, 0x01, 0x17, 0xFF});
+  Input big(cannelloni::kMaxDatagramSize, 0);
+  big[0] = 2;
+  out.push_back(big);
+  return out;
+}
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
   const CanFrame f = frame_from(data, size);

@@ -2,10 +2,17 @@
 // type -> core unchanged, field for field (each field set to a distinct value, so a field left
 // out or swapped fails); a sample longer than the core's capacity is kept as a count that the
 // nodes' checks reject; warm conversions allocate nothing.
+#include <fastdds/rtps/common/SerializedPayload.h>
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <fastdds/dds/topic/TopicDataType.hpp>
+#include <memory>
 #include <string>
+#include <vector>
 
+#include "VehicleStateTopic.h"
+#include "common/dds/topic_type.h"
 #include "common/merge.h"
 #include "idl/convert.h"
 #include "nodes/messages.h"
@@ -360,3 +367,47 @@ TEST(EdgeConvert, BeliefAndTrackerStatusRoundTrip) {
 
 }  // namespace
 }  // namespace mpog::msg
+
+namespace mpog {
+namespace {
+
+// What the DDS layer's reader gets from a topic type for a payload that does not deserialise
+// (common/dds/topic_type.h, found by tests/fuzz/topic_*_fuzz.cc): Fast CDR's exception for an
+// encapsulation header that is not CDR is caught, and a truncated payload is marked, so
+// ReaderCore::take_next drops both instead of the exception ending the service or half a sample
+// reaching a node.
+TEST(EdgeDeserialize, AMalformedPayloadIsMarkedAndNeverThrows) {
+  std::unique_ptr<eprosima::fastdds::dds::TopicDataType> type(
+      dds::TopicType<msg::VehicleState>::create());
+  msg::VehicleState m;
+  auto deserialize = [&](std::vector<uint8_t> bytes) {
+    eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(bytes.size()));
+    std::memcpy(payload.data, bytes.data(), bytes.size());
+    payload.length = static_cast<uint32_t>(bytes.size());
+    dds::deserialize_failed() = false;
+    bool ok = false;
+    EXPECT_NO_THROW(ok = type->deserialize(&payload, &m));
+    EXPECT_EQ(ok, !dds::deserialize_failed());
+    return ok;
+  };
+  // A good sample first.
+  nodes::VehicleState s;
+  s.car_id = 1;
+  s.stamp_ns = 5;
+  s.px_m = 2.5;
+  msg::to_msg(s, &m);
+  eprosima::fastrtps::rtps::SerializedPayload_t good(type->getSerializedSizeProvider(&m)());
+  ASSERT_TRUE(type->serialize(&m, &good));
+  std::vector<uint8_t> bytes(good.data, good.data + good.length);
+  EXPECT_TRUE(deserialize(bytes));
+  EXPECT_EQ(m.px_m(), 2.5);
+  std::vector<uint8_t> not_cdr = bytes;
+  not_cdr[0] = 1;  // Fast CDR: "Unexpected non-zero initial byte" (BadParamException)
+  EXPECT_FALSE(deserialize(not_cdr));
+  std::vector<uint8_t> truncated(bytes.begin(), bytes.begin() + 12);
+  EXPECT_FALSE(deserialize(truncated));
+  EXPECT_FALSE(deserialize({}));
+}
+
+}  // namespace
+}  // namespace mpog
