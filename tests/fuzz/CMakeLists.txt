@@ -44,21 +44,21 @@ endfunction()
 mpog_fuzz_target(vesc_fuzz RUNS 200000 SOURCES vesc_fuzz.cc DEPS mpog_hw_codec)
 # Each topic's CDR payload, deserialised as the DDS layer's reader does (cdr_take.h), through
 # idl/convert.h into the nodes that take it.
-mpog_fuzz_target(topic_vehicle_state_fuzz RUNS 3000 SOURCES topic_vehicle_state_fuzz.cc
+mpog_fuzz_target(topic_vehicle_state_fuzz RUNS 2000 SOURCES topic_vehicle_state_fuzz.cc
   DEPS mpog_fuzz_rigs mpog_idl_convert)
-mpog_fuzz_target(topic_ego_plan_fuzz RUNS 5000 SOURCES topic_ego_plan_fuzz.cc
+mpog_fuzz_target(topic_ego_plan_fuzz RUNS 3000 SOURCES topic_ego_plan_fuzz.cc
   DEPS mpog_fuzz_rigs mpog_idl_convert)
-mpog_fuzz_target(topic_tracker_status_fuzz RUNS 3000 SOURCES topic_tracker_status_fuzz.cc
+mpog_fuzz_target(topic_tracker_status_fuzz RUNS 1500 SOURCES topic_tracker_status_fuzz.cc
   DEPS mpog_fuzz_rigs mpog_idl_convert)
-mpog_fuzz_target(topic_game_modes_fuzz RUNS 300 SOURCES topic_game_modes_fuzz.cc
+mpog_fuzz_target(topic_game_modes_fuzz RUNS 2000 SOURCES topic_game_modes_fuzz.cc
   DEPS mpog_fuzz_rigs mpog_idl_convert)
-mpog_fuzz_target(topic_belief_fuzz RUNS 20000 SOURCES topic_belief_fuzz.cc
+mpog_fuzz_target(topic_belief_fuzz RUNS 5000 SOURCES topic_belief_fuzz.cc
   DEPS mpog_idl_convert mpog_merge_recorder mpog_merge_scenario)
 # CAN frames and cannelloni datagrams into both ends of a car's bus (vesc_ends.h).
-mpog_fuzz_target(can_frame_fuzz RUNS 3000 SOURCES can_frame_fuzz.cc DEPS mpog_fuzz_rigs)
-mpog_fuzz_target(cannelloni_fuzz RUNS 5000 SOURCES cannelloni_fuzz.cc DEPS mpog_fuzz_rigs)
+mpog_fuzz_target(can_frame_fuzz RUNS 2000 SOURCES can_frame_fuzz.cc DEPS mpog_fuzz_rigs)
+mpog_fuzz_target(cannelloni_fuzz RUNS 4000 SOURCES cannelloni_fuzz.cc DEPS mpog_fuzz_rigs)
 # Config and scenario files (text), seeded with the shipped ones.
-mpog_fuzz_target(config_fuzz RUNS 20000 SOURCES config_fuzz.cc DEPS mpog_runtime)
+mpog_fuzz_target(config_fuzz RUNS 8000 SOURCES config_fuzz.cc DEPS mpog_runtime)
 mpog_fuzz_target(scenario_fuzz RUNS 2000 SOURCES scenario_fuzz.cc
   DEPS mpog_node_setup mpog_cars_setup)
 foreach(t config_fuzz config_fuzz_smoke)

@@ -18,11 +18,16 @@ const MergeSetup& setup() {
   return s;
 }
 
+// tracker_params scans the lanes for the safety layer's zones (1 cm steps): once per process.
+const nodes::TrackerParams& car0_tracker_params() {
+  static const nodes::TrackerParams p = nodes::tracker_params(setup(), 0);
+  return p;
+}
+
 }  // namespace
 
 TrackerRig::TrackerRig()
-    : params_(nodes::tracker_params(setup(), 0)),
-      vesc_config_(nodes::vesc_client_config(setup(), 0)) {
+    : params_(car0_tracker_params()), vesc_config_(nodes::vesc_client_config(setup(), 0)) {
   quiet_logging();
   static uint64_t counter = 0;
   const std::string uri = "mem:fuzz-tracker-" + std::to_string(counter++);
