@@ -213,6 +213,13 @@ install(FILES LICENSE CHANGELOG.md README.md DESTINATION ${CMAKE_INSTALL_DOCDIR}
 mpog_install_dirs("${CMAKE_INSTALL_PREFIX}" "${CMAKE_INSTALL_BINDIR}" "${CMAKE_INSTALL_SYSCONFDIR}"
                   "${CMAKE_INSTALL_DATADIR}")
 mpog_configure_units(${PROJECT_SOURCE_DIR}/deploy/systemd ${CMAKE_BINARY_DIR}/systemd)
+# The units' hardening block and the exit code they do not restart on (cmake/mpog_install_dirs.cmake).
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+  ${PROJECT_SOURCE_DIR}/deploy/systemd/hardening.inc ${PROJECT_SOURCE_DIR}/cli/exit_codes.h)
+# The services' system user (deploy/systemd/mpog.sysusers; install-units.sh applies it): in
+# lib/sysusers.d (not CMAKE_INSTALL_LIBDIR, which may hold a multiarch triplet), where
+# systemd-sysusers reads it for the prefix /usr.
+install(FILES deploy/systemd/mpog.sysusers DESTINATION lib/sysusers.d RENAME mpog.conf)
 install(CODE "
 set(MPOG_SOURCE_DIR \"${PROJECT_SOURCE_DIR}\")
 set(MPOG_BINARY_DIR \"${CMAKE_BINARY_DIR}\")

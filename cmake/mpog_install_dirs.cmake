@@ -37,9 +37,20 @@ endfunction()
 
 # mpog_configure_units(TEMPLATE_DIR OUT_DIR): every TEMPLATE_DIR/*.in (the units and the example
 # env file) into OUT_DIR without its .in, @MPOG_FULL_BINDIR@, @MPOG_CONFDIR@, @MPOG_PKGDATADIR@
-# replaced (call mpog_install_dirs first); the files without paths (the target) copied. Sets
-# MPOG_UNIT_FILES in the caller's scope: the generated files.
+# replaced (call mpog_install_dirs first), @MPOG_UNIT_HARDENING@ by TEMPLATE_DIR/hardening.inc (the
+# services' one hardening block) and @MPOG_EXIT_USAGE@ by cli/exit_codes.h's kExitUsage; the files
+# without paths (the target) copied. Sets MPOG_UNIT_FILES in the caller's scope: the generated
+# files.
 function(mpog_configure_units template_dir out_dir)
+  get_filename_component(exit_codes "${template_dir}/../../cli/exit_codes.h" ABSOLUTE)
+  file(STRINGS "${exit_codes}" usage_line REGEX "constexpr int kExitUsage = [0-9]+;")
+  string(REGEX REPLACE ".*kExitUsage = ([0-9]+).*" "\\1" MPOG_EXIT_USAGE "${usage_line}")
+  if(NOT MPOG_EXIT_USAGE MATCHES "^[0-9]+$")
+    message(FATAL_ERROR "mpog: no 'constexpr int kExitUsage = N;' in ${exit_codes}")
+  endif()
+  file(READ "${template_dir}/hardening.inc" MPOG_UNIT_HARDENING)
+  string(REGEX REPLACE "\n$" "" MPOG_UNIT_HARDENING "${MPOG_UNIT_HARDENING}")
+  string(CONFIGURE "${MPOG_UNIT_HARDENING}" MPOG_UNIT_HARDENING @ONLY)
   file(GLOB templates "${template_dir}/*.in")
   file(GLOB plain "${template_dir}/*.target")
   set(out "")
