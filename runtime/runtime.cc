@@ -169,10 +169,13 @@ bool set_thread_realtime(int priority) {
     spdlog::info("loop thread: SCHED_FIFO priority {}", priority);
     return true;
   }
+  // The errno's name as well as its text (EPERM: Operation not permitted), as the docs name it.
+  const char* name = strerrorname_np(rc);
   spdlog::warn(
-      "rt_priority {}: SCHED_FIFO not set for the loop thread ({}; RLIMIT_RTPRIO is {}: "
+      "rt_priority {}: SCHED_FIFO not set for the loop thread ({}: {}; RLIMIT_RTPRIO is {}: "
       "LimitRTPRIO= in the unit, or CAP_SYS_NICE); running at normal priority",
-      priority, std::strerror(rc), limit_text(RLIMIT_RTPRIO));
+      priority, name != nullptr ? name : "errno " + std::to_string(rc), std::strerror(rc),
+      limit_text(RLIMIT_RTPRIO));
   return false;
 }
 

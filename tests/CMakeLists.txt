@@ -508,6 +508,9 @@ set_tests_properties(ops_install ops_units_verify PROPERTIES RESOURCE_LOCK mpog_
 # Log lines for journald: syslog priority prefixes under systemd (JOURNAL_STREAM), unchanged
 # otherwise; the STATUS= text of a loop report.
 mpog_test(ops_journald_test SOURCES unit/ops_journald_test.cc DEPS mpog_runtime)
+# rt_priority as an unprivileged user (EPERM: a warning, normal priority), within RLIMIT_RTPRIO,
+# with the units' CAP_SYS_NICE alone, and as root (runtime::set_thread_realtime, forked children).
+mpog_test(ops_rt_priority_test SOURCES unit/ops_rt_priority_test.cc DEPS mpog_runtime)
 mpog_test(dds_discovery_test SOURCES unit/dds_discovery_test.cc DEPS mpog_dds mpog_idl)
 mpog_test(ops_monitor_unit_test SOURCES unit/ops_monitor_unit_test.cc
   DEPS mpog_topic_json mpog_runtime)
