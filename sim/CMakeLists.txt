@@ -6,7 +6,7 @@ mpog_library(mpog_sim SOURCES merge_sim.cc
 # The mock plant: VESC emulators and vehicle dynamics (no I/O), the real-time loop over CAN buses,
 # and mpog-plant (which adds DDS); mpog-vesc-drive commands a VESC over any bus (tests, measurements).
 mpog_library(mpog_plant SOURCES vesc_emulator.cc plant.cc DEPS mpog_merge mpog_hw_codec mpog_node_types)
-mpog_library(mpog_plant_runner SOURCES plant_runner.cc DEPS mpog_plant mpog_can_bus)
+mpog_library(mpog_plant_runner SOURCES plant_runner.cc DEPS mpog_plant mpog_can_bus mpog_runtime)
 mpog_executable(mpog-plant SOURCES plant_main.cc
   DEPS mpog_plant_runner mpog_merge_scenario mpog_dds mpog_idl_convert mpog_runtime mpog_cli
        spdlog::spdlog)

@@ -545,12 +545,24 @@ int run(const Options& o) {
   std::vector<RateLimitedCounter> malformed(static_cast<std::size_t>(plant.num_cars()));
   std::vector<RateLimitedCounter> rx_drops(runner.buses().size());
   constexpr int64_t kWarnPeriodNs = 1000000000;
+  constexpr int64_t kStatusPeriodNs = 1000000000;
 
   // systemd's notify protocol (runtime/runtime.h): READY=1 once the publisher exists,
-  // WATCHDOG=1 from the loop thread (every half WATCHDOG_USEC, checked at the state rate).
+  // WATCHDOG=1 from the loop thread (every half WATCHDOG_USEC, checked at the state rate), and
+  // every kStatusPeriodNs STATUS= with the dynamics loop's rate, deadline misses and compute p99
+  // (the services' line: SystemdNotifier::loop_status).
   runtime::SystemdNotifier notifier;
+  runtime::LoopReport loop_report;
+  int64_t next_status_ns = 0;
   auto on_state = [&](int64_t now_ns) {
     notifier.watchdog(now_ns);
+    if (now_ns >= next_status_ns) {
+      if (next_status_ns != 0) {
+        runner.step_statistics().report(now_ns, &loop_report);
+        notifier.loop_status(loop_report);
+      }
+      next_status_ns = now_ns + kStatusPeriodNs;
+    }
     const double t_s = static_cast<double>(now_ns - plant.start_ns()) * 1e-9;
     // One stamp for every car's sample of this instant, on the stamp clock (docs/stack.md, "Time").
     const int64_t stamp = runtime::stamp_ns();

@@ -21,6 +21,12 @@ int64_t clock_ns(clockid_t id) {
   return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 
+// Two seconds of steps' compute times per statistics window (the plant reports every second).
+int step_window_capacity(const Plant* plant) {
+  if (plant == nullptr) return 1;
+  return static_cast<int>(std::min<int64_t>(100000, 2 * (1000000000 / plant->step_ns()) + 16));
+}
+
 timespec to_timespec(int64_t ns) {
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(ns / 1000000000);
@@ -46,7 +52,10 @@ void validate(const PlantRunnerOptions& o) {
 
 PlantRunner::PlantRunner(Plant* plant, std::vector<PlantBus> buses,
                          const PlantRunnerOptions& options)
-    : plant_(plant), buses_(std::move(buses)), options_(options) {
+    : plant_(plant),
+      buses_(std::move(buses)),
+      options_(options),
+      step_stats_(plant != nullptr ? plant->step_ns() : 1, step_window_capacity(plant)) {
   MPOG_THROW_UNLESS(plant != nullptr, "PlantRunner needs a plant, got null");
   validate(options);
   bus_of_.assign(static_cast<std::size_t>(plant->num_cars()), -1);
@@ -162,7 +171,9 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
     }
     ++stats.wakeups;
     now = steady_now_ns();
-    if (now >= next_step) {
+    const int64_t step_deadline = next_step;
+    const bool stepping = now >= step_deadline;
+    if (stepping) {
       const int64_t lateness = now - next_step;
       stats.max_step_lateness_ns = std::max(stats.max_step_lateness_ns, lateness);
       if (lateness > step_ns) ++stats.late_steps;
@@ -175,6 +186,7 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
       next_state += state_period_ns;
       if (now >= next_state) next_state = now + state_period_ns;  // after a stall: no burst
     }
+    if (stepping) step_stats_.record(step_deadline, steady_now_ns(), step_deadline + step_ns);
   }
   const int64_t wall1 = steady_now_ns();
   stats.wall_s = static_cast<double>(wall1 - wall0) * 1e-9;

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "hw/can_bus.h"
+#include "runtime/loop.h"
 #include "sim/plant.h"
 
 namespace mpog::sim {
@@ -78,6 +79,11 @@ class PlantRunner {
                        const EventSink& on_event);
 
   const std::vector<PlantBus>& buses() const { return buses_; }
+  // The dynamics loop's statistics in run(), as a service's loop (runtime/loop.h): a tick per
+  // wake-up that integrates, from its step's deadline (so the wake-up latency counts) to the end of
+  // that wake-up's work (the state sink included); a deadline miss when that end is past the next
+  // step's deadline. The state sink may report() it (mpog-plant's STATUS=, the services' format).
+  runtime::LoopStatistics& step_statistics() { return step_stats_; }
   // The bus index a car's VESC is on, or -1.
   int bus_of(int car) const { return bus_of_[static_cast<std::size_t>(car)]; }
 
@@ -89,6 +95,7 @@ class PlantRunner {
   std::vector<PlantBus> buses_;
   std::vector<int> bus_of_;
   PlantRunnerOptions options_;
+  runtime::LoopStatistics step_stats_;
 };
 
 // CLOCK_MONOTONIC (= std::chrono::steady_clock on Linux) in ns.

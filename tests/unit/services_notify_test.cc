@@ -4,8 +4,8 @@
 // WatchdogSec=. Each must send READY=1, then WATCHDOG=1 about every half WATCHDOG_USEC, and
 // STOPPING=1 on SIGTERM (exit 0). Timing is asserted loosely: this is a behaviour test. The
 // services also send STATUS= with their loop's rate and deadline misses at each statistics report
-// (what systemctl status shows). Also: --rt_priority raises the tracker's loop thread only (Fast
-// DDS's threads keep SCHED_OTHER).
+// (what systemctl status shows), and so does the plant, of its dynamics loop. Also: --rt_priority
+// raises the tracker's loop thread only (Fast DDS's threads keep SCHED_OTHER).
 #include <dirent.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -164,19 +164,24 @@ TEST(SystemdNotify, PlantWithoutDdsSendsReadyThenWatchdog) {
       {std::string(MPOG_BIN_DIR) + "/mpog-plant", "--no-dds", "--log-level", "warn"}, 0.15, 2.5);
 }
 
-// STATUS= from a service's loop: at every statistics report (--loop.report_period_s), the rate
-// over the window against the target, deadline misses and ticks so far, compute p99.
-void expect_loop_status(const std::vector<std::string>& args, double target_hz) {
+// STATUS= from a loop: at every statistics report, the rate over the window against the target,
+// deadline misses and ticks so far, compute p99. A service reports every --loop.report_period_s
+// (0.25 s here, over 2.5 s), the plant every second (over run_ms).
+void expect_loop_status(const std::vector<std::string>& args, double target_hz, bool service = true,
+                        int run_ms = 2500) {
   NotifySocket sock;
   const std::string notify = "NOTIFY_SOCKET=" + sock.path();
   const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
   const Clock::time_point start = Clock::now();
   std::vector<std::string> with_period = args;
-  with_period.insert(with_period.end(), {"--loop.report_period_s", "0.25", "--log.level", "warn"});
+  if (service) {
+    with_period.insert(with_period.end(),
+                       {"--loop.report_period_s", "0.25", "--log.level", "warn"});
+  }
   const pid_t pid = spawn(with_period, {notify, "WATCHDOG_USEC=1000000", domain});
   ASSERT_GT(pid, 0);
   std::vector<Message> messages;
-  sock.collect(start, start + std::chrono::milliseconds(2500), &messages, false);
+  sock.collect(start, start + std::chrono::milliseconds(run_ms), &messages, false);
   kill(pid, SIGTERM);
   sock.collect(start, Clock::now() + std::chrono::seconds(5), &messages, true);
   EXPECT_EQ(wait_exit(pid), 0) << args[0];
@@ -187,7 +192,7 @@ void expect_loop_status(const std::vector<std::string>& args, double target_hz) 
     if (m.text.rfind("STATUS=", 0) == 0) statuses.push_back(&m);
   }
   ASSERT_GE(ready_s, 0) << args[0] << ": no READY=1";
-  // About one per 0.25 s from READY to SIGTERM (at least 3 of the window's).
+  // About one per report period from READY to SIGTERM (at least 3 of them).
   ASSERT_GE(statuses.size(), 3u) << args[0] << ": STATUS= messages after READY at " << ready_s;
   unsigned long long last_ticks = 0;
   for (const Message* m : statuses) {
@@ -223,6 +228,13 @@ TEST(SystemdNotify, TrackerSendsLoopStatus) {
 
 TEST(SystemdNotify, PlannerSendsLoopStatus) {
   expect_loop_status({std::string(MPOG_BIN_DIR) + "/mpog-planner", "--car", "0"}, 50.0);
+}
+
+TEST(SystemdNotify, PlantSendsLoopStatus) {
+  // The plant's dynamics loop (--rate-hz, the scenario's 200 Hz), reported every second: through
+  // the services' one STATUS= line (SystemdNotifier::loop_status).
+  expect_loop_status({std::string(MPOG_BIN_DIR) + "/mpog-plant", "--no-dds", "--log-level", "warn"},
+                     200.0, false, 4500);
 }
 
 TEST(SystemdNotify, NoWatchdogForAnotherPid) {
