@@ -465,7 +465,7 @@ set_tests_properties(services_tracker_bad_command_delay PROPERTIES PASS_REGULAR_
 # (NOTIFY_SOCKET at a test socket, WATCHDOG_USEC): READY=1, WATCHDOG=1 every half interval.
 mpog_test(services_notify_test SOURCES unit/services_notify_test.cc)
 target_compile_definitions(services_notify_test PRIVATE MPOG_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
-add_dependencies(services_notify_test mpog-tracker mpog-planner mpog-plant)
+add_dependencies(services_notify_test mpog-tracker mpog-planner mpog-plant mpog-monitor)
 # mpog-monitor list/echo/hz/delay against a running mpog-plant, and its bad-input errors.
 add_test(NAME ops_monitor_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/monitor_cli.sh
   ${CMAKE_BINARY_DIR}/bin)

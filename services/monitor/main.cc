@@ -7,6 +7,7 @@
 // watch the topics live (services/monitor/inspect.h); `mpog-monitor record | play` record them to
 // an MCAP file and replay it (services/monitor/record.h); `mpog-monitor serve` serves them to a
 // browser and to Foxglove (services/monitor/serve.h).
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -82,6 +83,21 @@ int run(const Config& c) {
     const int64_t begin = monotonic_ns();
     int64_t merged_at = -1;
     int64_t last_state_at = -1;
+    // STATUS= every second (systemctl status, under a unit of its own): what the recording waits
+    // for, or how far it is. The monitor's loop waits on samples, it keeps no deadlines.
+    int64_t next_status = begin;
+    auto send_status = [&](int64_t now) {
+      if (!notifier.enabled() || now < next_status) return;
+      next_status = now + 1000000000LL;
+      notifier.send(
+          monitor.started()
+              ? fmt::format("STATUS=merge: recording {:.1f} s of {} s, {}", monitor.elapsed_s(),
+                            duration_s,
+                            monitor.all_merged() ? "every car merged" : "not every car merged yet")
+              : fmt::format("STATUS=merge: waiting for a VehicleState of each of the {} "
+                            "cars ({:.1f} s of start_timeout_s {} s)",
+                            p.num_cars, static_cast<double>(now - begin) * 1e-9, start_timeout_s));
+    };
     while (!shutdown_requested()) {
       states.wait(std::chrono::milliseconds(5));
       states.take([&](const msg::VehicleState& s) {
@@ -108,6 +124,7 @@ int run(const Config& c) {
         monitor.on_tracker_status(tracker);
       });
       const int64_t now = monotonic_ns();
+      send_status(now);
       // The monitor's own limits, so that whoever waits for it always gets an answer: wall time
       // (whatever the samples say) and, once the run has started, the states going silent (the
       // plant, or the network to it, died).

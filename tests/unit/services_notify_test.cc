@@ -4,7 +4,8 @@
 // WatchdogSec=. Each must send READY=1, then WATCHDOG=1 about every half WATCHDOG_USEC, and
 // STOPPING=1 on SIGTERM (exit 0). Timing is asserted loosely: this is a behaviour test. The
 // services also send STATUS= with their loop's rate and deadline misses at each statistics report
-// (what systemctl status shows), and so does the plant, of its dynamics loop. Also: --rt_priority
+// (what systemctl status shows), and so does the plant, of its dynamics loop; mpog-monitor merge
+// says what it waits for. Also: --rt_priority
 // raises the tracker's loop thread only (Fast DDS's threads keep SCHED_OTHER).
 #include <dirent.h>
 #include <fcntl.h>
@@ -235,6 +236,35 @@ TEST(SystemdNotify, PlantSendsLoopStatus) {
   // the services' one STATUS= line (SystemdNotifier::loop_status).
   expect_loop_status({std::string(MPOG_BIN_DIR) + "/mpog-plant", "--no-dds", "--log-level", "warn"},
                      200.0, false, 4500);
+}
+
+TEST(SystemdNotify, MonitorSendsMergeStatus) {
+  // mpog-monitor merge with no plant in its domain: READY=1, then about every second a STATUS=
+  // saying what it waits for, until start_timeout_s ends it (exit 1).
+  NotifySocket sock;
+  const std::string notify = "NOTIFY_SOCKET=" + sock.path();
+  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
+  const Clock::time_point start = Clock::now();
+  const pid_t pid = spawn({std::string(MPOG_BIN_DIR) + "/mpog-monitor", "merge",
+                           "--start_timeout_s", "2.5", "--log.level", "critical"},
+                          {notify, domain});
+  ASSERT_GT(pid, 0);
+  std::vector<Message> messages;
+  sock.collect(start, start + std::chrono::milliseconds(4000), &messages, false);
+  EXPECT_EQ(wait_exit(pid), 1);
+  ASSERT_FALSE(messages.empty());
+  EXPECT_EQ(messages.front().text, "READY=1");
+  int waiting = 0;
+  for (const Message& m : messages) {
+    if (m.text.rfind("STATUS=", 0) != 0) continue;
+    EXPECT_EQ(m.text.rfind("STATUS=merge: waiting for a VehicleState of each of the 2 cars (", 0),
+              0u)
+        << m.text;
+    EXPECT_NE(m.text.find("of start_timeout_s 2.5 s)"), std::string::npos) << m.text;
+    ++waiting;
+  }
+  EXPECT_GE(waiting, 2);
+  EXPECT_LE(waiting, 4);
 }
 
 TEST(SystemdNotify, NoWatchdogForAnotherPid) {
