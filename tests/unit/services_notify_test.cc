@@ -5,8 +5,8 @@
 // STOPPING=1 on SIGTERM (exit 0). Timing is asserted loosely: this is a behaviour test. The
 // services also send STATUS= with their loop's rate and deadline misses at each statistics report
 // (what systemctl status shows), and so does the plant, of its dynamics loop; mpog-monitor merge
-// says what it waits for. Also: --rt_priority
-// raises the tracker's loop thread only (Fast DDS's threads keep SCHED_OTHER).
+// says what it waits for. Also: --rt_priority raises the tracker's loop thread only (Fast DDS's
+// threads keep SCHED_OTHER).
 #include <dirent.h>
 #include <fcntl.h>
 #include <gtest/gtest.h>
