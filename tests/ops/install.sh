@@ -7,8 +7,9 @@
 #     present under TMP/dest;
 #  2. cmake --install BUILD --prefix TMP/prefix: the same layout under the prefix (configs in
 #     TMP/prefix/etc/mpog), every installed tool runs (--help), the installed install-units.sh
-#     copies the units, and mpog-ne-farm runs as its unit starts it (the unit's Environment= lines,
-#     an env file in the installed config directory, its ExecStart with %i = 0) from /, with
+#     copies the units and creates the mpog user, and mpog-ne-farm runs as its unit starts it (the
+#     unit's Environment= lines, an env file in the installed config directory, its ExecStart with
+#     %i = 0: tests/ops/unit_lib.sh) from /, with
 #     NOTIFY_SOCKET and JOURNAL_STREAM as systemd gives them: READY=1 and WATCHDOG=1 arrive, its
 #     log lines carry syslog priorities, and SIGTERM ends it with exit 0.
 #   tests/ops/install.sh BUILD_DIR SOURCE_DIR
@@ -23,6 +24,8 @@ cleanup() {
 }
 trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+# shellcheck source=tests/ops/unit_lib.sh
+source "$src/tests/ops/unit_lib.sh"
 
 # The tools a user runs: every executable the build makes, but the benchmarks and bench/'s
 # developer tool mpog-solution-dump (bench/solution_delta.sh's; none of them is installed).
@@ -86,7 +89,7 @@ for f in usr/share/mpog/mpog_qos.xml usr/share/mpog/scenarios/merge2.toml \
          usr/share/mpog/systemd/install-units.sh usr/share/doc/mpog/LICENSE \
          usr/share/man/man1/mpog-sim.1 usr/share/man/man1/mpog-tracker.1 \
          usr/share/bash-completion/completions/mpog-sim \
-         usr/share/bash-completion/completions/mpog-tracker; do
+         usr/share/bash-completion/completions/mpog-tracker usr/lib/sysusers.d/mpog.conf; do
   [[ -f "$d/$f" ]] || fail "prefix /usr: /$f is not installed"
 done
 check_units "$d/usr/share/mpog/systemd" "$d" /usr/bin /etc/mpog /usr/share/mpog
@@ -116,6 +119,10 @@ for u in "${services[@]}"; do
   cmp -s "$p/share/mpog/systemd/$u@.service" "$tmp/root/etc/systemd/system/$u@.service" ||
     fail "install-units.sh changed $u@.service"
 done
+# ... and created the services' user from P/lib/sysusers.d/mpog.conf: a system user without login.
+grep -Eq '^mpog:x:[0-9]+:[0-9]+:[^:]*:/:/usr/sbin/nologin$' "$tmp/root/etc/passwd" ||
+  fail "installed install-units.sh created no mpog user: $(cat "$tmp/root/etc/passwd" 2>&1)"
+grep -Eq '^mpog:x:[0-9]+:' "$tmp/root/etc/group" || fail "no mpog group: $(cat "$tmp/root/etc/group" 2>&1)"
 
 # mpog-ne-farm@0 as systemd would start it: the unit's Environment=, then the env file (what the
 # operator writes in the config directory: here a DDS domain of the test's own), then ExecStart.
@@ -123,41 +130,15 @@ unit="$p/share/mpog/systemd/mpog-ne-farm@.service"
 domain=$(($$ % 90 + 120))
 printf '# the test'"'"'s\nMPOG_DDS_DOMAIN=%s\nMPOG_STRATEGY=yield\nMPOG_ARGS=--threads 2\n' "$domain" \
   >"$p/etc/mpog/car0.env"
-declare -A env=()
-while IFS= read -r line; do
-  kv=${line#Environment=}
-  env[${kv%%=*}]=${kv#*=}
-done < <(grep '^Environment=' "$unit")
-while IFS= read -r line; do
-  [[ -z $line || $line == \#* ]] && continue
-  env[${line%%=*}]=${line#*=}
-done <"$p/etc/mpog/car0.env"
-[[ -f ${env[MPOG_DDS_PROFILES_FILE]} ]] || fail "the unit's QoS XML ${env[MPOG_DDS_PROFILES_FILE]} does not exist"
-[[ -f ${env[MPOG_SCENARIO_DIR]}/${env[MPOG_SCENARIO]}.toml ]] ||
-  fail "the unit's scenario ${env[MPOG_SCENARIO_DIR]}/${env[MPOG_SCENARIO]}.toml does not exist"
-exec_line=$(sed -n 's/^ExecStart=//p' "$unit")
-exec_line=${exec_line//%i/0}
-# systemd's expansion: ${VAR} as one word, $VAR split at whitespace.
-cmd=()
-set -f
-for w in $exec_line; do
-  if [[ $w =~ ^\$\{([A-Z_]+)\}$ ]]; then
-    cmd+=("${env[${BASH_REMATCH[1]}]}")
-  elif [[ $w =~ ^\$([A-Z_]+)$ ]]; then
-    # shellcheck disable=SC2206
-    cmd+=(${env[${BASH_REMATCH[1]}]})
-  else
-    cmd+=("$w")
-  fi
-done
-set +f
+unit_command "$unit" "$p/etc/mpog/car0.env" 0
+[[ -f ${unit_env[MPOG_DDS_PROFILES_FILE]} ]] || fail "the unit's QoS XML ${unit_env[MPOG_DDS_PROFILES_FILE]} does not exist"
+[[ -f ${unit_env[MPOG_SCENARIO_DIR]}/${unit_env[MPOG_SCENARIO]}.toml ]] ||
+  fail "the unit's scenario ${unit_env[MPOG_SCENARIO_DIR]}/${unit_env[MPOG_SCENARIO]}.toml does not exist"
 [[ ${cmd[0]} == "$p/bin/mpog-ne-farm" ]] || fail "ExecStart starts ${cmd[0]}"
-envs=()
-for k in "${!env[@]}"; do envs+=("$k=${env[$k]}"); done
 # The installed scenarios, as the unit points there, are the ones the installed tools read.
-(cd / && env "${envs[@]}" "$p/bin/mpog-sim" scenario "${env[MPOG_SCENARIO]}" >"$tmp/scenario.txt" 2>&1) ||
+(cd / && env "${envs[@]}" "$p/bin/mpog-sim" scenario "${unit_env[MPOG_SCENARIO]}" >"$tmp/scenario.txt" 2>&1) ||
   fail "installed mpog-sim scenario with the unit's environment: $(cat "$tmp/scenario.txt")"
-grep -q "(${env[MPOG_SCENARIO_DIR]}/${env[MPOG_SCENARIO]}.toml)" "$tmp/scenario.txt" ||
+grep -q "(${unit_env[MPOG_SCENARIO_DIR]}/${unit_env[MPOG_SCENARIO]}.toml)" "$tmp/scenario.txt" ||
   fail "the unit's environment does not give the installed scenario: $(head -1 "$tmp/scenario.txt")"
 
 mkdir -p "$tmp/notify"
