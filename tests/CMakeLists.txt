@@ -511,6 +511,11 @@ mpog_test(ops_journald_test SOURCES unit/ops_journald_test.cc DEPS mpog_runtime)
 # rt_priority as an unprivileged user (EPERM: a warning, normal priority), within RLIMIT_RTPRIO,
 # with the units' CAP_SYS_NICE alone, and as root (runtime::set_thread_realtime, forked children).
 mpog_test(ops_rt_priority_test SOURCES unit/ops_rt_priority_test.cc DEPS mpog_runtime)
+# The same through a real service: mpog-tracker --rt_priority 10 as nobody without capabilities
+# (the EPERM warning, runs on) and with CAP_SYS_NICE alone (SCHED_FIFO). Needs root: else skipped.
+add_test(NAME ops_rt_priority_service COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/rt_priority_service.sh
+  ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(ops_rt_priority_service PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
 mpog_test(dds_discovery_test SOURCES unit/dds_discovery_test.cc DEPS mpog_dds mpog_idl)
 mpog_test(ops_monitor_unit_test SOURCES unit/ops_monitor_unit_test.cc
   DEPS mpog_topic_json mpog_runtime)
