@@ -11,7 +11,8 @@
 #     unit's Environment= lines, an env file in the installed config directory, its ExecStart with
 #     %i = 0: tests/ops/unit_lib.sh) from /, with
 #     NOTIFY_SOCKET and JOURNAL_STREAM as systemd gives them: READY=1 and WATCHDOG=1 arrive, its
-#     log lines carry syslog priorities, and SIGTERM ends it with exit 0.
+#     log lines carry syslog priorities, it maps no page writable and executable (the units'
+#     MemoryDenyWriteExecute=), and SIGTERM ends it with exit 0.
 #   tests/ops/install.sh BUILD_DIR SOURCE_DIR
 set -euo pipefail
 build=$(cd "$1" && pwd)
@@ -158,6 +159,10 @@ for _ in $(seq 200); do [[ -e $tmp/notify/farm.alive ]] && break; sleep 0.1; don
 ready=$(stat -c %.6Y "$tmp/notify/farm.alive" 2>/dev/null || true)
 sleep 2
 kill -0 "$farm" 2>/dev/null || fail "the installed mpog-ne-farm died: $(tail -5 "$log")"
+# The units' MemoryDenyWriteExecute=yes refuses a mapping both writable and executable: the running
+# service (its DDS participant, solver threads and loop) holds none.
+wx=$(awk '$2 ~ /w/ && $2 ~ /x/' "/proc/$farm/maps")
+[[ -z $wx ]] || fail "mpog-ne-farm has writable+executable mappings (MemoryDenyWriteExecute=yes would refuse them): $wx"
 [[ $(stat -c %.6Y "$tmp/notify/farm.alive") != "$ready" ]] || fail "no WATCHDOG=1 in 2 s after READY=1"
 kill -TERM "$farm"
 rc=0
