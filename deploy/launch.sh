@@ -50,7 +50,8 @@
 # WATCHDOG_USEC; one that exits non-zero, or after its READY=1 stops sending WATCHDOG=1 for
 # --watchdog-sec (default $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL; before READY=1 it has
 # systemd's default 90 s), is restarted after --restart-sec (default 1)
-# unless --restart no. The plant dying ends the run with an error. The outcome JSON gains
+# unless --restart no, or it exited 2 (a usage or configuration error: the units'
+# RestartPreventExitStatus=). The plant dying ends the run with an error. The outcome JSON gains
 # "supervision" (exits, watchdog kills, restarts per service) and "incidents"; "clean" is success
 # without any incident.
 # Each run uses its own DDS domain (MPOG_DDS_DOMAIN, default from the PID) so runs do not mix.
@@ -285,6 +286,10 @@ us() { awk -v s="$1" 'BEGIN { printf "%d", s * 1e6 }'; }  # seconds → integer 
 restart_us=$(us "$restart_sec")
 watchdog_us=$(us "$watchdog_sec")
 start_timeout_us=90000000  # systemd's default TimeoutStartSec (the units do not set it)
+# The units' RestartPreventExitStatus=: a usage or configuration error (cli/exit_codes.h,
+# kExitUsage) is not restarted, the same config would fail again.
+usage_exit=$(sed -n 's/^inline constexpr int kExitUsage = \([0-9]*\);$/\1/p' "$root/cli/exit_codes.h")
+[[ $usage_exit =~ ^[0-9]+$ ]] || { echo "launch.sh: no kExitUsage in $root/cli/exit_codes.h" >&2; exit 1; }
 start_service() {  # name: ne_farm_K, planner_K or tracker_K
   local n=$1 kind=${1%_*} car=${1##*_}
   local cmd=()
@@ -392,7 +397,9 @@ while kill -0 "$monitor_pid" 2>/dev/null; do
       rc=0; wait "${pid[$n]}" || rc=$?
       exits[$n]="${exits[$n]}${exits[$n]:+,}$rc"
       pid[$n]=""
-      if [[ $restart == on-failure && $rc -ne 0 ]]; then
+      if [[ $restart == on-failure && $rc -eq $usage_exit ]]; then
+        note "$n exited with $rc, a usage or configuration error: not restarted, as the units' RestartPreventExitStatus= (log: $logs/$n.log)"
+      elif [[ $restart == on-failure && $rc -ne 0 ]]; then
         note "$n exited with $rc; restarting in $restart_sec s (log: $logs/$n.log)"
         restart_at[$n]=$(( now + restart_us ))
       else
