@@ -88,9 +88,10 @@ struct ModeOptions {
   // ends within max_iterations / iterations_per_solve shares however often the game changes.
   bool spread_first_solves = false;
   // With spread_first_solves: the iterations all modes' spread first solves get together in one
-  // solve (0: no limit beyond iterations_per_solve each), handed out before the modes are solved
+  // solve (0: no limit, but iterations_per_solve each), handed out before the modes are solved
   // (so the shares do not depend on the thread count): first to the spreads under way, then to
-  // modes that have never ended a solve, then to the other cold starts, each in mode order. A
+  // modes that have never ended a solve, then to the other cold starts, each in mode order, a
+  // mode taking what it still needs of what is left (first solves that fit end at once). A
   // mode left without a share waits, invalid and recovering, for a later solve (its warm start
   // then shifts by every step since its last share). Bounds a tick of the cold phase (the start,
   // a reset) whatever the number of modes.
@@ -260,7 +261,10 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
     // order within three ranks: first those under way (so each ends within its shares, resets or
     // not), then those of modes that have never ended a solve (so every mode gets a first
     // solution however often the game is reset), then the other cold starts.
+    // With a budget a share is what is left of it (so cheap first solves, e.g. merge2's, end in
+    // the first solve as one-shot ones do); without one, iterations_per_solve per mode.
     const int budget = options_.first_solve_iterations_per_solve;
+    const int cap = budget > 0 ? budget : options_.iterations_per_solve;
     int left = budget > 0 ? budget : std::numeric_limits<int>::max();
     for (auto& m : modes_) m->share = -1;
     for (int rank = 0; rank < 3; ++rank) {
@@ -268,9 +272,9 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
         const bool started = m->has_previous && m->ilqr.has_solution();
         int need = 0;
         if (rank == 0 && started && m->first && m->recovery_left > 0) {
-          need = std::min(options_.iterations_per_solve, m->recovery_left);
-        } else if (!started && (rank == 1) == !m->solved_once && rank > 0) {
-          need = std::min(options_.iterations_per_solve, options_.ilqr.max_iterations);
+          need = std::min(cap, m->recovery_left);
+        } else if (rank > 0 && !started && (rank == 1) != m->solved_once) {
+          need = std::min(cap, options_.ilqr.max_iterations);
         }
         if (need == 0) continue;
         m->share = std::min(need, left);

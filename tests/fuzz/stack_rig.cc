@@ -47,7 +47,13 @@ void StackRig::feed_start_states(int64_t t_ns) {
 bool StackRig::solve(int64_t t_ns) {
   ManualClock clock;
   clock.set_ns(t_ns);
-  return farm_->tick(t_ns, clock);
+  // The farm spreads its first solves over ticks (FarmParams::spread_first_solves): it ticks on
+  // at t_ns until they end, as the service's loop would at the same state.
+  for (int k = 0; k < 100; ++k) {
+    const bool published = farm_->tick(t_ns, clock);
+    if (!farm_->first_solves_pending()) return published;
+  }
+  return false;
 }
 
 }  // namespace mpog::fuzz

@@ -27,7 +27,8 @@ class StackRig {
 
   // Both cars' states of the problem's start (2 m/s), stamped t_ns, to the farm and the planner.
   void feed_start_states(int64_t t_ns);
-  // One farm solve at t_ns (true when it has modes to publish: farm().modes()).
+  // The farm's solves at t_ns until its first solves have ended (true when it has modes to
+  // publish: farm().modes()).
   bool solve(int64_t t_ns);
 
  private:

@@ -1238,11 +1238,11 @@ TEST_F(TwoCarFarmPlannerTest, ACarItsStackStopsIsSolvedAsAFixedObstacleUntilItDr
   EXPECT_EQ(farm_.modes().fixed_agents, 2);
 }
 
-// At the intersection's start (first solves of up to 54 iterations) the farm spreads its first
-// solves at the problem's iterations per solve: it publishes nothing for a few ticks, no mode takes
-// more than the cap in any tick nor all modes more than the farm's budget per tick, and the modes
-// it then publishes are those a farm solving them in one tick publishes (same orders and validity;
-// the nominals within 1e-4: a mode whose first solve ended early solves warm at the later ticks).
+// At the intersection's start (six first solves, 324 iterations in all) the farm spreads its
+// first solves at its budget per tick: it publishes nothing for a few ticks, the modes take no
+// more than the budget together in any tick, and the modes it then publishes are those a farm
+// solving them in one tick publishes (same orders and validity; the nominals within 1e-4: a mode
+// whose first solve ended early solves warm at the later ticks).
 TEST(FarmNode, PublishesItsModesOnlyOnceItsSpreadFirstSolvesEndAndThenTheOneShotOnes) {
   using D = CarDims<3>;
   const CarsSetup setup = load_cars_setup("intersection3");
@@ -1264,7 +1264,6 @@ TEST(FarmNode, PublishesItsModesOnlyOnceItsSpreadFirstSolvesEndAndThenTheOneShot
     one_shot.on_state(vs, t);
   }
   ASSERT_TRUE(one_shot.tick(t, clock));
-  const int cap = problem.mode_options(1.0).iterations_per_solve;
   const int budget = spread_params.first_solve_iterations_per_tick;
   ASSERT_GT(budget, 0);
   int ticks = 1;
@@ -1272,7 +1271,6 @@ TEST(FarmNode, PublishesItsModesOnlyOnceItsSpreadFirstSolvesEndAndThenTheOneShot
     ASSERT_TRUE(spread.first_solves_pending()) << "tick " << ticks;
     int sum = 0;
     for (int z = 0; z < spread.solver().num_modes(); ++z) {
-      EXPECT_LE(spread.solver().mode(z).report.iterations, cap) << "tick " << ticks;
       sum += spread.solver().mode(z).report.iterations;
     }
     EXPECT_LE(sum, budget) << "tick " << ticks;
