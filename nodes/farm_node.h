@@ -43,9 +43,11 @@ struct FarmParams {
   // mode whose cold start after a reset is unfinished is published invalid (recovering). A spread
   // in progress goes on across a change of the fixed cars, so the first publication comes within
   // a bounded number of ticks however often the fixed cars change (mpog-ne-farm's keys
-  // spread_first_solves, first_solve_iterations_per_tick). The simulator turns it off
-  // (SimOptions::spread_first_solves): its solves take no simulated time.
-  bool spread_first_solves = true;
+  // spread_first_solves, first_solve_iterations_per_tick). Off by default: under the sanitizer
+  // build a tick of 60 iterations took ~2 s, and one of merge3's three cars got no plan within
+  // the smoke test's 6 s (docs/core.md); the simulator keeps it off too
+  // (SimOptions::spread_first_solves: its solves take no simulated time).
+  bool spread_first_solves = false;
   // 60: four modes' shares (CarProblem::kIterationsPerSolve = 15), about the iterations of the
   // intersection's warm tick (docs/core.md), so a tick of the cold phase costs about a warm one.
   int first_solve_iterations_per_tick = 60;

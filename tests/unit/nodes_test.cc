@@ -1312,8 +1312,8 @@ TEST(FarmNode, PublishesWithinBoundedTicksWhenItsFixedCarsChangeAtEveryTick) {
   const CarProblem<3> problem(setup.params);
   ThreadPool pool(1);
   ManualClock clock;
-  const FarmParams params;  // the service's defaults: spread first solves, a budget per tick
-  ASSERT_TRUE(params.spread_first_solves);
+  FarmParams params;  // the farm's budget per tick
+  params.spread_first_solves = true;
   FarmNode<3> farm(&problem, params, &pool);
   const D::State x = problem.start(2.0);
   VehicleState vs;

@@ -382,7 +382,7 @@ TEST(EdgeDeserialize, AMalformedPayloadIsMarkedAndNeverThrows) {
   msg::VehicleState m;
   auto deserialize = [&](std::vector<uint8_t> bytes) {
     eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(bytes.size()));
-    std::memcpy(payload.data, bytes.data(), bytes.size());
+    if (!bytes.empty()) std::memcpy(payload.data, bytes.data(), bytes.size());
     payload.length = static_cast<uint32_t>(bytes.size());
     dds::deserialize_failed() = false;
     bool ok = false;
