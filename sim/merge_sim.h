@@ -105,9 +105,10 @@ struct SimOptions {
   // fix_stopped_cars): false makes it a player as in the paper (the control run of the tests).
   bool fix_stopped_cars = true;
   // The farms spread their first solves over ticks (FarmParams::spread_first_solves), as the
-  // stack's NE farm does so that no tick waits for a whole cold solve. Off by default here: the
-  // simulator's solves take no simulated time, so the modes exist at the first tick; on, the cars
-  // start as on the stack, without plans for the first few farm ticks (docs/stack.md).
+  // stack's NE farm can (its key spread_first_solves) so that no tick waits for a whole cold solve.
+  // Off by default here: the simulator's solves take no simulated time, so the modes exist at the
+  // first tick; on, the cars start as on the stack, without plans for the first few farm ticks
+  // (docs/stack.md).
   bool spread_first_solves = false;
   double merged_margin_m = 0.5;  // success: every car this far past the merge point
   bool record = true;            // keep the per-tick trace (CSV, plots, belief)
