@@ -52,9 +52,12 @@
 #   encrypted. The PKI is LOGS/pki: made there, or reused when it exists (identities for missing
 #   cars are added). The outcome JSON gains "secure": true.
 # The plant holds the cars at their starts until every reader of VehicleState has matched it
-# (mpog-plant --wait-readers; at most 25 s): --fault times count from that release (the plant's
-# log line "...: starting"; t = 0 of its trace), so that a fault lands in the merge however long
-# the handshakes took (with --secure over netns on a loaded machine, 1-2.5 s).
+# (mpog-plant --wait-readers) and then until every car's tracker has sent its VESC a motor
+# command, i.e. every car's stack has planned (--wait-commands; both at most 25 s together):
+# --fault times count from that release (the plant's log line "...: starting"; t = 0 of its
+# trace), so that a fault lands in the merge however long the handshakes and the first solves
+# took (with --secure over netns on a loaded machine, 1-2.5 s). The monitor records from the
+# release too (it skips the held states).
 # Supervision, as the systemd units do it (deploy/systemd/): every service gets NOTIFY_SOCKET and
 # WATCHDOG_USEC; one that exits non-zero, or after its READY=1 stops sending WATCHDOG=1 for
 # --watchdog-sec (default $MPOG_WATCHDOG_SEC or 2; SIGABRT then SIGKILL; before READY=1 it has
@@ -408,8 +411,15 @@ on_host plant
 ${on_host_cmd[@]+"${on_host_cmd[@]}"} "$bin/mpog-monitor" --config "$cfg/monitor.conf" --scenario "$scenario" --duration_s "$duration" \
   --end_after_merged_s "$end_after_merged" --out "$logs/outcome.json" >"$logs/monitor.log" 2>&1 &
 monitor_pid=$!
+# With --secure the processes start 0.3 s apart: Fast DDS 2.9.1's handshake between two
+# participants that start within milliseconds of each other sometimes never completes (no error;
+# the pair never matches: 3 of 7 runs had such a pair, 0 of 10 with the gap; docs/operations.md,
+# "DDS Security").
+start_gap=0
+[[ $secure -eq 1 ]] && start_gap=0.3
 for n in "${services[@]}"; do
   restarts[$n]=0; exits[$n]=""; wd_kills[$n]=0; restart_at[$n]=""; injected[$n]=0; fault_at[$n]=""
+  sleep "$start_gap"
   start_service "$n"
 done
 sleep 1.5  # discovery (announcements every 250 ms) and the first cold solves' set-up
@@ -417,9 +427,11 @@ plant_start=()
 for (( k = 0; k < num_cars; k++ )); do plant_start+=(--car "$k:${plant_can[$k]}"); done  # loopback: one bus
 # The cars stay at their starts until every reader of the state (each car's farm, planner and
 # tracker, the monitor) has matched the plant: with --secure each is a handshake first (~1 s in
-# Release; over 10 s for the sanitized build on a busy machine). At most 25 s: within the
-# monitor's 30 s for a first state of every car.
-plant_start+=(--wait-readers $(( 3 * num_cars + 1 )) --wait-timeout-s 25)
+# Release; over 10 s for the sanitized build on a busy machine); then, publishing their held
+# states, until each car's VESC has a motor command. The matched count alone can be fooled (any
+# other reader of the state counts: stack_secure's rogue replay did), the commands cannot. At most
+# 25 s together: within the monitor's 30 s for a first state of every car.
+plant_start+=(--wait-readers $(( 3 * num_cars + 1 )) --wait-commands --wait-timeout-s 25)
 on_host plant
 [[ -n $start_distance ]] && plant_start+=(--start-distance-m "$start_distance")
 [[ -n $start_speed ]] && plant_start+=(--start-speed-mps "$start_speed")

@@ -15,6 +15,7 @@ static_assert(kMaxCars == mpog::kMaxCars);
 static_assert(kMaxPlanPoints == mpog::kMaxPlanPoints);
 static_assert(kMaxModes == mpog::kMaxModes);
 static_assert(kNoLane == nodes::kNoLane);
+static_assert(kStateHeld == nodes::kStateHeld);
 static_assert(kPlanStaleModes == nodes::kPlanStaleModes);
 static_assert(kPlanBrake == nodes::kPlanBrake);
 static_assert(kPlanPolicyFailed == nodes::kPlanPolicyFailed);
@@ -67,7 +68,8 @@ static_assert(kLength<decltype(std::declval<B>().estimated_accel_mps2())> == mpo
   X(lane_id)                 \
   X(s_m)                     \
   X(n_m)                     \
-  X(xi_rad)
+  X(xi_rad)                  \
+  X(flags)
 
 #define MPOG_POINT_FIELDS(X) \
   X(px_m)                    \

@@ -50,6 +50,10 @@ void MergeRecorder::on_state(const VehicleState& s) {
     return;
   }
   const int k = s.car_id;
+  if ((s.flags & kStateHeld) != 0) {
+    ++held_samples_[k];
+    return;
+  }
   if (has_[k] && s.stamp_ns <= latest_[k].stamp_ns) return;
   latest_[k] = s;
   has_[k] = true;
@@ -238,7 +242,8 @@ std::string MergeRecorder::json() const {
   }
   o << "],\"cars\":[";
   for (int k = 0; k < r.num_cars; ++k) {
-    o << (k ? "," : "") << "{\"samples\":" << samples_[k] << ",\"bad_states\":" << bad_states_[k]
+    o << (k ? "," : "") << "{\"samples\":" << samples_[k] << ",\"held_states\":" << held_samples_[k]
+      << ",\"bad_states\":" << bad_states_[k]
       << ",\"final_s_m\":" << num(has_[k] ? latest_[k].s_m : NAN)
       << ",\"final_speed_mps\":" << num(has_[k] ? latest_[k].speed_mps : NAN)
       << ",\"max_speed_mps\":" << num(max_speed_[k]) << ",\"passed_merge_s\":" << num(pass_s_[k])

@@ -1,15 +1,17 @@
 // The merge's outcome from the VehicleState stream (mpog-monitor, the launcher's recorder) for 2 to
-// kMaxPlayers cars on a merge road, with sim/merge_sim.cc's definitions. The joint start is the
-// first sample with a state of every car; then: collision = the centre distance of any pair below
-// twice car_radius_m; min_dist_m = over every pair; freeze = a car slower than freeze_speed_mps
-// before the merge point; a car crosses the merge point at the first of its samples at or past
-// it (a car already past it at the joint start crosses then); pass_order = the cars in the order
-// they crossed (crossings at the same time: the one further past first); merge_order "ego_first"
-// (car 0 crossed before car 1) / "other_first" / null; time_to_merge_s = when the last car
-// crossed it (from the joint start); success = every car merged_margin_m past the merge point at
-// the end, no collision, no freeze. The accelerations' total variation is over the plant's
-// published accel_mps2 (the applied control) at the state rate. Also the stack's statistics:
-// every service's last LoopStats and the tracker's state-to-command latency. No DDS.
+// kMaxPlayers cars on a merge road, with sim/merge_sim.cc's definitions. States the plant marks
+// as held at the start (kStateHeld: the cars wait for every car's stack) are counted, not
+// recorded. The joint start is the first sample with a state of every car; then: collision = the
+// centre distance of any pair below twice car_radius_m; min_dist_m = over every pair; freeze = a
+// car slower than freeze_speed_mps before the merge point; a car crosses the merge point at the
+// first of its samples at or past it (a car already past it at the joint start crosses then);
+// pass_order = the cars in the order they crossed (crossings at the same time: the one further past
+// first); merge_order "ego_first" (car 0 crossed before car 1) / "other_first" / null;
+// time_to_merge_s = when the last car crossed it (from the joint start); success = every car
+// merged_margin_m past the merge point at the end, no collision, no freeze. The accelerations'
+// total variation is over the plant's published accel_mps2 (the applied control) at the state rate.
+// Also the stack's statistics: every service's last LoopStats and the tracker's state-to-command
+// latency. No DDS.
 #pragma once
 
 #include <algorithm>
@@ -145,6 +147,7 @@ class MergeRecorder {
   int64_t belief_stamp_ns_ = -1;
   PerCar<uint64_t> bad_states_{};
   PerCar<uint64_t> samples_{};
+  PerCar<uint64_t> held_samples_{};  // kStateHeld: counted, not recorded
   PerCar<ServiceStats> farm_, planner_, tracker_;
   PerCar<int> last_watchdog_ = filled(-1);
   PerCar<uint32_t> watchdog_stops_{};

@@ -181,7 +181,10 @@ bool PlannerNode<N>::build(int64_t now_ns) {
       }
       unsigned no_evidence = 0;
       for (int i = 0; i < N; ++i) {
-        if (drive_[static_cast<std::size_t>(i)].stopped(now_ns, kPeerStatusTimeoutS)) {
+        // A car held at its start by the plant (kStateHeld) does not move whatever its stack
+        // commands: no evidence either.
+        if (drive_[static_cast<std::size_t>(i)].stopped(now_ns, kPeerStatusTimeoutS) ||
+            (latest_[static_cast<std::size_t>(i)].flags & kStateHeld) != 0) {
           no_evidence |= 1u << i;
         }
       }

@@ -17,7 +17,8 @@
 // driving it by its plan (driven_by_plan: no plan yet, a stop, a braking plan, an outage, the
 // safety layer), or whose tracker has gone silent for kPeerStatusTimeoutS after a first status.
 // Such motion (a VESC's timeout braking a car at the start, a watchdog stop) is no game policy,
-// and taken as evidence it reads as "that car yields". A car never heard from counts.
+// and taken as evidence it reads as "that car yields". A car never heard from counts. Nor is a
+// state the plant holds at the start (kStateHeld) any evidence.
 //
 // A car the modes were solved with as a fixed non-player (GameModes.fixed_agents) is one here too:
 // the planner's copy of the game rebuilds those modes' linearisations with it fixed, and the

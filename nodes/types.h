@@ -22,6 +22,8 @@ using runtime::LoopReport;
 
 // VehicleState.lane_id when the publisher did not project the car onto a lane.
 inline constexpr uint8_t kNoLane = 255;
+// VehicleState.flags bits: the plant holds the car at its start until every car's stack commands.
+inline constexpr uint8_t kStateHeld = 1;
 
 // One car's measured state (topic mpog/vehicle_state).
 struct VehicleState {
@@ -39,6 +41,7 @@ struct VehicleState {
   double s_m = 0.0;
   double n_m = 0.0;
   double xi_rad = 0.0;
+  uint8_t flags = 0;  // kStateHeld
 };
 
 // EgoPlan.flags bits.

@@ -207,6 +207,13 @@ double Plant::lane_keeping_steer(const Car& car) const {
   return std::fmin(std::fmax(zeta, -SpeedProfile::kMaxSteerRad), SpeedProfile::kMaxSteerRad);
 }
 
+void Plant::restart_at(int64_t now_ns) {
+  if (steps_ != 0) throw std::logic_error("Plant::restart_at after the first step");
+  if (now_ns < t_ns_) throw std::logic_error("Plant::restart_at before the plant's start");
+  start_ns_ = now_ns;
+  t_ns_ = now_ns;
+}
+
 int Plant::advance_to(int64_t now_ns) {
   int n = 0;
   while (t_ns_ + step_ns_ <= now_ns) {

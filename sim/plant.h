@@ -115,6 +115,10 @@ class Plant {
   Plant(const Plant&) = delete;
   Plant& operator=(const Plant&) = delete;
 
+  // Moves the start of plant time to now_ns (>= time_ns()) before the first step: the cars stay at
+  // their starts until then (PlantRunnerOptions::hold_until_commanded). Throws std::logic_error
+  // after a step.
+  void restart_at(int64_t now_ns);
   // Integrates whole steps until the next step would pass now_ns. Returns the steps taken.
   // Allocation-free.
   int advance_to(int64_t now_ns);

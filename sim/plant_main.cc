@@ -122,7 +122,8 @@ struct Options {
   bool stats = false;
   std::string trace;
   bool dds = true;
-  int wait_readers = 0;  // hold the start until this many VehicleState readers matched
+  int wait_readers = 0;        // hold the start until this many VehicleState readers matched
+  bool wait_commands = false;  // ... and then until every car on a bus has a motor command
   double wait_timeout_s = 10.0;
   bool status_on_command = false;
   bool print_cars = false;
@@ -268,7 +269,15 @@ std::optional<int> parse_options(int argc, char** argv, Options* out) {
                o.wait_readers = static_cast<int>(cli::to_int(next, 0, 1000));
              })
       ->group("Output");
-  cli::value(app, "--wait-timeout-s", "S", "the longest --wait-readers waits (default 10)",
+  cli::flag(app, "--wait-commands",
+            "then hold the cars at their starts, publishing their states (flag kStateHeld), "
+            "until every car on a bus has been sent a motor command, i.e. every car's stack has "
+            "planned (within --wait-timeout-s of the start, both waits together; then a warning "
+            "and the run starts anyway). The trace and --duration-s count from the release",
+            [&] { o.wait_commands = true; })
+      ->group("Output");
+  cli::value(app, "--wait-timeout-s", "S",
+             "the longest --wait-readers and --wait-commands wait together (default 10)",
              [&](const std::string& a, const char* next) {
                o.wait_timeout_s = parse_double(a, next);
                if (!(o.wait_timeout_s > 0.0)) throw UsageError("--wait-timeout-s must be > 0");
@@ -458,6 +467,7 @@ int run(const Options& o) {
     buses[it->second].cars.push_back(car);
   }
 
+  const auto wait0 = std::chrono::steady_clock::now();  // --wait-timeout-s counts from here
   std::unique_ptr<dds::Participant> participant;
   std::unique_ptr<dds::Publisher<msg::VehicleState>> state_pub;
   if (o.dds) {
@@ -468,17 +478,18 @@ int run(const Options& o) {
     state_pub = std::make_unique<dds::Publisher<msg::VehicleState>>(
         *participant, dds::kVehicleStateTopic, dds::kStateProfile);
     if (o.wait_readers > 0) {
-      const auto t0 = std::chrono::steady_clock::now();
       const bool all = state_pub->wait_for_matched(
           o.wait_readers, std::chrono::nanoseconds(static_cast<int64_t>(o.wait_timeout_s * 1e9)));
       const double waited_s =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - wait0).count();
+      const char* next =
+          o.wait_commands ? "holding the cars for their stacks' commands" : "starting";
       if (all) {
-        spdlog::info("{} VehicleState readers matched after {:.3f} s: starting", o.wait_readers,
-                     waited_s);
+        spdlog::info("{} VehicleState readers matched after {:.3f} s: {}", o.wait_readers, waited_s,
+                     next);
       } else {
-        spdlog::warn("{} of {} VehicleState readers matched within {} s: starting anyway",
-                     state_pub->matched_count(), o.wait_readers, o.wait_timeout_s);
+        spdlog::warn("{} of {} VehicleState readers matched within {} s: {} anyway",
+                     state_pub->matched_count(), o.wait_readers, o.wait_timeout_s, next);
       }
     }
   }
@@ -501,6 +512,12 @@ int run(const Options& o) {
   ro.state_rate_hz = state_rate_hz;
   ro.duration_s = o.duration_s;
   ro.status_on_command = o.status_on_command;
+  ro.hold_until_commanded = o.wait_commands;
+  if (o.wait_commands) {
+    const double waited_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - wait0).count();
+    ro.hold_timeout_s = std::max(1e-3, o.wait_timeout_s - waited_s);
+  }
   PlantRunner runner(&plant, std::move(buses), ro);
 
   auto lane_name = [&](int lane) {
@@ -551,11 +568,13 @@ int run(const Options& o) {
       }
       next_status_ns = now_ns + kStatusPeriodNs;
     }
+    const bool held = runner.held();
     const double t_s = static_cast<double>(now_ns - plant.start_ns()) * 1e-9;
     // One stamp for every car's sample of this instant, on the stamp clock (docs/stack.md, "Time").
     const int64_t stamp = runtime::stamp_ns();
     for (int i = 0; i < plant.num_cars(); ++i) {
       nodes::VehicleState out = plant.output(i);
+      if (held) out.flags |= nodes::kStateHeld;
       if (state_pub) {
         out.stamp_ns = stamp;
         out.seq = seq[static_cast<std::size_t>(i)]++;
@@ -567,7 +586,7 @@ int run(const Options& o) {
         }
       }
       const VescEmulator* v = plant.vesc(i);
-      if (trace != nullptr) {
+      if (trace != nullptr && !held) {  // t = 0 at the release
         std::fprintf(trace, "%.4f,%u,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.0f,%.4f,%d,%s\n", t_s,
                      static_cast<unsigned>(out.car_id), out.px_m, out.py_m, out.heading_rad,
                      out.speed_mps, out.steer_rad, out.s_m, v ? v->erpm() : 0.0,
@@ -615,8 +634,23 @@ int run(const Options& o) {
     }
   };
 
+  auto on_release = [&](int64_t, const PlantRunnerStats& s) {
+    if (s.hold_timed_out) {
+      spdlog::warn(
+          "{} of {} cars were sent a motor command within --wait-timeout-s {} s (held "
+          "{:.3f} s): starting anyway",
+          s.cars_commanded_at_release, runner.cars_on_buses(), o.wait_timeout_s, s.hold_s);
+    } else {
+      spdlog::info("every car's stack commanded after {:.3f} s held: starting", s.hold_s);
+    }
+  };
+
   notifier.ready();
-  const PlantRunnerStats st = runner.run(g_stop, on_state, on_event);
+  if (o.wait_commands) {
+    spdlog::info("holding {} cars at their starts until each is sent a motor command",
+                 runner.cars_on_buses());
+  }
+  const PlantRunnerStats st = runner.run(g_stop, on_state, on_event, on_release);
   notifier.stopping();
   if (trace != nullptr) std::fclose(trace);
   spdlog::info("stopped after {:.2f} s ({} collisions)", st.wall_s, plant.collisions());
@@ -627,6 +661,11 @@ int run(const Options& o) {
     const double ru_cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
                             static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) * 1e-6;
     const double wall = st.wall_s > 0 ? st.wall_s : 1e-9;
+    if (o.wait_commands) {
+      std::printf("hold: %.3f s, %d of %d cars commanded at the release%s\n", st.hold_s,
+                  st.cars_commanded_at_release, runner.cars_on_buses(),
+                  st.hold_timed_out ? " (timed out)" : "");
+    }
     std::printf(
         "plant: wall %.3f s, steps %llu (%.1f Hz), state samples %llu (%.1f Hz), "
         "wakeups %llu\n",

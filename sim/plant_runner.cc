@@ -48,6 +48,8 @@ void validate(const PlantRunnerOptions& o) {
                     "duration_s must be >= 0, got " << o.duration_s);
   MPOG_THROW_UNLESS(o.max_frames_per_wake > 0,
                     "max_frames_per_wake must be > 0, got " << o.max_frames_per_wake);
+  MPOG_THROW_UNLESS(std::isfinite(o.hold_timeout_s) && o.hold_timeout_s >= 0.0,
+                    "hold_timeout_s must be >= 0, got " << o.hold_timeout_s);
 }
 
 PlantRunner::PlantRunner(Plant* plant, std::vector<PlantBus> buses,
@@ -138,8 +140,23 @@ void PlantRunner::pump(int64_t now_ns, PlantRunnerStats* stats, const EventSink&
   }
 }
 
+int PlantRunner::cars_on_buses() const {
+  int n = 0;
+  for (const int b : bus_of_) n += b >= 0 ? 1 : 0;
+  return n;
+}
+
+int PlantRunner::cars_commanded() const {
+  int n = 0;
+  for (int car = 0; car < plant_->num_cars(); ++car) {
+    if (bus_of_[static_cast<std::size_t>(car)] < 0) continue;
+    if (plant_->vesc(car)->counters().motor_commands > 0) ++n;
+  }
+  return n;
+}
+
 PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink& on_state,
-                                  const EventSink& on_event) {
+                                  const EventSink& on_event, const ReleaseSink& on_release) {
   PlantRunnerStats stats;
   std::vector<pollfd> fds(buses_.size());
   for (std::size_t b = 0; b < buses_.size(); ++b) {
@@ -148,6 +165,55 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
   }
   const int64_t step_ns = plant_->step_ns();
   const auto state_period_ns = static_cast<int64_t>(std::llround(1e9 / options_.state_rate_hz));
+  int64_t next_state = steady_now_ns();
+  if (options_.hold_until_commanded && cars_on_buses() > 0) {
+    // The hold: commands reach the VESCs, STATUS frames go out, states are published (held()),
+    // nothing moves.
+    const int64_t hold0 = steady_now_ns();
+    const int64_t hold_end =
+        options_.hold_timeout_s > 0.0
+            ? hold0 + static_cast<int64_t>(std::llround(options_.hold_timeout_s * 1e9))
+            : std::numeric_limits<int64_t>::max();
+    int64_t now = hold0;
+    held_ = true;
+    PlantEvent events[16];
+    while (!stop.load(std::memory_order_relaxed)) {
+      for (std::size_t b = 0; b < buses_.size(); ++b) drain(b, now, &stats);
+      send_status(now, &stats);
+      int n = 0;
+      while ((n = plant_->take_events(events, 16)) > 0) {
+        for (int k = 0; k < n; ++k) {
+          ++stats.events;
+          if (on_event) on_event(events[k]);
+        }
+      }
+      const int commanded = cars_commanded();
+      if (commanded == cars_on_buses() || now >= hold_end) {
+        stats.hold_s = static_cast<double>(now - hold0) * 1e-9;
+        stats.hold_timed_out = commanded < cars_on_buses();
+        stats.cars_commanded_at_release = commanded;
+        break;
+      }
+      if (now >= next_state) {  // not counted in state_samples (the run's rate)
+        if (on_state) on_state(now);
+        next_state += state_period_ns;
+        if (now >= next_state) next_state = now + state_period_ns;
+      }
+      const int64_t deadline = std::min(next_state, hold_end);
+      now = steady_now_ns();
+      if (deadline > now) {  // a car on a bus: fds is not empty
+        const timespec ts = to_timespec(deadline - now);
+        ::ppoll(fds.data(), fds.size(), &ts, nullptr);
+      }
+      ++stats.wakeups;
+      now = steady_now_ns();
+    }
+    held_ = false;
+    const int64_t release = steady_now_ns();
+    plant_->restart_at(release);
+    next_state = release;
+    if (on_release && !stop.load(std::memory_order_relaxed)) on_release(release, stats);
+  }
   const int64_t wall0 = steady_now_ns();
   const int64_t cpu0 = clock_ns(CLOCK_PROCESS_CPUTIME_ID);
   const int64_t thread_cpu0 = clock_ns(CLOCK_THREAD_CPUTIME_ID);
@@ -155,7 +221,6 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
                              ? wall0 + static_cast<int64_t>(std::llround(options_.duration_s * 1e9))
                              : std::numeric_limits<int64_t>::max();
   int64_t next_step = plant_->time_ns() + step_ns;
-  int64_t next_state = wall0;
   int64_t now = wall0;
 
   while (!stop.load(std::memory_order_relaxed) && now < end_ns) {

@@ -8,6 +8,12 @@
 // deadline it calls the state sink (which reads Plant::output). Events go to the event sink as they
 // happen. Frames are dispatched to every car on the bus they arrived on (each VESC keeps its own).
 //
+// With hold_until_commanded it first holds the cars at their starts: it drains the buses into the
+// VESCs, sends their STATUS frames and calls the state sink at the state rate (held() true), but
+// integrates nothing, until every car on a bus has received a motor command (its stack has
+// planned: a tracker commands nothing before its first plan) or hold_timeout_s has passed; then
+// the plant's time starts (Plant::restart_at) and the duration counts from there.
+//
 // Allocation-free once running (the sinks are the caller's business).
 #pragma once
 
@@ -35,6 +41,10 @@ struct PlantRunnerOptions {
   // periodic ones). A real VESC does not; off by default.
   bool status_on_command = false;
   int max_frames_per_wake = 256;  // per bus
+  // Hold the cars at their starts until every car on a bus has been sent a motor command, at most
+  // hold_timeout_s (0: no limit).
+  bool hold_until_commanded = false;
+  double hold_timeout_s = 0.0;
 };
 
 // Throws std::invalid_argument naming the bad value.
@@ -55,6 +65,10 @@ struct PlantRunnerStats {
   uint64_t late_steps = 0;       // steps that ran more than one step period after their deadline
   int64_t max_step_lateness_ns = 0;
   uint64_t events = 0;
+  // hold_until_commanded: the time the cars were held (not in wall_s, steps, state_samples).
+  double hold_s = 0.0;
+  bool hold_timed_out = false;  // released by hold_timeout_s, not by every car's command
+  int cars_commanded_at_release = 0;
 };
 
 class PlantRunner {
@@ -62,6 +76,9 @@ class PlantRunner {
   // Called at the state rate with the steady-clock time of the sample.
   using StateSink = std::function<void(int64_t now_ns)>;
   using EventSink = std::function<void(const PlantEvent& event)>;
+  // Called once when a hold ends, with the time of the release and the run's statistics so far
+  // (hold_s, hold_timed_out, cars_commanded_at_release).
+  using ReleaseSink = std::function<void(int64_t now_ns, const PlantRunnerStats& stats)>;
 
   // `plant` must outlive the runner; its time base must be the steady clock (construct it with
   // steady_now_ns()). Throws std::invalid_argument (options, a car index out of range, a car on
@@ -74,9 +91,15 @@ class PlantRunner {
   // (sim/merge_sim.h) at each simulated instant. Allocation-free (the sink aside).
   void pump(int64_t now_ns, PlantRunnerStats* stats, const EventSink& on_event);
 
-  // Runs until `stop` is set or the duration has passed.
+  // Runs until `stop` is set or the duration has passed (from the release, with a hold).
   PlantRunnerStats run(const std::atomic<bool>& stop, const StateSink& on_state,
-                       const EventSink& on_event);
+                       const EventSink& on_event, const ReleaseSink& on_release = {});
+
+  // True while run() holds the cars at their starts (the state sink marks their states).
+  bool held() const { return held_; }
+  // Cars on a bus whose VESC has been sent a motor command, and cars on a bus.
+  int cars_commanded() const;
+  int cars_on_buses() const;
 
   const std::vector<PlantBus>& buses() const { return buses_; }
   // The dynamics loop's statistics in run(), as a service's loop (runtime/loop.h): a tick per
@@ -96,6 +119,7 @@ class PlantRunner {
   std::vector<int> bus_of_;
   PlantRunnerOptions options_;
   runtime::LoopStatistics step_stats_;
+  bool held_ = false;
 };
 
 // CLOCK_MONOTONIC (= std::chrono::steady_clock on Linux) in ns.

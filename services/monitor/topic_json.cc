@@ -133,6 +133,7 @@ std::string to_json(const msg::VehicleState& s) {
       .add("s_m", s.s_m())
       .add("n_m", s.n_m())
       .add("xi_rad", s.xi_rad())
+      .add("flags", s.flags())
       .str();
 }
 

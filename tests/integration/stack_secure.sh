@@ -10,14 +10,23 @@
 #   tests/integration/stack_secure.sh BIN_DIR [--no-secure]
 # --no-secure runs the same attack and checks without --secure, to see the test fail there (the
 # stolen credentials do not matter then: its plans reach car 0's tracker). Not a ctest entry.
+#
+# Fast DDS 2.9.1 (Debian 12) sometimes never completes the handshake of one pair of participants
+# (no error; the pair never matches; docs/operations.md, "DDS Security"). The plant then releases
+# the cars by its timeout with a car that has no plan, or before every reader matched. Such a run,
+# told apart by the plant's log, is run once more (saying so); any other failure, or a second
+# stall, fails the test.
 set -euo pipefail
 bin="$1"
 secure=(--secure)
 [[ ${2:-} == --no-secure ]] && secure=()
 here=$(cd "$(dirname "$0")" && pwd)
+logs=""
+trap 'kill "${anon:-}" 2>/dev/null || true; [[ -n $logs ]] && rm -rf "$logs"' EXIT
+
+attempt() {
 logs=$(mktemp -d /tmp/mpog-stack-secure.XXXXXX)
-trap 'kill "${anon:-}" 2>/dev/null || true; rm -rf "$logs"' EXIT
-export MPOG_DDS_DOMAIN=$(( $$ % 150 + 60 ))
+export MPOG_DDS_DOMAIN=$(( ($$ + $1 * 37) % 150 + 60 ))
 "$here/../../deploy/launch.sh" --bin "$bin" --duration-s 6 --logs "$logs" ${secure[@]+"${secure[@]}"} \
   >"$logs/out.json" 2>"$logs/err.txt" &
 launcher=$!
@@ -37,7 +46,7 @@ wait "$launcher" || rc=$?
 kill -TERM "$anon" 2>/dev/null || true
 wait "$anon" || true
 anon=""
-[[ $rc -eq 0 ]] || { echo "stack_secure: launch.sh exited $rc" >&2; cat "$logs/err.txt" >&2; exit 1; }
+[[ $rc -eq 0 ]] || { echo "stack_secure: launch.sh exited $rc" >&2; cat "$logs/err.txt" >&2; return 1; }
 fail=()
 [[ $stolen_rc -eq 2 ]] || fail+=("the replay with car 1's credentials exited $stolen_rc, not 2")
 grep -q "car1-planner/permissions.p7s" "$logs/stolen.log" && grep -q "mpog/ego_plan/car0" "$logs/stolen.log" ||
@@ -46,7 +55,7 @@ grep -q "published 0 plans" "$logs/anon.log" ||
   fail+=("the replay without credentials published: $(tail -1 "$logs/anon.log")")
 if [[ ${#fail[@]} -gt 0 ]]; then
   printf 'stack_secure: FAIL: %s\n' "${fail[@]}" >&2
-  exit 1
+  return 1
 fi
 OUT="$logs/out.json" CHECK="${MPOG_STACK_CHECK:-outcome}" python3 - <<'PY'
 import json, os, sys
@@ -71,3 +80,17 @@ if fail:
 print(f"stack_secure: both rogues kept out; success {o['success']}, "
       f"min distance {o['min_dist_m']:.2f} m, clean {o['clean']}")
 PY
+}
+
+# The stall's mark in the plant's log: readers not all matched, or a car never commanded.
+stalled() {
+  grep -Eq 'VehicleState readers matched within .* anyway|cars were sent a motor command within' \
+    "$logs/plant.log" 2>/dev/null
+}
+
+if attempt 0; then exit 0; fi
+if ! stalled; then exit 1; fi
+echo "stack_secure: a DDS Security handshake stalled (the plant: $(grep -Eo '[0-9]+ of [0-9]+ (VehicleState readers|cars)[^:]*' "$logs/plant.log" | head -1)); once more" >&2
+rm -rf "$logs"
+anon=""
+attempt 1

@@ -823,6 +823,7 @@ class FarmPlannerTest : public ::testing::Test {
         x_.template segment<car::kStateDim>(o) = xn;
       }
       to_vehicle_state(x_.template segment<car::kStateDim>(o), i, t_ns, seq_++, &vs_);
+      vs_.flags = state_flags_;
       farm_.on_state(vs_, t_ns);
       planner_.on_state(vs_, t_ns);
       for (PlannerNode<N>* p : also_) p->on_state(vs_, t_ns);
@@ -837,6 +838,7 @@ class FarmPlannerTest : public ::testing::Test {
   std::vector<PlannerNode<N>*> also_;  // more planners fed the same states
   typename D::State x_;
   VehicleState vs_;
+  uint8_t state_flags_ = 0;  // VehicleState.flags of every state Step sends
   uint32_t seq_ = 1;
   ManualClock clock_;
 };
@@ -980,6 +982,24 @@ TYPED_TEST(FarmPlannerTest, ACarItsStackIsNotDrivingByItsPlanIsNoEvidence) {
   EXPECT_EQ(hears_none.belief().no_evidence_updates, 0u);
   EXPECT_EQ(hears_none.belief().belief_updates, 20u);
   EXPECT_NE(log_belief(hears_none), prior);
+  // Driven by their plans but held at their starts by the plant (kStateHeld: they do not move):
+  // no evidence, with statuses or without.
+  const std::vector<double> unheld = log_belief(hears);
+  const std::vector<double> unheld_none = log_belief(hears_none);
+  this->state_flags_ = kStateHeld;
+  for (int k = 0; k < 5; ++k) {
+    t += 20 * kMs;
+    this->Step(t, 0.0);
+    statuses(t, kWatchdogOk, true, false);
+    ASSERT_TRUE(hears.tick(t));
+    ASSERT_TRUE(hears_none.tick(t));
+  }
+  this->state_flags_ = 0;
+  EXPECT_EQ(log_belief(hears), unheld);
+  EXPECT_EQ(log_belief(hears_none), unheld_none);
+  EXPECT_EQ(hears.belief().no_evidence_updates, 25u);
+  EXPECT_EQ(hears_none.belief().no_evidence_updates, 5u);
+  EXPECT_EQ(hears.belief().belief_updates, 0u);
   // Driven by their plans: their motion is evidence again.
   for (int k = 0; k < 5; ++k) {
     t += 20 * kMs;
@@ -1002,7 +1022,7 @@ TYPED_TEST(FarmPlannerTest, ACarItsStackIsNotDrivingByItsPlanIsNoEvidence) {
   }
   updates = hears.belief().belief_updates;
   const uint64_t none = hears.belief().no_evidence_updates;
-  EXPECT_GE(none, 20u + 5u);
+  EXPECT_GE(none, 25u + 5u);
   for (int k = 0; k < 5; ++k) {
     t += 20 * kMs;
     this->Step(t, 0.02);

@@ -46,7 +46,7 @@ TEST(TopicJson, VehicleStateHasEveryFieldAndNullForNonFinite) {
   EXPECT_NE(j.find("\"speed_mps\":null"), std::string::npos) << j;
   EXPECT_NE(j.find("\"lane_id\":255"), std::string::npos) << j;
   for (const char* k : {"py_m", "heading_rad", "steer_rad", "yaw_rate_radps", "accel_mps2", "s_m",
-                        "n_m", "xi_rad"}) {
+                        "n_m", "xi_rad", "flags"}) {
     EXPECT_NE(j.find(std::string("\"") + k + "\":"), std::string::npos) << k;
   }
 }

@@ -210,5 +210,98 @@ TEST(PlantLoop, RunnerLoopAllocatesNothingOnceRunning) {
   if (!test::kCountAllocations) GTEST_SKIP() << "allocation counting is off under ASan";
 }
 
+// Two cars on one bus, held until each is sent a motor command: while held nothing moves and the
+// plant's time stands; one car's commands do not release them, the second's does, once; the
+// duration counts from the release; a hold that times out releases with the count of commanded
+// cars.
+TEST(PlantLoop, HoldsTheCarsUntilEveryCarOnABusIsCommanded) {
+  for (const bool time_out : {false, true}) {
+    SCOPED_TRACE(time_out ? "timed out" : "both commanded");
+    const std::string uri =
+        "mem:plant-hold-" + std::to_string(::getpid()) + (time_out ? "-t" : "-c");
+    auto client_side = hw::open_can_bus(uri);
+    PlantConfig config = one_car(TimeoutMode::kCoast);
+    config.cars.push_back(config.cars[0]);
+    config.cars[1].car_id = 1;
+    config.cars[1].lane = 1;
+    config.cars[1].vesc.controller_id = kId + 1;
+    for (auto& c : config.cars) c.start_speed_mps = 1.0;
+    const int64_t built = steady_now_ns();
+    Plant plant(config, built);
+    std::vector<PlantBus> buses(1);
+    buses[0].bus = hw::open_can_bus(uri);
+    buses[0].cars = {0, 1};
+    PlantRunnerOptions options;
+    options.duration_s = 0.3;
+    options.hold_until_commanded = true;
+    options.hold_timeout_s = time_out ? 0.4 : 30.0;
+    PlantRunner runner(&plant, std::move(buses), options);
+    EXPECT_EQ(runner.cars_on_buses(), 2);
+    hw::CanFrame rpm0, rpm1;
+    ASSERT_TRUE(hw::vesc::encode_set_rpm(kId, 4614.0, &rpm0));
+    ASSERT_TRUE(hw::vesc::encode_set_rpm(kId + 1, 4614.0, &rpm1));
+    const double s0 = plant.state(0)[car::kS], s1 = plant.state(1)[car::kS];
+    std::atomic<bool> stop{false};
+    int held_samples = 0, free_samples = 0, releases = 0;
+    bool moved_while_held = false, time_moved_while_held = false;
+    int64_t release_ns = -1;
+    PlantRunnerStats at_release;
+    const PlantRunnerStats stats = runner.run(
+        stop,
+        [&](int64_t) {
+          if (runner.held()) {
+            ++held_samples;
+            moved_while_held |= plant.state(0)[car::kS] != s0 || plant.state(1)[car::kS] != s1;
+            time_moved_while_held |= plant.time_ns() != built || plant.steps() != 0;
+            if (held_samples >= 3) client_side->send(rpm0, hw::CanBus::kNoWait);
+            if (held_samples >= 10 && !time_out) client_side->send(rpm1, hw::CanBus::kNoWait);
+          } else {
+            ++free_samples;
+            client_side->send(rpm0, hw::CanBus::kNoWait);
+            client_side->send(rpm1, hw::CanBus::kNoWait);
+          }
+        },
+        nullptr,
+        [&](int64_t now_ns, const PlantRunnerStats& s) {
+          ++releases;
+          release_ns = now_ns;
+          at_release = s;
+        });
+    EXPECT_FALSE(runner.held());
+    EXPECT_EQ(releases, 1);
+    EXPECT_FALSE(moved_while_held);
+    EXPECT_FALSE(time_moved_while_held);
+    if (time_out) {
+      // 0.4 s at 100 Hz: about 40 held samples, car 1 never commanded.
+      EXPECT_GT(held_samples, 20);
+      EXPECT_TRUE(at_release.hold_timed_out);
+      EXPECT_EQ(at_release.cars_commanded_at_release, 1);
+      EXPECT_GE(at_release.hold_s, 0.4);
+    } else {
+      EXPECT_EQ(held_samples, 10);  // car 1's first command comes with the 10th held sample
+      EXPECT_FALSE(at_release.hold_timed_out);
+      EXPECT_EQ(at_release.cars_commanded_at_release, 2);
+      EXPECT_LT(at_release.hold_s, options.hold_timeout_s);
+    }
+    EXPECT_EQ(stats.hold_s, at_release.hold_s);
+    // The plant's time starts at the release; the run lasts its duration from there.
+    EXPECT_EQ(plant.start_ns(), release_ns);
+    EXPECT_GE(stats.wall_s, options.duration_s);
+    EXPECT_GT(free_samples, 20);
+    EXPECT_GT(plant.state(0)[car::kS], s0);
+    EXPECT_EQ(stats.state_samples, static_cast<uint64_t>(free_samples));
+  }
+}
+
+TEST(PlantLoop, RestartAtMovesTheStartOnlyBeforeTheFirstStep) {
+  Plant plant(one_car(TimeoutMode::kCoast), 1000);
+  EXPECT_THROW(plant.restart_at(999), std::logic_error);
+  plant.restart_at(5000);
+  EXPECT_EQ(plant.start_ns(), 5000);
+  EXPECT_EQ(plant.time_ns(), 5000);
+  plant.step();
+  EXPECT_THROW(plant.restart_at(plant.time_ns()), std::logic_error);
+}
+
 }  // namespace
 }  // namespace mpog::sim

@@ -49,6 +49,7 @@ nodes::VehicleState MakeState(Counter* c) {
   s.s_m = c->next<double>();
   s.n_m = c->next<double>();
   s.xi_rad = c->next<double>();
+  s.flags = c->next<uint8_t>();
   return s;
 }
 
@@ -96,6 +97,7 @@ TEST(EdgeConvert, VehicleStateRoundTrip) {
   EXPECT_EQ(b.s_m, a.s_m);
   EXPECT_EQ(b.n_m, a.n_m);
   EXPECT_EQ(b.xi_rad, a.xi_rad);
+  EXPECT_EQ(b.flags, a.flags);
 }
 
 nodes::EgoPlan MakePlan(Counter* c, int points) {
