@@ -13,12 +13,13 @@
 //
 //   mpog-solution-dump [--write-nominal FILE] [--nominal FILE] > dump.json
 // (build/bin/mpog-solution-dump in this tree; solution-delta-dump where the script builds it).
-// Exit 0; 2 on a usage error or an unreadable nominal file.
+// Exit 0; 2 on a usage error or an unreadable nominal file. The options on CLI11 itself, not on
+// cli/app.h: the baseline tree has no cli/ (bench/solution_dump.cmake links CLI11 there too).
+#include <CLI/CLI.hpp>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <fstream>
 #include <map>
 #include <string>
@@ -245,21 +246,31 @@ bool write_nominals(const char* path, const Nominals& nominals) {
 }
 
 int run(int argc, char** argv) {
-  const char* write_path = nullptr;
-  const char* nominal_path = nullptr;
-  for (int a = 1; a < argc; ++a) {
-    if (std::strcmp(argv[a], "--write-nominal") == 0 && a + 1 < argc) {
-      write_path = argv[++a];
-    } else if (std::strcmp(argv[a], "--nominal") == 0 && a + 1 < argc) {
-      nominal_path = argv[++a];
-    } else {
-      std::fprintf(stderr, "usage: %s [--write-nominal FILE] [--nominal FILE]\n", argv[0]);
-      return 2;
-    }
+  std::string write_path;
+  std::string nominal_path;
+  CLI::App app(
+      "Dumps the game core's solutions on the benchmarks' problems in full precision, as JSON on "
+      "stdout (bench/solution_delta.sh compares two builds' dumps).",
+      "mpog-solution-dump");
+  app.add_option("--write-nominal", write_path,
+                 "also write each solve's nominal to FILE (for another build's --nominal)")
+      ->type_name("FILE");
+  app.add_option("--nominal", nominal_path,
+                 "run the game pass alone around the nominals in FILE (--write-nominal's)")
+      ->type_name("FILE")
+      ->check(CLI::ExistingFile);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp&) {
+    std::printf("%s", app.help().c_str());
+    return 0;
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "mpog-solution-dump: %s (--help: the options)\n", e.what());
+    return 2;
   }
   Nominals fixed;
-  if (nominal_path != nullptr && !read_nominals(nominal_path, &fixed)) {
-    std::fprintf(stderr, "solution dump: cannot read the nominals in %s\n", nominal_path);
+  if (!nominal_path.empty() && !read_nominals(nominal_path.c_str(), &fixed)) {
+    std::fprintf(stderr, "solution dump: cannot read the nominals in %s\n", nominal_path.c_str());
     return 2;
   }
 
@@ -286,8 +297,8 @@ int run(int argc, char** argv) {
   fixed_pass<3>("cars3_cold", cars3.game, fixed);
   fixed_pass<4>("cars4_cold", cars4.game, fixed);
   std::printf("\n]}\n");
-  if (write_path != nullptr && !write_nominals(write_path, written)) {
-    std::fprintf(stderr, "solution dump: cannot write %s\n", write_path);
+  if (!write_path.empty() && !write_nominals(write_path.c_str(), written)) {
+    std::fprintf(stderr, "solution dump: cannot write %s\n", write_path.c_str());
     return 2;
   }
   return 0;

@@ -41,7 +41,7 @@ bool with_decoded(fdds::TopicDataType* type, const std::vector<uint8_t>& cdr, Us
 
 class RawType final : public fdds::TopicDataType {
  public:
-  explicit RawType(fdds::TopicDataType* type) : type_(type) {
+  RawType(fdds::TopicDataType* type, RawKey key) : type_(type), key_(key) {
     setName(type_->getName());
     m_typeSize = type_->m_typeSize;
     m_isGetKeyDefined = type_->m_isGetKeyDefined;
@@ -78,17 +78,22 @@ class RawType final : public fdds::TopicDataType {
     bool ok = false;
     with_decoded(type_.get(), static_cast<RawSample*>(data)->cdr,
                  [&](void* sample) { ok = type_->getKey(sample, handle, force_md5); });
+    if (!ok && key_ == RawKey::kLenient) {
+      for (int i = 0; i < 16; ++i) handle->value[i] = 0xFF;
+      return true;
+    }
     return ok;
   }
 
  private:
   std::unique_ptr<fdds::TopicDataType> type_;
+  RawKey key_;
 };
 
 }  // namespace
 
-fdds::TopicDataType* make_raw_type(fdds::TopicDataType* type) {
-  return new RawType(type);
+fdds::TopicDataType* make_raw_type(fdds::TopicDataType* type, RawKey key) {
+  return new RawType(type, key);
 }
 
 RawChecker::RawChecker(fdds::TopicDataType* type) : type_(type) {}

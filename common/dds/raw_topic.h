@@ -27,9 +27,17 @@ struct RawSample {
   int64_t source_timestamp_ns = -1;  // the writer's source timestamp (take only; -1: none)
 };
 
+// How a raw type keys a payload that does not decode as one sample of the type.
+enum class RawKey {
+  kStrict,   // no key: Fast DDS refuses to write it (a publisher sends only what decodes)
+  kLenient,  // a key of 16 0xFF bytes: a reader takes it, to count and drop it (Fast
+             // DDS 2.9.1 aborts on a keyed reader's payload without a key)
+};
+
 // Wraps `type` (a generated <Type>PubSubType from TopicType<T>::create(); ownership passes) into
 // a TopicDataType whose samples are RawSample. The caller owns the result.
-eprosima::fastdds::dds::TopicDataType* make_raw_type(eprosima::fastdds::dds::TopicDataType* type);
+eprosima::fastdds::dds::TopicDataType* make_raw_type(eprosima::fastdds::dds::TopicDataType* type,
+                                                     RawKey key = RawKey::kStrict);
 
 // Checks payloads against a topic type: decodes(cdr) is true when `cdr` decodes as one sample of
 // the type, the whole payload and nothing more (it encodes again to the same length). The check a
@@ -52,8 +60,9 @@ class RawSubscriber {
   // `type` as for make_raw_type. Throws as Subscriber<T>.
   RawSubscriber(Participant& participant, const std::string& topic,
                 eprosima::fastdds::dds::TopicDataType* type, const std::string& profile)
-      : core_(&participant, topic, make_raw_type(type), profile) {}
-  // Takes the oldest unread sample into *sample: false when there was none.
+      : core_(&participant, topic, make_raw_type(type, RawKey::kLenient), profile) {}
+  // Takes the oldest unread sample into *sample: false when there was none. A sample that does
+  // not decode is taken too (RawKey::kLenient): RawChecker tells it apart.
   bool take(RawSample* sample) {
     if (!core_.take_next(sample)) return false;
     sample->source_timestamp_ns = core_.last_source_timestamp_ns();

@@ -1,10 +1,14 @@
 // Publish/subscribe within one process over loopback UDP: two participants (as two services
 // would be), VehicleState samples arrive intact, per car, in order.
+#include <fastdds/rtps/common/InstanceHandle.h>
+#include <fastdds/rtps/common/SerializedPayload.h>
 #include <gtest/gtest.h>
 
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <fastdds/dds/topic/TopicDataType.hpp>
+#include <memory>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -12,6 +16,7 @@
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
+#include "common/dds/raw_topic.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
 #include "tests/unit/dds_test_util.h"
@@ -34,6 +39,43 @@ bool TakeUntil(Subscriber<VehicleState>* sub, size_t count, std::vector<VehicleS
     sub->take([&](const VehicleState& s) { out->push_back(s); });
   }
   return true;
+}
+
+// A raw reader must key every payload (Fast DDS 2.9.1 aborts on a keyed reader's sample without a
+// key: `mpog-monitor record` did, on VehicleState samples its check refused): with RawKey::kLenient
+// a payload that does not decode gets the key of 16 0xFF bytes; a strict (publisher's) raw type
+// gives it none, so that Fast DDS refuses to send it. A payload that decodes keys as the typed one.
+TEST(DdsRawTopic, AReaderKeysEveryPayloadAWriterOnlyOneThatDecodes) {
+  using eprosima::fastdds::dds::TopicDataType;
+  using eprosima::fastrtps::rtps::InstanceHandle_t;
+  using eprosima::fastrtps::rtps::SerializedPayload_t;
+  std::unique_ptr<TopicDataType> typed(TopicType<VehicleState>::create());
+  std::unique_ptr<TopicDataType> strict(make_raw_type(TopicType<VehicleState>::create()));
+  std::unique_ptr<TopicDataType> lenient(
+      make_raw_type(TopicType<VehicleState>::create(), RawKey::kLenient));
+  VehicleState state = MakeState(3, 7);
+  SerializedPayload_t payload(typed->m_typeSize);
+  ASSERT_TRUE(typed->serialize(&state, &payload));
+  RawSample good;
+  good.cdr.assign(payload.data, payload.data + payload.length);
+  RawSample longer = good;
+  longer.cdr.insert(longer.cdr.end(), {1, 2, 3, 4, 5, 6, 7, 8});
+  RawSample cut = good;
+  cut.cdr.resize(good.cdr.size() / 2);
+
+  InstanceHandle_t from_typed, from_strict, from_lenient;
+  ASSERT_TRUE(typed->getKey(&state, &from_typed, false));
+  ASSERT_TRUE(strict->getKey(&good, &from_strict, false));
+  ASSERT_TRUE(lenient->getKey(&good, &from_lenient, false));
+  EXPECT_EQ(from_strict, from_typed);
+  EXPECT_EQ(from_lenient, from_typed);
+  for (RawSample* bad : {&longer, &cut}) {
+    InstanceHandle_t none, malformed;
+    EXPECT_FALSE(strict->getKey(bad, &none, false));
+    ASSERT_TRUE(lenient->getKey(bad, &malformed, false));
+    for (int i = 0; i < 16; ++i) EXPECT_EQ(malformed.value[i], 0xFF) << i;
+    EXPECT_NE(malformed, from_typed);
+  }
 }
 
 TEST(DdsPubSub, SampleArrivesEqualToTheOneSent) {
