@@ -9,6 +9,7 @@ mpog_executable(mpog-sim-bench SOURCES sim_bench.cc DEPS mpog_sim mpog_bench_mai
 mpog_executable(mpog-cars-bench SOURCES cars_bench.cc DEPS mpog_cars_setup mpog_bench_main)
 # Old against new (issue 17): build/bin/mpog-solution-dump writes the bench problems' solutions in
 # full precision; bench/solution_delta.sh OLD NEW builds the same source against two trees.
-# Its options on CLI11 directly (the baseline tree has no cli/).
-find_package(CLI11 2.1 REQUIRED CONFIG)
-mpog_executable(mpog-solution-dump SOURCES solution_dump.cc DEPS mpog_merge CLI11::CLI11)
+# Its options on CLI11 directly (the baseline tree has no cli/): bench/solution_dump.cmake.
+include(${CMAKE_CURRENT_SOURCE_DIR}/solution_dump.cmake)
+mpog_executable(mpog-solution-dump SOURCES solution_dump.cc DEPS mpog_merge)
+mpog_solution_dump_setup(mpog-solution-dump)

@@ -259,10 +259,17 @@ int run(int argc, char** argv) {
                  "run the game pass alone around the nominals in FILE (--write-nominal's)")
       ->type_name("FILE")
       ->check(CLI::ExistingFile);
+#ifndef MPOG_DUMP_VERSION
+#define MPOG_DUMP_VERSION "unknown"
+#endif
+  app.set_version_flag("--version", std::string("mpog-solution-dump ") + MPOG_DUMP_VERSION);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp&) {
     std::printf("%s", app.help().c_str());
+    return 0;
+  } catch (const CLI::CallForVersion&) {
+    std::printf("%s\n", app.version().c_str());
     return 0;
   } catch (const CLI::ParseError& e) {
     std::fprintf(stderr, "mpog-solution-dump: %s (--help: the options)\n", e.what());
