@@ -149,7 +149,10 @@ class Table {
 
   // Every key must be one of `allowed`.
   void allow_only(std::initializer_list<const char*> allowed) const {
-    for (auto&& [key, node] : *table_) {
+    for (auto&& entry : *table_) {
+      // Not a structured binding: clang 14 (the fuzz preset) refuses one captured by a lambda.
+      const auto& key = entry.first;
+      const auto& node = entry.second;
       const bool known = std::any_of(allowed.begin(), allowed.end(),
                                      [&](const char* a) { return key.str() == a; });
       if (known) continue;
