@@ -1,4 +1,4 @@
-// Bayesian belief over the modes (docs MATH.md section 4, the paper's eq. 15), in log space:
+// Bayesian belief over the modes (docs/math.md section 4, the paper's eq. 15), in log space:
 //   log b_{t+1}(z) = log b_t(z) + sum_{j != ego} log N(u_hat^j_t ; mu^{j,z}_t(x_t), Sigma^{j,z}_t)
 //   + const
 // with the other players' MaxEnt Gaussian policies of each mode, evaluated at the state the

@@ -1,4 +1,4 @@
-// The paper's hybrid Cartesian-curvilinear kinematic bicycle (docs MATH.md section 1).
+// The paper's hybrid Cartesian-curvilinear kinematic bicycle (docs/math.md section 1).
 // State x = [px, py, v, theta, zeta, s, n, xi], control u = [dzeta, a]; rear-axle reference point.
 // The curvilinear part follows the car's own lane (its curvature kappa(s)).
 #pragma once

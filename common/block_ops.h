@@ -1,5 +1,5 @@
 // Products with the Jacobians of decoupled dynamics. Every game here has players whose dynamics do
-// not depend on each other (docs MATH.md section 2), so A = blockdiag(A^1..A^N) with NXA x NXA
+// not depend on each other (docs/math.md section 2), so A = blockdiag(A^1..A^N) with NXA x NXA
 // blocks and B = blockdiag(B^1..B^N) with NXA x NUA blocks. Multiplying by the blocks instead of
 // the full matrices is N times less work, and with lazy (coefficient-based) products on fixed
 // sizes Eigen emits tight vectorised code with no GEMM packing.

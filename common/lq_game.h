@@ -1,4 +1,4 @@
-// The MaxEnt feedback-Nash LQ game around a nominal trajectory (docs MATH.md section 3): one
+// The MaxEnt feedback-Nash LQ game around a nominal trajectory (docs/math.md section 3): one
 // backward pass that linearises the dynamics, quadratises every player's own cost, and returns
 // per step the Gaussian policies pi^i_t(u^i | x) = N(u_bar^i - P^i dx - alpha^i, (beta H^ii)^-1)
 // and per player the quadratic value functions V^i_t(x) = 1/2 dx'Z dx + zeta'dx + c with the

@@ -1,4 +1,4 @@
-// The MPOGames policy step for one car of a game of N cars (the paper's Section IV, MATH.md
+// The MPOGames policy step for one car of a game of N cars (the paper's Section IV, docs/math.md
 // section 4): estimate every other car's controls from consecutive observed states, update the
 // belief over the modes with each mode's MaxEnt Gaussian policies of the other cars (the product
 // over them; or the naive Gaussian measurement model on each mode's predicted positions), and

@@ -1,4 +1,4 @@
-// A potential game (docs MATH.md section 2): player i's cost is its own "self" cost plus symmetric
+// A potential game (docs/math.md section 2): player i's cost is its own "self" cost plus symmetric
 // pairwise couplings, J^i = self^i + sum_{j != i} c(x^i, x^j). Then
 //   P = sum_i self^i + sum_{i<j} c(x^i, x^j)
 // is a potential: J^i - P does not depend on player i's variables, so every local minimiser of the

@@ -1,4 +1,4 @@
-// QMDP over the modes and the prior belief (docs MATH.md section 4).
+// QMDP over the modes and the prior belief (docs/math.md section 4).
 //
 // For each mode z, with dx = x - x_bar^z_tau (tau = the mode's time index now) and the other
 // players at their mode-z policy means, the ego's Q-function is quadratic in its own control:

@@ -1,7 +1,7 @@
 // The exact MaxEnt feedback-Nash equilibrium of a two-player game in which each player drives one
 // coordinate, x = (p1, p2), u = (u1, u2), x_{t+1} = x_t + dt u (the toy's and the 1-D merge's
 // dims), by quadrature on a grid: the soft Bellman fixed point without any LQ approximation
-// (docs/toy.md, "How good the approximations are"; docs MATH.md section 3 for the definitions).
+// (docs/toy.md, "How good the approximations are"; docs/math.md section 3 for the definitions).
 //
 // Each player's control lives on the uniform grid u_k = c_i - w + k h, k = 0..n-1, h = 2w/(n-1).
 // The states reachable from x0 then lie on a lattice, p_i = x0_i + dt (t (c_i - w) + j h),

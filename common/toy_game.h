@@ -1,4 +1,4 @@
-// The paper's illustrative toy game (Section III; docs MATH.md section 5, docs/toy.md): one step,
+// The paper's illustrative toy game (Section III; docs/math.md section 5, docs/toy.md): one step,
 // two single integrators from x_0 = 0 (x_1 = x_0 + u),
 //   J^1 = 1/2 u1^2 + (3/2)(x^1_1 - x^2_1)^2,
 //   J^2 = 1/2 u2^2 + Phi2(x^2_1),  Phi2(x) = softmin((3/2)(x - 1)^2, (3/2)(x + 1)^2 + eps),

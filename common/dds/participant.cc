@@ -209,8 +209,8 @@ Participant::Participant(const ParticipantConfig& config)
   }
   if (config.discovery) impl_->discovery = std::make_unique<internal::DiscoveryListener>();
   // StatusMask::none(): the listener only gets the discovery callbacks, which are not
-  // status-driven; with data_on_readers in the mask it would take on_data_available from the
-  // readers' listeners (docs DDS.md).
+  // status-driven; with data_on_readers in the mask its (empty) on_data_on_readers would take
+  // on_data_available from the readers' listeners.
   impl_->participant =
       factory->create_participant(static_cast<fdds::DomainId_t>(impl_->domain_id), qos,
                                   impl_->discovery.get(), fdds::StatusMask::none());

@@ -1,4 +1,4 @@
-// The hybrid Cartesian-curvilinear bicycle (docs MATH.md section 1): analytic Jacobians of the
+// The hybrid Cartesian-curvilinear bicycle (docs/math.md section 1): analytic Jacobians of the
 // continuous and discrete dynamics against central finite differences on the merge lanes, exact
 // inversion of the pure integrators, consistency of the curvilinear state with the projection of
 // the Cartesian pose, and parameter validation.

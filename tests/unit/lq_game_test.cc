@@ -1,4 +1,4 @@
-// The oracle for docs MATH.md section 3: the MaxEnt LQ feedback game of lq_game.h against each
+// The oracle for docs/math.md section 3: the MaxEnt LQ feedback game of lq_game.h against each
 // player's exact MaxEnt best response computed by numerical quadrature from the definitions,
 //   Q^i(u_i) = E_{u_j ~ pi_j}[cost^i(x, u_i, u_j)]          (Gauss-Hermite over u_j),
 //   pi_i ∝ exp(-beta Q^i),  V^i = -(1/beta) ln ∫ exp(-beta Q^i) du_i   (dense trapezoid over u_i),

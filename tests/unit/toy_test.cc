@@ -1,4 +1,4 @@
-// The paper's toy game (Section III; docs MATH.md section 5, docs/toy.md) as a test of the whole
+// The paper's toy game (Section III; docs/math.md section 5, docs/toy.md) as a test of the whole
 // chain: the exact derivatives of the cost, the two local NE by the iterative LQ game solver, the
 // exact MaxEnt NE (closed form vs quadrature), the LQ MaxEnt NE of each mode, the prior and QMDP.
 // The pinned numbers are ours (computed from the definitions); docs/toy.md lists where the paper's
@@ -275,8 +275,8 @@ TEST(ToyExact, MixtureFormulaIsNotExactAwayFromBetaOne) {
   }
 }
 
-// The LQ MaxEnt NE at each mode against the formulas of MATH.md section 3 written out for the toy:
-// H11 = 1 + 3 = 4, H22 = 1 + Phi2''(u2), V1 = J1 + ln(beta H11 / 2 pi)/(2 beta) + 3 Var2 / 2,
+// The LQ MaxEnt NE at each mode against the formulas of docs/math.md section 3 written out for the
+// toy: H11 = 1 + 3 = 4, H22 = 1 + Phi2''(u2), V1 = J1 + ln(beta H11 / 2 pi)/(2 beta) + 3 Var2 / 2,
 // V2 = J2 + ln(beta H22 / 2 pi)/(2 beta) (P2's cost does not see u1).
 TEST(ToyLq, PoliciesAndValuesMatchTheFormulasAndArePinned) {
   for (double beta : {0.5, 1.0, 3.0}) {
