@@ -6,6 +6,7 @@
 #include <fastdds/rtps/writer/WriterDiscoveryInfo.h>
 
 #include <algorithm>
+#include <chrono>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -30,6 +31,12 @@ std::string to_text(const T& value) {
   return out.str();
 }
 
+int64_t steady_ns() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
 template <class Qos>
 void fill_qos(const Qos& qos, DiscoveredEndpoint* e) {
   e->reliable = qos.m_reliability.kind == fdds::RELIABLE_RELIABILITY_QOS;
@@ -42,6 +49,14 @@ void fill_qos(const Qos& qos, DiscoveredEndpoint* e) {
 void DiscoveryListener::on_participant_discovery(fdds::DomainParticipant*,
                                                  rtps::ParticipantDiscoveryInfo&& info) {
   const std::string prefix = to_text(info.info.m_guid.guidPrefix);
+  if (handshakes_ != nullptr) {
+    if (info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
+      handshakes_->discovered(prefix, info.info.m_participantName.to_string(), steady_ns());
+    } else if (info.status == rtps::ParticipantDiscoveryInfo::REMOVED_PARTICIPANT ||
+               info.status == rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT) {
+      handshakes_->removed(prefix);
+    }
+  }
   const std::lock_guard<std::mutex> lock(mutex_);
   switch (info.status) {
     case rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT:
@@ -64,6 +79,19 @@ void DiscoveryListener::on_participant_discovery(fdds::DomainParticipant*,
       break;
   }
 }
+
+#if HAVE_SECURITY
+void DiscoveryListener::onParticipantAuthentication(fdds::DomainParticipant*,
+                                                    rtps::ParticipantAuthenticationInfo&& info) {
+  if (handshakes_ == nullptr) return;
+  const std::string prefix = to_text(info.guid.guidPrefix);
+  if (info.status == rtps::ParticipantAuthenticationInfo::AUTHORIZED_PARTICIPANT) {
+    handshakes_->authorized(prefix);
+  } else {
+    handshakes_->refused(prefix);
+  }
+}
+#endif
 
 void DiscoveryListener::on_publisher_discovery(fdds::DomainParticipant*,
                                                rtps::WriterDiscoveryInfo&& info) {

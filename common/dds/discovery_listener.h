@@ -8,6 +8,7 @@
 #include <string>
 
 #include "common/dds/discovery.h"
+#include "common/dds/handshakes.h"
 
 namespace mpog::dds::internal {
 
@@ -20,9 +21,21 @@ class DiscoveryListener final : public eprosima::fastdds::dds::DomainParticipant
   void on_subscriber_discovery(eprosima::fastdds::dds::DomainParticipant* participant,
                                eprosima::fastrtps::rtps::ReaderDiscoveryInfo&& info) override;
 
+#if HAVE_SECURITY
+  void onParticipantAuthentication(
+      eprosima::fastdds::dds::DomainParticipant* participant,
+      eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override;
+#endif
+
   DiscoverySnapshot snapshot() const;
+  // Secure participants: every peer's handshake (owned by the caller; set before creating the
+  // participant).
+  void track_handshakes(HandshakeTracker* tracker) {
+    handshakes_ = tracker;
+  }
 
  private:
+  HandshakeTracker* handshakes_ = nullptr;
   mutable std::mutex mutex_;
   std::map<std::string, std::string> participants_;      // GUID prefix -> name
   std::map<std::string, DiscoveredEndpoint> endpoints_;  // endpoint GUID -> what it announced

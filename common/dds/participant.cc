@@ -1,6 +1,9 @@
 #include "common/dds/participant.h"
 
+#include <spdlog/spdlog.h>
+
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
@@ -12,6 +15,7 @@
 #include <mutex>
 #include <set>
 #include <stdexcept>
+#include <thread>
 #include <utility>
 
 #include "common/check.h"
@@ -207,7 +211,13 @@ Participant::Participant(const ParticipantConfig& config)
     check_security_files(*impl_->security);
     add_security_properties(&qos, *impl_->security);
   }
-  if (config.discovery) impl_->discovery = std::make_unique<internal::DiscoveryListener>();
+  if (config.discovery || impl_->security) {
+    impl_->discovery = std::make_unique<internal::DiscoveryListener>();
+  }
+  if (impl_->security) {
+    impl_->handshakes = std::make_unique<HandshakeTracker>();
+    impl_->discovery->track_handshakes(impl_->handshakes.get());
+  }
   // StatusMask::none(): the listener only gets the discovery callbacks, which are not
   // status-driven; with data_on_readers in the mask its (empty) on_data_on_readers would take
   // on_data_available from the readers' listeners.
@@ -232,12 +242,53 @@ Participant::Participant(const ParticipantConfig& config)
     factory->delete_participant(impl_->participant);
     throw std::runtime_error("Fast DDS refused to create a publisher or subscriber");
   }
+  if (impl_->handshakes) {
+    internal::ParticipantImpl* impl = impl_.get();
+    impl_->handshake_watch = std::thread([impl, name = config.name] {
+      std::unique_lock<std::mutex> lock(impl->watch_mutex);
+      while (!impl->watch_cv.wait_for(lock, std::chrono::seconds(1),
+                                      [impl] { return impl->watch_stop; })) {
+        const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                std::chrono::steady_clock::now().time_since_epoch())
+                                .count();
+        for (const auto& peer : impl->handshakes->stalled(now, kHandshakeStallS)) {
+          if (!impl->warned.insert(peer.prefix).second) continue;
+          spdlog::warn(
+              "DDS Security: {}'s handshake with participant '{}' ({}) has not completed {:.0f} s "
+              "after its discovery: a Fast DDS 2.9.1 stall; the two never match until one of them "
+              "restarts (docs/operations.md, \"A handshake that never completes\")",
+              name.empty() ? std::string("this participant") : name, peer.name, peer.prefix,
+              peer.waiting_s);
+        }
+      }
+    });
+  }
+}
+
+Participant::Handshakes Participant::handshakes() const {
+  Handshakes h;
+  if (!impl_->handshakes) return h;
+  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::steady_clock::now().time_since_epoch())
+                          .count();
+  h.authorized = impl_->handshakes->authorized_count();
+  h.refused = impl_->handshakes->refused_count();
+  h.stalled = static_cast<int>(impl_->handshakes->stalled(now, kHandshakeStallS).size());
+  return h;
 }
 
 Participant::~Participant() {
   // A Publisher or Subscriber outliving its Participant would later delete entities that no
   // longer exist.
   MPOG_DEMAND(impl_->endpoints == 0 && "destroy every Publisher/Subscriber before the Participant");
+  if (impl_->handshake_watch.joinable()) {
+    {
+      const std::lock_guard<std::mutex> lock(impl_->watch_mutex);
+      impl_->watch_stop = true;
+    }
+    impl_->watch_cv.notify_all();
+    impl_->handshake_watch.join();
+  }
   impl_->participant->delete_contained_entities();
   fdds::DomainParticipantFactory::get_instance()->delete_participant(impl_->participant);
 }

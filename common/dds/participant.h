@@ -95,6 +95,18 @@ class Participant {
   // ParticipantConfig::discovery.
   DiscoverySnapshot discovered() const;
 
+  // Secure participants (zeros otherwise): the peers authenticated and refused so far, and the
+  // handshakes stalled now: peers discovered kHandshakeStallS ago or more with neither outcome.
+  // Fast DDS 2.9.1 sometimes never completes a handshake, with no error; the participant logs each
+  // stalled peer once, by name (docs/operations.md, "A handshake that never completes").
+  struct Handshakes {
+    int authorized = 0;
+    int refused = 0;
+    int stalled = 0;
+  };
+  static constexpr double kHandshakeStallS = 10.0;
+  Handshakes handshakes() const;
+
  private:
   friend class internal::WriterCore;
   friend class internal::ReaderCore;

@@ -2,6 +2,7 @@
 // entities behind a Participant, and the topics its endpoints share.
 #pragma once
 
+#include <condition_variable>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/Subscriber.hpp>
@@ -11,7 +12,9 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
+#include <thread>
 
 #include "common/dds/discovery_listener.h"
 #include "common/dds/security.h"
@@ -57,7 +60,16 @@ struct ParticipantImpl {
   std::map<std::string, std::unique_ptr<std::mutex>> key_locks;  // by type name
   int endpoints = 0;
 
-  std::unique_ptr<DiscoveryListener> discovery;  // null unless ParticipantConfig::discovery
+  std::unique_ptr<DiscoveryListener> discovery;  // ParticipantConfig::discovery, or secure
+
+  // Secure participants: every peer's handshake, and a thread that logs a stalled one once
+  // (kHandshakeStallS after its discovery), checking every second until the destructor.
+  std::unique_ptr<HandshakeTracker> handshakes;
+  std::thread handshake_watch;
+  std::mutex watch_mutex;
+  std::condition_variable watch_cv;
+  bool watch_stop = false;       // guarded by watch_mutex
+  std::set<std::string> warned;  // prefixes logged as stalled (the watch thread's)
 };
 
 }  // namespace mpog::dds::internal

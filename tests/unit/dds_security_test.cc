@@ -19,6 +19,7 @@
 
 #include "EgoPlanTopic.h"
 #include "VehicleStateTopic.h"
+#include "common/dds/handshakes.h"
 #include "common/dds/participant.h"
 #include "common/dds/publisher.h"
 #include "common/dds/security.h"
@@ -242,6 +243,54 @@ TEST_F(Security, AParticipantWithoutCredentialsSeesNoTopicAndDeliversNothing) {
   EXPECT_FALSE(any_mpog_topic(seen))
       << seen.endpoints.size() << " endpoints, first on " << seen.endpoints.front().topic << " of "
       << seen.endpoints.front().participant;
+}
+
+// The bookkeeping behind Participant::handshakes(): a peer discovered and then neither authorized
+// nor refused is stalled once it has waited the threshold; an outcome that comes before the
+// discovery counts; rediscovery keeps the first time; a removed peer is forgotten.
+TEST(Handshakes, APeerWithNeitherOutcomeStallsAfterTheThreshold) {
+  constexpr int64_t kS = 1'000'000'000;
+  HandshakeTracker t;
+  t.discovered("a", "mpog-planner-0", 0);
+  t.discovered("b", "mpog-tracker-0", 1 * kS);
+  t.discovered("c", "rogue", 1 * kS);
+  t.authorized("d");  // before its discovery
+  t.discovered("d", "mpog-plant", 2 * kS);
+  EXPECT_TRUE(t.stalled(9 * kS, 10.0).empty());
+  t.refused("c");
+  t.discovered("a", "mpog-planner-0", 5 * kS);  // announced again: still waiting since 0
+  auto s = t.stalled(11 * kS, 10.0);
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s[0].name, "mpog-planner-0");  // the oldest first
+  EXPECT_DOUBLE_EQ(s[0].waiting_s, 11.0);
+  EXPECT_EQ(s[1].name, "mpog-tracker-0");
+  t.authorized("b");
+  t.removed("a");
+  EXPECT_TRUE(t.stalled(30 * kS, 10.0).empty());
+  EXPECT_EQ(t.authorized_count(), 2);  // b and d
+  EXPECT_EQ(t.refused_count(), 1);     // c
+  t.removed("d");
+  EXPECT_EQ(t.authorized_count(), 1);
+}
+
+// A secure participant counts its peers' outcomes: car 0's tracker authenticates its planner and
+// refuses a participant without credentials; no handshake stalls here.
+TEST_F(Security, ASecureParticipantCountsItsPeersHandshakes) {
+  Participant planner(secure("car0-planner"));
+  Participant tracker(secure("car0-tracker"));
+  Participant rogue(TestConfig("rogue"));
+  EXPECT_EQ(rogue.handshakes().authorized, 0);  // not secure: nothing tracked
+  Publisher<msg::EgoPlan> plans(planner, ego_plan_topic(0), kPlanProfile);
+  Subscriber<msg::EgoPlan> tracker_plans(tracker, ego_plan_topic(0), kPlanProfile);
+  ASSERT_TRUE(tracker_plans.wait_for_matched(1, test::kMatchTimeout));
+  const auto deadline = std::chrono::steady_clock::now() + test::kMatchTimeout;
+  while (tracker.handshakes().refused < 1 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  const Participant::Handshakes h = tracker.handshakes();
+  EXPECT_EQ(h.authorized, 1);  // the planner
+  EXPECT_EQ(h.refused, 1);     // the rogue
+  EXPECT_EQ(h.stalled, 0);
 }
 
 TEST(SecurityOff, TheSameRogueDeliversWithoutSecurity) {
