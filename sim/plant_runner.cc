@@ -130,6 +130,10 @@ void PlantRunner::pump(int64_t now_ns, PlantRunnerStats* stats, const EventSink&
     stats->steps += static_cast<uint64_t>(steps);
     send_status(plant_->time_ns(), stats);
   }
+  hand_events(stats, on_event);
+}
+
+void PlantRunner::hand_events(PlantRunnerStats* stats, const EventSink& on_event) {
   PlantEvent events[16];
   int n = 0;
   while ((n = plant_->take_events(events, 16)) > 0) {
@@ -155,6 +159,19 @@ int PlantRunner::cars_commanded() const {
   return n;
 }
 
+// Until `deadline` (now_ns: the time already read) or a frame on a bus: ppoll() on the buses'
+// fds, clock_nanosleep(TIMER_ABSTIME) when there are none. EINTR: the caller loops again.
+void PlantRunner::sleep_until(int64_t deadline, int64_t now_ns, std::vector<pollfd>* fds) {
+  if (deadline <= now_ns) return;
+  if (fds->empty()) {
+    const timespec ts = to_timespec(deadline);
+    ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+  } else {
+    const timespec ts = to_timespec(deadline - now_ns);
+    ::ppoll(fds->data(), fds->size(), &ts, nullptr);
+  }
+}
+
 PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink& on_state,
                                   const EventSink& on_event, const ReleaseSink& on_release) {
   PlantRunnerStats stats;
@@ -176,17 +193,10 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
             : std::numeric_limits<int64_t>::max();
     int64_t now = hold0;
     held_ = true;
-    PlantEvent events[16];
     while (!stop.load(std::memory_order_relaxed)) {
       for (std::size_t b = 0; b < buses_.size(); ++b) drain(b, now, &stats);
       send_status(now, &stats);
-      int n = 0;
-      while ((n = plant_->take_events(events, 16)) > 0) {
-        for (int k = 0; k < n; ++k) {
-          ++stats.events;
-          if (on_event) on_event(events[k]);
-        }
-      }
+      hand_events(&stats, on_event);
       const int commanded = cars_commanded();
       if (commanded == cars_on_buses() || now >= hold_end) {
         stats.hold_s = static_cast<double>(now - hold0) * 1e-9;
@@ -199,12 +209,7 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
         next_state += state_period_ns;
         if (now >= next_state) next_state = now + state_period_ns;
       }
-      const int64_t deadline = std::min(next_state, hold_end);
-      now = steady_now_ns();
-      if (deadline > now) {  // a car on a bus: fds is not empty
-        const timespec ts = to_timespec(deadline - now);
-        ::ppoll(fds.data(), fds.size(), &ts, nullptr);
-      }
+      sleep_until(std::min(next_state, hold_end), steady_now_ns(), &fds);
       ++stats.wakeups;
       now = steady_now_ns();
     }
@@ -224,16 +229,7 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
   int64_t now = wall0;
 
   while (!stop.load(std::memory_order_relaxed) && now < end_ns) {
-    const int64_t deadline = std::min(std::min(next_step, next_state), end_ns);
-    if (deadline > now) {
-      if (fds.empty()) {
-        const timespec ts = to_timespec(deadline);
-        ::clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);  // EINTR: loop again
-      } else {
-        const timespec ts = to_timespec(deadline - now);
-        ::ppoll(fds.data(), fds.size(), &ts, nullptr);
-      }
-    }
+    sleep_until(std::min(std::min(next_step, next_state), end_ns), now, &fds);
     ++stats.wakeups;
     now = steady_now_ns();
     const int64_t step_deadline = next_step;

@@ -27,6 +27,8 @@
 #include "runtime/loop.h"
 #include "sim/plant.h"
 
+struct pollfd;  // <poll.h>
+
 namespace mpog::sim {
 
 struct PlantBus {
@@ -113,6 +115,9 @@ class PlantRunner {
  private:
   void drain(std::size_t b, int64_t now_ns, PlantRunnerStats* stats);
   void send_status(int64_t now_ns, PlantRunnerStats* stats);
+  // The plant's pending events to `on_event` (counted in stats->events).
+  void hand_events(PlantRunnerStats* stats, const EventSink& on_event);
+  static void sleep_until(int64_t deadline, int64_t now_ns, std::vector<pollfd>* fds);
 
   Plant* plant_;
   std::vector<PlantBus> buses_;

@@ -9,7 +9,7 @@ find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 mpog_library(mpog_dds_security SOURCES security.cc)
 target_link_libraries(mpog_dds_security PRIVATE OpenSSL::Crypto)
 mpog_library(mpog_dds SOURCES participant.cc topic_core.cc discovery.cc raw_topic.cc handshakes.cc
-  DEPS mpog_check mpog_dds_security spdlog::spdlog)
+  DEPS mpog_check mpog_dds_security mpog_runtime spdlog::spdlog)
 target_link_libraries(mpog_dds PRIVATE fastrtps)
 target_compile_definitions(mpog_dds PRIVATE
   MPOG_DDS_DEFAULT_PROFILES_FILE="${PROJECT_SOURCE_DIR}/deploy/dds/mpog_qos.xml")

@@ -6,7 +6,6 @@
 #include <fastdds/rtps/writer/WriterDiscoveryInfo.h>
 
 #include <algorithm>
-#include <chrono>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -15,6 +14,7 @@
 #include "common/dds/discovery_listener.h"
 #include "common/dds/participant.h"
 #include "common/dds/participant_impl.h"
+#include "runtime/runtime.h"
 
 namespace mpog::dds {
 namespace internal {
@@ -31,12 +31,6 @@ std::string to_text(const T& value) {
   return out.str();
 }
 
-int64_t steady_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
-
 template <class Qos>
 void fill_qos(const Qos& qos, DiscoveredEndpoint* e) {
   e->reliable = qos.m_reliability.kind == fdds::RELIABLE_RELIABILITY_QOS;
@@ -51,7 +45,8 @@ void DiscoveryListener::on_participant_discovery(fdds::DomainParticipant*,
   const std::string prefix = to_text(info.info.m_guid.guidPrefix);
   if (handshakes_ != nullptr) {
     if (info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
-      handshakes_->discovered(prefix, info.info.m_participantName.to_string(), steady_ns());
+      handshakes_->discovered(prefix, info.info.m_participantName.to_string(),
+                              runtime::monotonic_ns());
     } else if (info.status == rtps::ParticipantDiscoveryInfo::REMOVED_PARTICIPANT ||
                info.status == rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT) {
       handshakes_->removed(prefix);

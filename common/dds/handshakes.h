@@ -17,7 +17,8 @@ namespace mpog::dds {
 
 class HandshakeTracker {
  public:
-  // `prefix`: the peer's GUID prefix as text; `name`: its participant name.
+  // `prefix`: the peer's GUID prefix as text; `name`: its participant name; times on
+  // runtime::monotonic_ns().
   void discovered(const std::string& prefix, const std::string& name, int64_t now_ns);
   void authorized(const std::string& prefix);
   void refused(const std::string& prefix);

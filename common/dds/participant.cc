@@ -20,6 +20,7 @@
 
 #include "common/check.h"
 #include "common/dds/participant_impl.h"
+#include "runtime/runtime.h"
 
 #ifndef MPOG_DDS_DEFAULT_PROFILES_FILE
 #error "MPOG_DDS_DEFAULT_PROFILES_FILE: the default profiles XML (set in common/dds/CMakeLists.txt)"
@@ -248,10 +249,8 @@ Participant::Participant(const ParticipantConfig& config)
       std::unique_lock<std::mutex> lock(impl->watch_mutex);
       while (!impl->watch_cv.wait_for(lock, std::chrono::seconds(1),
                                       [impl] { return impl->watch_stop; })) {
-        const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                std::chrono::steady_clock::now().time_since_epoch())
-                                .count();
-        for (const auto& peer : impl->handshakes->stalled(now, kHandshakeStallS)) {
+        for (const auto& peer :
+             impl->handshakes->stalled(runtime::monotonic_ns(), kHandshakeStallS)) {
           if (!impl->warned.insert(peer.prefix).second) continue;
           spdlog::warn(
               "DDS Security: {}'s handshake with participant '{}' ({}) has not completed {:.0f} s "
@@ -268,9 +267,7 @@ Participant::Participant(const ParticipantConfig& config)
 Participant::Handshakes Participant::handshakes() const {
   Handshakes h;
   if (!impl_->handshakes) return h;
-  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                          std::chrono::steady_clock::now().time_since_epoch())
-                          .count();
+  const int64_t now = runtime::monotonic_ns();
   h.authorized = impl_->handshakes->authorized_count();
   h.refused = impl_->handshakes->refused_count();
   h.stalled = static_cast<int>(impl_->handshakes->stalled(now, kHandshakeStallS).size());
