@@ -18,8 +18,21 @@ Bicycle::Bicycle(const BicycleParams& params, const Lane* lane) : params_(params
       "min_curvilinear_scale must be in (0, 1], got " << params.min_curvilinear_scale);
 }
 
-void Bicycle::derivative(const CarState& x, const CarControl& u, CarState* xdot,
-                         CarStateJacobian* fx, CarInputJacobian* fu) const {
+namespace {
+// Positions in Bicycle::kJacobianRows and kJacobianCols.
+enum CompactRow : int { rPx = 0, rPy, rTheta, rS, rN, rXi };
+enum CompactCol : int { cV = 0, cZeta, cTheta, cS, cN, cXi };
+// The four states that are both rows and columns: the last four of each list, in the same order.
+constexpr int kShared = 4;
+static_assert(Bicycle::kJacobianRows[rTheta] == Bicycle::kJacobianCols[cTheta] &&
+              Bicycle::kJacobianRows[rS] == Bicycle::kJacobianCols[cS] &&
+              Bicycle::kJacobianRows[rN] == Bicycle::kJacobianCols[cN] &&
+              Bicycle::kJacobianRows[rXi] == Bicycle::kJacobianCols[cXi]);
+using CompactInput = Eigen::Matrix<double, 6, car::kControlDim>;
+}  // namespace
+
+void Bicycle::derivative_compact(const CarState& x, const CarControl& u, CarState* xdot,
+                                 CompactJacobian* fx) const {
   using namespace car;
   const double v = x[kV];
   const double theta = x[kTheta];
@@ -53,36 +66,47 @@ void Bicycle::derivative(const CarState& x, const CarControl& u, CarState* xdot,
   f[kN] = v * sx;
   f[kXi] = yaw_rate - kappa * sdot;
 
+  if (fx == nullptr) return;
+  CompactJacobian& J = *fx;
+  J.setZero();
+  J(rPx, cV) = ct;
+  J(rPx, cTheta) = -v * st;
+  J(rPy, cV) = st;
+  J(rPy, cTheta) = v * ct;
+  J(rTheta, cV) = tz / L;
+  J(rTheta, cZeta) = v * sec2z / L;
+  // s' partials.
+  const double ds_dv = cx / D;
+  const double ds_dxi = -v * sx / D;
+  const double ds_dn = clamped ? 0.0 : v * cx * kappa / (D * D);
+  const double ds_ds = clamped ? 0.0 : v * cx * n * dkappa / (D * D);
+  J(rS, cV) = ds_dv;
+  J(rS, cXi) = ds_dxi;
+  J(rS, cN) = ds_dn;
+  J(rS, cS) = ds_ds;
+  J(rN, cV) = sx;
+  J(rN, cXi) = v * cx;
+  J(rXi, cV) = tz / L - kappa * ds_dv;
+  J(rXi, cZeta) = v * sec2z / L;
+  J(rXi, cXi) = -kappa * ds_dxi;
+  J(rXi, cN) = -kappa * ds_dn;
+  J(rXi, cS) = -dkappa * sdot - kappa * ds_ds;
+}
+
+void Bicycle::derivative(const CarState& x, const CarControl& u, CarState* xdot,
+                         CarStateJacobian* fx, CarInputJacobian* fu) const {
+  CompactJacobian J;
+  derivative_compact(x, u, xdot, fx != nullptr ? &J : nullptr);
   if (fx != nullptr) {
-    CarStateJacobian& J = *fx;
-    J.setZero();
-    J(kPx, kV) = ct;
-    J(kPx, kTheta) = -v * st;
-    J(kPy, kV) = st;
-    J(kPy, kTheta) = v * ct;
-    J(kTheta, kV) = tz / L;
-    J(kTheta, kZeta) = v * sec2z / L;
-    // s' partials.
-    const double ds_dv = cx / D;
-    const double ds_dxi = -v * sx / D;
-    const double ds_dn = clamped ? 0.0 : v * cx * kappa / (D * D);
-    const double ds_ds = clamped ? 0.0 : v * cx * n * dkappa / (D * D);
-    J(kS, kV) = ds_dv;
-    J(kS, kXi) = ds_dxi;
-    J(kS, kN) = ds_dn;
-    J(kS, kS) = ds_ds;
-    J(kN, kV) = sx;
-    J(kN, kXi) = v * cx;
-    J(kXi, kV) = tz / L - kappa * ds_dv;
-    J(kXi, kZeta) = v * sec2z / L;
-    J(kXi, kXi) = -kappa * ds_dxi;
-    J(kXi, kN) = -kappa * ds_dn;
-    J(kXi, kS) = -dkappa * sdot - kappa * ds_ds;
+    fx->setZero();
+    for (int r = 0; r < 6; ++r) {
+      for (int c = 0; c < 6; ++c) (*fx)(kJacobianRows[r], kJacobianCols[c]) = J(r, c);
+    }
   }
   if (fu != nullptr) {
     fu->setZero();
-    (*fu)(kV, kAccel) = 1.0;
-    (*fu)(kZeta, kDzeta) = 1.0;
+    (*fu)(car::kV, car::kAccel) = 1.0;
+    (*fu)(car::kZeta, car::kDzeta) = 1.0;
   }
 }
 
@@ -106,40 +130,56 @@ void Bicycle::step(const CarState& x, const CarControl& u, CarState* x_next, Car
   // Classic RK4 with the chain rule through every stage:
   // k1 = f(x), k2 = f(x + h/2 k1), k3 = f(x + h/2 k2), k4 = f(x + h k3).
   CarState k1, k2, k3, k4, xs;
-  CarStateJacobian F1, F2, F3, F4;
-  CarInputJacobian G1, G2, G3, G4;
-  CarStateJacobian* F[4] = {jac ? &F1 : nullptr, jac ? &F2 : nullptr, jac ? &F3 : nullptr,
-                            jac ? &F4 : nullptr};
-  CarInputJacobian* G[4] = {jac ? &G1 : nullptr, jac ? &G2 : nullptr, jac ? &G3 : nullptr,
-                            jac ? &G4 : nullptr};
-  derivative(x, u, &k1, F[0], G[0]);
+  CompactJacobian F1, F2, F3, F4;
+  derivative_compact(x, u, &k1, jac ? &F1 : nullptr);
   xs = x + 0.5 * h * k1;
-  derivative(xs, u, &k2, F[1], G[1]);
+  derivative_compact(xs, u, &k2, jac ? &F2 : nullptr);
   xs = x + 0.5 * h * k2;
-  derivative(xs, u, &k3, F[2], G[2]);
+  derivative_compact(xs, u, &k3, jac ? &F3 : nullptr);
   xs = x + h * k3;
-  derivative(xs, u, &k4, F[3], G[3]);
+  derivative_compact(xs, u, &k4, jac ? &F4 : nullptr);
   *x_next = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   if (!jac) return;
 
-  // dk_i/dx and dk_i/du (lazy products: small fixed sizes, no GEMM packing).
-  const CarStateJacobian I = CarStateJacobian::Identity();
-  CarStateJacobian K2x, K3x, K4x, M;
-  CarInputJacobian K2u, K3u, K4u;
-  M = I + (0.5 * h) * F1;
-  K2x.noalias() = F2.lazyProduct(M);
-  K2u.noalias() = (0.5 * h) * F2.lazyProduct(G1);
-  K2u += G2;
-  M = I + (0.5 * h) * K2x;
-  K3x.noalias() = F3.lazyProduct(M);
-  K3u.noalias() = (0.5 * h) * F3.lazyProduct(K2u);
-  K3u += G3;
-  M = I + h * K3x;
-  K4x.noalias() = F4.lazyProduct(M);
-  K4u.noalias() = h * F4.lazyProduct(K3u);
-  K4u += G4;
-  *A = I + (h / 6.0) * (F1 + 2.0 * K2x + 2.0 * K3x + K4x);
-  *B = (h / 6.0) * (G1 + 2.0 * K2u + 2.0 * K3u + K4u);
+  // The stages' Jacobians dk_i/dx = F_i (I + c K_{i-1}) = F_i + c F_i K_{i-1} and
+  // dk_i/du = G + D_i, with G = fu (constant) and D_i = c F_i (G + D_{i-1}), D_1 = 0, all on
+  // kJacobianRows x kJacobianCols: F_i K is a sum over the kShared states, and F_i G is F_i's
+  // zeta and v columns (G's 1s pick them). Products of the compact blocks only (no zeros
+  // multiplied; lazy: small fixed sizes, no GEMM packing).
+  auto FG = [](const CompactJacobian& F) {
+    CompactInput g;
+    g.col(car::kDzeta) = F.col(cZeta);
+    g.col(car::kAccel) = F.col(cV);
+    return g;
+  };
+  CompactJacobian K2, K3, K4;
+  CompactInput D2, D3, D4;
+  K2 = F2;
+  K2.noalias() += (0.5 * h) * F2.rightCols<kShared>().lazyProduct(F1.bottomRows<kShared>());
+  D2.noalias() = (0.5 * h) * FG(F2);
+  K3 = F3;
+  K3.noalias() += (0.5 * h) * F3.rightCols<kShared>().lazyProduct(K2.bottomRows<kShared>());
+  D3 = FG(F3);
+  D3.noalias() += F3.rightCols<kShared>().lazyProduct(D2.bottomRows<kShared>());
+  D3 *= 0.5 * h;
+  K4 = F4;
+  K4.noalias() += h * F4.rightCols<kShared>().lazyProduct(K3.bottomRows<kShared>());
+  D4 = FG(F4);
+  D4.noalias() += F4.rightCols<kShared>().lazyProduct(D3.bottomRows<kShared>());
+  D4 *= h;
+  // A = I + h/6 (F1 + 2 K2 + 2 K3 + K4), B = h/6 (6 G + 2 D2 + 2 D3 + D4).
+  const CompactJacobian SA = (h / 6.0) * (F1 + 2.0 * K2 + 2.0 * K3 + K4);
+  const CompactInput SB = (h / 6.0) * (2.0 * D2 + 2.0 * D3 + D4);
+  A->setIdentity();
+  for (int c = 0; c < 6; ++c) {
+    for (int r = 0; r < 6; ++r) (*A)(kJacobianRows[r], kJacobianCols[c]) += SA(r, c);
+  }
+  B->setZero();
+  (*B)(car::kV, car::kAccel) = h;
+  (*B)(car::kZeta, car::kDzeta) = h;
+  for (int c = 0; c < car::kControlDim; ++c) {
+    for (int r = 0; r < 6; ++r) (*B)(kJacobianRows[r], c) = SB(r, c);
+  }
 }
 
 void Bicycle::integrate(const CarState& x, const CarControl& u, double dt_s,

@@ -53,7 +53,23 @@ class Bicycle {
   // Re-projects the Cartesian pose onto the lane: sets s, n, xi of *x from px, py, theta.
   void project_onto_lane(CarState* x, double s_hint_m) const;
 
+  // The structure of fx (docs/core.md, "Lane and vehicle model"): nothing depends on px or py,
+  // and v' and zeta' are the controls, so fx is zero outside the rows kJacobianRows and the
+  // columns kJacobianCols. The columns list v and zeta first, then theta, s, n, xi, the four
+  // states that are both: a product of two such matrices sums over those four only.
+  static constexpr int kJacobianRows[6] = {car::kPx, car::kPy, car::kTheta,
+                                           car::kS,  car::kN,  car::kXi};
+  static constexpr int kJacobianCols[6] = {car::kV, car::kZeta, car::kTheta,
+                                           car::kS, car::kN,    car::kXi};
+  // fx on those rows and columns.
+  using CompactJacobian = Eigen::Matrix<double, 6, 6>;
+
  private:
+  // f(x, u) and, when J is non-null, fx on kJacobianRows x kJacobianCols (fu is constant: 1 at
+  // (v, a) and (zeta, dzeta)). The one place of the model's formulas.
+  void derivative_compact(const CarState& x, const CarControl& u, CarState* xdot,
+                          CompactJacobian* J) const;
+
   BicycleParams params_;
   const Lane* lane_;
 };

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -222,6 +223,67 @@ std::string IntegratorName(const ::testing::TestParamInfo<Integrator>& param) {
 
 INSTANTIATE_TEST_SUITE_P(Integrators, BicycleIntegratorTest,
                          ::testing::Values(Integrator::kEuler, Integrator::kRk4), IntegratorName);
+
+TEST_F(BicycleTest, TheContinuousJacobianIsZeroOutsideItsDeclaredRowsAndColumns) {
+  // step() multiplies only the rows and columns Bicycle declares: every other entry must be an
+  // exact zero wherever the car is (the clamped curvilinear scale included).
+  const Bicycle bike = MakeBicycle(Integrator::kRk4);
+  std::mt19937 rng(11);
+  for (int trial = 0; trial < 200; ++trial) {
+    CarState x = RandomState(&rng, trial % 2 == 0 ? Region::kTurn : Region::kWholeLane);
+    if (trial % 5 == 0) x[kN] = 40.0;  // far off the centreline: clamped where it curves
+    const CarControl u = RandomControl(&rng);
+    CarState xdot;
+    CarStateJacobian fx;
+    CarInputJacobian fu;
+    bike.derivative(x, u, &xdot, &fx, &fu);
+    for (int r = 0; r < kStateDim; ++r) {
+      for (int c = 0; c < kStateDim; ++c) {
+        const bool declared =
+            std::find(std::begin(Bicycle::kJacobianRows), std::end(Bicycle::kJacobianRows), r) !=
+                std::end(Bicycle::kJacobianRows) &&
+            std::find(std::begin(Bicycle::kJacobianCols), std::end(Bicycle::kJacobianCols), c) !=
+                std::end(Bicycle::kJacobianCols);
+        if (!declared) {
+          EXPECT_EQ(fx(r, c), 0.0) << "(" << r << ", " << c << ")";
+        }
+      }
+    }
+  }
+}
+
+TEST_F(BicycleTest, RungeKuttaJacobiansAreTheDenseChainRuleToRounding) {
+  // The oracle: the chain rule through the four stages with the full 8x8 and 8x2 stage
+  // Jacobians, dk_i/dx = f_x(x_i) (I + c dk_{i-1}/dx), dk_i/du = f_x(x_i) c dk_{i-1}/du + f_u.
+  const Bicycle bike = MakeBicycle(Integrator::kRk4);
+  const double h = bike.params().dt_s;
+  std::mt19937 rng(12);
+  double worst = 0.0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const CarState x = RandomState(&rng, trial % 2 == 0 ? Region::kTurn : Region::kWholeLane);
+    const CarControl u = RandomControl(&rng);
+    const CarStateJacobian I = CarStateJacobian::Identity();
+    CarState k, xs = x;
+    CarStateJacobian Fx, Kx[4];
+    CarInputJacobian Fu, Ku[4];
+    const double c[4] = {0.0, 0.5 * h, 0.5 * h, h};
+    for (int i = 0; i < 4; ++i) {
+      if (i > 0) xs = x + c[i] * k;
+      bike.derivative(xs, u, &k, &Fx, &Fu);
+      Kx[i] = i == 0 ? Fx : CarStateJacobian(Fx * (I + c[i] * Kx[i - 1]));
+      Ku[i] = i == 0 ? Fu : CarInputJacobian(c[i] * Fx * Ku[i - 1] + Fu);
+    }
+    const CarStateJacobian A_ref = I + (h / 6.0) * (Kx[0] + 2.0 * Kx[1] + 2.0 * Kx[2] + Kx[3]);
+    const CarInputJacobian B_ref = (h / 6.0) * (Ku[0] + 2.0 * Ku[1] + 2.0 * Ku[2] + Ku[3]);
+    CarState xn;
+    CarStateJacobian A;
+    CarInputJacobian B;
+    bike.step(x, u, &xn, &A, &B);
+    worst = std::max({worst, (A - A_ref).cwiseAbs().maxCoeff() / A_ref.cwiseAbs().maxCoeff(),
+                      (B - B_ref).cwiseAbs().maxCoeff() / B_ref.cwiseAbs().maxCoeff()});
+  }
+  EXPECT_LT(worst, 1e-14);
+}
 
 TEST_F(BicycleTest, EulerStepIsTheExplicitFormula) {
   const Bicycle bike = MakeBicycle(Integrator::kEuler);
