@@ -58,6 +58,16 @@ target_compile_options(mpog_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
 if(MPOG_MARCH)
   add_compile_options(-march=${MPOG_MARCH})
 endif()
+# glibc's libmvec (the vector function ABI's AVX2 variants of sin and cos): the bicycle evaluates its
+# three angles' sines and cosines in one call (common/bicycle.cc), where the build targets AVX2 and
+# the library exists; elsewhere the scalar libm. MPOG_USE_LIBMVEC=OFF forces the scalar path.
+find_library(MPOG_LIBMVEC_PATH mvec)
+if(MPOG_MARCH STREQUAL "x86-64-v3" AND MPOG_LIBMVEC_PATH)
+  set(_mpog_libmvec_default ON)
+else()
+  set(_mpog_libmvec_default OFF)
+endif()
+option(MPOG_USE_LIBMVEC "Vector sines and cosines from glibc's libmvec in the bicycle" ${_mpog_libmvec_default})
 
 if(MPOG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)

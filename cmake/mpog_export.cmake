@@ -126,7 +126,11 @@ install(FILES ${PROJECT_BINARY_DIR}/mpogConfig.cmake ${PROJECT_BINARY_DIR}/mpogC
 list(TRANSFORM MPOG_EXPORTED_LIBRARIES REPLACE "^mpog_" "-lmpog_" OUTPUT_VARIABLE _mpog_pc_libs)
 list(JOIN _mpog_pc_libs " " _mpog_pc_libs)
 list(JOIN MPOG_EXPORT_COMPILE_OPTIONS " " _mpog_pc_cflags)
-list(JOIN MPOG_EXPORT_LINK_OPTIONS " " _mpog_pc_ldflags)
+set(_mpog_pc_ldflags ${MPOG_EXPORT_LINK_OPTIONS})
+if(MPOG_USE_LIBMVEC)
+  list(APPEND _mpog_pc_ldflags -lmvec)  # mpog_dynamics's (common/CMakeLists.txt)
+endif()
+list(JOIN _mpog_pc_ldflags " " _mpog_pc_ldflags)
 install(CODE "
 set(MPOG_PC_IN \"${PROJECT_SOURCE_DIR}/cmake/mpog.pc.in\")
 set(MPOG_PC_OUT_DIR \"${PROJECT_BINARY_DIR}/pkgconfig\")

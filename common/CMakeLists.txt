@@ -2,6 +2,10 @@
 mpog_library(mpog_check SOURCES check.cc)
 mpog_library(mpog_geometry SOURCES lane.cc DEPS mpog_check)
 mpog_library(mpog_dynamics SOURCES bicycle.cc DEPS mpog_geometry Eigen3::Eigen)
+if(MPOG_USE_LIBMVEC)
+  target_link_libraries(mpog_dynamics PUBLIC mvec)
+  target_compile_definitions(mpog_dynamics PRIVATE MPOG_USE_LIBMVEC)
+endif()
 # Game types, the potential-game view, iLQR, the MaxEnt LQ feedback game and QMDP (templates).
 mpog_library(mpog_game SOURCES solve_status.cc lq_status.cc DEPS mpog_check Eigen3::Eigen)
 mpog_library(mpog_thread_pool SOURCES thread_pool.cc DEPS mpog_check Threads::Threads)

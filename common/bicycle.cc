@@ -4,6 +4,17 @@
 
 #include "common/check.h"
 
+#ifdef MPOG_USE_LIBMVEC  // CMake's option of that name (the top-level CMakeLists.txt)
+#ifndef __AVX2__
+#error "MPOG_USE_LIBMVEC needs a build for AVX2 (MPOG_MARCH x86-64-v3)"
+#endif
+#include <immintrin.h>
+// glibc's libmvec (the x86-64 vector function ABI, AVX2 variants; within 4 ulp of the scalar
+// functions): sin and cos of four doubles at once.
+extern "C" __m256d _ZGVdN4v_sin(__m256d);  // NOLINT(bugprone-reserved-identifier)
+extern "C" __m256d _ZGVdN4v_cos(__m256d);  // NOLINT(bugprone-reserved-identifier)
+#endif
+
 namespace mpog {
 
 Bicycle::Bicycle(const BicycleParams& params, const Lane* lane) : params_(params), lane_(lane) {
@@ -44,9 +55,19 @@ void Bicycle::derivative_compact(const CarState& x, const CarControl& u, CarStat
 
   double dkappa = 0.0;
   const double kappa = lane_->curvature(s, &dkappa);
+#ifdef MPOG_USE_LIBMVEC
+  alignas(32) double sine[4], cosine[4];
+  const __m256d angles = _mm256_set_pd(0.0, zeta, xi, theta);
+  _mm256_store_pd(sine, _ZGVdN4v_sin(angles));
+  _mm256_store_pd(cosine, _ZGVdN4v_cos(angles));
+  const double ct = cosine[0], st = sine[0];
+  const double cx = cosine[1], sx = sine[1];
+  const double tz = sine[2] / cosine[2];
+#else
   const double ct = std::cos(theta), st = std::sin(theta);
   const double cx = std::cos(xi), sx = std::sin(xi);
   const double tz = std::tan(zeta);
+#endif
   const double sec2z = 1.0 + tz * tz;
 
   // s' = v cos(xi) / D with D = 1 - n kappa, clamped away from zero.
