@@ -16,6 +16,9 @@
 #pragma once
 
 #include <cstdint>
+#include <iterator>
+
+#include "common/bicycle.h"
 
 namespace mpog::flops {
 
@@ -120,15 +123,18 @@ constexpr int64_t ilqr_backward_pass(const Dims& d) {
   return d.T * ilqr_backward_step(d);
 }
 
-// Bicycle::step's RK4 chain rule for one car (NXA states, NUA controls): the stage Jacobians
-// K2x, K3x, K4x (F_s M, NXA^3 each) and K2u, K3u, K4u (F_s times the previous stage's input
-// Jacobian). The dense products multiply the sparse stage Jacobians F_s as they are stored.
-constexpr int64_t rk4_jacobian_step(int64_t nxa, int64_t nua) {
-  return 3 * (product(nxa, nxa, nxa) + product(nxa, nxa, nua));
+// Bicycle::step's RK4 chain rule for one car, on the stage Jacobians' nonzero block (rows x cols,
+// `shared` states both, nua controls; docs/core.md "Lane and vehicle model"): K2, K3, K4 add
+// F_s K (rows x shared by shared x cols) and the input parts D3, D4 add F_s D (rows x shared by
+// shared x nua); D2 = c F_2 G is a copy of two columns.
+constexpr int64_t rk4_jacobian_step(int64_t rows, int64_t shared, int64_t cols, int64_t nua) {
+  return 3 * product(rows, shared, cols) + 2 * product(rows, shared, nua);
 }
-// One rollout that linearises (T steps, every car).
+// One rollout that linearises (T steps, every car), with the bicycle's block.
 constexpr int64_t rollout_jacobians(const Dims& d) {
-  return d.T * d.N * rk4_jacobian_step(d.NXA, d.NUA);
+  return d.T * d.N *
+         rk4_jacobian_step(std::size(Bicycle::kJacobianRows), Bicycle::kJacobianShared,
+                           std::size(Bicycle::kJacobianCols), d.NUA);
 }
 
 }  // namespace mpog::flops

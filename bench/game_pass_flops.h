@@ -49,15 +49,18 @@ GamePassFlops<D> game_pass_flops(const LqGameSolution<D>& s, bool deterministic 
 // linearisation's Jacobian products), and flops (per pass); an error when a step took the dense
 // branch.
 template <class D>
-void report_game_pass_flops(benchmark::State& state, const LqGameSolution<D>& s) {
+void report_game_pass_flops(benchmark::State& state, const LqGameSolution<D>& s,
+                            bool linearises = true) {
   const GamePassFlops<D> f = game_pass_flops(s);
   if (!f.structured)
     state.SkipWithError("a step took the dense pass: bench/flops.h counts only the structured one");
   const double it = static_cast<double>(state.iterations());
   state.counters["GFLOPs"] =
       benchmark::Counter(1e-9 * static_cast<double>(f.pass) * it, benchmark::Counter::kIsRate);
-  state.counters["GFLOPs_jac"] = benchmark::Counter(
-      1e-9 * static_cast<double>(f.pass + f.jacobians) * it, benchmark::Counter::kIsRate);
+  if (linearises) {
+    state.counters["GFLOPs_jac"] = benchmark::Counter(
+        1e-9 * static_cast<double>(f.pass + f.jacobians) * it, benchmark::Counter::kIsRate);
+  }
   state.counters["flops"] = static_cast<double>(f.pass);
 }
 

@@ -86,6 +86,28 @@ void BM_BackwardPass(benchmark::State& state) {
 }
 BENCHMARK(BM_BackwardPass)->Unit(benchmark::kMicrosecond);
 
+// The same pass as MultiModeSolver (the NE farm) runs it: with the iLQR's dynamics Jacobians along
+// its solution (IlqrSolver::solution_linearization) instead of recomputing them; the cost
+// expansions are still the pass's own (each player's, not the potential's).
+void BM_BackwardPassReusingJacobians(benchmark::State& state) {
+  Fixture f(kEgoFirst);
+  f.solve_cold();
+  MaxEntLqGame<MergeDims> lq(&f.problem.game(), 1.0);
+  LqGameSolution<MergeDims> out(f.problem.game().horizon());
+  const auto* lin = f.ilqr.solution_linearization();
+  if (lin == nullptr) {
+    state.SkipWithError("the iLQR's linearisation is not along its solution");
+    return;
+  }
+  for (auto _ : state) {
+    const LqStatus s = lq.solve(f.ilqr.solution(), &out, false, lin);
+    benchmark::DoNotOptimize(s);
+    benchmark::DoNotOptimize(out.c[0][0]);
+  }
+  report_game_pass_flops(state, out, /*linearises=*/false);
+}
+BENCHMARK(BM_BackwardPassReusingJacobians)->Unit(benchmark::kMicrosecond);
+
 // Z modes (cold iLQR + LQ pass each) on a pool of `threads`: range(0) = Z, range(1) = threads.
 // Z = 2 on two threads against Z = 1 on one thread is the parallel-efficiency figure.
 void BM_Modes(benchmark::State& state) {

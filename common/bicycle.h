@@ -61,6 +61,7 @@ class Bicycle {
                                            car::kS,  car::kN,  car::kXi};
   static constexpr int kJacobianCols[6] = {car::kV, car::kZeta, car::kTheta,
                                            car::kS, car::kN,    car::kXi};
+  static constexpr int kJacobianShared = 4;  // the last four of each list: theta, s, n, xi
   // fx on those rows and columns.
   using CompactJacobian = Eigen::Matrix<double, 6, 6>;
 

@@ -46,7 +46,7 @@ mpog_test(soft_bellman_test SOURCES unit/soft_bellman_test.cc DEPS mpog_toy mpog
 mpog_test(car_game_test SOURCES unit/car_game_test.cc DEPS mpog_merge)
 mpog_test(ilqr_test SOURCES unit/ilqr_test.cc DEPS mpog_merge)
 # bench/flops.h (the roofline's flop counts, header-only) against a hand count.
-mpog_test(flops_test SOURCES unit/flops_test.cc DEPS mpog_game)
+mpog_test(flops_test SOURCES unit/flops_test.cc DEPS mpog_game mpog_dynamics)
 mpog_test(orders_test SOURCES unit/orders_test.cc DEPS mpog_cars)
 mpog_test(cars_test SOURCES unit/cars_test.cc DEPS mpog_cars_setup mpog_planner mpog_alloc_counter)
 mpog_test(merge_modes_test SOURCES unit/merge_modes_test.cc DEPS mpog_merge mpog_alloc_counter)

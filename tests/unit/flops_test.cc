@@ -64,10 +64,10 @@ TEST(Flops, IlqrBackwardPassOfTheMergeMatchesAHandCount) {
 }
 
 TEST(Flops, Rk4JacobiansOfTheBicycle) {
-  // K2x, K3x, K4x: 8x8 by 8x8 (1024 each); K2u, K3u, K4u: 8x8 by 8x2 (256 each); per car.
-  EXPECT_EQ(rk4_jacobian_step(8, 2), 3 * (1024 + 256));
-  EXPECT_EQ(rollout_jacobians(kMerge), 2 * 3840);
-  EXPECT_EQ(rollout_jacobians(Dims{4, 8, 2, 60}), 60 * 4 * 3840);
+  // K2, K3, K4: 6x4 by 4x6 (288 each); D3, D4: 6x4 by 4x2 (96 each); per car.
+  EXPECT_EQ(rk4_jacobian_step(6, 4, 6, 2), 3 * 288 + 2 * 96);
+  EXPECT_EQ(rollout_jacobians(kMerge), 2 * 1056);
+  EXPECT_EQ(rollout_jacobians(Dims{4, 8, 2, 60}), 60 * 4 * 1056);
 }
 
 }  // namespace
