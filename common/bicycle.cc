@@ -35,8 +35,7 @@ enum CompactRow : int { rPx = 0, rPy, rTheta, rS, rN, rXi };
 enum CompactCol : int { cV = 0, cZeta, cTheta, cS, cN, cXi };
 // The states that are both rows and columns: the last kShared of each list, in the same order.
 constexpr int kShared = Bicycle::kJacobianShared;
-static_assert(kShared == 4 &&
-              Bicycle::kJacobianRows[rTheta] == Bicycle::kJacobianCols[cTheta] &&
+static_assert(kShared == 4 && Bicycle::kJacobianRows[rTheta] == Bicycle::kJacobianCols[cTheta] &&
               Bicycle::kJacobianRows[rS] == Bicycle::kJacobianCols[cS] &&
               Bicycle::kJacobianRows[rN] == Bicycle::kJacobianCols[cN] &&
               Bicycle::kJacobianRows[rXi] == Bicycle::kJacobianCols[cXi]);

@@ -505,7 +505,7 @@ int run(const Options& o) {
                  "timed_out,mode\n");
   }
 
-  Plant plant(config, steady_now_ns());
+  Plant plant(config, runtime::monotonic_ns());
   PlantRunnerOptions ro;
   const double state_rate_hz =
       std::isnan(o.state_rate_hz) ? setup.scenario.rates.state_hz : o.state_rate_hz;

@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "common/check.h"
+#include "runtime/runtime.h"
 
 namespace mpog::sim {
 
@@ -35,10 +36,6 @@ timespec to_timespec(int64_t ns) {
 }
 
 }  // namespace
-
-int64_t steady_now_ns() {
-  return clock_ns(CLOCK_MONOTONIC);
-}
 
 void validate(const PlantRunnerOptions& o) {
   MPOG_THROW_UNLESS(
@@ -182,11 +179,11 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
   }
   const int64_t step_ns = plant_->step_ns();
   const auto state_period_ns = static_cast<int64_t>(std::llround(1e9 / options_.state_rate_hz));
-  int64_t next_state = steady_now_ns();
+  int64_t next_state = runtime::monotonic_ns();
   if (options_.hold_until_commanded && cars_on_buses() > 0) {
     // The hold: commands reach the VESCs, STATUS frames go out, states are published (held()),
     // nothing moves.
-    const int64_t hold0 = steady_now_ns();
+    const int64_t hold0 = runtime::monotonic_ns();
     const int64_t hold_end =
         options_.hold_timeout_s > 0.0
             ? hold0 + static_cast<int64_t>(std::llround(options_.hold_timeout_s * 1e9))
@@ -209,17 +206,17 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
         next_state += state_period_ns;
         if (now >= next_state) next_state = now + state_period_ns;
       }
-      sleep_until(std::min(next_state, hold_end), steady_now_ns(), &fds);
+      sleep_until(std::min(next_state, hold_end), runtime::monotonic_ns(), &fds);
       ++stats.wakeups;
-      now = steady_now_ns();
+      now = runtime::monotonic_ns();
     }
     held_ = false;
-    const int64_t release = steady_now_ns();
+    const int64_t release = runtime::monotonic_ns();
     plant_->restart_at(release);
     next_state = release;
     if (on_release && !stop.load(std::memory_order_relaxed)) on_release(release, stats);
   }
-  const int64_t wall0 = steady_now_ns();
+  const int64_t wall0 = runtime::monotonic_ns();
   const int64_t cpu0 = clock_ns(CLOCK_PROCESS_CPUTIME_ID);
   const int64_t thread_cpu0 = clock_ns(CLOCK_THREAD_CPUTIME_ID);
   const int64_t end_ns = options_.duration_s > 0.0
@@ -231,7 +228,7 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
   while (!stop.load(std::memory_order_relaxed) && now < end_ns) {
     sleep_until(std::min(std::min(next_step, next_state), end_ns), now, &fds);
     ++stats.wakeups;
-    now = steady_now_ns();
+    now = runtime::monotonic_ns();
     const int64_t step_deadline = next_step;
     const bool stepping = now >= step_deadline;
     if (stepping) {
@@ -247,9 +244,10 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
       next_state += state_period_ns;
       if (now >= next_state) next_state = now + state_period_ns;  // after a stall: no burst
     }
-    if (stepping) step_stats_.record(step_deadline, steady_now_ns(), step_deadline + step_ns);
+    if (stepping)
+      step_stats_.record(step_deadline, runtime::monotonic_ns(), step_deadline + step_ns);
   }
-  const int64_t wall1 = steady_now_ns();
+  const int64_t wall1 = runtime::monotonic_ns();
   stats.wall_s = static_cast<double>(wall1 - wall0) * 1e-9;
   stats.process_cpu_s = static_cast<double>(clock_ns(CLOCK_PROCESS_CPUTIME_ID) - cpu0) * 1e-9;
   stats.loop_cpu_s = static_cast<double>(clock_ns(CLOCK_THREAD_CPUTIME_ID) - thread_cpu0) * 1e-9;

@@ -82,9 +82,9 @@ class PlantRunner {
   // (hold_s, hold_timed_out, cars_commanded_at_release).
   using ReleaseSink = std::function<void(int64_t now_ns, const PlantRunnerStats& stats)>;
 
-  // `plant` must outlive the runner; its time base must be the steady clock (construct it with
-  // steady_now_ns()). Throws std::invalid_argument (options, a car index out of range, a car on
-  // two buses, a bus car without a VESC).
+  // `plant` must outlive the runner; its time base must be CLOCK_MONOTONIC (construct it with
+  // runtime::monotonic_ns()). Throws std::invalid_argument (options, a car index out of range, a
+  // car on two buses, a bus car without a VESC).
   PlantRunner(Plant* plant, std::vector<PlantBus> buses, const PlantRunnerOptions& options);
 
   // One wake-up at now_ns, the loop's body: every bus drained (commands applied at now_ns), the
@@ -126,8 +126,5 @@ class PlantRunner {
   runtime::LoopStatistics step_stats_;
   bool held_ = false;
 };
-
-// CLOCK_MONOTONIC (= std::chrono::steady_clock on Linux) in ns.
-int64_t steady_now_ns();
 
 }  // namespace mpog::sim

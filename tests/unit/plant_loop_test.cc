@@ -18,6 +18,7 @@
 #include "common/clock.h"
 #include "hw/can_bus.h"
 #include "hw/vesc_client.h"
+#include "runtime/runtime.h"
 #include "sim/plant.h"
 #include "sim/plant_runner.h"
 #include "tests/support/alloc_counter.h"
@@ -106,7 +107,7 @@ TEST(PlantLoop, RealTimeRunnerOverUdpBus) {
                           std::to_string((pid >> 8) & 0xFF) + "." + std::to_string(pid & 0xFF) +
                           ":" + std::to_string(23000 + pid % 1000);
   PlantConfig config = one_car(TimeoutMode::kBrake);
-  Plant plant(config, steady_now_ns());
+  Plant plant(config, runtime::monotonic_ns());
   std::vector<PlantBus> buses(1);
   buses[0].bus = hw::open_can_bus(uri);
   buses[0].cars = {0};
@@ -128,7 +129,7 @@ TEST(PlantLoop, RealTimeRunnerOverUdpBus) {
 
   class Steady final : public Clock {
    public:
-    int64_t now_ns() const override { return steady_now_ns(); }
+    int64_t now_ns() const override { return runtime::monotonic_ns(); }
   } clock;
   auto bus = hw::open_can_bus(uri);
   ASSERT_EQ(bus->set_filters(hw::vesc_feedback_filters(kId)), hw::CanStatus::kOk);
@@ -175,7 +176,7 @@ TEST(PlantLoop, RealTimeRunnerOverUdpBus) {
 TEST(PlantLoop, RunnerLoopAllocatesNothingOnceRunning) {
   const std::string uri = "mem:plant-alloc-" + std::to_string(::getpid());
   auto client_side = hw::open_can_bus(uri);
-  Plant plant(one_car(TimeoutMode::kCoast), steady_now_ns());
+  Plant plant(one_car(TimeoutMode::kCoast), runtime::monotonic_ns());
   std::vector<PlantBus> buses(1);
   buses[0].bus = hw::open_can_bus(uri);
   buses[0].cars = {0};
@@ -226,7 +227,7 @@ TEST(PlantLoop, HoldsTheCarsUntilEveryCarOnABusIsCommanded) {
     config.cars[1].lane = 1;
     config.cars[1].vesc.controller_id = kId + 1;
     for (auto& c : config.cars) c.start_speed_mps = 1.0;
-    const int64_t built = steady_now_ns();
+    const int64_t built = runtime::monotonic_ns();
     Plant plant(config, built);
     std::vector<PlantBus> buses(1);
     buses[0].bus = hw::open_can_bus(uri);
