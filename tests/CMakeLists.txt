@@ -99,13 +99,15 @@ target_compile_definitions(dds_security_test PRIVATE
 # kernel into the build tree once (network to the Debian mirror on first run; no-op when not needed).
 # mpog_vcan_test(name VCAN n [TIMEOUT s] COMMAND cmd...): cmd runs with vcan0..vcan(n-1) up, s is
 # its own limit (default 60); guests never boot concurrently (RESOURCE_LOCK vcan).
+# mpog_vcan_test(name HOST TIMEOUT s COMMAND cmd...): cmd runs on the host and boots the guest
+# itself (run-in-guest.sh with --net, MPOG_VCAN_BUILD_DIR set), s being its guest's --timeout.
 option(MPOG_VCAN_TESTS "Register the tests that need kernel vcan (a qemu guest on CAN-less kernels)" ON)
 if(MPOG_VCAN_TESTS)
   set(MPOG_VCAN_DIR ${CMAKE_CURRENT_SOURCE_DIR}/vcan)
   add_test(NAME vcan_kernel COMMAND ${MPOG_VCAN_DIR}/prepare-kernel.sh --auto ${CMAKE_BINARY_DIR})
   set_tests_properties(vcan_kernel PROPERTIES FIXTURES_SETUP vcan_kernel TIMEOUT 900 LABELS vcan)
   function(mpog_vcan_test name)
-    cmake_parse_arguments(ARG "" "VCAN;TIMEOUT" "COMMAND" ${ARGN})
+    cmake_parse_arguments(ARG "HOST" "VCAN;TIMEOUT" "COMMAND" ${ARGN})
     if(NOT DEFINED ARG_VCAN)
       set(ARG_VCAN 0)
     endif()
@@ -114,8 +116,14 @@ if(MPOG_VCAN_TESTS)
     endif()
     # Worst case: a boot hang (killed at 90 s) and a retry that runs cmd to its limit and needs its
     # own 90 s to boot and power off. ctest's limit sits 30 s beyond that.
-    add_test(NAME ${name} COMMAND ${MPOG_VCAN_DIR}/run-in-guest.sh --build-dir ${CMAKE_BINARY_DIR}
-      --setup-vcan ${ARG_VCAN} --timeout ${ARG_TIMEOUT} --boot-timeout 90 -- ${ARG_COMMAND})
+    if(ARG_HOST)
+      add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} -E env MPOG_VCAN_BUILD_DIR=${CMAKE_BINARY_DIR}
+        ${ARG_COMMAND})
+      set_tests_properties(${name} PROPERTIES SKIP_RETURN_CODE 77)
+    else()
+      add_test(NAME ${name} COMMAND ${MPOG_VCAN_DIR}/run-in-guest.sh --build-dir ${CMAKE_BINARY_DIR}
+        --setup-vcan ${ARG_VCAN} --timeout ${ARG_TIMEOUT} --boot-timeout 90 -- ${ARG_COMMAND})
+    endif()
     math(EXPR ctest_timeout "${ARG_TIMEOUT} + 2 * 90 + 30")
     # A TCG guest takes a whole core: never beside the stack's real-time tests (mpog_stack),
     # whose merges it starved once (stack_planner_kill grazed at 0.56 m with a guest running).
@@ -219,6 +227,33 @@ if(MPOG_VCAN_TESTS)
   endif()
   mpog_vcan_test(stack_vcan VCAN 1 TIMEOUT 240
     COMMAND ${stack_vcan_env} ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_vcan.sh ${CMAKE_BINARY_DIR}/bin)
+  # The guest as car 0's host (tests/vcan/stack_guest_host.sh): the plant and car 0's tracker on
+  # socketcan:vcan0 in the guest, the farms, planners, car 1's tracker and the monitor on the host,
+  # DDS over the guest's virtio network (a tap in a namespace of the test's): one merge2, mpogames
+  # against yield, judged from the outcome, the plant's trace and candump. Release only: the
+  # sanitized plant and tracker under TCG (5-20x on top of TCG's 15-35x) are far from the real time
+  # the merge needs; the harness and the guest's processes are the same as in stack_vcan, which the
+  # sanitized suite runs. Needs root (ip netns, the tap); skipped without.
+  if(NOT MPOG_SANITIZE)
+    mpog_vcan_test(stack_guest_host HOST TIMEOUT 170
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_guest_host.sh ${CMAKE_BINARY_DIR}/bin
+              ${CMAKE_BINARY_DIR})
+  endif()
+  # run-in-guest.sh --net: a bad value is a usage error (exit 2) naming it, before any boot.
+  foreach(case IN ITEMS
+      "kind|udp:ns:tap0:10.0.0.2/24|the kind must be tap"
+      "addr|tap:ns:tap0:10.0.0.300/24|the guest address '10.0.0.300/24' is not IPV4/LEN"
+      "parts|tap:ns:tap0|the guest address '' is not IPV4/LEN"
+      "no_ns|tap:mpog-no-such-ns:tap0:10.0.0.2/24|no network namespace 'mpog-no-such-ns'")
+    string(REPLACE "|" ";" parts "${case}")
+    list(GET parts 0 cname)
+    list(GET parts 1 value)
+    list(GET parts 2 message)
+    add_test(NAME vcan_net_usage_${cname} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+      "${message}" ${MPOG_VCAN_DIR}/run-in-guest.sh --build-dir ${CMAKE_BINARY_DIR} --net ${value}
+      -- true)
+    set_tests_properties(vcan_net_usage_${cname} PROPERTIES LABELS vcan)
+  endforeach()
 endif()
 # mpog-plant's bad input: a clear error naming the value, a non-zero exit.
 add_test(NAME plant_cli_help COMMAND $<TARGET_FILE:mpog-plant> --help)

@@ -15,11 +15,21 @@ fail() {
 }
 mark() { local up _; read -r up _ </proc/uptime; echo "$1 $up" >>"$R/timing"; }
 
-# Loopback only (there is no network device). Multicast over lo as well, so DDS discovery, which
+# Loopback (and eth0 with run-in-guest.sh --net, below). Multicast over lo as well, so DDS discovery, which
 # multicasts to 239.255.0.1, works between processes of this guest.
 ip link set lo up || fail "ip link set lo up"
 ip link set lo multicast on 2>/dev/null || true
 ip route add 224.0.0.0/4 dev lo 2>/dev/null || true
+
+# run-in-guest.sh --net: the virtio network card (its host end a tap in the caller's namespace) as
+# eth0 at the given address, IPv4 only (no IPv6 autoconfiguration chatter on the link).
+if [ -n "${MPOG_NET_ADDR:-}" ]; then
+  modprobe virtio_net || fail "modprobe virtio_net"
+  ip link show dev eth0 >/dev/null 2>&1 || fail "--net: no eth0 after modprobe virtio_net"
+  sysctl -qw net.ipv6.conf.all.disable_ipv6=1 net.ipv6.conf.default.disable_ipv6=1 2>/dev/null || true
+  ip addr add "$MPOG_NET_ADDR" dev eth0 || fail "ip addr add $MPOG_NET_ADDR dev eth0"
+  ip link set eth0 up || fail "ip link set eth0 up"
+fi
 
 k=0
 while [ "$k" -lt "$MPOG_NVCAN" ]; do

@@ -15,7 +15,12 @@
 #   --mem MB          guest memory (default 2048)       --smp N   guest CPUs (default: host CPUs, max 4)
 #   --keep            keep the run directory (console log, results) even on success
 #   --quiet           no timing line on stderr
+#   --net tap:NS:IFNAME:ADDR/LEN
+#                     guest only: a virtio network card, its host end the existing tap device IFNAME
+#                     in network namespace NS (qemu runs inside NS), the guest's eth0 at ADDR/LEN
+#                     (IPv4). The caller creates NS and the tap and removes them. Default: no card
 #
+# Bad options or values are usage errors: a message naming the value, exit 2.
 # If the host kernel can create vcan interfaces (`ip link add dev vcp<pid> type vcan` works, which
 # needs root), the command runs natively: the interfaces are created (existing ones are reused),
 # the command runs, and the interfaces this script created are deleted. Otherwise (this machine:
@@ -29,6 +34,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 # shellcheck source=common.sh
 . "$here/common.sh"
 harness_fail() { echo "run-in-guest: error: $*" >&2; exit 125; }
+usage_fail() { echo "run-in-guest: usage error: $*" >&2; exit 2; }
 
 nvcan=0
 timeout_s=300
@@ -42,7 +48,8 @@ keep=0
 quiet=0
 rw_dirs=()
 is_uint() { [[ "$1" =~ ^[0-9]+$ ]]; }
-need_arg() { [ $# -ge 2 ] || harness_fail "$1 needs a value"; }
+need_arg() { [ $# -ge 2 ] || usage_fail "$1 needs a value"; }
+net=""
 
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -51,24 +58,40 @@ while [ $# -gt 0 ]; do
     --boot-timeout) need_arg "$@"; boot_timeout_s="$2"; shift 2 ;;
     --build-dir) need_arg "$@"; build_dir="$2"; shift 2 ;;
     --rw) need_arg "$@"; rw_dirs+=("$2"); shift 2 ;;
+    --net) need_arg "$@"; net="$2"; shift 2 ;;
     --mem) need_arg "$@"; mem_mb="$2"; shift 2 ;;
     --smp) need_arg "$@"; smp="$2"; shift 2 ;;
     --guest) mode=guest; shift ;;
     --native) mode=native; shift ;;
     --keep) keep=1; shift ;;
     --quiet) quiet=1; shift ;;
-    -h|--help) sed -n '2,26p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,32p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --) shift; break ;;
-    *) harness_fail "unknown option '$1' (the command goes after --; see --help)" ;;
+    *) usage_fail "unknown option '$1' (the command goes after --; see --help)" ;;
   esac
 done
-[ $# -gt 0 ] || harness_fail "no command (usage: run-in-guest.sh [options] -- COMMAND [ARG...])"
-is_uint "$nvcan" && [ "$nvcan" -le 64 ] || harness_fail "--setup-vcan takes 0..64, got '$nvcan'"
-is_uint "$timeout_s" && [ "$timeout_s" -ge 1 ] || harness_fail "--timeout takes whole seconds >= 1, got '$timeout_s'"
-is_uint "$boot_timeout_s" && [ "$boot_timeout_s" -ge 30 ] || harness_fail "--boot-timeout takes whole seconds >= 30, got '$boot_timeout_s'"
-is_uint "$mem_mb" && [ "$mem_mb" -ge 256 ] || harness_fail "--mem takes MB >= 256, got '$mem_mb'"
-is_uint "$smp" && [ "$smp" -ge 1 ] || harness_fail "--smp takes a CPU count >= 1, got '$smp'"
-case "$mode" in auto|guest|native) ;; *) harness_fail "MPOG_VCAN_MODE must be auto, guest or native, got '$mode'" ;; esac
+[ $# -gt 0 ] || usage_fail "no command (usage: run-in-guest.sh [options] -- COMMAND [ARG...])"
+is_uint "$nvcan" && [ "$nvcan" -le 64 ] || usage_fail "--setup-vcan takes 0..64, got '$nvcan'"
+is_uint "$timeout_s" && [ "$timeout_s" -ge 1 ] || usage_fail "--timeout takes whole seconds >= 1, got '$timeout_s'"
+is_uint "$boot_timeout_s" && [ "$boot_timeout_s" -ge 30 ] || usage_fail "--boot-timeout takes whole seconds >= 30, got '$boot_timeout_s'"
+is_uint "$mem_mb" && [ "$mem_mb" -ge 256 ] || usage_fail "--mem takes MB >= 256, got '$mem_mb'"
+is_uint "$smp" && [ "$smp" -ge 1 ] || usage_fail "--smp takes a CPU count >= 1, got '$smp'"
+case "$mode" in auto|guest|native) ;; *) usage_fail "MPOG_VCAN_MODE must be auto, guest or native, got '$mode'" ;; esac
+# --net tap:NS:IFNAME:ADDR/LEN: checked here (a usage error names the part), the namespace and the
+# tap's existence below, before the boot.
+net_ns="" net_if="" net_addr=""
+if [ -n "$net" ]; then
+  IFS=: read -r net_kind net_ns net_if net_addr net_rest <<<"$net"
+  [ "$net_kind" = tap ] || usage_fail "--net '$net': the kind must be tap (tap:NS:IFNAME:ADDR/LEN), got '$net_kind'"
+  [ -z "${net_rest:-}" ] || usage_fail "--net '$net': too many ':' parts (tap:NS:IFNAME:ADDR/LEN)"
+  [[ "$net_ns" =~ ^[A-Za-z0-9_.-]+$ ]] || usage_fail "--net '$net': bad namespace name '$net_ns'"
+  [[ "$net_if" =~ ^[A-Za-z0-9_.-]{1,15}$ ]] || usage_fail "--net '$net': bad interface name '$net_if'"
+  octet='(25[0-5]|2[0-4][0-9]|1[0-9][0-9]|[1-9]?[0-9])'
+  [[ "$net_addr" =~ ^$octet\.$octet\.$octet\.$octet/([0-9]|[12][0-9]|3[0-2])$ ]] \
+    || usage_fail "--net '$net': the guest address '$net_addr' is not IPV4/LEN (e.g. 10.77.0.2/24)"
+  [ "$mode" != native ] || usage_fail "--net '$net' needs the guest (--native runs no guest)"
+  mode=guest
+fi
 
 # ---------------------------------------------------------------------------------------------
 # Native: the host kernel has vcan.
@@ -99,6 +122,16 @@ fi
 
 # ---------------------------------------------------------------------------------------------
 # Guest: boot Debian's kernel under qemu.
+qemu_prefix=()
+nic=(-nic none)
+if [ -n "$net" ]; then
+  ip netns exec "$net_ns" true 2>/dev/null \
+    || usage_fail "--net '$net': no network namespace '$net_ns' (ip netns add $net_ns, as root)"
+  ip -n "$net_ns" -details link show dev "$net_if" 2>/dev/null | grep -q 'tun type tap' \
+    || usage_fail "--net '$net': no tap device '$net_if' in namespace '$net_ns' (ip -n $net_ns tuntap add dev $net_if mode tap)"
+  qemu_prefix=(ip netns exec "$net_ns")
+  nic=(-netdev "tap,id=net0,ifname=$net_if,script=no,downscript=no" -device virtio-net-pci,netdev=net0)
+fi
 for tool in qemu-system-x86_64 busybox timeout flock; do
   command -v "$tool" >/dev/null 2>&1 \
     || harness_fail "'$tool' not found (packages qemu-system-x86 busybox-static; deploy/install-deps.sh)"
@@ -213,6 +246,7 @@ host_timeout_s=$((timeout_s + boot_timeout_s))
   echo "MPOG_KROOT=$(sq "$kroot")"
   echo "MPOG_CAN_MODULES='can can_raw can_bcm vcan'"
   echo "MPOG_NVCAN=$nvcan"
+  echo "MPOG_NET_ADDR=$(sq "$net_addr")"
   echo "MPOG_TIMEOUT_S=$timeout_s"
   echo "MPOG_WATCHDOG_S=$watchdog_s"
   echo "MPOG_ROOT_CACHE=${MPOG_VCAN_ROOT_CACHE:-loose}"
@@ -268,8 +302,8 @@ trap 'exit 143' TERM
 boot_once() {
   rm -f "$share/rc" "$share/timing" "$share/stdout" "$share/stderr" "$share/guest-error"
   : >"$run_dir/console.log"
-  qemu-system-x86_64 -accel tcg,thread=multi -machine pc -cpu max -smp "$smp" -m "$mem_mb" \
-    -nodefaults -no-user-config -display none -nic none -no-reboot \
+  ${qemu_prefix[@]+"${qemu_prefix[@]}"} qemu-system-x86_64 -accel tcg,thread=multi -machine pc \
+    -cpu max -smp "$smp" -m "$mem_mb" -nodefaults -no-user-config -display none "${nic[@]}" -no-reboot \
     -serial "file:$(qemu_esc "$run_dir/console.log")" \
     -kernel "$kernel_image" -initrd "$initrd" \
     -append "console=ttyS0 panic=-1 no_timer_check quiet loglevel=4 mitigations=off ${MPOG_VCAN_KERNEL_ARGS:-}" \
