@@ -15,7 +15,8 @@ bin=$1 work=$2 host_addr=$3 clock_port=$4 car1_can=$5 readers=$6 duration=$7
 here=$(cd "$(dirname "$0")" && pwd)
 cfg="$here/../../deploy/config"
 pids=()
-trap 'for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done' EXIT
+end_all() { local p; for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done; }
+trap end_all EXIT
 say() { echo "guest_car_host: $*" >&2; }
 die() { say "$*"; echo "$*" >"$work/guest_error"; exit 1; }
 

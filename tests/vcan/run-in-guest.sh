@@ -65,7 +65,7 @@ while [ $# -gt 0 ]; do
     --native) mode=native; shift ;;
     --keep) keep=1; shift ;;
     --quiet) quiet=1; shift ;;
-    -h|--help) sed -n '2,32p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,31p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --) shift; break ;;
     *) usage_fail "unknown option '$1' (the command goes after --; see --help)" ;;
   esac

@@ -1,24 +1,25 @@
 #!/bin/bash
 # The stack_guest_host check (tests/vcan/README.md, "The guest as a car host"): one merge2, car 0
-# mpogames against car 1 yield, with the cars' VESCs on real kernel CAN in the qemu guest and the
-# game on the host, DDS between them over the guest's virtio network.
-#   host, network namespace NS (this test's): mpog-ne-farm and mpog-planner for both cars,
-#     mpog-monitor, the clock server (clock_sync.py serve), qemu; tap device IFNAME 10.77.0.1/24
-#   guest (guest_car_host.sh), eth0 10.77.0.2/24: mpog-plant (car K's VESC on socketcan:vcanK),
-#     mpog-tracker for each car on its vcan, candump -L vcan0 and vcan1
+# mpogames against car 1 yield, with the game on the host and the qemu guest as car 0's computer,
+# its VESC on real kernel CAN, DDS between them over the guest's virtio network.
+#   host, network namespace NS (this test's), tap IFNAME 10.77.0.1/24: mpog-ne-farm and
+#     mpog-planner for both cars, car 1's mpog-tracker (its VESC's CAN a cannelloni link over the
+#     tap, udp://10.77.0.1:20001/10.77.0.2:20001), mpog-monitor, clock_sync.py serve, qemu
+#   guest (guest_car_host.sh), eth0 10.77.0.2/24: its clock stepped to the host's, then
+#     mpog-plant (car 0's VESC on socketcan:vcan0, car 1's on the link), car 0's mpog-tracker on
+#     socketcan:vcan0, candump -L vcan0
 #   DDS: UDPv4 unicast only, each side's address as the only interface and both as initial peers
 #   (deploy/dds/hosts_profiles.py, as deploy/launch.sh --hosts netns), no SHM, no multicast.
-# Asserts, closed loop: the monitor's outcome (success, no collision, no freeze, car 0 first);
-# from the plant's trace both cars past the merge point, car 0 first, the closest centre distance
-# above contact (2 x 0.3 m); candump: car 0's bus carries SET_RPM, SET_SERVO_POS and STATUS frames
-# of VESC 0 and nothing for another id (car 1's bus the same for VESC 1); the STATUS ERPM values
-# are the trace's (car 0: each STATUS within the trace's ERPM range around its time, +-30 ms, and
-# 50 ERPM); the SET_RPM commands explain the trace (the emulator's first-order lag run over
-# candump's command times reproduces the trace's ERPM within 300 ERPM = 0.065 m/s); every process
-# exits 0 on SIGTERM; the namespace (and the tap with it) is gone afterwards, on failure too.
-# Prints the guest's figures: tracker loop rate and state -> CAN latency, the plant's late steps
-# and CPU, the clock offset at the start and the end. Needs root (ip netns); skipped (77) without.
-#   tests/vcan/stack_guest_host.sh BIN_DIR BUILD_DIR
+# Asserts (check_guest_host.py): the monitor's outcome (success, no collision, no freeze, car 0
+# first, above contact, no skewed sample); the plant's trace (both cars past the merge point,
+# car 0 first, the closest centre distance above contact); candump: SET_RPM, SET_SERVO_POS and
+# STATUS frames of VESC 0 and nothing for another id, the STATUS ERPM values within the trace's,
+# the SET_RPM commands through the emulator's lag reproducing the trace's ERPM; here: every
+# process exits 0 on SIGTERM, and the namespace (the tap with it) is gone afterwards, also on
+# failure (trap). Prints the guest's figures: the clocks' offset, the trackers' loop rate and
+# compute, the state -> command latency, the plant's rates and CPU. Needs root (ip netns, a tap);
+# skipped (77) without. MPOG_KEEP_LOGS=1 keeps the run's files (printed).
+#   tests/vcan/stack_guest_host.sh BIN_DIR BUILD_DIR     (BUILD_DIR: the guest kernel's, vcan-kernel/)
 set -euo pipefail
 bin=$1
 build=$2
