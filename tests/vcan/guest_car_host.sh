@@ -20,7 +20,7 @@ trap end_all EXIT
 say() { echo "guest_car_host: $*" >&2; }
 die() { say "$*"; echo "$*" >"$work/guest_error"; exit 1; }
 
-python3 "$here/clock_sync.py" step "$host_addr" "$clock_port" >"$work/clock_start.txt" 2>&1 ||
+/usr/bin/python3 "$here/clock_sync.py" step "$host_addr" "$clock_port" >"$work/clock_start.txt" 2>&1 ||
   die "clock_sync.py step failed: $(cat "$work/clock_start.txt")"
 export MPOG_DDS_PROFILES_FILE="$work/dds_hosts.xml" MPOG_DDS_PARTICIPANT_PROFILE=host_guest
 candump -L vcan0 >"$work/candump0.log" 2>&1 &
@@ -57,5 +57,5 @@ echo "tracker_0 $rc SIGTERM" >>"$work/guest_exits"
 sleep 0.3  # the last frames into candump's file
 kill -INT "$dump" 2>/dev/null; wait "$dump" 2>/dev/null
 pids=()
-python3 "$here/clock_sync.py" query "$host_addr" "$clock_port" >"$work/clock_end.txt" 2>&1
+/usr/bin/python3 "$here/clock_sync.py" query "$host_addr" "$clock_port" >"$work/clock_end.txt" 2>&1
 exit 0

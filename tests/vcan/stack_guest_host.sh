@@ -68,7 +68,7 @@ ip netns exec "$ns" sysctl -qw net.ipv6.conf.all.disable_ipv6=1 net.ipv6.conf.de
 ip -n "$ns" tuntap add dev "$tap" mode tap || fail "ip tuntap add $tap"
 ip -n "$ns" addr add "$host_addr/24" dev "$tap"
 ip -n "$ns" link set "$tap" up
-python3 "$root/deploy/dds/hosts_profiles.py" "$root/deploy/dds/mpog_qos.xml" "$work/dds_hosts.xml" \
+/usr/bin/python3 "$root/deploy/dds/hosts_profiles.py" "$root/deploy/dds/mpog_qos.xml" "$work/dds_hosts.xml" \
   "host=$host_addr" "guest=$guest_addr" || fail "hosts_profiles.py"
 export MPOG_DDS_PROFILES_FILE="$work/dds_hosts.xml"
 export MPOG_DDS_DOMAIN=${MPOG_DDS_DOMAIN:-$(( $$ % 200 + 10 ))}
@@ -78,7 +78,7 @@ on_host() {  # name, command...: in the namespace with the host's profile, in th
   ip netns exec "$ns" env MPOG_DDS_PARTICIPANT_PROFILE=host_host "$@" >"$work/$n.log" 2>&1 &
   pid[$n]=$!
 }
-on_host clock python3 "$here/clock_sync.py" serve "$host_addr" "$clock_port"
+on_host clock /usr/bin/python3 "$here/clock_sync.py" serve "$host_addr" "$clock_port"
 
 # The guest: the readers the plant waits for are the 2 farms, 2 planners, 2 trackers, the monitor.
 # Car 1's CAN link: cannelloni over UDP unicast across the tap (port 20001 on both ends).
@@ -139,7 +139,7 @@ for k in 0 1; do
 done
 grep -E '^(plant: wall|cpu:|timing:|hold:)' "$work/plant.log" | sed 's/^/stack_guest_host: plant (guest): /' || true
 cat "$work/outcome.json"; echo
-python3 - "$work/outcome.json" <<'PY'
+/usr/bin/python3 - "$work/outcome.json" <<'PY'
 import json, sys
 o = json.load(open(sys.argv[1]))
 s = o.get("stack") or {}
@@ -154,7 +154,7 @@ for k, t in enumerate(s.get("tracker") or []):
           f"{c['skewed_samples']}")
 PY
 
-python3 "$here/check_guest_host.py" "$work" || fail "the checks above"
+/usr/bin/python3 "$here/check_guest_host.py" "$work" || fail "the checks above"
 cleanup
 trap - EXIT
 ip netns exec "$ns" true 2>/dev/null && { echo "stack_guest_host: FAIL: namespace $ns left" >&2; exit 1; }
