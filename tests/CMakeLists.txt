@@ -238,6 +238,11 @@ if(MPOG_VCAN_TESTS)
     mpog_vcan_test(stack_guest_host HOST TIMEOUT 170
       COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_guest_host.sh ${CMAKE_BINARY_DIR}/bin
               ${CMAKE_BINARY_DIR})
+    # The same run stopped by SIGTERM once qemu and the host's services run: exit 143, its
+    # namespace (and tap) gone, none of its processes left.
+    mpog_vcan_test(stack_guest_host_sigterm HOST TIMEOUT 60
+      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_guest_host.sh ${CMAKE_BINARY_DIR}/bin
+              ${CMAKE_BINARY_DIR} --sigterm-check)
   endif()
   # run-in-guest.sh --net: a bad value is a usage error (exit 2) naming it, before any boot.
   foreach(case IN ITEMS

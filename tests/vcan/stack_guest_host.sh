@@ -20,6 +20,10 @@
 # compute, the state -> command latency, the plant's rates and CPU. Needs root (ip netns, a tap);
 # skipped (77) without. MPOG_KEEP_LOGS=1 keeps the run's files (printed).
 #   tests/vcan/stack_guest_host.sh BIN_DIR BUILD_DIR     (BUILD_DIR: the guest kernel's, vcan-kernel/)
+# --sigterm-check (ctest stack_guest_host_sigterm): instead, runs the check in the background,
+# sends it SIGTERM once qemu and the host's services run in its namespace, and asserts exit 143,
+# the namespace gone and none of the processes that were in it (qemu among them) alive.
+#   tests/vcan/stack_guest_host.sh BIN_DIR BUILD_DIR --sigterm-check
 set -euo pipefail
 bin=$1
 build=$2
@@ -28,6 +32,35 @@ root=$(cd "$here/../.." && pwd)
 cfg="$root/deploy/config"
 if [[ $(id -u) -ne 0 ]] || ! ip netns list >/dev/null 2>&1; then
   echo "stack_guest_host: needs root and ip netns: skipped"; exit 77
+fi
+if [[ ${3:-} == --sigterm-check ]]; then
+  out=$(mktemp /tmp/mpog-guest-host-term.XXXXXX)
+  "$0" "$bin" "$build" >"$out" 2>&1 &
+  child=$!
+  trap 'kill -TERM "$child" 2>/dev/null || true; wait "$child" 2>/dev/null || true; rm -f "$out"' EXIT
+  child_ns="mpog-guest-$child"  # the child's $$
+  inside=""
+  for _ in $(seq 600); do  # qemu and the 7 processes the child starts beside it (60 s at most)
+    inside=$( (ip netns pids "$child_ns" 2>/dev/null || true) | tr '\n' ' ')
+    if [[ $(wc -w <<<"$inside") -ge 8 ]]; then
+      for p in $inside; do [[ $(cat "/proc/$p/comm" 2>/dev/null) == qemu-system-* ]] && break 2; done
+    fi
+    kill -0 "$child" 2>/dev/null || break
+    sleep 0.1
+  done
+  [[ $(wc -w <<<"$inside") -ge 8 ]] ||
+    { cat "$out" >&2; rm -f "$out"; echo "stack_guest_host: FAIL: the run never had qemu and its services up in $child_ns" >&2; exit 1; }
+  kill -TERM "$child"
+  rc=0; wait "$child" || rc=$?
+  trap - EXIT
+  cat "$out"; rm -f "$out"
+  [[ $rc -eq 143 ]] || { echo "stack_guest_host: FAIL: SIGTERM mid-run: exit $rc, not 143" >&2; exit 1; }
+  ip netns exec "$child_ns" true 2>/dev/null && { echo "stack_guest_host: FAIL: namespace $child_ns left after SIGTERM" >&2; exit 1; }
+  for p in $inside; do
+    kill -0 "$p" 2>/dev/null && { echo "stack_guest_host: FAIL: process $p ($(ps -o comm= -p "$p")) alive after SIGTERM" >&2; exit 1; }
+  done
+  echo "stack_guest_host: SIGTERM mid-run: exit 143, namespace $child_ns gone, its $(wc -w <<<"$inside") processes (qemu among them) ended"
+  exit 0
 fi
 ns="mpog-guest-$$"
 tap=mpogtap0
