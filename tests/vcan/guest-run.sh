@@ -15,8 +15,8 @@ fail() {
 }
 mark() { local up _; read -r up _ </proc/uptime; echo "$1 $up" >>"$R/timing"; }
 
-# Loopback (and eth0 with run-in-guest.sh --net, below). Multicast over lo as well, so DDS discovery, which
-# multicasts to 239.255.0.1, works between processes of this guest.
+# Loopback (and eth0 with run-in-guest.sh --net, below). Multicast over lo as well, so DDS
+# discovery, which multicasts to 239.255.0.1, works between processes of this guest.
 ip link set lo up || fail "ip link set lo up"
 ip link set lo multicast on 2>/dev/null || true
 ip route add 224.0.0.0/4 dev lo 2>/dev/null || true
