@@ -230,20 +230,19 @@ if(MPOG_VCAN_TESTS)
   # The guest as car 0's host (tests/vcan/stack_guest_host.sh): the plant and car 0's tracker on
   # socketcan:vcan0 in the guest, the farms, planners, car 1's tracker and the monitor on the host,
   # DDS over the guest's virtio network (a tap in a namespace of the test's): one merge2, mpogames
-  # against yield, judged from the outcome, the plant's trace and candump. Release only: the
-  # sanitized plant and tracker under TCG (5-20x on top of TCG's 15-35x) are far from the real time
-  # the merge needs; the harness and the guest's processes are the same as in stack_vcan, which the
-  # sanitized suite runs. Needs root (ip netns, the tap); skipped without.
-  if(NOT MPOG_SANITIZE)
-    mpog_vcan_test(stack_guest_host HOST TIMEOUT 170
-      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_guest_host.sh ${CMAKE_BINARY_DIR}/bin
-              ${CMAKE_BINARY_DIR})
-    # The same run stopped by SIGTERM once qemu and the host's services run: exit 143, its
-    # namespace (and tap) gone, none of its processes left.
-    mpog_vcan_test(stack_guest_host_sigterm HOST TIMEOUT 60
-      COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_guest_host.sh ${CMAKE_BINARY_DIR}/bin
-              ${CMAKE_BINARY_DIR} --sigterm-check)
-  endif()
+  # against yield, judged from the outcome, the plant's trace and candump. Sanitized, as stack_vcan
+  # (MPOG_STACK_CHECK=health): the sanitized tracker under TCG (5-20x on top of TCG's 15-35x) is
+  # far from the real time the merge needs (it ticked at 9 Hz, car 0 froze), so there only the
+  # chain's health: clean exits, both cars planned and moved, candump and STATUS as in Release.
+  # Needs root (ip netns, the tap); skipped without.
+  mpog_vcan_test(stack_guest_host HOST TIMEOUT 170
+    COMMAND ${stack_vcan_env} ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_guest_host.sh
+            ${CMAKE_BINARY_DIR}/bin ${CMAKE_BINARY_DIR})
+  # The same run stopped by SIGTERM once qemu and the host's services run: exit 143, its
+  # namespace (and tap) gone, none of its processes left.
+  mpog_vcan_test(stack_guest_host_sigterm HOST TIMEOUT 60
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vcan/stack_guest_host.sh ${CMAKE_BINARY_DIR}/bin
+            ${CMAKE_BINARY_DIR} --sigterm-check)
   # run-in-guest.sh --net: a bad value is a usage error (exit 2) naming it, before any boot.
   foreach(case IN ITEMS
       "kind|udp:ns:tap0:10.0.0.2/24|the kind must be tap"

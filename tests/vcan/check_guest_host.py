@@ -17,6 +17,11 @@ the guest) and candump0.log (candump -L vcan0, in the guest). Checks:
   - SET_RPM against the trace: the emulator's speed lag (x += (target - x)(1 - exp(-dt / 0.15 s)),
     docs/plant.md) run over candump's SET_RPM commands reproduces the trace's ERPM within
     LAG_TOL_ERPM at every sample after the first 0.1 s.
+With MPOG_STACK_CHECK=health (the sanitized build, tests/CMakeLists.txt) the services run too slowly
+under TCG for the merge's outcome to be theirs (a sanitized tracker in the guest ticked at 9 Hz,
+its VESC timed out once and car 0 froze): then the outcome and the trace are judged only for both
+cars having been planned and having moved (1 m or more), the skewed samples and candump as
+above, and the SET_RPM lag model, which knows no VESC timeout, is printed but not judged.
 Candump's stamps are the guest's CLOCK_REALTIME, the trace's t = 0 the release, which plant.log
 stamps to the millisecond on the same clock ("...: starting"); under TCG that line can be written
 some ms after the release, hence the windows. Exit 1 naming each failed check.
@@ -25,6 +30,7 @@ import bisect
 import csv
 import json
 import math
+import os
 import re
 import sys
 from datetime import datetime
@@ -41,6 +47,7 @@ STATUS_TOL_ERPM = 50
 LAG_TOL_ERPM = 400
 
 work = sys.argv[1]
+health = os.environ.get("MPOG_STACK_CHECK", "outcome") == "health"
 bad = []
 
 
@@ -54,12 +61,17 @@ def report(msg):
 
 
 o = json.load(open(f"{work}/outcome.json"))
-check(o.get("success") is True, f"outcome: success {o.get('success')}")
-check(o.get("collision") is False, f"outcome: collision {o.get('collision')}")
-check(o.get("freeze") is False, f"outcome: freeze {o.get('freeze')}")
-check(o.get("merge_order") == "ego_first",
-      f"outcome: merge_order {o.get('merge_order')} (expected ego_first: car 0, mpogames)")
-check((o.get("min_dist_m") or 0) > CONTACT_M, f"outcome: min_dist_m {o.get('min_dist_m')} <= {CONTACT_M}")
+if health:
+    for k, c in enumerate(o.get("cars") or []):
+        check(c.get("last_plan_s") is not None, f"outcome: car {k} never planned")
+else:
+    check(o.get("success") is True, f"outcome: success {o.get('success')}")
+    check(o.get("collision") is False, f"outcome: collision {o.get('collision')}")
+    check(o.get("freeze") is False, f"outcome: freeze {o.get('freeze')}")
+    check(o.get("merge_order") == "ego_first",
+          f"outcome: merge_order {o.get('merge_order')} (expected ego_first: car 0, mpogames)")
+    check((o.get("min_dist_m") or 0) > CONTACT_M,
+          f"outcome: min_dist_m {o.get('min_dist_m')} <= {CONTACT_M}")
 # The guest's clock was stepped to the host's (clock_sync.py, ~0.5 ms left): no sample of either
 # side may look stamped beyond the trackers' declared skew (50 ms).
 for k, c in enumerate(o.get("cars") or []):
@@ -77,14 +89,19 @@ for k in (0, 1):
         if float(r["s_m"]) >= MERGE_S_M:
             passed[k] = float(r["t_s"])
             break
-check(0 in passed and 1 in passed, f"trace: not both cars past the merge point (passed: {passed})")
-if 0 in passed and 1 in passed:
-    check(passed[0] < passed[1], f"trace: car 1 passed the merge point first ({passed})")
 closest = math.inf
 for a, b in zip(rows[0], rows[1]):
     closest = min(closest, math.hypot(float(a["px_m"]) - float(b["px_m"]),
                                       float(a["py_m"]) - float(b["py_m"])))
-check(closest > CONTACT_M, f"trace: closest centre distance {closest:.3f} m <= {CONTACT_M} m")
+if health:
+    for k in (0, 1):
+        moved = float(rows[k][-1]["s_m"]) - float(rows[k][0]["s_m"]) if rows[k] else 0.0
+        check(moved >= 1.0, f"trace: car {k} moved {moved:.2f} m")
+else:
+    check(0 in passed and 1 in passed, f"trace: not both cars past the merge point (passed: {passed})")
+    if 0 in passed and 1 in passed:
+        check(passed[0] < passed[1], f"trace: car 1 passed the merge point first ({passed})")
+    check(closest > CONTACT_M, f"trace: closest centre distance {closest:.3f} m <= {CONTACT_M} m")
 report(f"trace: {len(rows[0])} samples a car; car 0 past the merge point at {passed.get(0)} s, "
        f"car 1 at {passed.get(1)} s; closest {closest:.3f} m")
 
@@ -154,7 +171,7 @@ if release is not None and len(tr) >= 2:
         if t > 0.1:
             worst_c = max(worst_c, abs(x - e))
     check(len(cmds) >= MIN_FRAMES, f"SET_RPM vs trace: only {len(cmds)} commands")
-    check(worst_c <= LAG_TOL_ERPM,
+    check(health or worst_c <= LAG_TOL_ERPM,
           f"SET_RPM vs trace: the lag model over the commands is {worst_c:.0f} ERPM off the trace")
     report(f"car 0: {n} STATUS frames within {worst:.0f} ERPM of the trace's range around them; the "
            f"{len(cmds)} SET_RPM commands through the 0.15 s lag reproduce the trace's ERPM within "
