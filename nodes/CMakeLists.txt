@@ -6,7 +6,7 @@ mpog_library(mpog_node_types SOURCES messages.cc DEPS mpog_cars mpog_runtime)
 mpog_library(mpog_farm_node SOURCES farm_node.cc DEPS mpog_node_types mpog_planner)
 mpog_library(mpog_planner_node SOURCES planner_node.cc DEPS mpog_node_types mpog_planner)
 mpog_library(mpog_tracker_node SOURCES tracker_node.cc DEPS mpog_node_types mpog_vesc_client)
-mpog_library(mpog_merge_recorder SOURCES merge_recorder.cc DEPS mpog_node_types)
+mpog_library(mpog_merge_recorder SOURCES merge_recorder.cc oscillation.cc DEPS mpog_node_types)
 mpog_library(mpog_node_setup SOURCES setup.cc
   DEPS mpog_farm_node mpog_planner_node mpog_tracker_node mpog_merge_scenario mpog_cars_setup)
 

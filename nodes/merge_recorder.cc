@@ -18,8 +18,33 @@ MergeRecorder::MergeRecorder(Road road, const RecorderParams& params)
                         << road_.conflict_s_m.size() << " for " << road_.lanes.size() << " lanes");
   MPOG_THROW_UNLESS(params.num_cars >= 2 && params.num_cars <= kMaxPlayers,
                     "num_cars must be in [2, " << kMaxPlayers << "], got " << params.num_cars);
+  MPOG_THROW_UNLESS(std::isfinite(params.oscillation_rate_hz) && params.oscillation_rate_hz >= 0,
+                    "oscillation_rate_hz must be >= 0, got " << params.oscillation_rate_hz);
+  MPOG_THROW_UNLESS(std::isfinite(params.oscillation_window_s) && params.oscillation_window_s > 0,
+                    "oscillation_window_s must be > 0, got " << params.oscillation_window_s);
+  MPOG_THROW_UNLESS(std::isfinite(params.oscillation_min_hz) && params.oscillation_min_hz >= 0,
+                    "oscillation_min_hz must be >= 0, got " << params.oscillation_min_hz);
   belief_final_.fill(NAN);
   latency_ns_.reserve(1 << 16);
+  // The sample times n / rate below the window's end (the simulator's ticks t < window).
+  ego_accel_capacity_ = static_cast<std::size_t>(
+      std::ceil(params.oscillation_window_s * params.oscillation_rate_hz - 1e-9));
+  ego_accel_samples_.reserve(ego_accel_capacity_);
+}
+
+void MergeRecorder::sample_ego_accel(double t_s, double accel_mps2) {
+  // Sample times before this state's take the previous state's value; one at its time, its own.
+  constexpr double kSameTime = 1e-9;
+  while (ego_accel_samples_.size() < ego_accel_capacity_) {
+    const double g = static_cast<double>(ego_accel_samples_.size()) / params_.oscillation_rate_hz;
+    if (g < t_s - kSameTime) {
+      ego_accel_samples_.push_back(ego_accel_last_);
+    } else {
+      if (g <= t_s + kSameTime) ego_accel_samples_.push_back(accel_mps2);
+      break;
+    }
+  }
+  ego_accel_last_ = accel_mps2;
 }
 
 double MergeRecorder::conflict_s(int k) const {
@@ -66,6 +91,13 @@ void MergeRecorder::on_state(const VehicleState& s) {
   }
   last_ns_ = std::max(last_ns_, s.stamp_ns);
   const double t_s = static_cast<double>(s.stamp_ns - t0_ns_) * 1e-9;
+  if (joint_start) {
+    ego_accel_last_ = latest_[0].accel_mps2;
+    sample_ego_accel(static_cast<double>(latest_[0].stamp_ns - t0_ns_) * 1e-9,
+                     latest_[0].accel_mps2);
+  } else if (k == 0) {
+    sample_ego_accel(t_s, s.accel_mps2);
+  }
   for (int i = 0; i < n; ++i) {
     for (int j = i + 1; j < n; ++j) {
       const double d =
@@ -203,6 +235,11 @@ MergeOutcome MergeRecorder::outcome() const {
   r.belief_final = belief_final_;
   r.belief_modes = belief_modes_;
   r.duration_s = elapsed_s();
+  const std::size_t m = ego_accel_samples_.size();
+  r.oscillation_samples = static_cast<int>(m);
+  r.ego_dominant = dominant_component(ego_accel_samples_.data(), m, params_.oscillation_rate_hz);
+  r.ego_oscillation = dominant_component(ego_accel_samples_.data(), m, params_.oscillation_rate_hz,
+                                         params_.oscillation_min_hz);
   return r;
 }
 
@@ -216,7 +253,11 @@ std::string MergeRecorder::json() const {
     << (r.merge_order == 1 ? "\"ego_first\"" : (r.merge_order == -1 ? "\"other_first\"" : "null"))
     << ",\"time_to_merge_s\":" << num(r.time_to_merge_s)
     << ",\"ego_accel_tv\":" << num(r.accel_tv[0]) << ",\"other_accel_tv\":" << num(r.accel_tv[1])
-    << ",\"belief_final\":[";
+    << ",\"ego_dominant_amplitude_mps2\":" << num(r.ego_dominant.amplitude)
+    << ",\"ego_dominant_frequency_hz\":" << num(r.ego_dominant.frequency_hz)
+    << ",\"ego_oscillation_amplitude_mps2\":" << num(r.ego_oscillation.amplitude)
+    << ",\"ego_oscillation_frequency_hz\":" << num(r.ego_oscillation.frequency_hz)
+    << ",\"oscillation_samples\":" << r.oscillation_samples << ",\"belief_final\":[";
   for (int z = 0; z < r.belief_modes; ++z) o << (z ? "," : "") << num(r.belief_final[z]);
   o << "],\"duration_s\":" << num(r.duration_s) << ",\"ended\":";
   if (end_reason_ != nullptr) {

@@ -10,6 +10,10 @@
 // time_to_merge_s = when the last car crossed it (from the joint start); success = every car
 // merged_margin_m past the merge point at the end, no collision, no freeze. The accelerations'
 // total variation is over the plant's published accel_mps2 (the applied control) at the state rate.
+// The ego's (car 0's) acceleration oscillation: its accel_mps2 sampled every
+// 1 / oscillation_rate_hz from the joint start (at each sample time the newest of its states) over
+// the first oscillation_window_s, and that signal's dominant component (nodes/oscillation.h), of
+// every frequency and of those at or above oscillation_min_hz.
 // Also the stack's statistics: every service's last LoopStats and the tracker's state-to-command
 // latency. No DDS.
 #pragma once
@@ -25,6 +29,7 @@
 #include "common/merge.h"
 #include "common/vehicle.h"
 #include "nodes/messages.h"
+#include "nodes/oscillation.h"
 
 namespace mpog::nodes {
 
@@ -37,6 +42,12 @@ struct RecorderParams {
   // The scenario's passing orders by table entry ("merge:0<2<1", ModeTable::key), to name car 0's
   // modes in the JSON ("mode_orders"); empty: by entry number.
   std::vector<std::string> order_keys;
+  // The ego's acceleration oscillation (see above); a rate of 0 samples nothing. The simulator
+  // and the monitor sample at the scenario's planner rate; mpog-sim study latency's --window-s and
+  // --min-hz default to the values here.
+  double oscillation_rate_hz = 0.0;
+  double oscillation_window_s = 5.0;
+  double oscillation_min_hz = 1.0;
 };
 
 struct ServiceStats {
@@ -73,12 +84,17 @@ struct MergeOutcome {
   std::array<double, kMaxModes> belief_final{};
   int belief_modes = 0;
   double duration_s = 0.0;
+  // Car 0's acceleration oscillation (RecorderParams::oscillation_*), over `oscillation_samples`.
+  DominantComponent ego_dominant;     // of every frequency
+  DominantComponent ego_oscillation;  // at or above oscillation_min_hz
+  int oscillation_samples = 0;
   MergeOutcome() { belief_final.fill(NAN); }
 };
 
 class MergeRecorder {
  public:
-  // Throws std::invalid_argument for params.num_cars outside [2, kMaxPlayers].
+  // Throws std::invalid_argument for params.num_cars outside [2, kMaxPlayers], a negative or
+  // non-finite oscillation rate, a window that is not positive or a negative minimum frequency.
   // The road's lanes and conflict point (a car has passed it once its s is past its lane's
   // conflict arclength; its lane is its VehicleState's lane_id).
   MergeRecorder(Road road, const RecorderParams& params);
@@ -115,7 +131,8 @@ class MergeRecorder {
     return a;
   }
 
-  bool all_seen() const;                   // a state of every car
+  bool all_seen() const;  // a state of every car
+  void sample_ego_accel(double t_s, double accel_mps2);
   bool passed_before(int i, int j) const;  // both crossed, i first (see pass_order)
 
   Road road_;
@@ -160,6 +177,11 @@ class MergeRecorder {
   PerCar<double> tracker_last_s_ = filled(-1.0);
   PerCar<uint64_t> stale_plan_ticks_{};
   std::vector<int64_t> latency_ns_;
+  // Car 0's acceleration at the oscillation's sample times (reserved to the window's count) and
+  // the value of its newest state.
+  std::vector<double> ego_accel_samples_;
+  std::size_t ego_accel_capacity_ = 0;
+  double ego_accel_last_ = 0.0;
   const char* end_reason_ = nullptr;
 };
 

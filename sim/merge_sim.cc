@@ -334,6 +334,9 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   rp.merged_margin_m = o.merged_margin_m;
   rp.num_cars = N;
   rp.order_keys = order_keys(cars_game.params);
+  rp.oscillation_rate_hz = setup.scenario.rates.planner_hz;
+  rp.oscillation_window_s = o.oscillation_window_s;
+  rp.oscillation_min_hz = o.oscillation_min_hz;
   nodes::MergeRecorder recorder(setup.road, rp);
 
   Topic<nodes::VehicleState> states(to_ns(o.observation_latency_s));
@@ -603,6 +606,8 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   }
   r.belief_modes = out.belief_modes;
   r.belief_final = out.belief_final;
+  r.ego_dominant = out.ego_dominant;
+  r.ego_oscillation = out.ego_oscillation;
   const nodes::GameModes& ego_modes = cars[0].farm->modes();
   for (int z = 0; z < ego_modes.num_modes; ++z) {
     r.valid_modes_final += ego_modes.modes[static_cast<std::size_t>(z)].valid ? 1 : 0;
@@ -633,35 +638,6 @@ SimResult run_merge(const SimOptions& o, const MergeSetup& setup) {
   validate(o);
   return with_num_cars(setup.num_cars(),
                        [&](auto cars) { return run_cars<decltype(cars)::value>(o, setup); });
-}
-
-DominantComponent dominant_component(const std::vector<double>& samples, double rate_hz,
-                                     double min_frequency_hz) {
-  DominantComponent best;
-  const std::size_t n = samples.size();
-  if (n < 4) return best;
-  double mean = 0.0;
-  for (const double v : samples) mean += v;
-  mean /= static_cast<double>(n);
-  for (std::size_t k = 1; k <= n / 2; ++k) {
-    if (static_cast<double>(k) * rate_hz / static_cast<double>(n) < min_frequency_hz - 1e-9) {
-      continue;
-    }
-    double re = 0.0, im = 0.0;
-    for (std::size_t j = 0; j < n; ++j) {
-      const double phase = -2.0 * M_PI * static_cast<double>(k * j % n) / static_cast<double>(n);
-      re += (samples[j] - mean) * std::cos(phase);
-      im += (samples[j] - mean) * std::sin(phase);
-    }
-    // The Nyquist bin (k = n/2, n even) has no mirror: its amplitude is |X_k| / n.
-    const double scale = (2 * k == n ? 1.0 : 2.0) / static_cast<double>(n);
-    const double a = scale * std::hypot(re, im);
-    if (a > best.amplitude) {
-      best.amplitude = a;
-      best.frequency_hz = static_cast<double>(k) * rate_hz / static_cast<double>(n);
-    }
-  }
-  return best;
 }
 
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error) {

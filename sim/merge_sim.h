@@ -17,6 +17,7 @@
 #include "common/merge.h"
 #include "common/merge_scenario.h"
 #include "common/planner.h"
+#include "nodes/merge_recorder.h"
 
 namespace mpog {
 
@@ -85,6 +86,10 @@ struct SimOptions {
   // tracker's VESC commands sent command_delay_s after they were decided. In [0, T dt].
   double plan_delay_s = 0.0;
   double command_delay_s = 0.0;
+  // The ego's acceleration oscillation (nodes::RecorderParams, sampled at the planner rate): the
+  // window from the start and the lowest frequency of the band.
+  double oscillation_window_s = nodes::RecorderParams{}.oscillation_window_s;
+  double oscillation_min_hz = nodes::RecorderParams{}.oscillation_min_hz;
   // The scenario file (docs/scenarios.md): lanes, the cars' starts, horizon, dt, beta, the rates
   // (plant, VehicleState, planner, farm) and the vehicle (its radius decides a collision). The
   // strategies above replace the file's.
@@ -171,7 +176,10 @@ struct SimResult {
   int64_t degenerate_updates = 0;
   int64_t bounded_estimates = 0;  // control estimates by bounded least squares (every car)
   int64_t watchdog_stops = 0;     // every tracker's latched stops
-  int64_t safety_overrides = 0;   // every tracker's safety-layer engagements
+  // Car 0's acceleration oscillation (nodes::MergeOutcome): every frequency, and the band.
+  nodes::DominantComponent ego_dominant;
+  nodes::DominantComponent ego_oscillation;
+  int64_t safety_overrides = 0;  // every tracker's safety-layer engagements
   // The fault's effect on its car (SimOptions::fault): whether the car stopped (< 0.05 m/s) after
   // the fault began and how long that took; how long after the fault ended (the restart, the end
   // of the pause or outage) it drove on again (> 0.5 m/s; 0 when it never stopped, -1 when it did
@@ -192,18 +200,6 @@ struct SimResult {
 SimResult run_merge(const SimOptions& options);
 // The same with the scenario already loaded (options.scenario is not read).
 SimResult run_merge(const SimOptions& options, const MergeSetup& setup);
-
-// The dominant component of an evenly sampled signal (ML under latency: the ego's acceleration
-// oscillation): the mean removed, the discrete Fourier transform over the n samples (a rectangular
-// window, bins k / (n dt) for k = 1 .. n/2), and its largest bin at or above min_frequency_hz:
-// frequency_hz = k rate_hz / n, amplitude = 2 |X_k| / n (the amplitude of a sine on that bin;
-// less for one between bins). n < 4 or no bin in the band: both 0.
-struct DominantComponent {
-  double frequency_hz = 0.0;
-  double amplitude = 0.0;
-};
-DominantComponent dominant_component(const std::vector<double>& samples, double rate_hz,
-                                     double min_frequency_hz = 0.0);
 
 // The per-tick trace as CSV (header + one row per tick).
 bool write_trace_csv(const SimResult& result, const std::string& path, std::string* error);

@@ -174,7 +174,9 @@ void print_merge_json(const SimResult& r, const std::vector<std::string>& mode_k
       "\"bounded_estimates\":%lld,\"watchdog_stops\":%lld,\"safety_overrides\":%lld,"
       "\"fault\":{\"stopped\":%s,\"time_to_stop_s\":%.3f,\"time_to_recover_s\":%.3f,"
       "\"samples_lost\":%lld},\"num_cars\":%d,\"pass_order\":%s,\"accel_tv\":%s,"
-      "\"peak_jerk_mps3\":%s,\"num_modes\":%d,\"valid_modes_final\":%d,\"mode_orders\":%s}\n",
+      "\"peak_jerk_mps3\":%s,\"num_modes\":%d,\"valid_modes_final\":%d,\"mode_orders\":%s,"
+      "\"ego_dominant_amplitude_mps2\":%.6g,\"ego_dominant_frequency_hz\":%.4g,"
+      "\"ego_oscillation_amplitude_mps2\":%.6g,\"ego_oscillation_frequency_hz\":%.4g}\n",
       r.success ? "true" : "false", r.collision ? "true" : "false", r.freeze ? "true" : "false",
       r.min_dist_m, order,
       r.time_to_merge_s < 0 ? "null" : std::to_string(r.time_to_merge_s).c_str(), r.accel_tv[0],
@@ -187,7 +189,9 @@ void print_merge_json(const SimResult& r, const std::vector<std::string>& mode_k
       static_cast<long long>(r.fault_samples_lost), r.num_cars, pass.c_str(),
       json_list(r.accel_tv.data(), r.num_cars, "%.4f").c_str(),
       json_list(r.peak_jerk_mps3.data(), r.num_cars, "%.3f").c_str(),
-      static_cast<int>(mode_keys.size()), r.valid_modes_final, keys.c_str());
+      static_cast<int>(mode_keys.size()), r.valid_modes_final, keys.c_str(),
+      r.ego_dominant.amplitude, r.ego_dominant.frequency_hz, r.ego_oscillation.amplitude,
+      r.ego_oscillation.frequency_hz);
 }
 
 // The order key of each of car 0's modes (its strategy's passing orders of the scenario's
@@ -1370,7 +1374,8 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
 // delay and the trackers' command delay, each L; --split plan|command: only one of them) over the
 // seeds. Per run the ego's (car 0's) acceleration total variation over the run (VehicleState,
 // 100 Hz) and the dominant component of its acceleration at the planner ticks (50 Hz) over the
-// first window_s of the run (dominant_component: the mean removed, a rectangular window).
+// first window_s of the run (the merge recorder's, as the monitor reports it over the stack:
+// nodes::dominant_component, the mean removed, a rectangular window).
 int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies_ms,
                       const std::vector<std::array<Strategy, 2>>& pairs, const std::string& split,
                       double window_s, double min_hz, const std::string& plot_dir) {
@@ -1389,6 +1394,8 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
         o.strategy[1] = pair[1];
         o.plan_delay_s = split == "command" ? 0.0 : l * 1e-3;
         o.command_delay_s = split == "plan" ? 0.0 : l * 1e-3;
+        o.oscillation_window_s = window_s;
+        o.oscillation_min_hz = min_hz;
         o.beta = c.beta;
         o.seed = static_cast<uint64_t>(c.seed) * 1000003ULL + static_cast<uint64_t>(n);
         runs.push_back(o);
@@ -1420,12 +1427,8 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
         row.freeze += r.freeze ? 1.0 / c.seeds : 0.0;
         row.watchdog_stops += r.watchdog_stops;
         row.safety_overrides += r.safety_overrides;
-        std::vector<double> a;
-        for (const SimTick& k : r.trace) {
-          if (k.t_s < window_s - 1e-9) a.push_back(k.accel_mps2[0]);
-        }
-        const DominantComponent d = dominant_component(a, rate_hz);
-        const DominantComponent osc = dominant_component(a, rate_hz, min_hz);
+        const nodes::DominantComponent& d = r.ego_dominant;  // the recorder's, as over the stack
+        const nodes::DominantComponent& osc = r.ego_oscillation;
         osc_amp.push_back(osc.amplitude);
         osc_freq.push_back(osc.frequency_hz);
         tv.push_back(r.accel_tv[0]);
@@ -1693,8 +1696,8 @@ int main_study(int argc, char** argv) {
   std::vector<std::array<Strategy, 2>> pairs = {{Strategy::kMl, Strategy::kMl},
                                                 {Strategy::kMpogames, Strategy::kMpogames}};
   std::string split = "both";
-  double window_s = 5.0;
-  double min_hz = 1.0;
+  double window_s = nodes::RecorderParams{}.oscillation_window_s;
+  double min_hz = nodes::RecorderParams{}.oscillation_min_hz;
   auto app = cli::make_app("mpog-sim study " + what, study_description(what));
   cli::value(*app, "--seeds", "N", "the number of seeds (medians over them)",
              [&](const std::string&, const char* next) {

@@ -51,6 +51,7 @@ int run(const Config& c) {
   p.num_cars = setup.num_cars();
   p.order_keys = order_keys(cars_setup(setup.scenario).params);
   p.car_radius_m = setup.scenario.vehicle.radius_m;
+  p.oscillation_rate_hz = setup.scenario.rates.planner_hz;  // as mpog-sim samples it
   p.freeze_speed_mps = c.get_double("freeze_speed_mps", 0.0, 10.0);
   p.merged_margin_m = c.get_double("merged_margin_m", 0.0, 100.0);
   const double duration_s = c.get_double("duration_s", 0.1, 3600.0);

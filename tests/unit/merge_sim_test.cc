@@ -111,15 +111,18 @@ TEST(MergeSim, DominantComponentFindsASinesFrequencyAndAmplitude) {
     const double t = j / 50.0;  // 5 s at 50 Hz: bins of 0.2 Hz
     x.push_back(3.0 + 0.8 * std::sin(2 * M_PI * 1.4 * t) + 0.1 * std::sin(2 * M_PI * 6.0 * t));
   }
-  const DominantComponent d = dominant_component(x, 50.0);
+  auto dominant_component = [](const std::vector<double>& v, double rate, double min_hz = 0.0) {
+    return nodes::dominant_component(v.data(), v.size(), rate, min_hz);
+  };
+  const nodes::DominantComponent d = dominant_component(x, 50.0);
   EXPECT_NEAR(d.frequency_hz, 1.4, 1e-9);
   EXPECT_NEAR(d.amplitude, 0.8, 1e-9);
   // Above 2 Hz: the smaller 6 Hz sine.
-  const DominantComponent high = dominant_component(x, 50.0, 2.0);
+  const nodes::DominantComponent high = dominant_component(x, 50.0, 2.0);
   EXPECT_NEAR(high.frequency_hz, 6.0, 1e-9);
   EXPECT_NEAR(high.amplitude, 0.1, 1e-9);
   EXPECT_EQ(dominant_component({1.0, 2.0}, 50.0).amplitude, 0.0);
-  const DominantComponent flat = dominant_component(std::vector<double>(100, 2.5), 50.0);
+  const nodes::DominantComponent flat = dominant_component(std::vector<double>(100, 2.5), 50.0);
   EXPECT_NEAR(flat.amplitude, 0.0, 1e-12);
 }
 

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "nodes/merge_recorder.h"
@@ -236,6 +237,81 @@ TEST(MergeRecorder, ThreeCarsStartOnlyWithAStateOfEveryCar) {
   r = st.monitor.outcome();
   EXPECT_TRUE(r.collision);
   EXPECT_NEAR(r.min_dist_m, 0.3, 1e-12);
+}
+
+// The ego's acceleration oscillation, as mpog-sim's study and the monitor report it: car 0's
+// accel sampled at 50 Hz from the joint start over 5 s. States at 100 Hz (every other one at a
+// sample time) carrying 0.5 + 0.3 sin(2 pi 1.4 t) + 0.1 sin(2 pi 3 t), one 0.3 s gap in the
+// stream (the samples in it hold the value before it): the dominant component is the 1.4 Hz
+// sine's, the band above 2 Hz the 3 Hz one's, from 250 samples.
+TEST(MergeRecorder, TheEgosOscillationIsTheDominantComponentOfItsSampledAcceleration) {
+  const MergeProblem problem;
+  RecorderParams p = Cars(2);
+  p.oscillation_rate_hz = 50.0;
+  p.oscillation_window_s = 5.0;
+  p.oscillation_min_hz = 2.0;
+  MergeRecorder monitor(&problem.scenario(), p);
+  auto accel = [](double t) {
+    return 0.5 + 0.3 * std::sin(2 * M_PI * 1.4 * t) + 0.1 * std::sin(2 * M_PI * 3.0 * t);
+  };
+  VehicleState s;
+  s.s_m = 0.0;
+  s.speed_mps = 1.0;
+  for (int i = 0; i <= 700; ++i) {
+    const double t = 0.01 * i;
+    for (int k = 0; k < 2; ++k) {
+      s.car_id = static_cast<uint8_t>(k);
+      s.stamp_ns = 1'000'000'000 + 10'000'000LL * i;
+      s.px_m = k == 0 ? 0.0 : -3.0;
+      s.lane_id = static_cast<uint8_t>(k);
+      s.accel_mps2 = k == 0 ? accel(t) : 9.0;       // car 1's acceleration is not the ego's
+      if (k == 0 && i >= 200 && i < 230) continue;  // 2.0-2.3 s: car 0's states lost
+      monitor.on_state(s);
+    }
+  }
+  const MergeOutcome o = monitor.outcome();
+  EXPECT_EQ(o.oscillation_samples, 250);
+  EXPECT_NEAR(o.ego_dominant.frequency_hz, 1.4, 1e-9);
+  EXPECT_NEAR(o.ego_dominant.amplitude, 0.3, 0.02);  // the gap's held samples cost a little
+  EXPECT_NEAR(o.ego_oscillation.frequency_hz, 3.0, 1e-9);
+  EXPECT_NEAR(o.ego_oscillation.amplitude, 0.1, 0.02);
+  const std::string j = monitor.json();
+  EXPECT_TRUE(Has(j, "\"ego_dominant_frequency_hz\":1.4,")) << j;
+  EXPECT_TRUE(Has(j, "\"oscillation_samples\":250,")) << j;
+
+  // Without the gap, exactly the sines' amplitudes (each on a bin of 0.2 Hz).
+  MergeRecorder whole(&problem.scenario(), p);
+  for (int i = 0; i <= 700; ++i) {
+    for (int k = 0; k < 2; ++k) {
+      s.car_id = static_cast<uint8_t>(k);
+      s.stamp_ns = 1'000'000'000 + 10'000'000LL * i;
+      s.px_m = k == 0 ? 0.0 : -3.0;
+      s.lane_id = static_cast<uint8_t>(k);
+      s.accel_mps2 = k == 0 ? accel(0.01 * i) : 9.0;
+      whole.on_state(s);
+    }
+  }
+  EXPECT_NEAR(whole.outcome().ego_dominant.amplitude, 0.3, 1e-9);
+  EXPECT_NEAR(whole.outcome().ego_oscillation.amplitude, 0.1, 1e-9);
+
+  // A rate of 0 samples nothing; bad oscillation parameters are refused, naming the value.
+  MergeRecorder none(&problem.scenario(), Cars(2));
+  EXPECT_EQ(none.outcome().oscillation_samples, 0);
+  const std::pair<void (*)(RecorderParams*), const char*> bad[] = {
+      {[](RecorderParams* q) { q->oscillation_rate_hz = -1.0; }, "oscillation_rate_hz"},
+      {[](RecorderParams* q) { q->oscillation_window_s = 0.0; }, "oscillation_window_s"},
+      {[](RecorderParams* q) { q->oscillation_min_hz = -0.5; }, "oscillation_min_hz"},
+  };
+  for (const auto& [set, name] : bad) {
+    RecorderParams q = Cars(2);
+    set(&q);
+    try {
+      MergeRecorder r(&problem.scenario(), q);
+      ADD_FAILURE() << name << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_TRUE(Has(e.what(), name)) << e.what();
+    }
+  }
 }
 
 TEST(MergeRecorder, NumCarsOutOfRangeThrows) {
