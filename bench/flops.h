@@ -16,7 +16,6 @@
 #pragma once
 
 #include <cstdint>
-#include <iterator>
 
 #include "common/bicycle.h"
 
@@ -133,8 +132,8 @@ constexpr int64_t rk4_jacobian_step(int64_t rows, int64_t shared, int64_t cols, 
 // One rollout that linearises (T steps, every car), with the bicycle's block.
 constexpr int64_t rollout_jacobians(const Dims& d) {
   return d.T * d.N *
-         rk4_jacobian_step(std::size(Bicycle::kJacobianRows), Bicycle::kJacobianShared,
-                           std::size(Bicycle::kJacobianCols), d.NUA);
+         rk4_jacobian_step(Bicycle::kJacobianBlock, Bicycle::kJacobianShared,
+                           Bicycle::kJacobianBlock, d.NUA);
 }
 
 }  // namespace mpog::flops

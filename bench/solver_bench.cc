@@ -70,32 +70,19 @@ void BM_WarmResolve(benchmark::State& state) {
 }
 BENCHMARK(BM_WarmResolve)->Arg(kEgoFirst)->Arg(kOtherFirst)->Unit(benchmark::kMicrosecond);
 
-// The MaxEnt LQ feedback game backward pass alone (with its linearisation and quadratisation),
-// around the converged nominal. GFLOPs: the pass's products (bench/flops.h) per CPU second.
-void BM_BackwardPass(benchmark::State& state) {
+// The MaxEnt LQ feedback game backward pass alone around the converged nominal, with its
+// quadratisation, and either with its own linearisation or (reuse_jacobians) as MultiModeSolver,
+// the NE farm, runs it: with the iLQR's dynamics Jacobians along its solution
+// (IlqrSolver::solution_linearization); the cost expansions are the pass's own either way (each
+// player's, not the potential's). GFLOPs: the pass's products (bench/flops.h, docs/core.md
+// "Roofline") per CPU second.
+void game_pass(benchmark::State& state, bool reuse_jacobians) {
   Fixture f(kEgoFirst);
   f.solve_cold();
   MaxEntLqGame<MergeDims> lq(&f.problem.game(), 1.0);
   LqGameSolution<MergeDims> out(f.problem.game().horizon());
-  for (auto _ : state) {
-    const LqStatus s = lq.solve(f.ilqr.solution(), &out);
-    benchmark::DoNotOptimize(s);
-    benchmark::DoNotOptimize(out.c[0][0]);
-  }
-  report_game_pass_flops(state, out);  // bench/flops.h, docs/core.md "Roofline"
-}
-BENCHMARK(BM_BackwardPass)->Unit(benchmark::kMicrosecond);
-
-// The same pass as MultiModeSolver (the NE farm) runs it: with the iLQR's dynamics Jacobians along
-// its solution (IlqrSolver::solution_linearization) instead of recomputing them; the cost
-// expansions are still the pass's own (each player's, not the potential's).
-void BM_BackwardPassReusingJacobians(benchmark::State& state) {
-  Fixture f(kEgoFirst);
-  f.solve_cold();
-  MaxEntLqGame<MergeDims> lq(&f.problem.game(), 1.0);
-  LqGameSolution<MergeDims> out(f.problem.game().horizon());
-  const auto* lin = f.ilqr.solution_linearization();
-  if (lin == nullptr) {
+  const auto* lin = reuse_jacobians ? f.ilqr.solution_linearization() : nullptr;
+  if (reuse_jacobians && lin == nullptr) {
     state.SkipWithError("the iLQR's linearisation is not along its solution");
     return;
   }
@@ -104,7 +91,14 @@ void BM_BackwardPassReusingJacobians(benchmark::State& state) {
     benchmark::DoNotOptimize(s);
     benchmark::DoNotOptimize(out.c[0][0]);
   }
-  report_game_pass_flops(state, out, /*linearises=*/false);
+  report_game_pass_flops(state, out, /*linearises=*/!reuse_jacobians);
+}
+void BM_BackwardPass(benchmark::State& state) {
+  game_pass(state, false);
+}
+BENCHMARK(BM_BackwardPass)->Unit(benchmark::kMicrosecond);
+void BM_BackwardPassReusingJacobians(benchmark::State& state) {
+  game_pass(state, true);
 }
 BENCHMARK(BM_BackwardPassReusingJacobians)->Unit(benchmark::kMicrosecond);
 

@@ -39,7 +39,8 @@ static_assert(kShared == 4 && Bicycle::kJacobianRows[rTheta] == Bicycle::kJacobi
               Bicycle::kJacobianRows[rS] == Bicycle::kJacobianCols[cS] &&
               Bicycle::kJacobianRows[rN] == Bicycle::kJacobianCols[cN] &&
               Bicycle::kJacobianRows[rXi] == Bicycle::kJacobianCols[cXi]);
-using CompactInput = Eigen::Matrix<double, 6, car::kControlDim>;
+constexpr int kBlock = Bicycle::kJacobianBlock;
+using CompactInput = Eigen::Matrix<double, kBlock, car::kControlDim>;
 }  // namespace
 
 void Bicycle::derivative_compact(const CarState& x, const CarControl& u, CarState* xdot,
@@ -120,8 +121,8 @@ void Bicycle::derivative(const CarState& x, const CarControl& u, CarState* xdot,
   derivative_compact(x, u, xdot, fx != nullptr ? &J : nullptr);
   if (fx != nullptr) {
     fx->setZero();
-    for (int r = 0; r < 6; ++r) {
-      for (int c = 0; c < 6; ++c) (*fx)(kJacobianRows[r], kJacobianCols[c]) = J(r, c);
+    for (int r = 0; r < kBlock; ++r) {
+      for (int c = 0; c < kBlock; ++c) (*fx)(kJacobianRows[r], kJacobianCols[c]) = J(r, c);
     }
   }
   if (fu != nullptr) {
@@ -192,14 +193,14 @@ void Bicycle::step(const CarState& x, const CarControl& u, CarState* x_next, Car
   const CompactJacobian SA = (h / 6.0) * (F1 + 2.0 * K2 + 2.0 * K3 + K4);
   const CompactInput SB = (h / 6.0) * (2.0 * D2 + 2.0 * D3 + D4);
   A->setIdentity();
-  for (int c = 0; c < 6; ++c) {
-    for (int r = 0; r < 6; ++r) (*A)(kJacobianRows[r], kJacobianCols[c]) += SA(r, c);
+  for (int c = 0; c < kBlock; ++c) {
+    for (int r = 0; r < kBlock; ++r) (*A)(kJacobianRows[r], kJacobianCols[c]) += SA(r, c);
   }
   B->setZero();
   (*B)(car::kV, car::kAccel) = h;
   (*B)(car::kZeta, car::kDzeta) = h;
   for (int c = 0; c < car::kControlDim; ++c) {
-    for (int r = 0; r < 6; ++r) (*B)(kJacobianRows[r], c) = SB(r, c);
+    for (int r = 0; r < kBlock; ++r) (*B)(kJacobianRows[r], c) = SB(r, c);
   }
 }
 

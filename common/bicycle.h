@@ -57,13 +57,14 @@ class Bicycle {
   // and v' and zeta' are the controls, so fx is zero outside the rows kJacobianRows and the
   // columns kJacobianCols. The columns list v and zeta first, then theta, s, n, xi, the four
   // states that are both: a product of two such matrices sums over those four only.
-  static constexpr int kJacobianRows[6] = {car::kPx, car::kPy, car::kTheta,
-                                           car::kS,  car::kN,  car::kXi};
-  static constexpr int kJacobianCols[6] = {car::kV, car::kZeta, car::kTheta,
-                                           car::kS, car::kN,    car::kXi};
+  static constexpr int kJacobianBlock = 6;  // rows and columns of the nonzero block
+  static constexpr int kJacobianRows[kJacobianBlock] = {car::kPx, car::kPy, car::kTheta,
+                                                        car::kS,  car::kN,  car::kXi};
+  static constexpr int kJacobianCols[kJacobianBlock] = {car::kV, car::kZeta, car::kTheta,
+                                                        car::kS, car::kN,    car::kXi};
   static constexpr int kJacobianShared = 4;  // the last four of each list: theta, s, n, xi
   // fx on those rows and columns.
-  using CompactJacobian = Eigen::Matrix<double, 6, 6>;
+  using CompactJacobian = Eigen::Matrix<double, kJacobianBlock, kJacobianBlock>;
 
  private:
   // f(x, u) and, when J is non-null, fx on kJacobianRows x kJacobianCols (fu is constant: 1 at

@@ -237,9 +237,10 @@ MergeOutcome MergeRecorder::outcome() const {
   r.duration_s = elapsed_s();
   const std::size_t m = ego_accel_samples_.size();
   r.oscillation_samples = static_cast<int>(m);
-  r.ego_dominant = dominant_component(ego_accel_samples_.data(), m, params_.oscillation_rate_hz);
-  r.ego_oscillation = dominant_component(ego_accel_samples_.data(), m, params_.oscillation_rate_hz,
-                                         params_.oscillation_min_hz);
+  const DominantComponents d = dominant_components(
+      ego_accel_samples_.data(), m, params_.oscillation_rate_hz, params_.oscillation_min_hz);
+  r.ego_dominant = d.every;
+  r.ego_oscillation = d.band;
   return r;
 }
 

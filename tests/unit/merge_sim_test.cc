@@ -112,12 +112,14 @@ TEST(MergeSim, DominantComponentFindsASinesFrequencyAndAmplitude) {
     x.push_back(3.0 + 0.8 * std::sin(2 * M_PI * 1.4 * t) + 0.1 * std::sin(2 * M_PI * 6.0 * t));
   }
   auto dominant_component = [](const std::vector<double>& v, double rate, double min_hz = 0.0) {
-    return nodes::dominant_component(v.data(), v.size(), rate, min_hz);
+    return nodes::dominant_components(v.data(), v.size(), rate, min_hz).band;
   };
   const nodes::DominantComponent d = dominant_component(x, 50.0);
   EXPECT_NEAR(d.frequency_hz, 1.4, 1e-9);
   EXPECT_NEAR(d.amplitude, 0.8, 1e-9);
-  // Above 2 Hz: the smaller 6 Hz sine.
+  // Above 2 Hz: the smaller 6 Hz sine; the largest bin of all is still the 1.4 Hz one.
+  const nodes::DominantComponents both = nodes::dominant_components(x.data(), x.size(), 50.0, 2.0);
+  EXPECT_NEAR(both.every.frequency_hz, 1.4, 1e-9);
   const nodes::DominantComponent high = dominant_component(x, 50.0, 2.0);
   EXPECT_NEAR(high.frequency_hz, 6.0, 1e-9);
   EXPECT_NEAR(high.amplitude, 0.1, 1e-9);

@@ -250,25 +250,28 @@ TEST(MergeRecorder, TheEgosOscillationIsTheDominantComponentOfItsSampledAccelera
   p.oscillation_rate_hz = 50.0;
   p.oscillation_window_s = 5.0;
   p.oscillation_min_hz = 2.0;
-  MergeRecorder monitor(&problem.scenario(), p);
   auto accel = [](double t) {
     return 0.5 + 0.3 * std::sin(2 * M_PI * 1.4 * t) + 0.1 * std::sin(2 * M_PI * 3.0 * t);
   };
-  VehicleState s;
-  s.s_m = 0.0;
-  s.speed_mps = 1.0;
-  for (int i = 0; i <= 700; ++i) {
-    const double t = 0.01 * i;
-    for (int k = 0; k < 2; ++k) {
-      s.car_id = static_cast<uint8_t>(k);
-      s.stamp_ns = 1'000'000'000 + 10'000'000LL * i;
-      s.px_m = k == 0 ? 0.0 : -3.0;
-      s.lane_id = static_cast<uint8_t>(k);
-      s.accel_mps2 = k == 0 ? accel(t) : 9.0;       // car 1's acceleration is not the ego's
-      if (k == 0 && i >= 200 && i < 230) continue;  // 2.0-2.3 s: car 0's states lost
-      monitor.on_state(s);
+  // Both cars' states for 7 s; with `gap`, car 0's from 2.0 to 2.3 s lost.
+  auto feed = [&](MergeRecorder* r, bool gap) {
+    VehicleState s;
+    s.s_m = 0.0;
+    s.speed_mps = 1.0;
+    for (int i = 0; i <= 700; ++i) {
+      for (int k = 0; k < 2; ++k) {
+        s.car_id = static_cast<uint8_t>(k);
+        s.stamp_ns = 1'000'000'000 + 10'000'000LL * i;
+        s.px_m = k == 0 ? 0.0 : -3.0;
+        s.lane_id = static_cast<uint8_t>(k);
+        s.accel_mps2 = k == 0 ? accel(0.01 * i) : 9.0;  // car 1's acceleration is not the ego's
+        if (gap && k == 0 && i >= 200 && i < 230) continue;
+        r->on_state(s);
+      }
     }
-  }
+  };
+  MergeRecorder monitor(&problem.scenario(), p);
+  feed(&monitor, true);
   const MergeOutcome o = monitor.outcome();
   EXPECT_EQ(o.oscillation_samples, 250);
   EXPECT_NEAR(o.ego_dominant.frequency_hz, 1.4, 1e-9);
@@ -281,16 +284,7 @@ TEST(MergeRecorder, TheEgosOscillationIsTheDominantComponentOfItsSampledAccelera
 
   // Without the gap, exactly the sines' amplitudes (each on a bin of 0.2 Hz).
   MergeRecorder whole(&problem.scenario(), p);
-  for (int i = 0; i <= 700; ++i) {
-    for (int k = 0; k < 2; ++k) {
-      s.car_id = static_cast<uint8_t>(k);
-      s.stamp_ns = 1'000'000'000 + 10'000'000LL * i;
-      s.px_m = k == 0 ? 0.0 : -3.0;
-      s.lane_id = static_cast<uint8_t>(k);
-      s.accel_mps2 = k == 0 ? accel(0.01 * i) : 9.0;
-      whole.on_state(s);
-    }
-  }
+  feed(&whole, false);
   EXPECT_NEAR(whole.outcome().ego_dominant.amplitude, 0.3, 1e-9);
   EXPECT_NEAR(whole.outcome().ego_oscillation.amplitude, 0.1, 1e-9);
 
