@@ -1375,7 +1375,7 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
 // seeds. Per run the ego's (car 0's) acceleration total variation over the run (VehicleState,
 // 100 Hz) and the dominant component of its acceleration at the planner ticks (50 Hz) over the
 // first window_s of the run (the merge recorder's, as the monitor reports it over the stack:
-// nodes::dominant_component, the mean removed, a rectangular window).
+// nodes::dominant_components, the mean removed, a rectangular window).
 int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies_ms,
                       const std::vector<std::array<Strategy, 2>>& pairs, const std::string& split,
                       double window_s, double min_hz, const std::string& plot_dir) {
