@@ -66,7 +66,9 @@
 # RestartPreventExitStatus=). The plant dying ends the run with an error. The outcome JSON gains
 # "supervision" (exits, watchdog kills, restarts per service) and "incidents"; "clean" is success
 # without any incident.
-# Each run uses its own DDS domain (MPOG_DDS_DOMAIN, default from the PID) so runs do not mix.
+# Each run uses its own DDS domain (MPOG_DDS_DOMAIN, default: one claimed for the run with
+# mpog-monitor claim-domain, free on this host) so runs do not mix; it is the outcome's
+# "dds_domain", and the launcher says it at the start.
 # Exit: 0 when the run completed (whatever its outcome), 1 when a process failed (other than by an
 # injected fault) or the plant died, 2 on usage.
 set -euo pipefail
@@ -93,6 +95,7 @@ restart_sec=1
 watchdog_sec=${MPOG_WATCHDOG_SEC:-2}  # the units' WatchdogSec=2; sanitized builds need longer
 faults=()
 
+launch_args=("$@")  # as given: a run without MPOG_DDS_DOMAIN restarts itself in a claimed one
 usage() { awk 'NR > 1 { if (!/^#/) exit; sub(/^# ?/, ""); print }' "$0"; }
 while [[ $# -gt 0 ]]; do
   case "$1" in
@@ -172,6 +175,11 @@ done
 for b in mpog-plant mpog-ne-farm mpog-planner mpog-tracker mpog-monitor; do
   [[ -x "$bin/$b" ]] || { echo "launch.sh: $bin/$b not built (cmake --build build)" >&2; exit 1; }
 done
+# A DDS domain of the run's own: without MPOG_DDS_DOMAIN, run again under a claim (mpog-monitor
+# claim-domain: a domain no other run on this host holds or has sockets on), which this process
+# and every service it starts hold until they exit.
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] ||
+  exec "$bin/mpog-monitor" claim-domain -- bash "$0" ${launch_args[@]+"${launch_args[@]}"}
 # The scenario loads (as every process will load it), or the run does not start: exit 2. Its cars
 # as the plant will run them (mpog-plant --print-cars: one JSON line): how many there are.
 cars_json=$("$bin/mpog-plant" --print-cars --scenario "$scenario" --seed "$seed") || exit 2
@@ -190,7 +198,8 @@ for f in ${faults[@]+"${faults[@]}"}; do
   [[ $fsvc == plant ]] || (( fcar < num_cars )) ||
     { echo "launch.sh: bad --fault '$f': car $fcar, but the scenario has $num_cars cars (0 to $((num_cars - 1)))" >&2; exit 2; }
 done
-export MPOG_DDS_DOMAIN=${MPOG_DDS_DOMAIN:-$(( $$ % 200 + 10 ))}
+export MPOG_DDS_DOMAIN
+echo "launch.sh: DDS domain $MPOG_DDS_DOMAIN (watch the run live: mpog-monitor list --domain $MPOG_DDS_DOMAIN)" >&2
 [[ -n "$can" ]] || can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"
 if [[ -z "$logs" ]]; then logs=$(mktemp -d /tmp/mpog-launch.XXXXXX); fi
 mkdir -p "$logs"
@@ -659,10 +668,12 @@ done
 sup+="\"plant_died\":$([[ $plant_died -eq 1 ]] && echo true || echo false)}"
 python3 - "$logs/outcome.json" "$sup" "$logs/plant.log" "$num_cars" "$secure" "$hosts_json" \
   "${plant_can[@]}" <<'PY'
-import json, re, sys
+import json, os, re, sys
 path, sup, plant_log, num_cars = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3], int(sys.argv[4])
 o = json.load(open(path))
 o["secure"] = sys.argv[5] == "1"
+d = os.environ["MPOG_DDS_DOMAIN"]
+o["dds_domain"] = int(d) if d.isdigit() else d
 hosts = json.loads(sys.argv[6])
 # The frames the plant exchanged on each car's bus (mpog-plant --stats: "bus URI: rx N, tx M, ...").
 bus_frames = {}

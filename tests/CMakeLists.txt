@@ -84,14 +84,16 @@ mpog_toy_usage_test(toy_cli_merge1d_bad_horizon "--horizon must be 1, 2 or 3, go
                     merge1d --horizon 7)
 # DDS layer (common/dds, idl/): loopback pub/sub, profiles and errors, /dev/shm cleanup, two
 # processes, allocation-free steady state.
-mpog_test(dds_pubsub_test SOURCES unit/dds_pubsub_test.cc DEPS mpog_dds mpog_idl)
-mpog_test(dds_config_test SOURCES unit/dds_config_test.cc DEPS mpog_dds mpog_idl)
-mpog_test(dds_shm_test SOURCES unit/dds_shm_test.cc DEPS mpog_dds mpog_idl)
-mpog_test(dds_two_process_test SOURCES unit/dds_two_process_test.cc DEPS mpog_dds mpog_idl)
-mpog_test(dds_alloc_test SOURCES unit/dds_alloc_test.cc DEPS mpog_dds mpog_idl mpog_alloc_counter)
+# common/dds/domain_claim.h: one DDS domain per run on a host.
+mpog_test(dds_domain_claim_test SOURCES unit/dds_domain_claim_test.cc DEPS mpog_dds_domain_claim)
+mpog_test(dds_pubsub_test SOURCES unit/dds_pubsub_test.cc DEPS mpog_dds mpog_dds_domain_claim mpog_idl)
+mpog_test(dds_config_test SOURCES unit/dds_config_test.cc DEPS mpog_dds mpog_dds_domain_claim mpog_idl)
+mpog_test(dds_shm_test SOURCES unit/dds_shm_test.cc DEPS mpog_dds mpog_dds_domain_claim mpog_idl)
+mpog_test(dds_two_process_test SOURCES unit/dds_two_process_test.cc DEPS mpog_dds mpog_dds_domain_claim mpog_idl)
+mpog_test(dds_alloc_test SOURCES unit/dds_alloc_test.cc DEPS mpog_dds mpog_dds_domain_claim mpog_idl mpog_alloc_counter)
 # DDS Security: the credentials' checks, the permissions, an unauthenticated participant (each test
 # makes its PKI with deploy/security/make-pki.sh).
-mpog_test(dds_security_test SOURCES unit/dds_security_test.cc DEPS mpog_dds mpog_dds_security mpog_idl)
+mpog_test(dds_security_test SOURCES unit/dds_security_test.cc DEPS mpog_dds mpog_dds_domain_claim mpog_dds_security mpog_idl)
 target_compile_definitions(dds_security_test PRIVATE
   MPOG_MAKE_PKI="${PROJECT_SOURCE_DIR}/deploy/security/make-pki.sh")
 # Real kernel vcan (tests/vcan/README.md). This kernel has no CAN, so vcan tests run inside a qemu
@@ -204,7 +206,7 @@ mpog_test(plant_test SOURCES unit/plant_test.cc DEPS mpog_plant mpog_alloc_count
 mpog_test(plant_loop_test SOURCES unit/plant_loop_test.cc DEPS mpog_plant_runner mpog_vesc_client
   mpog_alloc_counter PREFIX plant_loop_test.)
 # mpog-plant publishing every car's VehicleState to a subscriber in the test (DDS on loopback).
-mpog_test(plant_dds_test SOURCES unit/plant_dds_test.cc DEPS mpog_dds mpog_idl PREFIX plant_dds_test.)
+mpog_test(plant_dds_test SOURCES unit/plant_dds_test.cc DEPS mpog_dds mpog_dds_domain_claim mpog_idl PREFIX plant_dds_test.)
 target_compile_definitions(plant_dds_test PRIVATE MPOG_PLANT="$<TARGET_FILE:mpog-plant>")
 add_dependencies(plant_dds_test mpog-plant)
 # mpog-plant and mpog-vesc-drive as processes on the udp bus (tests/integration/plant_udp.sh).
@@ -502,7 +504,7 @@ endif()
 # mpog-tracker as a process over DDS and the udp bus: tracking, bad samples never reaching the
 # motor, the watchdog, SIGTERM.
 mpog_test(services_tracker_process_test SOURCES unit/services_tracker_process_test.cc
-  DEPS mpog_dds mpog_idl mpog_can_bus mpog_runtime PREFIX services_tracker_process_test.)
+  DEPS mpog_dds mpog_dds_domain_claim mpog_idl mpog_can_bus mpog_runtime PREFIX services_tracker_process_test.)
 add_dependencies(services_tracker_process_test mpog-tracker)
 target_compile_definitions(services_tracker_process_test PRIVATE
   MPOG_TRACKER="$<TARGET_FILE:mpog-tracker>")
@@ -526,9 +528,13 @@ set_tests_properties(services_tracker_bad_command_delay PROPERTIES PASS_REGULAR_
   "config key 'command_delay_ms' = '-1' \\(flag --command_delay_ms\\): out of range \\[0, 3000\\].*rc=2")
 # Operations (docs/operations.md). systemd's notify protocol from the real service processes
 # (NOTIFY_SOCKET at a test socket, WATCHDOG_USEC): READY=1, WATCHDOG=1 every half interval.
-mpog_test(services_notify_test SOURCES unit/services_notify_test.cc)
+mpog_test(services_notify_test SOURCES unit/services_notify_test.cc DEPS mpog_dds_domain_claim)
 target_compile_definitions(services_notify_test PRIVATE MPOG_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 add_dependencies(services_notify_test mpog-tracker mpog-planner mpog-plant mpog-monitor)
+# mpog-monitor claim-domain: a DDS domain per run on a host (the tests' and deploy/launch.sh's).
+add_test(NAME ops_claim_domain COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/claim_domain.sh
+  ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(ops_claim_domain PROPERTIES TIMEOUT 120)
 # mpog-monitor list/echo/hz/delay against a running mpog-plant, and its bad-input errors.
 add_test(NAME ops_monitor_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/monitor_cli.sh
   ${CMAKE_BINARY_DIR}/bin)
@@ -585,6 +591,6 @@ mpog_test(ops_rt_priority_test SOURCES unit/ops_rt_priority_test.cc DEPS mpog_ru
 add_test(NAME ops_rt_priority_service COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/rt_priority_service.sh
   ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(ops_rt_priority_service PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
-mpog_test(dds_discovery_test SOURCES unit/dds_discovery_test.cc DEPS mpog_dds mpog_idl)
+mpog_test(dds_discovery_test SOURCES unit/dds_discovery_test.cc DEPS mpog_dds mpog_dds_domain_claim mpog_idl)
 mpog_test(ops_monitor_unit_test SOURCES unit/ops_monitor_unit_test.cc
   DEPS mpog_topic_json mpog_runtime)

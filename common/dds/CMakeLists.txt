@@ -8,6 +8,8 @@ endif()
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 mpog_library(mpog_dds_security SOURCES security.cc)
 target_link_libraries(mpog_dds_security PRIVATE OpenSSL::Crypto)
+# A DDS domain claimed per run on this host (flock + the domain's UDP ports; no Fast DDS).
+mpog_library(mpog_dds_domain_claim SOURCES domain_claim.cc)
 mpog_library(mpog_dds SOURCES participant.cc topic_core.cc discovery.cc raw_topic.cc handshakes.cc
   DEPS mpog_check mpog_dds_security mpog_runtime spdlog::spdlog)
 target_link_libraries(mpog_dds PRIVATE fastrtps)

@@ -31,7 +31,8 @@ constexpr int parse_decimal(const char* s, int value = 0) {
 }  // namespace internal
 // The domain when neither the config nor MPOG_DDS_DOMAIN names one: not 0, ROS 2's default, so
 // that a ROS 2 graph on the same network does not meet ours by accident (docs/operations.md,
-// "Next to ROS 2"); above the ranges the tests and deploy/launch.sh pick per run (10..209). One
+// "Next to ROS 2"); above the range the tests and deploy/launch.sh claim per run
+// (common/dds/domain_claim.h: kClaimFirstDomain..kClaimLastDomain, 10..209). One
 // source: the text (for the help texts), the number parsed from it.
 inline constexpr char kDefaultDomainIdText[] = "220";
 inline constexpr int kDefaultDomainId = internal::parse_decimal(kDefaultDomainIdText);

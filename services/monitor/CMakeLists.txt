@@ -14,9 +14,9 @@ mpog_library(mpog_foxglove_server SOURCES foxglove_server.cc)
 target_link_libraries(mpog_foxglove_server PRIVATE PkgConfig::LWS nlohmann_json::nlohmann_json
   spdlog::spdlog)
 target_link_libraries(mpog_foxglove_server INTERFACE nlohmann_json::nlohmann_json)
-mpog_executable(mpog-monitor SOURCES main.cc args.cc inspect.cc record.cc serve.cc DEPS
+mpog_executable(mpog-monitor SOURCES main.cc args.cc inspect.cc record.cc serve.cc claim.cc DEPS
   mpog_merge_recorder mpog_topic_json mpog_idl_convert mpog_dds mpog_service mpog_mcap
-  mpog_stack_topics mpog_foxglove_server mpog_cli)
+  mpog_stack_topics mpog_foxglove_server mpog_cli mpog_dds_domain_claim)
 
 # The page of serve (services/monitor/web): bundled by esbuild from its npm packages into
 # <build>/share/mpog/web (where mpog-monitor in <build>/bin finds it; installed to

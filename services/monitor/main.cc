@@ -6,7 +6,8 @@
 // also without the word (the launcher's invocation). `mpog-monitor list | echo | hz | delay`
 // watch the topics live (services/monitor/inspect.h); `mpog-monitor record | play` record them to
 // an MCAP file and replay it (services/monitor/record.h); `mpog-monitor serve` serves them to a
-// browser and to Foxglove (services/monitor/serve.h).
+// browser and to Foxglove (services/monitor/serve.h); `mpog-monitor claim-domain -- CMD` runs CMD
+// in a DDS domain of its own (services/monitor/claim.h).
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
@@ -31,6 +32,7 @@
 #include "nodes/merge_recorder.h"
 #include "runtime/runtime.h"
 #include "services/common/service.h"
+#include "services/monitor/claim.h"
 #include "services/monitor/inspect.h"
 #include "services/monitor/record.h"
 #include "services/monitor/serve.h"
@@ -188,6 +190,7 @@ int main(int argc, char** argv) {
     for (const char* c : mpog::services::kInspectCommands) std::puts(c);
     for (const char* c : mpog::services::kRecordCommands) std::puts(c);
     std::puts(mpog::services::kServeCommand);
+    std::puts(mpog::services::kClaimDomainCommand);
   }
   if (argc >= 2 && mpog::services::is_inspect_command(argv[1])) {
     return mpog::services::run_inspect(argc - 1, argv + 1);
@@ -197,6 +200,9 @@ int main(int argc, char** argv) {
   }
   if (argc >= 2 && mpog::services::is_serve_command(argv[1])) {
     return mpog::services::run_serve(argc - 1, argv + 1);
+  }
+  if (argc >= 2 && mpog::services::is_claim_domain_command(argv[1])) {
+    return mpog::services::run_claim_domain(argc - 1, argv + 1);
   }
   if (argc >= 2 && std::strcmp(argv[1], kMergeCommand) == 0) {
     // `merge` is the default command: drop the word and parse the rest as before.
@@ -219,7 +225,8 @@ int main(int argc, char** argv) {
   if (auto code =
           start_service(&config, argc, argv, "mpog-monitor",
                         "Records a merge from the topics; prints its outcome as JSON. (Also: "
-                        "mpog-monitor list | echo | hz | delay | record | play | serve --help.)")) {
+                        "mpog-monitor list | echo | hz | delay | record | play | serve | "
+                        "claim-domain --help.)")) {
     return *code;
   }
   return run_service(config, run);

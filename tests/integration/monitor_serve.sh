@@ -16,6 +16,7 @@
 #   tests/integration/monitor_serve.sh BIN_DIR SOURCE_DIR
 set -euo pipefail
 bin=$1
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 src=$2
 if ! command -v node >/dev/null 2>&1; then
   echo "SKIP: node is not installed (deploy/install-deps.sh installs nodejs)"
@@ -32,7 +33,6 @@ tmp=$(mktemp -d /tmp/mpog-serve-test.XXXXXX)
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; rm -rf "$tmp"; }
 trap cleanup EXIT
-export MPOG_DDS_DOMAIN=$(( $$ % 90 + 120 ))
 fail() {
   echo "FAIL: $*" >&2
   if [[ -s $tmp/serve.out ]]; then echo "serve's log:" >&2; tail -n 20 "$tmp/serve.out" >&2; fi

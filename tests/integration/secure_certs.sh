@@ -7,6 +7,7 @@
 #   tests/integration/secure_certs.sh BIN_DIR
 set -euo pipefail
 bin="$1"
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 here=$(cd "$(dirname "$0")" && pwd)
 pki=$(mktemp -d /tmp/mpog-secure-certs.XXXXXX)
 trap 'rm -rf "$pki"' EXIT
@@ -19,7 +20,7 @@ mv "$cert.t" "$cert"
 "$here/../../deploy/security/make-pki.sh" "$pki" --reissue car0-planner \
   --not-before 20200101000000Z --not-after 20200102000000Z 2>/dev/null
 rm "$pki/car0-ne-farm/cert.pem" "$pki/plant/key.pem"
-export MPOG_DDS_SECURITY_DIR="$pki" MPOG_DDS_DOMAIN=$(( $$ % 150 + 60 ))
+export MPOG_DDS_SECURITY_DIR="$pki"
 can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"
 failed=0
 expect() {  # WHAT PATTERN COMMAND...: exit 2 and PATTERN in its output

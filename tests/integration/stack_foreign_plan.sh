@@ -6,10 +6,10 @@
 #   tests/integration/stack_foreign_plan.sh BIN_DIR
 set -euo pipefail
 bin="$1"
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 here=$(cd "$(dirname "$0")" && pwd)
 logs=$(mktemp -d /tmp/mpog-stack-foreign.XXXXXX)
 trap 'kill "${replay:-}" 2>/dev/null || true; rm -rf "$logs"' EXIT
-export MPOG_DDS_DOMAIN=$(( $$ % 150 + 60 ))
 "$here/../../deploy/launch.sh" --bin "$bin" --duration-s 6 --logs "$logs" \
   >"$logs/out.json" 2>"$logs/err.txt" &
 launcher=$!

@@ -19,6 +19,9 @@ set -euo pipefail
 bin="$1"
 secure=0
 [[ ${2:-} == --secure ]] && secure=1
+# --secure: the rogue joins the run's domain, claimed here (the other runs' launchers claim theirs).
+[[ $secure -eq 0 || -n ${MPOG_DDS_DOMAIN:-} ]] ||
+  exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"
 here=$(cd "$(dirname "$0")" && pwd)
 launch="$here/../../deploy/launch.sh"
 fail() { echo "stack_netns: FAIL: $*" >&2; exit 1; }
@@ -86,7 +89,6 @@ if [[ $secure -eq 0 ]]; then
     { tail -n 20 "$work/merge.err" "$work"/merge/*.log >&2; fail "launch.sh --hosts netns failed"; }
   [[ -z $(ns_of_launcher "$killed") ]] || fail "the SIGKILLed run's namespaces were not removed by the next run"
 else
-  export MPOG_DDS_DOMAIN=$(( $$ % 150 + 60 ))  # the rogue's domain is the run's
   m="$work/merge"
   "$launch" --bin "$bin" --hosts netns --secure --ego mpogames --other yield --duration-s 12 \
     --logs "$m" >"$m.out" 2>"$m.err" &

@@ -18,6 +18,7 @@
 # stall, fails the test.
 set -euo pipefail
 bin="$1"
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 secure=(--secure)
 [[ ${2:-} == --no-secure ]] && secure=()
 here=$(cd "$(dirname "$0")" && pwd)
@@ -26,7 +27,6 @@ trap 'kill "${anon:-}" 2>/dev/null || true; [[ -n $logs ]] && rm -rf "$logs"' EX
 
 attempt() {
 logs=$(mktemp -d /tmp/mpog-stack-secure.XXXXXX)
-export MPOG_DDS_DOMAIN=$(( ($$ + $1 * 37) % 150 + 60 ))
 "$here/../../deploy/launch.sh" --bin "$bin" --duration-s 6 --logs "$logs" ${secure[@]+"${secure[@]}"} \
   >"$logs/out.json" 2>"$logs/err.txt" &
 launcher=$!
@@ -88,9 +88,10 @@ stalled() {
     "$logs/plant.log" 2>/dev/null
 }
 
-if attempt 0; then exit 0; fi
-if ! stalled; then exit 1; fi
-echo "stack_secure: a DDS Security handshake stalled (the plant: $(grep -Eo '[0-9]+ of [0-9]+ (VehicleState readers|cars)[^:]*' "$logs/plant.log" | head -1)); once more" >&2
+if attempt; then exit 0; fi
+if ! stalled || [[ -n ${MPOG_STACK_SECURE_RETRY:-} ]]; then exit 1; fi
+echo "stack_secure: a DDS Security handshake stalled (the plant: $(grep -Eo '[0-9]+ of [0-9]+ (VehicleState readers|cars)[^:]*' "$logs/plant.log" | head -1)); once more, in a domain of its own" >&2
 rm -rf "$logs"
-anon=""
-attempt 1
+# The retry in another domain: this run's claim is inherited (so the new one differs) and its
+# processes are gone (the launcher waited for, the anonymous writer ended).
+MPOG_STACK_SECURE_RETRY=1 exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"

@@ -13,12 +13,13 @@
 #   tests/integration/stack_shm.sh BIN_DIR shm_loopback|loopback
 set -euo pipefail
 bin="$1"; profile="$2"
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 here=$(cd "$(dirname "$0")" && pwd)
 logs=$(mktemp -d /tmp/mpog-stack-shm.XXXXXX)
 seen="$logs/seen.txt"
 : >"$seen"
 trap 'kill "${poll:-}" 2>/dev/null || true; rm -rf "$logs"' EXIT
-domain=$(( $$ % 200 + 10 ))
+domain=$MPOG_DDS_DOMAIN
 lo=$(( 7400 + 250 * domain )); hi=$(( lo + 250 ))
 fastdds_name() { [[ $1 == fastrtps_* || $1 == sem.fastrtps_* || $1 == fast_datasharing* ]]; }
 ours() {  # the /dev/shm Fast DDS files of this run's processes and this run's domain

@@ -17,6 +17,7 @@
 set -euo pipefail
 build=$(cd "$1" && pwd)
 src=$(cd "$2" && pwd)
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$build/bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 tmp=$(mktemp -d /tmp/mpog-install-test.XXXXXX)
 pids=()
 cleanup() {
@@ -128,7 +129,7 @@ grep -Eq '^mpog:x:[0-9]+:' "$tmp/root/etc/group" || fail "no mpog group: $(cat "
 # mpog-ne-farm@0 as systemd would start it: the unit's Environment=, then the env file (what the
 # operator writes in the config directory: here a DDS domain of the test's own), then ExecStart.
 unit="$p/share/mpog/systemd/mpog-ne-farm@.service"
-domain=$(($$ % 90 + 120))
+domain=$MPOG_DDS_DOMAIN
 printf '# the test'"'"'s\nMPOG_DDS_DOMAIN=%s\nMPOG_STRATEGY=yield\nMPOG_ARGS=--threads 2\n' "$domain" \
   >"$p/etc/mpog/car0.env"
 unit_command "$unit" "$p/etc/mpog/car0.env" 0

@@ -7,11 +7,11 @@
 # give up at --timeout-s (exit 1).   tests/ops/monitor_cli.sh BIN_DIR
 set -euo pipefail
 bin=$1
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 tmp=$(mktemp -d /tmp/mpog-monitor-test.XXXXXX)
 plant_pid=""
 cleanup() { [[ -n $plant_pid ]] && kill "$plant_pid" 2>/dev/null || true; rm -rf "$tmp"; }
 trap cleanup EXIT
-export MPOG_DDS_DOMAIN=$(( $$ % 90 + 120 ))
 fail() { echo "FAIL: $*" >&2; exit 1; }
 mon() { "$bin/mpog-monitor" "$@"; }
 

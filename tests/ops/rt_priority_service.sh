@@ -11,6 +11,7 @@
 #   tests/ops/rt_priority_service.sh BIN_DIR
 set -euo pipefail
 bin=$1
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 fail() { echo "FAIL: $*" >&2; exit 1; }
 [[ $(id -u) -eq 0 ]] || { echo "SKIP: needs root (setpriv --reuid=nobody)"; exit 77; }
 command -v setpriv >/dev/null || fail "setpriv is missing (Debian package util-linux)"
@@ -19,7 +20,7 @@ as_nobody=(setpriv --reuid=nobody --regid=nogroup --clear-groups --no-new-privs)
   { echo "SKIP: nobody cannot run $bin/mpog-tracker"; exit 77; }
 tmp=$(mktemp -d /tmp/mpog-rt-test.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
-domain=$(($$ % 90 + 120))
+domain=$MPOG_DDS_DOMAIN
 
 run() {  # run LOG SETPRIV_OPTIONS...: the tracker as nobody with them; its exit code in $rc
   local log=$1

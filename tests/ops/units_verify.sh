@@ -14,6 +14,7 @@
 set -euo pipefail
 build=$1
 src=$2
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$build/bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 command -v systemd-analyze >/dev/null || { echo "FAIL: systemd-analyze not installed (deploy/install-deps.sh)" >&2; exit 1; }
 tmp=$(mktemp -d /tmp/mpog-units-test.XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
@@ -113,7 +114,7 @@ awk -v e="$e" -v m="${max_exposure[mpog-tracker@.service]}" 'BEGIN { exit !(e > 
 # expands it, tests/ops/unit_lib.sh) with a bad config in the car's env file exits with it.
 # shellcheck source=tests/ops/unit_lib.sh
 source "$src/tests/ops/unit_lib.sh"
-domain=$(($$ % 90 + 120))
+domain=$MPOG_DDS_DOMAIN
 bad_env="$tmp/bad.env"
 for bad in "MPOG_SCENARIO=no-such-scenario" "MPOG_ARGS=--no-such-key 1" "MPOG_PLANT_ARGS=--no-such-option" \
            "MPOG_RT_PRIORITY=100"; do

@@ -11,6 +11,7 @@
 
 #include "VehicleStateTopic.h"
 #include "common/dds/participant.h"
+#include "tests/support/test_domain.h"
 
 namespace mpog::dds::test {
 
@@ -18,10 +19,8 @@ namespace mpog::dds::test {
 inline constexpr std::chrono::seconds kMatchTimeout{10};
 
 // A domain per test process (ctest runs each test case in its own process, several at a time), so
-// that parallel runs neither see nor disturb each other. Domain 0 is left to the services.
-inline int TestDomain() {
-  return 1 + static_cast<int>(getpid() % 200);
-}
+// that parallel runs neither see nor disturb each other: claimed (tests/support/test_domain.h).
+using mpog::test::TestDomain;
 
 inline ParticipantConfig TestConfig(const std::string& name) {
   ParticipantConfig config;

@@ -18,14 +18,12 @@
 #include "common/dds/participant.h"
 #include "common/dds/subscriber.h"
 #include "common/dds/topics.h"
+#include "tests/support/test_domain.h"
 
 namespace {
 
 using mpog::msg::VehicleState;
-
-int TestDomain() {
-  return 1 + static_cast<int>(::getpid() % 200);
-}
+using mpog::test::TestDomain;
 
 TEST(PlantDds, EveryCarsStateArrivesAtTheStateRate) {
   const std::string domain = std::to_string(TestDomain());

@@ -26,6 +26,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/test_domain.h"
+
 #ifndef MPOG_BIN_DIR
 #error "MPOG_BIN_DIR: the directory of the built executables (tests/CMakeLists.txt)"
 #endif
@@ -111,7 +113,7 @@ void expect_notify_protocol(const std::vector<std::string>& args, double half_in
   const std::string notify = "NOTIFY_SOCKET=" + sock.path();
   const std::string usec =
       "WATCHDOG_USEC=" + std::to_string(static_cast<long long>(2 * half_interval_s * 1e6));
-  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
+  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(mpog::test::TestDomain());
   const Clock::time_point start = Clock::now();
   const pid_t pid = spawn(args, {notify, usec, domain});
   ASSERT_GT(pid, 0);
@@ -172,7 +174,7 @@ void expect_loop_status(const std::vector<std::string>& args, double target_hz, 
                         int run_ms = 2500) {
   NotifySocket sock;
   const std::string notify = "NOTIFY_SOCKET=" + sock.path();
-  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
+  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(mpog::test::TestDomain());
   const Clock::time_point start = Clock::now();
   std::vector<std::string> with_period = args;
   if (service) {
@@ -243,7 +245,7 @@ TEST(SystemdNotify, MonitorSendsMergeStatus) {
   // saying what it waits for, until start_timeout_s ends it (exit 1).
   NotifySocket sock;
   const std::string notify = "NOTIFY_SOCKET=" + sock.path();
-  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
+  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(mpog::test::TestDomain());
   const Clock::time_point start = Clock::now();
   const pid_t pid = spawn({std::string(MPOG_BIN_DIR) + "/mpog-monitor", "merge",
                            "--start_timeout_s", "2.5", "--log.level", "critical"},
@@ -288,7 +290,7 @@ TEST(Realtime, TrackerRaisesOnlyItsLoopThread) {
   // --rt_priority: SCHED_FIFO on the loop thread (the main thread here), DDS's threads untouched.
   NotifySocket sock;
   const std::string notify = "NOTIFY_SOCKET=" + sock.path();
-  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(getpid() % 90 + 120);
+  const std::string domain = "MPOG_DDS_DOMAIN=" + std::to_string(mpog::test::TestDomain());
   const Clock::time_point start = Clock::now();
   const pid_t pid = spawn({std::string(MPOG_BIN_DIR) + "/mpog-tracker", "--car", "0", "--can",
                            "mem:rt-test", "--rt_priority", "5", "--log.level", "warn"},

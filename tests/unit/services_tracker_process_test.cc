@@ -26,6 +26,7 @@
 #include "hw/can_bus.h"
 #include "hw/vesc.h"
 #include "runtime/runtime.h"
+#include "tests/support/test_domain.h"
 
 namespace mpog::services {
 using namespace runtime;  // NOLINT(google-build-using-namespace)
@@ -49,7 +50,7 @@ pid_t SpawnTracker(int domain, const std::string& can, int64_t offset_ns) {
 }
 
 TEST(TrackerProcess, TracksDropsBadSamplesAndStopsOnStalePlans) {
-  const int domain = 1 + static_cast<int>(getpid() % 200);
+  const int domain = test::TestDomain();
   const std::string can =
       "udp://239.0.0.1:" + std::to_string(30000 + static_cast<int>(getpid() % 20000));
   auto vesc_bus = hw::open_can_bus(can);
@@ -182,7 +183,8 @@ struct SkewRun {
 
 SkewRun RunWithTrackerOffset(int64_t offset_ns) {
   SkewRun r;
-  const int domain = 1 + static_cast<int>((getpid() + offset_ns / 1000000 + 1000) % 200);
+  const dds::DomainClaim claim = test::ClaimTestDomain();  // each run a domain of its own
+  const int domain = claim.domain();
   const std::string can =
       "udp://239.0.0.1:" +
       std::to_string(30000 + static_cast<int>((getpid() + 7 + offset_ns / 1000000 + 1000) % 20000));

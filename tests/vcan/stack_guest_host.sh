@@ -27,6 +27,7 @@
 set -euo pipefail
 bin=$1
 build=$2
+[[ -n ${MPOG_DDS_DOMAIN:-} ]] || exec "$bin/mpog-monitor" claim-domain -- bash "$0" "$@"  # a DDS domain of its own
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(cd "$here/../.." && pwd)
 cfg="$root/deploy/config"
@@ -104,7 +105,6 @@ ip -n "$ns" link set "$tap" up
 /usr/bin/python3 "$root/deploy/dds/hosts_profiles.py" "$root/deploy/dds/mpog_qos.xml" "$work/dds_hosts.xml" \
   "host=$host_addr" "guest=$guest_addr" || fail "hosts_profiles.py"
 export MPOG_DDS_PROFILES_FILE="$work/dds_hosts.xml"
-export MPOG_DDS_DOMAIN=${MPOG_DDS_DOMAIN:-$(( $$ % 200 + 10 ))}
 
 on_host() {  # name, command...: in the namespace with the host's profile, in the background
   local n=$1; shift

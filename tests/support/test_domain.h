@@ -1,0 +1,26 @@
+// The DDS domain of a test process: one it claims (common/dds/domain_claim.h) on its first call
+// and holds until it exits, so that ctest's parallel test processes (and a deploy/launch.sh run
+// beside them) never share a domain. Link mpog_dds_domain_claim.
+#pragma once
+
+#include <unistd.h>
+
+#include "common/dds/domain_claim.h"
+
+namespace mpog::test {
+
+// A fresh claim, for a test that runs several stacks one after another.
+inline dds::DomainClaim ClaimTestDomain() {
+  constexpr int kSpan = dds::kClaimLastDomain - dds::kClaimFirstDomain + 1;
+  return dds::DomainClaim::acquire(dds::kClaimFirstDomain, dds::kClaimLastDomain,
+                                   dds::kClaimFirstDomain + static_cast<int>(getpid() % kSpan),
+                                   dds::default_claim_dir());
+}
+
+// The process's domain, claimed on the first call.
+inline int TestDomain() {
+  static const dds::DomainClaim claim = ClaimTestDomain();
+  return claim.domain();
+}
+
+}  // namespace mpog::test
