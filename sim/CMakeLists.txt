@@ -1,5 +1,8 @@
 # The in-process tools: mpog-toy (and later mpog-sim, mpog-plant).
-mpog_executable(mpog-sim SOURCES sim_main.cc orders_cmd.cc DEPS mpog_sim mpog_cars_setup mpog_cli)
+# study latency --runs reads JSON lines (nlohmann/json, header-only).
+find_package(nlohmann_json 3 REQUIRED)
+mpog_executable(mpog-sim SOURCES sim_main.cc orders_cmd.cc DEPS mpog_sim mpog_cars_setup mpog_cli
+  nlohmann_json::nlohmann_json)
 mpog_executable(mpog-toy SOURCES toy_main.cc toy_approx_cmd.cc toy_cli.cc DEPS mpog_toy mpog_cli)
 mpog_library(mpog_sim SOURCES merge_sim.cc
   DEPS mpog_node_setup mpog_merge_recorder mpog_plant_runner)

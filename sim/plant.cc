@@ -266,7 +266,7 @@ void Plant::step() {
 
 void Plant::check_collisions() {
   const int n = num_cars();
-  const double limit = 2.0 * config_.car_radius_m;
+  const double limit = config_.contact_distance_m();
   for (int a = 0; a < n; ++a) {
     for (int b = a + 1; b < n; ++b) {
       const double d = std::hypot(cars_[a].x[car::kPx] - cars_[b].x[car::kPx],

@@ -403,18 +403,20 @@ void print_cars(const Options& o, const MergeSetup& setup, const PlantConfig& co
   const Scenario& sc = setup.scenario;
   std::string j = fmt::format(
       "{{\"scenario\":{},\"source\":{},\"scenario_cars\":{},\"seed\":{},\"num_cars\":{},"
-      "\"merge_s_m\":{},\"cars\":[",
+      "\"merge_s_m\":{},\"contact_distance_m\":{},\"cars\":[",
       json_string(sc.name), json_string(sc.source), setup.num_cars(), o.seed, config.cars.size(),
-      config.road.conflict_s_m[0]);
+      config.road.conflict_s_m[0], config.contact_distance_m());
   for (std::size_t i = 0; i < config.cars.size(); ++i) {
     const PlantCarConfig& car = config.cars[i];
     const auto bus = o.bus_uri.find(static_cast<int>(i));
     j += fmt::format(
         "{}{{\"car\":{},\"lane\":{},\"lane_name\":{},\"start_s_m\":{},\"start_n_m\":{},"
-        "\"start_speed_mps\":{},\"vesc_id\":{},\"strategy\":{},\"bus\":{}}}",
+        "\"start_speed_mps\":{},\"vesc_id\":{},\"speed_to_erpm_gain\":{},"
+        "\"speed_to_erpm_offset\":{},\"speed_time_constant_s\":{},\"strategy\":{},\"bus\":{}}}",
         i == 0 ? "" : ",", static_cast<int>(car.car_id), car.lane,
         json_string(sc.lanes[static_cast<std::size_t>(car.lane)].name), car.start_s_m,
         car.start_n_m, car.start_speed_mps, static_cast<int>(car.vesc.controller_id),
+        car.vesc.speed_to_erpm_gain, car.vesc.speed_to_erpm_offset, car.vesc.speed_time_constant_s,
         json_string(to_string(setup.strategy[i])),
         bus != o.bus_uri.end() ? json_string(bus->second)
                                : std::string(car.script.empty() ? "null" : "\"script\""));

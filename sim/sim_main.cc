@@ -8,8 +8,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "cli/app.h"
@@ -1369,16 +1373,71 @@ int run_study_ambiguous(const StudyCommon& c, Strategy other, const std::vector<
   return 0;
 }
 
+// The runs of a latency study made elsewhere (deploy/latency.sh over the stack): FILE has one JSON
+// object a line, {"latency_ms": L, "pair": "EGO-OTHER", "n": n, "outcome": {...}} with the
+// outcome of deploy/launch.sh (mpog-monitor's fields, those of mpog-sim merge --json) or null
+// when the run gave none. Returns, for each (L, pair, n) of the study in its order, the run's
+// result or nothing; a line that is not such an object is a usage error naming the file and line.
+std::vector<std::optional<SimResult>> load_latency_runs(
+    const std::string& path, const std::vector<double>& latencies_ms,
+    const std::vector<std::array<Strategy, 2>>& pairs, int seeds) {
+  std::ifstream in(path);
+  if (!in) cli::usage_error(kProgram, "--runs: cannot read '" + path + "'");
+  std::map<std::tuple<double, std::string, int>, SimResult> got;
+  std::string line;
+  for (int number = 1; std::getline(in, line); ++number) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::string where = "--runs: " + path + ":" + std::to_string(number) + ": ";
+    try {
+      const nlohmann::json j = nlohmann::json::parse(line);
+      const nlohmann::json& o = j.at("outcome");
+      if (o.is_null()) continue;  // the run gave no outcome
+      SimResult r;
+      r.success = o.at("success").get<bool>();
+      r.collision = o.at("collision").get<bool>();
+      r.freeze = o.at("freeze").get<bool>();
+      r.min_dist_m = o.at("min_dist_m").get<double>();
+      r.accel_tv[0] = o.at("ego_accel_tv").get<double>();
+      r.ego_dominant.amplitude = o.at("ego_dominant_amplitude_mps2").get<double>();
+      r.ego_dominant.frequency_hz = o.at("ego_dominant_frequency_hz").get<double>();
+      r.ego_oscillation.amplitude = o.at("ego_oscillation_amplitude_mps2").get<double>();
+      r.ego_oscillation.frequency_hz = o.at("ego_oscillation_frequency_hz").get<double>();
+      for (const nlohmann::json& car : o.at("cars")) {
+        r.watchdog_stops += car.at("watchdog_stops").get<int64_t>();
+        r.safety_overrides += car.at("safety_overrides").get<int64_t>();
+      }
+      got[{j.at("latency_ms").get<double>(), j.at("pair").get<std::string>(),
+           j.at("n").get<int>()}] = r;
+    } catch (const nlohmann::json::exception& e) {
+      cli::usage_error(kProgram, where + e.what());
+    }
+  }
+  std::vector<std::optional<SimResult>> res;
+  for (const double l : latencies_ms) {
+    for (const auto& pair : pairs) {
+      const std::string name = std::string(to_string(pair[0])) + "-" + to_string(pair[1]);
+      for (int n = 0; n < seeds; ++n) {
+        const auto it = got.find({l, name, n});
+        res.push_back(it == got.end() ? std::nullopt : std::optional<SimResult>(it->second));
+      }
+    }
+  }
+  return res;
+}
+
 // ML under latency (issue 13, docs/study.md "ML under latency"): ML-ML and MPOGames-MPOGames
 // (or the --pairs given) with the nodes' processing and actuation latency L (the planners' plan
 // delay and the trackers' command delay, each L; --split plan|command: only one of them) over the
 // seeds. Per run the ego's (car 0's) acceleration total variation over the run (VehicleState,
 // 100 Hz) and the dominant component of its acceleration at the planner ticks (50 Hz) over the
 // first window_s of the run (the merge recorder's, as the monitor reports it over the stack:
-// nodes::dominant_components, the mean removed, a rectangular window).
+// nodes::dominant_components, the mean removed, a rectangular window). With runs_file, the runs
+// are those of the file (load_latency_runs) instead of simulated ones: the same table, JSON and
+// plot of runs made over the stack; a row's rates are over its runs with an outcome.
 int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies_ms,
                       const std::vector<std::array<Strategy, 2>>& pairs, const std::string& split,
-                      double window_s, double min_hz, const std::string& plot_dir) {
+                      double window_s, double min_hz, const std::string& plot_dir,
+                      const std::string& runs_file) {
   const double horizon_s = c.setup.scenario.horizon * c.setup.scenario.dt_s;
   for (const double l : latencies_ms) {
     const std::string bad = nodes::delay_error("--latencies", l * 1e-3, horizon_s);
@@ -1402,8 +1461,14 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
       }
     }
   }
-  const std::vector<SimResult> res = run_all(runs, c.setup, c.jobs);
+  std::vector<std::optional<SimResult>> res;
+  if (runs_file.empty()) {
+    for (SimResult& r : run_all(runs, c.setup, c.jobs)) res.emplace_back(std::move(r));
+  } else {
+    res = load_latency_runs(runs_file, latencies_ms, pairs, c.seeds);
+  }
   const double rate_hz = c.setup.scenario.rates.planner_hz;
+  const std::string source = runs_file.empty() ? "" : ", over the stack";
   struct Row {
     double latency_ms = 0;
     std::string pair;
@@ -1411,7 +1476,9 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
     double tv = 0, amplitude = 0, frequency_hz = 0, min_d = 0;
     double osc_amplitude = 0, osc_frequency_hz = 0;  // the dominant one at or above min_hz
     int64_t watchdog_stops = 0, safety_overrides = 0;
+    int runs = 0;  // with a result (every seed's, simulated)
   };
+  int missing = 0;
   std::vector<Row> rows;
   std::size_t i = 0;
   for (const double l : latencies_ms) {
@@ -1421,10 +1488,15 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
       row.pair = std::string(to_string(pair[0])) + "-" + to_string(pair[1]);
       std::vector<double> tv, amp, freq, dmin, osc_amp, osc_freq;
       for (int n = 0; n < c.seeds; ++n, ++i) {
-        const SimResult& r = res[i];
-        row.success += r.success ? 1.0 / c.seeds : 0.0;
-        row.collision += r.collision ? 1.0 / c.seeds : 0.0;
-        row.freeze += r.freeze ? 1.0 / c.seeds : 0.0;
+        if (!res[i]) {
+          ++missing;
+          continue;
+        }
+        const SimResult& r = *res[i];
+        ++row.runs;
+        row.success += r.success ? 1.0 : 0.0;
+        row.collision += r.collision ? 1.0 : 0.0;
+        row.freeze += r.freeze ? 1.0 : 0.0;
         row.watchdog_stops += r.watchdog_stops;
         row.safety_overrides += r.safety_overrides;
         const nodes::DominantComponent& d = r.ego_dominant;  // the recorder's, as over the stack
@@ -1436,6 +1508,14 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
         freq.push_back(d.frequency_hz);
         dmin.push_back(r.min_dist_m);
       }
+      if (row.runs == 0) {
+        std::fprintf(stderr, "mpog-sim: --runs %s: no run of L = %g ms, %s has an outcome\n",
+                     runs_file.c_str(), l, row.pair.c_str());
+        return 1;
+      }
+      row.success /= row.runs;
+      row.collision /= row.runs;
+      row.freeze /= row.runs;
       row.tv = median(tv);
       row.amplitude = median(amp);
       row.frequency_hz = median(freq);
@@ -1445,10 +1525,15 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
       rows.push_back(row);
     }
   }
+  if (missing > 0) {
+    std::fprintf(stderr, "mpog-sim: --runs %s: %d of %zu runs gave no outcome (not counted)\n",
+                 runs_file.c_str(), missing, res.size());
+  }
   if (c.json) {
     std::printf(
-        "{\"seeds\":%d,\"seed\":%ld,\"split\":\"%s\",\"window_s\":%g,\"min_hz\":%g,\"rows\":[",
-        c.seeds, c.seed, split.c_str(), window_s, min_hz);
+        "{\"seeds\":%d,\"seed\":%ld,\"split\":\"%s\",\"window_s\":%g,\"min_hz\":%g,"
+        "\"source\":\"%s\",\"rows\":[",
+        c.seeds, c.seed, split.c_str(), window_s, min_hz, runs_file.empty() ? "mpog-sim" : "stack");
     for (std::size_t j = 0; j < rows.size(); ++j) {
       const Row& r = rows[j];
       std::printf(
@@ -1456,19 +1541,20 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
           "\"freeze\":%.3g,\"ego_accel_tv\":%.6g,\"dominant_amplitude_mps2\":%.6g,"
           "\"dominant_frequency_hz\":%.4g,\"oscillation_amplitude_mps2\":%.6g,"
           "\"oscillation_frequency_hz\":%.4g,\"min_dist_m\":%.4g,\"watchdog_stops\":%lld,"
-          "\"safety_overrides\":%lld}",
+          "\"safety_overrides\":%lld,\"runs\":%d}",
           j ? "," : "", r.latency_ms, r.pair.c_str(), r.success, r.collision, r.freeze, r.tv,
           r.amplitude, r.frequency_hz, r.osc_amplitude, r.osc_frequency_hz, r.min_d,
-          static_cast<long long>(r.watchdog_stops), static_cast<long long>(r.safety_overrides));
+          static_cast<long long>(r.watchdog_stops), static_cast<long long>(r.safety_overrides),
+          r.runs);
     }
     std::printf("]}\n");
   } else {
     std::printf(
-        "processing and actuation latency L (%s), %d seeds, medians; the ego's acceleration\n\n"
+        "processing and actuation latency L (%s), %d seeds%s, medians; the ego's acceleration\n\n"
         "%7s %-18s %7s %9s %6s %8s %7s %6s %7s %6s %7s %5s %6s\n",
         split == "both" ? "plan delay L and command delay L" : (split + " delay L").c_str(),
-        c.seeds, "L_ms", "pair", "success", "collision", "freeze", "tv", "amp", "f_Hz", "osc_amp",
-        "osc_f", "min_d", "wd", "safety");
+        c.seeds, source.c_str(), "L_ms", "pair", "success", "collision", "freeze", "tv", "amp",
+        "f_Hz", "osc_amp", "osc_f", "min_d", "wd", "safety");
     for (const Row& r : rows) {
       std::printf("%7g %-18s %7.2f %9.2f %6.2f %8.3f %7.3f %6.2f %7.3f %6.2f %7.3f %5lld %6lld\n",
                   r.latency_ms, r.pair.c_str(), r.success, r.collision, r.freeze, r.tv, r.amplitude,
@@ -1528,12 +1614,12 @@ int run_study_latency(const StudyCommon& c, const std::vector<double>& latencies
     std::fprintf(f,
                  "set datafile separator ','\nset terminal pngcairo size 900,900\n"
                  "set output '%s/latency.png'\nset multiplot layout 3,1 title 'ego acceleration "
-                 "under latency L (%s), medians over %d seeds'\nset grid\nset key top left\n"
+                 "under latency L (%s), medians over %d seeds%s'\nset grid\nset key top left\n"
                  "set xlabel 'L [ms]'\nset ylabel 'TV [m/s^2]'\nplot %s\n"
                  "set ylabel 'amplitude at >= %g Hz [m/s^2]'\nplot %s\n"
                  "set ylabel 'success rate'\nset yrange [-0.05:1.05]\nplot %s\n"
                  "unset multiplot\n",
-                 plot_dir.c_str(), split.c_str(), c.seeds, tv_plot.c_str(), min_hz,
+                 plot_dir.c_str(), split.c_str(), c.seeds, source.c_str(), tv_plot.c_str(), min_hz,
                  amp_plot.c_str(), ok_plot.c_str());
     std::fclose(f);
     const std::string cmd = "gnuplot '" + script + "'";
@@ -1651,7 +1737,8 @@ std::string study_description(const std::string& what) {
            "0,50,100,200 ms; --split plan|command: one of them only): the ego's acceleration total "
            "variation, the amplitude and frequency of its dominant component over the first "
            "--window-s (default 5) s, also at or above --min-hz (default 1), success, collision, "
-           "freeze; --plot DIR: latency.png.";
+           "freeze; --plot DIR: latency.png. --runs FILE: the same over the runs of "
+           "deploy/latency.sh (the stack's) instead of simulated ones.";
   }
   if (what == "inference") {
     return "Ego mpogames vs yield / noyield with MaxEnt and naive inference: the ego's belief in "
@@ -1696,6 +1783,7 @@ int main_study(int argc, char** argv) {
   std::vector<std::array<Strategy, 2>> pairs = {{Strategy::kMl, Strategy::kMl},
                                                 {Strategy::kMpogames, Strategy::kMpogames}};
   std::string split = "both";
+  std::string runs_file;  // study latency --runs
   double window_s = nodes::RecorderParams{}.oscillation_window_s;
   double min_hz = nodes::RecorderParams{}.oscillation_min_hz;
   auto app = cli::make_app("mpog-sim study " + what, study_description(what));
@@ -1800,6 +1888,11 @@ int main_study(int argc, char** argv) {
                    cli::usage_error(kProgram, "--window-s must be > 0, got " + std::string(next));
                  }
                });
+    cli::value(*app, "--runs", "FILE",
+               "the runs from FILE (deploy/latency.sh's runs.jsonl: one launcher outcome a line, "
+               "with latency_ms, pair, n) instead of simulating them; --window-s and --min-hz "
+               "then only label the table: the runs' own recorder chose them",
+               [&](const std::string&, const char* next) { runs_file = next; });
     cli::value(*app, "--min-hz", "F", "the band of the oscillation figure, Hz (default 1)",
                [&](const std::string& a, const char* next) {
                  min_hz = cli::parse_double(kProgram, a, next);
@@ -1821,7 +1914,7 @@ int main_study(int argc, char** argv) {
                                    " has " + std::to_string(c.setup.num_cars()));
   }
   if (what == "latency") {
-    return run_study_latency(c, latencies, pairs, split, window_s, min_hz, plot_dir);
+    return run_study_latency(c, latencies, pairs, split, window_s, min_hz, plot_dir, runs_file);
   }
   if (what == "ambiguous") {
     check_ambiguous_other(c.setup, other);

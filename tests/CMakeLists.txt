@@ -412,6 +412,28 @@ add_test(NAME table1_cli_fractional_trials COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/c
 add_test(NAME table1_cli_bad_pair COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
   "--pairs: 'ml-bogus' is not EGO-OTHER" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/table1.sh
   --trials 1 --pairs mpogames-ml,ml-bogus)
+# ML under latency over the stack (deploy/latency.sh; docs/study.md, "ML under latency"): its
+# tables are mpog-sim study latency's over the runs' outcomes (--runs, checked on a synthetic file
+# in both builds); a smoke of two runs through the stack (Release only, as table1's); bad input.
+add_test(NAME latency_runs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/latency_runs.sh
+  ${CMAKE_BINARY_DIR}/bin)
+if(NOT MPOG_SANITIZE)
+  add_test(NAME stack_latency_smoke
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/integration/stack_latency.sh ${CMAKE_BINARY_DIR}/bin)
+  set_tests_properties(stack_latency_smoke PROPERTIES TIMEOUT 180 RESOURCE_LOCK mpog_stack
+    LABELS stack)
+endif()
+add_test(NAME latency_cli_zero_seeds COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--seeds '0' is not an integer >= 1" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/latency.sh --seeds 0)
+add_test(NAME latency_cli_short_duration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--duration-s '4' is not a number >= 6" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/latency.sh
+  --duration-s 4)
+add_test(NAME latency_cli_latency_past_horizon COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "--latencies" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/latency.sh --bin ${CMAKE_BINARY_DIR}/bin
+  --latencies 0,9000)
+add_test(NAME latency_cli_bad_pair COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
+  "ml-bogus" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/latency.sh --bin ${CMAKE_BINARY_DIR}/bin
+  --pairs ml-bogus)
 # deploy/launch.sh --hosts and deploy/dds/hosts_profiles.py: bad input exits 2 naming the value.
 add_test(NAME launch_cli_bad_hosts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.sh 2
   "--hosts 'lan' is not loopback or netns" ${CMAKE_CURRENT_SOURCE_DIR}/../deploy/launch.sh --hosts lan)

@@ -4,17 +4,19 @@
     check_guest_host.py WORK
 
 WORK holds outcome.json (mpog-monitor), trace.csv and plant.log (mpog-plant --trace, --stats, in
-the guest) and candump0.log (candump -L vcan0, in the guest). Checks:
+the guest), cars.json (that plant's --print-cars: the merge point, the contact distance, each
+VESC's ERPM gain and speed lag, which the checks below take from it) and candump0.log
+(candump -L vcan0, in the guest). Checks:
   - the outcome: success, no collision, no freeze, car 0 (mpogames) first, min_dist_m above
-    contact (2 x 0.3 m), no skewed sample (the guest's clock was set to the host's);
-  - the trace: both cars pass the merge point (s = 4.5 m on merge2), car 0 first, their closest
+    contact (2 x the cars' radius), no skewed sample (the guest's clock was set to the host's);
+  - the trace: both cars pass the merge point (cars.json's merge_s_m), car 0 first, their closest
     centre distance above contact;
   - candump: SET_RPM, SET_SERVO_POS (PROCESS_SHORT_BUFFER 02 0C) and STATUS frames of VESC 0,
     each at least MIN_FRAMES, and no frame whose id is another controller's;
   - STATUS against the trace: every STATUS of VESC 0 carries an ERPM inside the trace's ERPM
     range over the samples around it (the one before its time - 30 ms to the one after its
     time + 30 ms: the alignment of the two clocks, below) within 50 ERPM;
-  - SET_RPM against the trace: the emulator's speed lag (x += (target - x)(1 - exp(-dt / 0.15 s)),
+  - SET_RPM against the trace: the emulator's speed lag (x += (target - x)(1 - exp(-dt / tau)),
     docs/plant.md) run over candump's SET_RPM commands reproduces the trace's ERPM within
     LAG_TOL_ERPM at every sample after the first 0.1 s.
 With MPOG_STACK_CHECK=health (the sanitized build, tests/CMakeLists.txt) the services run too slowly
@@ -35,10 +37,6 @@ import re
 import sys
 from datetime import datetime
 
-CONTACT_M = 0.6          # 2 x the cars' radius (0.3 m), as mpog-plant and mpog-sim judge contact
-MERGE_S_M = 4.5          # merge2: the cars start at s = 1.0 m, 3.5 m before the merge point
-ERPM_PER_MPS = 4614.0    # hw/vesc_client.h's F1TENTH gain
-SPEED_TAU_S = 0.15       # the emulator's speed lag (mpog-plant --speed-tau-ms default)
 MIN_FRAMES = 20          # of each kind; a run of >= 2 s at the guest's ~20 Hz sends 40+
 ALIGN_S = 0.03           # candump stamp vs plant time: the release log line's lateness under TCG
 STATUS_TOL_ERPM = 50
@@ -47,6 +45,12 @@ STATUS_TOL_ERPM = 50
 LAG_TOL_ERPM = 400
 
 work = sys.argv[1]
+# The plant's own numbers (mpog-plant --print-cars): contact, the merge point, VESC 0's conversion.
+cars = json.load(open(os.path.join(work, "cars.json")))
+CONTACT_M = cars["contact_distance_m"]
+MERGE_S_M = cars["merge_s_m"]
+ERPM_PER_MPS = cars["cars"][0]["speed_to_erpm_gain"]
+SPEED_TAU_S = cars["cars"][0]["speed_time_constant_s"]
 health = os.environ.get("MPOG_STACK_CHECK", "outcome") == "health"
 bad = []
 
@@ -174,7 +178,7 @@ if release is not None and len(tr) >= 2:
     check(health or worst_c <= LAG_TOL_ERPM,
           f"SET_RPM vs trace: the lag model over the commands is {worst_c:.0f} ERPM off the trace")
     report(f"car 0: {n} STATUS frames within {worst:.0f} ERPM of the trace's range around them; the "
-           f"{len(cmds)} SET_RPM commands through the 0.15 s lag reproduce the trace's ERPM within "
+           f"{len(cmds)} SET_RPM commands through the {SPEED_TAU_S:g} s lag reproduce the trace's ERPM within "
            f"{worst_c:.0f} ERPM ({worst_c / ERPM_PER_MPS:.3f} m/s); top speed "
            f"{max(e for _, e in tr) / ERPM_PER_MPS:.2f} m/s")
 for b in bad:

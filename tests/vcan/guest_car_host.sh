@@ -38,7 +38,11 @@ done
   --plan_timeout_s 0.5 --state_timeout_s 0.5 >"$work/tracker_0.log" 2>&1 &
 tracker=$!
 pids+=("$tracker")
-"$bin/mpog-plant" --scenario merge2 --car 0:socketcan:vcan0 --car "1:$car1_can" \
+plant_cars=(--scenario merge2 --car 0:socketcan:vcan0 --car "1:$car1_can")
+# What the checks judge by (check_guest_host.py): the merge point, the contact distance, each
+# VESC's ERPM gain and speed lag, as this plant runs them.
+"$bin/mpog-plant" "${plant_cars[@]}" --print-cars >"$work/cars.json"
+"$bin/mpog-plant" "${plant_cars[@]}" \
   --wait-readers "$readers" --wait-commands --wait-timeout-s 40 --duration-s "$duration" \
   --stats --trace "$work/trace.csv" >"$work/plant.log" 2>&1 &
 plant=$!
