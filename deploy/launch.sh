@@ -20,7 +20,7 @@
 #   S: mpogames | ml | noinf | yield | noyield (default: the scenario's; merge2 mpogames, yield).
 #   --ego S is --strategy 0:S, --other S is --strategy 1:S; the last one given for a car wins.
 #   --start-distance-m, --start-speed-mps: every car's start instead of the scenario's.
-#   --can URI: the cars' CAN bus (default udp://239.0.0.1:PORT with a per-run port; socketcan:vcan0
+#   --can URI: the cars' CAN bus (default udp://239.0.0.1:PORT, PORT 61000 + the run's DDS domain; socketcan:vcan0
 #   where the kernel has vcan). Not with --hosts netns, whose CAN links are the launcher's.
 #   --hosts netns (root; docs/operations.md, "Hosts"): each car's three services on a host of their
 #   own, the plant and the monitor on a third: one network namespace each (mpog-RUN-plant,
@@ -200,7 +200,12 @@ for f in ${faults[@]+"${faults[@]}"}; do
 done
 export MPOG_DDS_DOMAIN
 echo "launch.sh: DDS domain $MPOG_DDS_DOMAIN (watch the run live: mpog-monitor list --domain $MPOG_DDS_DOMAIN)" >&2
-[[ -n "$can" ]] || can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"
+# The loopback bus's port, one per domain (so a claimed domain's run has a bus of its own): above
+# the ephemeral ports (32768-60999) and the ports of the domains runs claim (10..209: below 59900).
+if [[ -z "$can" ]]; then
+  if [[ $MPOG_DDS_DOMAIN =~ ^[0-9]+$ ]]; then can="udp://239.0.0.1:$(( 61000 + 10#$MPOG_DDS_DOMAIN ))"
+  else can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"; fi  # the services refuse such a domain
+fi
 if [[ -z "$logs" ]]; then logs=$(mktemp -d /tmp/mpog-launch.XXXXXX); fi
 mkdir -p "$logs"
 : >"$logs/faults.jsonl"
