@@ -206,7 +206,10 @@ CubicSpline::CubicSpline(double s0, double ds, std::vector<double> values)
   // modified right-hand side in second_, the modified super-diagonal in `upper`.
   const std::size_t n = values_.size();
   second_.assign(n, 0.0);
-  if (n < 3) return;
+  if (n < 3) {
+    set_segments();
+    return;
+  }
   std::vector<double> upper(n, 0.0);
   const double scale = 6.0 / (ds_ * ds_);
   for (std::size_t i = 1; i + 1 < n; ++i) {
@@ -217,6 +220,22 @@ CubicSpline::CubicSpline(double s0, double ds, std::vector<double> values)
   }
   for (std::size_t i = n - 2; i >= 1; --i) {
     second_[i] -= upper[i] * second_[i + 1];  // second_[n-1] = 0
+  }
+  set_segments();
+}
+
+// With a = 1 - b: a y0 + b y1 + ((a^3 - a) m0 + (b^3 - b) m1) ds^2 / 6 = y0 + b ((y1 - y0) -
+// ds^2 (2 m0 + m1) / 6) + b^2 ds^2 m0 / 2 + b^3 ds^2 (m1 - m0) / 6.
+void CubicSpline::set_segments() {
+  inv_ds_ = 1.0 / ds_;
+  const std::size_t n = values_.size();
+  segments_.resize(n - 1);
+  const double h2 = ds_ * ds_;
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    const double y0 = values_[i], y1 = values_[i + 1];
+    const double m0 = second_[i], m1 = second_[i + 1];
+    segments_[i] = {y0, (y1 - y0) - h2 * (2.0 * m0 + m1) / 6.0, 0.5 * h2 * m0,
+                    h2 * (m1 - m0) / 6.0};
   }
 }
 
@@ -229,7 +248,7 @@ void CubicSpline::evaluate(double s, double* value, double* derivative,
     if (second_derivative != nullptr) *second_derivative = 0.0;
     return;
   }
-  const double t = (s - s0_) / ds_;
+  const double t = (s - s0_) * inv_ds_;
   const double last = static_cast<double>(n - 1);
   if (t < 0.0 || t > last) {
     // Linear extension with the end value and end slope.
@@ -251,28 +270,20 @@ void CubicSpline::evaluate(double s, double* value, double* derivative,
     if (second_derivative != nullptr) *second_derivative = 0.0;
     return;
   }
-  // Inside (or NaN, which falls through to segment 0 and propagates).
-  const double cell = std::floor(t);
+  // Inside (or NaN, which falls through to segment 0 and propagates): t in [0, last].
   std::size_t i = 0;
-  if (cell >= last - 1.0) {
+  if (t >= last - 1.0) {
     i = n - 2;
-  } else if (cell > 0.0) {
-    i = static_cast<std::size_t>(cell);
+  } else if (t >= 1.0) {
+    i = static_cast<std::size_t>(t);  // truncation is floor for t >= 0
   }
   const double b = t - static_cast<double>(i);  // in [0, 1]
-  const double a = 1.0 - b;
-  const double y0 = values_[i];
-  const double y1 = values_[i + 1];
-  const double m0 = second_[i];
-  const double m1 = second_[i + 1];
-  if (value != nullptr) {
-    *value = a * y0 + b * y1 + ((a * a * a - a) * m0 + (b * b * b - b) * m1) * (ds_ * ds_ / 6.0);
+  const std::array<double, 4>& c = segments_[i];
+  if (value != nullptr) *value = c[0] + b * (c[1] + b * (c[2] + b * c[3]));
+  if (derivative != nullptr) *derivative = (c[1] + b * (2.0 * c[2] + 3.0 * b * c[3])) * inv_ds_;
+  if (second_derivative != nullptr) {
+    *second_derivative = (2.0 * c[2] + 6.0 * b * c[3]) * (inv_ds_ * inv_ds_);
   }
-  if (derivative != nullptr) {
-    *derivative =
-        (y1 - y0) / ds_ + ((1.0 - 3.0 * a * a) * m0 + (3.0 * b * b - 1.0) * m1) * ds_ / 6.0;
-  }
-  if (second_derivative != nullptr) *second_derivative = a * m0 + b * m1;
 }
 
 double CubicSpline::value(double s) const {

@@ -3,6 +3,7 @@
 // Pure geometry: no I/O, no clocks.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <limits>
 #include <vector>
@@ -28,10 +29,17 @@ class CubicSpline {
   double s_end() const { return s0_ + ds_ * static_cast<double>(values_.size() - 1); }
 
  private:
+  void set_segments();  // inv_ds_ and segments_ from values_ and second_
   double s0_ = 0.0;
   double ds_ = 1.0;
+  double inv_ds_ = 1.0;
   std::vector<double> values_;
   std::vector<double> second_;  // second derivatives at the knots (natural: zero at both ends)
+  // Segment i's cubic in b = (s - s_i) / ds in [0, 1]: c[0] + b (c[1] + b (c[2] + b c[3])), the
+  // spline's own polynomial (from values_ and second_) in Horner form: one contiguous read and
+  // three fused steps per evaluation, the hot path of the dynamics (the lane's curvature at each
+  // RK4 stage).
+  std::vector<std::array<double, 4>> segments_;
 };
 
 // A point of the centreline.

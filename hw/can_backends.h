@@ -1,6 +1,7 @@
 // The backends behind open_can_bus() (internal to hw/; use open_can_bus).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -17,5 +18,7 @@ std::unique_ptr<CanBus> open_udp_link(const std::string& uri, const CanUri& endp
                                       const CanBusOptions& options);
 std::unique_ptr<CanBus> open_mem_bus(const std::string& uri, const std::string& name,
                                      const CanBusOptions& options);
+// The names in the mem: registry: the live buses' and those closed since the last open (tests).
+std::size_t mem_bus_names();
 
 }  // namespace mpog::hw::internal

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <iterator>
 #include <map>
 #include <stdexcept>
 #include <utility>
@@ -28,6 +29,9 @@ struct MemHub {
 };
 
 // name -> hub. A hub lives as long as one of its members (weak_ptr here, shared_ptr in members).
+// Each open drops the names whose hub has gone: a process that opens buses of ever new names (a
+// test rig per input of a fuzz campaign) keeps a registry the size of its live buses, not of every
+// name it ever used (an expired weak_ptr of make_shared keeps the hub's storage).
 std::mutex& registry_mutex() {
   static std::mutex m;
   return m;
@@ -132,6 +136,11 @@ class MemMember final : public CanBus {
 
 }  // namespace
 
+std::size_t mem_bus_names() {
+  std::lock_guard<std::mutex> lock(registry_mutex());
+  return registry().size();
+}
+
 std::unique_ptr<CanBus> open_mem_bus(const std::string& uri, const std::string& name,
                                      const CanBusOptions& options) {
   UniqueFd event_fd(::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC));
@@ -141,7 +150,11 @@ std::unique_ptr<CanBus> open_mem_bus(const std::string& uri, const std::string& 
   std::shared_ptr<MemHub> hub;
   {
     std::lock_guard<std::mutex> lock(registry_mutex());
-    auto& entry = registry()[name];
+    auto& names = registry();
+    for (auto it = names.begin(); it != names.end();) {
+      it = it->second.expired() ? names.erase(it) : std::next(it);
+    }
+    auto& entry = names[name];
     hub = entry.lock();
     if (!hub) {
       hub = std::make_shared<MemHub>();

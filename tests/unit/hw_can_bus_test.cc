@@ -13,6 +13,7 @@
 #include <thread>
 #include <utility>
 
+#include "hw/can_backends.h"
 #include "hw/can_bus.h"
 
 namespace mpog::hw {
@@ -157,6 +158,28 @@ TEST(MemBusTest, DifferentNamesAreDifferentBuses) {
   ASSERT_EQ(a->send(std_frame(1), CanBus::kNoWait), CanStatus::kOk);
   CanFrame f;
   EXPECT_EQ(b->receive(&f, milliseconds(20)), CanStatus::kTimeout);
+}
+
+// A bus name lives as long as a member of it: a process that opens ever new names (a fuzz rig per
+// input) keeps a registry of its live buses, not of every name it used.
+TEST(MemBusTest, ClosedNamesLeaveTheRegistry) {
+  const std::size_t before = internal::mem_bus_names();
+  const std::string kept_uri = unique_mem_uri("registry-kept");
+  auto kept = open_can_bus(kept_uri);
+  for (int i = 0; i < 1000; ++i) {
+    const std::string uri = unique_mem_uri("registry") + "-" + std::to_string(i);  // a new name
+    auto a = open_can_bus(uri);
+    auto b = open_can_bus(uri);
+    ASSERT_EQ(a->send(std_frame(0x100, 1), milliseconds(10)), CanStatus::kOk);
+  }
+  // kept's name, and the last one closed (no open since): not the other 999.
+  EXPECT_LE(internal::mem_bus_names(), before + 2);
+  // A name still open keeps its bus: a new member meets the old one.
+  auto again = open_can_bus(kept_uri);
+  ASSERT_EQ(again->send(std_frame(0x123, 2), milliseconds(10)), CanStatus::kOk);
+  CanFrame f;
+  ASSERT_EQ(kept->receive(&f, milliseconds(100)), CanStatus::kOk);
+  EXPECT_EQ(f.id, 0x123U);
 }
 
 TEST(MemBusTest, FiltersSelectFrames) {

@@ -115,6 +115,56 @@ TEST(CubicSplineTest, DerivativesMatchCentralFiniteDifferences) {
   }
 }
 
+// The oracle: the natural spline's second derivatives from its tridiagonal system, solved here by
+// dense Gaussian elimination, and the textbook form a y0 + b y1 + ((a^3 - a) m0 + (b^3 - b) m1)
+// ds^2 / 6 with its derivatives; the spline's Horner segments agree to rounding.
+TEST(CubicSplineTest, SegmentsAreTheTextbookNaturalSplineToRounding) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> value(-2.0, 2.0);
+  const int n = 12;
+  const double s0 = -0.7, ds = 0.35;
+  std::vector<double> y(n);
+  for (double& v : y) v = value(rng);
+  const CubicSpline spline(s0, ds, y);
+  // M[0] = M[n-1] = 0; M[i-1] + 4 M[i] + M[i+1] = 6 (y[i+1] - 2 y[i] + y[i-1]) / ds^2.
+  const int m = n - 2;
+  std::vector<std::vector<double>> a(m, std::vector<double>(m + 1, 0.0));
+  for (int i = 0; i < m; ++i) {
+    a[i][i] = 4.0;
+    if (i > 0) a[i][i - 1] = 1.0;
+    if (i + 1 < m) a[i][i + 1] = 1.0;
+    a[i][m] = 6.0 * (y[i + 2] - 2.0 * y[i + 1] + y[i]) / (ds * ds);
+  }
+  for (int c = 0; c < m; ++c) {
+    for (int r = c + 1; r < m; ++r) {
+      const double f = a[r][c] / a[c][c];
+      for (int k = c; k <= m; ++k) a[r][k] -= f * a[c][k];
+    }
+  }
+  std::vector<double> M(n, 0.0);
+  for (int r = m - 1; r >= 0; --r) {
+    double sum = a[r][m];
+    for (int k = r + 1; k < m; ++k) sum -= a[r][k] * M[k + 1];
+    M[r + 1] = sum / a[r][r];
+  }
+  std::uniform_real_distribution<double> where(spline.s_begin(), spline.s_end());
+  for (int trial = 0; trial < 500; ++trial) {
+    const double s = trial == 0 ? spline.s_end() : where(rng);
+    const int i = std::min(n - 2, static_cast<int>(std::floor((s - s0) / ds)));
+    const double b = (s - s0) / ds - i, aa = 1.0 - b;
+    const double v = aa * y[i] + b * y[i + 1] +
+                     ((aa * aa * aa - aa) * M[i] + (b * b * b - b) * M[i + 1]) * ds * ds / 6.0;
+    const double d = (y[i + 1] - y[i]) / ds +
+                     ((1.0 - 3.0 * aa * aa) * M[i] + (3.0 * b * b - 1.0) * M[i + 1]) * ds / 6.0;
+    const double dd = aa * M[i] + b * M[i + 1];
+    double gv = 0.0, gd = 0.0, gdd = 0.0;
+    spline.evaluate(s, &gv, &gd, &gdd);
+    EXPECT_NEAR(gv, v, 1e-13 * (1.0 + std::abs(v))) << "s=" << s;
+    EXPECT_NEAR(gd, d, 1e-12 * (1.0 + std::abs(d))) << "s=" << s;
+    EXPECT_NEAR(gdd, dd, 1e-11 * (1.0 + std::abs(dd))) << "s=" << s;
+  }
+}
+
 TEST(CubicSplineTest, ExtendsLinearlyOutsideTheRange) {
   const CubicSpline spline = SineSpline(0.1, 20);
   for (const double edge : {spline.s_begin(), spline.s_end()}) {
