@@ -111,6 +111,11 @@ DomainClaim DomainClaim::acquire(int lo, int hi, int first, const std::string& l
   throw std::runtime_error(msg.str());
 }
 
+DomainClaim DomainClaim::acquire(int lo, int hi, const std::string& lock_dir) {
+  const int span = std::max(1, hi - lo + 1);  // a bad range: the first acquire names it
+  return acquire(lo, hi, lo + static_cast<int>(::getpid() % span), lock_dir);
+}
+
 DomainClaim::DomainClaim(DomainClaim&& other) noexcept
     : domain_(std::exchange(other.domain_, -1)), fd_(std::exchange(other.fd_, -1)) {}
 

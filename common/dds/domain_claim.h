@@ -47,6 +47,9 @@ class DomainClaim {
   // std::invalid_argument for a range outside [0, kMaxDomainId] or first outside it, and
   // std::runtime_error naming the range and lock_dir when no domain of it is free.
   static DomainClaim acquire(int lo, int hi, int first, const std::string& lock_dir);
+  // The same from first = lo + this process's pid mod (hi - lo + 1), so that runs started
+  // together spread over the range (what mpog-monitor claim-domain and the tests use).
+  static DomainClaim acquire(int lo, int hi, const std::string& lock_dir);
 
   DomainClaim(const DomainClaim&) = delete;
   DomainClaim& operator=(const DomainClaim&) = delete;

@@ -7,9 +7,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <exception>
-#include <optional>
 #include <string>
-#include <vector>
 
 #include "cli/app.h"
 #include "common/dds/domain_claim.h"
@@ -75,9 +73,7 @@ int run_claim_domain(int argc, char** argv) {
     return kExitUsage;
   }
   try {
-    const int span = o.hi - o.lo + 1;
-    dds::DomainClaim claim =
-        dds::DomainClaim::acquire(o.lo, o.hi, o.lo + static_cast<int>(getpid() % span), o.lock_dir);
+    dds::DomainClaim claim = dds::DomainClaim::acquire(o.lo, o.hi, o.lock_dir);
     claim.keep_across_exec();
     const std::string domain = std::to_string(claim.domain());
     if (::setenv("MPOG_DDS_DOMAIN", domain.c_str(), 1) != 0) {

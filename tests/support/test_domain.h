@@ -3,17 +3,13 @@
 // beside them) never share a domain. Link mpog_dds_domain_claim.
 #pragma once
 
-#include <unistd.h>
-
 #include "common/dds/domain_claim.h"
 
 namespace mpog::test {
 
 // A fresh claim, for a test that runs several stacks one after another.
 inline dds::DomainClaim ClaimTestDomain() {
-  constexpr int kSpan = dds::kClaimLastDomain - dds::kClaimFirstDomain + 1;
   return dds::DomainClaim::acquire(dds::kClaimFirstDomain, dds::kClaimLastDomain,
-                                   dds::kClaimFirstDomain + static_cast<int>(getpid() % kSpan),
                                    dds::default_claim_dir());
 }
 
