@@ -19,23 +19,39 @@ d=$(claim -- sh -c 'echo "$MPOG_DDS_DOMAIN"')
 rc=0; claim -- sh -c 'exit 7' || rc=$?
 [[ $rc -eq 7 ]] || fail "the command's exit 7 came back as $rc"
 
-# 2. Held: a command holding domain d keeps the next claim off it until it exits. The range
-# d..d+1 from an unbound d (claimed just now); d+1 may have bound ports, then nothing is free.
-d=$(claim --range 150..169 -- sh -c 'echo "$MPOG_DDS_DOMAIN"')
-"$bin/mpog-monitor" claim-domain --lock-dir "$tmp" --range "$d..$d" -- sleep 60 &  # $!: sleep itself
-holder=$!
-for _ in $(seq 200); do
-  rc=0; claim --range "$d..$d" -- true 2>"$tmp/held.err" || rc=$?
-  [[ $rc -eq 1 ]] && break
-  sleep 0.05
+# 2. Held: a command holding domain d keeps the next claim off it until it exits. The holder
+# says it holds d by writing a file; a holder that found d taken meanwhile (any UDP socket on
+# d's ports does that: domains from 102 on lie in the kernel's ephemeral port range, so a
+# passing socket of another process can) exits 1, and the step starts over from another d.
+# The range d..d+1 from a held d: d+1 may have bound ports, then nothing is free.
+for _ in $(seq 20); do
+  d=$(claim --range 150..169 -- sh -c 'echo "$MPOG_DDS_DOMAIN"')
+  rm -f "$tmp/holding"
+  "$bin/mpog-monitor" claim-domain --lock-dir "$tmp" --range "$d..$d" -- \
+    sh -c 'echo "$MPOG_DDS_DOMAIN" >"$1.new" && mv "$1.new" "$1" && exec sleep 60' sh "$tmp/holding" \
+    2>"$tmp/holder.err" &  # $!: the exec'd command, sleep at the end
+  holder=$!
+  while [[ ! -e $tmp/holding ]] && kill -0 "$holder" 2>/dev/null; do sleep 0.02; done
+  [[ -e $tmp/holding ]] && break
+  wait "$holder" 2>/dev/null || true; holder=""
 done
+[[ -n $holder ]] || fail "no holder of a domain in 150..169 in 20 tries: $(cat "$tmp/holder.err")"
+[[ $(cat "$tmp/holding") -eq $d ]] || fail "the holder of $d..$d holds $(cat "$tmp/holding")"
+rc=0; claim --range "$d..$d" -- true 2>"$tmp/held.err" || rc=$?
 [[ $rc -eq 1 ]] || fail "domain $d: a second claim while it is held exited $rc"
 grep -q "no free DDS domain in $d..$d (each is claimed in $tmp" "$tmp/held.err" \
   || fail "a full range: $(cat "$tmp/held.err")"
 rc=0; e=$(claim --range "$d..$((d + 1))" -- sh -c 'echo "$MPOG_DDS_DOMAIN"' 2>/dev/null) || rc=$?
 [[ ( $rc -eq 0 && $e -eq $((d + 1)) ) || $rc -eq 1 ]] || fail "beside the held $d: exit $rc, domain '$e'"
 kill "$holder"; wait "$holder" 2>/dev/null || true; holder=""
-e=$(claim --range "$d..$d" -- sh -c 'echo "$MPOG_DDS_DOMAIN"') || fail "domain $d not free after its holder exited"
+# Free again once its holder has exited (a passing socket on its ports may delay that: retried).
+for _ in $(seq 100); do
+  rc=0; e=$(claim --range "$d..$d" -- sh -c 'echo "$MPOG_DDS_DOMAIN"' 2>"$tmp/free.err") || rc=$?
+  [[ $rc -eq 0 ]] && break
+  grep -q "has a UDP socket bound to its ports" "$tmp/free.err" || break
+  sleep 0.05
+done
+[[ $rc -eq 0 ]] || fail "domain $d not free after its holder exited: $(cat "$tmp/free.err")"
 [[ $e -eq $d ]] || fail "claimed $e from $d..$d"
 
 # 3. A socket on one of d's ports (as a participant of d started without a claim binds): skipped.
