@@ -105,6 +105,8 @@ void validate(const SimOptions& o) {
   MPOG_THROW_UNLESS(std::isfinite(o.fault.duration_s) && o.fault.duration_s >= 0,
                     "the fault's duration must be >= 0 s, got " << o.fault.duration_s);
   MPOG_THROW_UNLESS(std::isfinite(o.restart_s), "restart_s must be finite, got " << o.restart_s);
+  MPOG_THROW_UNLESS(std::isfinite(o.hold_timeout_s) && o.hold_timeout_s > 0,
+                    "the hold's timeout must be > 0 s, got " << o.hold_timeout_s);
 }
 
 namespace {
@@ -160,6 +162,8 @@ class Perturber {
  public:
   Perturber(const SimOptions& o, std::mt19937_64* rng, int64_t t0_ns, int64_t slot_ns)
       : o_(o), rng_(rng), t0_ns_(t0_ns), slot_ns_(slot_ns) {}
+  // The run's t = 0 (the plant's release): the sine's phase and the noise's slots count from it.
+  void start_at(int64_t t0_ns) { t0_ns_ = t0_ns; }
   double accel(int64_t t_ns) {
     const double t = static_cast<double>(t_ns - t0_ns_) * 1e-9;
     if (o_.perturb == Perturbation::kSine) {
@@ -262,7 +266,8 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   const int64_t tracker_fallback_ns = state_ns * 3 / 2;  // as mpog-tracker: 1.5 periods
   // Stamps must be > 0 (the nodes' checks): simulated time starts at 1 s.
   const int64_t t0 = 1'000'000'000;
-  const int64_t end_ns = t0 + to_ns(o.duration_s);
+  // The run's end: duration_s after the release (SimOptions::hold), at t0 without a hold.
+  int64_t end_ns = o.hold ? t0 + to_ns(o.hold_timeout_s + o.duration_s) : t0 + to_ns(o.duration_s);
 
   // The plant: both cars on their lanes, each with an emulated VESC on its own mem: bus.
   sim::PlantConfig pc;
@@ -294,6 +299,8 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   sim::Plant plant(pc, t0);
   sim::PlantRunnerOptions ro;
   ro.state_rate_hz = rates.state_hz;
+  ro.hold_until_commanded = o.hold;
+  ro.hold_timeout_s = o.hold_timeout_s;
   sim::PlantRunner runner(&plant, std::move(plant_buses), ro);
   sim::PlantRunnerStats plant_stats;
 
@@ -353,10 +360,33 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
   const int fk = fault.car;
   const bool kill = fault.kind == FaultKind::kKillFarm || fault.kind == FaultKind::kKillPlanner ||
                     fault.kind == FaultKind::kKillTracker;
-  const int64_t fault_at = t0 + to_ns(fault.at_s);
-  const int64_t fault_end = fault.kind == FaultKind::kNone ? INT64_MAX
-                            : kill ? (o.restart_s >= 0 ? fault_at + to_ns(o.restart_s) : INT64_MAX)
-                                   : fault_at + to_ns(fault.duration_s);
+  // From the release (the run's t = 0); nothing is active before it.
+  int64_t fault_at = INT64_MAX;
+  int64_t fault_end = INT64_MAX;
+  int64_t release_ns = -1;  // the run's t = 0: when the plant released the cars
+  auto start_run = [&](int64_t t) {
+    release_ns = t;
+    end_ns = t + to_ns(o.duration_s);
+    fault_at = t + to_ns(fault.at_s);
+    fault_end = fault.kind == FaultKind::kNone ? INT64_MAX
+                : kill ? (o.restart_s >= 0 ? fault_at + to_ns(o.restart_s) : INT64_MAX)
+                       : fault_at + to_ns(fault.duration_s);
+    perturber.start_at(t);
+  };
+  // The plant's wake-up at t: held (nothing moves) until every car's stack has commanded or the
+  // hold's timeout, then released at that instant; a released plant integrates to t.
+  const int64_t hold_end = t0 + to_ns(o.hold_timeout_s);
+  auto pump = [&](int64_t t) {
+    if (!runner.held()) {
+      runner.pump(t, &plant_stats, nullptr);
+      return;
+    }
+    if (runner.pump_held(t, &plant_stats, nullptr) || t >= hold_end) {
+      runner.release(t, t0, &plant_stats);
+      start_run(t);
+    }
+  };
+  if (!runner.held()) start_run(t0);
   auto active = [&](FaultKind k, int64_t t) {
     return fault.kind == k && t >= fault_at && t < fault_end;
   };
@@ -383,7 +413,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
 
   SimResult r;
   double ne_ms_total = 0.0;
-  if (o.record) r.trace.reserve(static_cast<size_t>((end_ns - t0) / policy_ns + 2));
+  if (o.record) r.trace.reserve(static_cast<size_t>(to_ns(o.duration_s) / policy_ns + 2));
 
   for (int64_t t = t0; t <= end_ns; t += plant_ns) {
     clock.set_ns(t);
@@ -406,13 +436,14 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
     }
     if (can_out(t)) drain(plant_end);
     // The plant: commands on the buses applied, whole steps to t, the VESCs' STATUS frames.
-    runner.pump(t, &plant_stats, nullptr);
+    pump(t);
     const int64_t since = t - t0;
     if (since % state_ns == 0) {
       for (int i = 0; i < N; ++i) {
         nodes::VehicleState s = plant.output(i);
         s.stamp_ns = t;
         s.seq = state_seq[static_cast<std::size_t>(i)]++;
+        if (runner.held()) s.flags |= nodes::kStateHeld;
         states.publish(t, s);
       }
     }
@@ -473,7 +504,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
     }
     if (commanded) {
       if (can_out(t)) drain(plant_end);
-      runner.pump(t, &plant_stats, nullptr);  // the commands reach the VESCs now
+      pump(t);  // the commands reach the VESCs now
     }
     // The farms and the planners at their rates, from what they have received.
     if (since % ne_ns == 0) {
@@ -492,6 +523,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
         modes.publish(t, m);
       }
     }
+    const bool running = release_ns >= 0;  // the trace and the fault's effect from the release
     if (since % policy_ns == 0) {
       SimTick tick;
       for (int k = 0; k < N; ++k) {
@@ -535,11 +567,11 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
         tick.x.segment<car::kStateDim>(CarDims<N>::state_offset(k)) = x;
         tick.accel_mps2[ks] = plant.output(k).accel_mps2;
         tick.steer_rate_radps[ks] =
-            r.trace.empty() ? 0.0 : (x[car::kZeta] - last_zeta[ks]) * rates.planner_hz;
+            !running || r.trace.empty() ? 0.0 : (x[car::kZeta] - last_zeta[ks]) * rates.planner_hz;
         last_zeta[ks] = x[car::kZeta];
       }
-      tick.t_s = static_cast<double>(since) * 1e-9;
-      for (int a = 0; a < N && r.first_collision_s < 0; ++a) {
+      tick.t_s = static_cast<double>(t - release_ns) * 1e-9;
+      for (int a = 0; a < N && running && r.first_collision_s < 0; ++a) {
         for (int b = a + 1; b < N; ++b) {
           const CarState& xa = plant.state(a);
           const CarState& xb = plant.state(b);
@@ -565,7 +597,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
               static_cast<double>(t - std::max(fault_end, stopped_ns)) * 1e-9;
         }
       }
-      if (o.record) r.trace.push_back(tick);
+      if (o.record && running) r.trace.push_back(tick);
     }
     beliefs.deliver(t, [&](const nodes::Belief& b) { recorder.on_belief(b); });
     statuses.deliver(t, [&](const nodes::TrackerStatus& s) {
@@ -619,6 +651,8 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
     r.safety_overrides += c.tracker->status().safety_overrides;
   }
   r.fault_samples_lost = lost;
+  r.hold_s = plant_stats.hold_s;
+  r.hold_timed_out = plant_stats.hold_timed_out;
   if (fault.kind != FaultKind::kNone && !r.fault_stopped && end_ns >= fault_end) {
     r.fault_time_to_recover_s = 0.0;  // it never stopped
   }

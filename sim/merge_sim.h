@@ -18,6 +18,7 @@
 #include "common/merge_scenario.h"
 #include "common/planner.h"
 #include "nodes/merge_recorder.h"
+#include "sim/plant_runner.h"
 
 namespace mpog {
 
@@ -112,11 +113,20 @@ struct SimOptions {
   // The farms spread their first solves over ticks (FarmParams::spread_first_solves), as the
   // stack's NE farm can (its key spread_first_solves) so that no tick waits for a whole cold solve.
   // Off by default here: the simulator's solves take no simulated time, so the modes exist at the
-  // first tick; on, the cars start as on the stack, without plans for the first few farm ticks
-  // (docs/stack.md).
+  // first tick; on, the first plans come a few farm ticks later, as on the stack (the hold below
+  // keeps the cars at their starts meanwhile; docs/stack.md).
   bool spread_first_solves = false;
   double merged_margin_m = 0.5;  // success: every car this far past the merge point
   bool record = true;            // keep the per-tick trace (CSV, plots, belief)
+  // The plant holds the cars at their starts until every car's stack has sent its VESC a motor
+  // command (its first plan reached its tracker), as mpog-plant --wait-commands does under
+  // deploy/launch.sh (sim/plant_runner.h, the same code): the nodes run, the states carry
+  // kStateHeld, nothing moves. The run (duration_s, the fault's at_s, the trace's t = 0, the
+  // perturbation's phase, the recorder's outcome) counts from the release, as the stack's does.
+  // At most hold_timeout_s, then the run starts anyway. false: the cars start at once, at speed,
+  // before any plan (the simulator before the stack had its hold).
+  bool hold = true;
+  double hold_timeout_s = sim::kDefaultHoldTimeoutS;
 };
 
 // Throws std::invalid_argument naming the offending option.
@@ -189,6 +199,10 @@ struct SimResult {
   double fault_time_to_stop_s = -1.0;
   double fault_time_to_recover_s = -1.0;
   int64_t fault_samples_lost = 0;
+  // SimOptions::hold: how long the cars were held (simulated time), and whether the timeout ended
+  // the hold before every car's stack commanded.
+  double hold_s = 0.0;
+  bool hold_timed_out = false;
   double wall_s = 0.0;         // wall time of the run
   std::vector<SimTick> trace;  // one per policy tick (when record)
 };

@@ -124,7 +124,7 @@ struct Options {
   bool dds = true;
   int wait_readers = 0;        // hold the start until this many VehicleState readers matched
   bool wait_commands = false;  // ... and then until every car on a bus has a motor command
-  double wait_timeout_s = 10.0;
+  double wait_timeout_s = sim::kDefaultHoldTimeoutS;
   bool status_on_command = false;
   bool print_cars = false;
   std::string log_level = "info";

@@ -70,6 +70,7 @@ PlantRunner::PlantRunner(Plant* plant, std::vector<PlantBus> buses,
       bus_of_[static_cast<std::size_t>(car)] = static_cast<int>(b);
     }
   }
+  held_ = options_.hold_until_commanded && cars_on_buses() > 0;
 }
 
 void PlantRunner::drain(std::size_t b, int64_t now_ns, PlantRunnerStats* stats) {
@@ -130,6 +131,22 @@ void PlantRunner::pump(int64_t now_ns, PlantRunnerStats* stats, const EventSink&
   hand_events(stats, on_event);
 }
 
+bool PlantRunner::pump_held(int64_t now_ns, PlantRunnerStats* stats, const EventSink& on_event) {
+  for (std::size_t b = 0; b < buses_.size(); ++b) drain(b, now_ns, stats);
+  send_status(now_ns, stats);
+  hand_events(stats, on_event);
+  return cars_commanded() == cars_on_buses();
+}
+
+void PlantRunner::release(int64_t now_ns, int64_t hold0_ns, PlantRunnerStats* stats) {
+  const int commanded = cars_commanded();
+  stats->hold_s = static_cast<double>(now_ns - hold0_ns) * 1e-9;
+  stats->hold_timed_out = commanded < cars_on_buses();
+  stats->cars_commanded_at_release = commanded;
+  held_ = false;
+  plant_->restart_at(now_ns);
+}
+
 void PlantRunner::hand_events(PlantRunnerStats* stats, const EventSink& on_event) {
   PlantEvent events[16];
   int n = 0;
@@ -180,7 +197,7 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
   const int64_t step_ns = plant_->step_ns();
   const auto state_period_ns = static_cast<int64_t>(std::llround(1e9 / options_.state_rate_hz));
   int64_t next_state = runtime::monotonic_ns();
-  if (options_.hold_until_commanded && cars_on_buses() > 0) {
+  if (held_) {
     // The hold: commands reach the VESCs, STATUS frames go out, states are published (held()),
     // nothing moves.
     const int64_t hold0 = runtime::monotonic_ns();
@@ -189,18 +206,8 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
             ? hold0 + static_cast<int64_t>(std::llround(options_.hold_timeout_s * 1e9))
             : std::numeric_limits<int64_t>::max();
     int64_t now = hold0;
-    held_ = true;
     while (!stop.load(std::memory_order_relaxed)) {
-      for (std::size_t b = 0; b < buses_.size(); ++b) drain(b, now, &stats);
-      send_status(now, &stats);
-      hand_events(&stats, on_event);
-      const int commanded = cars_commanded();
-      if (commanded == cars_on_buses() || now >= hold_end) {
-        stats.hold_s = static_cast<double>(now - hold0) * 1e-9;
-        stats.hold_timed_out = commanded < cars_on_buses();
-        stats.cars_commanded_at_release = commanded;
-        break;
-      }
+      if (pump_held(now, &stats, on_event) || now >= hold_end) break;
       if (now >= next_state) {  // not counted in state_samples (the run's rate)
         if (on_state) on_state(now);
         next_state += state_period_ns;
@@ -210,11 +217,10 @@ PlantRunnerStats PlantRunner::run(const std::atomic<bool>& stop, const StateSink
       ++stats.wakeups;
       now = runtime::monotonic_ns();
     }
-    held_ = false;
-    const int64_t release = runtime::monotonic_ns();
-    plant_->restart_at(release);
-    next_state = release;
-    if (on_release && !stop.load(std::memory_order_relaxed)) on_release(release, stats);
+    const int64_t release_ns = runtime::monotonic_ns();
+    release(release_ns, hold0, &stats);
+    next_state = release_ns;
+    if (on_release && !stop.load(std::memory_order_relaxed)) on_release(release_ns, stats);
   }
   const int64_t wall0 = runtime::monotonic_ns();
   const int64_t cpu0 = clock_ns(CLOCK_PROCESS_CPUTIME_ID);

@@ -12,7 +12,8 @@
 // VESCs, sends their STATUS frames and calls the state sink at the state rate (held() true), but
 // integrates nothing, until every car on a bus has received a motor command (its stack has
 // planned: a tracker commands nothing before its first plan) or hold_timeout_s has passed; then
-// the plant's time starts (Plant::restart_at) and the duration counts from there.
+// the plant's time starts (Plant::restart_at) and the duration counts from there. The simulator
+// (sim/merge_sim.h) holds its cars the same way, in simulated time: pump_held() and release().
 //
 // Allocation-free once running (the sinks are the caller's business).
 #pragma once
@@ -35,6 +36,10 @@ struct PlantBus {
   std::unique_ptr<hw::CanBus> bus;
   std::vector<int> cars;  // indices into the plant's cars whose VESC sits on this bus
 };
+
+// How long a hold waits for every car's command before it starts the run anyway (mpog-plant's
+// --wait-timeout-s default, the simulator's SimOptions::hold_timeout_s).
+inline constexpr double kDefaultHoldTimeoutS = 10.0;
 
 struct PlantRunnerOptions {
   double state_rate_hz = 100.0;
@@ -93,11 +98,22 @@ class PlantRunner {
   // (sim/merge_sim.h) at each simulated instant. Allocation-free (the sink aside).
   void pump(int64_t now_ns, PlantRunnerStats* stats, const EventSink& on_event);
 
+  // One wake-up of the hold at now_ns: every bus drained into the VESCs (commands applied at
+  // now_ns), their due STATUS frames sent, the events handed on; nothing integrates. True when
+  // every car on a bus has been sent a motor command: the hold may end (release()). run() calls it
+  // while it holds, the simulator at each simulated instant of its hold. Allocation-free.
+  bool pump_held(int64_t now_ns, PlantRunnerStats* stats, const EventSink& on_event);
+  // Ends the hold at now_ns: the plant's time starts there (Plant::restart_at), held() is false,
+  // and `stats` gets hold_s (from `hold0_ns`, when the hold began), hold_timed_out (not every car
+  // was commanded) and cars_commanded_at_release.
+  void release(int64_t now_ns, int64_t hold0_ns, PlantRunnerStats* stats);
+
   // Runs until `stop` is set or the duration has passed (from the release, with a hold).
   PlantRunnerStats run(const std::atomic<bool>& stop, const StateSink& on_state,
                        const EventSink& on_event, const ReleaseSink& on_release = {});
 
-  // True while run() holds the cars at their starts (the state sink marks their states).
+  // True while the cars are held at their starts (the state sink marks their states): from the
+  // construction with hold_until_commanded and a car on a bus, until release().
   bool held() const { return held_; }
   // Cars on a bus whose VESC has been sent a motor command, and cars on a bus.
   int cars_commanded() const;

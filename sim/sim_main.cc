@@ -180,7 +180,8 @@ void print_merge_json(const SimResult& r, const std::vector<std::string>& mode_k
       "\"samples_lost\":%lld},\"num_cars\":%d,\"pass_order\":%s,\"accel_tv\":%s,"
       "\"peak_jerk_mps3\":%s,\"num_modes\":%d,\"valid_modes_final\":%d,\"mode_orders\":%s,"
       "\"ego_dominant_amplitude_mps2\":%.6g,\"ego_dominant_frequency_hz\":%.4g,"
-      "\"ego_oscillation_amplitude_mps2\":%.6g,\"ego_oscillation_frequency_hz\":%.4g}\n",
+      "\"ego_oscillation_amplitude_mps2\":%.6g,\"ego_oscillation_frequency_hz\":%.4g,"
+      "\"hold_s\":%.3f,\"hold_timed_out\":%s}\n",
       r.success ? "true" : "false", r.collision ? "true" : "false", r.freeze ? "true" : "false",
       r.min_dist_m, order,
       r.time_to_merge_s < 0 ? "null" : std::to_string(r.time_to_merge_s).c_str(), r.accel_tv[0],
@@ -195,7 +196,7 @@ void print_merge_json(const SimResult& r, const std::vector<std::string>& mode_k
       json_list(r.peak_jerk_mps3.data(), r.num_cars, "%.3f").c_str(),
       static_cast<int>(mode_keys.size()), r.valid_modes_final, keys.c_str(),
       r.ego_dominant.amplitude, r.ego_dominant.frequency_hz, r.ego_oscillation.amplitude,
-      r.ego_oscillation.frequency_hz);
+      r.ego_oscillation.frequency_hz, r.hold_s, r.hold_timed_out ? "true" : "false");
 }
 
 // The order key of each of car 0's modes (its strategy's passing orders of the scenario's
@@ -533,6 +534,11 @@ int main_merge(int argc, char** argv) {
             "the farms spread their first solves over ticks as the stack's do (default: at once, "
             "the simulator's solves taking no time)",
             [&] { o.spread_first_solves = true; });
+  cli::flag(*app, "--no-hold",
+            "start the cars at once, at speed, before any plan (default: the plant holds them "
+            "until every car's stack has commanded, as mpog-plant --wait-commands under "
+            "deploy/launch.sh; the run counts from the release)",
+            [&] { o.hold = false; });
   cli::flag(*app, "--json", "one JSON object instead of the text", [&] { json = true; });
   cli::value(*app, "--csv", "FILE", "write the per-tick trace",
              [&](const std::string&, const char* next) { csv = next; });
@@ -594,17 +600,18 @@ int main_merge(int argc, char** argv) {
     std::printf(
         "%d cars (%s): %s  (collision %s, freeze %s, min distance %.3f m, passing order %s,"
         " all merged at %.2f s)\n  car 0's final belief over its modes: %s (%d of %zu valid at "
-        "the last solve); %lld NE solves, %.3f ms mean\n",
+        "the last solve); %lld NE solves, %.3f ms mean\n  held %.3f s at the start%s\n",
         r.num_cars, strategies.c_str(), r.success ? "SUCCESS" : "FAILURE",
         r.collision ? "yes" : "no", r.freeze ? "yes" : "no", r.min_dist_m,
         pass.empty() ? "none" : pass.c_str(), r.time_to_merge_s, belief.c_str(),
-        r.valid_modes_final, keys.size(), static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean);
+        r.valid_modes_final, keys.size(), static_cast<long long>(r.ne_solves), r.ne_solve_ms_mean,
+        r.hold_s, r.hold_timed_out ? " (timed out: not every car's stack commanded)" : "");
   } else {
     std::printf(
         "ego %s vs other %s: %s  (collision %s, freeze %s, min distance %.3f m, order %s,"
         " merged at %.2f s)\n  acceleration total variation: ego %.3f, other %.3f m/s^2;"
         " peak jerk ego %.1f, other %.1f m/s^3\n  ego's final belief (ego first, other "
-        "first): %.3f %.3f; %lld NE solves, %.3f ms mean\n",
+        "first): %.3f %.3f; %lld NE solves, %.3f ms mean\n  held %.3f s at the start%s\n",
         to_string(o.strategy[0]), to_string(o.strategy[1]), r.success ? "SUCCESS" : "FAILURE",
         r.collision ? "yes" : "no", r.freeze ? "yes" : "no", r.min_dist_m,
         r.merge_order > 0   ? "ego first"
@@ -612,7 +619,8 @@ int main_merge(int argc, char** argv) {
                             : "none",
         r.time_to_merge_s, r.accel_tv[0], r.accel_tv[1], r.peak_jerk_mps3[0], r.peak_jerk_mps3[1],
         r.belief_final[0], r.belief_final[1], static_cast<long long>(r.ne_solves),
-        r.ne_solve_ms_mean);
+        r.ne_solve_ms_mean, r.hold_s,
+        r.hold_timed_out ? " (timed out: not every car's stack commanded)" : "");
   }
   return 0;
 }

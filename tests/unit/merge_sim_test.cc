@@ -293,8 +293,11 @@ TEST(MergeSim, LaneZonesOfAMergeAndOfAnIntersection) {
 }
 
 // The same crossing with the farms spreading their first solves (mpog-ne-farm spread_first_solves):
-// the modes come after four farm ticks, the cars start without plans (their VESCs brake them) and
-// cross later, still with no contact (every car past the box by 4.3 s).
+// the modes come farm ticks later, and the plant holds the cars at their starts until then (as
+// mpog-plant --wait-commands), so the spread lengthens the hold by whole farm periods and the
+// crossing from the release is the one-shot solve's: no contact, the same time to cross within a
+// planner tick or two. (Before the simulator had the hold, the cars started without plans, their
+// VESCs braked them, and they crossed later.)
 TEST(MergeSim, ThreeCarsStillCrossWithTheStacksSpreadFirstSolves) {
   for (const uint64_t seed : {1}) {  // one seed: four merges of three cars are too slow under ASan
     SimOptions o = options(Strategy::kMpogames, Strategy::kMpogames, seed);
@@ -308,7 +311,10 @@ TEST(MergeSim, ThreeCarsStillCrossWithTheStacksSpreadFirstSolves) {
     EXPECT_EQ(r.pass_order.size(), 3u) << "seed " << seed;
     SimOptions at_once = o;
     at_once.spread_first_solves = false;
-    EXPECT_GT(r.time_to_merge_s, run_merge(at_once).time_to_merge_s) << "seed " << seed;
+    const SimResult a = run_merge(at_once);
+    EXPECT_GE(r.hold_s, a.hold_s + 0.1 - 1e-9) << "seed " << seed;  // at least a farm period more
+    EXPECT_NEAR(std::fmod(r.hold_s - a.hold_s + 1e-9, 0.1), 0.0, 1e-6) << "seed " << seed;
+    EXPECT_NEAR(r.time_to_merge_s, a.time_to_merge_s, 0.05) << "seed " << seed;
   }
 }
 
@@ -368,6 +374,53 @@ TEST(MergeSim, AFaultOnACarTheScenarioDoesNotHaveIsRefused) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("got 2"), std::string::npos) << e.what();
   }
+}
+
+// The plant's hold (SimOptions::hold, the same PlantRunner code as mpog-plant --wait-commands):
+// nothing moves before every car's first plan has reached its tracker, and the run counts from the
+// release. With 200 ms of plan delay the first plans are 200 ms late: held, the cars are at their
+// starts when the run begins; without the hold they drive 200 ms at speed on no plan first.
+TEST(MergeSim, ThePlantHoldsTheCarsUntilEveryStackCommands) {
+  SimOptions o = options(Strategy::kMpogames, Strategy::kYield, 3);
+  o.duration_s = 2.0;
+  o.plan_delay_s = 0.2;
+  const SimResult held = run_merge(o);
+  EXPECT_GE(held.hold_s, 0.2);
+  EXPECT_LT(held.hold_s, 0.3);
+  EXPECT_FALSE(held.hold_timed_out);
+  ASSERT_FALSE(held.trace.empty());
+  EXPECT_GE(held.trace.front().t_s, 0.0);
+  EXPECT_LT(held.trace.front().t_s, 0.02 + 1e-9);  // the first planner tick after the release
+  // The run is duration_s long from the release.
+  EXPECT_NEAR(held.trace.back().t_s, o.duration_s, 0.02 + 1e-9);
+  o.hold = false;
+  const SimResult at_once = run_merge(o);
+  EXPECT_EQ(at_once.hold_s, 0.0);
+  ASSERT_GT(at_once.trace.size(), 11u);
+  const std::vector<CarStart> starts = merge_starts(load_merge_setup(o.scenario), o.seed);
+  for (int k = 0; k < 2; ++k) {
+    const int off = MergeDims::state_offset(k);
+    const CarStart& start = starts[static_cast<std::size_t>(k)];
+    // Held: at the first tick after the release the car is at most a tick's drive (< 20 ms at
+    // ~2 m/s) from its start.
+    EXPECT_NEAR(held.trace.front().x[off + car::kS], start.s_m, 0.05) << "car " << k;
+    // At once: 0.2 s in, the car has coasted ~0.4 m at its start speed before its first plan.
+    EXPECT_NEAR(at_once.trace[10].t_s, 0.2, 1e-9);
+    EXPECT_GT(at_once.trace[10].x[off + car::kS] - start.s_m, 0.3) << "car " << k;
+  }
+}
+
+// A hold that times out (a car's stack that never plans) starts the run anyway, as mpog-plant does.
+TEST(MergeSim, AHoldThatTimesOutStartsTheRunAnyway) {
+  SimOptions o = options(Strategy::kMpogames, Strategy::kYield, 3);
+  o.duration_s = 1.0;
+  o.plan_delay_s = 0.5;
+  o.hold_timeout_s = 0.1;
+  const SimResult r = run_merge(o);
+  EXPECT_TRUE(r.hold_timed_out);
+  EXPECT_NEAR(r.hold_s, 0.1, 1e-9);
+  ASSERT_FALSE(r.trace.empty());
+  EXPECT_NEAR(r.trace.back().t_s, o.duration_s, 0.02 + 1e-9);
 }
 
 TEST(MergeSim, BadOptionsNameTheValue) {
