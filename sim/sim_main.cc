@@ -332,6 +332,15 @@ void add_delay_options(CLI::App& app, SimOptions* o) {
              });
 }
 
+// --no-hold (merge, matrix, faults, study): SimOptions::hold off.
+void add_hold_option(CLI::App& app, SimOptions* o) {
+  cli::flag(app, "--no-hold",
+            "start the cars at once, at speed, before any plan (default: the plant holds them "
+            "until every car's stack has commanded, as mpog-plant --wait-commands under "
+            "deploy/launch.sh; the run counts from the release)",
+            [o] { o->hold = false; });
+}
+
 // Exits 2 naming the value when a delay is negative or longer than the scenario's horizon.
 void check_delays(const MergeSetup& setup, const SimOptions& o) {
   const double horizon_s = setup.scenario.horizon * setup.scenario.dt_s;
@@ -422,6 +431,7 @@ int main_merge(int argc, char** argv) {
                }
              });
   add_delay_options(*app, &o);
+  add_hold_option(*app, &o);
   cli::value(*app, "--latency-ms", "L", "VehicleState and EgoPlan latency, each L ms",
              [&](const std::string& a, const char* next) {
                const double l = cli::parse_double(kProgram, a, next);
@@ -534,11 +544,6 @@ int main_merge(int argc, char** argv) {
             "the farms spread their first solves over ticks as the stack's do (default: at once, "
             "the simulator's solves taking no time)",
             [&] { o.spread_first_solves = true; });
-  cli::flag(*app, "--no-hold",
-            "start the cars at once, at speed, before any plan (default: the plant holds them "
-            "until every car's stack has commanded, as mpog-plant --wait-commands under "
-            "deploy/launch.sh; the run counts from the release)",
-            [&] { o.hold = false; });
   cli::flag(*app, "--json", "one JSON object instead of the text", [&] { json = true; });
   cli::value(*app, "--csv", "FILE", "write the per-tick trace",
              [&](const std::string&, const char* next) { csv = next; });
@@ -661,6 +666,7 @@ int main_matrix(int argc, char** argv) {
                     "trials: the success rates laid out like the paper's Table I.");
   add_runs_options(*app, &trials, &seed, &jobs);
   add_delay_options(*app, &mo.base);
+  add_hold_option(*app, &mo.base);
   cli::value(*app, "--scenario", "NAME|PATH",
              "the scenario file (a NAME of deploy/scenarios or a PATH, docs/scenarios.md): lanes, "
              "the cars' starts and strategies, horizon, dt, beta, the stack's rates, the vehicle "
@@ -739,6 +745,7 @@ int main_faults(int argc, char** argv) {
       "merges, safe stops, time to stop and to drive on (p50, p99), samples lost. Exit 3 when any "
       "trial collides.");
   add_runs_options(*app, &trials, &seed, &jobs);
+  add_hold_option(*app, &fo.base);
   cli::value(*app, "--duration-s", "D", "each run's length in s (default 10)",
              [&](const std::string& a, const char* next) {
                fo.base.duration_s = cli::parse_double(kProgram, a, next);
@@ -1872,6 +1879,7 @@ int main_study(int argc, char** argv) {
     cli::value(*app, "--plot", "DIR", "write " + what + ".png",
                [&](const std::string&, const char* next) { plot_dir = next; });
   if (what != "latency") add_delay_options(*app, &c.base);
+  add_hold_option(*app, &c.base);
   if (what == "latency") {
     cli::value(*app, "--latencies", "L,..", "the latencies in ms (default 0,50,100,200)",
                [&](const std::string& a, const char* next) {
