@@ -1,7 +1,8 @@
 // The closed-loop merge of the paper's Section V in one process, on the stack's own code: per car
 // the same FarmNode, PlannerNode and TrackerNode that mpog-ne-farm, mpog-planner and mpog-tracker
 // run (nodes/), the tracker driving the same emulated VESC over a mem: CAN bus, on the same Plant
-// and PlantRunner::pump that mpog-plant runs (sim/plant.h), the outcome from the same
+// and PlantRunner::pump that mpog-plant runs (sim/plant.h), held at the start as mpog-plant
+// --wait-commands holds them (PlantRunner::pump_held, SimOptions::hold), the outcome from the same
 // MergeRecorder that mpog-monitor runs. Between them an in-process transport with a manual clock:
 // simulated time, deterministic, at the stack's rates (plant 200 Hz, VehicleState 100 Hz, tracker
 // per own state, planner 50 Hz, farm 10 Hz) with the stack's message contents, and optional
@@ -124,7 +125,7 @@ struct SimOptions {
   // kStateHeld, nothing moves. The run (duration_s, the fault's at_s, the trace's t = 0, the
   // perturbation's phase, the recorder's outcome) counts from the release, as the stack's does.
   // At most hold_timeout_s, then the run starts anyway. false: the cars start at once, at speed,
-  // before any plan (the simulator before the stack had its hold).
+  // before any plan (as the simulator did before it had the hold; mpog-sim --no-hold).
   bool hold = true;
   double hold_timeout_s = sim::kDefaultHoldTimeoutS;
 };
