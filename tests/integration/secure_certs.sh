@@ -21,7 +21,7 @@ mv "$cert.t" "$cert"
   --not-before 20200101000000Z --not-after 20200102000000Z 2>/dev/null
 rm "$pki/car0-ne-farm/cert.pem" "$pki/plant/key.pem"
 export MPOG_DDS_SECURITY_DIR="$pki"
-can="udp://239.0.0.1:$(( 21000 + $$ % 20000 ))"
+can="udp://239.0.0.1:$(( 61000 + 10#$MPOG_DDS_DOMAIN ))"  # the claimed domain's bus, as launch.sh's
 failed=0
 expect() {  # WHAT PATTERN COMMAND...: exit 2 and PATTERN in its output
   local what=$1 pattern=$2 rc=0 out

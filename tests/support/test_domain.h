@@ -19,4 +19,11 @@ inline int TestDomain() {
   return claim.domain();
 }
 
+// A udp:// CAN bus port of a claimed domain's own: 62000 + domain (deploy/launch.sh's buses are
+// 61000 + domain), so no two claimed runs share a bus, as none shares a domain. 62010..62209 for
+// the claim range, above the kernel's ephemeral ports (32768..60999).
+inline int TestCanPort(int domain) {
+  return 62000 + domain;
+}
+
 }  // namespace mpog::test

@@ -51,8 +51,7 @@ pid_t SpawnTracker(int domain, const std::string& can, int64_t offset_ns) {
 
 TEST(TrackerProcess, TracksDropsBadSamplesAndStopsOnStalePlans) {
   const int domain = test::TestDomain();
-  const std::string can =
-      "udp://239.0.0.1:" + std::to_string(30000 + static_cast<int>(getpid() % 20000));
+  const std::string can = "udp://239.0.0.1:" + std::to_string(test::TestCanPort(domain));
   auto vesc_bus = hw::open_can_bus(can);
   const pid_t child = SpawnTracker(domain, can, 0);
   ASSERT_GE(child, 0);
@@ -185,9 +184,7 @@ SkewRun RunWithTrackerOffset(int64_t offset_ns) {
   SkewRun r;
   const dds::DomainClaim claim = test::ClaimTestDomain();  // each run a domain of its own
   const int domain = claim.domain();
-  const std::string can =
-      "udp://239.0.0.1:" +
-      std::to_string(30000 + static_cast<int>((getpid() + 7 + offset_ns / 1000000 + 1000) % 20000));
+  const std::string can = "udp://239.0.0.1:" + std::to_string(test::TestCanPort(domain));
   auto vesc_bus = hw::open_can_bus(can);
   const pid_t child = SpawnTracker(domain, can, offset_ns);
   if (child < 0) return r;
