@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "common/merge_scenario.h"
+#include "common/vehicle.h"
 
 namespace mpog {
 
@@ -33,7 +34,7 @@ CarsSetup cars_setup(const Scenario& s) {
     p.conflicts.push_back(GameConflict{c.name, c.lanes, c.s_m});
   }
   p.game = scenario_game_params(s);
-  p.contact_distance_m = 2.0 * s.vehicle.radius_m;
+  p.contact_distance_m = vehicle::contact_distance_m(s.vehicle.radius_m);
   for (int k = 0; k < n; ++k) {
     const ScenarioCar& car = s.cars[static_cast<std::size_t>(k)];
     p.cars.push_back(GameCar{car.lane, car.start_s_m});

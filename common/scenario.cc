@@ -18,6 +18,7 @@
 
 #include "common/check.h"
 #include "common/limits.h"
+#include "common/vehicle.h"
 
 namespace mpog {
 namespace {
@@ -574,11 +575,11 @@ Scenario parse_scenario(std::string_view text, const std::string& source,
       const Lane::Point a = start_position(scenario, other);
       const Lane::Point b = start_position(scenario, car);
       const double distance = std::hypot(a.x_m - b.x_m, a.y_m - b.y_m);
-      if (distance < 2.0 * scenario.vehicle.radius_m) {
-        t.fail("start_s_m", "overlaps " + car_tables[j]->path() +
-                                " at the start: centre distance " + format_measure(distance) +
-                                " m < 2 * vehicle.radius_m = " +
-                                format_double(2.0 * scenario.vehicle.radius_m) + " m");
+      if (distance < vehicle::contact_distance_m(scenario.vehicle.radius_m)) {
+        t.fail("start_s_m",
+               "overlaps " + car_tables[j]->path() + " at the start: centre distance " +
+                   format_measure(distance) + " m < 2 * vehicle.radius_m = " +
+                   format_double(vehicle::contact_distance_m(scenario.vehicle.radius_m)) + " m");
       }
     }
     scenario.cars.push_back(car);

@@ -10,6 +10,12 @@ namespace mpog::vehicle {
 inline constexpr double kWheelbaseM = 0.33;
 inline constexpr double kMaxSteerRad = 0.42;  // the servo's limit
 inline constexpr double kRadiusM = 0.3;       // collision: centre distance below twice this
+// Two cars touch when their centres are closer than this (every car has the scenario's one
+// radius): the one rule of the plant, the recorder, the simulator, the tracker's gap, the
+// scenario's start check and the game's contact distance.
+inline constexpr double contact_distance_m(double radius_m) {
+  return 2.0 * radius_m;
+}
 // erpm = gain * speed + offset; servo = gain * angle + offset (vesc.yaml).
 inline constexpr double kSpeedToErpmGain = 4614.0;
 inline constexpr double kSpeedToErpmOffset = 0.0;

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "common/check.h"
+#include "common/vehicle.h"
 #include "runtime/loop.h"
 
 namespace mpog::nodes {
@@ -103,7 +104,7 @@ void MergeRecorder::on_state(const VehicleState& s) {
       const double d =
           std::hypot(latest_[i].px_m - latest_[j].px_m, latest_[i].py_m - latest_[j].py_m);
       min_dist_m_ = std::min(min_dist_m_, d);
-      if (d < 2.0 * params_.car_radius_m) collision_ = true;
+      if (d < vehicle::contact_distance_m(params_.car_radius_m)) collision_ = true;
     }
   }
   // A car crosses at its first sample at or past the merge point; at the joint start every car

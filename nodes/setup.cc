@@ -5,6 +5,8 @@
 #include <limits>
 #include <vector>
 
+#include "common/vehicle.h"
+
 namespace mpog::nodes {
 
 FarmParams farm_params(const CarsSetup& setup, int car) {
@@ -73,7 +75,7 @@ LaneZone lane_zone(const Road& road, int a, int b, double radius_m) {
   auto close = [&](double p) {
     const LanePoint pa = la.at(ca + p);
     const LanePoint pb = lb.at(cb + p);
-    return std::hypot(pa.x_m - pb.x_m, pa.y_m - pb.y_m) < 2.0 * radius_m;
+    return std::hypot(pa.x_m - pb.x_m, pa.y_m - pb.y_m) < vehicle::contact_distance_m(radius_m);
   };
   LaneZone z;
   for (double p = -std::min(ca, cb); p < 0.0; p += step) {

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "common/check.h"
+#include "common/vehicle.h"
 
 namespace mpog::nodes {
 
@@ -131,7 +132,7 @@ double TrackerNode::safety_slack(int64_t now, double* gap_out, double* floor_out
     const bool obstacle =
         lj == li || pj >= 0.0 || stopping || (pj >= zone && vj < f.slow_speed_mps);
     if (!obstacle || (lj != li && pi + di + f.margin_m < zone)) continue;
-    const double gap = pj - pi - 2.0 * f.radius_m;
+    const double gap = pj - pi - vehicle::contact_distance_m(f.radius_m);
     const double slack = gap - (di - vj * vj / a2 + f.margin_m);
     if (slack < 0.0) floor_min = 0.0;  // this rule brakes to a stop
     if (slack < worst) {

@@ -15,6 +15,7 @@
 #include "common/check.h"
 #include "common/clock.h"
 #include "common/thread_pool.h"
+#include "common/vehicle.h"
 #include "hw/can_bus.h"
 #include "hw/vesc_client.h"
 #include "nodes/farm_node.h"
@@ -576,7 +577,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
           const CarState& xa = plant.state(a);
           const CarState& xb = plant.state(b);
           if (std::hypot(xa[car::kPx] - xb[car::kPx], xa[car::kPy] - xb[car::kPy]) <
-              2.0 * vehicle.radius_m) {
+              mpog::vehicle::contact_distance_m(vehicle.radius_m)) {
             r.first_collision_s = tick.t_s;
             break;
           }

@@ -82,7 +82,7 @@ struct PlantConfig {
   std::vector<PlantCarConfig> cars;
 
   // Two cars touch closer than this between their centres (the plant's collision events).
-  double contact_distance_m() const { return 2.0 * car_radius_m; }
+  double contact_distance_m() const { return vehicle::contact_distance_m(car_radius_m); }
 
   static constexpr double kMinRateHz = 200.0;
   static constexpr int kMaxCars = mpog::kMaxCars;
