@@ -556,7 +556,13 @@ add_dependencies(services_notify_test mpog-tracker mpog-planner mpog-plant mpog-
 # mpog-monitor claim-domain: a DDS domain per run on a host (the tests' and deploy/launch.sh's).
 add_test(NAME ops_claim_domain COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/claim_domain.sh
   ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(ops_claim_domain PROPERTIES TIMEOUT 120)
+# Its last step runs a deploy/launch.sh stack: never beside the other stacks nor a TCG guest
+# (mpog_stack; in the sanitizer run beside stack_guest_host both starved: a farm's 2 s watchdog
+# and the guest's tracker), and a sanitized farm's first solve takes seconds (MPOG_WATCHDOG_SEC).
+set_tests_properties(ops_claim_domain PROPERTIES TIMEOUT 120 RESOURCE_LOCK mpog_stack)
+if(MPOG_SANITIZE)
+  set_tests_properties(ops_claim_domain PROPERTIES ENVIRONMENT MPOG_WATCHDOG_SEC=30)
+endif()
 # mpog-monitor list/echo/hz/delay against a running mpog-plant, and its bad-input errors.
 add_test(NAME ops_monitor_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ops/monitor_cli.sh
   ${CMAKE_BINARY_DIR}/bin)
