@@ -31,8 +31,12 @@ TrackerRig::TrackerRig()
   quiet_logging();
   static uint64_t counter = 0;
   const std::string uri = "mem:fuzz-tracker-" + std::to_string(counter++);
-  car_bus_ = hw::open_can_bus(uri);
-  vesc_bus_ = hw::open_can_bus(uri);
+  // The rig drains both members every tick (a few frames each way), so a queue of 256 frames never
+  // fills; the default 4096 frames are zeroed at every open (a third of a Release smoke's time).
+  hw::CanBusOptions bus_options;
+  bus_options.mem_queue_frames = 256;
+  car_bus_ = hw::open_can_bus(uri, bus_options);
+  vesc_bus_ = hw::open_can_bus(uri, bus_options);
   car_bus_->set_filters(hw::vesc_feedback_filters(vesc_config_.controller_id));  // as the service
   clock_.set_ns(kStartNs);
   vesc_ = std::make_unique<hw::VescClient>(car_bus_.get(), vesc_config_, &clock_);
