@@ -96,6 +96,21 @@ struct ModeOptions {
   // then shifts by every step since its last share). Bounds a tick of the cold phase (the start,
   // a reset) whatever the number of modes.
   int first_solve_iterations_per_solve = 0;
+  // The iLQR iterations of one solve over every mode that goes on from a solution of its own: the
+  // warm solves, the cold re-solves under way and the cold retries of collapsed modes (0: no
+  // budget; each mode then takes up to iterations_per_solve, and a collapsed mode's retry runs at
+  // once, outside any bound). When > 0 (at least num_modes), a solve runs in two phases, its
+  // shares handed out in mode order from counts alone, so they do not depend on the thread count:
+  // 1. the warm solves and re-solves under way split the budget evenly (at most
+  //    iterations_per_solve each; an unconverged warm solve ends at its share and is judged as
+  //    any);
+  // 2. what they did not use goes to the retries: first those that have waited, then this
+  //    solve's collapsed modes, each taking at most iterations_per_solve of what is left (a
+  //    retry that does not finish goes on at the next solves, in phase 1). A retry left without
+  //    a share waits for a later solve, its mode invalid and `recovering` meanwhile.
+  // So a solve costs at most this many iterations besides the first solves (a one-shot first
+  // solve, or the spreads' own budget above). The NE farm's key tick_iterations.
+  int iterations_per_tick = 0;
 };
 
 template <class D>
@@ -111,8 +126,10 @@ struct ModeResult {
   bool admissible = true;   // ModeInitializer::admissible() of the nominal
   int duplicate_of = -1;    // the earlier mode this one's solution is the same equilibrium as
   bool relabelled = false;  // solved from another mode's start (ModeInitializer::relabels)
-  bool valid = false;       // usable NE and a valid LQ game solution
-  LqGameSolution<D> lq;     // nominal, policies, value functions
+  bool retry_pending = false;  // its warm solve collapsed and the cold retry waits for a share of
+                               // a later solve (ModeOptions::iterations_per_tick)
+  bool valid = false;          // usable NE and a valid LQ game solution
+  LqGameSolution<D> lq;        // nominal, policies, value functions
 };
 
 template <class D>
@@ -134,6 +151,7 @@ class MultiModeSolver {
   // in progress goes on from its last iterate (ModeOptions::spread_first_solves).
   void reset() {
     for (auto& m : modes_) {
+      m->retry_wait = -1;
       m->cooldown = 0;
       m->next_cooldown = options_.recovery_cooldown;
       m->ilqr.forget_regularization();
@@ -157,6 +175,13 @@ class MultiModeSolver {
       if (m->first && m->recovery_left > 0) return true;
     }
     return false;
+  }
+  // The iLQR iterations of the last solve over every mode except those that ran (a share of) a
+  // first, cold solve: what ModeOptions::iterations_per_tick bounds.
+  int last_iterations() const {
+    int n = 0;
+    for (const auto& m : modes_) n += m->first_solve ? 0 : m->spent;
+    return n;
   }
   // Whether every mode has ended a solve since construction (reset() does not undo it): with
   // spread first solves, the first moment all modes have had a result of their own.
@@ -186,7 +211,29 @@ class MultiModeSolver {
     // solve; 0: it waits), and the planner steps its iterate has missed while waiting.
     int share = -1;
     int waited_steps = 0;
+    // This solve's share of ModeOptions::iterations_per_tick (0: none, not budgeted), and a retry
+    // of a collapsed warm solve that waits for phase 2 (-1: none; else the solves it has waited).
+    int tick_share = 0;
+    int retry_wait = -1;
+    int spent = 0;             // iterations this solve (last_iterations)
+    bool first_solve = false;  // this solve ran (a share of) the mode's first solve
   };
+
+  // Whether mode z's solve this time goes on from a solution of its own (phase 1 of
+  // ModeOptions::iterations_per_tick).
+  bool budgeted(const Mode& m) const {
+    return m.share < 0 && m.retry_wait < 0 && m.has_previous && m.ilqr.has_solution() &&
+           !(m.first && m.recovery_left > 0);
+  }
+  int per_solve_cap() const {
+    return options_.iterations_per_solve > 0 ? options_.iterations_per_solve
+                                             : options_.ilqr.max_iterations;
+  }
+  void hand_out_tick_shares();
+  void run_retries(const State& x0, const Clock* clock);
+  // What follows a mode's iterations: its judgement and, when usable, its LQ game (solve_mode's
+  // end). `first`: they ended (a share of) the mode's first, cold solve.
+  void finish_mode(int z, bool first);
 
   // Whether mode z's current solution is in mode z's own basin. A cold re-solve that used up its
   // iteration budget found no equilibrium in that basin from this state (still descending, e.g.
@@ -213,10 +260,13 @@ class MultiModeSolver {
   // afterwards m->recovery_left > 0 if it is unfinished. `resume`: a later share, going on with
   // the regularisation the last one left.
   void recovery_share(const State& x0, const Clock* clock, int left, bool resume, Mode* m) {
-    const int per_solve = m->share > 0 ? m->share : options_.iterations_per_solve;
+    const int per_solve = m->share > 0        ? m->share
+                          : m->tick_share > 0 ? m->tick_share
+                                              : options_.iterations_per_solve;
     const int n = per_solve > 0 ? std::min(per_solve, left) : left;
     ModeResult<D>& r = m->result;
     r.report = m->ilqr.solve(x0, clock, n, resume);
+    m->spent += r.report.iterations;
     r.recovered = true;
     m->recovery_left =
         r.report.status == SolveStatus::kMaxIterations ? left - r.report.iterations : 0;
@@ -228,6 +278,7 @@ class MultiModeSolver {
   ThreadPool* pool_;
   MaxEntLqGame<D> lq_;
   std::vector<std::unique_ptr<Mode>> modes_;
+  std::vector<int> retries_;  // phase 2's modes (sized at construction: no allocation)
 };
 
 template <class D>
@@ -247,11 +298,68 @@ MultiModeSolver<D>::MultiModeSolver(const PotentialGame<D>* game, const ModeInit
   MPOG_THROW_UNLESS(options.first_solve_iterations_per_solve >= 0,
                     "first_solve_iterations_per_solve must be >= 0, got "
                         << options.first_solve_iterations_per_solve);
+  MPOG_THROW_UNLESS(
+      options.iterations_per_tick == 0 || options.iterations_per_tick >= options.num_modes,
+      "iterations_per_tick must be 0 or at least the number of modes ("
+          << options.num_modes << "), got " << options.iterations_per_tick);
   const int T = game->horizon();
   for (int z = 0; z < options.num_modes; ++z) {
     modes_.push_back(std::make_unique<Mode>(game, options.ilqr, T));
     modes_.back()->next_cooldown = options.recovery_cooldown;
   }
+  retries_.reserve(static_cast<std::size_t>(options.num_modes));
+}
+
+template <class D>
+void MultiModeSolver<D>::hand_out_tick_shares() {
+  int n = 0;
+  for (auto& m : modes_) {
+    m->tick_share = 0;
+    if (budgeted(*m)) ++n;
+  }
+  if (n == 0) return;
+  const int base = options_.iterations_per_tick / n;
+  const int extra = options_.iterations_per_tick % n;
+  int i = 0;
+  for (auto& m : modes_) {
+    if (!budgeted(*m)) continue;
+    m->tick_share = std::min(per_solve_cap(), base + (i < extra ? 1 : 0));
+    ++i;
+  }
+}
+
+template <class D>
+void MultiModeSolver<D>::run_retries(const State& x0, const Clock* clock) {
+  int left = options_.iterations_per_tick;
+  for (auto& m : modes_) {
+    if (m->tick_share > 0) left -= m->result.report.iterations;  // phase 1's, this solve's
+    if (m->retry_wait >= 0) m->tick_share = 0;
+  }
+  retries_.clear();
+  // Those that have waited first, then this solve's collapsed modes, each in mode order.
+  for (int rank = 0; rank < 2; ++rank) {
+    for (int z = 0; z < num_modes(); ++z) {
+      Mode& m = *modes_[static_cast<std::size_t>(z)];
+      if (m.retry_wait < 0 || (m.retry_wait > 0) != (rank == 0)) continue;
+      const int share = std::min(per_solve_cap(), std::max(left, 0));
+      if (share == 0) continue;
+      left -= share;
+      m.tick_share = share;
+      retries_.push_back(z);
+    }
+  }
+  for (auto& m : modes_) {
+    if (m->retry_wait >= 0 && m->tick_share == 0) ++m->retry_wait;  // waits for a later solve
+  }
+  pool_->parallel_for(static_cast<int>(retries_.size()), [&](int i) {
+    const int z = retries_[static_cast<std::size_t>(i)];
+    Mode& m = *modes_[static_cast<std::size_t>(z)];
+    m.retry_wait = -1;
+    m.result.retry_pending = false;
+    cold_start(z, x0, &m);
+    recovery_share(x0, clock, options_.ilqr.max_iterations, false, &m);
+    finish_mode(z, false);
+  });
 }
 
 template <class D>
@@ -282,7 +390,10 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
       }
     }
   }
+  const bool tick_budget = options_.iterations_per_tick > 0;
+  if (tick_budget) hand_out_tick_shares();
   pool_->parallel_for(num_modes(), [&](int z) { solve_mode(z, x0, shift_steps, clock); });
+  if (tick_budget) run_retries(x0, clock);
   if (init_->relabels()) {
     // A solution that reached mode y's basin from mode z's start serves y when y's own did not:
     // swap them (each swap gives one more mode its own solution, so this ends).
@@ -296,8 +407,10 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
         }
         std::swap(modes_[z], modes_[y]);
         modes_[y]->result.relabelled = true;
-        // A re-solve in progress aimed at y's basin: it does not go on as z's.
+        // A re-solve in progress (or waiting) aimed at y's basin: it does not go on as z's.
         modes_[z]->recovery_left = 0;
+        modes_[z]->retry_wait = -1;
+        modes_[z]->result.retry_pending = false;
         modes_[z]->result.recovering = false;
         modes_[z]->solved_once = true;
         modes_[y]->solved_once = true;
@@ -345,6 +458,10 @@ template <class D>
 void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, const Clock* clock) {
   Mode& m = *modes_[z];
   ModeResult<D>& r = m.result;
+  m.spent = 0;
+  m.first_solve = false;
+  if (m.retry_wait >= 0) return;  // a deferred retry: phase 2 (run_retries), its result as it was
+  r.retry_pending = false;
   r.warm = m.has_previous && m.ilqr.has_solution();
   r.recovered = false;
   r.relabelled = false;
@@ -388,10 +505,25 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
       first = true;
       recovery_share(x0, clock, options_.ilqr.max_iterations, false, &m);
     } else {
-      r.report = m.ilqr.solve(x0, clock, r.warm ? options_.iterations_per_solve : 0);
+      const int cap = m.tick_share > 0 ? m.tick_share : options_.iterations_per_solve;
+      r.report = m.ilqr.solve(x0, clock, r.warm ? cap : 0);
+      m.spent += r.report.iterations;
       r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
       const bool collapsed =
           r.warm && (!usable(r.report.status) || !init_->matches(z, m.ilqr.solution()));
+      if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0 &&
+          options_.iterations_per_tick > 0) {
+        // The retry waits for phase 2's share (run_retries); no mode meanwhile.
+        m.retry_wait = 0;
+        r.retry_pending = true;
+        r.recovering = true;
+        r.label = -1;
+        r.distinct = false;
+        r.valid = false;
+        r.lq_status = LqStatus::kInvalidInput;
+        m.has_previous = true;
+        return;
+      }
       if (options_.recover_collapsed_modes && collapsed && m.cooldown == 0) {
         cold_start(z, x0, &m);
         recovery_share(x0, clock, options_.ilqr.max_iterations, false, &m);
@@ -400,6 +532,14 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
       }
     }
   }
+  m.first_solve = first || !r.warm;
+  finish_mode(z, first);
+}
+
+template <class D>
+void MultiModeSolver<D>::finish_mode(int z, bool first) {
+  Mode& m = *modes_[z];
+  ModeResult<D>& r = m.result;
   // A spread first solve is judged as the one-shot first solve it stands for, not as a re-solve.
   if (first) r.recovered = false;
   r.recovering = m.recovery_left > 0;

@@ -22,6 +22,8 @@ void validate(const FarmParams& p, int num_cars) {
   MPOG_THROW_UNLESS(
       p.first_solve_iterations_per_tick >= 0,
       "first_solve_iterations_per_tick must be >= 0, got " << p.first_solve_iterations_per_tick);
+  MPOG_THROW_UNLESS(p.tick_iterations >= 0,
+                    "tick_iterations must be >= 0, got " << p.tick_iterations);
 }
 
 namespace {
@@ -46,6 +48,7 @@ FarmNode<N>::FarmNode(const CarProblem<N>* problem, const FarmParams& params, Th
             o.num_modes = init_.num_modes();
             o.spread_first_solves = params.spread_first_solves;
             o.first_solve_iterations_per_solve = params.first_solve_iterations_per_tick;
+            o.iterations_per_tick = params.tick_iterations;
             return o;
           }(),
           pool) {

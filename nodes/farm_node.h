@@ -51,6 +51,12 @@ struct FarmParams {
   // 60: four modes' shares (CarProblem::kIterationsPerSolve = 15), about the iterations of the
   // intersection's warm tick (docs/core.md), so a tick of the cold phase costs about a warm one.
   int first_solve_iterations_per_tick = 60;
+  // The iLQR iterations of one tick over every mode's warm solve, continuing re-solve and cold
+  // retry together (ModeOptions::iterations_per_tick: the warm solves split it evenly, the
+  // retries of collapsed modes share what they leave, a retry without a share waits for a later
+  // tick; 0: no budget, each mode up to CarProblem::kIterationsPerSolve and every retry at once).
+  // At least the number of modes when set (mpog-ne-farm's key tick_iterations).
+  int tick_iterations = 0;
 };
 
 // Throws std::invalid_argument naming the bad value (car outside [0, num_cars), ...).

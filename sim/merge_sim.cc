@@ -321,6 +321,7 @@ SimResult run_cars(const SimOptions& o, const MergeSetup& setup) {
     fp.beta = beta;
     fp.fix_stopped_cars = o.fix_stopped_cars;
     fp.spread_first_solves = o.spread_first_solves;
+    fp.tick_iterations = o.farm_tick_iterations;
     c.farm = std::make_unique<nodes::FarmNode<N>>(&problem, fp, &pool);
     c.farm_params = fp;
     nodes::PlannerNodeParams pp = nodes::planner_params(cars_game, i);

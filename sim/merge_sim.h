@@ -117,6 +117,9 @@ struct SimOptions {
   // first tick; on, the first plans come a few farm ticks later, as on the stack (the hold below
   // keeps the cars at their starts meanwhile; docs/stack.md).
   bool spread_first_solves = false;
+  // The farms' iteration budget per tick (FarmParams::tick_iterations, mpog-ne-farm's key
+  // tick_iterations; 0: none).
+  int farm_tick_iterations = 0;
   double merged_margin_m = 0.5;  // success: every car this far past the merge point
   bool record = true;            // keep the per-tick trace (CSV, plots, belief)
   // The plant holds the cars at their starts until every car's stack has sent its VESC a motor

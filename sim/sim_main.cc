@@ -544,6 +544,12 @@ int main_merge(int argc, char** argv) {
             "the farms spread their first solves over ticks as the stack's do (default: at once, "
             "the simulator's solves taking no time)",
             [&] { o.spread_first_solves = true; });
+  cli::value(*app, "--farm-tick-iterations", "N",
+             "the farms' iLQR iterations per tick over all modes, as mpog-ne-farm's "
+             "tick_iterations (default 0: no budget)",
+             [&](const std::string&, const char* next) {
+               o.farm_tick_iterations = static_cast<int>(cli::to_int(next, 0, 100000));
+             });
   cli::flag(*app, "--json", "one JSON object instead of the text", [&] { json = true; });
   cli::value(*app, "--csv", "FILE", "write the per-tick trace",
              [&](const std::string&, const char* next) { csv = next; });

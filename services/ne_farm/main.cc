@@ -35,6 +35,7 @@ int run_cars(const Config& c, const CarsSetup& setup) {
   p.spread_first_solves = c.get_bool("spread_first_solves");
   p.first_solve_iterations_per_tick =
       static_cast<int>(c.get_int("first_solve_iterations_per_tick", 0, 100000));
+  p.tick_iterations = static_cast<int>(c.get_int("tick_iterations", 0, 100000));
   p.status_timeout_s = c.get_double("status_timeout_s", 0.01, 10.0);
   const int threads = static_cast<int>(c.get_int("threads", 1, 16));
   const double rate_hz = setup.scenario.rates.farm_hz;
@@ -134,6 +135,9 @@ int main(int argc, char** argv) {
        fmt::format("{}", FarmParams{}.first_solve_iterations_per_tick),
        "with spread_first_solves: the iLQR iterations all modes' spread first solves get together "
        "in one tick (0: no limit beyond the per-solve cap of each)"},
+      {"tick_iterations", fmt::format("{}", FarmParams{}.tick_iterations),
+       "the iLQR iterations of one tick over every mode's warm solve, re-solve and retry "
+       "(0: no budget; else at least the number of modes)"},
       {"status_timeout_s", fmt::format("{}", FarmParams{}.status_timeout_s),
        "a car whose TrackerStatus is older than this (after a first one) counts as stopped"},
       {"base_age_s", "-1",

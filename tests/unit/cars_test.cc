@@ -378,6 +378,35 @@ TEST(Cars, WarmSolvesOfThreeCarsAllocateNothing) {
 #endif
 }
 
+// With the tick budget (ModeOptions::iterations_per_tick) too: its deferred retries run from a
+// list sized at construction.
+TEST(Cars, BudgetedSolvesWithDeferredRetriesAllocateNothing) {
+#if !MPOG_COUNT_ALLOCATIONS
+  GTEST_SKIP() << "allocation counting is disabled under AddressSanitizer";
+#else
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(2);
+  ModeOptions o = problem.mode_options(1.0);
+  o.iterations_per_tick = 24;
+  MultiModeSolver<D> s(&problem.game(), &problem.initializer(), o, &pool);
+  s.solve(problem.start(2.0), 0);
+  const Trajectory<D> path = s.mode(0).lq.nominal;
+  s.solve(path.x[2], 2);
+  int pending = 0;
+  test::CountAllocations counter(test::AllocScope::kAllThreads);
+  for (int k = 2; k <= 10; ++k) {
+    s.solve(path.x[2 * k], 2);
+    for (int z = 0; z < s.num_modes(); ++z) pending += s.mode(z).retry_pending ? 1 : 0;
+  }
+  counter.Stop();
+  EXPECT_EQ(counter.new_calls(), 0) << "operator new during a budgeted solve";
+  EXPECT_EQ(counter.malloc_calls(), 0) << "malloc during a budgeted solve";
+  EXPECT_GT(pending, 0) << "retries waited in the solves counted";
+#endif
+}
+
 // The planner's tick at N = 3 (observe: both other cars' control estimates on the exact path and
 // the belief update over the six orders; act: QMDP) allocates nothing once constructed.
 TEST(Cars, ThreeCarPlannerTicksAllocateNothing) {
@@ -816,6 +845,88 @@ TEST(Cars, ABudgetOverTheModesBoundsEverySolveOfTheSpreadFirstSolves) {
   }
   std::printf("[ info     ] one-shot first solves %d iterations in all; budget %d: %d solves\n",
               one_shot_total, budget, solves + 1);
+}
+
+// The tick budget (ModeOptions::iterations_per_tick, the NE farm's tick_iterations). Along the
+// intersection's mode-0 prediction (the cars commit to one order, so other modes collapse and are
+// retried), a solver with and one without the budget, and the budgeted one on two threads:
+// - the budget binds (the solver without it spends more in some solve) and no solve after the
+//   first spends more than the budget;
+// - some collapsed mode's retry waits for a later solve, invalid and recovering meanwhile;
+// - the budgeted solves are bitwise the same on one and two threads;
+// - the mode followed stays valid at every solve;
+// - a budget that never binds (each mode's share the per-solve cap, every retry its full share)
+//   gives the unbudgeted solver's results bit for bit.
+TEST(Cars, ATickBudgetBoundsEverySolveAndDefersTheRetriesDeterministically) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool one(1), two(2);
+  const ModeOptions free_options = problem.mode_options(1.0);
+  ModeOptions tight = free_options;
+  tight.iterations_per_tick = 24;
+  ModeOptions loose = free_options;
+  loose.iterations_per_tick = 100000;
+  MultiModeSolver<D> free_solver(&problem.game(), &problem.initializer(), free_options, &one);
+  MultiModeSolver<D> tight1(&problem.game(), &problem.initializer(), tight, &one);
+  MultiModeSolver<D> tight2(&problem.game(), &problem.initializer(), tight, &two);
+  MultiModeSolver<D> loose2(&problem.game(), &problem.initializer(), loose, &two);
+  const D::State x0 = problem.start(2.0);
+  for (MultiModeSolver<D>* s : {&free_solver, &tight1, &tight2, &loose2}) s->solve(x0, 0);
+  int followed = -1;
+  for (int z = 0; z < free_solver.num_modes() && followed < 0; ++z) {
+    if (free_solver.mode(z).valid) followed = z;
+  }
+  ASSERT_GE(followed, 0);
+  const Trajectory<D> path = free_solver.mode(followed).lq.nominal;
+  ExpectBitwiseEqual<3>(free_solver, tight1, "first solves (outside the budget)");
+  int free_max = 0, tight_max = 0, waits = 0;
+  const int kShift = 2;
+  for (int k = 1; kShift * k <= path.horizon() / 2; ++k) {
+    const D::State x = path.x[kShift * k];
+    for (MultiModeSolver<D>* s : {&free_solver, &tight1, &tight2, &loose2}) s->solve(x, kShift);
+    const std::string what = "solve " + std::to_string(k);
+    free_max = std::max(free_max, free_solver.last_iterations());
+    tight_max = std::max(tight_max, tight1.last_iterations());
+    EXPECT_LE(tight1.last_iterations(), tight.iterations_per_tick) << what;
+    ExpectBitwiseEqual<3>(tight1, tight2, what + ", budgeted, 1 vs 2 threads");
+    ExpectBitwiseEqual<3>(free_solver, loose2, what + ", a budget that never binds");
+    EXPECT_TRUE(tight1.mode(followed).valid) << what << ": the mode the cars drive";
+    for (int z = 0; z < tight1.num_modes(); ++z) {
+      const ModeResult<D>& m = tight1.mode(z);
+      EXPECT_EQ(m.retry_pending, tight2.mode(z).retry_pending) << what << " mode " << z;
+      EXPECT_FALSE(loose2.mode(z).retry_pending) << what << " mode " << z;
+      if (!m.retry_pending) continue;
+      ++waits;
+      EXPECT_TRUE(m.recovering) << what << " mode " << z;
+      EXPECT_FALSE(m.valid) << what << " mode " << z;
+    }
+  }
+  EXPECT_GT(free_max, tight.iterations_per_tick) << "the budget binds along this path";
+  EXPECT_GT(waits, 0) << "some retry waited for a share";
+  std::printf(
+      "[ info     ] most iterations in one solve: %d without a budget, %d with %d; %d waits\n",
+      free_max, tight_max, tight.iterations_per_tick, waits);
+}
+
+TEST(Cars, ATickBudgetBelowTheNumberOfModesIsRefused) {
+  using D = CarDims<3>;
+  const CarsSetup setup = load_cars_setup("intersection3");
+  const CarProblem<3> problem(setup.params);
+  ThreadPool pool(1);
+  ModeOptions o = problem.mode_options(1.0);
+  o.iterations_per_tick = o.num_modes - 1;
+  try {
+    MultiModeSolver<D> s(&problem.game(), &problem.initializer(), o, &pool);
+    FAIL() << "accepted iterations_per_tick " << o.iterations_per_tick;
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("iterations_per_tick must be 0 or at least"),
+              std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("got " + std::to_string(o.iterations_per_tick)),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 // A spread first solve survives reset() (the farm resets on every change of its fixed cars): with
