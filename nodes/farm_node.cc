@@ -49,6 +49,10 @@ FarmNode<N>::FarmNode(const CarProblem<N>* problem, const FarmParams& params, Th
             o.spread_first_solves = params.spread_first_solves;
             o.first_solve_iterations_per_solve = params.first_solve_iterations_per_tick;
             o.iterations_per_tick = params.tick_iterations;
+            MPOG_THROW_UNLESS(
+                params.tick_iterations == 0 || params.tick_iterations >= init_.num_modes(),
+                "tick_iterations must be 0 or at least the car's number of modes ("
+                    << init_.num_modes() << "), got " << params.tick_iterations);
             return o;
           }(),
           pool) {

@@ -1406,6 +1406,21 @@ TEST_F(TwoCarFarmPlannerTest, WithFixStoppedCarsOffAStoppedCarStaysAPlayer) {
   bad = FarmParams{};
   bad.car = 2;  // a car the game does not have
   EXPECT_THROW(FarmNode<2>(&problem_, bad, &pool_), std::invalid_argument);
+  bad = FarmParams{};
+  bad.tick_iterations = -1;
+  EXPECT_THROW(validate(bad, 2), std::invalid_argument);
+  bad.tick_iterations = 1;  // fewer than the car's two modes
+  try {
+    FarmNode<2> refused(&problem_, bad, &pool_);
+    ADD_FAILURE() << "accepted tick_iterations 1";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("tick_iterations must be 0 or at least the car's number "
+                                         "of modes (2), got 1"),
+              std::string::npos)
+        << e.what();
+  }
+  bad.tick_iterations = 2;
+  EXPECT_NO_THROW(FarmNode<2>(&problem_, bad, &pool_));
   PlannerNodeParams pbad;
   pbad.car = 2;
   EXPECT_THROW(PlannerNode<2>(&problem_, pbad), std::invalid_argument);
