@@ -11,7 +11,10 @@
 // table), valid (valid after the warm tick), it_max (the most iLQR iterations of any mode in the
 // warm tick), recovered / recovering (modes re-solved cold in it / whose re-solve goes on at the
 // next tick). BM_WarmTick*Uncapped: the same tick with no per-solve iteration limit
-// (ModeOptions::iterations_per_solve = 0), the baseline of the cap. BM_ColdTick*/threads: the
+// (ModeOptions::iterations_per_solve = 0), the baseline of the cap. BM_WarmTick*Budget40: the tick
+// with the deployed farms' budget of 40 iterations over all modes (ModeOptions::
+// iterations_per_tick; counter it_tick, MultiModeSolver::last_iterations(), what it bounds, in
+// every warm tick's counters; retry_pending: retries left waiting). BM_ColdTick*/threads: the
 // first tick, every mode cold (*NoMemory: without IlqrOptions::regularization_memory).
 #include <benchmark/benchmark.h>
 
@@ -30,7 +33,8 @@ namespace {
 constexpr int kShift = 2;  // planner steps per farm tick (dt 0.05 s, 10 Hz)
 
 template <int N>
-void BM_WarmTick(benchmark::State& state, const std::string& scenario, bool capped = true) {
+void BM_WarmTick(benchmark::State& state, const std::string& scenario, bool capped = true,
+                 int tick_budget = 0) {
   CarsSetup setup = load_cars_setup(scenario);
   setup.params.game.horizon = static_cast<int>(state.range(0));
   const CarProblem<N> problem(setup.params);
@@ -40,6 +44,7 @@ void BM_WarmTick(benchmark::State& state, const std::string& scenario, bool capp
   options.ilqr.feedback_warm_start = state.range(2) != 0;
   // The *Uncapped baselines: every solve may take up to ilqr.max_iterations at once.
   if (!capped) options.iterations_per_solve = 0;
+  options.iterations_per_tick = tick_budget;
   const typename CarDims<N>::State x0 = problem.start(2.0);
   // Every iteration on a fresh solver, so that nothing (a retry's cooldown) carries over.
   auto fresh = [&] {
@@ -58,8 +63,9 @@ void BM_WarmTick(benchmark::State& state, const std::string& scenario, bool capp
     solver->solve(x1, kShift);
     benchmark::DoNotOptimize(solver->mode(0).lq.c[0][0]);
   }
-  int it_sum = 0, recovered = 0, recovering = 0;
+  int it_sum = 0, recovered = 0, recovering = 0, pending = 0;
   for (int z = 0; z < solver->num_modes(); ++z) {
+    pending += solver->mode(z).retry_pending ? 1 : 0;
     valid += solver->mode(z).valid ? 1 : 0;
     it_max = std::max(it_max, solver->mode(z).report.iterations);
     it_sum += solver->mode(z).report.iterations;
@@ -67,6 +73,8 @@ void BM_WarmTick(benchmark::State& state, const std::string& scenario, bool capp
     recovering += solver->mode(z).recovering ? 1 : 0;
   }
   state.counters["it_sum"] = it_sum;
+  state.counters["it_tick"] = solver->last_iterations();
+  state.counters["retry_pending"] = pending;
   state.counters["recovered"] = recovered;
   state.counters["recovering"] = recovering;
   state.counters["N"] = N;
@@ -182,6 +190,15 @@ void BM_WarmTickIntersection3Uncapped(benchmark::State& s) {
 void BM_WarmTickMerge4Uncapped(benchmark::State& s) {
   BM_WarmTick<4>(s, "merge4", false);
 }
+void BM_WarmTickMerge3Budget40(benchmark::State& s) {
+  BM_WarmTick<3>(s, "merge3", true, 40);
+}
+void BM_WarmTickIntersection3Budget40(benchmark::State& s) {
+  BM_WarmTick<3>(s, "intersection3", true, 40);
+}
+void BM_WarmTickMerge4Budget40(benchmark::State& s) {
+  BM_WarmTick<4>(s, "merge4", true, 40);
+}
 // The farm's first tick: every mode cold from the scenario's start, /threads; *NoMemory without
 // IlqrOptions::regularization_memory (the problems' options before it).
 template <int N>
@@ -233,6 +250,9 @@ BENCHMARK(BM_ColdTickIntersection3NoMemory)->Apply(ColdArgs);
 BENCHMARK(BM_WarmTickMerge3Uncapped)->Apply(UncappedArgs);
 BENCHMARK(BM_WarmTickIntersection3Uncapped)->Apply(UncappedArgs);
 BENCHMARK(BM_WarmTickMerge4Uncapped)->Apply(UncappedArgs);
+BENCHMARK(BM_WarmTickMerge3Budget40)->Apply(UncappedArgs);
+BENCHMARK(BM_WarmTickIntersection3Budget40)->Apply(UncappedArgs);
+BENCHMARK(BM_WarmTickMerge4Budget40)->Apply(UncappedArgs);
 
 }  // namespace
 }  // namespace mpog
