@@ -251,6 +251,15 @@ class MultiModeSolver {
     r.valid = usable(r.report.status) && r.lq_status == LqStatus::kOk && r.distinct;
   }
 
+  // A mode whose (re-)solve is unfinished or waits: not a mode until it ends (nor another mode's,
+  // for the relabelling).
+  static void not_a_mode_yet(ModeResult<D>* r) {
+    r->recovering = true;
+    r->label = -1;
+    r->distinct = false;
+    r->valid = false;
+    r->lq_status = LqStatus::kInvalidInput;
+  }
   void cold_start(int z, const State& x0, Mode* m) {
     init_->initialize(z, x0, &m->start);
     m->ilqr.set_initial_controls(m->start);
@@ -478,11 +487,7 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
     }
     r.report = SolveReport{};
     r.report.status = SolveStatus::kMaxIterations;
-    r.recovering = true;
-    r.label = -1;
-    r.distinct = false;
-    r.valid = false;
-    r.lq_status = LqStatus::kInvalidInput;
+    not_a_mode_yet(&r);
     return;
   }
   if (m.recovery_left > 0 && r.warm) {
@@ -516,11 +521,7 @@ void MultiModeSolver<D>::solve_mode(int z, const State& x0, int shift_steps, con
         // The retry waits for phase 2's share (run_retries); no mode meanwhile.
         m.retry_wait = 0;
         r.retry_pending = true;
-        r.recovering = true;
-        r.label = -1;
-        r.distinct = false;
-        r.valid = false;
-        r.lq_status = LqStatus::kInvalidInput;
+        not_a_mode_yet(&r);
         m.has_previous = true;
         return;
       }
@@ -542,16 +543,12 @@ void MultiModeSolver<D>::finish_mode(int z, bool first) {
   ModeResult<D>& r = m.result;
   // A spread first solve is judged as the one-shot first solve it stands for, not as a re-solve.
   if (first) r.recovered = false;
-  r.recovering = m.recovery_left > 0;
-  if (r.recovering) {
-    // Not a mode until its re-solve ends (nor another mode's, for the relabelling).
-    r.label = -1;
-    r.distinct = false;
-    r.valid = false;
-    r.lq_status = LqStatus::kInvalidInput;
+  if (m.recovery_left > 0) {
+    not_a_mode_yet(&r);
     m.has_previous = true;
     return;
   }
+  r.recovering = false;
   m.solved_once = true;
   if (r.recovered || first) {
     r.label = usable(r.report.status) ? init_->classify(m.ilqr.solution()) : -1;
