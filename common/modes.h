@@ -405,12 +405,16 @@ void MultiModeSolver<D>::solve(const State& x0, int shift_steps, const Clock* cl
   if (tick_budget) run_retries(x0, clock);
   if (init_->relabels()) {
     // A solution that reached mode y's basin from mode z's start serves y when y's own did not:
-    // swap them (each swap gives one more mode its own solution, so this ends).
+    // swap them. Only a solution that y's judgement takes (not a cold re-solve that used up its
+    // iterations unconverged: own_basin) moves, so each swap gives one more mode its own solution
+    // and this ends; before that rule, two such solutions in one basin could swap back and forth
+    // for ever. The bound is a second guard.
     for (int z = 0; z < num_modes(); ++z) {
-      while (true) {
+      for (int swaps = 0; swaps < num_modes(); ++swaps) {
         const ModeResult<D>& r = modes_[z]->result;
         const int y = r.label;
         if (r.distinct || y < 0 || y == z || !usable(r.report.status) ||
+            (r.recovered && r.report.status != SolveStatus::kConverged) ||
             modes_[y]->result.distinct) {
           break;
         }
