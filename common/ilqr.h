@@ -176,7 +176,6 @@ class IlqrSolver {
 
   bool backward_pass(double mu, double* dV1, double* dV2) {
     using SM = typename D::StateMatrix;
-    using IM = typename D::InputMatrix;
     using GM = typename D::GainMatrix;
     using CM = typename D::ControlMatrix;
     using XXBlock = Eigen::Matrix<double, D::NXA, D::NXA>;
@@ -186,28 +185,26 @@ class IlqrSolver {
     SM Vxx = cost_[horizon()].Q;
     *dV1 = 0.0;
     *dV2 = 0.0;
-    SM VxxA;
-    IM VxxB;
-    GM Qux;
-    Eigen::Matrix<double, 2 * D::NU, D::NX> GG, HH;
-    Eigen::Matrix<double, D::NX, 2 * D::NU> Gt;
+    GM BtV, Qux;
+    Eigen::Matrix<double, D::NX, D::NU> Wt;
     CM Quu, Quu_reg;
     State Qx;
     Control Qu;
     for (int t = horizon() - 1; t >= 0; --t) {
       const SM& A = lin_[t].A;
-      const IM& B = lin_[t].B;
+      const typename D::InputMatrix& B = lin_[t].B;
       const CostExpansion<D>& l = cost_[t];
-      // The dynamics are decoupled per player: multiply by the Jacobians' diagonal blocks.
-      blockdiag::mul_A<D>(Vxx, A, VxxA);
-      blockdiag::mul_B<D>(Vxx, B, VxxB);
+      // The dynamics are decoupled per player: multiply by the Jacobians' diagonal blocks. Vxx is
+      // symmetric, so B'Vxx gives both Qux = (B'Vxx) A and Quu = (B'Vxx) B + R, and A'Vxx A is
+      // needed on the blocks on and above the diagonal only (below).
+      blockdiag::mul_Bt<D>(B, Vxx, BtV);
+      blockdiag::mul_A<D>(BtV, A, Qux);
+      blockdiag::mul_B<D>(BtV, B, Quu);
+      Quu += l.R;
       blockdiag::mul_At<D>(A, Vx, Qx);
       Qx += l.q;
       blockdiag::mul_Bt<D>(B, Vx, Qu);
       Qu += l.r;
-      blockdiag::mul_Bt<D>(B, VxxB, Quu);
-      Quu += l.R;
-      blockdiag::mul_Bt<D>(B, VxxA, Qux);
       Quu_reg = Quu;
       Quu_reg.diagonal().array() += mu;
 
@@ -225,28 +222,27 @@ class IlqrSolver {
       *dV2 += 0.5 * k.dot(Quu_k);
       // Value update with the unregularised Q (Tassa et al. 2012, eq. 11):
       //   Vx  = Qx + K'(Quu k + Qu) + Qux' k,
-      //   Vxx = Qxx + K'Quu K + K'Qux + Qux'K = A'Vxx A + Q + G'H,
-      // with G = [K; Qux] and H = [Quu K + Qux; K] (2 NU x NX). Vxx is symmetric: the blocks on
-      // and above the diagonal (A^II' (Vxx A)_IJ + Q_IJ + G_I'H_J), then the mirror.
-      GG.template topRows<D::NU>() = K;
-      GG.template bottomRows<D::NU>() = Qux;
-      HH.template topRows<D::NU>().noalias() = Quu.lazyProduct(K);
-      HH.template topRows<D::NU>() += Qux;
-      HH.template bottomRows<D::NU>() = K;
-      Gt = GG.transpose();  // column-major left operand: the products stream contiguous columns
+      //   Vxx = Qxx + K'Quu K + K'Qux + Qux'K.
+      // K is zero on the clamped rows and solves (Quu + mu I)_ff K_f = -Qux_f on the free ones,
+      // so K'(Quu K + Qux) = -mu K'K and Vxx = A'Vxx A + Q + (Qux - mu K)'K: one product with
+      // NU inner terms instead of 2 NU. Vxx is symmetric: the blocks on and above the diagonal
+      // (A^II' Vxx_IJ A^JJ + Q_IJ + W_I' K_J with W = Qux - mu K), then the mirror. Row block I
+      // reads only blocks (I, J >= I) of the old Vxx, which no earlier row block overwrote.
       Vx = Qx;
-      Vx.noalias() += Gt.template leftCols<D::NU>() * (Quu_k + Qu);
-      Vx.noalias() += Gt.template rightCols<D::NU>() * k;
+      Vx.noalias() += K.transpose() * (Quu_k + Qu);
+      Vx.noalias() += Qux.transpose() * k;
+      Wt = (Qux - mu * K).transpose();  // column-major left operand: contiguous columns
       for (int i = 0; i < D::N; ++i) {
         const int oi = D::state_offset(i);
         const XXBlock Ait = A.template block<D::NXA, D::NXA>(oi, oi).transpose();
         for (int j = i; j < D::N; ++j) {
           const int oj = D::state_offset(j);
           auto Vij = Vxx.template block<D::NXA, D::NXA>(oi, oj);
-          Vij.noalias() = Ait.lazyProduct(VxxA.template block<D::NXA, D::NXA>(oi, oj));
+          const XXBlock VA = Vij.lazyProduct(A.template block<D::NXA, D::NXA>(oj, oj));
+          Vij.noalias() = Ait.lazyProduct(VA);
           Vij += l.Q.template block<D::NXA, D::NXA>(oi, oj);
           Vij.noalias() +=
-              Gt.template middleRows<D::NXA>(oi).lazyProduct(HH.template middleCols<D::NXA>(oj));
+              Wt.template middleRows<D::NXA>(oi).lazyProduct(K.template middleCols<D::NXA>(oj));
         }
       }
       blockdiag::mirror_upper_blocks<D>(Vxx);
@@ -287,15 +283,18 @@ class IlqrSolver {
         }
       }
     }
+    // A row of NX divisions is several times a row of multiplications: divide once per pivot.
+    double inv[D::NU];
+    for (int a = 0; a < nf; ++a) inv[a] = 1.0 / L[a][a];
     Rows Y;
     for (int a = 0; a < nf; ++a) Y.row(a) = Qux.row(idx[a]);
     for (int a = 0; a < nf; ++a) {  // L y = rhs
       for (int c = 0; c < a; ++c) Y.row(a) -= L[a][c] * Y.row(c);
-      Y.row(a) /= L[a][a];
+      Y.row(a) *= inv[a];
     }
     for (int a = nf - 1; a >= 0; --a) {  // L' k = y
       for (int c = a + 1; c < nf; ++c) Y.row(a) -= L[c][a] * Y.row(c);
-      Y.row(a) /= L[a][a];
+      Y.row(a) *= inv[a];
     }
     for (int a = 0; a < nf; ++a) K->row(idx[a]) = -Y.row(a);
     return true;
