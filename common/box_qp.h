@@ -23,6 +23,10 @@ struct BoxQpResult {
   Eigen::Matrix<double, n, 1> x;
   Eigen::Matrix<bool, n, 1> free;  // coordinates not held at a bound
   int iterations = 0;
+  // The fast path (every coordinate free): the Cholesky factor L of H in the lower triangle
+  // (H = L L'), for the caller's feedback gains; otherwise not set.
+  bool factored = false;
+  Eigen::Matrix<double, n, n> llt;
 };
 
 template <int n>
@@ -49,6 +53,8 @@ BoxQpResult<n> solve_box_qp(const Eigen::Matrix<double, n, n>& H,
     out.ok = true;
     out.x = x;
     out.free.setConstant(true);
+    out.factored = true;
+    out.llt = full.matrixLLT();
     return out;
   }
 

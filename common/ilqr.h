@@ -215,7 +215,7 @@ class IlqrSolver {
       k_[t] = qp.x;
       // Feedback on the free coordinates only: K_f = -Quu_ff^-1 Qux_f, zero on clamped rows.
       GM& K = K_[t];
-      if (!free_feedback(Quu_reg, Qux, qp.free, &K)) return false;
+      if (!free_feedback(Quu_reg, Qux, qp.free, &K, qp.factored ? &qp.llt : nullptr)) return false;
       const Control& k = k_[t];
       const Control Quu_k = Quu * k;
       *dV1 += k.dot(Qu);
@@ -260,8 +260,11 @@ class IlqrSolver {
   // factorisation of the free block of H = Quu_reg (false when it is not positive definite, as
   // Eigen::LLT decides: a pivot <= 0). Fixed sizes and row-major right-hand sides: no GEMM, no
   // dynamic blocking.
+  // `factor`, when every row is free: H's Cholesky factor in its lower triangle (the box QP's),
+  // taken instead of factorising H again.
   static bool free_feedback(const typename D::ControlMatrix& H, const typename D::GainMatrix& Qux,
-                            const Eigen::Matrix<bool, D::NU, 1>& free, typename D::GainMatrix* K) {
+                            const Eigen::Matrix<bool, D::NU, 1>& free, typename D::GainMatrix* K,
+                            const typename D::ControlMatrix* factor = nullptr) {
     using Rows = Eigen::Matrix<double, D::NU, D::NX, Eigen::RowMajor>;
     int idx[D::NU];
     int nf = 0;
@@ -271,7 +274,11 @@ class IlqrSolver {
     K->setZero();
     if (nf == 0) return true;
     double L[D::NU][D::NU];
-    for (int a = 0; a < nf; ++a) {
+    const bool factored = factor != nullptr && nf == D::NU;
+    for (int a = 0; factored && a < nf; ++a) {
+      for (int b = 0; b <= a; ++b) L[a][b] = (*factor)(a, b);
+    }
+    for (int a = 0; !factored && a < nf; ++a) {
       for (int b = 0; b <= a; ++b) {
         double x = H(idx[a], idx[b]);
         for (int c = 0; c < b; ++c) x -= L[a][c] * L[b][c];
