@@ -92,31 +92,32 @@ constexpr int64_t lq_game_structured_pass(const Dims& d, int64_t r_blocks = -1,
   return d.T * lq_game_structured_step(d, r_blocks, deterministic);
 }
 
-// IlqrSolver's free_feedback with every control free (K = NU): the Cholesky factorisation written
+// IlqrSolver's free_feedback on K free controls when it factorises (some control clamped, so
+// the box QP's factor of the whole Quu is not the one it needs): the Cholesky factorisation written
 // out (sum over rows a of (a+1)^2 multiply-adds, divisions and square roots) and the forward and
 // back substitutions on the K x NX right-hand side (K^2 NX each, divisions included).
 constexpr int64_t ilqr_free_feedback(int64_t K, int64_t NX) {
   return K * (K + 1) * (2 * K + 1) / 6 + 2 * K * K * NX;
 }
 
-// One step of IlqrSolver::backward_pass with every control free: Vxx A, Vxx B, A'Vx, B'Vx by
-// blocks, the upper blocks of A'(Vxx A), B'(Vxx B) and B'(Vxx A) by blocks, the feedback solve,
-// Quu k and the two dot products for dV, the value gradient's K'(Quu k + Qu) and Qux' k, and the
-// Hessian's W = Quu K, K'W and Qux' K. The box QP is not counted.
+// One step of IlqrSolver::backward_pass with every control free: B'Vxx by blocks, Qux = (B'Vxx) A
+// and Quu = (B'Vxx) B by blocks, A'Vx and B'Vx, the upper blocks of A'(Vxx A) (both products on
+// each block), the feedback solve on the box QP's Cholesky factor (its substitutions only: the
+// factorisation is the box QP's, which is not counted), Quu k and the two dot products for dV, the
+// value gradient's K'(Quu k + Qu) and Qux' k, W = Qux - mu K and the upper blocks of W'K.
 constexpr int64_t ilqr_backward_step(const Dims& d) {
   const int64_t n = d.NXA, m = d.NUA, N = d.N, NX = d.NX(), NU = d.NU();
-  return N * product(NX, n, n)                         // VxxA
-         + N * product(NX, n, m)                       // VxxB
-         + N * product(n, n, 1)                        // Qx = A'Vx
-         + N * product(m, n, 1)                        // Qu = B'Vx
-         + d.upper_blocks() * product(n, n, n)         // Qxx upper blocks
-         + N * product(m, n, NU)                       // Quu = B'(Vxx B)
-         + N * product(m, n, NX)                       // Qux = B'(Vxx A)
-         + ilqr_free_feedback(NU, NX)                  // K
-         + product(NU, NU, 1) + 2 * NU + 2 * NU        // Quu k, k.Qu, k.Quu_k
-         + product(NX, NU, 1) + product(NX, NU, 1)     // Vx
-         + product(NU, NU, NX)                         // W = Quu K
-         + product(NX, NU, NX) + product(NX, NU, NX);  // Vxx += K'W + Qux'K
+  return N * product(m, n, NX)                      // B'Vxx
+         + N * product(NU, n, n)                    // Qux = (B'Vxx) A
+         + N * product(NU, n, m)                    // Quu = (B'Vxx) B
+         + N * product(n, n, 1)                     // Qx = A'Vx
+         + N * product(m, n, 1)                     // Qu = B'Vx
+         + d.upper_blocks() * 2 * product(n, n, n)  // Qxx upper blocks: Vxx_IJ A^JJ, A^II' (.)
+         + 2 * NU * NU * NX                         // K: the substitutions
+         + product(NU, NU, 1) + 2 * NU + 2 * NU     // Quu k, k.Qu, k.Quu_k
+         + product(NX, NU, 1) + product(NX, NU, 1)  // Vx
+         + 2 * NU * NX                              // W = Qux - mu K
+         + d.upper_blocks() * product(n, NU, n);    // Vxx += W'K, upper blocks
 }
 constexpr int64_t ilqr_backward_pass(const Dims& d) {
   return d.T * ilqr_backward_step(d);

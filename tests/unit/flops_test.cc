@@ -54,11 +54,11 @@ TEST(Flops, ScalarGamePassCountsEveryProductAsTwo) {
 }
 
 TEST(Flops, IlqrBackwardPassOfTheMergeMatchesAHandCount) {
-  // Vxx A 4096, Vxx B 1024, A'Vx 256, B'Vx 64, Qxx 3 * 1024, Quu 2 * (2*2*8*4) = 256,
-  // Qux 2 * (2*2*8*16) = 1024, feedback 542, Quu k and two dots 32 + 8 + 8, Vx 128 + 128,
-  // W 512, Vxx 2 * 2048.
-  const int64_t step = 4096 + 1024 + 256 + 64 + 3072 + 256 + 1024 + 542 + 48 + 256 + 512 + 4096;
-  EXPECT_EQ(step, 15246);
+  // B'Vxx 2 * (2*2*8*16) = 1024, Qux 2 * (2*4*8*8) = 1024, Quu 2 * (2*4*8*2) = 256, A'Vx 256,
+  // B'Vx 64, Qxx 3 * (1024 + 1024), feedback substitutions 2 * 16 * 16 = 512, Quu k and two dots
+  // 32 + 8 + 8, Vx 128 + 128, W 2 * 4 * 16 = 128, W'K 3 * (2*8*4*8) = 1536.
+  const int64_t step = 1024 + 1024 + 256 + 256 + 64 + 6144 + 512 + 48 + 256 + 128 + 1536;
+  EXPECT_EQ(step, 11248);
   EXPECT_EQ(ilqr_backward_step(kMerge), step);
   EXPECT_EQ(ilqr_backward_pass(Dims{2, 8, 2, 60}), 60 * step);
 }
